@@ -155,14 +155,14 @@ venv: deps
 
 test-unit: $(addprefix test-,$(VARIANTS))
 
-test-python: venv all
+test-python: venv all fw-linux
 	@if ls tests/python/test_*.py >/dev/null 2>&1; then \
 	  PYTHONPATH=$(CURDIR)/tools $(PYTHON) -m pytest -q tests/python; \
 	else echo "no python tests"; fi
 
 test: deps
 	@fail=0; \
-	for t in test-unit lib-arm check-heap test-firmware firmware test-target test-python lint; do \
+	for t in test-unit lib-arm check-heap test-firmware test-linux fuzz firmware test-target test-python test-vcan lint; do \
 	  echo "################ make $$t"; \
 	  $(MAKE) --no-print-directory $$t || { echo "*** make $$t FAILED"; fail=1; }; \
 	done; \

@@ -28,9 +28,12 @@ FW_PIL   := $(FW_ARM)/pil
 FW_TEST  := $(BUILD)/fw-test
 
 FW_APP_SRC  := $(sort $(wildcard firmware/app/*.c))
+# the CAN codec, generated from the DBC by cantools (mk/can.mk: make can-gen)
+FW_CAN_SRC  := firmware/can/gen/assg_can.c
+FW_APP_ALL  := $(FW_APP_SRC) $(FW_CAN_SRC)
 FW_HDR      := $(wildcard firmware/app/*.h firmware/hal/*.h firmware/port/common/*.h) \
-               $(wildcard lib/assg/include/assg/*.h) $(FW_GEN)/ecu_param_defaults.h
-FW_INC      := -Ifirmware/hal -Ifirmware/app -I$(FW_GEN)
+               $(wildcard lib/assg/include/assg/*.h) $(FW_GEN)/ecu_param_defaults.h firmware/can/gen/assg_can.h
+FW_INC      := -Ifirmware/hal -Ifirmware/app -Ifirmware/can/gen -I$(FW_GEN)
 FW_CMN_INC  := -Ifirmware/port/common -Ihost_sim/include
 FW_PORT     := firmware/port/mps2_an386
 FW_PORT_HDR := $(wildcard $(FW_PORT)/*.h)
@@ -54,9 +57,10 @@ $(FW_GEN)/ecu_scn_builtin.c: firmware/tools/gen_scenario.py firmware/tools/gen_p
 FW_ARM_CC   := $(CROSS)gcc
 FW_ARM_XTRA := -g -fstack-usage -fcallgraph-info=su
 FW_ARM_LD   := -nostartfiles --specs=nano.specs -L$(FW_PORT) -Wl,--gc-sections
-FW_CFL_m4-fixed := $(ARM_FLAGS) -DASSG_FIXED=1
-FW_CFL_m4-float := $(ARM_FLAGS)
-FW_CFL_m0-fixed := $(ARM_M0) -DASSG_FIXED=1
+# The images leave the parameter names out (ecu_params.c: ECU_PARAM_NAMES).
+FW_CFL_m4-fixed := $(ARM_FLAGS) -DASSG_FIXED=1 -DECU_PARAM_NAMES=0
+FW_CFL_m4-float := $(ARM_FLAGS) -DECU_PARAM_NAMES=0
+FW_CFL_m0-fixed := $(ARM_M0) -DASSG_FIXED=1 -DECU_PARAM_NAMES=0
 # The exception frame an interrupt pushes: 26 words with the FPU context, 8 without.
 FW_XFRAME_m4-fixed := 104
 FW_XFRAME_m4-float := 104
@@ -71,7 +75,12 @@ FW_INDIRECT := mps2_time_us,board_pos_read,board_motor_set,mps2_wdg_feed,mps2_re
 define FW_ARM_VARIANT
 $(1)_FWD   := $(FW_ARM)/$(1)
 $(1)_FWLIB := $$(patsubst lib/assg/src/%.c,$$($(1)_FWD)/lib/%.o,$(LIB_SRC))
-$(1)_FWAPP := $$(patsubst firmware/app/%.c,$$($(1)_FWD)/app/%.o,$(FW_APP_SRC))
+$(1)_FWAPP := $$(patsubst firmware/app/%.c,$$($(1)_FWD)/app/%.o,$(FW_APP_SRC)) $$($(1)_FWD)/can/assg_can.o
+
+$$($(1)_FWD)/can/%.o: firmware/can/gen/%.c firmware/can/gen/%.h
+	@mkdir -p $$(@D)
+	@echo "  CC [arm-$(1)] $$<"
+	$$(Q)$(FW_ARM_CC) $(WARN) $$(FW_CFL_$(1)) $(FW_ARM_XTRA) -c $$< -o $$@
 
 $$($(1)_FWD)/lib/%.o: lib/assg/src/%.c $$(wildcard lib/assg/include/assg/*.h)
 	@mkdir -p $$(@D)
@@ -127,8 +136,8 @@ $(FW_PRODUCT_M4): $(m4-fixed_PRODUCT_OBJ) $(FW_PORT)/product.ld $(FW_PORT)/secti
 	$(call FW_LINK,$(m4-fixed_PRODUCT_OBJ),$(FW_CFL_m4-fixed),product.ld)
 $(FW_PRODUCT_M4FL): $(m4-float_PRODUCT_OBJ) $(FW_PORT)/product.ld $(FW_PORT)/sections.ld
 	$(call FW_LINK,$(m4-float_PRODUCT_OBJ),$(FW_CFL_m4-float),product.ld)
-$(FW_PRODUCT_M0): $(m0-fixed_PRODUCT_OBJ) $(FW_PORT)/product.ld $(FW_PORT)/sections.ld
-	$(call FW_LINK,$(m0-fixed_PRODUCT_OBJ),$(FW_CFL_m0-fixed),product.ld)
+$(FW_PRODUCT_M0): $(m0-fixed_PRODUCT_OBJ) $(FW_PORT)/product-m0.ld $(FW_PORT)/sections.ld
+	$(call FW_LINK,$(m0-fixed_PRODUCT_OBJ),$(FW_CFL_m0-fixed),product-m0.ld)
 
 %.bin: %.elf
 	$(Q)$(CROSS)objcopy -O binary $< $@
@@ -151,25 +160,31 @@ firmware: $(FW_PRODUCT_M4) $(FW_PRODUCT_M4:.elf=.bin) $(FW_PRODUCT_M4:.elf=.hex)
           $(FW_PRODUCT_M0) $(FW_PRODUCT_M0:.elf=.bin) $(FW_PRODUCT_M0:.elf=.hex) $(FW_PRODUCT_M4FL) \
           $(FW_ARM)/stack_report.txt
 	@$(CROSS)size $(FW_PRODUCT_M4) $(FW_PRODUCT_M0) $(FW_PRODUCT_M4FL)
-	@$(FW_PYTHON) scripts/stack_report.py --budget $(FW_PRODUCT_M4) $(FW_PRODUCT_M0) $(FW_PRODUCT_M4FL) \
+	@$(FW_PYTHON) scripts/stack_report.py --budget $(FW_PRODUCT_M4) $(FW_PRODUCT_M0):64 $(FW_PRODUCT_M4FL) \
 	  --size $(CROSS)size --nm $(CROSS)nm
 	@grep -h "^WORST" $(FW_ARM)/stack_report.txt
 	@echo "  firmware: $(FW_PRODUCT_M4) (.bin .hex .map), $(FW_PRODUCT_M0); stack report $(FW_ARM)/stack_report.txt"
 
 # ---- Linux port: the virtual ECU ------------------------------------------------
-FW_LNX_SRC := $(FW_APP_SRC) firmware/port/common/ecu_scn.c firmware/port/common/ecu_sim.c \
-              firmware/port/common/ecu_replay.c firmware/port/linux/main_linux.c \
+# the CAN transports of the port (can_port.h): socketcan and python-can's udp_multicast (msgpack-c)
+FW_LNX_CAN := firmware/port/linux/can_port.c firmware/port/linux/can_socketcan.c \
+              firmware/port/linux/can_udpmc.c firmware/port/linux/can_udpmc_codec.c
+FW_LNX_HDR := $(wildcard firmware/port/linux/*.h)
+FW_LNX_SRC := $(FW_APP_ALL) firmware/port/common/ecu_scn.c firmware/port/common/ecu_sim.c \
+              firmware/port/common/ecu_replay.c firmware/port/linux/main_linux.c $(FW_LNX_CAN) \
               host_sim/sil/scenario.c host_sim/src/ini_lines.c
-FW_LNX_CFL := $(WARN) -O2 -g -D_POSIX_C_SOURCE=200809L $(INC) -Ihost_sim/sil $(FW_INC) -Ifirmware/port/common
+FW_LNX_CFL := $(WARN) -O2 -g -D_POSIX_C_SOURCE=200809L $(INC) -Ihost_sim/sil $(FW_INC) -Ifirmware/port/common \
+              -Ifirmware/port/linux
+FW_LNX_LIBS := -linih -lmsgpackc -lm
 
-$(FW_LNX)/assg_ecu: $(FW_LNX_SRC) $(FW_GEN)/ecu_scn_builtin.c $(FW_HDR) $(gcc-fixed_LIB) $(gcc-float_SIM)
+$(FW_LNX)/assg_ecu: $(FW_LNX_SRC) $(FW_GEN)/ecu_scn_builtin.c $(FW_HDR) $(FW_LNX_HDR) $(gcc-fixed_LIB) $(gcc-float_SIM)
 	@mkdir -p $(@D)
 	@echo "  LD $@"
-	$(Q)$(CC) $(FW_LNX_CFL) -DASSG_FIXED=1 $(FW_LNX_SRC) $(FW_GEN)/ecu_scn_builtin.c $(gcc-float_SIM) $(gcc-fixed_LIB) -linih -lm -o $@
-$(FW_LNX)/assg_ecu-float: $(FW_LNX_SRC) $(FW_GEN)/ecu_scn_builtin.c $(FW_HDR) $(gcc-float_LIB) $(gcc-float_SIM)
+	$(Q)$(CC) $(FW_LNX_CFL) -DASSG_FIXED=1 $(FW_LNX_SRC) $(FW_GEN)/ecu_scn_builtin.c $(gcc-float_SIM) $(gcc-fixed_LIB) $(FW_LNX_LIBS) -o $@
+$(FW_LNX)/assg_ecu-float: $(FW_LNX_SRC) $(FW_GEN)/ecu_scn_builtin.c $(FW_HDR) $(FW_LNX_HDR) $(gcc-float_LIB) $(gcc-float_SIM)
 	@mkdir -p $(@D)
 	@echo "  LD $@"
-	$(Q)$(CC) $(FW_LNX_CFL) $(FW_LNX_SRC) $(FW_GEN)/ecu_scn_builtin.c $(gcc-float_SIM) $(gcc-float_LIB) -linih -lm -o $@
+	$(Q)$(CC) $(FW_LNX_CFL) $(FW_LNX_SRC) $(FW_GEN)/ecu_scn_builtin.c $(gcc-float_SIM) $(gcc-float_LIB) $(FW_LNX_LIBS) -o $@
 
 fw-linux: $(FW_LNX)/assg_ecu $(FW_LNX)/assg_ecu-float
 
@@ -258,24 +273,27 @@ FW_TLIBS_test_params_sil  := -linih
 FW_TEXTRA_test_sim_replay := firmware/port/common/ecu_scn.c firmware/port/common/ecu_sim.c \
                              firmware/port/common/ecu_replay.c $(FW_GEN)/ecu_scn_builtin.c
 FW_TSIM_test_sim_replay   := 1
+FW_TEXTRA_test_scn_passive := $(FW_TEXTRA_test_sim_replay)
+FW_TSIM_test_scn_passive   := 1
 
 define FW_TEST_VARIANT
 $(1)_FWT := $$(patsubst tests/firmware/%.c,$(FW_TEST)/$(1)/%,$(FW_TEST_SRC))
-$(FW_TEST)/$(1)/%: tests/firmware/%.c $(FW_TEST_SUP) $(FW_TEST_HDR) $(FW_APP_SRC) $(FW_HDR) $$($(1)_LIB) $(gcc-float_SIM) $(FW_GEN)/ecu_scn_builtin.c
+$(FW_TEST)/$(1)/%: tests/firmware/%.c $(FW_TEST_SUP) $(FW_TEST_HDR) $(FW_APP_ALL) $(FW_HDR) $$($(1)_LIB) $(gcc-float_SIM) $(FW_GEN)/ecu_scn_builtin.c
 	@mkdir -p $$(@D)
 	@echo "  LD [fw-$(1)] $$@"
 	$$(Q)$$(VCC_$(1)) $(WARN) $$(VFL_$(1)) -D_POSIX_C_SOURCE=200809L $(INC) -Ihost_sim/sil $(FW_INC) -Ifirmware/port/common -Itests/firmware \
-	  $$< $(FW_TEST_SUP) $(FW_APP_SRC) $$(FW_TEXTRA_$$*) $$(if $$(FW_TSIM_$$*),$(gcc-float_SIM)) $$($(1)_LIB) $$(VLD_$(1)) \
+	  $$< $(FW_TEST_SUP) $(FW_APP_ALL) $$(FW_TEXTRA_$$*) $$(if $$(FW_TSIM_$$*),$(gcc-float_SIM)) $$($(1)_LIB) $$(VLD_$(1)) \
 	  $$(FW_TLIBS_$$*) -lcmocka -lm -o $$@
 endef
 $(foreach v,$(FW_TVARIANTS),$(eval $(call FW_TEST_VARIANT,$(v))))
 
 # clang also compiles the Linux port (warnings are errors there too)
-$(FW_TEST)/clang-check/main_linux.o: firmware/port/linux/main_linux.c $(FW_HDR)
+FW_LNX_CLANG := $(patsubst firmware/port/linux/%.c,$(FW_TEST)/clang-check/%.o,firmware/port/linux/main_linux.c $(FW_LNX_CAN))
+$(FW_TEST)/clang-check/%.o: firmware/port/linux/%.c $(FW_HDR) $(FW_LNX_HDR)
 	@mkdir -p $(@D)
 	$(Q)$(CLANG) $(FW_LNX_CFL) -DASSG_FIXED=1 -c $< -o $@
 
-test-firmware: $(foreach v,$(FW_TVARIANTS),$($(v)_FWT)) $(FW_TEST)/clang-check/main_linux.o
+test-firmware: $(foreach v,$(FW_TVARIANTS),$($(v)_FWT)) $(FW_LNX_CLANG)
 	@fail=0; for t in $(foreach v,$(FW_TVARIANTS),$($(v)_FWT)); do \
 	  echo "=== $$t"; \
 	  $$t || { echo "*** FAILED: $$t"; fail=1; }; \

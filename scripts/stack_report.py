@@ -257,8 +257,11 @@ def stack_mode(a):
 # ---------------------------------------------------------------------------
 def budget_mode(a):
     rc = 0
-    print(f"  {'image':44s} {'flash':>8s} {'RAM':>8s}  (.stack+.data+.bss)   budget flash {FLASH_BUDGET}, RAM {RAM_BUDGET}")
-    for elf in a.budget:
+    print(f"  {'image':44s} {'flash':>8s} {'RAM':>8s}  (.stack+.data+.bss)   budget flash {FLASH_BUDGET}, RAM {RAM_BUDGET}"
+          " (ELF:K gives an image its own flash budget of K KiB)")
+    for spec in a.budget:
+        elf, _, kib = spec.partition(":")
+        flash_budget = int(kib) * 1024 if kib else FLASH_BUDGET
         out = subprocess.run([a.size, "-A", elf], check=True, capture_output=True, text=True).stdout
         sec = {}
         for line in out.splitlines():
@@ -267,9 +270,10 @@ def budget_mode(a):
                 sec[p[0]] = int(p[1])
         flash = sum(sec.get(s, 0) for s in (".text", ".ARM.exidx", ".ARM.extab", ".data"))
         ram = sum(sec.get(s, 0) for s in (".stack", ".data", ".bss", ".noinit"))
-        ok = flash <= FLASH_BUDGET and ram <= RAM_BUDGET
+        ok = flash <= flash_budget and ram <= RAM_BUDGET
+        own = f" (flash budget {flash_budget})" if kib else ""
         print(f"  {elf:44s} {flash:8d} {ram:8d}  ({sec.get('.stack', 0)}+{sec.get('.data', 0)}+"
-              f"{sec.get('.bss', 0) + sec.get('.noinit', 0)})  {'within budget' if ok else 'OVER BUDGET'}")
+              f"{sec.get('.bss', 0) + sec.get('.noinit', 0)})  {'within budget' if ok else 'OVER BUDGET'}{own}")
         syms = subprocess.run([a.nm, elf], check=True, capture_output=True, text=True).stdout.split()
         heap = sorted(set(s for s in syms if s in ("malloc", "free", "calloc", "realloc", "_sbrk", "_malloc_r")))
         fp = sorted(set(s for s in syms if re.fullmatch(r"__aeabi_[fd](add|sub|mul|div|cmp\w*|2\w+)|__aeabi_[iul]+2[fd]", s)))

@@ -74,6 +74,8 @@ const char *ecu_fault_str(unsigned fault)
         return "controller";
     case ECU_FAULT_WATCHDOG_RESET:
         return "watchdog reset";
+    case ECU_FAULT_MASTER_TIMEOUT:
+        return "master timeout";
     case ECU_FAULT_OVERRUN:
         return "task overrun";
     case ECU_FAULT_ACTUATOR:
@@ -181,7 +183,8 @@ int ecu_app_init(ecu_app_t *app, const ecu_hal_t *hal)
     update_ramps(app);
     if (ecu_ctl_init(&app->ctl, app->params.task.controller, &app->params) != ECU_OK ||
         ecu_ref_init(&app->ref, app->period_us, ASSG_R(0.0)) != ECU_OK ||
-        ecu_monitor_config(&app->mon, &app->params.mon, app->period_us) != ECU_OK) {
+        ecu_monitor_config(&app->mon, &app->params.mon, app->period_us) != ECU_OK ||
+        ecu_proto_init(&app->proto, &app->params.can, app->period_us) != ECU_OK) {
         return ECU_ERR_REJECTED;
     }
     (void)ecu_bumpless_clear(&app->bump);
@@ -286,6 +289,10 @@ int ecu_app_param_write(ecu_app_t *app, uint32_t id, ecu_pval_t v)
         (void)ecu_ref_init(&app->ref, app->period_us, app->y);
         app->have_t_last = 0u;
         app->ctl_dirty = 1u;
+        (void)ecu_proto_config(&app->proto, &app->params.can, app->period_us);
+    }
+    if (d->page == ECU_PAGE_CAN) {
+        (void)ecu_proto_config(&app->proto, &app->params.can, app->period_us);
     }
     if (d->page == ECU_PAGE_MON) {
         ecu_monitor_t keep = app->mon;
@@ -327,7 +334,6 @@ int ecu_app_param_read(const ecu_app_t *app, uint32_t id, ecu_pval_t *v)
 
 int ecu_app_select_controller(ecu_app_t *app, uint32_t kind)
 {
-    uint32_t id;
     ecu_pval_t v;
     if (app == NULL) {
         return ECU_ERR_NULL;
@@ -335,9 +341,8 @@ int ecu_app_select_controller(ecu_app_t *app, uint32_t kind)
     if (kind >= (uint32_t)ECU_CTL_COUNT) {
         return ECU_ERR_ARG;
     }
-    (void)ecu_param_find("task.controller", &id);
     v.u = kind;
-    return ecu_app_param_write(app, id, v);
+    return ecu_app_param_write(app, ECU_PID_TASK_CONTROLLER, v);
 }
 
 /* ---- queries ---------------------------------------------------------------------- */
@@ -371,6 +376,36 @@ int ecu_app_get_diag(const ecu_app_t *app, ecu_diag_t *d)
         return ECU_ERR_STATE;
     }
     *d = app->diag;
+    return ECU_OK;
+}
+
+int ecu_app_can_node(ecu_app_t *app, uint32_t node)
+{
+    ecu_pval_t v;
+    int st;
+    if (app == NULL) {
+        return ECU_ERR_NULL;
+    }
+    if (!app_ok(app)) {
+        return ECU_ERR_STATE;
+    }
+    if (app->diag.ticks != 0u) {
+        return ECU_ERR_STATE; /* the node id is latched when the protocol layer starts */
+    }
+    v.u = node;
+    st = ecu_app_param_write(app, ECU_PID_CAN_NODE_ID, v);
+    if (st != ECU_OK) {
+        return st;
+    }
+    return ecu_proto_init(&app->proto, &app->params.can, app->period_us);
+}
+
+int ecu_app_get_proto_diag(const ecu_app_t *app, ecu_proto_diag_t *d)
+{
+    if (app == NULL || d == NULL) {
+        return ECU_ERR_NULL;
+    }
+    *d = app->proto.diag;
     return ECU_OK;
 }
 
@@ -460,7 +495,7 @@ static void run_step(ecu_app_t *a)
         a->inbox.ref_pending = 0u;
     }
     (void)ecu_ref_step(&a->ref, &a->inbox.stream, &a->r);
-    if (ecu_ctl_step(&a->ctl, a->r, a->y, &u) != ECU_OK) {
+    if (ecu_ctl_step_info(&a->ctl, a->r, a->y, &u, &a->ctl_info) != ECU_OK) {
         a->diag.ctl_errors++;
         enter_fault(a, ECU_FAULT_CONTROLLER);
         return;
@@ -513,7 +548,17 @@ int ecu_app_tick(ecu_app_t *app)
         app->have_t_last = 1u;
     }
 
-    /* 2. requests that do not need the sample */
+    /* 2. the master's frames (they leave requests for this tick), its supervision */
+    (void)ecu_proto_poll(app);
+    {
+        uint32_t expired = 0u;
+        (void)ecu_proto_supervise(app, &expired);
+        if (expired) {
+            enter_fault(app, ECU_FAULT_MASTER_TIMEOUT);
+        }
+    }
+
+    /* 3. requests that do not need the sample */
     req = app->inbox.req;
     app->inbox.req = 0u;
     early_requests(app, req);
@@ -521,7 +566,7 @@ int ecu_app_tick(ecu_app_t *app)
         (void)reconfigure_controller(app);
     }
 
-    /* 3. sensor and its monitors (every mode) */
+    /* 4. sensor and its monitors (every mode) */
     hs = h->pos_read(h->ctx, &y);
     (void)ecu_monitor_sensor(&app->mon, hs, y, app->u_out, &sensor_fault);
     app->y_valid = (sensor_fault == ECU_FAULT_NONE) ? 1u : 0u;
@@ -532,7 +577,7 @@ int ecu_app_tick(ecu_app_t *app)
         enter_fault(app, sensor_fault);
     }
 
-    /* 4. the mode logic */
+    /* 5. the mode logic */
     mode_logic = app->mode;
     switch (mode_logic) {
     case ECU_MODE_INIT:
@@ -580,7 +625,7 @@ int ecu_app_tick(ecu_app_t *app)
         app->u_out = ecu_real_approach(app->u_out, ASSG_R(0.0), app->fault_step);
     }
 
-    /* 5. actuator and status */
+    /* 6. actuator, status, telemetry */
     if (h->motor_set(h->ctx, app->u_out) != ECU_HAL_OK) {
         enter_fault(app, ECU_FAULT_ACTUATOR);
     }
@@ -589,8 +634,9 @@ int ecu_app_tick(ecu_app_t *app)
     }
     app->diag.ref_limited = app->ref.limited_ticks;
     app->diag.stream_stale = app->ref.stale_events;
+    (void)ecu_proto_send(app);
 
-    /* 6. execution time and overruns */
+    /* 7. execution time and overruns */
     if (t0_ok && h->time_us(h->ctx, &t1) == ECU_HAL_OK) {
         const uint32_t exec = t1 - t0;
         app->diag.exec_us_last = exec;
@@ -608,7 +654,7 @@ int ecu_app_tick(ecu_app_t *app)
         }
     }
 
-    /* 7. watchdog: fed only while the loop itself is healthy */
+    /* 8. watchdog: fed only while the loop itself is healthy */
     healthy = (app_ok(app) && !(app->mode == ECU_MODE_FAULT && app->fault >= ECU_FAULT_LOOP_FIRST)) ? 1 : 0;
     if (healthy && h->wdg_feed(h->ctx) == ECU_HAL_OK) {
         app->diag.wdg_feeds++;

@@ -42,6 +42,7 @@
 #include "ecu_ctl.h"
 #include "ecu_monitor.h"
 #include "ecu_params.h"
+#include "ecu_proto.h"
 #include "ecu_ref.h"
 #include "ecu_status.h"
 
@@ -132,6 +133,8 @@ typedef struct ecu_app {
     ecu_bumpless_t bump;       /*!< bumpless transfer */
     ecu_inbox_t inbox;         /*!< requests for the next tick */
     ecu_diag_t diag;           /*!< counters */
+    ecu_proto_t proto;         /*!< CAN protocol layer (idle when the HAL has no CAN) */
+    ecu_ctl_info_t ctl_info;   /*!< controller internals of the last RUN step (telemetry) */
     uint8_t nv_buf[ECU_NV_IMAGE_MAX]; /*!< work buffer of the store */
     uint32_t mode;             /*!< ecu_mode_t */
     uint32_t fault;            /*!< latched ecu_fault_t */
@@ -202,6 +205,15 @@ int ecu_app_param_read(const ecu_app_t *app, uint32_t id, ecu_pval_t *v);
 int ecu_app_get_status(const ecu_app_t *app, ecu_app_status_t *st);
 /** \brief A copy of the diagnostics counters. */
 int ecu_app_get_diag(const ecu_app_t *app, ecu_diag_t *d);
+/**
+ * \brief Set the CAN node id (can.node_id) before the first tick: the port's
+ *        start-up configuration (a DIP switch, a command-line option).  Later
+ *        changes of can.node_id take effect at the next start.
+ * \return ECU_OK; ECU_ERR_NULL; ECU_ERR_RANGE (not 1..31); ECU_ERR_STATE (after the first tick)
+ */
+int ecu_app_can_node(ecu_app_t *app, uint32_t node);
+/** \brief A copy of the protocol layer's counters. */
+int ecu_app_get_proto_diag(const ecu_app_t *app, ecu_proto_diag_t *d);
 /** \brief The control period in effect [us] (the port programs its timer with it). */
 int ecu_app_period_us(const ecu_app_t *app, uint32_t *period_us);
 

@@ -180,6 +180,11 @@ int ecu_ctl_reset(ecu_ctl_t *c)
 
 int ecu_ctl_step(ecu_ctl_t *c, assg_real_t r, assg_real_t y, assg_real_t *u)
 {
+    return ecu_ctl_step_info(c, r, y, u, NULL);
+}
+
+int ecu_ctl_step_info(ecu_ctl_t *c, assg_real_t r, assg_real_t y, assg_real_t *u, ecu_ctl_info_t *info)
+{
     int st;
     if (c == NULL || u == NULL) {
         return ECU_ERR_NULL;
@@ -188,19 +193,63 @@ int ecu_ctl_step(ecu_ctl_t *c, assg_real_t r, assg_real_t y, assg_real_t *u)
         *u = ASSG_R(0.0);
         return ECU_ERR_STATE;
     }
+    if (info == NULL) {
+        switch (c->kind) {
+        case ECU_CTL_PID:
+            st = assg_pid_step(&c->u.pid, r, y, u, NULL);
+            break;
+        case ECU_CTL_FPID:
+            st = assg_fpid_step(&c->u.fpid, r, y, u, NULL);
+            break;
+        case ECU_CTL_SMCPID:
+            st = assg_smcpid_step(&c->u.smc, r, y, u, NULL);
+            break;
+        default:
+            st = assg_ctrl_step(&c->u.assg, r, y, u, NULL);
+            break;
+        }
+        return (st == ASSG_OK) ? ECU_OK : ECU_CTL_LIB_ERR(st);
+    }
+    info->s = ASSG_R(0.0);
+    info->delta = ASSG_R(0.0);
+    info->y_hat = y;
     switch (c->kind) {
-    case ECU_CTL_PID:
-        st = assg_pid_step(&c->u.pid, r, y, u, NULL);
+    case ECU_CTL_PID: {
+        assg_pid_info_t in;
+        st = assg_pid_step(&c->u.pid, r, y, u, &in);
+        info->kp = c->u.pid.kp; /* fixed gains: the instance holds them */
+        info->ki = c->u.pid.ki;
+        info->kd = c->u.pid.kd;
         break;
-    case ECU_CTL_FPID:
-        st = assg_fpid_step(&c->u.fpid, r, y, u, NULL);
+    }
+    case ECU_CTL_FPID: {
+        assg_fpid_info_t in;
+        st = assg_fpid_step(&c->u.fpid, r, y, u, &in);
+        info->kp = in.kp;
+        info->ki = in.ki;
+        info->kd = in.kd;
         break;
-    case ECU_CTL_SMCPID:
-        st = assg_smcpid_step(&c->u.smc, r, y, u, NULL);
+    }
+    case ECU_CTL_SMCPID: {
+        assg_smcpid_info_t in;
+        st = assg_smcpid_step(&c->u.smc, r, y, u, &in);
+        info->kp = in.kp;
+        info->ki = in.ki;
+        info->kd = in.kd;
+        info->s = in.s;
         break;
-    default:
-        st = assg_ctrl_step(&c->u.assg, r, y, u, NULL);
+    }
+    default: {
+        assg_ctrl_info_t in;
+        st = assg_ctrl_step(&c->u.assg, r, y, u, &in);
+        info->kp = in.aspid.smc.kp;
+        info->ki = in.aspid.smc.ki;
+        info->kd = in.aspid.smc.kd;
+        info->s = in.aspid.smc.s;
+        info->delta = in.sgp.delta;
+        info->y_hat = in.sgp.y_hat;
         break;
+    }
     }
     return (st == ASSG_OK) ? ECU_OK : ECU_CTL_LIB_ERR(st);
 }

@@ -31,6 +31,14 @@ typedef struct ecu_ctl {
     } u;
 } ecu_ctl_t;
 
+/** \brief Controller internals of one step, for telemetry (docs/can.md). */
+typedef struct {
+    assg_real_t kp, ki, kd;    /*!< gains used in the step (ASSG: the adapted gains) */
+    assg_real_t s;             /*!< sliding variable S (SMCPID, ASSG; 0 for PID and FPID) */
+    assg_real_t delta;         /*!< grey-predictor step [samples] (ASSG; 0 otherwise) */
+    assg_real_t y_hat;         /*!< predicted position [mm] (ASSG; the measurement otherwise) */
+} ecu_ctl_info_t;
+
 /** \brief Library configuration of each controller from its page. */
 int ecu_ctl_pid_cfg(const ecu_page_pid_t *pg, uint32_t period_us, assg_pid_cfg_t *cfg);
 int ecu_ctl_fpid_cfg(const ecu_page_fpid_t *pg, uint32_t period_us, assg_fpid_cfg_t *cfg);
@@ -51,6 +59,8 @@ int ecu_ctl_reset(ecu_ctl_t *c);
  *         offset by -100 (ECU_CTL_LIB_ERR(st)), with *u the library's safe output.
  */
 int ecu_ctl_step(ecu_ctl_t *c, assg_real_t r, assg_real_t y, assg_real_t *u);
+/** \brief ecu_ctl_step that also reports the internals (\p info may be NULL). */
+int ecu_ctl_step_info(ecu_ctl_t *c, assg_real_t r, assg_real_t y, assg_real_t *u, ecu_ctl_info_t *info);
 /** \brief Number-format saturations counted in the instance. */
 int ecu_ctl_saturations(const ecu_ctl_t *c, assg_sat_t *n);
 

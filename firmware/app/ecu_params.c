@@ -35,18 +35,33 @@
 #define ECU_DEF_RAMP_TARGET_MM 250.0
 #define ECU_DEF_RAMP_RATE 50.0          /* mm/s */
 #define ECU_DEF_STREAM_TIMEOUT_MS 100u
+/* CAN (docs/can.md): telemetry at 100 Hz, status at 10 Hz, heartbeat at 1 Hz, diagnostics at
+ * 1 Hz; a master that stays silent for 0.5 s in RUN stops the actuator. */
+#define ECU_DEF_CAN_NODE 1u
+#define ECU_DEF_CAN_MASTER_TIMEOUT_MS 500u
+#define ECU_DEF_CAN_TELEM_FAST_MS 10u
+#define ECU_DEF_CAN_TELEM_CTL_MS 10u
+#define ECU_DEF_CAN_STATUS_MS 100u
+#define ECU_DEF_CAN_HEARTBEAT_MS 1000u
+#define ECU_DEF_CAN_DIAG_MS 1000u
 
 #define M2MM(x) ((x) * 1000.0)
+
+#if ECU_PARAM_NAMES
+#define PNAME(s) s,
+#else
+#define PNAME(s)
+#endif
 
 #define R_(x) { .r = ASSG_R(x) }
 #define C_(x) { .c = ASSG_C(x) }
 #define U_(x) { .u = (uint32_t)(x) }
 #define DR(name, page, type, member, lo, hi, def) \
-    { name, page, ECU_PT_REAL, (uint16_t)offsetof(type, member), R_(lo), R_(hi), R_(def) }
+    { PNAME(name) page, ECU_PT_REAL, (uint16_t)offsetof(type, member), R_(lo), R_(hi), R_(def) }
 #define DC(name, page, type, member, lo, hi, def) \
-    { name, page, ECU_PT_COEF, (uint16_t)offsetof(type, member), C_(lo), C_(hi), C_(def) }
+    { PNAME(name) page, ECU_PT_COEF, (uint16_t)offsetof(type, member), C_(lo), C_(hi), C_(def) }
 #define DU(name, page, type, member, lo, hi, def) \
-    { name, page, ECU_PT_U32, (uint16_t)offsetof(type, member), U_(lo), U_(hi), U_(def) }
+    { PNAME(name) page, ECU_PT_U32, (uint16_t)offsetof(type, member), U_(lo), U_(hi), U_(def) }
 
 /* The section macros take a member designator prefix (`m`), which cannot be
  * parenthesised inside offsetof. */
@@ -189,6 +204,15 @@ static const ecu_param_desc_t descs[] = {
     DR("assg.sgp.comp_limit_rpm", ECU_PAGE_ASSG, ecu_page_assg_t, comp_limit_rpm, 0.0, 3000.0,
        ECU_DEF_ASSG_SGP_COMP_LIMIT_RPM),
     DR("assg.sgp.preview", ECU_PAGE_ASSG, ecu_page_assg_t, preview, 0.0, 1.0, ECU_DEF_ASSG_SGP_PREVIEW),
+    /* ---- CAN (appended: the ids above are part of the protocol, firmware/can/assg.dbc) ---- */
+    DU("can.node_id", ECU_PAGE_CAN, ecu_page_can_t, node_id, 1, 31, ECU_DEF_CAN_NODE),
+    DU("can.master_timeout_ms", ECU_PAGE_CAN, ecu_page_can_t, master_timeout_ms, 0, 60000,
+       ECU_DEF_CAN_MASTER_TIMEOUT_MS),
+    DU("can.telem_fast_ms", ECU_PAGE_CAN, ecu_page_can_t, telem_fast_ms, 0, 10000, ECU_DEF_CAN_TELEM_FAST_MS),
+    DU("can.telem_ctl_ms", ECU_PAGE_CAN, ecu_page_can_t, telem_ctl_ms, 0, 10000, ECU_DEF_CAN_TELEM_CTL_MS),
+    DU("can.status_ms", ECU_PAGE_CAN, ecu_page_can_t, status_ms, 0, 10000, ECU_DEF_CAN_STATUS_MS),
+    DU("can.heartbeat_ms", ECU_PAGE_CAN, ecu_page_can_t, heartbeat_ms, 0, 65535, ECU_DEF_CAN_HEARTBEAT_MS),
+    DU("can.diag_ms", ECU_PAGE_CAN, ecu_page_can_t, diag_ms, 0, 60000, ECU_DEF_CAN_DIAG_MS),
 };
 
 #define N_DESCS ((uint32_t)(sizeof descs / sizeof descs[0]))
@@ -240,12 +264,16 @@ int ecu_param_find(const char *name, uint32_t *id)
     if (name == NULL || id == NULL) {
         return ECU_ERR_NULL;
     }
+#if ECU_PARAM_NAMES
     for (i = 0; i < N_DESCS; i++) {
         if (strcmp(descs[i].name, name) == 0) {
             *id = i;
             return ECU_OK;
         }
     }
+#else
+    (void)i;
+#endif
     return ECU_ERR_ARG;
 }
 
@@ -266,6 +294,8 @@ static uint32_t page_size(uint32_t page)
         return (uint32_t)sizeof(ecu_page_smcpid_t);
     case ECU_PAGE_ASSG:
         return (uint32_t)sizeof(ecu_page_assg_t);
+    case ECU_PAGE_CAN:
+        return (uint32_t)sizeof(ecu_page_can_t);
     default:
         return 0u;
     }
@@ -287,6 +317,8 @@ static uint32_t page_offset(uint32_t page)
         return (uint32_t)offsetof(ecu_params_t, fpid);
     case ECU_PAGE_SMCPID:
         return (uint32_t)offsetof(ecu_params_t, smcpid);
+    case ECU_PAGE_CAN:
+        return (uint32_t)offsetof(ecu_params_t, can);
     default:
         return (uint32_t)offsetof(ecu_params_t, assg);
     }
@@ -458,6 +490,8 @@ static int page_checks_ok(const ecu_params_t *p, uint32_t page, ecu_ctl_t *scrat
         return (ecu_ctl_init(scratch, ECU_CTL_SMCPID, p) == ECU_OK) ? 1 : 0;
     case ECU_PAGE_ASSG:
         return (ecu_ctl_init(scratch, ECU_CTL_ASSG, p) == ECU_OK) ? 1 : 0;
+    case ECU_PAGE_CAN:
+        return 1; /* the ranges are the whole check */
     default:
         return 0;
     }
@@ -523,7 +557,10 @@ uint32_t ecu_params_schema_crc(uint32_t page)
         if (descs[i].page != page) {
             continue;
         }
-        crc = ecu_crc32(crc, descs[i].name, (uint32_t)strlen(descs[i].name));
+        /* the id (the table index) is the parameter's identity, on the wire and here */
+        meta[0] = (uint8_t)(i & 0xFFu);
+        meta[1] = (uint8_t)(i >> 8);
+        crc = ecu_crc32(crc, meta, 2u);
         meta[0] = descs[i].type;
         meta[1] = (uint8_t)(descs[i].offset & 0xFFu);
         meta[2] = (uint8_t)(descs[i].offset >> 8);

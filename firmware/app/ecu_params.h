@@ -62,7 +62,8 @@ typedef enum {
     ECU_PAGE_FPID = 4,
     ECU_PAGE_SMCPID = 5,
     ECU_PAGE_ASSG = 6,
-    ECU_PAGE_COUNT = 7
+    ECU_PAGE_CAN = 7,
+    ECU_PAGE_COUNT = 8
 } ecu_page_id_t;
 
 /** \brief [loop] of params/ctl_*.ini: the limits every controller shares. */
@@ -147,6 +148,17 @@ typedef struct {
     uint32_t stream_timeout_ms;         /*!< a streamed set-point older than this is stale */
 } ecu_page_ref_t;
 
+/** \brief The CAN protocol layer (docs/can.md): node, master timeout, telemetry periods. */
+typedef struct {
+    uint32_t node_id;                   /*!< 1..31: every CAN ID is its message's base + node_id */
+    uint32_t master_timeout_ms;         /*!< RUN without a valid master frame for this long: FAULT (0: off) */
+    uint32_t telem_fast_ms;             /*!< TelemetryFast period (0: off) */
+    uint32_t telem_ctl_ms;              /*!< ControlGains/Sliding/Predictor and Pressures period (0: off) */
+    uint32_t status_ms;                 /*!< Status period (0: off) */
+    uint32_t heartbeat_ms;              /*!< CANopen heartbeat producer time (0: off) */
+    uint32_t diag_ms;                   /*!< Diagnostics period, all pages (0: off) */
+} ecu_page_can_t;
+
 /** \brief The whole parameter set (plain data: copy it with `=`). */
 typedef struct {
     ecu_page_task_t task;
@@ -156,6 +168,7 @@ typedef struct {
     ecu_page_fpid_t fpid;
     ecu_page_smcpid_t smcpid;
     ecu_page_assg_t assg;
+    ecu_page_can_t can;
 } ecu_params_t;
 
 /** \brief Type of a parameter's value. */
@@ -172,9 +185,19 @@ typedef union {
     uint32_t u;
 } ecu_pval_t;
 
+/* Parameter names cost about 2.5 KiB of flash.  The target images leave them
+ * out (-DECU_PARAM_NAMES=0): on the wire a parameter is its id (the index of
+ * the table), and the names live in the DBC (firmware/can/assg.dbc), the host
+ * tools and the host builds. */
+#ifndef ECU_PARAM_NAMES
+#define ECU_PARAM_NAMES 1
+#endif
+
 /** \brief What describes one parameter (a const table in flash). */
 typedef struct {
-    const char *name;          /*!< "page.section.key", e.g. "assg.pid.kp", "mon.follow_max_mm" */
+#if ECU_PARAM_NAMES
+    const char *name;          /*!< "page.section.key", e.g. "assg.pid.kp" */
+#endif
     uint8_t page;              /*!< ecu_page_id_t */
     uint8_t type;              /*!< ecu_param_type_t */
     uint16_t offset;           /*!< byte offset in the page struct */
@@ -201,7 +224,13 @@ typedef struct {
 uint32_t ecu_param_count(void);
 /** \brief Descriptor of parameter \p id (0 .. ecu_param_count()-1). */
 int ecu_param_desc(uint32_t id, const ecu_param_desc_t **desc);
-/** \brief Find a parameter by its name. */
+/** Id of task.controller (the table's order is part of the CAN protocol). */
+#define ECU_PID_TASK_CONTROLLER 1u
+/** Id of can.node_id. */
+#define ECU_PID_CAN_NODE_ID 111u
+
+/** \brief Find a parameter by its name (ECU_ERR_ARG when unknown, or when the
+ *         build leaves the names out: ECU_PARAM_NAMES=0). */
 int ecu_param_find(const char *name, uint32_t *id);
 
 /** \brief Fill every page with its defaults. */

@@ -53,13 +53,21 @@ typedef enum {
     ECU_RESET_OTHER = 3        /*!< brown-out, lockup, ... */
 } ecu_reset_cause_t;
 
-/** \brief One classic CAN frame (used by the CAN layer, a separate issue). */
+/** \brief One classic CAN frame (the protocol layer: firmware/app/ecu_proto.h, docs/can.md). */
 typedef struct {
     uint32_t id;               /*!< 11- or 29-bit identifier */
     uint8_t ext;               /*!< 1: 29-bit identifier */
+    uint8_t rtr;               /*!< 1: remote frame (no data) */
     uint8_t len;               /*!< 0..8 */
     uint8_t data[8];           /*!< payload */
 } ecu_can_frame_t;
+
+/** \brief Auxiliary measurements a board may have (telemetry only, no control use). */
+typedef struct {
+    assg_real_t p_head_bar;    /*!< head-side chamber pressure [bar] */
+    assg_real_t p_rod_bar;     /*!< rod-side chamber pressure [bar] */
+    assg_real_t load_n;        /*!< external load force [N] */
+} ecu_aux_t;
 
 /** \brief The HAL table.  Every pointer except the CAN pair is required. */
 typedef struct ecu_hal {
@@ -100,9 +108,16 @@ typedef struct ecu_hal {
     /** Show the mode and fault code (LEDs, a status pin, a console): once per tick. */
     int (*status_out)(void *ctx, uint8_t mode, uint16_t fault);
 
-    /* ---- CAN (the protocol is a separate issue; may be NULL until then) -- */
-    int (*can_send)(void *ctx, const ecu_can_frame_t *frame);  /*!< queue one frame */
-    int (*can_recv)(void *ctx, ecu_can_frame_t *frame);        /*!< ECU_HAL_ERR_EMPTY when none */
+    /* ---- CAN (optional: both NULL means no protocol layer) ---------------- */
+    /** Queue one frame for transmission (ECU_HAL_ERR when the queue is full or the bus is off). */
+    int (*can_send)(void *ctx, const ecu_can_frame_t *frame);
+    /** Take one received frame; ECU_HAL_ERR_EMPTY when none is waiting.  The port
+     *  may filter by identifier (ecu_proto_filters()); the protocol layer checks anyway. */
+    int (*can_recv)(void *ctx, ecu_can_frame_t *frame);
+
+    /* ---- auxiliary measurements (optional, may be NULL) ------------------- */
+    /** Chamber pressures and load force, for the Pressures telemetry. */
+    int (*aux_read)(void *ctx, ecu_aux_t *aux);
 } ecu_hal_t;
 
 #ifdef __cplusplus

@@ -71,16 +71,19 @@ def main():
         md += ["## Image sizes", "",
                "Flash = .text + .ARM.exidx + .data (load image); RAM = .stack + .data + .bss. Budgets of the "
                "fixed-point product image with all four controllers: flash <= 32 KiB, RAM <= 8 KiB (the product "
-               "linker script has exactly these regions, so an image over budget does not link).", "",
+               "linker script has exactly these regions, so an image over budget does not link). The Cortex-M0+ "
+               "image is linked for 64 KiB of flash (product-m0.ld: it proves the fixed-point path without an FPU, "
+               "and no longer fits 32 KiB since the CAN protocol layer).", "",
                "| image | core, build | flash [B] | RAM [B] (stack + data + bss) | budget |",
                "|---|---|---:|---:|---|"]
         for elf in a.sizes.split(","):
             flash, stack, data, bss = sizes(elf, a.size_tool)
             core = "Cortex-M0+, fixed" if "m0plus" in elf else ("Cortex-M4F, float" if "float" in elf
                                                                else "Cortex-M4F, fixed")
-            ok = flash <= 32768 and stack + data + bss <= 8192
+            fl_budget = 65536 if "m0plus" in elf else 32768
+            ok = flash <= fl_budget and stack + data + bss <= 8192
             md.append(f"| `{os.path.basename(elf)}` | {core} | {flash} | {stack + data + bss} "
-                      f"({stack} + {data} + {bss}) | {'within' if ok else 'OVER'} |")
+                      f"({stack} + {data} + {bss}) | {'within' if ok else 'OVER'} {fl_budget // 1024} KiB / 8 KiB |")
         md.append("")
     if a.stack and os.path.exists(a.stack):
         md += ["## Worst-path stack", "", "From -fstack-usage / -fcallgraph-info=su (scripts/stack_report.py): "

@@ -89,6 +89,66 @@ static int mock_status_out(void *ctx, uint8_t mode, uint16_t fault)
     return ECU_HAL_OK;
 }
 
+static int mock_can_send(void *ctx, const ecu_can_frame_t *frame)
+{
+    (void)ctx;
+    if (fw_m.can_send_status != 0) {
+        return fw_m.can_send_status;
+    }
+    fw_m.tx[fw_m.n_tx % FW_CAN_TX] = *frame;
+    fw_m.n_tx++;
+    return ECU_HAL_OK;
+}
+
+static int mock_can_recv(void *ctx, ecu_can_frame_t *frame)
+{
+    (void)ctx;
+    if (fw_m.rx_n == 0u) {
+        return ECU_HAL_ERR_EMPTY;
+    }
+    *frame = fw_m.rxq[fw_m.rx_head];
+    fw_m.rx_head = (fw_m.rx_head + 1u) % FW_CAN_Q;
+    fw_m.rx_n--;
+    return ECU_HAL_OK;
+}
+
+static int mock_aux_read(void *ctx, ecu_aux_t *aux)
+{
+    (void)ctx;
+    *aux = fw_m.aux;
+    return ECU_HAL_OK;
+}
+
+void fw_can_attach(ecu_hal_t *hal)
+{
+    hal->can_send = mock_can_send;
+    hal->can_recv = mock_can_recv;
+    hal->aux_read = mock_aux_read;
+}
+
+void fw_can_push(const ecu_can_frame_t *f)
+{
+    assert_true(fw_m.rx_n < FW_CAN_Q);
+    fw_m.rxq[(fw_m.rx_head + fw_m.rx_n) % FW_CAN_Q] = *f;
+    fw_m.rx_n++;
+}
+
+unsigned fw_can_sent(uint32_t id, ecu_can_frame_t *last)
+{
+    unsigned i, n = 0u;
+    const unsigned first = (fw_m.n_tx > FW_CAN_TX) ? fw_m.n_tx - FW_CAN_TX : 0u;
+    for (i = first; i < fw_m.n_tx; i++) {
+        const ecu_can_frame_t *f = &fw_m.tx[i % FW_CAN_TX];
+        if (f->id == id) {
+            n++;
+            if (last != NULL) {
+                *last = *f;
+            }
+        }
+    }
+    return n;
+}
+
 static void fill_hal(ecu_hal_t *hal)
 {
     memset(hal, 0, sizeof *hal);

@@ -29,6 +29,8 @@
 #define FW_NV_PAGES 8u
 #define FW_NV_PAGE_SIZE 256u
 #define FW_HIST 4096u
+#define FW_CAN_Q 64u          /* frames waiting for can_recv */
+#define FW_CAN_TX 4096u       /* transmitted frames kept (the last ones) */
 
 typedef struct {
     uint32_t now_us;          /* time base: start of the next tick */
@@ -57,12 +59,26 @@ typedef struct {
     uint8_t st_mode;
     uint16_t st_fault;
     unsigned status_calls;
+    /* CAN (fw_can_attach wires it into the HAL) */
+    ecu_can_frame_t rxq[FW_CAN_Q];
+    unsigned rx_head, rx_n;
+    ecu_can_frame_t tx[FW_CAN_TX];
+    unsigned n_tx;            /* frames sent in total; tx[] keeps the last FW_CAN_TX */
+    int can_send_status;
+    ecu_aux_t aux;
 } fw_mock_t;
 
 extern fw_mock_t fw_m;        /* the one mock of a test program (reset by fw_setup) */
 
 int mock_wdg_feed(void *ctx);
 int mock_motor_set(void *ctx, assg_real_t speed);
+
+/* Give the HAL the mocked CAN pair and aux_read (no CAN by default). */
+void fw_can_attach(ecu_hal_t *hal);
+/* Queue one frame for the application's next can_recv. */
+void fw_can_push(const ecu_can_frame_t *f);
+/* Frames sent with identifier id among the kept ones; the last one into *last (may be NULL). */
+unsigned fw_can_sent(uint32_t id, ecu_can_frame_t *last);
 
 /* Reset the mock and fill hal with it. */
 void fw_mock_reset(ecu_hal_t *hal);

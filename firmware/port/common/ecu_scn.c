@@ -8,6 +8,8 @@
 #include <math.h>
 #include <stddef.h>
 
+#include "assg_can.h"
+
 #define ECU_SCN_PI 3.14159265358979323846
 
 double ecu_scn_traj(const ecu_scn_t *s, double t)
@@ -123,6 +125,17 @@ int ecu_scn_driver_init(ecu_scn_driver_t *d, const ecu_scn_t *scn, uint32_t cont
     d->tick = 0u;
     d->run_tick = 0u;
     d->status = ECU_OK;
+    d->passive = 0;
+    d->was_running = 0;
+    return ECU_OK;
+}
+
+int ecu_scn_driver_set_passive(ecu_scn_driver_t *d, int passive)
+{
+    if (d == NULL) {
+        return ECU_ERR_NULL;
+    }
+    d->passive = passive ? 1 : 0;
     return ECU_OK;
 }
 
@@ -133,11 +146,15 @@ static void note(ecu_scn_driver_t *d, int st)
     }
 }
 
-static void write_r(ecu_scn_driver_t *d, ecu_app_t *app, const char *name, double mm)
+/* Parameters by id: the images leave the names out (ECU_PARAM_NAMES=0); the
+ * ids are the CAN protocol's (the ParamId table of firmware/can/assg.dbc). */
+#define PID(NAME) ASSG_CAN_PARAM_REQUEST_PARAM_ID_##NAME##_CHOICE
+
+static void write_r(ecu_scn_driver_t *d, ecu_app_t *app, uint32_t id, double mm)
 {
     ecu_pval_t v;
     v.r = ecu_scn_mm(mm);
-    note(d, ecu_app_param_write_name(app, name, v));
+    note(d, ecu_app_param_write(app, id, v));
 }
 
 /* The reference page for the scenario's shape; returns the ECU mode to run. */
@@ -146,23 +163,23 @@ static uint32_t configure(ecu_scn_driver_t *d, ecu_app_t *app)
     const ecu_scn_t *s = d->scn;
     ecu_pval_t v;
     v.u = s->dt_us;
-    note(d, ecu_app_param_write_name(app, "task.period_us", v));
+    note(d, ecu_app_param_write(app, PID(TASK_PERIOD_US), v));
     note(d, ecu_app_select_controller(app, d->controller));
     switch (s->shape) {
     case ECU_SCN_SINE:
-        write_r(d, app, "ref.sine_offset_mm", s->offset_m * 1e3);
-        write_r(d, app, "ref.sine_amplitude_mm", s->amplitude_m * 1e3);
-        write_r(d, app, "ref.sine_freq_hz", s->frequency_hz);
-        write_r(d, app, "ref.sine_phase_rad", s->phase_rad);
+        write_r(d, app, PID(REF_SINE_OFFSET_MM), s->offset_m * 1e3);
+        write_r(d, app, PID(REF_SINE_AMPLITUDE_MM), s->amplitude_m * 1e3);
+        write_r(d, app, PID(REF_SINE_FREQ_HZ), s->frequency_hz);
+        write_r(d, app, PID(REF_SINE_PHASE_RAD), s->phase_rad);
         return ECU_REF_SINE;
     case ECU_SCN_TRAPEZOID:
-        write_r(d, app, "ref.trap_low_mm", s->low_m * 1e3);
-        write_r(d, app, "ref.trap_high_mm", s->high_m * 1e3);
-        write_r(d, app, "ref.trap_start_s", s->start_s);
-        write_r(d, app, "ref.trap_rise_s", s->rise_s);
-        write_r(d, app, "ref.trap_hold_high_s", s->hold_high_s);
-        write_r(d, app, "ref.trap_fall_s", s->fall_s);
-        write_r(d, app, "ref.trap_hold_low_s", s->hold_low_s);
+        write_r(d, app, PID(REF_TRAP_LOW_MM), s->low_m * 1e3);
+        write_r(d, app, PID(REF_TRAP_HIGH_MM), s->high_m * 1e3);
+        write_r(d, app, PID(REF_TRAP_START_S), s->start_s);
+        write_r(d, app, PID(REF_TRAP_RISE_S), s->rise_s);
+        write_r(d, app, PID(REF_TRAP_HOLD_HIGH_S), s->hold_high_s);
+        write_r(d, app, PID(REF_TRAP_FALL_S), s->fall_s);
+        write_r(d, app, PID(REF_TRAP_HOLD_LOW_S), s->hold_low_s);
         return ECU_REF_TRAPEZOID;
     case ECU_SCN_HOLD:
         return ECU_REF_HOLD;
@@ -179,6 +196,15 @@ int ecu_scn_drive(ecu_scn_driver_t *d, ecu_app_t *app)
     }
     if (ecu_app_get_status(app, &st) != ECU_OK) {
         return ECU_ERR_STATE;
+    }
+    if (d->passive) {
+        if (!d->configured) {
+            ecu_pval_t v;
+            v.u = d->scn->dt_us; /* the virtual hardware's period: not a request of the master */
+            note(d, ecu_app_param_write(app, PID(TASK_PERIOD_US), v));
+            d->configured = 1;
+        }
+        return ECU_OK;
     }
     if (!d->configured) {
         const uint32_t mode = configure(d, app);
@@ -201,6 +227,20 @@ int ecu_scn_drive(ecu_scn_driver_t *d, ecu_app_t *app)
     return ECU_OK;
 }
 
+void ecu_scn_observe(ecu_scn_driver_t *d, uint32_t mode)
+{
+    int running;
+    if (d == NULL || !d->passive) {
+        return;
+    }
+    running = (mode == (uint32_t)ECU_MODE_RUN);
+    if (running && !d->was_running) {
+        d->enabled = 1;          /* a run is (or was) in progress: scenario time counts */
+        d->run_tick = d->tick;   /* this tick is scenario time 0 */
+    }
+    d->was_running = running;
+}
+
 double ecu_scn_time(const ecu_scn_driver_t *d)
 {
     if (d == NULL || !d->enabled) {
@@ -211,12 +251,19 @@ double ecu_scn_time(const ecu_scn_driver_t *d)
 
 int ecu_scn_done(const ecu_scn_driver_t *d)
 {
-    uint32_t n;
-    if (d == NULL || !d->enabled) {
+    double n;
+    if (d == NULL || (!d->enabled && !d->passive)) {
         return 0;
     }
-    n = (uint32_t)floor(d->scn->duration_s / ((double)d->scn->dt_us * 1e-6) + 0.5);
-    return (d->tick - d->run_tick >= n) ? 1 : 0;
+    if (d->passive) {
+        if (!(d->scn->duration_s > 0.0)) {
+            return 0; /* runs until the port stops it */
+        }
+        n = floor(d->scn->duration_s / ((double)d->scn->dt_us * 1e-6) + 0.5);
+        return ((double)d->tick >= n) ? 1 : 0; /* from the first tick */
+    }
+    n = floor(d->scn->duration_s / ((double)d->scn->dt_us * 1e-6) + 0.5);
+    return ((double)(d->tick - d->run_tick) >= n) ? 1 : 0;
 }
 
 void ecu_scn_ticked(ecu_scn_driver_t *d)

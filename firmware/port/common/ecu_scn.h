@@ -13,6 +13,18 @@
  * streamed, one set-point per tick, through ecu_app_stream_setpoint.  The
  * same driver runs in the host recording and in the target replay, so both
  * issue the same requests at the same ticks.
+ *
+ * Passive mode (ecu_scn_driver_set_passive): the bus is the master (the
+ * Linux port with --can).  The driver then only writes task.period_us (the
+ * period the virtual hardware steps the plant with) and issues no request:
+ * no controller selection, no reference, no ENABLE.  The port reports the
+ * mode after every tick (ecu_scn_observe): scenario time (the load profile,
+ * the disturbance pulses, the sensor noise) restarts at 0 in the tick the ECU
+ * enters RUN, as it does when the driver itself enables RUN, so a run started
+ * from the bus meets the same load at the same point of the run as the SIL;
+ * before the first RUN it is 0, and after a run it keeps counting until the
+ * next one.  The duration counts from the first tick (a duration <= 0 never
+ * ends: the port stops the run).
  */
 #ifndef ECU_SCN_H
 #define ECU_SCN_H
@@ -75,14 +87,21 @@ typedef struct {
     uint32_t tick;              /* ticks driven so far */
     uint32_t run_tick;          /* tick at which ENABLE was requested (scenario time 0) */
     int status;                 /* first error of a driver action (ECU_OK if none) */
+    int passive;                /* 1: no requests, the bus is the master (see above) */
+    int was_running;            /* passive: the mode of the last tick was RUN */
 } ecu_scn_driver_t;
 
 int ecu_scn_driver_init(ecu_scn_driver_t *d, const ecu_scn_t *scn, uint32_t controller);
+/* 1: passive mode (before the first ecu_scn_drive). */
+int ecu_scn_driver_set_passive(ecu_scn_driver_t *d, int passive);
+/* Passive mode: the mode (ecu_mode_t) after this tick's ecu_app_tick, before ecu_scn_ticked;
+ * a change into RUN restarts scenario time.  No effect on an active driver. */
+void ecu_scn_observe(ecu_scn_driver_t *d, uint32_t mode);
 /* Call before every ecu_app_tick: acts on the app as the master would. */
 int ecu_scn_drive(ecu_scn_driver_t *d, ecu_app_t *app);
-/* Scenario time [s] of the tick about to run (0 before RUN was requested). */
+/* Scenario time [s] of the tick about to run (0 before RUN was requested; passive: since the last RUN entry). */
 double ecu_scn_time(const ecu_scn_driver_t *d);
-/* 1 once the scenario's duration has been run (after ENABLE). */
+/* 1 once the scenario's duration has been run (after ENABLE; passive: since the first tick). */
 int ecu_scn_done(const ecu_scn_driver_t *d);
 /* Call after every ecu_app_tick. */
 void ecu_scn_ticked(ecu_scn_driver_t *d);

@@ -92,6 +92,21 @@ static int sim_status_out(void *ctx, uint8_t mode, uint16_t fault)
     return ECU_HAL_OK;
 }
 
+/* What an EHA's pressure transducers and a load cell would read: the plant's
+ * absolute chamber pressures and the scenario's load force at this tick. */
+static int sim_aux_read(void *ctx, ecu_aux_t *aux)
+{
+    const ecu_sim_t *s = (const ecu_sim_t *)ctx;
+    const eha_state_t *x = eha_plant_state(&s->plant);
+    if (x == NULL) {
+        return ECU_HAL_ERR;
+    }
+    aux->p_head_bar = ecu_scn_mm(x->p_head_pa * 1e-5);
+    aux->p_rod_bar = ecu_scn_mm(x->p_rod_pa * 1e-5);
+    aux->load_n = ecu_scn_mm(ecu_scn_load(s->scn, ecu_scn_time(&s->drv)));
+    return ECU_HAL_OK;
+}
+
 int ecu_sim_hal(ecu_sim_t *sim, ecu_hal_t *hal)
 {
     if (sim == NULL || hal == NULL) {
@@ -109,7 +124,8 @@ int ecu_sim_hal(ecu_sim_t *sim, ecu_hal_t *hal)
     hal->nv_page_size = ECU_SIM_NV_PAGE_SIZE;
     hal->nv_pages = ECU_SIM_NV_PAGES;
     hal->status_out = sim_status_out;
-    hal->can_send = NULL; /* the CAN layer is a separate issue */
+    hal->aux_read = sim_aux_read;
+    hal->can_send = NULL; /* no bus: the port fills the pair (the Linux port with --can) */
     hal->can_recv = NULL;
     return ECU_OK;
 }
@@ -159,6 +175,12 @@ int ecu_sim_run_tick(ecu_sim_t *sim, ecu_app_t *app)
     running = sim->drv.enabled;
     rc = ecu_app_tick(app);
     (void)ecu_app_get_status(app, &st);
+    if (sim->drv.passive) {
+        /* the bus decides when a run starts and ends; a RUN entry is scenario time 0 */
+        ecu_scn_observe(&sim->drv, st.mode);
+        t = ecu_scn_time(&sim->drv);
+        running = (st.mode == ECU_MODE_RUN);
+    }
     if (sim->record != NULL) {
         ecu_sim_sample_t smp;
         smp.tick = sim->drv.tick;

@@ -2,11 +2,11 @@
  * assg_ecu: the Linux virtual ECU.  The same application as the Cortex-M
  * image, on the HAL of the virtual hardware (firmware/port/common/ecu_sim.c):
  * the EHA plant and the sensor of host_sim in-process, a real-time,
- * accelerated or free-running clock.  The CAN side is a separate issue.
+ * accelerated or free-running clock, and a CAN bus (can_port.h).
  *
  *   assg_ecu [--controller pid|fpid|smcpid|assg] [--scenario FILE] [--duration S]
  *            [--accel X] [--metrics] [--status-every S] [--record FILE]
- *            [--nv FILE] [--set name=value ...]
+ *            [--nv FILE] [--set name=value ...] [--can SPEC [--node N]]
  *
  *   --accel X   1: real time (default); X > 1: X times faster; 0: as fast as
  *               possible, on a virtual clock (deterministic, no overruns)
@@ -16,6 +16,16 @@
  *   --nv FILE   keep the non-volatile store in FILE (loaded at start, saved
  *               when the run ends; `--set` values persist with --save)
  *   --save      save the parameter set to the store before running
+ *   --can SPEC  socketcan:IFACE or udp_multicast:GROUP[:PORT]: the HAL's
+ *               can_send/can_recv use this transport (the protocol layer polls
+ *               it every tick), and the bus is the master: the scenario still
+ *               gives the plant, the load profile, the noise and the period, but
+ *               its driver issues no request (ecu_scn_driver_set_passive).  The
+ *               run lasts --duration S if given, else until SIGINT/SIGTERM.
+ *               The transport counters are printed at the end (merged into the
+ *               --metrics line as can_* keys, else one line on stderr).
+ *   --node N    the node id on the bus (1..31, default 1): the receive filters
+ *               are the master -> ECU ids of that node (port_can_filters)
  */
 #include <errno.h>
 #include <math.h>
@@ -25,6 +35,7 @@
 #include <string.h>
 #include <time.h>
 
+#include "can_port.h"
 #include "ecu_app.h"
 #include "ecu_scn.h"
 #include "ecu_sim.h"
@@ -40,24 +51,76 @@ static void on_signal(int sig)
 }
 
 typedef struct {
-    ecu_sim_t *sim;
     double accel;
     struct timespec t0;
 } rt_clock_t;
 
-static rt_clock_t rt;
+/*
+ * The board: the virtual hardware and what the port adds to it.  The HAL's
+ * ctx is &board, which is also &board.sim (the first member), so the sim's own
+ * HAL functions (ecu_sim.c) take it as their ecu_sim_t, and the port's
+ * functions below reach the clock and the CAN transport.
+ */
+typedef struct {
+    ecu_sim_t sim;              /* first member (see above) */
+    rt_clock_t rt;              /* real-time or accelerated clock (--accel > 0) */
+    can_port_t can;             /* the CAN transport (--can) */
+    int have_can;
+    uint32_t can_node;          /* --node: the node id on the bus (1..31) */
+} lnx_board_t;
 
 static int rt_time_us(void *ctx, uint32_t *now_us)
 {
+    const lnx_board_t *b = (const lnx_board_t *)ctx;
     struct timespec now;
     double us;
-    (void)ctx;
     if (clock_gettime(CLOCK_MONOTONIC, &now) != 0) {
         return ECU_HAL_ERR;
     }
-    us = ((double)(now.tv_sec - rt.t0.tv_sec) * 1e6 + (double)(now.tv_nsec - rt.t0.tv_nsec) * 1e-3) * rt.accel;
+    us = ((double)(now.tv_sec - b->rt.t0.tv_sec) * 1e6 + (double)(now.tv_nsec - b->rt.t0.tv_nsec) * 1e-3) *
+         b->rt.accel;
     *now_us = (uint32_t)(uint64_t)us;
     return ECU_HAL_OK;
+}
+
+static int lnx_can_send(void *ctx, const ecu_can_frame_t *frame)
+{
+    lnx_board_t *b = (lnx_board_t *)ctx;
+    return can_port_send(&b->can, frame);
+}
+
+static int lnx_can_recv(void *ctx, ecu_can_frame_t *frame)
+{
+    lnx_board_t *b = (lnx_board_t *)ctx;
+    return can_port_recv(&b->can, frame);
+}
+
+/*
+ * Puts the ECU on the bus: opens the transport `spec` with the receive filters
+ * of node `node` (port_can_filters: the master -> ECU ids of that node) and
+ * fills the HAL's CAN pair.  This is where the node id is handed over: the
+ * transport filters on it here, and board.can_node keeps it for the
+ * application's CAN configuration (the protocol layer latches its node id).
+ */
+static int can_attach(lnx_board_t *b, ecu_hal_t *hal, const char *spec, uint32_t node)
+{
+    can_port_filter_t filters[CAN_PORT_MAX_FILTERS];
+    const size_t n = port_can_filters(node, filters, CAN_PORT_MAX_FILTERS);
+    char err[512];
+    if (n == 0u) {
+        fprintf(stderr, "assg_ecu: --node %u: expected %u..%u\n", (unsigned)node, PORT_CAN_NODE_MIN,
+                PORT_CAN_NODE_MAX);
+        return -1;
+    }
+    if (can_port_open(&b->can, spec, filters, n, err, sizeof err) != 0) {
+        fprintf(stderr, "assg_ecu: --can %s: %s\n", spec, err);
+        return -1;
+    }
+    b->have_can = 1;
+    b->can_node = node;
+    hal->can_send = lnx_can_send;
+    hal->can_recv = lnx_can_recv;
+    return 0;
 }
 
 static void usage(const char *argv0)
@@ -65,8 +128,10 @@ static void usage(const char *argv0)
     fprintf(stderr,
             "usage: %s [--controller pid|fpid|smcpid|assg] [--scenario FILE] [--duration S]\n"
             "          [--accel X] [--metrics] [--status-every S] [--record FILE] [--nv FILE] [--save]\n"
-            "          [--set name=value ...]\n"
+            "          [--set name=value ...] [--can SPEC [--node N]]\n"
             "  --accel 1 real time (default), X > 1 accelerated, 0 as fast as possible (virtual clock)\n"
+            "  --can socketcan:IFACE | udp_multicast:GROUP[:PORT] (default port 43113): the bus is the\n"
+            "        master; runs --duration S, or until SIGINT/SIGTERM.  --node 1..31 (default 1)\n"
             "  parameter names: %s --list\n",
             argv0, argv0);
 }
@@ -310,11 +375,14 @@ static void timespec_add_ns(struct timespec *t, long ns)
 
 int main(int argc, char **argv)
 {
-    static ecu_sim_t sim;
+    static lnx_board_t board; /* the port's state, owned here; board.sim is the virtual hardware */
     static ecu_app_t app;
     static sil_scenario_t sil;
     static ecu_scn_t scn_file;
-    const char *scen_path = NULL, *record_path = NULL, *nv_path = NULL;
+    ecu_sim_t *const sim = &board.sim;
+    const char *scen_path = NULL, *record_path = NULL, *nv_path = NULL, *can_spec = NULL;
+    uint32_t can_node = 1u;
+    int node_given = 0;
     const char *sets[64];
     int n_sets = 0, want_metrics = 0, want_save = 0, i, kind = ECU_CTL_ASSG, rc = 0;
     double accel = 1.0, duration = -1.0, status_every = 0.0, next_status = 0.0;
@@ -348,6 +416,18 @@ int main(int argc, char **argv)
             record_path = argv[++i];
         } else if (strcmp(a, "--nv") == 0 && has) {
             nv_path = argv[++i];
+        } else if (strcmp(a, "--can") == 0 && has) {
+            can_spec = argv[++i];
+        } else if (strcmp(a, "--node") == 0 && has) {
+            char *end = NULL;
+            const long v = strtol(argv[++i], &end, 10);
+            if (end == argv[i] || *end != '\0' || v < (long)PORT_CAN_NODE_MIN || v > (long)PORT_CAN_NODE_MAX) {
+                fprintf(stderr, "assg_ecu: --node %s: expected an integer %u..%u\n", argv[i], PORT_CAN_NODE_MIN,
+                        PORT_CAN_NODE_MAX);
+                return 2;
+            }
+            can_node = (uint32_t)v;
+            node_given = 1;
         } else if (strcmp(a, "--set") == 0 && has) {
             if (n_sets >= 64) {
                 fprintf(stderr, "assg_ecu: at most 64 --set options\n");
@@ -374,6 +454,10 @@ int main(int argc, char **argv)
         fprintf(stderr, "assg_ecu: --accel and --status-every must be >= 0\n");
         return 2;
     }
+    if (node_given && can_spec == NULL) {
+        fprintf(stderr, "assg_ecu: --node needs --can\n");
+        return 2;
+    }
     (void)eha_params_default(&pp);
     if (scen_path != NULL) {
         static char scn_name[64];
@@ -398,21 +482,29 @@ int main(int argc, char **argv)
     scn_copy = *scn;
     if (duration > 0.0) {
         scn_copy.duration_s = duration;
+    } else if (can_spec != NULL) {
+        scn_copy.duration_s = 0.0; /* on the bus: until SIGINT/SIGTERM */
     }
     scn = &scn_copy;
 
-    if (ecu_sim_init(&sim, scn, (uint32_t)kind, &pp) != ECU_OK) {
+    if (ecu_sim_init(sim, scn, (uint32_t)kind, &pp) != ECU_OK) {
         fprintf(stderr, "assg_ecu: the plant or the sensor rejected the scenario\n");
         return 1;
     }
     if (nv_path != NULL) {
-        nv_load(&sim, nv_path);
+        nv_load(sim, nv_path);
     }
-    (void)ecu_sim_hal(&sim, &hal);
+    (void)ecu_sim_hal(sim, &hal);
+    hal.ctx = &board; /* == sim: the first member */
+    if (can_spec != NULL) {
+        if (can_attach(&board, &hal, can_spec, can_node) != 0) {
+            return 1;
+        }
+        (void)ecu_scn_driver_set_passive(&sim->drv, 1);
+    }
     if (accel > 0.0) {
-        rt.sim = &sim;
-        rt.accel = accel;
-        (void)clock_gettime(CLOCK_MONOTONIC, &rt.t0);
+        board.rt.accel = accel;
+        (void)clock_gettime(CLOCK_MONOTONIC, &board.rt.t0);
         hal.time_us = rt_time_us;
     }
     if (ecu_app_init(&app, &hal) != ECU_OK) {
@@ -424,6 +516,10 @@ int main(int argc, char **argv)
             return 1;
         }
     }
+    if (can_spec != NULL && ecu_app_can_node(&app, can_node) != ECU_OK) {
+        fprintf(stderr, "assg_ecu: --node %u: refused by the application\n", (unsigned)can_node);
+        return 1;
+    }
     if (want_save) {
         (void)ecu_app_request(&app, ECU_REQ_SAVE);
     }
@@ -433,39 +529,39 @@ int main(int argc, char **argv)
             fprintf(stderr, "assg_ecu: cannot write %s: %s\n", record_path, strerror(errno));
             return 1;
         }
-        sim.record = record_sample;
-        sim.record_user = &rec;
+        sim->record = record_sample;
+        sim->record_user = &rec;
     }
     signal(SIGINT, on_signal);
     signal(SIGTERM, on_signal);
     if (accel > 0.0) {
         period_ns = (long)((double)scn->dt_us * 1e3 / accel);
-        next = rt.t0;
+        next = board.rt.t0;
     }
-    while (!stop_requested && !ecu_scn_done(&sim.drv)) {
+    while (!stop_requested && !ecu_scn_done(&sim->drv)) {
         int st;
         if (accel > 0.0) {
             timespec_add_ns(&next, period_ns);
             while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &next, NULL) == EINTR && !stop_requested) {
             }
         }
-        st = ecu_sim_run_tick(&sim, &app);
+        st = ecu_sim_run_tick(sim, &app);
         if (st < -100) {
-            fprintf(stderr, "assg_ecu: plant step failed at tick %u: %s\n", (unsigned)sim.drv.tick,
-                    eha_status_str(sim.plant_status));
+            fprintf(stderr, "assg_ecu: plant step failed at tick %u: %s\n", (unsigned)sim->drv.tick,
+                    eha_status_str(sim->plant_status));
             rc = 1;
             break;
         }
-        if (sim.drv.status != ECU_OK) {
+        if (sim->drv.status != ECU_OK) {
             fprintf(stderr, "assg_ecu: the scenario driver's request was refused: %s\n",
-                    ecu_status_str(sim.drv.status));
+                    ecu_status_str(sim->drv.status));
             rc = 1;
             break;
         }
-        if (status_every > 0.0 && ecu_scn_time(&sim.drv) >= next_status) {
+        if (status_every > 0.0 && ecu_scn_time(&sim->drv) >= next_status) {
             ecu_app_status_t s;
             (void)ecu_app_get_status(&app, &s);
-            printf("t=%8.3f  %-5s fault=%-18s r=%9.4f mm  y=%9.4f mm  u=%9.3f rpm\n", ecu_scn_time(&sim.drv),
+            printf("t=%8.3f  %-5s fault=%-18s r=%9.4f mm  y=%9.4f mm  u=%9.3f rpm\n", ecu_scn_time(&sim->drv),
                    ecu_mode_str(s.mode), ecu_fault_str(s.fault), ecu_scn_to_double(s.r_mm), ecu_scn_to_double(s.y_mm),
                    ecu_scn_to_double(s.u_rpm));
             fflush(stdout);
@@ -473,32 +569,51 @@ int main(int argc, char **argv)
         }
     }
     if (rec.f != NULL) {
-        if (fseek(rec.f, 0, SEEK_SET) != 0 || write_header(rec.f, (uint32_t)kind, scn->dt_us, rec.n, sim.drv.run_tick) != 0 ||
+        if (fseek(rec.f, 0, SEEK_SET) != 0 || write_header(rec.f, (uint32_t)kind, scn->dt_us, rec.n, sim->drv.run_tick) != 0 ||
             rec.failed || fclose(rec.f) != 0) {
             fprintf(stderr, "assg_ecu: error writing %s\n", record_path);
             rc = 1;
         }
     }
-    if (nv_path != NULL && nv_store(&sim, nv_path) != 0) {
+    if (nv_path != NULL && nv_store(sim, nv_path) != 0) {
         fprintf(stderr, "assg_ecu: cannot write %s\n", nv_path);
         rc = 1;
+    }
+    if (board.have_can) {
+        if (!want_metrics) {
+            const can_port_counters_t *c = &board.can.cnt;
+            fprintf(stderr,
+                    "assg_ecu: CAN %s node %u: tx %u, rx %u, tx_fail %u, malformed %u, filtered %u, own %u, "
+                    "rx_err %u\n",
+                    board.can.name, (unsigned)board.can_node, (unsigned)c->tx, (unsigned)c->rx,
+                    (unsigned)c->tx_fail, (unsigned)c->malformed, (unsigned)c->filtered, (unsigned)c->own,
+                    (unsigned)c->rx_err);
+        }
+        can_port_close(&board.can);
     }
     if (want_metrics) {
         ecu_sim_metrics_t m;
         ecu_diag_t d;
         ecu_app_status_t s;
-        (void)ecu_sim_metrics(&sim, &m);
+        char can_json[448] = "";
+        if (board.have_can) {
+            char frag[256];
+            (void)can_port_counters_json(&board.can.cnt, frag, sizeof frag);
+            snprintf(can_json, sizeof can_json, ", \"can\": \"%s\", \"can_node\": %u, %s", board.can.name,
+                     (unsigned)board.can_node, frag);
+        }
+        (void)ecu_sim_metrics(sim, &m);
         (void)ecu_app_get_diag(&app, &d);
         (void)ecu_app_get_status(&app, &s);
         printf("{\"scenario\": \"%s\", \"controller\": \"%s\", \"build\": \"%s\", \"rmse_m\": %.9g, "
                "\"are_pct\": %.9g, \"max_abs_err_m\": %.9g, \"energy_j\": %.9g, \"steps\": %ld, "
                "\"mode\": \"%s\", \"fault\": \"%s\", \"ticks\": %u, \"overruns\": %u, \"late_starts\": %u, "
                "\"exec_us_max\": %u, \"ctl_errors\": %u, \"saturations\": %u, \"wdg_withheld\": %u, "
-               "\"nv_pages_loaded\": %u, \"accel\": %g}\n",
+               "\"nv_pages_loaded\": %u, \"accel\": %g%s}\n",
                scn->name, kind_name((uint32_t)kind), ASSG_FIXED ? "fixed" : "float", m.rmse_m, m.are_pct,
                m.max_abs_err_m, m.energy_j, m.steps, ecu_mode_str(s.mode), ecu_fault_str(s.fault), (unsigned)d.ticks,
                (unsigned)d.overruns, (unsigned)d.late_starts, (unsigned)d.exec_us_max, (unsigned)d.ctl_errors,
-               (unsigned)d.ctl_saturations, (unsigned)d.wdg_withheld, (unsigned)d.nv_load.loaded, accel);
+               (unsigned)d.ctl_saturations, (unsigned)d.wdg_withheld, (unsigned)d.nv_load.loaded, accel, can_json);
     }
     return rc;
 }

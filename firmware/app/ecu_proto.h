@@ -1,0 +1,134 @@
+/**
+ * \file ecu_proto.h
+ * \brief The CAN protocol layer of the ECU (docs/can.md): the master's
+ *        commands, references, set-points and parameter requests in, the
+ *        telemetry, status, diagnostics and CANopen heartbeat out.
+ *
+ * The frames are those of firmware/can/assg.dbc, packed and unpacked by the
+ * codec that cantools generates from it (firmware/can/gen/assg_can.[ch]).
+ * Every identifier is its message's base plus the node id (can.node_id,
+ * latched at start-up).
+ *
+ * Each received frame for this node goes through, in this order:
+ *  1. format: a remote frame or an extended identifier -> rejected (format)
+ *  2. length: the DLC must be the message's length    -> rejected (length)
+ *  3. CRC-8 of E2E Profile 1 (ecu_e2e.h)               -> rejected (crc)
+ *  4. alive counter                                    -> rejected (counter)
+ *  5. the values' ranges                               -> rejected (range)
+ *  6. whether the request is allowed in this mode      -> rejected (state)
+ * A rejected frame changes nothing in the application and is counted by its
+ * reason.  An accepted frame refreshes the master's keep-alive.  Parameter
+ * requests that pass 1-4 are always answered with a ParamResponse (a value
+ * rejected by 5-6 answers with the reason and the value still in effect).
+ *
+ * Master supervision: in RUN, no accepted master frame for
+ * can.master_timeout_ms makes the application enter FAULT
+ * (ECU_FAULT_MASTER_TIMEOUT): the motor stops at the quick-stop rate.  After
+ * the same silence (500 ms when the timeout is off) the E2E receiver forgets
+ * the counter, so a new master session is accepted from its first frame.
+ *
+ * All functions run in the control task (ecu_app_tick calls them).
+ */
+#ifndef ECU_PROTO_H
+#define ECU_PROTO_H
+
+#include <stdint.h>
+
+#include "assg/scalar.h"
+#include "ecu_e2e.h"
+#include "ecu_params.h"
+#include "hal.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/** Frames taken from the HAL per tick at most (the rest wait for the next tick). */
+#define ECU_PROTO_RX_PER_TICK 16u
+/** E2E resynchronisation time when can.master_timeout_ms is 0 (off). */
+#define ECU_PROTO_RESYNC_MS 500u
+/** Number of master-to-ECU identifiers (ecu_proto_filters). */
+#define ECU_PROTO_RX_IDS 4u
+
+/** \brief What became of one received frame (ecu_proto_rx). */
+typedef enum {
+    ECU_PROTO_ACCEPTED = 0,
+    ECU_PROTO_FOREIGN = 1,         /*!< not a frame for this node: ignored, not an error */
+    ECU_PROTO_REJ_FORMAT = 2,
+    ECU_PROTO_REJ_LENGTH = 3,
+    ECU_PROTO_REJ_CRC = 4,
+    ECU_PROTO_REJ_COUNTER = 5,
+    ECU_PROTO_REJ_RANGE = 6,
+    ECU_PROTO_REJ_STATE = 7,
+    ECU_PROTO_VERDICTS = 8
+} ecu_proto_verdict_t;
+
+/** \brief Counters of the protocol layer (wrap-free in 2^32). */
+typedef struct {
+    uint32_t rx[ECU_PROTO_VERDICTS]; /*!< received frames by verdict (ecu_proto_verdict_t):
+                                          accepted, foreign (ignored) and each rejection reason */
+    uint32_t master_timeouts;      /*!< RUN stopped because the master went silent */
+    uint32_t resyncs;              /*!< E2E receiver resets after master silence */
+    uint32_t tx_frames;            /*!< frames the HAL accepted for transmission */
+    uint32_t tx_failed;            /*!< frames the HAL refused (queue full, bus off) */
+    uint32_t rx_overflow;          /*!< ticks that left frames in the HAL for the next tick */
+} ecu_proto_diag_t;
+
+/** \brief State of the protocol layer (part of ecu_app_t). */
+typedef struct {
+    uint32_t node;                 /*!< node id in effect (1..31) */
+    uint32_t period_us;            /*!< control period */
+    uint32_t n_fast, n_ctl, n_status, n_hb, n_diag; /*!< send every n ticks (0: off) */
+    uint32_t c_fast, c_ctl, c_status, c_hb, c_diag; /*!< ticks since the last send */
+    uint32_t timeout_us;           /*!< master timeout in RUN (0: off) */
+    uint32_t resync_us;            /*!< E2E resynchronisation time */
+    uint32_t silent_us;            /*!< time since the last accepted master frame (saturating) */
+    uint32_t master_seen;          /*!< a master frame has been accepted since start */
+    uint32_t boot_sent;            /*!< the CANopen boot-up frame has gone out */
+    ecu_e2e_rx_t e2e;              /*!< alive-counter receiver (one sequence for all master frames) */
+    ecu_proto_diag_t diag;
+} ecu_proto_t;
+
+struct ecu_app;
+
+/** \brief Base identifiers of the master-to-ECU messages plus \p node, for the port's
+ *         receive filters (exact 11-bit matches). \return ECU_OK, ECU_ERR_NULL, ECU_ERR_ARG */
+int ecu_proto_filters(uint32_t node, uint32_t ids[ECU_PROTO_RX_IDS]);
+
+/** \brief Initialise from the CAN page at the control period (latches the node id). */
+int ecu_proto_init(ecu_proto_t *p, const ecu_page_can_t *cfg, uint32_t period_us);
+/** \brief Take new periods and timeout from the CAN page (the node id stays until restart). */
+int ecu_proto_config(ecu_proto_t *p, const ecu_page_can_t *cfg, uint32_t period_us);
+
+/**
+ * \brief Handle one received frame (also the fuzzing entry point).
+ * \param verdict ecu_proto_verdict_t (may be NULL)
+ * \return ECU_OK (whatever the verdict); ECU_ERR_NULL
+ */
+int ecu_proto_rx(struct ecu_app *app, const ecu_can_frame_t *f, uint32_t *verdict);
+
+/** \brief Take up to ECU_PROTO_RX_PER_TICK frames from the HAL and handle them. */
+int ecu_proto_poll(struct ecu_app *app);
+
+/**
+ * \brief Advance the master supervision by one tick.
+ * \param expired set to 1 when the application is in RUN and the master timeout expired
+ */
+int ecu_proto_supervise(struct ecu_app *app, uint32_t *expired);
+
+/** \brief Send what is due this tick: telemetry, status, diagnostics, heartbeat. */
+int ecu_proto_send(struct ecu_app *app);
+
+/** \brief Encode a real value as IEEE-754 binary32 bits (exact rounding in the fixed build). */
+uint32_t ecu_proto_real_to_f32(assg_real_t x);
+/** \brief Decode binary32 bits to a real value. \return ECU_OK, ECU_ERR_RANGE (NaN, inf, not representable) */
+int ecu_proto_f32_to_real(uint32_t bits, assg_real_t *x);
+/** \brief The same for adaptation-rate coefficients (assg_coef_t). */
+uint32_t ecu_proto_coef_to_f32(assg_coef_t x);
+int ecu_proto_f32_to_coef(uint32_t bits, assg_coef_t *x);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* ECU_PROTO_H */

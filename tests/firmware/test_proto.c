@@ -1,0 +1,641 @@
+/*
+ * The CAN protocol layer (firmware/app/ecu_proto.c) with the HAL mocked:
+ * E2E checks and every rejection reason, the actions of each master
+ * message, parameter requests with their answers, the master timeout, the
+ * telemetry schedule and scaling, and the binary32 conversions of the fixed
+ * build against the compiler's own conversion.
+ *
+ * Frames are built with the codec generated from the DBC; the Python tests
+ * (tests/python/test_can_*.py, test_ecu_e2e.py) cross-check the same frames
+ * against cantools and an independent CRC.
+ */
+#include <math.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <stdlib.h>
+#include <string.h>
+#include <setjmp.h>
+#include <cmocka.h>
+
+#include "assg_can.h"
+#include "ecu_e2e.h"
+#include "ecu_proto.h"
+#include "fw_mock.h"
+
+#define NODE 1u
+
+/* ---- frame builders ------------------------------------------------------------ */
+static ecu_can_frame_t seal(uint32_t id, const uint8_t *buf, uint8_t len)
+{
+    ecu_can_frame_t f;
+    memset(&f, 0, sizeof f);
+    f.id = id;
+    f.len = len;
+    memcpy(f.data, buf, len);
+    f.data[0] = ecu_e2e_crc(f.id, f.data, len);
+    return f;
+}
+
+static ecu_can_frame_t cmd(uint8_t counter, uint8_t request, uint8_t controller)
+{
+    struct assg_can_command_t m;
+    uint8_t buf[8];
+    memset(&m, 0, sizeof m);
+    m.counter = counter;
+    m.request = request;
+    m.controller = controller;
+    assert_int_equal(assg_can_command_pack(buf, &m, sizeof buf), 4);
+    return seal(ASSG_CAN_COMMAND_FRAME_ID, buf, 4);
+}
+
+static ecu_can_frame_t preq(uint8_t counter, uint8_t op, uint8_t kind, uint16_t id, uint32_t raw)
+{
+    struct assg_can_param_request_t m;
+    uint8_t buf[8];
+    memset(&m, 0, sizeof m);
+    m.counter = counter;
+    m.op = op;
+    m.kind = kind;
+    m.param_id = id;
+    m.value_u32 = raw;
+    memcpy(&m.value_real, &raw, sizeof raw);
+    assert_int_equal(assg_can_param_request_pack(buf, &m, sizeof buf), 8);
+    return seal(ASSG_CAN_PARAM_REQUEST_FRAME_ID, buf, 8);
+}
+
+static ecu_can_frame_t refr(uint8_t counter, uint8_t shape, int has_level, double level_mm)
+{
+    struct assg_can_reference_t m;
+    uint8_t buf[8];
+    memset(&m, 0, sizeof m);
+    m.counter = counter;
+    m.shape = shape;
+    m.has_level = (uint8_t)has_level;
+    m.level = (int32_t)llround(level_mm * 1e4);
+    assert_int_equal(assg_can_reference_pack(buf, &m, sizeof buf), 8);
+    return seal(ASSG_CAN_REFERENCE_FRAME_ID, buf, 8);
+}
+
+static ecu_can_frame_t setp(uint8_t counter, double mm)
+{
+    struct assg_can_setpoint_t m;
+    uint8_t buf[8];
+    memset(&m, 0, sizeof m);
+    m.counter = counter;
+    m.position = (int32_t)llround(mm * 1e4);
+    assert_int_equal(assg_can_setpoint_pack(buf, &m, sizeof buf), 6);
+    return seal(ASSG_CAN_SETPOINT_FRAME_ID, buf, 6);
+}
+
+#define assert_near(a, b, tol) assert_true(fabs((double)(a) - (double)(b)) <= (double)(tol))
+
+static uint32_t rx(ecu_app_t *app, ecu_can_frame_t f)
+{
+    uint32_t v = 99u;
+    assert_int_equal(ecu_proto_rx(app, &f, &v), ECU_OK);
+    return v;
+}
+
+static ecu_proto_diag_t pdiag(const ecu_app_t *app)
+{
+    ecu_proto_diag_t d;
+    assert_int_equal(ecu_app_get_proto_diag(app, &d), ECU_OK);
+    return d;
+}
+
+static uint32_t f32(float x)
+{
+    uint32_t b;
+    memcpy(&b, &x, sizeof b);
+    return b;
+}
+
+/* an application in IDLE with the CAN pair attached */
+static void start_idle(ecu_app_t *app, ecu_hal_t *hal)
+{
+    fw_start(app, hal);
+    fw_can_attach(hal);
+    fw_run_until(app, ECU_MODE_IDLE, 10);
+}
+
+/* ---- E2E primitives -------------------------------------------------------------- */
+static void test_crc8_should_give_the_profile_1_check_value(void **state)
+{
+    (void)state;
+    assert_int_equal(ecu_crc8(0x00u, (const uint8_t *)"123456789", 9u), 0x37);
+    assert_int_equal(ecu_crc8(0x00u, (const uint8_t *)"", 0u), 0x00);
+    {
+        /* FACTS.md: data id 0x0123, eight zero bytes, the counter in byte 1 */
+        static const uint8_t want[3] = { 0xCCu, 0x91u, 0x76u };
+        uint8_t c;
+        for (c = 0u; c < 3u; c++) {
+            uint8_t d[8] = { 0 };
+            d[1] = c;
+            assert_int_equal(ecu_e2e_crc(0x0123u, d, 8u), want[c]);
+        }
+    }
+}
+
+static void test_counter_receiver_should_accept_steps_1_to_3_and_resync_on_a_candidate(void **state)
+{
+    ecu_e2e_rx_t s;
+    uint32_t v;
+    uint8_t c;
+    (void)state;
+    assert_int_equal(ecu_e2e_rx_reset(&s), ECU_OK);
+    assert_int_equal(ecu_e2e_rx_check(&s, 9u, &v), ECU_OK);
+    assert_int_equal(v, ECU_E2E_OK); /* the first frame */
+    (void)ecu_e2e_rx_accept(&s, 9u);
+    for (c = 0u; c < 15u; c++) {
+        const uint32_t delta = (c + 15u - 9u) % 15u;
+        (void)ecu_e2e_rx_check(&s, c, &v);
+        if (delta == 0u) {
+            assert_int_equal(v, ECU_E2E_REPEATED);
+        } else if (delta <= 3u) {
+            assert_int_equal(v, ECU_E2E_OK);
+        } else {
+            assert_int_equal(v, ECU_E2E_STALE);
+        }
+    }
+    (void)ecu_e2e_rx_check(&s, 15u, &v);
+    assert_int_equal(v, ECU_E2E_INVALID);
+    /* wrap 14 -> 0 is a step of 1 */
+    (void)ecu_e2e_rx_accept(&s, 14u);
+    (void)ecu_e2e_rx_check(&s, 0u, &v);
+    assert_int_equal(v, ECU_E2E_OK);
+    /* a stale 5 becomes the candidate; 6 is then accepted, 7 without the candidate is not */
+    (void)ecu_e2e_rx_check(&s, 5u, &v);
+    assert_int_equal(v, ECU_E2E_STALE);
+    (void)ecu_e2e_rx_reject(&s, 5u);
+    (void)ecu_e2e_rx_check(&s, 6u, &v);
+    assert_int_equal(v, ECU_E2E_OK);
+    (void)ecu_e2e_rx_check(&s, 7u, &v);
+    assert_int_equal(v, ECU_E2E_STALE);
+}
+
+/* ---- commands ------------------------------------------------------------------------ */
+static void test_a_valid_enable_should_start_run_and_count_as_accepted(void **state)
+{
+    ecu_app_t app;
+    ecu_hal_t hal;
+    (void)state;
+    start_idle(&app, &hal);
+    fw_can_push((ecu_can_frame_t[]){ cmd(0u, ASSG_CAN_COMMAND_REQUEST_ENABLE_CHOICE, 15u) });
+    fw_run(&app, 1);
+    assert_int_equal(fw_mode(&app), ECU_MODE_RUN);
+    assert_int_equal(pdiag(&app).rx[ECU_PROTO_ACCEPTED], 1u);
+    fw_can_push((ecu_can_frame_t[]){ cmd(1u, ASSG_CAN_COMMAND_REQUEST_DISABLE_CHOICE, 15u) });
+    fw_run(&app, 1);
+    assert_int_equal(fw_mode(&app), ECU_MODE_IDLE);
+}
+
+/* Each bad frame is rejected for its reason and changes nothing. */
+static void test_bad_frames_should_be_rejected_by_reason_and_change_nothing(void **state)
+{
+    ecu_app_t app;
+    ecu_hal_t hal;
+    ecu_can_frame_t f;
+    ecu_proto_diag_t d;
+    (void)state;
+    start_idle(&app, &hal);
+    assert_int_equal(rx(&app, cmd(3u, ASSG_CAN_COMMAND_REQUEST_NONE_CHOICE, 15u)), ECU_PROTO_ACCEPTED);
+
+    f = cmd(4u, ASSG_CAN_COMMAND_REQUEST_ENABLE_CHOICE, 15u);
+    f.len = 8u; /* wrong DLC */
+    assert_int_equal(rx(&app, f), ECU_PROTO_REJ_LENGTH);
+    f = cmd(4u, ASSG_CAN_COMMAND_REQUEST_ENABLE_CHOICE, 15u);
+    f.data[0] ^= 0x01u; /* wrong CRC */
+    assert_int_equal(rx(&app, f), ECU_PROTO_REJ_CRC);
+    f = cmd(4u, ASSG_CAN_COMMAND_REQUEST_ENABLE_CHOICE, 15u);
+    f.data[2] ^= 0x01u; /* a flipped payload bit: the CRC catches it */
+    assert_int_equal(rx(&app, f), ECU_PROTO_REJ_CRC);
+    assert_int_equal(rx(&app, cmd(3u, ASSG_CAN_COMMAND_REQUEST_ENABLE_CHOICE, 15u)), ECU_PROTO_REJ_COUNTER);
+    assert_int_equal(rx(&app, cmd(15u, ASSG_CAN_COMMAND_REQUEST_ENABLE_CHOICE, 15u)), ECU_PROTO_REJ_COUNTER);
+    assert_int_equal(rx(&app, cmd(10u, ASSG_CAN_COMMAND_REQUEST_ENABLE_CHOICE, 15u)), ECU_PROTO_REJ_COUNTER);
+    /* 10 was stale and is now the candidate: only 11 resynchronises; take 4 instead,
+       in sequence with the last accepted 3 */
+    assert_int_equal(rx(&app, cmd(4u, 7u, 15u)), ECU_PROTO_REJ_RANGE);          /* request 7 */
+    assert_int_equal(rx(&app, cmd(4u, ASSG_CAN_COMMAND_REQUEST_ENABLE_CHOICE, 9u)), ECU_PROTO_REJ_RANGE);
+    assert_int_equal(rx(&app, cmd(4u, ASSG_CAN_COMMAND_REQUEST_RESET_CHOICE, 15u)), ECU_PROTO_REJ_STATE);
+    f = cmd(4u, ASSG_CAN_COMMAND_REQUEST_ENABLE_CHOICE, 15u);
+    f.rtr = 1u;
+    assert_int_equal(rx(&app, f), ECU_PROTO_REJ_FORMAT);
+    f = cmd(4u, ASSG_CAN_COMMAND_REQUEST_ENABLE_CHOICE, 15u);
+    f.id += 1u; /* node 2's command */
+    assert_int_equal(rx(&app, f), ECU_PROTO_FOREIGN);
+    f.id = 0x12345u;
+    f.ext = 1u;
+    assert_int_equal(rx(&app, f), ECU_PROTO_FOREIGN);
+    f = (ecu_can_frame_t){ .id = ASSG_CAN_COMMAND_FRAME_ID, .len = 9u };
+    assert_int_equal(rx(&app, f), ECU_PROTO_REJ_LENGTH);
+
+    fw_run(&app, 3);
+    assert_int_equal(fw_mode(&app), ECU_MODE_IDLE);
+    d = pdiag(&app);
+    assert_int_equal(d.rx[ECU_PROTO_ACCEPTED], 1u);
+    assert_int_equal(d.rx[ECU_PROTO_REJ_LENGTH], 2u);
+    assert_int_equal(d.rx[ECU_PROTO_REJ_CRC], 2u);
+    assert_int_equal(d.rx[ECU_PROTO_REJ_COUNTER], 3u);
+    assert_int_equal(d.rx[ECU_PROTO_REJ_RANGE], 2u);
+    assert_int_equal(d.rx[ECU_PROTO_REJ_STATE], 1u);
+    assert_int_equal(d.rx[ECU_PROTO_REJ_FORMAT], 1u);
+    assert_int_equal(d.rx[ECU_PROTO_FOREIGN], 2u);
+    /* the sequence still continues from 3 */
+    assert_int_equal(rx(&app, cmd(4u, ASSG_CAN_COMMAND_REQUEST_ENABLE_CHOICE, 15u)), ECU_PROTO_ACCEPTED);
+    fw_run(&app, 1);
+    assert_int_equal(fw_mode(&app), ECU_MODE_RUN);
+}
+
+static void test_a_restarted_master_should_lose_at_most_one_frame(void **state)
+{
+    ecu_app_t app;
+    ecu_hal_t hal;
+    (void)state;
+    start_idle(&app, &hal);
+    assert_int_equal(rx(&app, cmd(7u, 0u, 15u)), ECU_PROTO_ACCEPTED);
+    /* a new master session starts at 0 without waiting: 0 is stale, 1 resynchronises */
+    assert_int_equal(rx(&app, cmd(0u, 0u, 15u)), ECU_PROTO_REJ_COUNTER);
+    assert_int_equal(rx(&app, cmd(1u, 0u, 15u)), ECU_PROTO_ACCEPTED);
+    /* after the resynchronisation time of silence any counter starts a new sequence */
+    fw_run(&app, 600);
+    assert_int_equal(rx(&app, cmd(1u, 0u, 15u)), ECU_PROTO_ACCEPTED);
+    assert_true(pdiag(&app).resyncs >= 1u);
+}
+
+static void test_the_controller_field_should_select_the_controller(void **state)
+{
+    ecu_app_t app;
+    ecu_hal_t hal;
+    ecu_app_status_t st;
+    (void)state;
+    start_idle(&app, &hal);
+    assert_int_equal(rx(&app, cmd(0u, 0u, ASSG_CAN_COMMAND_CONTROLLER_SMCPID_CHOICE)), ECU_PROTO_ACCEPTED);
+    fw_run(&app, 1);
+    assert_int_equal(ecu_app_get_status(&app, &st), ECU_OK);
+    assert_int_equal(st.controller, ECU_CTL_SMCPID);
+}
+
+/* ---- master supervision ------------------------------------------------------------------ */
+static void test_a_silent_master_in_run_should_fault_after_the_timeout(void **state)
+{
+    ecu_app_t app;
+    ecu_hal_t hal;
+    unsigned i;
+    (void)state;
+    start_idle(&app, &hal);
+    fw_can_push((ecu_can_frame_t[]){ cmd(0u, ASSG_CAN_COMMAND_REQUEST_ENABLE_CHOICE, 15u) });
+    fw_run(&app, 1);
+    assert_int_equal(fw_mode(&app), ECU_MODE_RUN);
+    /* keep-alives every 100 ms hold RUN for 2 s */
+    for (i = 0; i < 20; i++) {
+        fw_can_push((ecu_can_frame_t[]){ cmd((uint8_t)((i + 1u) % 15u), 0u, 15u) });
+        fw_run(&app, 100);
+        assert_int_equal(fw_mode(&app), ECU_MODE_RUN);
+    }
+    /* then silence: the last keep-alive arrived 100 ticks ago; FAULT on the
+       500th tick after it (500 ms), not before */
+    fw_run(&app, 399);
+    assert_int_equal(fw_mode(&app), ECU_MODE_RUN);
+    fw_run(&app, 1);
+    assert_int_equal(fw_mode(&app), ECU_MODE_FAULT);
+    assert_int_equal(fw_fault(&app), ECU_FAULT_MASTER_TIMEOUT);
+    assert_int_equal(pdiag(&app).master_timeouts, 1u);
+    fw_run(&app, 20); /* the quick stop: the command is 0 */
+    assert_true(fabs(fw_d(fw_m.u)) < 1e-9);
+    /* FAULT is latched: Enable is refused, Reset is the way out */
+    assert_int_equal(rx(&app, cmd(0u, ASSG_CAN_COMMAND_REQUEST_ENABLE_CHOICE, 15u)), ECU_PROTO_REJ_STATE);
+    assert_int_equal(rx(&app, cmd(1u, ASSG_CAN_COMMAND_REQUEST_RESET_CHOICE, 15u)), ECU_PROTO_ACCEPTED);
+    fw_run(&app, 1);
+    assert_int_equal(fw_mode(&app), ECU_MODE_INIT);
+}
+
+static void test_a_zero_timeout_should_never_fault(void **state)
+{
+    ecu_app_t app;
+    ecu_hal_t hal;
+    (void)state;
+    start_idle(&app, &hal);
+    assert_int_equal(fw_set_u32(&app, "can.master_timeout_ms", 0u), ECU_OK);
+    fw_can_push((ecu_can_frame_t[]){ cmd(0u, ASSG_CAN_COMMAND_REQUEST_ENABLE_CHOICE, 15u) });
+    fw_run(&app, 3000);
+    assert_int_equal(fw_mode(&app), ECU_MODE_RUN);
+}
+
+/* ---- reference and set-points -------------------------------------------------------------- */
+static void test_reference_and_setpoint_frames_should_drive_the_reference(void **state)
+{
+    ecu_app_t app;
+    ecu_hal_t hal;
+    ecu_app_status_t st;
+    (void)state;
+    start_idle(&app, &hal);
+    assert_int_equal(rx(&app, refr(0u, ASSG_CAN_REFERENCE_SHAPE_STREAM_CHOICE, 0, 0.0)), ECU_PROTO_ACCEPTED);
+    assert_int_equal(rx(&app, setp(1u, 262.5)), ECU_PROTO_ACCEPTED);
+    assert_int_equal(rx(&app, cmd(2u, ASSG_CAN_COMMAND_REQUEST_ENABLE_CHOICE, 15u)), ECU_PROTO_ACCEPTED);
+    fw_run(&app, 1);
+    assert_int_equal(ecu_app_get_status(&app, &st), ECU_OK);
+    assert_int_equal(st.ref_mode, ECU_REF_STREAM);
+    fw_can_push((ecu_can_frame_t[]){ setp(3u, 262.5) });
+    fw_run(&app, 50); /* the rate limit takes the reference there */
+    assert_int_equal(ecu_app_get_status(&app, &st), ECU_OK);
+    assert_near(fw_d(st.r_mm), 262.5, 1e-3);
+    /* out of the sensor range, a shape that does not exist */
+    assert_int_equal(rx(&app, setp(4u, 900.0)), ECU_PROTO_REJ_RANGE);
+    assert_int_equal(rx(&app, refr(4u, 9u, 0, 0.0)), ECU_PROTO_REJ_RANGE);
+    assert_int_equal(rx(&app, refr(4u, ASSG_CAN_REFERENCE_SHAPE_STEP_CHOICE, 1, -50.0)), ECU_PROTO_REJ_RANGE);
+    assert_int_equal(rx(&app, refr(4u, ASSG_CAN_REFERENCE_SHAPE_HOLD_CHOICE, 1, 240.0)), ECU_PROTO_ACCEPTED);
+    fw_run(&app, 100);
+    assert_int_equal(ecu_app_get_status(&app, &st), ECU_OK);
+    assert_int_equal(st.ref_mode, ECU_REF_HOLD);
+    assert_near(fw_d(st.r_mm), 240.0, 1e-3);
+}
+
+/* ---- parameters ----------------------------------------------------------------------------- */
+static struct assg_can_param_response_t last_response(void)
+{
+    ecu_can_frame_t f;
+    struct assg_can_param_response_t r;
+    assert_true(fw_can_sent(ASSG_CAN_PARAM_RESPONSE_FRAME_ID, &f) > 0u);
+    assert_int_equal(f.len, 8);
+    assert_int_equal(assg_can_param_response_unpack(&r, f.data, f.len), 0);
+    return r;
+}
+
+static void test_parameter_requests_should_be_answered_and_validated(void **state)
+{
+    ecu_app_t app;
+    ecu_hal_t hal;
+    struct assg_can_param_response_t r;
+    uint32_t kp_id, per_id, bits;
+    (void)state;
+    start_idle(&app, &hal);
+    assert_int_equal(ecu_param_find("assg.pid.kp", &kp_id), ECU_OK);
+    assert_int_equal(kp_id, ASSG_CAN_PARAM_REQUEST_PARAM_ID_ASSG_PID_KP_CHOICE);
+    assert_int_equal(ecu_param_find("pid.pid.kp", &kp_id), ECU_OK); /* no cross-checks on this page */
+    assert_int_equal(ecu_param_find("task.period_us", &per_id), ECU_OK);
+    assert_int_equal(ECU_PID_TASK_CONTROLLER, ASSG_CAN_PARAM_REQUEST_PARAM_ID_TASK_CONTROLLER_CHOICE);
+    assert_int_equal(ECU_PID_CAN_NODE_ID, ASSG_CAN_PARAM_REQUEST_PARAM_ID_CAN_NODE_ID_CHOICE);
+
+    /* read: the answer carries the kind and the value */
+    assert_int_equal(rx(&app, preq(0u, 0u, 1u, (uint16_t)kp_id, 0u)), ECU_PROTO_ACCEPTED);
+    r = last_response();
+    assert_int_equal(r.result, ASSG_CAN_PARAM_RESPONSE_RESULT_OK_CHOICE);
+    assert_int_equal(r.kind, ASSG_CAN_PARAM_RESPONSE_KIND_REAL_CHOICE);
+    assert_int_equal(r.counter, 0);
+    assert_int_equal(r.param_id, kp_id);
+    assert_near((double)r.value_real, fw_get_real(&app, "pid.pid.kp"), 1e-4);
+
+    /* write 12.5 */
+    assert_int_equal(rx(&app, preq(1u, 1u, 0u, (uint16_t)kp_id, f32(12.5f))), ECU_PROTO_ACCEPTED);
+    r = last_response();
+    assert_int_equal(r.result, ASSG_CAN_PARAM_RESPONSE_RESULT_OK_CHOICE);
+    assert_near((double)r.value_real, 12.5, 1e-9);
+    assert_near(fw_get_real(&app, "pid.pid.kp"), 12.5, 1e-9);
+
+    /* out of range, NaN, the wrong kind, an unknown id: answered, nothing changes */
+    assert_int_equal(rx(&app, preq(2u, 1u, 0u, (uint16_t)kp_id, f32(-1.0f))), ECU_PROTO_REJ_RANGE);
+    r = last_response();
+    assert_int_equal(r.result, ASSG_CAN_PARAM_RESPONSE_RESULT_RANGE_CHOICE);
+    assert_near((double)r.value_real, 12.5, 1e-9);
+    assert_int_equal(rx(&app, preq(2u, 1u, 0u, (uint16_t)kp_id, 0x7FC00000u)), ECU_PROTO_REJ_RANGE);
+    assert_int_equal(last_response().result, ASSG_CAN_PARAM_RESPONSE_RESULT_RANGE_CHOICE);
+    assert_int_equal(rx(&app, preq(2u, 1u, 1u, (uint16_t)kp_id, 12u)), ECU_PROTO_REJ_RANGE);
+    assert_int_equal(last_response().result, ASSG_CAN_PARAM_RESPONSE_RESULT_KIND_CHOICE);
+    assert_int_equal(rx(&app, preq(2u, 0u, 0u, 4000u, 0u)), ECU_PROTO_REJ_RANGE);
+    assert_int_equal(last_response().result, ASSG_CAN_PARAM_RESPONSE_RESULT_UNKNOWN_ID_CHOICE);
+    assert_near(fw_get_real(&app, "pid.pid.kp"), 12.5, 1e-9);
+
+    /* an integer parameter; the period may not change in RUN */
+    assert_int_equal(ecu_param_find("mon.stuck_ms", &bits), ECU_OK);
+    assert_int_equal(rx(&app, preq(2u, 1u, 1u, (uint16_t)bits, 250u)), ECU_PROTO_ACCEPTED);
+    assert_int_equal(last_response().value_u32, 250u);
+    assert_int_equal(rx(&app, preq(3u, 1u, 1u, (uint16_t)per_id, 1000u)), ECU_PROTO_ACCEPTED);
+    assert_int_equal(rx(&app, cmd(4u, ASSG_CAN_COMMAND_REQUEST_ENABLE_CHOICE, 15u)), ECU_PROTO_ACCEPTED);
+    fw_run(&app, 1);
+    assert_int_equal(fw_mode(&app), ECU_MODE_RUN);
+    assert_int_equal(rx(&app, preq(5u, 1u, 1u, (uint16_t)per_id, 500u)), ECU_PROTO_REJ_STATE);
+    r = last_response();
+    assert_int_equal(r.result, ASSG_CAN_PARAM_RESPONSE_RESULT_STATE_CHOICE);
+    assert_int_equal(r.value_u32, 1000u);
+    /* a frame that fails the E2E check gets no answer */
+    {
+        const unsigned n = fw_can_sent(ASSG_CAN_PARAM_RESPONSE_FRAME_ID, NULL);
+        ecu_can_frame_t f = preq(5u, 0u, 0u, (uint16_t)kp_id, 0u);
+        f.data[0] ^= 0xFFu;
+        assert_int_equal(rx(&app, f), ECU_PROTO_REJ_CRC);
+        assert_int_equal(fw_can_sent(ASSG_CAN_PARAM_RESPONSE_FRAME_ID, NULL), n);
+    }
+}
+
+static void test_an_adaptation_rate_should_round_trip_through_binary32(void **state)
+{
+    ecu_app_t app;
+    ecu_hal_t hal;
+    uint32_t id;
+    ecu_pval_t v;
+    (void)state;
+    start_idle(&app, &hal);
+    assert_int_equal(ecu_param_find("assg.adapt.eta_p", &id), ECU_OK);
+    assert_int_equal(rx(&app, preq(0u, 1u, 0u, (uint16_t)id, f32(3.0e-6f))), ECU_PROTO_ACCEPTED);
+    assert_int_equal(last_response().result, ASSG_CAN_PARAM_RESPONSE_RESULT_OK_CHOICE);
+    assert_int_equal(ecu_app_param_read(&app, id, &v), ECU_OK);
+#if ASSG_FIXED
+    assert_near((double)v.c / 134217728.0, 3.0e-6, 1.0 / 134217728.0);
+#else
+    assert_near((double)v.c, 3.0e-6, 1e-12);
+#endif
+}
+
+/* ---- telemetry -------------------------------------------------------------------------------- */
+static void test_telemetry_should_follow_the_default_periods(void **state)
+{
+    ecu_app_t app;
+    ecu_hal_t hal;
+    ecu_can_frame_t f;
+    struct assg_can_heartbeat_t hb;
+    (void)state;
+    fw_start(&app, &hal);
+    fw_can_attach(&hal);
+    fw_run(&app, 1);
+    assert_int_equal(fw_m.n_tx, 1u); /* boot-up first */
+    assert_int_equal(fw_m.tx[0].id, ASSG_CAN_HEARTBEAT_FRAME_ID);
+    assert_int_equal(fw_m.tx[0].data[0], 0x00);
+    fw_m.n_tx = 0u;
+    fw_run(&app, 1000);
+    assert_int_equal(fw_can_sent(ASSG_CAN_TELEMETRY_FAST_FRAME_ID, NULL), 100u);
+    assert_int_equal(fw_can_sent(ASSG_CAN_CONTROL_GAINS_FRAME_ID, NULL), 100u);
+    assert_int_equal(fw_can_sent(ASSG_CAN_PRESSURES_FRAME_ID, NULL), 100u);
+    assert_int_equal(fw_can_sent(ASSG_CAN_STATUS_FRAME_ID, NULL), 10u);
+    assert_int_equal(fw_can_sent(ASSG_CAN_DIAGNOSTICS_FRAME_ID, NULL), 4u);
+    assert_int_equal(fw_can_sent(ASSG_CAN_HEARTBEAT_FRAME_ID, &f), 1u);
+    assert_int_equal(assg_can_heartbeat_unpack(&hb, f.data, f.len), 0);
+    assert_int_equal(hb.state, 0x7F); /* IDLE: pre-operational */
+    assert_int_equal(pdiag(&app).tx_frames, 1u + fw_m.n_tx);
+}
+
+static void test_fast_telemetry_should_carry_the_scaled_loop_signals(void **state)
+{
+    ecu_app_t app;
+    ecu_hal_t hal;
+    ecu_can_frame_t f;
+    struct assg_can_telemetry_fast_t t;
+    struct assg_can_status_t s;
+    struct assg_can_pressures_t p;
+    ecu_app_status_t st;
+    (void)state;
+    start_idle(&app, &hal);
+    fw_m.aux.p_head_bar = fw_r(31.25);
+    fw_m.aux.p_rod_bar = fw_r(7.5);
+    fw_m.aux.load_n = fw_r(-200.0);
+    assert_int_equal(rx(&app, refr(0u, ASSG_CAN_REFERENCE_SHAPE_SINE_CHOICE, 0, 0.0)), ECU_PROTO_ACCEPTED);
+    assert_int_equal(rx(&app, cmd(1u, ASSG_CAN_COMMAND_REQUEST_ENABLE_CHOICE, 15u)), ECU_PROTO_ACCEPTED);
+    fw_run(&app, 200);
+    {
+        /* run to a tick that sent fast telemetry: the frame holds that tick's signals */
+        unsigned n0 = fw_can_sent(ASSG_CAN_TELEMETRY_FAST_FRAME_ID, NULL), k;
+        for (k = 0; k < 20u && fw_can_sent(ASSG_CAN_TELEMETRY_FAST_FRAME_ID, NULL) == n0; k++) {
+            fw_run(&app, 1);
+        }
+    }
+    assert_int_equal(ecu_app_get_status(&app, &st), ECU_OK);
+    assert_true(fw_can_sent(ASSG_CAN_TELEMETRY_FAST_FRAME_ID, &f) > 0u);
+    assert_int_equal(assg_can_telemetry_fast_unpack(&t, f.data, f.len), 0);
+    assert_int_equal(t.position, (uint16_t)llround(fw_d(st.y_mm) * 100.0));
+    assert_int_equal(t.reference, (uint16_t)llround(fw_d(st.r_mm) * 100.0));
+    assert_true(abs(t.error - (int)llround((fw_d(st.r_mm) - fw_d(st.y_mm)) * 1000.0)) <= 1);
+    assert_true(abs(t.motor_cmd - (int)llround(fw_d(st.u_rpm) * 10.0)) <= 1);
+    assert_true(fw_can_sent(ASSG_CAN_STATUS_FRAME_ID, &f) > 0u);
+    assert_int_equal(assg_can_status_unpack(&s, f.data, f.len), 0);
+    assert_int_equal(s.mode, ECU_MODE_RUN);
+    assert_int_equal(s.controller, ECU_CTL_ASSG);
+    assert_int_equal(s.ref_shape, ECU_REF_SINE);
+    assert_int_equal(s.master_alive, 1);
+    assert_true(s.tick <= fw_diag(&app).ticks && s.tick + 100u > fw_diag(&app).ticks);
+    assert_true(fw_can_sent(ASSG_CAN_PRESSURES_FRAME_ID, &f) > 0u);
+    assert_int_equal(assg_can_pressures_unpack(&p, f.data, f.len), 0);
+    assert_int_equal(p.head_side, 3125);
+    assert_int_equal(p.rod_side, 750);
+    assert_int_equal(p.load_force, -2000);
+}
+
+static void test_a_refused_send_should_be_counted(void **state)
+{
+    ecu_app_t app;
+    ecu_hal_t hal;
+    (void)state;
+    start_idle(&app, &hal);
+    fw_m.can_send_status = ECU_HAL_ERR;
+    fw_run(&app, 100);
+    assert_true(pdiag(&app).tx_failed >= 10u);
+    assert_int_equal(fw_mode(&app), ECU_MODE_IDLE);
+}
+
+/* ---- number conversions ------------------------------------------------------------------------ */
+static void test_binary32_conversions_should_match_the_compiler(void **state)
+{
+    /* fixed build: q / 2^16 rounded to binary32 must equal the compiler's
+       (float)q / 65536 (an exact power-of-two scaling of a correctly rounded
+       int -> float conversion); float build: the identity */
+    uint32_t i, x = 12345u;
+    (void)state;
+    for (i = 0; i < 200000u; i++) {
+        int32_t q;
+        assg_real_t r, back;
+        uint32_t bits;
+        float ref;
+        x = x * 1664525u + 1013904223u;
+        q = (int32_t)x >> (int32_t)(i % 24u);
+        if (i == 0u) {
+            q = INT32_MIN + 1;
+        }
+#if ASSG_FIXED
+        r = q;
+        ref = (float)q / 65536.0f;
+#else
+        r = (float)q / 65536.0f;
+        ref = r;
+#endif
+        bits = ecu_proto_real_to_f32(r);
+        assert_int_equal(bits, f32(ref));
+        assert_int_equal(ecu_proto_f32_to_real(bits, &back), ECU_OK);
+#if ASSG_FIXED
+        /* back to Q16.16: the nearest, within the binary32 rounding of the way out */
+        assert_true(fabs((double)back - (double)ref * 65536.0) <= 0.5);
+#else
+        assert_true(back == r);
+#endif
+    }
+    {
+        assg_real_t r;
+        assert_int_equal(ecu_proto_f32_to_real(0x7F800000u, &r), ECU_ERR_RANGE); /* inf */
+        assert_int_equal(ecu_proto_f32_to_real(0x7FC00000u, &r), ECU_ERR_RANGE); /* NaN */
+#if ASSG_FIXED
+        assert_int_equal(ecu_proto_f32_to_real(f32(40000.0f), &r), ECU_ERR_RANGE);
+        assert_int_equal(ecu_proto_f32_to_real(f32(-0.75f), &r), ECU_OK);
+        assert_int_equal(r, -49152);
+        assert_int_equal(ecu_proto_f32_to_real(f32(1e-30f), &r), ECU_OK);
+        assert_int_equal(r, 0);
+#endif
+    }
+}
+
+static void test_the_node_id_should_move_every_identifier(void **state)
+{
+    ecu_app_t app;
+    ecu_hal_t hal;
+    ecu_can_frame_t f;
+    (void)state;
+    fw_start(&app, &hal);
+    fw_can_attach(&hal);
+    assert_int_equal(ecu_app_can_node(&app, 0u), ECU_ERR_RANGE);
+    assert_int_equal(ecu_app_can_node(&app, 5u), ECU_OK);
+    fw_run_until(&app, ECU_MODE_IDLE, 10);
+    assert_int_equal(ecu_app_can_node(&app, 6u), ECU_ERR_STATE); /* latched at the first tick */
+    f = cmd(0u, ASSG_CAN_COMMAND_REQUEST_ENABLE_CHOICE, 15u);
+    assert_int_equal(rx(&app, f), ECU_PROTO_FOREIGN); /* node 1's frame */
+    f.id = ASSG_CAN_COMMAND_FRAME_ID + 4u;
+    f.data[0] = ecu_e2e_crc(f.id, f.data, f.len);
+    assert_int_equal(rx(&app, f), ECU_PROTO_ACCEPTED);
+    fw_run(&app, 1);
+    assert_int_equal(fw_mode(&app), ECU_MODE_RUN);
+    assert_true(fw_can_sent(ASSG_CAN_HEARTBEAT_FRAME_ID + 4u, NULL) >= 1u);
+    assert_int_equal(fw_can_sent(ASSG_CAN_HEARTBEAT_FRAME_ID, NULL), 0u);
+}
+
+static void test_filters_should_list_the_master_ids_of_the_node(void **state)
+{
+    uint32_t ids[ECU_PROTO_RX_IDS];
+    (void)state;
+    assert_int_equal(ecu_proto_filters(3u, ids), ECU_OK);
+    assert_int_equal(ids[0], ASSG_CAN_COMMAND_FRAME_ID + 2u);
+    assert_int_equal(ids[3], ASSG_CAN_PARAM_REQUEST_FRAME_ID + 2u);
+    assert_int_equal(ecu_proto_filters(0u, ids), ECU_ERR_ARG);
+    assert_int_equal(ecu_proto_filters(32u, ids), ECU_ERR_ARG);
+    assert_int_equal(ecu_proto_filters(1u, NULL), ECU_ERR_NULL);
+    assert_int_equal(ecu_proto_rx(NULL, NULL, NULL), ECU_ERR_NULL);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_crc8_should_give_the_profile_1_check_value),
+        cmocka_unit_test(test_counter_receiver_should_accept_steps_1_to_3_and_resync_on_a_candidate),
+        cmocka_unit_test(test_a_valid_enable_should_start_run_and_count_as_accepted),
+        cmocka_unit_test(test_bad_frames_should_be_rejected_by_reason_and_change_nothing),
+        cmocka_unit_test(test_a_restarted_master_should_lose_at_most_one_frame),
+        cmocka_unit_test(test_the_controller_field_should_select_the_controller),
+        cmocka_unit_test(test_a_silent_master_in_run_should_fault_after_the_timeout),
+        cmocka_unit_test(test_a_zero_timeout_should_never_fault),
+        cmocka_unit_test(test_reference_and_setpoint_frames_should_drive_the_reference),
+        cmocka_unit_test(test_parameter_requests_should_be_answered_and_validated),
+        cmocka_unit_test(test_an_adaptation_rate_should_round_trip_through_binary32),
+        cmocka_unit_test(test_telemetry_should_follow_the_default_periods),
+        cmocka_unit_test(test_fast_telemetry_should_carry_the_scaled_loop_signals),
+        cmocka_unit_test(test_a_refused_send_should_be_counted),
+        cmocka_unit_test(test_binary32_conversions_should_match_the_compiler),
+        cmocka_unit_test(test_the_node_id_should_move_every_identifier),
+        cmocka_unit_test(test_filters_should_list_the_master_ids_of_the_node),
+    };
+    return cmocka_run_group_tests_name("firmware: CAN protocol layer", tests, NULL, NULL);
+}
