@@ -1,0 +1,240 @@
+"""assg-monitor: a live decoded view of one ECU and of the bus (docs/tools.md).
+
+  assg-monitor                        refreshes 4 times a second until Ctrl-C
+  assg-monitor --once                 listen --window s (default 1.5), print one view, exit
+  assg-monitor --duration 10 --plain  10 s, plain text (no screen control)
+
+It only listens (it sends nothing, so it keeps nothing alive).  The bus load is
+that of every observed frame, worst-case stuffing (busload.frame_bits), in a
+1 s window, as a percentage of --bitrate (default: the DBC's 500 kbit/s).  Loss:
+the frames received from the ECU against the increase of its Diagnostics
+TxFrames between two page-3 frames.
+
+Exit status: 0; 1 with --once when nothing came from the node; 4 bus error.
+"""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+import threading
+import time
+from collections import Counter
+from typing import Any, Sequence
+
+import can
+
+from . import busload, busopt
+from . import dbc as _dbc
+from .decode import ErrorCounter
+
+PROG = "assg-monitor"
+
+
+class MonitorState(can.Listener):
+    """What the view shows, updated from the Notifier thread."""
+
+    def __init__(self, db, node: int, window: float = 1.0) -> None:
+        self.db = db
+        self.node = node
+        self.ids = _dbc.IdMap(db)
+        self.meter = busload.LoadMeter(window)
+        self.node_meter = busload.LoadMeter(window)
+        self.lock = threading.Lock()
+        self.latest: dict[str, tuple[float, dict[str, Any]]] = {}
+        self.diag: dict[int, dict[str, Any]] = {}
+        self.counts: Counter[str] = Counter()
+        self.window_counts: list[tuple[float, str]] = []
+        self.total = 0
+        self.from_node = 0
+        self.others = 0
+        self.rx_from_ecu = 0            # ECU frames of this node
+        self._tx_mark: tuple[int, int] | None = None   # (TxFrames, rx_from_ecu) at the last page 3
+        self.loss: tuple[int, int] | None = None       # (sent, received) between two page-3 frames
+        self.tick_rate: float | None = None
+        self._tick_mark: tuple[float, int] | None = None
+        self.t0 = time.monotonic()
+
+    def on_message_received(self, msg: can.Message) -> None:
+        now = time.monotonic()
+        self.meter.add(len(msg.data), msg.is_extended_id, now)
+        f = self.ids.lookup(msg.arbitration_id, msg.is_extended_id)
+        with self.lock:
+            self.total += 1
+            if f is None or f.node != self.node:
+                self.others += 1
+                return
+            self.from_node += 1
+            self.node_meter.add(len(msg.data), False, now)
+            name = f.name
+            self.counts[name] += 1
+            self.window_counts.append((now, name))
+            if _dbc.ECU in f.message.senders:
+                self.rx_from_ecu += 1
+            try:
+                sig = f.message.decode(bytes(msg.data), decode_choices=True, scaling=True)
+            except Exception:
+                self.counts["(undecodable)"] += 1
+                return
+            self.latest[name] = (now, sig)
+            if name == "Diagnostics":
+                page = int(sig["Page"])
+                self.diag[page] = sig
+                if page == 3:
+                    tx = int(sig["TxFrames"])
+                    if self._tx_mark is not None and tx >= self._tx_mark[0]:
+                        self.loss = (tx - self._tx_mark[0], self.rx_from_ecu - self._tx_mark[1])
+                    self._tx_mark = (tx, self.rx_from_ecu)
+            elif name == "Status":
+                tick = int(sig["Tick"])
+                if self._tick_mark is not None and now > self._tick_mark[0] + 0.5:
+                    self.tick_rate = (tick - self._tick_mark[1]) / (now - self._tick_mark[0])
+                    self._tick_mark = (now, tick)
+                elif self._tick_mark is None:
+                    self._tick_mark = (now, tick)
+
+    def stop(self) -> None:
+        pass
+
+    def rates(self, now: float, window: float = 1.0) -> Counter[str]:
+        with self.lock:
+            self.window_counts = [(t, n) for t, n in self.window_counts if t > now - window]
+            c = Counter(n for _, n in self.window_counts)
+        span = min(window, max(now - self.t0, 1e-3))
+        return Counter({k: v / span for k, v in c.items()})
+
+
+def _age(now: float, entry: tuple[float, dict] | None) -> str:
+    if entry is None:
+        return "  (none yet)"
+    age = now - entry[0]
+    return f"  ({age:.1f} s old)" if age > 1.0 else ""
+
+
+def _f(sig: dict | None, key: str, fmt: str = "{:.2f}") -> str:
+    if not sig or key not in sig:
+        return "-"
+    v = sig[key]
+    try:
+        return fmt.format(v)
+    except (ValueError, TypeError):
+        return str(v)
+
+
+def render(state: MonitorState, bitrate: int, bus_desc: str = "", errors: int = 0) -> str:
+    now = time.monotonic()
+    with state.lock:
+        latest = dict(state.latest)
+        diag = {k: dict(v) for k, v in state.diag.items()}
+        loss = state.loss
+        tick_rate = state.tick_rate
+        total, from_node, others = state.total, state.from_node, state.others
+    g = lambda n: latest.get(n, (0.0, None))[1]  # noqa: E731
+    st, tf = g("Status"), g("TelemetryFast")
+    gains, sl, pr, ps, hb = g("ControlGains"), g("ControlSliding"), g("ControlPredictor"), g("Pressures"), g("Heartbeat")
+    lines = [f"assg-monitor  node {state.node}  {bus_desc}  t={now - state.t0:.1f} s"]
+    if st:
+        lines.append(f"State      {str(st['Mode']).upper():6s} controller {st['Controller']}  reference "
+                     f"{st['RefShape']}  fault {st['Fault']}  sensor {'valid' if st['SensorValid'] else 'INVALID'}"
+                     f"  master {'alive' if st['MasterAlive'] else 'NOT alive'}{_age(now, latest.get('Status'))}")
+        rate = f" ({tick_rate:.0f} ticks/s)" if tick_rate else ""
+        lines.append(f"Tick       {st['Tick']}{rate}   heartbeat {hb['State'] if hb else '-'}")
+    else:
+        lines.append("State      no Status from this node yet")
+    lines.append(f"Position   reference {_f(tf, 'Reference')} mm  position {_f(tf, 'Position')} mm  "
+                 f"error {_f(tf, 'Error', '{:+.3f}')} mm  motor {_f(tf, 'MotorCmd', '{:.1f}')} rpm"
+                 f"{_age(now, latest.get('TelemetryFast'))}")
+    lines.append(f"Controller kp {_f(gains, 'Kp', '{:.4g}')}  ki {_f(gains, 'Ki', '{:.4g}')}  kd "
+                 f"{_f(sl, 'Kd', '{:.4g}')}  S {_f(sl, 'Sliding', '{:.4g}')}  delta {_f(pr, 'Delta', '{:.4g}')}"
+                 f"  prediction {_f(pr, 'Prediction', '{:.2f}')} mm")
+    lines.append(f"Pressures  head {_f(ps, 'HeadSide')} bar  rod {_f(ps, 'RodSide')} bar  load "
+                 f"{_f(ps, 'LoadForce', '{:.1f}')} N")
+    d0, d1, d2, d3 = (diag.get(i) for i in range(4))
+    lines.append(f"Rejected   length {_f(d0, 'RejectedLength', '{}')}  crc {_f(d0, 'RejectedCrc', '{}')}  "
+                 f"counter {_f(d0, 'RejectedCounter', '{}')}  range {_f(d1, 'RejectedRange', '{}')}  "
+                 f"state {_f(d1, 'RejectedState', '{}')}  format {_f(d1, 'RejectedFormat', '{}')}")
+    losss = "-"
+    if loss and loss[0] > 0:
+        losss = f"{100.0 * max(0, loss[0] - loss[1]) / loss[0]:.1f} % ({loss[1]}/{loss[0]} frames)"
+    lines.append(f"ECU        overruns {_f(d2, 'Overruns', '{}')}  master timeouts {_f(d2, 'MasterTimeouts', '{}')}"
+                 f"  tx frames {_f(d3, 'TxFrames', '{}')}  tx failed {_f(d3, 'TxFailed', '{}')}  loss {losss}")
+    bps, fps = state.meter.rate(now)
+    nbps, _ = state.node_meter.rate(now)
+    lines.append(f"Bus load   {bps / 1000:.1f} kbit/s = {100 * bps / bitrate:.1f} % of {bitrate / 1000:g} kbit/s, "
+                 f"{fps:.0f} frames/s (node {state.node}: {100 * nbps / bitrate:.1f} %; worst-case stuffing, 1 s)")
+    r = state.rates(now)
+    lines.append("Rates      " + (", ".join(f"{k} {v:.0f}/s" for k, v in sorted(r.items())) or "-"))
+    lines.append(f"Frames     {total} seen, {from_node} of node {state.node}, {others} other"
+                 + (f", {errors} receive errors" if errors else ""))
+    return "\n".join(lines)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog=PROG, description="Live decoded view of an assg ECU and the bus load.")
+    busopt.add_bus_arguments(p)
+    p.add_argument("--once", action="store_true", help="listen --window s, print one view and exit")
+    p.add_argument("--window", type=float, default=1.5, help="listening time of --once in s (default 1.5)")
+    p.add_argument("--duration", type=float, default=0.0, help="run S s, then exit (default: until Ctrl-C)")
+    p.add_argument("--refresh", type=float, default=0.25, help="refresh period in s (default 0.25)")
+    p.add_argument("--plain", action="store_true", help="no screen control (default when stdout is no terminal)")
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    return busopt.run_cli(_main, argv)
+
+
+def _main(argv: Sequence[str] | None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        db = _dbc.load_db(args.dbc)
+    except (_dbc.DbcError, OSError) as e:
+        print(f"{PROG}: error: {e}", file=sys.stderr)
+        return 2
+    bitrate = args.bitrate or busload.db_bitrate(db)
+    try:
+        bus = busopt.bus_from_args(args)
+    except Exception as e:
+        print(busopt.open_error(PROG, args, e), file=sys.stderr)
+        return 4
+    desc = busopt.describe(bus)
+    state = MonitorState(db, args.node)
+    errors = ErrorCounter()
+    notifier = can.Notifier(bus, [state, errors], timeout=0.1)
+    stop = threading.Event()
+    old = {}
+    if threading.current_thread() is threading.main_thread():
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            old[sig] = signal.signal(sig, lambda *_: stop.set())
+    live = sys.stdout.isatty() and not args.plain and not args.once
+    t0 = time.monotonic()
+    rc = 0
+    try:
+        if args.once:
+            stop.wait(args.window)
+            print(render(state, bitrate, desc, errors.errors))
+            if state.from_node == 0:
+                print(f"{PROG}: nothing from node {args.node} in {args.window:g} s", file=sys.stderr)
+                rc = 1
+        else:
+            while not stop.is_set():
+                text = render(state, bitrate, desc, errors.errors)
+                if live:
+                    sys.stdout.write("\x1b[H\x1b[2J" + text + "\n")
+                else:
+                    sys.stdout.write(text + "\n\n")
+                sys.stdout.flush()
+                if args.duration and time.monotonic() - t0 >= args.duration:
+                    break
+                stop.wait(args.refresh)
+    finally:
+        notifier.stop()
+        bus.shutdown()
+        for sig, h in old.items():
+            signal.signal(sig, h)
+    return rc
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,209 @@
+"""assg-plot: plots of a recorded run (docs/tools.md).
+
+  assg-plot run.blf                    PNGs next to the log: run_tracking.png, ...
+  assg-plot run.csv -o plots/          a decoded CSV (assg-log --decoded) or python-can's CSV
+  assg-plot run.log --node 3 --skip 1  node 3, without the first second
+
+Input: any log python-can reads (.blf, .asc, .log, .csv, .trc, ...) or the
+decoded CSV of ``assg-log --decoded``.  Output (matplotlib, Agg):
+``<prefix>_tracking.png`` (reference and position), ``_error.png``,
+``_gains.png`` (kp, ki, kd and the grey-predictor delta) and ``_motor.png``.
+It prints the tracking RMSE computed from the Error signal of TelemetryFast
+(the ECU's reference minus position, saturated at +-32.767 mm).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+from . import dbc as _dbc
+from .decode import is_decoded_csv, read_decoded_csv
+
+PROG = "assg-plot"
+#: (message, signal) series the plots use
+SERIES = {
+    "reference": ("TelemetryFast", "Reference"),
+    "position": ("TelemetryFast", "Position"),
+    "error": ("TelemetryFast", "Error"),
+    "motor": ("TelemetryFast", "MotorCmd"),
+    "kp": ("ControlGains", "Kp"),
+    "ki": ("ControlGains", "Ki"),
+    "kd": ("ControlSliding", "Kd"),
+    "delta": ("ControlPredictor", "Delta"),
+}
+ERROR_LIMIT_MM = 32.767
+
+
+class Run:
+    """Time series by message: ``times[msg]`` and ``values[(msg, sig)]`` (numpy arrays)."""
+
+    def __init__(self) -> None:
+        self._t: dict[str, list[float]] = {}
+        self._v: dict[tuple[str, str], list[float]] = {}
+
+    def add(self, msg: str, t: float, sig: dict) -> None:
+        self._t.setdefault(msg, []).append(t)
+        for name in {s for m, s in SERIES.values() if m == msg}:
+            self._v.setdefault((msg, name), []).append(float(sig.get(name, np.nan)))
+
+    def series(self, key: str) -> tuple[np.ndarray, np.ndarray]:
+        msg, sig = SERIES[key]
+        t = np.asarray(self._t.get(msg, []), dtype=float)
+        v = np.asarray(self._v.get((msg, sig), []), dtype=float)
+        return t, v
+
+    def t0(self) -> float | None:
+        firsts = [ts[0] for ts in self._t.values() if ts]
+        return min(firsts) if firsts else None
+
+
+def load_run(path: str, node: int = 1, dbc: str | None = None) -> Run:
+    run = Run()
+    wanted = {m for m, _ in SERIES.values()}
+    if is_decoded_csv(path):
+        for row in read_decoded_csv(path):
+            msg = row.get("message", "")
+            if msg not in wanted or row.get("node") != str(node):
+                continue
+            sig = {}
+            for _m, s in SERIES.values():
+                cell = row.get(f"{msg}.{s}", "")
+                if cell != "":
+                    sig[s] = float(cell)
+            run.add(msg, float(row["time"]), sig)
+        return run
+    import can
+
+    db = _dbc.load_db(dbc)
+    ids = _dbc.IdMap(db, [node])
+    with can.LogReader(path) as reader:
+        for m in reader:
+            if m.is_error_frame or m.is_remote_frame:
+                continue
+            f = ids.lookup(m.arbitration_id, m.is_extended_id)
+            if f is None or f.name not in wanted:
+                continue
+            try:
+                sig = f.message.decode(bytes(m.data), decode_choices=False)
+            except Exception:
+                continue
+            run.add(f.name, float(m.timestamp), sig)
+    return run
+
+
+def rmse(error: np.ndarray) -> float:
+    e = error[np.isfinite(error)]
+    return float(np.sqrt(np.mean(e * e))) if e.size else float("nan")
+
+
+def make_plots(run: Run, outdir: Path, prefix: str, skip: float = 0.0) -> tuple[list[Path], dict]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    t0 = run.t0() or 0.0
+
+    def ser(key: str) -> tuple[np.ndarray, np.ndarray]:
+        t, v = run.series(key)
+        t = t - t0
+        keep = t >= skip
+        return t[keep], v[keep]
+
+    outdir.mkdir(parents=True, exist_ok=True)
+    paths: list[Path] = []
+
+    def save(fig, name: str) -> None:
+        p = outdir / f"{prefix}_{name}.png"
+        fig.tight_layout()
+        fig.savefig(p, dpi=110)
+        plt.close(fig)
+        paths.append(p)
+
+    t, r = ser("reference")
+    _, y = ser("position")
+    fig, ax = plt.subplots(figsize=(9, 4))
+    ax.plot(t, r, label="reference", lw=1.2)
+    ax.plot(t, y, label="position", lw=1.0)
+    ax.set(xlabel="time [s]", ylabel="mm", title="Tracking")
+    ax.grid(True, alpha=0.3)
+    ax.legend()
+    save(fig, "tracking")
+
+    te, e = ser("error")
+    fig, ax = plt.subplots(figsize=(9, 3.5))
+    ax.plot(te, e, lw=0.9, color="tab:red")
+    ax.set(xlabel="time [s]", ylabel="mm", title=f"Error (reference - position), RMSE {rmse(e):.4g} mm")
+    ax.grid(True, alpha=0.3)
+    save(fig, "error")
+
+    fig, axs = plt.subplots(4, 1, figsize=(9, 8), sharex=True)
+    for ax, key, unit in zip(axs, ("kp", "ki", "kd", "delta"),
+                             ("rpm/mm", "rpm/(mm s)", "rpm s/mm", "-")):
+        tk, vk = ser(key)
+        if tk.size:
+            ax.plot(tk, vk, lw=1.0)
+        else:
+            ax.text(0.5, 0.5, "no data", transform=ax.transAxes, ha="center", va="center")
+        ax.set_ylabel(f"{key} [{unit}]")
+        ax.grid(True, alpha=0.3)
+    axs[0].set_title("Controller gains and grey-predictor step")
+    axs[-1].set_xlabel("time [s]")
+    save(fig, "gains")
+
+    tm, u = ser("motor")
+    fig, ax = plt.subplots(figsize=(9, 3.5))
+    ax.plot(tm, u, lw=0.9, color="tab:green")
+    ax.set(xlabel="time [s]", ylabel="rpm", title="Motor command")
+    ax.grid(True, alpha=0.3)
+    save(fig, "motor")
+
+    stats = {"samples": int(e.size), "rmse_mm": rmse(e),
+             "span_s": float(te[-1] - te[0]) if te.size > 1 else 0.0,
+             "saturated": int(np.sum(np.abs(e) >= ERROR_LIMIT_MM - 1e-6))}
+    return paths, stats
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog=PROG, description="Plot a recorded assg run.")
+    p.add_argument("input", help="log (.blf .asc .log .csv ...) or decoded CSV (assg-log --decoded)")
+    p.add_argument("-o", "--outdir", help="output folder (default: the input's folder)")
+    p.add_argument("--prefix", help="file name prefix (default: the input's name without suffix)")
+    p.add_argument("--node", type=int, default=1, help="ECU node id (default 1)")
+    p.add_argument("--skip", type=float, default=0.0, help="leave out the first S seconds")
+    p.add_argument("--dbc", help="DBC (default $ASSG_DBC or the package's copy)")
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    src = Path(args.input)
+    if not src.is_file():
+        print(f"{PROG}: error: no such file: {src}", file=sys.stderr)
+        return 2
+    try:
+        run = load_run(str(src), args.node, args.dbc)
+    except Exception as e:
+        print(f"{PROG}: error: cannot read {src}: {type(e).__name__}: {e}", file=sys.stderr)
+        return 2
+    if run.series("error")[0].size == 0:
+        print(f"{PROG}: error: no TelemetryFast frames of node {args.node} in {src}", file=sys.stderr)
+        return 1
+    outdir = Path(args.outdir) if args.outdir else src.parent
+    prefix = args.prefix or src.name.split(".")[0]
+    paths, st = make_plots(run, outdir, prefix, args.skip)
+    for p in paths:
+        print(f"wrote {p}")
+    sat = f"; {st['saturated']} samples at the signal's +-{ERROR_LIMIT_MM} mm limit" if st["saturated"] else ""
+    print(f"tracking RMSE (Error signal, {st['samples']} samples over {st['span_s']:.2f} s): "
+          f"{st['rmse_mm']:.6g} mm{sat}")
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
