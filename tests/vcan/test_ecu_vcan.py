@@ -111,12 +111,12 @@ def test_cansend_enable_without_keepalive_stops_safely_and_candump_decodes(bg, b
 
 def test_max_rate_telemetry_loses_no_frame_and_latency_is_measured(bg, bins, iface, out_dir):
     db = cantools.database.load_file(str(DBC))
+    log = out_dir / "candump_load.log"
+    with open(log, "w") as f:  # candump first: it must see the ECU's very first frame
+        dump = bg.start(["candump", "-L", iface], stdout=f)
+    time.sleep(0.5)
     p = start_ecu(bg, bins, iface, "--set", "can.telem_fast_ms=1", "--set", "can.telem_ctl_ms=1",
                   "--set", "can.status_ms=1", "--set", "can.master_timeout_ms=0")
-    log = out_dir / "candump_load.log"
-    time.sleep(0.5)
-    with open(log, "w") as f:
-        dump = bg.start(["candump", "-L", iface], stdout=f)
     time.sleep(0.5)
     # latency: ParamRequest (read) -> ParamResponse, on the bus with the load
     rtt = []
