@@ -115,7 +115,7 @@ static void test_run_should_go_to_idle_on_disable_and_ramp_the_command_to_zero(v
     fw_start_run(&app, &hal);
     /* a far step target makes the command large */
     assert_int_equal(ecu_app_set_reference(&app, ECU_REF_STEP, &(assg_real_t){ fw_r(300.0) }), ECU_OK);
-    fw_run(&app, 60);
+    fw_run(&app, 30); /* the reference still ramps (1 mm per tick until tick 50): a command of ~300 rpm */
     prev = fw_d(fw_m.u);
     assert_true(prev > 20.0);
     assert_int_equal(ecu_app_request(&app, ECU_REQ_DISABLE), ECU_OK);
@@ -134,7 +134,7 @@ static void test_run_should_go_to_fault_and_command_zero(void **state)
     (void)state;
     fw_start_run(&app, &hal);
     assert_int_equal(ecu_app_set_reference(&app, ECU_REF_STEP, &(assg_real_t){ fw_r(300.0) }), ECU_OK);
-    fw_run(&app, 60);
+    fw_run(&app, 30); /* the reference still ramps (1 mm per tick until tick 50): a command of ~300 rpm */
     assert_true(fw_d(fw_m.u) > 20.0);
     fw_m.pos_frozen = 1;
     fw_m.pos = fw_r(-50.0); /* out of range */

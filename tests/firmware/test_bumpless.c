@@ -72,7 +72,7 @@ static void test_enable_while_the_command_ramps_down_should_continue_from_it(voi
     (void)state;
     fw_start_run(&app, &hal);
     assert_int_equal(ecu_app_set_reference(&app, ECU_REF_STEP, &(assg_real_t){ fw_r(300.0) }), ECU_OK);
-    fw_run(&app, 60);
+    fw_run(&app, 30); /* the reference still ramps (1 mm per tick until tick 50): a command of ~300 rpm */
     assert_int_equal(ecu_app_request(&app, ECU_REQ_DISABLE), ECU_OK);
     fw_run(&app, 5); /* IDLE: the command is ramping down, not zero yet */
     assert_true(fw_d(fw_m.u) > 10.0);
@@ -132,7 +132,7 @@ static void test_the_stop_ramps_should_bound_every_change_of_the_command(void **
     (void)state;
     fw_start_run(&app, &hal);
     assert_int_equal(ecu_app_set_reference(&app, ECU_REF_STEP, &(assg_real_t){ fw_r(300.0) }), ECU_OK);
-    fw_run(&app, 60);
+    fw_run(&app, 30); /* the reference still ramps (1 mm per tick until tick 50): a command of ~300 rpm */
     assert_int_equal(ecu_app_request(&app, ECU_REQ_DISABLE), ECU_OK);
     fw_run(&app, 300);
     assert_true(max_step(300) <= 2.0 + 1e-4); /* task.idle_ramp_rpm_per_ms */

@@ -20,7 +20,7 @@ static const assg_real_t *window_of(const assg_gm11_t *g)
 {
     static assg_real_t w[ASSG_GM11_MAX_N];
     unsigned i, j = 0u;
-    for (i = g->pos; i < g->cfg.n; i++) {
+    for (i = g->pos; i < g->n; i++) {
         w[j++] = g->buf[i];
     }
     for (i = 0u; i < g->pos; i++) {
@@ -446,6 +446,55 @@ static void test_gm11_push_should_keep_only_the_last_n_samples(void **state)
     assert_int_equal(assg_gm11_get_ab(&g2, &a2, &b2), ASSG_OK);
     assert_true(a1 == a2 && b1 == b2);
     assert_true(predict_d(&g1, 2.7) == predict_d(&g2, 2.7));
+}
+
+/*
+ * No drift: the fixed build keeps running sums of the window (exact integers,
+ * u modulo 2^64).  After 200000 pushes of data over the whole range (so both
+ * the 64-bit and the 128-bit fit run) the fit must equal, bit for bit, the fit
+ * of a fresh instance that saw only the last n samples.  (The float build
+ * recomputes each fit from the window; the test holds there as well.)
+ */
+static void test_gm11_running_sums_should_not_drift_over_long_streams(void **state)
+{
+    static const uint8_t ns[3] = { 4u, 9u, 16u };
+    static const double scale[3] = { 0.001, 20.0, 30000.0 };
+    unsigned t;
+    uint32_t seed = 99u;
+    (void)state;
+    for (t = 0u; t < 3u; t++) {
+        const unsigned n = ns[t];
+        double x[ASSG_GM11_MAX_N];
+        assg_gm11_t g1, g2;
+        unsigned i, j;
+        init_gm(&g1, n, ASSG_GM11_SHIFT_TO_LEVEL, 3.0);
+        init_gm(&g2, n, ASSG_GM11_SHIFT_TO_LEVEL, 3.0);
+        for (i = 0u; i < 200000u; i++) {
+            double v = 1000.0 * lcg_unit(&seed) + scale[t] * lcg_unit(&seed);
+            if ((i % 7919u) == 0u) {
+                v = 32767.0 * lcg_unit(&seed); /* now and then a jump across the range */
+            }
+            v = fmax(-32767.0, fmin(32767.0, v));
+            x[i % n] = v;
+            assert_int_equal(assg_gm11_push(&g1, to_real(v)), ASSG_OK);
+            if ((i % 50000u) == 49999u) {
+                assert_int_equal(assg_gm11_fit(&g1), ASSG_OK);
+            }
+        }
+        for (j = 0u; j < n; j++) {
+            assert_int_equal(assg_gm11_push(&g2, to_real(x[(i + j) % n])), ASSG_OK);
+        }
+        assert_int_equal(assg_gm11_fit(&g1), ASSG_OK);
+        assert_int_equal(assg_gm11_fit(&g2), ASSG_OK);
+        {
+            float a1, b1, a2, b2;
+            assert_int_equal(assg_gm11_get_ab(&g1, &a1, &b1), ASSG_OK);
+            assert_int_equal(assg_gm11_get_ab(&g2, &a2, &b2), ASSG_OK);
+            assert_true(a1 == a2 && b1 == b2);
+            assert_true(predict_d(&g1, 2.7) == predict_d(&g2, 2.7));
+            assert_true(predict_d(&g1, 0.0) == predict_d(&g2, 0.0));
+        }
+    }
 }
 
 /* ---- published vectors ---------------------------------------------------- */
@@ -972,6 +1021,7 @@ int main(void)
         cmocka_unit_test(test_gm11_push_should_reject_non_finite_input_and_keep_the_window),
 #endif
         cmocka_unit_test(test_gm11_push_should_keep_only_the_last_n_samples),
+        cmocka_unit_test(test_gm11_running_sums_should_not_drift_over_long_streams),
         cmocka_unit_test(test_gm11_fit_should_reproduce_published_vector_v1),
         cmocka_unit_test(test_gm11_fit_should_reproduce_published_vector_v2),
         cmocka_unit_test(test_gm11_predict_should_match_the_reference_on_a_1khz_sinusoid),

@@ -1,7 +1,8 @@
 /*
  * Smart grey predictor: fall-backs until the windows fill, the step-size law
  * of eq. 32 converging to the rule-table values of Tables 1-2, predictions on
- * a ramp, the residual and compensation of eqs. 34 and 41, bad input.
+ * a ramp, the residual and compensation of eqs. 34 and 41, the ramp-in of
+ * the prediction, bad input.
  */
 #include <stdarg.h>
 #include <stddef.h>
@@ -167,10 +168,12 @@ static void test_sgp_step_should_extrapolate_a_ramp_and_the_reference(void **sta
         assert_int_equal(assg_sgp_step(&s, R(r), R(y), &yh, &rh, &du, &in), ASSG_OK);
         hist[k] = tr(R(y));
         if (k >= 8) {
-            /* GM(1,1) of the last 8 samples, as an independent double model */
-            assert_near(tr(yh), ref_gm11(&hist[k - 7], 8, 100.0, tr(in.delta)), 1e-4);
+            /* the weight of the prediction while it ramps in: the first fit is at k = 7 */
+            const double w = (k - 6 < (int)ASSG_SGP_RAMP) ? (double)(k - 6) / ASSG_SGP_RAMP : 1.0;
+            /* GM(1,1) of the last 8 samples, as an independent double model, blended in with w */
+            assert_near(tr(yh), y + w * (ref_gm11(&hist[k - 7], 8, 100.0, tr(in.delta)) - y), 1e-4);
             /* which, on a shifted ramp, is close to linear extrapolation */
-            assert_near(tr(yh), y + 0.3 * tr(in.delta), 0.02);
+            assert_near(tr(yh), y + w * 0.3 * tr(in.delta), 0.02);
             /* the reference is carried to the same horizon */
             assert_near(tr(rh), r + 0.3 * tr(in.delta), 1e-3 + 64 * REAL_LSB);
             /* eq. 34: the residual of the one-step prediction made at k - 1 */
@@ -187,7 +190,7 @@ static void test_sgp_step_should_compensate_with_eq41_and_its_limit(void **state
     assg_sgp_cfg_t c = base_cfg();
     assg_sgp_info_t in;
     assg_real_t yh, rh, du;
-    int k, seen = 0;
+    int k, seen = 0, good = 0;
     (void)state;
     c.comp_limit = R(0.5);
     assert_int_equal(assg_sgp_init(&s, &c), ASSG_OK);
@@ -195,14 +198,78 @@ static void test_sgp_step_should_compensate_with_eq41_and_its_limit(void **state
         /* a ramp with an oscillating disturbance on top */
         const double y = 150.0 + 0.2 * k + ((k > 20) ? 0.4 * sin(0.7 * k) : 0.0);
         assert_int_equal(assg_sgp_step(&s, R(150.0), R(y), &yh, &rh, &du, &in), ASSG_OK);
+        good = (in.gm2_status == ASSG_OK) ? good + 1 : 0;
         if (in.gm2_status == ASSG_OK) {
-            const double want = -2.0 * tr(in.resid_hat);
+            /* eq. 41 with the ramp-in weight w2 = min(good, R) / R */
+            const double w2 = (good < (int)ASSG_SGP_RAMP) ? (double)good / ASSG_SGP_RAMP : 1.0;
+            const double want = -2.0 * w2 * tr(in.resid_hat);
             const double lim = want > 0.5 ? 0.5 : (want < -0.5 ? -0.5 : want);
             assert_near(tr(du), lim, 8 * REAL_LSB);
             seen |= (fabs(want) > 0.5) ? 2 : 1;
         }
     }
     assert_int_equal(seen, 3); /* both the linear and the limited branch ran */
+}
+
+/*
+ * The prediction enters with the weight w1 = j / R after j good fits (no
+ * step at the moment the window fills): on a steep ramp yhat - y grows by
+ * equal steps from zero to the full GM(1,1) prediction, the AEF output stays
+ * within w1 (gamma_L - gamma_ES) of gamma_L, and a failed fit starts the
+ * ramp again.
+ */
+static void test_sgp_step_should_ramp_the_prediction_in(void **state)
+{
+    assg_sgp_t s;
+    assg_sgp_cfg_t c = base_cfg();
+    assg_sgp_info_t in;
+    assg_real_t yh, rh, du;
+    double hist[7 + 2 * ASSG_SGP_RAMP];
+    const double gl = tr(c.gamma_c[3]), ges = tr(c.gamma_c[0]);
+    int k, moved = 0;
+    (void)state;
+    assert_int_equal(assg_sgp_init(&s, &c), ASSG_OK);
+    for (k = 0; k < 7 + 2 * (int)ASSG_SGP_RAMP; k++) {
+        const double y = 150.0 + 1.0 * k + ((k % 3 == 0) ? 0.05 : 0.0), r = 150.5 + 1.0 * k;
+        assert_int_equal(assg_sgp_step(&s, R(r), R(y), &yh, &rh, &du, &in), ASSG_OK);
+        hist[k] = tr(R(y));
+        if (k < 7) {
+            assert_true(yh == R(y));
+            assert_near(tr(in.gamma), gl, 4 * REAL_LSB); /* no residual yet */
+        } else {
+            const int j = k - 6;                         /* good fits so far, this one included */
+            const double w = (j < (int)ASSG_SGP_RAMP) ? (double)j / ASSG_SGP_RAMP : 1.0;
+            const double wg = (j - 1 < (int)ASSG_SGP_RAMP) ? (double)(j - 1) / ASSG_SGP_RAMP : 1.0;
+            /* the GM(1,1) prediction of the last 8 samples, scaled by w */
+            assert_near(tr(yh) - y, w * (ref_gm11(&hist[k - 7], 8, 100.0, tr(in.delta)) - y), 1e-4);
+            /* the AEF runs before this step's fit: its weight is (j - 1) / R */
+            assert_true(fabs(tr(in.gamma) - gl) <= wg * (gl - ges) + 4 * REAL_LSB);
+            moved |= (fabs(tr(in.gamma) - gl) > 0.1) ? 1 : 0;
+        }
+    }
+    assert_int_equal(moved, 1); /* the noisy residual did reach the AEF */
+    /* a window that cannot be fitted (SHIFT_NONE and data <= 0) drops the
+     * prediction, and the next good fit starts from the weight 1/R again */
+    c.gm1.shift = ASSG_GM11_SHIFT_NONE;
+    assert_int_equal(assg_sgp_init(&s, &c), ASSG_OK);
+    for (k = 0; k < 40; k++) {
+        const double y = (k >= 20 && k < 22) ? -1.0 : 100.0 + 1.0 * k;
+        assert_int_equal(assg_sgp_step(&s, R(y), R(y), &yh, &rh, &du, &in), ASSG_OK);
+        if (k >= 20 && k < 22 + 7) {
+            assert_int_equal(in.gm1_status, ASSG_ERR_RANGE); /* -1 is in the window */
+            assert_true(yh == R(y));
+        }
+        if (k == 29) {
+            double w[8];
+            int i;
+            for (i = 0; i < 8; i++) {
+                w[i] = 100.0 + (double)(k - 7 + i);
+            }
+            assert_int_equal(in.gm1_status, ASSG_OK);
+            /* SHIFT_NONE: the reference with the level at the window minimum is the unshifted model */
+            assert_near(tr(yh) - y, (ref_gm11(w, 8, w[0], tr(in.delta)) - y) / ASSG_SGP_RAMP, 1e-4);
+        }
+    }
 }
 
 static void test_sgp_step_should_reject_bad_input(void **state)
@@ -233,6 +300,7 @@ int main(void)
         cmocka_unit_test(test_sgp_aps_should_pick_table1_row_bp_column_z),
         cmocka_unit_test(test_sgp_step_should_extrapolate_a_ramp_and_the_reference),
         cmocka_unit_test(test_sgp_step_should_compensate_with_eq41_and_its_limit),
+        cmocka_unit_test(test_sgp_step_should_ramp_the_prediction_in),
         cmocka_unit_test(test_sgp_step_should_reject_bad_input),
     };
     return cmocka_run_group_tests_name("sgp (" BUILD_NAME ")", tests, NULL, NULL);

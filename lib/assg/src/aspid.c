@@ -8,7 +8,6 @@
 #include "assg/aspid.h"
 #include "ctl_common.h"
 
-#define ASSG_ASPID_MAGIC 0x41535001u
 
 int assg_aspid_init(assg_aspid_t *s, const assg_aspid_cfg_t *cfg)
 {
@@ -106,7 +105,7 @@ int assg__aspid_step_ex(assg_aspid_t *s, assg_real_t r, assg_real_t y, assg_real
         *u = ASSG_R(0.0);
         return ASSG_ERR_STATE;
     }
-    st = assg__smcpid_step_ex(&s->smc, r, y, u_add, check_y, u, &si);
+    st = assg__smcpid_step_ex(&s->smc, r, y, u_add, check_y, u, &si, info != NULL);
     if (st != ASSG_OK) {
         return st;
     }

@@ -5,7 +5,11 @@
 #include "assg/assg_ctrl.h"
 #include "ctl_common.h"
 
-#define ASSG_CTRL_MAGIC 0x41534701u
+/* initialised iff both parts are (assg_ctrl_init invalidates both first) */
+static int ctrl_ok(const assg_ctrl_t *s)
+{
+    return s->aspid.magic == ASSG_ASPID_MAGIC && s->sgp.magic == ASSG_SGP_MAGIC;
+}
 
 int assg_ctrl_init(assg_ctrl_t *s, const assg_ctrl_cfg_t *cfg)
 {
@@ -13,7 +17,8 @@ int assg_ctrl_init(assg_ctrl_t *s, const assg_ctrl_cfg_t *cfg)
     if (s == NULL || cfg == NULL) {
         return ASSG_ERR_NULL;
     }
-    s->magic = 0;
+    s->aspid.magic = 0u;
+    s->sgp.magic = 0u;
     if (cfg->sgp.dt_us != cfg->aspid.smc.loop.dt_us) {
         return ASSG_ERR_CONFIG;
     }
@@ -25,7 +30,6 @@ int assg_ctrl_init(assg_ctrl_t *s, const assg_ctrl_cfg_t *cfg)
     if (st != ASSG_OK) {
         return st;
     }
-    s->magic = ASSG_CTRL_MAGIC;
     return ASSG_OK;
 }
 
@@ -35,7 +39,7 @@ int assg_ctrl_reset(assg_ctrl_t *s)
     if (s == NULL) {
         return ASSG_ERR_NULL;
     }
-    if (s->magic != ASSG_CTRL_MAGIC) {
+    if (!ctrl_ok(s)) {
         return ASSG_ERR_STATE;
     }
     st = assg_aspid_reset(&s->aspid);
@@ -55,7 +59,7 @@ int assg_ctrl_step(assg_ctrl_t *s, assg_real_t r, assg_real_t y, assg_real_t *u,
         }
         return ASSG_ERR_NULL;
     }
-    if (s->magic != ASSG_CTRL_MAGIC) {
+    if (!ctrl_ok(s)) {
         *u = ASSG_R(0.0);
         return ASSG_ERR_STATE;
     }
@@ -78,7 +82,7 @@ int assg_ctrl_saturations(const assg_ctrl_t *s, assg_sat_t *count)
     if (s == NULL || count == NULL) {
         return ASSG_ERR_NULL;
     }
-    if (s->magic != ASSG_CTRL_MAGIC) {
+    if (!ctrl_ok(s)) {
         return ASSG_ERR_STATE;
     }
     *count = s->aspid.smc.loop.sat + s->sgp.sat + s->sgp.gm1.sat + s->sgp.gm2.sat;

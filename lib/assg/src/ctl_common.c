@@ -26,7 +26,11 @@ int assg__loop_cfg_check(const assg_loop_cfg_t *c)
 void assg__loop_init(assg_loop_t *l, const assg_loop_cfg_t *c)
 {
     assg_sat_t s = 0;
-    l->cfg = *c;
+    l->u_min = c->u_min;
+    l->u_max = c->u_max;
+    l->y_min = c->y_min;
+    l->y_max = c->y_max;
+    l->d_ref_weight = c->d_ref_weight;
 #if ASSG_FIXED
     /* exact integer arithmetic: dt = dt_us 2^27 / 1e6, 1/dt = 1e6 2^16 / dt_us */
     l->dt = (assg_coef_t)(((uint64_t)c->dt_us * 134217728u + 500000u) / 1000000u);
@@ -54,7 +58,7 @@ int assg__loop_check_input(const assg_loop_t *l, assg_real_t r, assg_real_t y)
     if (!assg__ok(r) || !assg__ok(y)) {
         return ASSG_ERR_NONFINITE;
     }
-    if (y < l->cfg.y_min || y > l->cfg.y_max) {
+    if (y < l->y_min || y > l->y_max) {
         return ASSG_ERR_RANGE;
     }
     return ASSG_OK;
@@ -65,7 +69,7 @@ void assg__loop_errors(assg_loop_t *l, assg_real_t r, assg_real_t y,
 {
     /* eq. 6: the tracking error */
     const assg_real_t err = assg_sub(r, y, &l->sat);
-    const assg_real_t dsig = assg_sub(assg_mul(l->cfg.d_ref_weight, r, &l->sat), y, &l->sat);
+    const assg_real_t dsig = assg_sub(assg_mul(l->d_ref_weight, r, &l->sat), y, &l->sat);
     if (!l->primed) {
         l->prev_dsig = dsig; /* seed: zero derivative on the first sample */
         l->de = ASSG_R(0.0);
@@ -82,18 +86,18 @@ void assg__loop_errors(assg_loop_t *l, assg_real_t r, assg_real_t y,
 
 assg_real_t assg__loop_safe_output(const assg_loop_t *l)
 {
-    return assg_clamp(ASSG_R(0.0), l->cfg.u_min, l->cfg.u_max);
+    return assg_clamp(ASSG_R(0.0), l->u_min, l->u_max);
 }
 
 assg_real_t assg__loop_output(assg_loop_t *l, assg_real_t u_raw)
 {
-    if (u_raw > l->cfg.u_max) {
+    if (u_raw > l->u_max) {
         l->sat_dir = 1;
-        return l->cfg.u_max;
+        return l->u_max;
     }
-    if (u_raw < l->cfg.u_min) {
+    if (u_raw < l->u_min) {
         l->sat_dir = -1;
-        return l->cfg.u_min;
+        return l->u_min;
     }
     l->sat_dir = 0;
     return u_raw;

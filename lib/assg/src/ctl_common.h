@@ -9,6 +9,14 @@
 #include "assg/status.h"
 #include "assg/types.h"
 
+/*
+ * The "initialised" marks of the instances that other modules of the library
+ * look into: the ASSG controller has no mark of its own, it is valid when its
+ * ASPID and its SGP are.
+ */
+#define ASSG_ASPID_MAGIC 0x41535001u
+#define ASSG_SGP_MAGIC   0x53475001u
+
 /* 1 if x is finite (always true in the fixed build, where every bit pattern is a number). */
 static inline int assg__ok(assg_real_t x)
 {

@@ -5,6 +5,13 @@
 
 #include <stddef.h>
 
+/* forced inline as the scalar helpers (scalar.h, ASSG__HOT): one call per evaluation */
+#if defined(__GNUC__) && !defined(__ARM_ARCH_6M__)
+#define FZ_INLINE static inline __attribute__((always_inline))
+#else
+#define FZ_INLINE static inline
+#endif
+
 /* Position of one input on its partition: the two MFs that can be non-zero
  * are lo and lo + 1, with memberships mu_lo = 1 - f and mu_hi = f. */
 typedef struct {
@@ -13,7 +20,7 @@ typedef struct {
     assg_real_t mu_hi;
 } fz_pos_t;
 
-static inline int fz_counts_ok(const assg_fuzzy_rulebase_t *rb)
+FZ_INLINE int fz_counts_ok(const assg_fuzzy_rulebase_t *rb)
 {
     return (rb->n_in1 >= ASSG_FUZZY_IN_TERMS_MIN) && (rb->n_in1 <= ASSG_FUZZY_TERMS_MAX) &&
            (rb->n_in2 >= ASSG_FUZZY_IN_TERMS_MIN) && (rb->n_in2 <= ASSG_FUZZY_TERMS_MAX) &&
@@ -28,7 +35,7 @@ static inline int fz_counts_ok(const assg_fuzzy_rulebase_t *rb)
  * last segment lo = n - 2; the 17-bit fraction is rounded half up to the
  * Q16.16 membership f in [0, 65536].
  * No division: 1/step = (n - 1)/2 is the integer n - 1 and a shift. */
-static inline fz_pos_t fz_locate(assg_real_t x, unsigned n)
+FZ_INLINE fz_pos_t fz_locate(assg_real_t x, unsigned n)
 {
     fz_pos_t p;
     /* x + 1 in [0, 2^17] after clamping; the sum is formed in unsigned
@@ -52,7 +59,7 @@ static inline fz_pos_t fz_locate(assg_real_t x, unsigned n)
 #else
 /* Float build: u = (x + 1) * (n - 1)/2, lo = floor(u) (u >= 0, so the cast
  * truncates to the floor), f = u - lo in [0, 1]. */
-static inline fz_pos_t fz_locate(assg_real_t x, unsigned n)
+FZ_INLINE fz_pos_t fz_locate(assg_real_t x, unsigned n)
 {
     fz_pos_t p;
     const float u = (assg_clamp(x, -1.0f, 1.0f) + 1.0f) * (0.5f * (float)(n - 1u));
@@ -78,7 +85,7 @@ typedef struct {
 } fz_fired_t;
 
 /* Pointers and counts; ASSG_OK, ASSG_ERR_NULL or ASSG_ERR_CONFIG. */
-static inline int fz_check_args(const assg_fuzzy_rulebase_t *rb, const assg_real_t *c,
+FZ_INLINE int fz_check_args(const assg_fuzzy_rulebase_t *rb, const assg_real_t *c,
                                 const assg_real_t *y, const assg_sat_t *sat)
 {
     if ((rb == NULL) || (rb->rules == NULL) || (c == NULL) || (y == NULL) || (sat == NULL)) {
@@ -89,7 +96,7 @@ static inline int fz_check_args(const assg_fuzzy_rulebase_t *rb, const assg_real
 
 /* Non-finite inputs (float build) are replaced by the centre of the
  * universe, so the output is the documented safe value F(0, 0). */
-static inline int fz_sanitise(assg_real_t *x1, assg_real_t *x2)
+FZ_INLINE int fz_sanitise(assg_real_t *x1, assg_real_t *x2)
 {
     if (!assg_is_finite(*x1) || !assg_is_finite(*x2)) {
         *x1 = ASSG_R(0.0);
@@ -102,7 +109,7 @@ static inline int fz_sanitise(assg_real_t *x1, assg_real_t *x2)
 /* Locate both inputs and read the 2 x 2 block of fired rules (the only
  * rules with a non-zero strength).  ASSG_ERR_CONFIG if one of them names a
  * term >= n_out. */
-static inline int fz_fire(const assg_fuzzy_rulebase_t *rb, assg_real_t x1, assg_real_t x2,
+FZ_INLINE int fz_fire(const assg_fuzzy_rulebase_t *rb, assg_real_t x1, assg_real_t x2,
                           fz_fired_t *f)
 {
     const uint8_t *r0;
@@ -132,7 +139,7 @@ static inline int fz_fire(const assg_fuzzy_rulebase_t *rb, assg_real_t x1, assg_
  * most one non-zero height and y = sum h_j c_j / sum h_j is a plain
  * weighted sum over the four rules.  Exactly one division.
  * *height_sum receives sum h_j. */
-static inline assg_real_t fz_defuzz(const fz_fired_t *f, const assg_real_t *c,
+FZ_INLINE assg_real_t fz_defuzz(const fz_fired_t *f, const assg_real_t *c,
                                     assg_real_t *height_sum, assg_sat_t *sat)
 {
     const unsigned t0 = f->t[0], t1 = f->t[1], t2 = f->t[2], t3 = f->t[3];
@@ -166,13 +173,23 @@ static inline assg_real_t fz_defuzz(const fz_fired_t *f, const assg_real_t *c,
          * away from zero. */
         const int64_t num = (int64_t)w0 * c[t0] + (int64_t)w1 * c[t1] + (int64_t)w2 * c[t2] +
                             (int64_t)w3 * c[t3];
-        const int32_t den = w0 + w1 + w2 + w3;
-        const int64_t half = (int64_t)(den >> 1);
-        /* C99 division truncates towards zero, so adding +-den/2 first
-         * rounds to nearest with ties away from zero */
-        const int64_t q = (num + ((num >= 0) ? half : -half)) / den;
-        *height_sum = den;
-        return assg__sat32(q, sat);
+        const uint32_t den = (uint32_t)(w0 + w1 + w2 + w3);
+        /* round(|num| / den), ties away from zero, by long division in
+         * 32-bit steps (den <= 2^17 and |num| < 2^50: the remainders stay
+         * below 2^17, so each partial dividend fits 32 bits) */
+        const uint64_t un = ((num < 0) ? (uint64_t)0 - (uint64_t)num : (uint64_t)num) + (den >> 1);
+        const uint32_t h = (uint32_t)(un >> 20);              /* < 2^32 */
+        uint32_t m;
+        uint64_t uq = (uint64_t)(h / den) << 20;
+        m = ((h % den) << 15) | (uint32_t)((un >> 5) & 0x7FFFu);
+        uq += (uint64_t)(m / den) << 5;
+        m = ((m % den) << 5) | (uint32_t)(un & 0x1Fu);
+        uq += m / den;
+        {
+            const int64_t q = (num < 0) ? -(int64_t)uq : (int64_t)uq;
+            *height_sum = (assg_real_t)den;
+            return assg__sat32(q, sat);
+        }
 #else
         const float num = w0 * c[t0] + w1 * c[t1] + w2 * c[t2] + w3 * c[t3];
         const float den = (w0 + w1) + (w2 + w3);

@@ -23,7 +23,10 @@
 
 #define ASSG_GM11_MAGIC 0x474D3131u /* "GM11" */
 
-static int gm11__check(const assg_gm11_t *g)
+#if defined(__GNUC__)
+__attribute__((always_inline))
+#endif
+static inline int gm11__check(const assg_gm11_t *g)
 {
     if (g == NULL) {
         return ASSG_ERR_NULL;
@@ -34,18 +37,6 @@ static int gm11__check(const assg_gm11_t *g)
     return ASSG_OK;
 }
 
-/* The window from oldest to newest, copied out of the ring (eq. 24). */
-static void gm11__window(const assg_gm11_t *g, assg_real_t *w)
-{
-    const unsigned n = g->cfg.n;
-    unsigned i = g->pos, j;
-    w[0] = g->buf[i];
-    for (j = 1u; j < n; j++) {
-        i = (i + 1u == n) ? 0u : i + 1u;
-        w[j] = g->buf[i];
-    }
-}
-
 #if ASSG_FIXED
 /* ========================================================================= */
 /*                          fixed-point build                                */
@@ -53,21 +44,18 @@ static void gm11__window(const assg_gm11_t *g, assg_real_t *w)
 /*
  * Formats (raw = the integer of a Q16.16 value):
  *   samples, m0, L               Q16.16 int32 (raw)
- *   X(k), sum 2z, sum x          raw in int64, exact (< 2^41)
- *   w~ = N 2z'(k) - sum 2z'      raw int64, exact, |w~| < 2^42
- *   v~ = N x'(k) - sum x'        raw int64, exact, |v~| < 2^37
- *   wq, vq                       w~, v~ floor-shifted to <= 29 significant
- *                                bits (block shifts sw, sv chosen per fit)
- *   num = sum wq vq, den = sum wq^2   int64, < 15 * 2^58 < 2^62
+ *   running sums A, G, F         raw in int64, exact (< 2^35, 2^39, 2^42)
+ *   u = 4T - B                   raw^2, exact modulo 2^64 (|u| < 2^75)
+ *   Spq, Spp                     raw^2, exact: in wrapping 64-bit arithmetic
+ *                                when N W < 2^30 (then < 2^62), else in 128 bits (< 2^83)
  *   a                            Q4.27 int32, |a| <= 2 (one 64-bit division)
- *   x'(1), L                     raw in int64 (assg_gm11_wide_t)
+ *   x'(1), L                     raw in int64
  *   c, base = m0 + c - L         Q32.32 in int64 (raw * 2^16: 16 guard bits, so
  *                                that e^(-a m) does not amplify their rounding)
  *   t, E, s, g                   Q31.32 in int64 (prediction)
  */
 #define GM11_ONE_Q32   ((int64_t)1 << 32)
 #define GM11_Q32(x)    ((int64_t)((x) * 4294967296.0 + 0.5))   /* x > 0 */
-#define GM11_BITS      29u                                     /* significant bits of wq, vq */
 #define GM11_T_MAX     ((int64_t)16 << 32)                     /* largest growth exponent */
 #define GM11_T_MIN     (-((int64_t)32 << 32))                  /* e^-32 < 2^-46: expm1 = -1 */
 #define GM11_A_LIM     ((int64_t)1 << 28)                      /* |a| <= 2 (Q4.27) */
@@ -75,6 +63,11 @@ static void gm11__window(const assg_gm11_t *g, assg_real_t *w)
 #define GM11_INVLN2_Q24 ((int64_t)24204406)                    /* 2^24 / ln 2 */
 #define GM11_LN2H_Q32  ((int64_t)1488522236)                   /* ln 2 / 2 * 2^32 */
 #define GM11_XF        16u                                     /* guard bits of c and base */
+/* -2^b <= x < 2^b, as one unsigned comparison */
+#define GM11_IN(x, b)  (((uint64_t)(x) + ((uint64_t)1 << (b))) < ((uint64_t)1 << ((b) + 1u)))
+#ifndef GM11_FAST_NW
+#define GM11_FAST_NW   ((int64_t)1 << 31)  /* N W below this: 64-bit fit (a test build may lower it to force the 128-bit one) */
+#endif
 
 /*
  * floor(x / 2^s), 0 <= s <= 63, for every int64 x.  No negative value is
@@ -127,41 +120,6 @@ static inline unsigned gm11__bitlen(uint64_t x)
 #endif
 }
 
-/* block shift that leaves at most GM11_BITS significant bits of a magnitude bound */
-static inline unsigned gm11__shift_for(uint64_t bound)
-{
-    const unsigned b = gm11__bitlen(bound);
-    return (b > GM11_BITS) ? b - GM11_BITS : 0u;
-}
-
-/*
- * a = round(num 2^e / den) in Q4.27 for den > 0, 0 <= e <= 30, clamped to
- * |a| <= 2 (counted; |a| < 2 holds for every positive series, so only
- * rounding can reach the clamp).  Range and scaling: den is cut to at most
- * 32 significant bits and num alike (relative error < 2^-31); then
- * |num| 2^e <= 2^28 den < 2^60 or the result saturates, so ONE 64-bit
- * division, no loop.
- */
-static int32_t gm11__div_a(int64_t num, int64_t den, unsigned e, assg_sat_t *sat)
-{
-    uint64_t un = (num < 0) ? (uint64_t)0 - (uint64_t)num : (uint64_t)num;
-    uint64_t ud = (uint64_t)den;
-    uint64_t q;
-    const unsigned b = gm11__bitlen(ud);
-    if (b > 32u) {                                           /* truncation: relative error < 2^-31 */
-        ud >>= b - 32u;
-        un >>= b - 32u;
-    }
-    if (un > ((ud << 28) >> e)) {
-        assg__sat_hit(sat);
-        q = (uint64_t)GM11_A_LIM;
-    } else {
-        q = ((un << e) + (ud >> 1)) / ud;
-        q = (q > (uint64_t)GM11_A_LIM) ? (uint64_t)GM11_A_LIM : q;
-    }
-    return (num < 0) ? -(int32_t)q : (int32_t)q;
-}
-
 /*
  * round(x / dv) for 1 <= dv <= 255, ties away from zero, by long division in
  * 32-bit steps (no 64-bit division): two steps for |x| < 2^55, else three.
@@ -200,14 +158,16 @@ static int64_t gm11__mul_coef_x(int64_t q, int32_t a)
 /*
  * round(c g / 2^32) (Q.32 * Q.32 -> Q.32) for |c| < 2^50, |g| < 2^57; a
  * result beyond 2^61 is clamped and flagged.  |g| < 1/2 and |c| < 2^46
- * (the usual case) take two products, otherwise four 32 x 32 products.
+ * (the usual case) take two products and one rounding, otherwise four
+ * 32 x 32 products of the magnitudes.
  */
 static int64_t gm11__mul_cg(int64_t c, int64_t g, int *hit)
 {
-    if (g < ((int64_t)1 << 31) && g >= -((int64_t)1 << 31) && c < ((int64_t)1 << 46) &&
-        c > -((int64_t)1 << 46)) {
-        const int64_t gh = gm11__sra(g, 16u);                /* g = gh 2^16 + gl, 0 <= gl < 2^16 */
-        return gm11__rshr(c * gh + gm11__rshr(c * (g - gh * 65536), 16u), 16u);
+    if (GM11_IN(g, 31u) && GM11_IN(c, 46u)) {
+        /* c = ch 2^32 + cl, 0 <= cl < 2^32: c g / 2^32 = ch g + cl g / 2^32, one rounding */
+        const int64_t ch = gm11__sra(c, 32u);
+        const int64_t cl = c - ch * ((int64_t)1 << 32);
+        return ch * g + gm11__rshr(cl * g, 32u);             /* |cl g| < 2^63 */
     } else {
         const uint64_t uc = (c < 0) ? (uint64_t)0 - (uint64_t)c : (uint64_t)c;
         const uint64_t ug = (g < 0) ? (uint64_t)0 - (uint64_t)g : (uint64_t)g;
@@ -251,11 +211,11 @@ static int64_t gm11__expm1_q32(int64_t t, int *hit)
         k = gm11__rshr(t * GM11_INVLN2_Q24, 56u);          /* |t| <= 2^37 */
         r = t - gm11__rshr(k * GM11_LN2_Q56, 24u);          /* |k| <= 47 */
     }
-    if (r < ((int64_t)1 << 26) && r > -((int64_t)1 << 26)) {        /* |r| < 2^-6 */
+    if (GM11_IN(r, 26u)) {                                           /* |r| < 2^-6 */
         q = GM11_Q32(1.0 / 24.0);
         q = GM11_Q32(1.0 / 6.0) + gm11__rshr(r * q, 32u);
         q = GM11_Q32(1.0 / 2.0) + gm11__rshr(r * q, 32u);
-    } else if (r < ((int64_t)1 << 28) && r > -((int64_t)1 << 28)) { /* |r| < 2^-4 */
+    } else if (GM11_IN(r, 28u)) {                                    /* |r| < 2^-4 */
         q = GM11_Q32(1.0 / 120.0);
         q = GM11_Q32(1.0 / 24.0) + gm11__rshr(r * q, 32u);
         q = GM11_Q32(1.0 / 6.0) + gm11__rshr(r * q, 32u);
@@ -282,110 +242,355 @@ static int64_t gm11__expm1_q32(int64_t t, int *hit)
 }
 
 /*
- * Pass 2 of the fit: num = sum wq vq, den = sum wq^2 over k = 2..n with
- * wq = floor(w~(k) / 2^sw), vq = floor(v~(k) / 2^sv).  Inlined twice so
- * that the usual sv = 0 loses its shift.  The floor shifts' mean bias
- * multiplies sum v~ = sum w~ = 0.
+ * Signed 128-bit integers in two's complement, as two 64-bit halves: the
+ * exact sums of the fit (|.| < 2^83).  Addition, subtraction and the products
+ * are exact modulo 2^128, so they are exact for every value in range.
  */
-static inline void gm11__cross(const assg_real_t *x, int32_t n, int32_t N, int64_t W, int64_t step, int64_t Sx,
-                               unsigned sw, unsigned sv, int64_t *num, int64_t *den)
+typedef struct {
+    uint64_t lo;
+    uint64_t hi;
+} gm11_w_t;
+
+static inline gm11_w_t gm11__w(int64_t x)
 {
-    int64_t sn = 0, sd = 0;
-    int32_t k;
-    for (k = 1; k < n; k++) {
-        const int64_t nx = (int64_t)N * x[k];               /* 32 x 32 -> 64 */
-        /* |wq|, |vq| < 2^29 by the choice of sw, sv: 32 x 32 -> 64 multiply-accumulates */
-        const int32_t wq = (int32_t)gm11__sra(W + nx, sw);  /* eq. 26: N 2z'(k) - sum 2z' */
-        const int32_t vq = (int32_t)gm11__sra(nx - Sx, sv); /* N x'(k) - sum x' */
-        sn += (int64_t)wq * vq;
-        sd += (int64_t)wq * wq;
-        W += 2 * nx + step;                                  /* eq. 25: X(k) = X(k-1) + x(k) */
+    gm11_w_t r;
+    r.lo = (uint64_t)x;
+    r.hi = (x < 0) ? ~(uint64_t)0 : 0u;
+    return r;
+}
+
+static inline gm11_w_t gm11__wadd(gm11_w_t a, gm11_w_t b)
+{
+    gm11_w_t r;
+    r.lo = a.lo + b.lo;
+    r.hi = a.hi + b.hi + (uint64_t)(r.lo < a.lo);
+    return r;
+}
+
+static inline gm11_w_t gm11__wsub(gm11_w_t a, gm11_w_t b)
+{
+    gm11_w_t r;
+    r.lo = a.lo - b.lo;
+    r.hi = a.hi - b.hi - (uint64_t)(a.lo < b.lo);
+    return r;
+}
+
+/* x y, exact, for every int64 x, y: four 32 x 32 -> 64 products, then the signed correction of the high half */
+static gm11_w_t gm11__wmul(int64_t x, int64_t y)
+{
+    const uint64_t ux = (uint64_t)x, uy = (uint64_t)y;
+    const uint64_t x0 = ux & 0xFFFFFFFFu, x1 = ux >> 32, y0 = uy & 0xFFFFFFFFu, y1 = uy >> 32;
+    const uint64_t p00 = x0 * y0;
+    const uint64_t p10 = x1 * y0 + (p00 >> 32);              /* < 2^64 */
+    const uint64_t p01 = x0 * y1 + (p10 & 0xFFFFFFFFu);      /* < 2^64 */
+    gm11_w_t r;
+    r.lo = (p01 << 32) | (p00 & 0xFFFFFFFFu);
+    r.hi = x1 * y1 + (p10 >> 32) + (p01 >> 32);
+    if (x < 0) {
+        r.hi -= uy;
     }
-    *num = sn;
-    *den = sd;
+    if (y < 0) {
+        r.hi -= ux;
+    }
+    return r;
+}
+
+/* w m for 0 <= m < 2^32 (exact modulo 2^128) */
+static inline gm11_w_t gm11__wmul_u(gm11_w_t w, uint32_t m)
+{
+    const uint64_t l0 = (w.lo & 0xFFFFFFFFu) * m;
+    const uint64_t l1 = (w.lo >> 32) * m + (l0 >> 32);       /* < 2^64 */
+    gm11_w_t r;
+    r.lo = (l1 << 32) | (l0 & 0xFFFFFFFFu);
+    r.hi = w.hi * m + (l1 >> 32);
+    return r;
+}
+
+/* the int64 whose two's complement is v (no implementation-defined conversion; compiles to nothing) */
+static inline int64_t gm11__s64(uint64_t v)
+{
+    return ((v >> 63) != 0u) ? -(int64_t)(~v) - 1 : (int64_t)v;
+}
+
+/*
+ * The running sums (gm11.h) after pushing x; xo is the sample that drops out
+ * of a full window.  With A = sum x, G = sum X(k), F = sum k X(k),
+ * T = sum_{k<n} X(k)^2, B = sum x^2 and u = 4T - B:
+ *   filling (count c -> c + 1):  X(c + 1) = A + x, so
+ *     A += x, G += A, F += (c + 1) A, T += A_old^2, B += x^2;
+ *   sliding (the window x(1..n) loses x(1) = xo): X'(k) = X(k + 1) - xo, so
+ *     T' = T + A^2 - 2 xo G + n xo^2, B' = B - xo^2 + x^2,
+ *     A' = A - xo + x, G' = G - n xo + A', F' = F + n (A + x) - G - xo n (n + 1) / 2
+ *   (A, G, F, T on the right are the old values).
+ * A, G and F are exact int64 integers (< 2^35, 2^39, 2^42).  u can reach
+ * 2^75, so it is kept modulo 2^64 in unsigned arithmetic (every product that
+ * may leave int64 is taken unsigned, so nothing overflows): reduction modulo
+ * 2^64 commutes with +, - and *, so the stored u is exactly u mod 2^64 after
+ * any number of pushes.  Nothing is rounded anywhere: the sums cannot drift.
+ */
+static void gm11__sums_push(assg_gm11_t *g, int32_t x, int32_t xo, int full)
+{
+    const int64_t A = g->sx, G = g->sX;
+    const uint64_t ua = (uint64_t)A, uxx = (uint64_t)((int64_t)x * x);
+    if (full) {
+        const int64_t n = g->n;
+        const uint64_t uxo = (uint64_t)((int64_t)xo * xo);
+        /* u' = u + 4 (A^2 - 2 xo G + n xo^2) + xo^2 - x^2  (mod 2^64) */
+        g->su += 4u * (ua * ua - 2u * ((uint64_t)(int64_t)xo * (uint64_t)G)) + (uint64_t)(4 * n + 1) * uxo - uxx;
+        g->sx = A - xo + x;
+        g->sX = G - n * xo + g->sx;
+        g->skX = g->skX + n * (A + x) - G - xo * ((n * (n + 1)) / 2);
+    } else {
+        g->su += 4u * ua * ua - uxx;                         /* T += X(c)^2 = A^2, B += x^2 */
+        g->sx = A + x;
+        g->sX = G + g->sx;
+        g->skX = g->skX + ((int64_t)g->count + 1) * g->sx;
+    }
 }
 
 /* model fallback after SINGULAR / RANGE: hold x(n); a = 0, b = x'(n) */
-static int gm11__hold(assg_gm11_t *g, const assg_real_t *x, int32_t m0, int64_t L, int status)
+static int gm11__hold(assg_gm11_t *g, int32_t xn, int32_t m0, int64_t L, int status)
 {
-    const int32_t xn = x[g->cfg.n - 1u];
     g->a = 0;
     g->c = (L + ((int64_t)xn - m0)) * ((int64_t)1 << GM11_XF);
-    g->base = (int64_t)xn * ((int64_t)1 << GM11_XF);
-    g->x1s = 0;
+    g->x1 = 0;
     g->m0 = xn;
     g->model = (uint8_t)ASSG_GM11_MODEL_HOLD;
     return status;
 }
 
+/*
+ * round(u 2^28 / v) for v < 2^32 and u <= v (so the quotient is <= 2^28):
+ * a 64 / 32 division by two 32 / 16 digit steps (Hacker's Delight, divlu),
+ * with 32-bit UDIV only.
+ */
+static uint32_t gm11__div_q28(uint64_t u, uint64_t v)
+{
+    uint64_t num, nn;
+    unsigned sh;
+    uint32_t vn, vn1, vn0, un32, un10, un1, un0, q1, rhat, q0, un21;
+    if (v == 0u) {
+        return (uint32_t)GM11_A_LIM;                         /* unreachable: v = Spp / 2^s >= 1 */
+    }
+    num = (u << 28) + (v >> 1);                              /* < 2^62 */
+    sh = 32u - gm11__bitlen(v);                              /* normalise v to [2^31, 2^32) */
+    vn = (uint32_t)v << sh;
+    vn1 = vn >> 16;
+    vn0 = vn & 0xFFFFu;
+    nn = num << sh;                                          /* < 2^32 vn: the quotient fits 32 bits */
+    un32 = (uint32_t)(nn >> 32);
+    un10 = (uint32_t)nn;
+    un1 = un10 >> 16;
+    un0 = un10 & 0xFFFFu;
+    q1 = un32 / vn1;
+    rhat = un32 - q1 * vn1;
+    while (q1 >= 65536u || q1 * vn0 > ((rhat << 16) | un1)) {
+        q1--;
+        rhat += vn1;
+        if (rhat >= 65536u) {
+            break;
+        }
+    }
+    un21 = (un32 << 16) + un1 - q1 * vn;                     /* modulo 2^32: the remainder < vn */
+    q0 = un21 / vn1;
+    rhat = un21 - q0 * vn1;
+    while (q0 >= 65536u || q0 * vn0 > ((rhat << 16) | un0)) {
+        q0--;
+        rhat += vn1;
+        if (rhat >= 65536u) {
+            break;
+        }
+    }
+    return (q1 << 16) + q0;
+}
+
+/* |w| / 2^s, truncated, for 0 <= s < 128 and a result < 2^64 */
+static uint64_t gm11__wabs_shr(gm11_w_t w, unsigned s)
+{
+    if ((w.hi >> 63) != 0u) {
+        w = gm11__wsub(gm11__w(0), w);
+    }
+    if (s >= 64u) {
+        return w.hi >> (s - 64u);
+    }
+    return (s == 0u) ? w.lo : (w.lo >> s) | (w.hi << (64u - s));
+}
+
+#if defined(__GNUC__)
+#define GM11_NOINLINE __attribute__((noinline))
+#else
+#define GM11_NOINLINE
+#endif
+
+/* sum u(k)^2 over the rows k = 2..n, u(k) = 2k - n - 2: N (N^2 - 1) / 3, N = n - 1 (<= 1120; a 32-bit division) */
+static inline int32_t gm11__suu(unsigned n)
+{
+    const uint32_t N = n - 1u;
+    return (int32_t)((N * (N * N - 1u)) / 3u);
+}
+
+/* min of p[0..n-1] (a function of its own, so that the loop keeps its registers) */
+static GM11_NOINLINE int32_t gm11__min(const int32_t *p, unsigned n)
+{
+    int32_t m = *p++;
+    unsigned k = n - 1u;                                     /* n >= 4 */
+    do {
+        const int32_t v = *p++;
+        m = (v < m) ? v : m;
+    } while (--k != 0u);
+    return m;
+}
+
+/* ud = Spp / 2^s and un = |Spq| / 2^s (truncated) with s such that ud has at most 32 bits; neg = Spq < 0 */
+typedef struct {
+    uint64_t un, ud;
+    int neg;
+} gm11_ratio_t;
+
+/*
+ * Spq and Spp exactly in 128 bits (windows with N W >= 2^31, see
+ * gm11__fit_impl).  The instance keeps u only modulo 2^64; its high part comes
+ * from a coarse recomputation over the ring, v = 4 sum_{k<n} (X(k) >> 8)^2 -
+ * sum (x(k) >> 8)^2 (floor shifts, int64: < 2^61), whose 2^16 v is within
+ * 2^52 of u: each X^2 - (2^8 (X >> 8))^2 is below 2^8 (2 |X| + 2^8) < 2^45.
+ * So u = 2^16 v + d with d = (u - 2^16 v) modulo 2^64 taken as an int64:
+ * exact.  0, or 1 if Spp <= 0 (unreachable).
+ */
+static GM11_NOINLINE int gm11__cross_wide(const assg_gm11_t *g, int64_t DL, gm11_ratio_t *r)
+{
+    const unsigned n = g->n;
+    const int64_t N = (int64_t)n - 1, A = g->sx, G = g->sX;
+    const int32_t x1 = g->buf[g->pos];
+    const int64_t Q = A - x1, SP = 2 * G - A - x1;
+    unsigned i = g->pos, k, s;
+    int64_t X = 0, v = 0;
+    gm11_w_t u, spq, spp;
+    for (k = 1u; k <= n; k++) {                              /* oldest first */
+        const int32_t xt = (int32_t)gm11__sra(g->buf[i], 8u);
+        X += g->buf[i];                                      /* eq. 25: X(k) */
+        if (k < n) {
+            const int64_t Xt = gm11__sra(X, 8u);             /* |.| < 2^27 */
+            v += 4 * Xt * Xt;
+        }
+        v -= (int64_t)xt * xt;
+        i = (i + 1u == n) ? 0u : i + 1u;
+    }
+    u.lo = (uint64_t)v << 16;                                /* 2^16 v, v sign-extended */
+    u.hi = (uint64_t)gm11__sra(v, 48u);
+    u = gm11__wadd(u, gm11__w(gm11__s64(g->su - u.lo)));     /* exact u = 4T - B */
+    {
+        const gm11_w_t AA = gm11__wmul(A, A);
+        const gm11_w_t A2 = gm11__wsub(AA, gm11__w((int64_t)x1 * x1));                   /* A^2 - x1^2 */
+        spq = gm11__wmul_u(A2, (uint32_t)N);
+        spq = gm11__wsub(spq, gm11__wmul(SP, Q));
+        spq = gm11__wadd(spq, gm11__wmul(DL, N * ((int64_t)n * A - 2 * G + (int64_t)n * x1)));
+        spp = gm11__wmul_u(gm11__wadd(gm11__wadd(u, A2), AA), (uint32_t)N);              /* N sum P^2 */
+        spp = gm11__wsub(spp, gm11__wmul(SP, SP));
+        spp = gm11__wadd(spp, gm11__wmul(DL, N * (2 * (4 * g->skX - (2 * (int64_t)n + 2) * G - (int64_t)n * A +
+                                                        (int64_t)n * x1) + DL * gm11__suu(n))));
+    }
+    if ((spp.hi >> 63) != 0u || (spp.hi == 0u && spp.lo == 0u)) {
+        return 1;
+    }
+    k = (spp.hi != 0u) ? 64u + gm11__bitlen(spp.hi) : gm11__bitlen(spp.lo);
+    s = (k > 32u) ? k - 32u : 0u;
+    r->neg = ((spq.hi >> 63) != 0u);
+    r->ud = gm11__wabs_shr(spp, s);
+    r->un = gm11__wabs_shr(spq, s);
+    return 0;
+}
+
+/*
+ * The fit from the running sums (eqs. 25-29).  Rows k = 2..n, N = n - 1,
+ * P(k) = X(k-1) + X(k) = 2 z(k) of the raw data, u(k) = 2k - n - 2 (sum 0),
+ * DL = L - m0 (x' = x + DL, 2 z' = P + (2k - 1) DL).  The N-scaled centred
+ * cross products of eq. 28 are
+ *   Spq = N sum (2z' - mean)(x' - mean) = N sum P x - sum P sum x + DL N sum u x
+ *   Spp = N sum (2z' - mean)^2 = N sum P^2 - (sum P)^2 + 2 DL N sum u P + DL^2 N sum u^2
+ * with, from the sums of the instance (exact identities),
+ *   sum P x  = A^2 - x(1)^2            (P(k) x(k) = X(k)^2 - X(k-1)^2 telescopes)
+ *   sum P^2  = u + 2 A^2 - x(1)^2      (P^2 = 2 X(k-1)^2 + 2 X(k)^2 - x(k)^2)
+ *   sum P    = 2G - A - x(1),  sum x = A - x(1)
+ *   sum u x  = n A - 2G + n x(1),  sum u P = 4F - (2n + 2) G - n A + n x(1)
+ *   sum u^2  = N (N^2 - 1) / 3.
+ * Range: 2z' increases with k by x'(k-1) + x'(k), so its N values lie in an
+ * interval of length <= 2W, W = sum_{k>=2} x'(k); their squared deviations
+ * sum to at most N (2W)^2 / 4 (Popoviciu), so |Spq| < Spp <= N^2 W^2
+ * (|a| < 2).  If N W < 2^31 both are below 2^62 and are computed exactly in
+ * wrapping 64-bit arithmetic (every term is right modulo 2^64, and the result
+ * is in range); otherwise exactly in 128 bits.  Spp >= L^2 N sum u^2 > 0.
+ * a = -Sxy / Sxx = -2 Spq / Spp: both are cut to the 32 significant bits of
+ * Spp (relative error < 2^-31 each), then one 64 / 32 division.  The two
+ * paths produce the same integers, so the result does not depend on the path.
+ */
 static int gm11__fit_impl(assg_gm11_t *g)
 {
-    const int32_t n = (int32_t)g->cfg.n;
+    const unsigned n = g->n;
     const int64_t N = (int64_t)n - 1;
-    assg_real_t x[ASSG_GM11_MAX_N] = { 0 };                  /* eq. 24: x(1..n) = x[0..n-1] */
-    int32_t m0;
-    int64_t X, SX = 0, SZX, Sx, L, DL, tl, w2, wn, W, num = 0, den = 0, cml;
-    unsigned sw, sv;
-    int32_t k, a;
-    gm11__window(g, x);
-    m0 = x[0];
-    X = x[0];
-    /* pass 1: minimum and the raw sums over k = 2..n */
-    for (k = 1; k < n; k++) {
-        const int32_t xi = x[k];
-        m0 = (xi < m0) ? xi : m0;
-        SX += X;                                             /* sum of X(k-1) */
-        X += xi;                                             /* eq. 25: X(k) */
-    }
-    Sx = X - x[0];                                           /* sum of x(k), k = 2..n */
-    SZX = 2 * SX + Sx;                                       /* eq. 26: sum of 2 z(k) of x */
-    if (g->cfg.shift == ASSG_GM11_SHIFT_NONE) {
+    const int32_t x1 = g->buf[g->pos];                       /* eq. 24: x(1), the oldest sample */
+    const int32_t xn = g->buf[(g->pos == 0u) ? n - 1u : g->pos - 1u];
+    const int32_t m0 = gm11__min(g->buf, n);                 /* the window minimum */
+    int32_t a;
+    int64_t L, DL, Q, SP, cml;
+    gm11_ratio_t r;
+    if (g->shift == (uint8_t)ASSG_GM11_SHIFT_NONE) {
         if (m0 <= 0) {
-            return gm11__hold(g, x, m0, m0, ASSG_ERR_RANGE);
+            return gm11__hold(g, xn, m0, m0, ASSG_ERR_RANGE);
         }
         L = m0;
     } else {
-        L = g->cfg.level;
+        L = g->level;
     }
     DL = L - m0;                                             /* x'(k) = x(k) + DL */
-    /*
-     * Centred, N-scaled deviations of the shifted series (exact integers):
-     *   w~(k) = N 2z'(k) - sum 2z' = N (2 X(k-1) + x(k)) - SZX + N (2k - n - 2) DL
-     *   v~(k) = N x'(k) - sum x'   = N x(k) - Sx
-     * so that sum w~ v~ = 2 N^2 Sxy and sum w~^2 = 4 N^2 Sxx.
-     * Block shifts: w~ is non-decreasing in k (z' increases: x' > 0), so
-     * w~(2) <= 0 <= w~(n) bound |w~|.  |v~| <= N max_{k>=2} d(k)
-     * <= N (2z'(n) - 2z'(2) - 2 (n - 2) L) = (w~(n) - w~(2)) - 2 N (n - 2) L
-     * (every d(k), k >= 2, is a term of 2z'(n) - 2z'(2) = sum_{k=3..n} x'(k-1) + x'(k)),
-     * and that is <= 2 max|w~|: sv <= sw + 1, so the exponent 28 + sv - sw <= 29.
-     */
-    tl = N * (n - 2) * DL;
-    W = 2 * N * (int64_t)x[0] - tl - SZX;                    /* w~(k) - N x(k) at k = 2 */
-    w2 = W + N * x[1];
-    wn = N * (2 * X - x[n - 1]) + tl - SZX;
-    sw = gm11__shift_for((uint64_t)((-w2 > wn) ? -w2 : wn));
-    sv = gm11__shift_for((uint64_t)(wn - w2 - 2 * N * (n - 2) * L));
-    /* pass 2: centred cross products (eqs. 28-29 as a centred regression) */
-    if (sv == 0u) {                                          /* the usual case: range < 2^29 / (N (n-2)) raw */
-        gm11__cross(x, n, n - 1, W, 2 * N * DL, Sx, sw, 0u, &num, &den);
+    Q = g->sx - x1;                                          /* sum x(k), k = 2..n */
+    SP = 2 * g->sX - g->sx - x1;                             /* eq. 26: sum 2 z(k) of x */
+    if (N * (Q + N * DL) < GM11_FAST_NW) {                  /* N W < 2^31 */
+        /*
+         * eq. 28, centred, modulo 2^64:
+         *   Spq = N (A^2 - x1^2) - SP Q + DL N (n A - 2G + n x1)
+         *   Spp = N (u + 2 A^2 - x1^2) - SP^2 + DL N (2 (4F - (2n + 2) G - n A + n x1) + DL N (N^2 - 1) / 3)
+         */
+        const uint64_t uA = (uint64_t)g->sx, uG = (uint64_t)g->sX, uN = (uint64_t)N, uD = (uint64_t)DL;
+        const uint64_t x1q = (uint64_t)((int64_t)x1 * x1), nx = (uint64_t)n * uA - (uint64_t)((int64_t)n * x1);
+        const uint64_t a2 = uA * uA - x1q;                   /* A^2 - x1^2 */
+        const uint64_t spq = uN * (a2 + uD * (nx - 2u * uG + 2u * (uint64_t)((int64_t)n * x1))) -
+                             (uint64_t)SP * (uint64_t)Q;
+        const uint64_t spp = uN * (g->su + a2 + uA * uA +
+                                   uD * (2u * (4u * (uint64_t)g->skX - (uint64_t)(2u * n + 2u) * uG - nx) +
+                                         uD * (uint64_t)gm11__suu(n))) -
+                             (uint64_t)SP * (uint64_t)SP;
+        const int64_t sq = gm11__s64(spq), sp = gm11__s64(spp);
+        unsigned s, k;
+        if (sp <= 0) {
+            /* unreachable: Spp >= L^2 N sum u^2 > 0 */
+            return gm11__hold(g, xn, m0, L, ASSG_ERR_SINGULAR);
+        }
+        k = gm11__bitlen((uint64_t)sp);
+        s = (k > 32u) ? k - 32u : 0u;
+        r.neg = (sq < 0);
+        r.ud = (uint64_t)sp >> s;
+        r.un = (r.neg ? (uint64_t)0 - (uint64_t)sq : (uint64_t)sq) >> s;
+    } else if (gm11__cross_wide(g, DL, &r) != 0) {
+        /* unreachable: Spp >= L^2 N sum u^2 > 0 */
+        return gm11__hold(g, xn, m0, L, ASSG_ERR_SINGULAR);
+    }
+    /* eq. 28: a = -2 Spq / Spp in Q4.27; |a| < 2 means un <= ud */
+    if (r.un > r.ud) {                                       /* rounding only */
+        assg__sat_hit(&g->sat);
+        a = (int32_t)GM11_A_LIM;
     } else {
-        gm11__cross(x, n, n - 1, W, 2 * N * DL, Sx, sw, sv, &num, &den);
+        a = (int32_t)gm11__div_q28(r.un, r.ud);              /* <= 2^28 */
     }
-    if (den <= 0) {
-        return gm11__hold(g, x, m0, L, ASSG_ERR_SINGULAR);
-    }
-    /* eq. 28: a = -Sxy / Sxx = -2 (num 2^sv) / (den 2^sw), in Q4.27 */
-    a = -gm11__div_a(num, den, 28u + sv - sw, &g->sat);
+    a = r.neg ? a : -a;
     /*
      * c - L = (2 (Sx - N m0) + a Q) / 2N, c = b - a x'(1) (eqs. 28, 30), with
-     * Q = 2N (zbar' - x'(1)) = SZX + N^2 DL - 2N x(1) (> 0, < 2^42); c - L in Q.32.
+     * Q = 2N (zbar' - x'(1)) = SP + N^2 DL - 2N x(1) (> 0, < 2^42); c - L in Q.32.
      */
-    cml = gm11__div_small((Sx - N * m0) * ((int64_t)2 << GM11_XF) +
-                          gm11__mul_coef_x(SZX + N * N * DL - 2 * N * (int64_t)x[0], a), (uint32_t)(2 * N));
+    cml = gm11__div_small((Q - N * m0) * ((int64_t)2 << GM11_XF) +
+                          gm11__mul_coef_x(SP + N * N * DL - 2 * N * (int64_t)x1, a), (uint32_t)(2 * N));
     g->a = a;
     g->c = L * ((int64_t)1 << GM11_XF) + cml;
-    g->base = (int64_t)m0 * ((int64_t)1 << GM11_XF) + cml;
-    g->x1s = L + ((int64_t)x[0] - m0);
+    g->x1 = x1;
     g->m0 = m0;
     g->model = (uint8_t)ASSG_GM11_MODEL_FIT;
     return ASSG_OK;
@@ -394,14 +599,17 @@ static int gm11__fit_impl(assg_gm11_t *g)
 static int gm11__predict_impl(const assg_gm11_t *g, assg_real_t delta, assg_real_t *out)
 {
     /* m - 1/2 = n + delta - 3/2, Q16.16, <= 46.5 * 2^16 */
-    const int64_t mh = (int64_t)g->cfg.n * 65536 - 98304 + delta;
+    const int64_t mh = (int64_t)g->n * 65536 - 98304 + delta;
     const int64_t a = g->a;                                      /* |a| <= 2^28 */
     const int64_t t = gm11__rshr(-a * mh, 11u);                  /* -a (m - 1/2): Q.43 -> Q.32 */
     const int64_t y = gm11__rshr(a * a, 24u);                    /* (a/2)^2, Q.32, <= 2^32 */
+    /* base = m0 + c - L, the prediction for g = 0 (L = m0 for SHIFT_NONE) */
+    const int64_t base = g->c + ((g->shift == (uint8_t)ASSG_GM11_SHIFT_NONE) ? 0 :
+                                 ((int64_t)g->m0 - g->level) * ((int64_t)1 << GM11_XF));
     int hit = 0;
     int64_t E, s, eh, gq, o;
     E = gm11__expm1_q32(t, &hit);                                /* eqs. 30-31 */
-    if (a < ((int64_t)1 << 21) && a > -((int64_t)1 << 21)) {    /* |a| < 2^-6: error < 2^-40 */
+    if (GM11_IN(a, 21u)) {                                       /* |a| < 2^-6: error < 2^-40 */
         s = GM11_Q32(1.0 / 6.0) + gm11__rshr(y * GM11_Q32(1.0 / 120.0), 32u);
     } else {                                                     /* to (a/2)^12 / 13!: error < 2^-40 */
         s = GM11_Q32(1.0 / 6227020800.0);
@@ -415,7 +623,7 @@ static int gm11__predict_impl(const assg_gm11_t *g, assg_real_t delta, assg_real
     eh = gm11__sra(E, 32u);                                      /* E = eh 2^32 + el, 0 <= el < 2^32 */
     gq = E + s + eh * s + gm11__rshr((E - eh * GM11_ONE_Q32) * s, 32u);  /* g = E + s + E s */
     /* output = m0 + (P - L) = base + c g, Q.32 -> Q16.16 */
-    o = gm11__rshr(g->base + gm11__mul_cg(g->c, gq, &hit), GM11_XF);
+    o = gm11__rshr(base + gm11__mul_cg(g->c, gq, &hit), GM11_XF);
     if (o > INT32_MAX) {
         hit = 1;
         o = INT32_MAX;
@@ -429,7 +637,10 @@ static int gm11__predict_impl(const assg_gm11_t *g, assg_real_t delta, assg_real
 
 static void gm11__get_ab_impl(const assg_gm11_t *g, float *a, float *b)
 {
-    const int64_t bq = g->c + gm11__mul_coef_x(g->x1s, g->a);   /* b = c + a x'(1), Q.32 */
+    /* b = c + a x'(1), x'(1) = L + x(1) - m0 (= x(1) for SHIFT_NONE), Q.32 */
+    const int64_t x1s = (g->shift == (uint8_t)ASSG_GM11_SHIFT_NONE) ? (int64_t)g->x1 :
+                        (int64_t)g->level + ((int64_t)g->x1 - g->m0);
+    const int64_t bq = g->c + gm11__mul_coef_x(x1s, g->a);
     *a = assg_c_to_float(g->a);
     *b = (float)bq * (1.0f / 4294967296.0f);
 }
@@ -440,13 +651,25 @@ static void gm11__get_ab_impl(const assg_gm11_t *g, float *a, float *b)
 /* ========================================================================= */
 #include <float.h>
 
+/* The window from oldest to newest, copied out of the ring (eq. 24). */
+static void gm11__window(const assg_gm11_t *g, assg_real_t *w)
+{
+    const unsigned n = g->n;
+    unsigned i = g->pos, j;
+    w[0] = g->buf[i];
+    for (j = 1u; j < n; j++) {
+        i = (i + 1u == n) ? 0u : i + 1u;
+        w[j] = g->buf[i];
+    }
+}
+
 #define GM11_SXX_MIN 1e-30f   /* Sxx below this (data level and range < ~1e-15) is singular */
 #define GM11_T_MAX   88.0f    /* largest growth exponent: e^88 < FLT_MAX */
 
 /* model fallback after SINGULAR / RANGE: hold x(n); a = 0, b = x'(n) */
 static int gm11__hold(assg_gm11_t *g, const assg_real_t *x, float m0, float L, int status)
 {
-    const float xn = x[g->cfg.n - 1u];
+    const float xn = x[g->n - 1u];
     g->a = 0.0f;
     g->c = L + (xn - m0);
     g->base = xn;
@@ -458,9 +681,9 @@ static int gm11__hold(assg_gm11_t *g, const assg_real_t *x, float m0, float L, i
 
 static int gm11__fit_impl(assg_gm11_t *g)
 {
-    const unsigned n = g->cfg.n;
+    const unsigned n = g->n;
     const float N = (float)(n - 1u);
-    float x[ASSG_GM11_MAX_N] = { 0.0f };                     /* eq. 24: x(1..n) = x[0..n-1] */
+    float x[ASSG_GM11_MAX_N];                                /* eq. 24: x(1..n) = x[0..n-1], written by gm11__window */
     float d[ASSG_GM11_MAX_N], zd[ASSG_GM11_MAX_N];
     float m0, L, D, Sd = 0.0f, SZ = 0.0f, dbar, zbar, u, Sxy = 0.0f, Sxx = 0.0f, a, cml;
     unsigned k;
@@ -469,13 +692,13 @@ static int gm11__fit_impl(assg_gm11_t *g)
     for (k = 1u; k < n; k++) {
         m0 = (x[k] < m0) ? x[k] : m0;
     }
-    if (g->cfg.shift == ASSG_GM11_SHIFT_NONE) {
+    if (g->shift == (uint8_t)ASSG_GM11_SHIFT_NONE) {
         if (!(m0 > 0.0f)) {
             return gm11__hold(g, x, m0, m0, ASSG_ERR_RANGE);
         }
         L = m0;
     } else {
-        L = g->cfg.level;
+        L = g->level;
     }
     /* pass 2: deviations, AGO and background values of d */
     d[0] = x[0] - m0;
@@ -526,7 +749,7 @@ static int gm11__fit_impl(assg_gm11_t *g)
 
 static int gm11__predict_impl(const assg_gm11_t *g, assg_real_t delta, assg_real_t *out)
 {
-    const float mh = (float)g->cfg.n - 1.5f + delta;        /* m - 1/2 */
+    const float mh = (float)g->n - 1.5f + delta;        /* m - 1/2 */
     const float a = g->a;
     float t = -a * mh, E, y, s, gg, o;
     int hit = 0;
@@ -574,10 +797,9 @@ int assg_gm11_init(assg_gm11_t *g, const assg_gm11_cfg_t *cfg)
         (!assg_is_finite(cfg->level) || !(cfg->level > ASSG_R(0.0)))) {
         return ASSG_ERR_CONFIG;
     }
-    g->cfg = *cfg;
-    if (cfg->shift == ASSG_GM11_SHIFT_NONE) {
-        g->cfg.level = ASSG_R(0.0);
-    }
+    g->n = cfg->n;
+    g->shift = (uint8_t)cfg->shift;
+    g->level = (cfg->shift == ASSG_GM11_SHIFT_NONE) ? ASSG_R(0.0) : cfg->level;
     g->magic = ASSG_GM11_MAGIC;
     return assg_gm11_reset(g);
 }
@@ -597,8 +819,16 @@ int assg_gm11_reset(assg_gm11_t *g)
     g->model = (uint8_t)ASSG_GM11_MODEL_NONE;
     g->a = ASSG_C(0.0);
     g->c = 0;
+#if ASSG_FIXED
+    g->sx = 0;
+    g->sX = 0;
+    g->skX = 0;
+    g->su = 0u;
+    g->x1 = 0;
+#else
     g->base = 0;
     g->x1s = 0;
+#endif
     g->m0 = ASSG_R(0.0);
     g->sat = 0u;
     return ASSG_OK;
@@ -614,8 +844,11 @@ int assg_gm11_push(assg_gm11_t *g, assg_real_t x)
     if (!assg_is_finite(x)) {
         return ASSG_ERR_NONFINITE;
     }
-    n = g->cfg.n;
+    n = g->n;
     p = g->pos;
+#if ASSG_FIXED
+    gm11__sums_push(g, x, g->buf[p], g->count == n);         /* eqs. 24-25: the running sums */
+#endif
     g->buf[p] = x;                                           /* eq. 24: rolling window */
     g->pos = (uint8_t)((p + 1u == n) ? 0u : p + 1u);
     if (g->count < n) {
@@ -630,7 +863,7 @@ int assg_gm11_fit(assg_gm11_t *g)
     if (st != ASSG_OK) {
         return st;
     }
-    if (g->count < g->cfg.n) {
+    if (g->count < g->n) {
         return ASSG_ERR_NOT_READY;
     }
     return gm11__fit_impl(g);

@@ -5,8 +5,18 @@
 #include "assg/sgp.h"
 #include "assg/fuzzy.h"
 #include "assg/fuzzy_rules.h"
+#include "ctl_common.h"
 
-#define ASSG_SGP_MAGIC 0x53475001u
+
+/* ramp weight j / ASSG_SGP_RAMP, exact in both builds (R is a power of 2) */
+static assg_real_t sgp__ramp_weight(unsigned j)
+{
+#if ASSG_FIXED
+    return (assg_real_t)(j * (65536u / ASSG_SGP_RAMP));
+#else
+    return (float)j * (1.0f / (float)ASSG_SGP_RAMP);
+#endif
+}
 
 static int pos(assg_real_t x)
 {
@@ -100,6 +110,8 @@ int assg_sgp_reset(assg_sgp_t *s)
     s->y_hat1 = ASSG_R(0.0);
     s->have_y_hat1 = 0;
     s->primed = 0;
+    s->ramp1 = 0;
+    s->ramp2 = 0;
     s->sat = 0;
     return st;
 }
@@ -155,6 +167,12 @@ int assg_sgp_step(assg_sgp_t *s, assg_real_t r, assg_real_t y, assg_real_t *y_ha
     if (assg_fuzzy_eval(&assg_fuzzy_aef, s->gamma_c, x1, x2, &gamma, sat) != ASSG_OK) {
         gamma = s->gamma_c[3];
     }
+    if (s->ramp1 < ASSG_SGP_RAMP) {
+        /* ramp-in (sgp.h): the AEF's judgement of a young model enters with the
+         * weight w1 = ramp1 / R, from gamma_L, its value for a zero residual */
+        gamma = assg_add(s->gamma_c[3], assg_mul(sgp__ramp_weight(s->ramp1), assg_sub(gamma, s->gamma_c[3], sat), sat),
+                         sat);
+    }
     /* eq. 32: delta(k) = gamma delta(k-1) + (1 - gamma) delta_AS */
     d = assg_add(assg_mul(gamma, s->delta, sat),
                  assg_mul(assg_sub(ASSG_R(1.0), gamma, sat), delta_as, sat), sat);
@@ -164,16 +182,28 @@ int assg_sgp_step(assg_sgp_t *s, assg_real_t r, assg_real_t y, assg_real_t *y_ha
     if (st1 == ASSG_OK && assg_gm11_predict(&s->gm1, s->delta, &yh) == ASSG_OK &&
         assg_gm11_predict(&s->gm1, ASSG_R(1.0), &s->y_hat1) == ASSG_OK) {
         s->have_y_hat1 = 1;
+        s->ramp1 = (uint8_t)((s->ramp1 < ASSG_SGP_RAMP) ? s->ramp1 + 1u : ASSG_SGP_RAMP);
     } else {
         yh = y;
         s->have_y_hat1 = 0;
+        s->ramp1 = 0;
     }
     /* 5. GM2: epshat(k + 1) (eqs. 35-40), compensation (eq. 41) */
     st2 = assg_gm11_fit(&s->gm2);
     if (st2 == ASSG_OK && assg_gm11_predict(&s->gm2, ASSG_R(1.0), &eh) == ASSG_OK) {
-        *du = assg_clamp(assg_mul(s->k_sg, eh, sat), assg_neg(s->comp_limit, sat), s->comp_limit);
+        assg_real_t c = assg_mul(s->k_sg, eh, sat);
+        s->ramp2 = (uint8_t)((s->ramp2 < ASSG_SGP_RAMP) ? s->ramp2 + 1u : ASSG_SGP_RAMP);
+        if (s->ramp2 < ASSG_SGP_RAMP) {
+            c = assg_mul(sgp__ramp_weight(s->ramp2), c, sat);             /* ramp-in, w2 = ramp2 / R */
+        }
+        *du = assg_clamp(c, assg_neg(s->comp_limit, sat), s->comp_limit);
     } else {
         eh = ASSG_R(0.0);
+        s->ramp2 = 0;
+    }
+    /* ramp-in: the prediction enters with the weight w1 = ramp1 / R (sgp.h) */
+    if (s->ramp1 < ASSG_SGP_RAMP && s->ramp1 != 0u) {
+        yh = assg_add(y, assg_mul(sgp__ramp_weight(s->ramp1), assg_sub(yh, y, sat), sat), sat);
     }
     /* 6. the reference at the same horizon */
     rh = assg_add(r, assg_mul(assg_mul(s->preview, s->delta, sat), assg_sub(r, s->prev_r, sat), sat), sat);

@@ -57,7 +57,7 @@ int assg_smcpid_init(assg_smcpid_t *s, const assg_smcpid_cfg_t *cfg)
     s->k_max = cfg->k_max;
     s->inv_beta = assg_div(ASSG_R(1.0), cfg->beta, &sat);
     s->ie = ASSG_ACC_ZERO;
-    s->ie_lim = assg_acc_from_real(cfg->integ_limit);
+    s->ie_lim = cfg->integ_limit;
     s->magic = ASSG_SMCPID_MAGIC;
     return ASSG_OK;
 }
@@ -76,7 +76,7 @@ int assg_smcpid_reset(assg_smcpid_t *s)
 }
 
 int assg__smcpid_step_ex(assg_smcpid_t *s, assg_real_t r, assg_real_t y, assg_real_t u_add,
-                         int check_y, assg_real_t *u, assg_smcpid_info_t *info)
+                         int check_y, assg_real_t *u, assg_smcpid_info_t *info, int gains)
 {
     assg_real_t e, de, ie, sv, u_pid, u_sw, u_raw;
     assg_sat_t *sat;
@@ -103,11 +103,12 @@ int assg__smcpid_step_ex(assg_smcpid_t *s, assg_real_t r, assg_real_t y, assg_re
     sat = &s->loop.sat;
     assg__loop_errors(&s->loop, r, y, &e, &de);                    /* eq. 6 */
     if (assg__loop_may_integrate(&s->loop, e)) {
+        const assg_acc_t lim = assg_acc_from_real(s->ie_lim);
         s->ie = assg__loop_integrate(&s->loop, s->ie, e);            /* int(e) dt */
-        if (s->ie > s->ie_lim) {
-            s->ie = s->ie_lim;
-        } else if (s->ie < -s->ie_lim) {
-            s->ie = -s->ie_lim;
+        if (s->ie > lim) {
+            s->ie = lim;
+        } else if (s->ie < -lim) {
+            s->ie = -lim;
         }
     }
     ie = assg_acc_to_real(s->ie, sat);
@@ -133,9 +134,11 @@ int assg__smcpid_step_ex(assg_smcpid_t *s, assg_real_t r, assg_real_t y, assg_re
         info->u_add = u_add;
         info->u_raw = u_raw;
         info->u = *u;
-        info->kp = assg_acc_to_real(s->kp, sat);
-        info->ki = assg_acc_to_real(s->ki, sat);
-        info->kd = assg_acc_to_real(s->kd, sat);
+        if (gains) {
+            info->kp = assg_acc_to_real(s->kp, sat);
+            info->ki = assg_acc_to_real(s->ki, sat);
+            info->kd = assg_acc_to_real(s->kd, sat);
+        }
         info->sat_dir = s->loop.sat_dir;
     }
     return ASSG_OK;
@@ -143,5 +146,5 @@ int assg__smcpid_step_ex(assg_smcpid_t *s, assg_real_t r, assg_real_t y, assg_re
 
 int assg_smcpid_step(assg_smcpid_t *s, assg_real_t r, assg_real_t y, assg_real_t *u, assg_smcpid_info_t *info)
 {
-    return assg__smcpid_step_ex(s, r, y, ASSG_R(0.0), 1, u, info);
+    return assg__smcpid_step_ex(s, r, y, ASSG_R(0.0), 1, u, info, 1);
 }

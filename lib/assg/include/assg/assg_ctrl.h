@@ -34,8 +34,7 @@ typedef struct {
 /** \brief ASSG instance. */
 typedef struct {
     assg_aspid_t aspid;         /*!< controller */
-    assg_sgp_t sgp;             /*!< predictor */
-    uint32_t magic;             /*!< set by init */
+    assg_sgp_t sgp;             /*!< predictor; the instance is initialised when both parts are */
 } assg_ctrl_t;
 
 /** \brief Validate \p cfg and initialise. */

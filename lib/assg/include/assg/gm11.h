@@ -7,7 +7,8 @@
  * shifts the window to x'(k) = L + d(k), d(k) = x(k) - min(window) >= 0,
  * with L = min(window) (ASSG_GM11_SHIFT_NONE: x' = x) or L = cfg.level
  * (ASSG_GM11_SHIFT_TO_LEVEL), and solves x'(k) + a z(k) = b for k = 2..n by
- * least squares (eqs. 25-29), centred and built from the deviations d only.
+ * least squares (eqs. 25-29), centred (float build: from the deviations d;
+ * fixed build: from exact integer sums, docs/gm11.md).
  * A prediction evaluates eqs. 30-31,
  *
  *     x^(n + delta) = c * phi(a) * e^(-a (n + delta - 1)),  c = b - a x'(1),
@@ -17,10 +18,12 @@
  * b/a, and returns it in the original units (the shift removed).  The math,
  * the Q formats and the measured error bounds are in docs/gm11.md.
  *
- * Cost: a fit is O(n) (two passes over the window in the fixed build, three
- * in the float build) with ONE 64-bit division in the fixed build; a
- * prediction is O(1) and division-free.  No heap, no static state:
- * everything lives in assg_gm11_t.
+ * Cost: fixed build: push updates exact running sums of the window in O(1);
+ * a fit is O(1) from them plus a scan for the window minimum, with one
+ * 64 / 32 division by 32-bit UDIV steps (windows with large values take an
+ * exact 128-bit path with one more pass).  Float build: a fit makes three
+ * passes over the window.  A prediction is O(1) and division-free.  No heap,
+ * no static state: everything lives in assg_gm11_t.
  */
 #ifndef ASSG_GM11_H
 #define ASSG_GM11_H
@@ -67,22 +70,42 @@ typedef float assg_gm11_wide_t;   /*!< float build: plain float */
  * \brief GM(1,1) instance: window and last fit, owned by the caller.
  *
  * Invariants after init: 0 <= pos < n, count <= n; the window from oldest
- * to newest is buf[pos .. n - 1] followed by buf[0 .. pos - 1] (fit copies it
- * into a contiguous stack array, so the instance stores each sample once).
+ * to newest is buf[pos .. n - 1] followed by buf[0 .. pos - 1] once it is
+ * full (before that, buf[0 .. count - 1]).
+ *
+ * Fixed build: push keeps four exact integer sums of the window (raw
+ * Q16.16 integers x(k), AGO X(k) = x(1) + ... + x(k), k = 1..count):
+ * sx = sum x(k), sX = sum X(k), skX = sum k X(k) and
+ * su = 4 sum_{k<count} X(k)^2 - sum x(k)^2 modulo 2^64, so that a fit costs
+ * O(1) besides the scan for the minimum.  Every update is exact integer
+ * arithmetic, so the sums never drift (docs/gm11.md).
  */
 typedef struct {
-    assg_gm11_cfg_t cfg;          /*!< validated configuration */
     assg_real_t buf[ASSG_GM11_MAX_N]; /*!< ring of the last n samples */
-    uint8_t pos;                  /*!< slot of the oldest sample = slot the next push overwrites, 0..n-1 */
-    uint8_t count;                /*!< samples pushed since init/reset, saturates at n */
-    uint8_t model;                /*!< an assg_gm11_model_t */
-    assg_coef_t a;                /*!< development coefficient a of the last fit, |a| <= 2 (Q4.27 in the fixed build) */
+#if ASSG_FIXED
+    int64_t sx;                   /*!< sum of x(k) over the window, raw (|.| < 2^35) */
+    int64_t sX;                   /*!< sum of the AGO X(k), raw (|.| < 2^39) */
+    int64_t skX;                  /*!< sum of k X(k), raw (|.| < 2^42) */
+    uint64_t su;                  /*!< 4 sum_{k=1}^{count-1} X(k)^2 - sum x(k)^2, modulo 2^64 */
+#endif
     assg_gm11_wide_t c;           /*!< c = b - a x'(1) (FIT); x'(n) (HOLD); fixed build: Q32.32 (16 guard bits) */
-    assg_gm11_wide_t base;        /*!< m0 + c - L, the prediction for g = 0 (FIT); x(n) (HOLD); fixed build: Q32.32 */
+#if !ASSG_FIXED
+    assg_gm11_wide_t base;        /*!< m0 + c - L, the prediction for g = 0 (FIT); x(n) (HOLD) */
     assg_gm11_wide_t x1s;         /*!< x'(1) = L + x(1) - m0 of the last fit (for b = c + a x'(1)); 0 (HOLD) */
+#endif
+    assg_real_t level;            /*!< cfg.level for TO_LEVEL, 0 for NONE */
+    assg_coef_t a;                /*!< development coefficient a of the last fit, |a| <= 2 (Q4.27 in the fixed build) */
+#if ASSG_FIXED
+    assg_real_t x1;               /*!< x(1) of the last fit (for b = c + a x'(1), x'(1) = L + x(1) - m0); 0 (HOLD) */
+#endif
     assg_real_t m0;               /*!< window minimum of the last fit (FIT); x(n) (HOLD) */
     assg_sat_t sat;               /*!< saturations counted by fit (|a| outside Q4.27, sums out of range) */
     uint32_t magic;               /*!< set by init */
+    uint8_t n;                    /*!< cfg.n, the window length */
+    uint8_t shift;                /*!< cfg.shift, an assg_gm11_shift_t */
+    uint8_t pos;                  /*!< slot of the oldest sample = slot the next push overwrites, 0..n-1 */
+    uint8_t count;                /*!< samples pushed since init/reset, saturates at n */
+    uint8_t model;                /*!< an assg_gm11_model_t */
 } assg_gm11_t;
 
 /**

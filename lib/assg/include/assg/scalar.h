@@ -49,6 +49,26 @@ extern "C" {
 /** Saturation counter: incremented by every operation that had to clip. */
 typedef uint32_t assg_sat_t;
 
+/*
+ * The helpers of this file are the inner loop of every controller.  Their fast
+ * paths (no saturation) are forced inline where the compiler allows it, and
+ * the saturating branches are out of line (ASSG__COLD), so that the -Os
+ * builds of the firmware do not pay a call per addition.  Not on ARMv6-M
+ * (Cortex-M0+), which has no 32 x 32 -> 64 multiply: there the inline copies
+ * cost flash the product image does not have, and the compiler decides.
+ * Results and saturation counts do not depend on this.
+ */
+#if defined(__GNUC__) && !defined(__ARM_ARCH_6M__)
+#define ASSG__HOT  static inline __attribute__((always_inline))
+#else
+#define ASSG__HOT  static inline
+#endif
+#if defined(__GNUC__)
+#define ASSG__COLD static __attribute__((noinline, cold, unused))
+#else
+#define ASSG__COLD static inline
+#endif
+
 static inline void assg__sat_hit(assg_sat_t *sat)
 {
     if (*sat != UINT32_MAX) {
@@ -79,56 +99,77 @@ typedef int64_t assg_acc_t;  /*!< Q32.32 */
 #define ASSG_C(x) ((assg_coef_t)((x) * 134217728.0 + (((x) >= 0) ? 0.5 : -0.5)))
 #define ASSG_ACC_ZERO ((assg_acc_t)0)
 
-/* floor(x / 2^n) without shifting a negative value */
-static inline int64_t assg__asr64(int64_t x, unsigned n)
+/* floor(x / 2^n) without shifting a negative value (~x >= 0 for x < 0); gcc, clang and
+ * arm-none-eabi-gcc compile the idiom to one arithmetic shift */
+ASSG__HOT int64_t assg__asr64(int64_t x, unsigned n)
 {
-    return (x >= 0) ? (int64_t)((uint64_t)x >> n) : (int64_t)~((uint64_t)~x >> n);
+    return (x >= 0) ? (x >> n) : ~(~x >> n);
 }
 
-/* round(x / 2^n), ties away from zero */
-static inline int64_t assg__rshift_round(int64_t x, unsigned n)
+/*
+ * round(x / 2^n), ties away from zero, 1 <= n <= 62, |x| < 2^63 - 2^(n-1).
+ * For x < 0, -floor((-x + h) / 2^n) = ceil((x - h) / 2^n) = floor((x + h - 1) / 2^n)
+ * with h = 2^(n-1), so one floor shift serves both signs.
+ */
+ASSG__HOT int64_t assg__rshift_round(int64_t x, unsigned n)
 {
-    const int64_t half = (int64_t)1 << (n - 1u);
-    return (x >= 0) ? assg__asr64(x + half, n) : -assg__asr64(-x + half, n);
+    return assg__asr64(x + (((int64_t)1 << (n - 1u)) - (int64_t)(x < 0)), n);
 }
 
-static inline int32_t assg__sat32(int64_t x, assg_sat_t *sat)
+ASSG__COLD int32_t assg__sat32_hit(int64_t x, assg_sat_t *sat)
 {
-    if (x > INT32_MAX) {
-        assg__sat_hit(sat);
-        return INT32_MAX;
-    }
-    if (x < INT32_MIN) {
-        assg__sat_hit(sat);
-        return INT32_MIN;
+    assg__sat_hit(sat);
+    return (x > 0) ? INT32_MAX : INT32_MIN;
+}
+
+/* x clamped to int32, counted; in range iff x + 2^31 < 2^32 (unsigned, so no overflow) */
+ASSG__HOT int32_t assg__sat32(int64_t x, assg_sat_t *sat)
+{
+    if ((((uint64_t)x + 0x80000000u) >> 32) != 0u) {
+        return assg__sat32_hit(x, sat);
     }
     return (int32_t)x;
 }
 
-static inline int64_t assg__sadd64(int64_t a, int64_t b, assg_sat_t *sat)
+ASSG__COLD int64_t assg__sadd64_hit(int64_t b, assg_sat_t *sat)
 {
-    if (b > 0 && a > INT64_MAX - b) {
-        assg__sat_hit(sat);
-        return INT64_MAX;
-    }
-    if (b < 0 && a < INT64_MIN - b) {
-        assg__sat_hit(sat);
-        return INT64_MIN;
-    }
-    return a + b;
+    assg__sat_hit(sat);
+    return (b > 0) ? INT64_MAX : INT64_MIN;
 }
 
-/* x * 2^n for |x| small enough; saturates otherwise (no left shift of negatives) */
-static inline int64_t assg__lshift_sat64(int64_t x, unsigned n, assg_sat_t *sat)
+/* a + b clamped to int64, counted: the unsigned sum wrapped iff both operands differ in sign from it */
+ASSG__HOT int64_t assg__sadd64(int64_t a, int64_t b, assg_sat_t *sat)
+{
+    const uint64_t s = (uint64_t)a + (uint64_t)b;
+    if (((((uint64_t)a ^ s) & ((uint64_t)b ^ s)) >> 63) != 0u) {
+        return assg__sadd64_hit(b, sat);
+    }
+    return ((s >> 63) != 0u) ? -(int64_t)(~s) - 1 : (int64_t)s; /* the int64 of s; compiles to nothing */
+}
+
+ASSG__COLD int64_t assg__sat64_hit(int64_t x, assg_sat_t *sat)
+{
+    assg__sat_hit(sat);
+    return (x > 0) ? INT64_MAX : INT64_MIN;
+}
+
+/* a - b clamped to int64, counted: the unsigned difference wrapped iff a and b differ in sign and s differs from a */
+ASSG__HOT int64_t assg__ssub64(int64_t a, int64_t b, assg_sat_t *sat)
+{
+    const uint64_t s = (uint64_t)a - (uint64_t)b;
+    if (((((uint64_t)a ^ (uint64_t)b) & ((uint64_t)a ^ s)) >> 63) != 0u) {
+        return assg__sadd64_hit((b < 0) ? 1 : -1, sat); /* towards the sign of -b */
+    }
+    return ((s >> 63) != 0u) ? -(int64_t)(~s) - 1 : (int64_t)s;
+}
+
+/* x * 2^n for |x| <= INT64_MAX / 2^n; saturates (counted) otherwise (no left shift of negatives).
+ * |x| <= lim iff x + lim, taken unsigned, is <= 2 lim. */
+ASSG__HOT int64_t assg__lshift_sat64(int64_t x, unsigned n, assg_sat_t *sat)
 {
     const int64_t lim = INT64_MAX >> n;
-    if (x > lim) {
-        assg__sat_hit(sat);
-        return INT64_MAX;
-    }
-    if (x < -lim) {
-        assg__sat_hit(sat);
-        return INT64_MIN;
+    if ((uint64_t)x + (uint64_t)lim > 2u * (uint64_t)lim) {
+        return assg__sat64_hit(x, sat);
     }
     return x * ((int64_t)1 << n);
 }
@@ -189,15 +230,15 @@ static inline int32_t assg__div_q(int64_t num, int64_t den, unsigned frac, assg_
 }
 
 /* ---- assg_real_t (Q16.16) ------------------------------------------------ */
-static inline assg_real_t assg_add(assg_real_t a, assg_real_t b, assg_sat_t *sat)
+ASSG__HOT assg_real_t assg_add(assg_real_t a, assg_real_t b, assg_sat_t *sat)
 {
     return assg__sat32((int64_t)a + (int64_t)b, sat);
 }
-static inline assg_real_t assg_sub(assg_real_t a, assg_real_t b, assg_sat_t *sat)
+ASSG__HOT assg_real_t assg_sub(assg_real_t a, assg_real_t b, assg_sat_t *sat)
 {
     return assg__sat32((int64_t)a - (int64_t)b, sat);
 }
-static inline assg_real_t assg_mul(assg_real_t a, assg_real_t b, assg_sat_t *sat)
+ASSG__HOT assg_real_t assg_mul(assg_real_t a, assg_real_t b, assg_sat_t *sat)
 {
     return assg__sat32(assg__rshift_round((int64_t)a * (int64_t)b, 16u), sat);
 }
@@ -206,15 +247,15 @@ static inline assg_real_t assg_div(assg_real_t a, assg_real_t b, assg_sat_t *sat
 {
     return assg__div_q((int64_t)a, (int64_t)b, 16u, sat);
 }
-static inline assg_real_t assg_neg(assg_real_t a, assg_sat_t *sat)
+ASSG__HOT assg_real_t assg_neg(assg_real_t a, assg_sat_t *sat)
 {
     return assg__sat32(-(int64_t)a, sat);
 }
-static inline assg_real_t assg_abs(assg_real_t a, assg_sat_t *sat)
+ASSG__HOT assg_real_t assg_abs(assg_real_t a, assg_sat_t *sat)
 {
     return (a < 0) ? assg_neg(a, sat) : a;
 }
-static inline assg_real_t assg_mul_int(assg_real_t a, int32_t k, assg_sat_t *sat)
+ASSG__HOT assg_real_t assg_mul_int(assg_real_t a, int32_t k, assg_sat_t *sat)
 {
     return assg__sat32((int64_t)a * (int64_t)k, sat);
 }
@@ -298,7 +339,7 @@ static inline assg_coef_t assg_c_mul_int(assg_coef_t a, int32_t k, assg_sat_t *s
     return assg__sat32((int64_t)a * (int64_t)k, sat);
 }
 /** coef * real -> real */
-static inline assg_real_t assg_c_mul_real(assg_coef_t c, assg_real_t r, assg_sat_t *sat)
+ASSG__HOT assg_real_t assg_c_mul_real(assg_coef_t c, assg_real_t r, assg_sat_t *sat)
 {
     return assg__sat32(assg__rshift_round((int64_t)c * (int64_t)r, 27u), sat);
 }
@@ -388,31 +429,28 @@ static inline assg_coef_t assg_c_exp(assg_coef_t x, assg_sat_t *sat)
 
 /* ---- assg_acc_t (Q32.32) ------------------------------------------------- */
 /** acc + a * b (the product of two Q16.16 values is exact in Q32.32). */
-static inline assg_acc_t assg_acc_mac(assg_acc_t acc, assg_real_t a, assg_real_t b, assg_sat_t *sat)
+ASSG__HOT assg_acc_t assg_acc_mac(assg_acc_t acc, assg_real_t a, assg_real_t b, assg_sat_t *sat)
 {
     return assg__sadd64(acc, (int64_t)a * (int64_t)b, sat);
 }
-static inline assg_acc_t assg_acc_add(assg_acc_t a, assg_acc_t b, assg_sat_t *sat)
+ASSG__HOT assg_acc_t assg_acc_add(assg_acc_t a, assg_acc_t b, assg_sat_t *sat)
 {
     return assg__sadd64(a, b, sat);
 }
-static inline assg_acc_t assg_acc_sub(assg_acc_t a, assg_acc_t b, assg_sat_t *sat)
+ASSG__HOT assg_acc_t assg_acc_sub(assg_acc_t a, assg_acc_t b, assg_sat_t *sat)
 {
-    if (b == INT64_MIN) {
-        return assg__sadd64(assg__sadd64(a, INT64_MAX, sat), 1, sat);
-    }
-    return assg__sadd64(a, -b, sat);
+    return assg__ssub64(a, b, sat);
 }
-static inline assg_acc_t assg_acc_from_real(assg_real_t r)
+ASSG__HOT assg_acc_t assg_acc_from_real(assg_real_t r)
 {
     return (int64_t)r * 65536;
 }
-static inline assg_real_t assg_acc_to_real(assg_acc_t a, assg_sat_t *sat)
+ASSG__HOT assg_real_t assg_acc_to_real(assg_acc_t a, assg_sat_t *sat)
 {
     return assg__sat32(assg__rshift_round(a, 16u), sat);
 }
 /** acc * coef -> acc, via a 64 x 32 -> 96-bit split product. */
-static inline assg_acc_t assg_acc_mul_coef(assg_acc_t a, assg_coef_t c, assg_sat_t *sat)
+ASSG__HOT assg_acc_t assg_acc_mul_coef(assg_acc_t a, assg_coef_t c, assg_sat_t *sat)
 {
     const int64_t hi = assg__asr64(a, 32u);               /* signed high word */
     const int64_t lo = (int64_t)((uint64_t)a & 0xFFFFFFFFu); /* unsigned low word */
@@ -423,7 +461,7 @@ static inline assg_acc_t assg_acc_mul_coef(assg_acc_t a, assg_coef_t c, assg_sat
     return assg__sadd64(assg__lshift_sat64(p_hi, 5u, sat), part, sat);
 }
 /** acc * real -> real, via a 64 x 32 -> 96-bit split product (no precision lost before rounding). */
-static inline assg_real_t assg_acc_mul_real(assg_acc_t a, assg_real_t r, assg_sat_t *sat)
+ASSG__HOT assg_real_t assg_acc_mul_real(assg_acc_t a, assg_real_t r, assg_sat_t *sat)
 {
     const int64_t hi = assg__asr64(a, 32u);
     const int64_t lo = (int64_t)((uint64_t)a & 0xFFFFFFFFu);

@@ -20,6 +20,17 @@
  * control scheme, where the controller sees the predicted output.
  * Until a window is full, or when a fit fails, the SGP falls back to
  * yhat = y (delta has no effect) and du = 0, and reports it.
+ *
+ * Ramp-in: the predictor does not switch on at once.  With j the number of
+ * consecutive good GM1 predictions and w1 = min(j, R) / R, the controller
+ * sees yhat = y + w1 (yhat_GM1 - y), and the AEF output that enters eq. 32
+ * is gamma = gamma_L + w1 (gamma_AEF - gamma_L) (gamma_L is the AEF's value
+ * for a zero residual, i.e. its value before the first prediction); with j
+ * good GM2 predictions, du = clamp(w2 k_SG epshat), w2 = min(j, R) / R.
+ * R = ASSG_SGP_RAMP samples.  A failed fit sets its weight back to 0 (the
+ * fall-back above).  Without the ramp, the first residual turned gamma from
+ * gamma_L to gamma_ES in one sample, delta jumped by ~8 samples and the
+ * command by ~75 rpm at the moment the GM1 window filled (docs/controller.md).
  */
 #ifndef ASSG_SGP_H
 #define ASSG_SGP_H
@@ -32,6 +43,8 @@
 #ifdef __cplusplus
 extern "C" {
 #endif
+
+#define ASSG_SGP_RAMP 16u       /*!< samples over which the prediction and the compensation are blended in (a power of 2) */
 
 /** \brief SGP configuration. */
 typedef struct {
@@ -56,12 +69,12 @@ typedef struct {
 typedef struct {
     assg_real_t delta;          /*!< prediction step used [samples] (eq. 32) */
     assg_real_t delta_as;       /*!< APS output */
-    assg_real_t gamma;          /*!< AEF output */
-    assg_real_t y_hat;          /*!< yhat(k + delta), or y when not ready */
+    assg_real_t gamma;          /*!< AEF output as used in eq. 32 (blended from gamma_L while the ramp runs) */
+    assg_real_t y_hat;          /*!< the output the controller sees: y + w1 (yhat(k + delta) - y), y when not ready */
     assg_real_t r_hat;          /*!< reference carried to k + delta */
     assg_real_t resid;          /*!< eps(k) = y(k) - yhat(k | k-1) (eq. 34) */
     assg_real_t resid_hat;      /*!< epshat(k + 1) from GM2 */
-    assg_real_t du;             /*!< compensation (eq. 41) */
+    assg_real_t du;             /*!< compensation (eq. 41), times the ramp weight w2 */
     int8_t gm1_status;          /*!< status of the GM1 fit this step */
     int8_t gm2_status;          /*!< status of the GM2 fit this step */
 } assg_sgp_info_t;
@@ -85,6 +98,8 @@ typedef struct {
     assg_real_t y_hat1;         /*!< yhat(k+1 | k), for the next residual */
     uint8_t have_y_hat1;        /*!< y_hat1 is valid */
     uint8_t primed;             /*!< 0 until the first sample */
+    uint8_t ramp1;              /*!< consecutive good GM1 predictions, saturating at ASSG_SGP_RAMP (weight of the prediction) */
+    uint8_t ramp2;              /*!< consecutive good GM2 predictions, saturating at ASSG_SGP_RAMP (weight of du) */
     assg_sat_t sat;             /*!< format saturations */
     uint32_t magic;             /*!< set by init */
 } assg_sgp_t;

@@ -60,7 +60,7 @@ typedef struct {
     assg_real_t k_max;        /*!< switching gain */
     assg_real_t inv_beta;     /*!< 1/beta */
     assg_acc_t ie;            /*!< int(e) */
-    assg_acc_t ie_lim;        /*!< integ_limit in accumulator format */
+    assg_real_t ie_lim;       /*!< integ_limit: |int(e)| <= ie_lim */
     uint32_t magic;           /*!< set by init */
 } assg_smcpid_t;
 
@@ -71,10 +71,11 @@ int assg_smcpid_reset(assg_smcpid_t *s);
 /** \brief One step; on error *u is the safe output and the state is unchanged. */
 int assg_smcpid_step(assg_smcpid_t *s, assg_real_t r, assg_real_t y, assg_real_t *u, assg_smcpid_info_t *info);
 
-/* Internal: shared validation and the step with an additive term; check_y = 0 skips the measurement range check. */
+/* Internal: shared validation and the step with an additive term; check_y = 0 skips the measurement range
+ * check; info may be NULL, and info->kp, ki, kd are only written if gains != 0 (the ASPID needs the rest). */
 int assg__smcpid_cfg_check(const assg_smcpid_cfg_t *cfg);
 int assg__smcpid_step_ex(assg_smcpid_t *s, assg_real_t r, assg_real_t y, assg_real_t u_add,
-                         int check_y, assg_real_t *u, assg_smcpid_info_t *info);
+                         int check_y, assg_real_t *u, assg_smcpid_info_t *info, int gains);
 
 #ifdef __cplusplus
 }

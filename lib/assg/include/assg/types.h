@@ -25,7 +25,11 @@ typedef struct {
 
 /** \brief Error dynamics of one loop: derivative filter, saturation memory. */
 typedef struct {
-    assg_loop_cfg_t cfg;      /*!< validated copy of the configuration */
+    assg_real_t u_min;        /*!< lower output limit (from the configuration) */
+    assg_real_t u_max;        /*!< upper output limit */
+    assg_real_t y_min;        /*!< lowest valid measurement */
+    assg_real_t y_max;        /*!< highest valid measurement */
+    assg_real_t d_ref_weight; /*!< w of the derivative signal w*r - y */
     assg_coef_t dt;           /*!< dt [s] in the coefficient format (Q4.27: 2e-6 relative at 1 ms) */
     assg_real_t inv_dt;       /*!< 1/dt [1/s] */
     assg_real_t d_alpha;      /*!< filter gain dt/(d_tau + dt), in (0, 1] */
