@@ -58,7 +58,7 @@ FW_ARM_CC   := $(CROSS)gcc
 FW_ARM_XTRA := -g -fstack-usage -fcallgraph-info=su
 FW_ARM_LD   := -nostartfiles --specs=nano.specs -L$(FW_PORT) -Wl,--gc-sections
 # The images leave the parameter names out (ecu_params.c: ECU_PARAM_NAMES).
-FW_CFL_m4-fixed := $(ARM_FLAGS) -DASSG_FIXED=1 -DECU_PARAM_NAMES=0
+FW_CFL_m4-fixed := $(ARM_FLAGS) -DASSG_FIXED=1 -DECU_PARAM_NAMES=0 -DASSG_NO_FORCE_INLINE
 FW_CFL_m4-float := $(ARM_FLAGS) -DECU_PARAM_NAMES=0
 FW_CFL_m0-fixed := $(ARM_M0) -DASSG_FIXED=1 -DECU_PARAM_NAMES=0
 # The exception frame an interrupt pushes: 26 words with the FPU context, 8 without.
@@ -87,10 +87,12 @@ $$($(1)_FWD)/lib/%.o: lib/assg/src/%.c $$(wildcard lib/assg/include/assg/*.h)
 	@echo "  CC [arm-$(1)] $$<"
 	$$(Q)$(FW_ARM_CC) $(WARN) $$(FW_CFL_$(1)) $(FW_ARM_XTRA) -Ilib/assg/include -c $$< -o $$@
 
+# The application runs once per tick around the controller: size before speed
+# (the library's inner loops keep their forced inlining: lib/assg/include/assg/scalar.h).
 $$($(1)_FWD)/app/%.o: firmware/app/%.c $(FW_HDR)
 	@mkdir -p $$(@D)
 	@echo "  CC [arm-$(1)] $$<"
-	$$(Q)$(FW_ARM_CC) $(WARN) $$(FW_CFL_$(1)) $(FW_ARM_XTRA) $(FW_ARM_INC) -c $$< -o $$@
+	$$(Q)$(FW_ARM_CC) $(WARN) $$(FW_CFL_$(1)) $(FW_ARM_XTRA) -DASSG_NO_FORCE_INLINE $(FW_ARM_INC) -c $$< -o $$@
 
 $$($(1)_FWD)/port/%.o: $(FW_PORT)/%.c $(FW_HDR) $(FW_PORT_HDR)
 	@mkdir -p $$(@D)

@@ -102,6 +102,12 @@ def main() -> None:
         body = target.read_text().splitlines()
         lines += [("#" + ln) if ln.startswith("#") else ln for ln in body]
         lines.append("")
+    vcan = out / "bench_vcan.md"
+    if vcan.exists():
+        lines += ["## CAN load and latency (SocketCAN, vcan0 in a VM)", "",
+                  f"From `make test-vcan` ({vcan.name}, copied here as it was when `make bench` ran):", ""]
+        lines += [ln for ln in vcan.read_text().splitlines() if not ln.startswith("#")]
+        lines.append("")
     (out / "bench.md").write_text("\n".join(lines))
     print(f"bench: wrote {out / 'bench.md'} and {out / 'bench.json'}")
 

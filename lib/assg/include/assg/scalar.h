@@ -56,9 +56,11 @@ typedef uint32_t assg_sat_t;
  * builds of the firmware do not pay a call per addition.  Not on ARMv6-M
  * (Cortex-M0+), which has no 32 x 32 -> 64 multiply: there the inline copies
  * cost flash the product image does not have, and the compiler decides.
+ * Code outside the control step (the firmware's application and protocol
+ * layer) may define ASSG_NO_FORCE_INLINE to let the compiler decide there too.
  * Results and saturation counts do not depend on this.
  */
-#if defined(__GNUC__) && !defined(__ARM_ARCH_6M__)
+#if defined(__GNUC__) && !defined(__ARM_ARCH_6M__) && !defined(ASSG_NO_FORCE_INLINE)
 #define ASSG__HOT  static inline __attribute__((always_inline))
 #else
 #define ASSG__HOT  static inline
