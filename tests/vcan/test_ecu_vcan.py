@@ -112,8 +112,12 @@ def test_cansend_enable_without_keepalive_stops_safely_and_candump_decodes(bg, b
 def test_max_rate_telemetry_loses_no_frame_and_latency_is_measured(bg, bins, iface, out_dir):
     db = cantools.database.load_file(str(DBC))
     log = out_dir / "candump_load.log"
-    with open(log, "w") as f:  # candump first: it must see the ECU's very first frame
-        dump = bg.start(["candump", "-L", iface], stdout=f)
+    # candump first: it must see the ECU's very first frame.  -r: a 16 MiB receive
+    # buffer (root in the VM: SO_RCVBUFFORCE), so that a receiver descheduled by the
+    # emulated CPU for a while does not overflow its socket queue; -d: it reports
+    # frames the kernel had to drop on its socket
+    with open(log, "w") as f:
+        dump = bg.start(["candump", "-L", "-d", "-r", str(16 << 20), iface], stdout=f)
     time.sleep(0.5)
     p = start_ecu(bg, bins, iface, "--set", "can.telem_fast_ms=1", "--set", "can.telem_ctl_ms=1",
                   "--set", "can.status_ms=1", "--set", "can.master_timeout_ms=0")
@@ -144,7 +148,9 @@ def test_max_rate_telemetry_loses_no_frame_and_latency_is_measured(bg, bins, ifa
     time.sleep(0.5)
     bg.stop(dump)
     ecu_ids = {msg.frame_id for msg in db.messages if "ECU" in msg.senders}
-    seen = sum(1 for line in log.read_text().splitlines() if int(line.split()[2].split("#")[0], 16) in ecu_ids)
+    lines = [ln for ln in log.read_text().splitlines() if ln.startswith("(")]
+    seen = sum(1 for line in lines if int(line.split()[2].split("#")[0], 16) in ecu_ids)
+    drops = [ln for ln in log.read_text().splitlines() if "DROPCOUNT" in ln or "dropped" in ln.lower()]
     ticks = m["ticks"]
     sim_s = ticks * 1e-3
     rate = m["can_tx"] / (sim_s / ACCEL)
@@ -160,7 +166,8 @@ def test_max_rate_telemetry_loses_no_frame_and_latency_is_measured(bg, bins, ifa
         f"{len(rtt_ms)} requests under that load: median {med:.2f} ms, 99th percentile {p99:.2f} ms, "
         f"max {rtt_ms[-1]:.2f} ms of wall time (the ECU answers in the tick after the frame arrives: one tick is "
         f"{1.0 / ACCEL:.1f} ms of wall time here).",
-        f"- ECU overruns {m['overruns']}, late starts {m['late_starts']}.", ""])
+        f"- ECU overruns {m['overruns']}, late starts {m['late_starts']}; candump's socket drops reported: "
+        f"{drops[-1] if drops else 'none'}.", ""])
     (out_dir / "bench_vcan.md").write_text(text)
     print(text)
     assert m["can_tx_fail"] == 0
