@@ -74,18 +74,58 @@ int assg_aspid_reset(assg_aspid_t *s)
 static assg_acc_t aspid_update(const assg_aspid_t *s, int i, assg_acc_t k, assg_real_t sv,
                                assg_real_t x, assg_sat_t *sat)
 {
-    const assg_acc_t grad = assg_acc_mac(ASSG_ACC_ZERO, sv, x, sat);        /* S * x */
-    const assg_acc_t lo = assg_acc_from_real(s->kmin[i]);
-    const assg_acc_t hi = assg_acc_from_real(s->kmax[i]);
-    k = assg_acc_add(k, assg_acc_mul_coef(grad, s->eta[i], sat), sat);      /* eq. 21 */
-    k = assg_acc_sub(k, assg_acc_mul_coef(assg_acc_sub(k, assg_acc_from_real(s->k0[i]), sat), s->leak, sat),
-                     sat);
-    if (k < lo) {
-        k = lo;
-    } else if (k > hi) {
-        k = hi;
+#if ASSG_FIXED
+    /*
+     * eq. 21 with one range check.  Bounds by design: k is a gain the
+     * instance wrote, assg_acc_from_real of a Q16.16 value (reset) or the clamp
+     * below, so |k| <= 2^47, and |k0| <= 2^47; 0 <= eta < 2^31 and
+     * 0 <= leak < 2^27 (validated by init: eta >= 0, 0 <= leak < 1).  Then:
+     *   grad = S x exact, |grad| <= 2^62 (one SMULL); grad = gh 2^32 + gl;
+     *   ph = gh eta (SMULL): the only term that can grow; if |ph| < 2^55,
+     *   d = 32 ph + round(gl eta / 2^27) (UMULL, gl eta < 2^63), |d| < 2^60 + 2^36;
+     *   k1 = k + d: |k1| < 2^60.1;  e = k1 - k0: |e| < 2^60.2, so |e >> 32| < 2^28.2;
+     *   leak e / 2^27 = 32 (eh leak) + round(el leak / 2^27): |.| < 2^60.2;
+     *   k1 - leak e: |.| < 2^61.2.
+     * No intermediate reaches 2^63, so the unchecked arithmetic below gives the
+     * same integers as the saturating assg_acc_* path (which then saturates
+     * nowhere); |ph| >= 2^55 takes that path.
+     */
+    {
+        const int64_t grad = (int64_t)sv * (int64_t)x;                        /* S * x */
+        const int32_t gh = (int32_t)assg__asr64(grad, 32u);
+        const uint32_t gl = (uint32_t)((uint64_t)grad & 0xFFFFFFFFu);
+        const int32_t eta = s->eta[i];
+        const int64_t ph = (int64_t)gh * eta;
+        if ((uint64_t)ph + ((uint64_t)1 << 55) < ((uint64_t)1 << 56)) {      /* |ph| < 2^55 */
+            const int64_t d = ph * 32 + (int64_t)(((uint64_t)gl * (uint32_t)eta + ((uint64_t)1 << 26)) >> 27);
+            const int64_t k1 = k + d;                                         /* eq. 21 */
+            const int64_t e = k1 - assg_acc_from_real(s->k0[i]);
+            const int32_t eh = (int32_t)assg__asr64(e, 32u);
+            const uint32_t el = (uint32_t)((uint64_t)e & 0xFFFFFFFFu);
+            const uint32_t lk = (uint32_t)s->leak;
+            const int64_t lt = (int64_t)eh * (int32_t)lk * 32 +
+                               (int64_t)(((uint64_t)el * lk + ((uint64_t)1 << 26)) >> 27);
+            const assg_acc_t lo = assg_acc_from_real(s->kmin[i]);
+            const assg_acc_t hi = assg_acc_from_real(s->kmax[i]);
+            k = k1 - lt;
+            return (k < lo) ? lo : ((k > hi) ? hi : k);
+        }
     }
-    return k;
+#endif
+    {
+        const assg_acc_t grad = assg_acc_mac(ASSG_ACC_ZERO, sv, x, sat);        /* S * x */
+        const assg_acc_t lo = assg_acc_from_real(s->kmin[i]);
+        const assg_acc_t hi = assg_acc_from_real(s->kmax[i]);
+        k = assg_acc_add(k, assg_acc_mul_coef(grad, s->eta[i], sat), sat);      /* eq. 21 */
+        k = assg_acc_sub(k, assg_acc_mul_coef(assg_acc_sub(k, assg_acc_from_real(s->k0[i]), sat), s->leak, sat),
+                         sat);
+        if (k < lo) {
+            k = lo;
+        } else if (k > hi) {
+            k = hi;
+        }
+        return k;
+    }
 }
 
 int assg__aspid_step_ex(assg_aspid_t *s, assg_real_t r, assg_real_t y, assg_real_t u_add,

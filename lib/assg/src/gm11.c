@@ -165,9 +165,11 @@ static int64_t gm11__mul_cg(int64_t c, int64_t g, int *hit)
 {
     if (GM11_IN(g, 31u) && GM11_IN(c, 46u)) {
         /* c = ch 2^32 + cl, 0 <= cl < 2^32: c g / 2^32 = ch g + cl g / 2^32, one rounding */
-        const int64_t ch = gm11__sra(c, 32u);
-        const int64_t cl = c - ch * ((int64_t)1 << 32);
-        return ch * g + gm11__rshr(cl * g, 32u);             /* |cl g| < 2^63 */
+        const int32_t ch = (int32_t)gm11__sra(c, 32u);      /* |ch| < 2^14 */
+        const uint32_t cl = (uint32_t)((uint64_t)c & 0xFFFFFFFFu);
+        const int32_t g32 = (int32_t)g;                      /* |g| < 2^31 */
+        const uint64_t p = (uint64_t)cl * (uint32_t)((g32 < 0) ? 0u - (uint32_t)g32 : (uint32_t)g32); /* < 2^63 */
+        return (int64_t)ch * g32 + gm11__rshr((g32 < 0) ? -(int64_t)p : (int64_t)p, 32u);
     } else {
         const uint64_t uc = (c < 0) ? (uint64_t)0 - (uint64_t)c : (uint64_t)c;
         const uint64_t ug = (g < 0) ? (uint64_t)0 - (uint64_t)g : (uint64_t)g;
@@ -186,19 +188,38 @@ static int64_t gm11__mul_cg(int64_t c, int64_t g, int *hit)
     }
 }
 
+/* round(x / 2^s) of a product in 32-bit words, ties up, 1 <= s <= 32, result < 2^31 in magnitude */
+static inline int32_t gm11__rnd32(int64_t x, unsigned s)
+{
+    return (int32_t)gm11__sra(x + ((int64_t)1 << (s - 1u)), s);
+}
+
+/* Q.31 constant (0 <= x < 1) */
+#define GM11_Q31(x)    ((int32_t)((x) * 2147483648.0 + 0.5))
+
 /*
  * e^t - 1, t and result Q31.32.  Range and scaling: t > 16 is clamped to 16
  * (*hit = 1), t < -32 returns -1 (error < 2^-46).  t = k ln2 + r with
- * k = round(t / ln2) from a multiply by 1/ln2 (|r| <= ln2/2 + 2^-20) and
- * k ln2 taken from ln2 in Q.56; e^r - 1 = r + r^2 q(r), q the Taylor series
- * 1/2! + r/3! + ... to r^7/9! (to r^2/4! when |r| < 2^-6, to r^3/5! when
- * |r| < 2^-4: truncation < 2^-36) in Q.32 Horner form; then
- * 2^k (e^r - 1) + (2^k - 1) exactly.  Absolute error <= 2^-32 (3 + 2^(k+2))
- * for k >= 0 and <= 2^-31 for k < 0.  No division.
+ * k = round(t / ln2) from a multiply by 1/ln2 (|r| <= ln2/2 + 2^-20 < 0.3467)
+ * and k ln2 taken from ln2 in Q.56 (error <= 2^-33 + |k| 2^-57); then r fits
+ * an int32 in Q.32 (|r| 2^32 < 1.49e9 < 2^31) and
+ *   e^r - 1 = r + r^2 q(r),  q = 1/2! + r/3! + ... + r^7/9!
+ * (to r^2/4! when |r| < 2^-6, to r^3/5! when |r| < 2^-4: truncation < 2^-36)
+ * runs on 32 x 32 -> 64 products (SMULL/SMMULR on the Cortex-M4): q in Q.31
+ * (0.42 < q < 0.60), each Horner step round(r q / 2^32) + c_j, r^2 in Q.32
+ * (< 0.121), em = r + round(r^2 q / 2^31) in Q.32.  Error of em: each Horner
+ * step rounds by <= 2^-32 (product) + 2^-32 (coefficient), damped by |r| < 0.35,
+ * so |dq| <= 1.54 2^-31; then |d em| <= 0.6 2^-33 (r^2) + 0.121 |dq| + 2^-33
+ * (rounding) + 2^-36 (truncation) < 1.25 2^-32.  The reduction adds at most
+ * e^r 2^-33 < 0.71 2^-32 before scaling.  Then 2^k (e^r - 1) + (2^k - 1)
+ * exactly (int64).  Absolute error <= 2^-32 2^(k+1) for k >= 0 and <= 2^-31
+ * for k < 0 (the shift rounds by 2^-33, ONE >> nk truncates by < 2^-32).
+ * No division.
  */
 static int64_t gm11__expm1_q32(int64_t t, int *hit)
 {
-    int64_t k = 0, r, q, em;
+    int64_t k = 0, em;
+    int32_t r, q, r2;
     if (t > GM11_T_MAX) {
         *hit = 1;
         t = GM11_T_MAX;
@@ -206,31 +227,32 @@ static int64_t gm11__expm1_q32(int64_t t, int *hit)
     if (t < GM11_T_MIN) {
         return -GM11_ONE_Q32;
     }
-    r = t;
     if (t > GM11_LN2H_Q32 || t < -GM11_LN2H_Q32) {
         k = gm11__rshr(t * GM11_INVLN2_Q24, 56u);          /* |t| <= 2^37 */
-        r = t - gm11__rshr(k * GM11_LN2_Q56, 24u);          /* |k| <= 47 */
+        t -= gm11__rshr(k * GM11_LN2_Q56, 24u);             /* |k| <= 47 */
     }
+    r = (int32_t)t;                                          /* |r| < 2^30.5 (above) */
     if (GM11_IN(r, 26u)) {                                           /* |r| < 2^-6 */
-        q = GM11_Q32(1.0 / 24.0);
-        q = GM11_Q32(1.0 / 6.0) + gm11__rshr(r * q, 32u);
-        q = GM11_Q32(1.0 / 2.0) + gm11__rshr(r * q, 32u);
+        q = GM11_Q31(1.0 / 24.0);
+        q = GM11_Q31(1.0 / 6.0) + gm11__rnd32((int64_t)r * q, 32u);
+        q = GM11_Q31(1.0 / 2.0) + gm11__rnd32((int64_t)r * q, 32u);
     } else if (GM11_IN(r, 28u)) {                                    /* |r| < 2^-4 */
-        q = GM11_Q32(1.0 / 120.0);
-        q = GM11_Q32(1.0 / 24.0) + gm11__rshr(r * q, 32u);
-        q = GM11_Q32(1.0 / 6.0) + gm11__rshr(r * q, 32u);
-        q = GM11_Q32(1.0 / 2.0) + gm11__rshr(r * q, 32u);
+        q = GM11_Q31(1.0 / 120.0);
+        q = GM11_Q31(1.0 / 24.0) + gm11__rnd32((int64_t)r * q, 32u);
+        q = GM11_Q31(1.0 / 6.0) + gm11__rnd32((int64_t)r * q, 32u);
+        q = GM11_Q31(1.0 / 2.0) + gm11__rnd32((int64_t)r * q, 32u);
     } else {
-        q = GM11_Q32(1.0 / 362880.0);
-        q = GM11_Q32(1.0 / 40320.0) + gm11__rshr(r * q, 32u);
-        q = GM11_Q32(1.0 / 5040.0) + gm11__rshr(r * q, 32u);
-        q = GM11_Q32(1.0 / 720.0) + gm11__rshr(r * q, 32u);
-        q = GM11_Q32(1.0 / 120.0) + gm11__rshr(r * q, 32u);
-        q = GM11_Q32(1.0 / 24.0) + gm11__rshr(r * q, 32u);
-        q = GM11_Q32(1.0 / 6.0) + gm11__rshr(r * q, 32u);
-        q = GM11_Q32(1.0 / 2.0) + gm11__rshr(r * q, 32u);
+        q = GM11_Q31(1.0 / 362880.0);
+        q = GM11_Q31(1.0 / 40320.0) + gm11__rnd32((int64_t)r * q, 32u);
+        q = GM11_Q31(1.0 / 5040.0) + gm11__rnd32((int64_t)r * q, 32u);
+        q = GM11_Q31(1.0 / 720.0) + gm11__rnd32((int64_t)r * q, 32u);
+        q = GM11_Q31(1.0 / 120.0) + gm11__rnd32((int64_t)r * q, 32u);
+        q = GM11_Q31(1.0 / 24.0) + gm11__rnd32((int64_t)r * q, 32u);
+        q = GM11_Q31(1.0 / 6.0) + gm11__rnd32((int64_t)r * q, 32u);
+        q = GM11_Q31(1.0 / 2.0) + gm11__rnd32((int64_t)r * q, 32u);
     }
-    em = r + gm11__rshr(gm11__rshr(r * r, 32u) * q, 32u);   /* |r| < 2^30.5 */
+    r2 = gm11__rnd32((int64_t)r * r, 32u);                   /* r^2, Q.32, < 2^29 */
+    em = (int64_t)r + gm11__rnd32((int64_t)r2 * q, 31u);     /* |.| < 2^31 */
     if (k > 0) {
         const int64_t p2 = (int64_t)1 << k;                  /* k <= 24 */
         em = em * p2 + (p2 - 1) * GM11_ONE_Q32;
@@ -598,30 +620,40 @@ static int gm11__fit_impl(assg_gm11_t *g)
 
 static int gm11__predict_impl(const assg_gm11_t *g, assg_real_t delta, assg_real_t *out)
 {
-    /* m - 1/2 = n + delta - 3/2, Q16.16, <= 46.5 * 2^16 */
-    const int64_t mh = (int64_t)g->n * 65536 - 98304 + delta;
-    const int64_t a = g->a;                                      /* |a| <= 2^28 */
-    const int64_t t = gm11__rshr(-a * mh, 11u);                  /* -a (m - 1/2): Q.43 -> Q.32 */
-    const int64_t y = gm11__rshr(a * a, 24u);                    /* (a/2)^2, Q.32, <= 2^32 */
+    /* m - 1/2 = n + delta - 3/2, Q16.16, <= 46.5 * 2^16 < 2^22 */
+    const int32_t mh = (int32_t)g->n * 65536 - 98304 + delta;
+    const int32_t a = g->a;                                      /* |a| <= 2^28 */
+    const int64_t t = gm11__rshr((int64_t)(-a) * mh, 11u);       /* -a (m - 1/2): Q.43 -> Q.32, |.| < 2^50 */
+    /* (a/2)^2 in Q.31, <= 2^31 (|a| <= 2): an unsigned word */
+    const uint32_t y = (uint32_t)(((uint64_t)((int64_t)a * a) + ((uint64_t)1 << 24)) >> 25);
     /* base = m0 + c - L, the prediction for g = 0 (L = m0 for SHIFT_NONE) */
     const int64_t base = g->c + ((g->shift == (uint8_t)ASSG_GM11_SHIFT_NONE) ? 0 :
                                  ((int64_t)g->m0 - g->level) * ((int64_t)1 << GM11_XF));
     int hit = 0;
-    int64_t E, s, eh, gq, o;
+    int64_t E, eh, gq, o;
+    uint32_t sv, el;
     E = gm11__expm1_q32(t, &hit);                                /* eqs. 30-31 */
-    if (GM11_IN(a, 21u)) {                                       /* |a| < 2^-6: error < 2^-40 */
-        s = GM11_Q32(1.0 / 6.0) + gm11__rshr(y * GM11_Q32(1.0 / 120.0), 32u);
-    } else {                                                     /* to (a/2)^12 / 13!: error < 2^-40 */
-        s = GM11_Q32(1.0 / 6227020800.0);
-        s = GM11_Q32(1.0 / 39916800.0) + gm11__rshr(y * s, 32u);
-        s = GM11_Q32(1.0 / 362880.0) + gm11__rshr(y * s, 32u);
-        s = GM11_Q32(1.0 / 5040.0) + gm11__rshr(y * s, 32u);
-        s = GM11_Q32(1.0 / 120.0) + gm11__rshr(y * s, 32u);
-        s = GM11_Q32(1.0 / 6.0) + gm11__rshr(y * s, 32u);
+    /*
+     * s = sinhc(a/2) - 1 = y/3! + y^2/5! + ... in Q.32 (< 0.1753 < 2^30), Horner
+     * on unsigned 32 x 32 -> 64 products (UMULL): sv_j = c_j + round(y sv / 2^31);
+     * truncation < 2^-40, rounding <= 2^-33 per step (coefficient and product),
+     * damped by y <= 1/(3! 2) per step: |ds| < 2^-31.
+     */
+    if (GM11_IN(a, 21u)) {                                       /* |a| < 2^-6: truncation < 2^-40 */
+        sv = (uint32_t)GM11_Q32(1.0 / 6.0) + (uint32_t)(((uint64_t)y * 35791394u /* 2^32 / 5! */ + (1u << 30)) >> 31);
+    } else {                                                     /* to (a/2)^12 / 13!: truncation < 2^-40 */
+        sv = (uint32_t)GM11_Q32(1.0 / 6227020800.0);
+        sv = (uint32_t)GM11_Q32(1.0 / 39916800.0) + (uint32_t)(((uint64_t)y * sv + (1u << 30)) >> 31);
+        sv = (uint32_t)GM11_Q32(1.0 / 362880.0) + (uint32_t)(((uint64_t)y * sv + (1u << 30)) >> 31);
+        sv = (uint32_t)GM11_Q32(1.0 / 5040.0) + (uint32_t)(((uint64_t)y * sv + (1u << 30)) >> 31);
+        sv = (uint32_t)GM11_Q32(1.0 / 120.0) + (uint32_t)(((uint64_t)y * sv + (1u << 30)) >> 31);
+        sv = (uint32_t)GM11_Q32(1.0 / 6.0) + (uint32_t)(((uint64_t)y * sv + (1u << 30)) >> 31);
     }
-    s = gm11__rshr(y * s, 32u);                                  /* s = sinhc(a/2) - 1, < 0.1753 */
-    eh = gm11__sra(E, 32u);                                      /* E = eh 2^32 + el, 0 <= el < 2^32 */
-    gq = E + s + eh * s + gm11__rshr((E - eh * GM11_ONE_Q32) * s, 32u);  /* g = E + s + E s */
+    sv = (uint32_t)(((uint64_t)y * sv + (1u << 30)) >> 31);     /* s = sinhc(a/2) - 1, Q.32, < 0.1753 */
+    eh = gm11__sra(E, 32u);                                      /* E = eh 2^32 + el, 0 <= el < 2^32, |eh| <= 2^24 */
+    el = (uint32_t)((uint64_t)E & 0xFFFFFFFFu);
+    /* g = E + s + E s: eh s (SMULL, < 2^54) + round(el s / 2^32) (UMULL) */
+    gq = E + (int64_t)sv + (int64_t)(int32_t)eh * (int32_t)sv + (int64_t)(((uint64_t)el * sv + ((uint64_t)1 << 31)) >> 32);
     /* output = m0 + (P - L) = base + c g, Q.32 -> Q16.16 */
     o = gm11__rshr(base + gm11__mul_cg(g->c, gq, &hit), GM11_XF);
     if (o > INT32_MAX) {
