@@ -37,6 +37,37 @@ typedef struct {
     } c;
 } sil_ctl_t;
 
+/* Second-order Butterworth high-pass (bilinear transform, pre-warped corner):
+ * the chatter metric u_hf_rms_rpm filters the motor speed command with it. */
+typedef struct {
+    double b0, b1, b2, a1, a2;  /* y = b0 x + b1 x1 + b2 x2 - a1 y1 - a2 y2 */
+    double x1, x2, y1, y2;
+} sil_hp2_t;
+
+static void hp2_init(sil_hp2_t *f, double fc_hz, double dt_s, double x0)
+{
+    const double k = tan(3.14159265358979323846 * fc_hz * dt_s);
+    const double q = 1.0 / sqrt(2.0);
+    const double n = 1.0 / (1.0 + k / q + k * k);
+    f->b0 = n;
+    f->b1 = -2.0 * n;
+    f->b2 = n;
+    f->a1 = 2.0 * (k * k - 1.0) * n;
+    f->a2 = (1.0 - k / q + k * k) * n;
+    f->x1 = f->x2 = x0; /* at rest on the first sample: a constant input gives 0 */
+    f->y1 = f->y2 = 0.0;
+}
+
+static double hp2_step(sil_hp2_t *f, double x)
+{
+    const double y = f->b0 * x + f->b1 * f->x1 + f->b2 * f->x2 - f->a1 * f->y1 - f->a2 * f->y2;
+    f->x2 = f->x1;
+    f->x1 = x;
+    f->y2 = f->y1;
+    f->y1 = y;
+    return y;
+}
+
 typedef struct {
     double pred_m;      /* predicted position (ASSG), NAN otherwise */
     double pred_err_m;  /* SGP residual (ASSG), NAN otherwise */
@@ -210,6 +241,8 @@ int main(int argc, char **argv)
     sil_ctl_t ctl;
     FILE *csv = NULL;
     double dt, sq = 0.0, rel = 0.0, maxe = 0.0, lo, hi;
+    double hf_sq = 0.0, tv = 0.0, u_prev = 0.0, fc_hz;
+    sil_hp2_t hp;
     long k, n_steps, n_rel = 0, n_err = 0;
     const eha_state_t *st;
 
@@ -312,6 +345,11 @@ int main(int argc, char **argv)
     }
     dt = (double)sc.dt_us * 1e-6;
     n_steps = (long)floor(sc.duration_s / dt + 0.5);
+    /* chatter: the command above the motor's bandwidth 1/(2 pi tau_m), cut below Nyquist */
+    fc_hz = 1.0 / (2.0 * 3.14159265358979323846 * pp.motor_time_constant_s);
+    if (fc_hz > 0.25 / dt) {
+        fc_hz = 0.25 / dt;
+    }
     for (k = 0; k < n_steps; k++) {
         const double t = (double)k * dt;
         const double r = sil_traj_eval(&sc.traj, t);
@@ -325,6 +363,18 @@ int main(int argc, char **argv)
         cs = ctl_step(&ctl, dtor(r * 1e3), dtor(y_meas * 1e3), &u, &tr);
         if (cs != ASSG_OK) {
             n_err++;
+        }
+        {
+            const double ud = rtod(u);
+            double h;
+            if (k == 0) {
+                hp2_init(&hp, fc_hz, dt, ud);
+            } else {
+                tv += fabs(ud - u_prev);
+            }
+            h = hp2_step(&hp, ud);
+            hf_sq += h * h;
+            u_prev = ud;
         }
         e = r - st->y_m;
         sq += e * e;
@@ -356,9 +406,11 @@ int main(int argc, char **argv)
     st = eha_plant_state(&plant);
     printf("{\"scenario\": \"%s\", \"controller\": \"%s\", \"build\": \"%s\", \"rmse_m\": %.9g, "
            "\"are_pct\": %.9g, \"max_abs_err_m\": %.9g, \"energy_j\": %.9g, \"saturations\": %u, "
-           "\"steps\": %ld, \"step_errors\": %ld, \"duration_s\": %.6g}\n",
+           "\"steps\": %ld, \"step_errors\": %ld, \"duration_s\": %.6g, \"u_hf_rms_rpm\": %.9g, "
+           "\"u_tv_rpm_per_s\": %.9g, \"hf_corner_hz\": %.6g}\n",
            sc.name, ctl_name, ASSG_FIXED ? "fixed" : "float", sqrt(sq / (double)n_steps),
            n_rel > 0 ? 100.0 * rel / (double)n_rel : 0.0, maxe, st->acc.energy_hyd_j,
-           (unsigned)ctl_saturations(&ctl), n_steps, n_err, sc.duration_s);
+           (unsigned)ctl_saturations(&ctl), n_steps, n_err, sc.duration_s, sqrt(hf_sq / (double)n_steps),
+           tv / ((double)n_steps * dt), fc_hz);
     return 0;
 }

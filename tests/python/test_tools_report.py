@@ -104,8 +104,12 @@ def test_markdown_tuning_section():
     tuning["assg"]["gain_margin_db"] = -math.inf
     md = sil_report.render_markdown(_rows(PAPER_LIKE), tuning=tuning)
     assert "## Tuning (results/tuning.json)" in md
-    assert "| PID | 1 | 2000 | 1 | 2000 | 5.0000 | 0.2200 | 0.2210 |" in md
+    assert "| PID | 1 | 2000 | 1 | 2000 | 5.0000 | 0.2200 | 0.2210 | n/a / n/a | n/a / n/a |" in md
     assert "| FPID | not tuned |" in md
+    tuning["pid"]["J_tuned_parts"] = {"nominal": {"rmse_m": 4e-4, "u_hf_rms_rpm": 1.5},
+                                      "slow": {"rmse_m": 9e-4, "u_hf_rms_rpm": 5.25}}
+    md = sil_report.render_markdown(_rows(PAPER_LIKE), tuning=tuning)
+    assert "| 0.400 / 0.900 | 1.50 / 5.25 |" in md
     assert "GM0 = -inf dB" in md and "upper bounds = nominal" in md
 
 
@@ -202,6 +206,46 @@ def test_objective_penalties():
     assert j == pytest.approx((1e-3 + 1e-3 + tune.PENALTY_FLAG_M) / 2)
     j, info = tune.Objective.combine([ok, silrun.SilError("boom")])
     assert j == pytest.approx((1e-3 + tune.FAIL_RMSE_M) / 2) and info[1]["failed"]
+
+
+def test_objective_chatter_fragility_and_fixed_checks():
+    ok = {"scenario": "a", "rmse_m": 1e-3, "saturations": 0, "step_errors": 0, "u_hf_rms_rpm": 2.0}
+    main = [tune.RunSpec(Path("a"), "nominal"), tune.RunSpec(Path("b"), "slow")]
+    # chatter: w * u_hf is added to every run that is not a check
+    j, _ = tune.Objective.combine([ok, dict(ok, rmse_m=3e-3)], main, chatter_weight=1e-4)
+    assert j == pytest.approx(2e-3 + 2e-4)
+    # fragility: a check of run 0 with half the sub-step; 0.05 % passes, 0.3 % costs 1000 * RMSE * 0.2 %
+    runs = main + [tune.RunSpec(Path("a2"), "half", check_of=0, check="substep")]
+    j, info = tune.Objective.combine([ok, ok, dict(ok, rmse_m=1.0005e-3)], runs)
+    assert j == pytest.approx(1e-3) and info[0]["fragility_m"] == 0.0
+    assert info[0]["substep_change"] == pytest.approx(5e-4)
+    j, info = tune.Objective.combine([ok, ok, dict(ok, rmse_m=0.997e-3)], runs)
+    pen = tune.FRAGILITY_SLOPE * 1e-3 * (3e-3 - tune.FRAGILITY_MAX)
+    assert info[0]["fragility_m"] == pytest.approx(pen) and j == pytest.approx((2e-3 + pen) / 2)
+    j, _ = tune.Objective.combine([ok, ok, silrun.SilError("boom")], runs)
+    assert j == pytest.approx((2e-3 + tune.FAIL_RMSE_M) / 2)
+    # fixed-build check: saturations and a fixed/float RMSE ratio outside FIXED_RMSE_TOL cost a flag each
+    runs = main + [tune.RunSpec(Path("a"), "fixed", check_of=0, check="fixed", fixed=True)]
+    j, info = tune.Objective.combine([ok, ok, dict(ok, rmse_m=1.001e-3)], runs)
+    assert j == pytest.approx(1e-3) and info[0]["fixed_check_m"] == 0.0
+    j, info = tune.Objective.combine([ok, ok, dict(ok, rmse_m=1.02e-3, saturations=3)], runs)
+    assert info[0]["fixed_check_m"] == 2 * tune.PENALTY_FLAG_M
+
+
+def test_objective_runs_and_plants():
+    obj = tune.Objective(Path("/nonexistent/assg_sil"), "pid", ROOT / "params" / "ctl_pid.ini", ROOT)
+    names = [(r.plant, r.check, r.check_of, r.fixed) for r in obj.runs]
+    assert names == [("nominal", "", -1, False), ("nominal", "", -1, False), ("slow", "", -1, False),
+                     ("slow", "", -1, False), ("nominal-half-substep", "substep", 0, False),
+                     ("nominal-half-substep", "substep", 1, False), ("nominal-fixed-build", "fixed", 0, True)]
+    slow = obj.runs[2].scenario.read_text()
+    assert "[plant]\nfluid.bulk_modulus_pa = 700000000\nmechanics.mass_kg = 50\n" in slow
+    assert "solver.substep_max_s = 0.000125" in obj.runs[4].scenario.read_text()
+    # w_hf = Kv tau_m: 100 cm^3/rev over the 25 mm piston, 10 ms
+    assert obj.chatter_weight == pytest.approx(100e-6 / 60 / (math.pi / 4 * 0.025**2) * 0.01)
+    jobs = obj.jobs({"pid.kp": 1.0})
+    assert [j.fixed for j in jobs] == [False] * 6 + [True]
+    assert all(j.plant == ROOT / "params" / "eha_default.ini" for j in jobs)
 
 
 @pytest.mark.skipif(not SIL_BIN.is_file(), reason=f"{SIL_BIN} is not built (make sil-bin)")

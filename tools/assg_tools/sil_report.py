@@ -142,7 +142,9 @@ def render_markdown(
         "RMSE (eq. 42) and ARE (eq. 43) compare the reference with the true piston position over the "
         "whole run; ARE leaves out samples with |reference| < 1 mm (the references stay far from 0). "
         "Lengths in mm (the paper's m values times 1000). `energy` = the pump's hydraulic energy; "
-        "`rms du` = RMS change of the motor speed command per 1 ms step (chatter; not in the tuning objective); "
+        "`rms du` = RMS change of the motor speed command per 1 ms step; `u hf` = RMS of the command above the "
+        "motor's bandwidth 1/(2π τm) = 16 Hz (the runner's `u_hf_rms_rpm`, the chatter term of the tuning "
+        "objective); "
         "`sat` = arithmetic saturations counted by the library (float / fixed build); `errors` = control steps "
         "that returned an error status."
     )
@@ -154,10 +156,10 @@ def render_markdown(
         out.append("")
         out.append(
             "| controller | RMSE float [mm] | RMSE fixed [mm] | paper RMSE [mm] | ARE float [%] | ARE fixed [%] "
-            "| paper ARE [%] | max abs err float [mm] | energy float [J] | rms du float [rpm] | sat float / fixed "
-            "| errors float / fixed |"
+            "| paper ARE [%] | max abs err float [mm] | energy float [J] | rms du float [rpm] | u hf float [rpm] "
+            "| sat float / fixed | errors float / fixed |"
         )
-        out.append("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+        out.append("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
         for c in CONTROLLERS:
             p_rmse, p_are = PAPER_TABLE4.get(t, {}).get(c, (None, None))
             sat = f"{_num(get(t, c, 'float', 'saturations'), 'd')} / {_num(get(t, c, 'fixed', 'saturations'), 'd')}"
@@ -167,7 +169,8 @@ def render_markdown(
                 f"| {_mm(p_rmse)} | {_num(get(t, c, 'float', 'are_pct'), '.4f')} "
                 f"| {_num(get(t, c, 'fixed', 'are_pct'), '.4f')} | {_num(p_are, '.4f')} "
                 f"| {_mm(get(t, c, 'float', 'max_abs_err_m'))} | {_num(get(t, c, 'float', 'energy_j'), '.1f')} "
-                f"| {_num(get(t, c, 'float', 'du_rms_rpm'), '.2f')} | {sat} | {err} |"
+                f"| {_num(get(t, c, 'float', 'du_rms_rpm'), '.2f')} | {_num(get(t, c, 'float', 'u_hf_rms_rpm'), '.2f')} "
+                f"| {sat} | {err} |"
             )
         out.append("")
 
@@ -240,20 +243,28 @@ def render_markdown(
         out.append("")
         out.append(
             "Every controller tuned by the same procedure (docs/sil.md, Tuning) on the tuning scenarios "
-            "`scenarios/tune_multisine.ini` and `scenarios/tune_trapezoid.ini`; J = their mean RMSE, float build."
+            "`scenarios/tune_multisine.ini` and `scenarios/tune_trapezoid.ini`, each on the nominal plant and on "
+            "the slow corner of the sweep's plant box (bulk modulus × 0.7, 50 kg); J = the mean over those runs of "
+            "RMSE + Kv·τm · u hf, plus a penalty for a nominal run whose RMSE moves by more than 0.1 % with half "
+            "the plant sub-step and for a fixed-build check run (saturations, more than 0.5 % from float); float "
+            "build. Mean RMSE and u hf of the tuned parameters on each tuning plant:"
         )
         out.append("")
         out.append("| controller | parameters tuned | budget | seed | evaluations | J initial file [mm] | J tuned [mm] "
-                   "| J tuned, fixed build [mm] |")
-        out.append("|---|---:|---:|---:|---:|---:|---:|---:|")
+                   "| J tuned, fixed build [mm] | RMSE nominal / slow [mm] | u hf nominal / slow [rpm] |")
+        out.append("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
         for c in CONTROLLERS:
             t = tuning.get(c)
             if not t:
-                out.append(f"| {LABEL[c]} | not tuned | | | | | | |")
+                out.append(f"| {LABEL[c]} | not tuned | | | | | | | | |")
                 continue
+            parts = t.get("J_tuned_parts") or {}
+            nom, slow = parts.get("nominal", {}), parts.get("slow", {})
             out.append(
                 f"| {LABEL[c]} | {len(t.get('tuned', {}))} | {t.get('budget')} | {t.get('seed')} | {t.get('evaluations')} "
-                f"| {_mm(t.get('J_initial_file_m'), 4)} | {_mm(t.get('J_tuned_m'), 4)} | {_mm(t.get('J_fixed_m'), 4)} |"
+                f"| {_mm(t.get('J_initial_file_m'), 4)} | {_mm(t.get('J_tuned_m'), 4)} | {_mm(t.get('J_fixed_m'), 4)} "
+                f"| {_mm(nom.get('rmse_m'))} / {_mm(slow.get('rmse_m'))} "
+                f"| {_num(nom.get('u_hf_rms_rpm'), '.2f')} / {_num(slow.get('u_hf_rms_rpm'), '.2f')} |"
             )
         gm = (tuning.get("assg") or {}).get("gain_margin_db")
         if gm is not None:

@@ -6,7 +6,8 @@ The runner (host_sim/sil/sil_main.c) is called as::
              [--plant FILE] [--fixed] [--csv OUT] [--set section.key=value ...]
 
 and prints one JSON line with ``scenario, controller, build, rmse_m, are_pct,
-max_abs_err_m, energy_j, saturations, steps, step_errors, duration_s``.  A
+max_abs_err_m, energy_j, saturations, steps, step_errors, duration_s,
+u_hf_rms_rpm, u_tv_rpm_per_s, hf_corner_hz``.  A
 non-zero exit raises :class:`SilError` with the runner's stderr.
 
 The runner resolves its default ``params/ctl_<controller>.ini`` and
@@ -39,6 +40,9 @@ JSON_FIELDS = (
     "steps",
     "step_errors",
     "duration_s",
+    "u_hf_rms_rpm",
+    "u_tv_rpm_per_s",
+    "hf_corner_hz",
 )
 
 CONTROLLERS = ("pid", "fpid", "smcpid", "assg")

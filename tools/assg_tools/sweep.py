@@ -5,6 +5,8 @@
 Each scenario (results/sweep/scen_NNN.ini, the runner reads files) draws:
 - bulk modulus: the plant file's value times U(0.7, 1.3)       ([plant] fluid.bulk_modulus_pa)
 - moving mass: U(10, 50) kg                                    ([plant] mechanics.mass_kg)
+  (the box tune.BULK_MODULUS_FACTOR x tune.MASS_KG; the tuner's objective includes its
+  slowest corner)
 - load: constant U(0, 245) N, or (half of the scenarios) a random piecewise-linear
   profile of 3 to 6 points in [0, 245] N
 - a sine reference around mid-stroke, 0.25 m + A sin(2 pi f t), f log-uniform in
@@ -31,7 +33,7 @@ import numpy as np
 
 from . import linear, silrun
 from .silrun import CONTROLLERS, SilError, SilJob
-from .tune import read_ini_flat
+from .tune import BULK_MODULUS_FACTOR, MASS_KG, read_ini_flat
 
 BASELINES = ("pid", "fpid", "smcpid")
 LABEL = {"pid": "PID", "fpid": "FPID", "smcpid": "SMCPID", "assg": "ASSG"}
@@ -47,8 +49,8 @@ def draw_scenarios(n: int, seed: int, beta0: float, kv_m_s_per_rpm: float, u_max
     a_geom = min(OFFSET_M - REF_LO_M, REF_HI_M - OFFSET_M)
     out = []
     for i in range(n):
-        beta = beta0 * rng.uniform(0.7, 1.3)
-        mass = rng.uniform(10.0, 50.0)
+        beta = beta0 * rng.uniform(*BULK_MODULUS_FACTOR)
+        mass = rng.uniform(*MASS_KG)
         f = 10.0 ** rng.uniform(math.log10(0.1), math.log10(2.0))
         a_max = min(a_geom, v_max / (2.0 * math.pi * f))
         amp = rng.uniform(0.02, a_max)

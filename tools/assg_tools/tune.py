@@ -2,10 +2,25 @@
 
     python -m assg_tools.tune --bin build/host/assg_sil [--budget N] [--controllers ...] --out params/
 
-Objective: J = mean over the tuning scenarios (scenarios/tune_multisine.ini and
-scenarios/tune_trapezoid.ini, never used for evaluation) of the float build's
-rmse_m, plus PENALTY_FLAG_M per run that reports step_errors > 0 or saturations
-> 0; a run that fails counts as FAIL_RMSE_M.
+Objective: J = mean over 4 runs of the float build -- the tuning scenarios
+(scenarios/tune_multisine.ini and scenarios/tune_trapezoid.ini, never used for
+evaluation) on each of the plants of tune_plants() (the nominal plant file, and the
+slowest corner of the sweep's uncertainty box: bulk modulus x BULK_MODULUS_FACTOR[0],
+mass MASS_KG[1]) -- of the run's cost
+
+    c = rmse_m + w_hf * u_hf_rms_rpm,   w_hf = Kv * tau_m  [m per rpm],
+
+where u_hf_rms_rpm is the runner's RMS of the motor speed command above the motor's
+bandwidth 1/(2 pi tau_m) (second-order Butterworth high-pass), Kv = D / A_H the piston
+speed per rpm and tau_m the motor time constant, both from the plant file: the command
+chatter is counted as the piston travel its amplitude stands for over one motor time
+constant.  Plus PENALTY_FLAG_M per run that reports step_errors > 0 or saturations >
+0; a run that fails costs FAIL_RMSE_M.  Two checks add to the cost of the nominal
+runs (3 more runs): the fragility check (each nominal run again with half the plant
+sub-step; a relative RMSE change d > FRAGILITY_MAX costs FRAGILITY_SLOPE * RMSE *
+(d - FRAGILITY_MAX)) and the fixed-build check (the first scenario in the fixed-point
+build: PENALTY_FLAG_M each for saturations, step errors, and an RMSE more than
+FIXED_RMSE_TOL away from the float run's).  docs/sil.md says why.
 
 Search space: every gain-like parameter of the controller (SPACES below), in log10
 space for strictly positive parameters (DECADES = 3 decades either side of the
@@ -32,12 +47,15 @@ deterministic runner), so the result is reproducible.
 from __future__ import annotations
 
 import argparse
+import atexit
 import configparser
 import datetime as _dt
 import json
 import math
 import re
+import shutil
 import sys
+import tempfile
 import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
@@ -53,6 +71,20 @@ from .silrun import CONTROLLERS, SilError, SilJob
 TUNE_SCENARIOS = ("scenarios/tune_multisine.ini", "scenarios/tune_trapezoid.ini")
 PENALTY_FLAG_M = 1.0   # per run with step_errors > 0 or saturations > 0
 FAIL_RMSE_M = 10.0     # a run that fails (non-zero exit)
+DEFAULT_PLANT = "params/eha_default.ini"
+#: The plant uncertainty of the project: the randomised sweep (sweep.py) draws the bulk
+#: modulus as the plant file's value times U(BULK_MODULUS_FACTOR) and the moving mass
+#: from U(MASS_KG).
+BULK_MODULUS_FACTOR = (0.7, 1.3)
+MASS_KG = (10.0, 50.0)
+#: fragility check: a nominal-plant run whose RMSE moves by more than FRAGILITY_MAX
+#: (relative) when the sub-step is halved costs FRAGILITY_SLOPE * RMSE * the excess more
+FRAGILITY_MAX = 1e-3
+FRAGILITY_SLOPE = 1000.0
+#: fixed-build check: the fixed-point build's RMSE must stay within this of the float build's
+#: (a quarter of the 2 % the evaluation asks for: a parameter such as a large smc.beta, whose
+#: reciprocal Q16.16 holds to a few LSB only, shifts a gain systematically)
+FIXED_RMSE_TOL = 0.005
 EXPLORE_FRACTION = 0.2  # share of the budget for the exploration stage
 NM_LANES = 4            # Nelder-Mead lanes of the refinement stage
 NM_STEP = 0.1           # initial simplex: this fraction of each search interval
@@ -256,8 +288,87 @@ def clean_description(text: str) -> str:
 
 
 # --------------------------------------------------------------------- objective
+@dataclass(frozen=True)
+class TunePlant:
+    """One plant of the objective: a name and [plant] overrides of the plant file."""
+
+    name: str
+    overrides: Mapping[str, float]
+    why: str = ""
+
+
+def tune_plants(phys: linear.PlantPhysics) -> tuple[TunePlant, ...]:
+    """The nominal plant and the slowest corner of the uncertainty box: soft oil and the
+    heaviest mass give the lowest hydraulic frequency (87 Hz -> 32 Hz with the default
+    file), the corner where a loop runs out of gain margin first."""
+    beta = round_sig(phys.beta_pa * BULK_MODULUS_FACTOR[0])
+    return (
+        TunePlant("nominal", {}, "the plant file"),
+        TunePlant(
+            "slow",
+            {"fluid.bulk_modulus_pa": beta, "mechanics.mass_kg": MASS_KG[1]},
+            f"bulk modulus x {BULK_MODULUS_FACTOR[0]:g}, mass {MASS_KG[1]:g} kg: the lowest hydraulic frequency "
+            "of the sweep's box",
+        ),
+    )
+
+
+def chatter_weight_m_per_rpm(phys: linear.PlantPhysics) -> float:
+    """w_hf = Kv * tau_m [m per rpm]: the piston travel that one rpm of command stands for
+    over one motor time constant (3.4e-5 m/rpm with the default file)."""
+    return phys.kv_mm_s_per_rpm() * 1e-3 * phys.tau_m_s
+
+
+_DERIVED_DIR: list[Path] = []
+
+
+def _derived_dir() -> Path:
+    """One temporary directory per process for the scenario files with [plant] overrides."""
+    if not _DERIVED_DIR:
+        d = Path(tempfile.mkdtemp(prefix="assg-tune-"))
+        atexit.register(shutil.rmtree, d, True)
+        _DERIVED_DIR.append(d)
+    return _DERIVED_DIR[0]
+
+
+def scenario_on_plant(scenario: Path, plant: TunePlant) -> Path:
+    """The scenario file itself for the nominal plant, else a copy with a [plant] section."""
+    if not plant.overrides:
+        return scenario
+    text = scenario.read_text(encoding="utf-8")
+    if re.search(r"^\s*\[plant\]", text, re.M):
+        raise ValueError(f"{scenario}: a tuning scenario may not have its own [plant] section")
+    lines = [f"{k} = {silrun.format_value(v)}" for k, v in plant.overrides.items()]
+    out = _derived_dir() / f"{scenario.stem}@{plant.name}.ini"
+    out.write_text(text.rstrip("\n") + f"\n\n; tuning plant '{plant.name}': {plant.why}\n[plant]\n"
+                   + "\n".join(lines) + "\n", encoding="utf-8")
+    return out
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One run of J: a scenario file on one tuning plant.  ``check_of`` >= 0 marks a check
+    of the run with that index: ``check`` "substep" (the same run with the sub-step
+    halved: fragility) or "fixed" (the same run in the fixed-point build)."""
+
+    scenario: Path
+    plant: str
+    check_of: int = -1
+    check: str = ""
+    fixed: bool = False
+
+
+def plant_substep_s(plant_file: Path) -> float:
+    """[solver] substep_max_s of a plant file."""
+    cp = configparser.ConfigParser(inline_comment_prefixes=None, comment_prefixes=("#", ";"))
+    with open(plant_file, encoding="utf-8") as f:
+        cp.read_file(f)
+    return float(cp.get("solver", "substep_max_s"))
+
+
 class Objective:
-    """J of a candidate {'section.key': value}: the float runner on the tuning scenarios."""
+    """J of a candidate {'section.key': value}: the float runner on the tuning scenarios,
+    on each of the tuning plants, with the fragility check (module doc)."""
 
     def __init__(
         self,
@@ -267,14 +378,49 @@ class Objective:
         root: Path,
         scenarios: Sequence[str] = TUNE_SCENARIOS,
         plant_lin: linear.PlantLin | None = None,
+        plant_file: Path | None = None,
     ):
         self.binary = binary
         self.controller = controller
         self.params_file = params_file
         self.root = root
-        self.scenarios = [root / s for s in scenarios]
+        self.plant_file = Path(plant_file) if plant_file is not None else root / DEFAULT_PLANT
+        phys = linear.read_plant_physics(self.plant_file)
+        self.plants = tune_plants(phys)
+        self.chatter_weight = chatter_weight_m_per_rpm(phys)
+        self.half_substep_s = plant_substep_s(self.plant_file) / 2.0
+        half = TunePlant("nominal-half-substep", {"solver.substep_max_s": self.half_substep_s},
+                         "the nominal plant integrated with half the sub-step (fragility check)")
+        # every scenario on every plant (plants outer), then the checks of the nominal runs
+        self.runs: list[RunSpec] = [RunSpec(scenario_on_plant(root / sc, p), p.name)
+                                    for p in self.plants for sc in scenarios]
+        self.runs += [RunSpec(scenario_on_plant(root / sc, half), half.name, check_of=i, check="substep")
+                      for i, sc in enumerate(scenarios)]
+        # the first scenario on the nominal plant in the fixed-point build
+        self.runs.append(RunSpec(self.runs[0].scenario, "nominal-fixed-build", check_of=0, check="fixed", fixed=True))
         self.plant_lin = plant_lin
         self.base = read_ini_flat(params_file)
+
+    def describe(self) -> dict:
+        """The objective, for results/tuning.json."""
+        return {
+            "formula": "J = mean over the scenario x plant runs of rmse_m + chatter_weight_m_per_rpm * "
+                       "u_hf_rms_rpm + fragility penalty "
+                       f"(+ {PENALTY_FLAG_M:g} m per run with step errors, + {PENALTY_FLAG_M:g} m per run with "
+                       f"saturations; a failed run costs {FAIL_RMSE_M:g} m)",
+            "scenarios": list(TUNE_SCENARIOS),
+            "plants": [{"name": p.name, "overrides": dict(p.overrides), "why": p.why} for p in self.plants],
+            "chatter_weight_m_per_rpm": self.chatter_weight,
+            "chatter": "u_hf_rms_rpm: RMS of the command after a 2nd-order Butterworth high-pass at "
+                       "1/(2 pi tau_m) (the runner's JSON line)",
+            "fragility": f"each nominal-plant run again with solver.substep_max_s = {self.half_substep_s:g} s; "
+                         f"d = |RMSE(half) / RMSE - 1|; the run's cost grows by "
+                         f"{FRAGILITY_SLOPE:g} * RMSE * max(0, d - {FRAGILITY_MAX:g})",
+            "fixed_build_check": f"{TUNE_SCENARIOS[0]} on the nominal plant again in the fixed-point build: "
+                                 f"+ {PENALTY_FLAG_M:g} m for saturations, + {PENALTY_FLAG_M:g} m for step "
+                                 f"errors, + {PENALTY_FLAG_M:g} m if its RMSE is more than "
+                                 f"{100 * FIXED_RMSE_TOL:g} % away from the float build's",
+        }
 
     def sets_for(self, cand: Mapping[str, float]) -> dict[str, float]:
         """The --set options of a candidate (with ASSG's gain-margin bounds)."""
@@ -291,39 +437,120 @@ class Objective:
 
     def jobs(self, sets: Mapping[str, float], fixed: bool = False, params_file: Path | None = None) -> list[SilJob]:
         return [
-            SilJob(scenario=s, controller=self.controller, fixed=fixed, params=params_file or self.params_file, sets=sets)
-            for s in self.scenarios
+            SilJob(scenario=r.scenario, controller=self.controller, fixed=fixed or r.fixed,
+                   params=params_file or self.params_file, plant=self.plant_file, sets=sets, tag=r.plant)
+            for r in self.runs
         ]
 
     @staticmethod
-    def combine(results: Sequence[dict | SilError]) -> tuple[float, list[dict]]:
-        terms, info = [], []
-        for r in results:
+    def combine(
+        results: Sequence[dict | SilError],
+        runs: Sequence[RunSpec] | None = None,
+        chatter_weight: float = 0.0,
+    ) -> tuple[float, list[dict]]:
+        """J: the mean cost of the runs that are not checks (module doc), and per run what
+        went into it (the checks add to the cost of the run they check)."""
+        if runs is None:
+            runs = [RunSpec(Path(), "nominal")] * len(results)
+        cost: dict[int, float] = {}
+        info: list[dict] = []
+        for i, (r, spec) in enumerate(zip(results, runs)):
             if isinstance(r, SilError) or r is None:
-                terms.append(FAIL_RMSE_M)
-                info.append({"failed": True, "error": str(r).splitlines()[0] if r is not None else "no result"})
+                info.append({"plant": spec.plant, "failed": True,
+                             "error": str(r).splitlines()[0] if r is not None else "no result"})
+                if spec.check_of < 0:
+                    cost[i] = FAIL_RMSE_M
                 continue
-            j = float(r["rmse_m"])
+            row = {k: r[k] for k in ("scenario", "rmse_m", "saturations", "step_errors")}
+            row["plant"] = spec.plant
+            rmse = float(r["rmse_m"])
+            if spec.check_of >= 0:
+                info.append(row)
+                continue
+            hf = float(r.get("u_hf_rms_rpm", 0.0))
+            j = rmse + chatter_weight * hf
             if not math.isfinite(j):
                 j = FAIL_RMSE_M
             if int(r["step_errors"]) > 0:
                 j += PENALTY_FLAG_M
             if int(r["saturations"]) > 0:
                 j += PENALTY_FLAG_M
-            terms.append(j)
-            info.append({k: r[k] for k in ("scenario", "rmse_m", "saturations", "step_errors")})
-        return float(np.mean(terms)), info
+            row["u_hf_rms_rpm"] = hf
+            cost[i] = j
+            info.append(row)
+        # the checks
+        for i, spec in enumerate(runs):
+            k = spec.check_of
+            if k < 0 or k not in cost or "u_hf_rms_rpm" not in info[k]:
+                continue
+            base = float(info[k]["rmse_m"])
+            if spec.check == "fixed":
+                r = info[i]
+                if r.get("failed"):
+                    pen = FAIL_RMSE_M
+                else:
+                    ratio = float(r["rmse_m"]) / base if base > 0 else math.inf
+                    pen = PENALTY_FLAG_M * ((int(r["saturations"]) > 0) + (int(r["step_errors"]) > 0)
+                                            + (not abs(ratio - 1.0) <= FIXED_RMSE_TOL))
+                    info[k]["fixed_rmse_ratio"] = ratio
+                info[k]["fixed_check_m"] = pen
+                cost[k] += pen
+                continue
+            if info[i].get("failed"):
+                pen = FAIL_RMSE_M
+                info[k]["substep_change"] = math.inf
+            else:
+                d = abs(float(info[i]["rmse_m"]) / base - 1.0) if base > 0 else math.inf
+                pen = FRAGILITY_SLOPE * base * max(0.0, d - FRAGILITY_MAX) if math.isfinite(d) else FAIL_RMSE_M
+                info[k]["substep_change"] = d
+            info[k]["fragility_m"] = pen
+            cost[k] += pen
+        for k, j in cost.items():
+            info[k]["cost_m"] = j
+        return float(np.mean([cost[k] for k in sorted(cost)])), info
+
+    def _combine(self, res: Sequence[dict | SilError]) -> tuple[float, list[dict]]:
+        return self.combine(res, self.runs, self.chatter_weight)
 
     def evaluate(self, cand: Mapping[str, float], workers: int = 1, fixed: bool = False) -> tuple[float, list[dict]]:
         sets = self.sets_for(cand)
         res = silrun.run_many(self.binary, self.jobs(sets, fixed), workers=workers, root=self.root, raise_errors=False)
-        return self.combine(res)
+        return self._combine(res)
 
     def evaluate_file(self, params_file: Path, fixed: bool = False, workers: int = 2) -> tuple[float, list[dict]]:
         res = silrun.run_many(
             self.binary, self.jobs({}, fixed, params_file), workers=workers, root=self.root, raise_errors=False
         )
-        return self.combine(res)
+        return self._combine(res)
+
+
+def summarise_runs(info: Sequence[dict]) -> dict:
+    """Per tuning plant: the mean RMSE [m], u_hf [rpm] and fragility penalty [m] of the
+    runs of a list of combine() rows, and the largest sub-step change (nominal plant)."""
+    out: dict = {}
+    for r in info:
+        if r.get("failed") or "cost_m" not in r:
+            continue
+        d = out.setdefault(r.get("plant", "nominal"), {"rmse_m": [], "u_hf_rms_rpm": [], "fragility_m": [],
+                                                       "substep_change": []})
+        d["rmse_m"].append(r["rmse_m"])
+        d["u_hf_rms_rpm"].append(r["u_hf_rms_rpm"])
+        if "fragility_m" in r:
+            d["fragility_m"].append(r["fragility_m"])
+            d["substep_change"].append(r["substep_change"])
+        if "fixed_check_m" in r:
+            d["fixed_check_m"] = r["fixed_check_m"]
+            d["fixed_rmse_ratio"] = r.get("fixed_rmse_ratio", math.nan)
+    res = {}
+    for k, d in out.items():
+        res[k] = {q: float(np.mean(d[q])) for q in ("rmse_m", "u_hf_rms_rpm")}
+        if d["fragility_m"]:
+            res[k]["fragility_m"] = float(np.mean(d["fragility_m"]))
+            res[k]["substep_change_max"] = float(max(d["substep_change"]))
+        if "fixed_check_m" in d:
+            res[k]["fixed_check_m"] = float(d["fixed_check_m"])
+            res[k]["fixed_rmse_ratio"] = float(d["fixed_rmse_ratio"])
+    return res
 
 
 # --------------------------------------------------------------------- optimiser
@@ -489,7 +716,7 @@ def tune_controller(
 ) -> dict:
     space = SPACES[controller]
     plant_lin = linear.plant_from_ini(plant_file, delay_s=1e-3) if controller == "assg" else None
-    obj = Objective(binary, controller, init_file, root, plant_lin=plant_lin)
+    obj = Objective(binary, controller, init_file, root, plant_lin=plant_lin, plant_file=plant_file)
     t0 = time.perf_counter()
 
     def decode(u: np.ndarray) -> dict[str, float]:
@@ -512,6 +739,7 @@ def tune_controller(
     res = optimise(f_unit, len(space), u_start, budget, seed, workers, prog)
     best = decode(res["best_u"])
     sets = obj.sets_for(best)
+    _, info_best = obj.evaluate(best, workers=workers)  # what went into the best J, per run
     wall = time.perf_counter() - t0
     out = {
         "controller": controller,
@@ -522,6 +750,9 @@ def tune_controller(
         "J_initial_runs": info_init,
         "J_start_m": res["history"]["explore_j"][0],
         "J_tuned_m": res["best_j"],
+        "J_tuned_runs": info_best,
+        "J_tuned_parts": summarise_runs(info_best),
+        "objective": obj.describe(),
         "tuned": {k: best[k] for k in best},
         "written": sets,
         "space": [
@@ -548,7 +779,18 @@ def write_params(controller: str, result: dict, init_file: Path, out_file: Path,
     header = [
         f"written by the tuner (python -m assg_tools.tune, make tune) on {when}",
         f"budget {result['budget']} evaluations of J, seed {result['seed']}, {result['evaluations']} used",
-        f"J = {result['J_tuned_m'] * 1e3:.6g} mm = mean RMSE on " + ", ".join(TUNE_SCENARIOS),
+        f"J = {result['J_tuned_m'] * 1e3:.6g} mm = mean of RMSE + w_hf * u_hf (+ fragility penalty) over "
+        + ", ".join(TUNE_SCENARIOS) + " on the plants "
+        + ", ".join(p["name"] for p in result["objective"]["plants"])
+        + f" (w_hf = {result['objective']['chatter_weight_m_per_rpm'] * 1e3:.4g} mm/rpm; docs/sil.md)",
+        *[
+            f"{name} plant: mean RMSE {v['rmse_m'] * 1e3:.4g} mm, mean u_hf {v['u_hf_rms_rpm']:.4g} rpm"
+            + (f", largest RMSE change with half the sub-step {100 * v['substep_change_max']:.3g} %"
+               if "substep_change_max" in v else "")
+            + (f", fixed/float RMSE {v['fixed_rmse_ratio']:.4f}, fixed-build check penalty "
+               f"{v['fixed_check_m'] * 1e3:g} mm" if "fixed_check_m" in v else "")
+            for name, v in result["J_tuned_parts"].items()
+        ],
         f"J of the initial file = {result['J_initial_file_m'] * 1e3:.6g} mm",
         "tuned keys: " + " ".join(result["tuned"]),
         "the other keys keep their hand-set values (docs/sil.md, Tuning)",
@@ -612,12 +854,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         out_file = out_dir / f"ctl_{c}.ini"
         write_params(c, res, init_file, out_file, when)
         # check the written file: same J in the float build, and the fixed build's J
-        obj = Objective(binary, c, out_file, root)
+        obj = Objective(binary, c, out_file, root, plant_file=plant)
         j_file, _ = obj.evaluate_file(out_file, workers=workers)
         j_fixed, fixed_runs = obj.evaluate_file(out_file, fixed=True, workers=workers)
         res["J_written_file_m"] = j_file
         res["J_fixed_m"] = j_fixed
         res["fixed_runs"] = fixed_runs
+        res["J_fixed_parts"] = summarise_runs(fixed_runs)
         res["written_at"] = when
         print(
             f"[{c}] J {res['J_initial_file_m'] * 1e3:.4f} mm -> {res['J_tuned_m'] * 1e3:.4f} mm "
@@ -627,7 +870,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         mismatch = abs(j_file - res["J_tuned_m"]) > 1e-12 + 1e-9 * abs(j_file)
         summary[c] = res
         tj.write_text(
-            json.dumps({"procedure": "docs/sil.md#tuning", "controllers": summary}, indent=2, default=float) + "\n",
+            json.dumps({"procedure": "docs/sil.md#tuning", "objective": obj.describe(), "controllers": summary},
+                       indent=2, default=float) + "\n",
             encoding="utf-8",
         )
         if mismatch:
