@@ -34,9 +34,11 @@ BIN = Path(sys.executable).parent
 # The ECU runs the SIL's reference and controller in the same fixed point.  What
 # differs from the SIL run: the sensor noise sequence is shifted by the ticks the
 # ECU idled before the master started the run (about a second), and the Error
-# signal is against the measured position, rounded to 1 um.  The tuned loops are
-# sensitive to the noise realisation: measured ratio 0.957 (docs/protocol.md).
-RMSE_TOL = 0.06
+# signal is against the measured position, rounded to 1 um.  Measured: ratio
+# 1.0007 for ASSG, 1.012 PID, 1.008 SMCPID (docs/protocol.md).
+# ASSG_E2E_CONTROLLER=pid|fpid|smcpid runs another controller.
+RMSE_TOL = 0.02
+E2E_CTL = os.environ.get("ASSG_E2E_CONTROLLER", "assg")
 # The log against the ECU's own RMSE of the same run (true position, every tick
 # of RUN, which lasts the tool's 10 s of wall-clock time plus up to ~0.2 s)
 SELF_TOL = 0.02
@@ -87,7 +89,7 @@ def sil_rmse(tmp_path) -> float:
     assert "duration_s = 20" in src
     scn = tmp_path / "sine10.ini"
     scn.write_text(src.replace("duration_s = 20", "duration_s = 10"))
-    r = subprocess.run([str(SIL), "--scenario", str(scn), "--controller", "assg", "--fixed"],
+    r = subprocess.run([str(SIL), "--scenario", str(scn), "--controller", E2E_CTL, "--fixed"],
                        cwd=ROOT, capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stderr
     return json.loads(r.stdout)["rmse_m"] * 1e3
@@ -114,7 +116,7 @@ def test_a_logged_sine_run_should_match_the_sil(group, ecu, tmp_path):
                             "--progress", "0", str(tmp_path / "run.blf"), "--decoded", str(tmp_path / "run.csv")],
                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     time.sleep(0.5)
-    r = ctl(group, "run", "--shape", "sine", "--controller", "assg", "--duration", "10", "--quiet")
+    r = ctl(group, "run", "--shape", "sine", "--controller", E2E_CTL, "--duration", "10", "--quiet")
     assert r.returncode == 0, r.stderr
     _, err = log.communicate(timeout=30)
     assert log.returncode == 0, err
