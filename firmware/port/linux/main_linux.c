@@ -25,7 +25,7 @@
  *               The transport counters are printed at the end (merged into the
  *               --metrics line as can_* keys, else one line on stderr).
  *   --node N    the node id on the bus (1..31, default 1): the receive filters
- *               are the master -> ECU ids of that node (port_can_filters)
+ *               are the master -> ECU ids of that node (ecu_proto_filters)
  */
 #include <errno.h>
 #include <math.h>
@@ -97,22 +97,28 @@ static int lnx_can_recv(void *ctx, ecu_can_frame_t *frame)
 
 /*
  * Puts the ECU on the bus: opens the transport `spec` with the receive filters
- * of node `node` (port_can_filters: the master -> ECU ids of that node) and
+ * of node `node` (ecu_proto_filters: the application's own list of the master
+ * -> ECU ids of that node) and
  * fills the HAL's CAN pair.  This is where the node id is handed over: the
  * transport filters on it here, and board.can_node keeps it for the
  * application's CAN configuration (the protocol layer latches its node id).
  */
 static int can_attach(lnx_board_t *b, ecu_hal_t *hal, const char *spec, uint32_t node)
 {
-    can_port_filter_t filters[CAN_PORT_MAX_FILTERS];
-    const size_t n = port_can_filters(node, filters, CAN_PORT_MAX_FILTERS);
+    can_port_filter_t filters[ECU_PROTO_RX_IDS];
+    uint32_t ids[ECU_PROTO_RX_IDS];
     char err[512];
-    if (n == 0u) {
+    size_t i;
+    if (ecu_proto_filters(node, ids) != ECU_OK) {
         fprintf(stderr, "assg_ecu: --node %u: expected %u..%u\n", (unsigned)node, PORT_CAN_NODE_MIN,
                 PORT_CAN_NODE_MAX);
         return -1;
     }
-    if (can_port_open(&b->can, spec, filters, n, err, sizeof err) != 0) {
+    for (i = 0; i < ECU_PROTO_RX_IDS; i++) {
+        filters[i].id = ids[i];
+        filters[i].mask = 0x7FFu;
+    }
+    if (can_port_open(&b->can, spec, filters, ECU_PROTO_RX_IDS, err, sizeof err) != 0) {
         fprintf(stderr, "assg_ecu: --can %s: %s\n", spec, err);
         return -1;
     }
