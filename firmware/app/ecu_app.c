@@ -495,7 +495,8 @@ static void run_step(ecu_app_t *a)
         a->inbox.ref_pending = 0u;
     }
     (void)ecu_ref_step(&a->ref, &a->inbox.stream, &a->r);
-    if (ecu_ctl_step_info(&a->ctl, a->r, a->y, &u, &a->ctl_info) != ECU_OK) {
+    /* the internals only when this tick sends them (every can.telem_ctl_ms), not every step */
+    if (ecu_ctl_step_info(&a->ctl, a->r, a->y, &u, ecu_proto_internals_due(a) ? &a->ctl_info : NULL) != ECU_OK) {
         a->diag.ctl_errors++;
         enter_fault(a, ECU_FAULT_CONTROLLER);
         return;

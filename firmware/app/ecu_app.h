@@ -134,7 +134,7 @@ typedef struct ecu_app {
     ecu_inbox_t inbox;         /*!< requests for the next tick */
     ecu_diag_t diag;           /*!< counters */
     ecu_proto_t proto;         /*!< CAN protocol layer (idle when the HAL has no CAN) */
-    ecu_ctl_info_t ctl_info;   /*!< controller internals of the last RUN step (telemetry) */
+    ecu_ctl_info_t ctl_info;   /*!< controller internals of the last RUN step that sent them (telemetry) */
     uint8_t nv_buf[ECU_NV_IMAGE_MAX]; /*!< work buffer of the store */
     uint32_t mode;             /*!< ecu_mode_t */
     uint32_t fault;            /*!< latched ecu_fault_t */

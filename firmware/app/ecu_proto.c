@@ -455,6 +455,16 @@ static int due(uint32_t n, uint32_t *c)
     return 0;
 }
 
+uint32_t ecu_proto_internals_due(const ecu_app_t *app)
+{
+    const ecu_proto_t *p;
+    if (app == NULL || app->hal == NULL || app->hal->can_send == NULL) {
+        return 0u;
+    }
+    p = &app->proto;
+    return (p->n_ctl != 0u && p->c_ctl + 1u >= p->n_ctl) ? 1u : 0u; /* what due() decides next */
+}
+
 int ecu_proto_send(ecu_app_t *app)
 {
     ecu_proto_t *p;

@@ -116,6 +116,10 @@ int ecu_proto_poll(struct ecu_app *app);
  */
 int ecu_proto_supervise(struct ecu_app *app, uint32_t *expired);
 
+/** \brief 1 if this tick's ecu_proto_send will send the controller internals (ControlGains ...):
+ *         the control step fills them only then.  0 for a NULL \p app or a HAL without CAN. */
+uint32_t ecu_proto_internals_due(const struct ecu_app *app);
+
 /** \brief Send what is due this tick: telemetry, status, diagnostics, heartbeat. */
 int ecu_proto_send(struct ecu_app *app);
 

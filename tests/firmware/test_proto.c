@@ -505,6 +505,15 @@ static void test_fast_telemetry_should_carry_the_scaled_loop_signals(void **stat
     assert_int_equal(t.reference, (uint16_t)llround(fw_d(st.r_mm) * 100.0));
     assert_true(abs(t.error - (int)llround((fw_d(st.r_mm) - fw_d(st.y_mm)) * 1000.0)) <= 1);
     assert_true(abs(t.motor_cmd - (int)llround(fw_d(st.u_rpm) * 10.0)) <= 1);
+    {
+        /* the internals go out in the same tick (both periods 10 ms) and were
+           filled by that tick's step: the adapted gain, not a stale zero */
+        struct assg_can_control_gains_t g;
+        assert_true(fw_can_sent(ASSG_CAN_CONTROL_GAINS_FRAME_ID, &f) > 0u);
+        assert_int_equal(assg_can_control_gains_unpack(&g, f.data, f.len), 0);
+        assert_true(g.kp > 0.0f);
+        assert_near(g.kp, fw_d(app.ctl_info.kp), 1e-4 * fw_d(app.ctl_info.kp));
+    }
     assert_true(fw_can_sent(ASSG_CAN_STATUS_FRAME_ID, &f) > 0u);
     assert_int_equal(assg_can_status_unpack(&s, f.data, f.len), 0);
     assert_int_equal(s.mode, ECU_MODE_RUN);
