@@ -164,8 +164,12 @@ def main():
            "Instructions, not cycles; the figures repeat exactly from run to run.", "",
            "| controller | Cortex-M4F fixed | Cortex-M4F float | Cortex-M0+ fixed |", "|---|---:|---:|---:|"]
     labels = {"app_tick_assg": "app tick (ASSG)", "assg.sgp": "  of ASSG: smart grey predictor",
-              "assg.aspid": "  of ASSG: ASPID", "assg.gm11_fit_predict": "  one GM(1,1) push + fit + predict"}
-    for c in ctls + ["assg.sgp", "assg.aspid", "assg.gm11_fit_predict", "app_tick_assg"]:
+              "assg.aspid": "  of ASSG: ASPID", "assg.gm11_fit_predict": "  one GM(1,1) push + fit + predict",
+              "assg.gm11_push_fit": "  one GM(1,1) push + fit", "assg.gm11_push": "  one GM(1,1) push",
+              "assg.fuzzy_eval": "  one fuzzy evaluation (APS)"}
+    parts = ["assg.sgp", "assg.aspid", "assg.gm11_fit_predict", "assg.gm11_push_fit", "assg.gm11_push",
+             "assg.fuzzy_eval", "app_tick_assg"]
+    for c in ctls + parts:
         vals = [rows.get((core, build, c)) for core, build in
                 (("cortex-m4", "fixed"), ("cortex-m4", "float"), ("cortex-m0plus", "fixed"))]
         if all(v is None for v in vals):

@@ -449,13 +449,13 @@ static void test_gm11_push_should_keep_only_the_last_n_samples(void **state)
 }
 
 /*
- * No drift: the fixed build keeps running sums of the window (exact integers,
- * u modulo 2^64).  After 200000 pushes of data over the whole range (so both
- * the 64-bit and the 128-bit fit run) the fit must equal, bit for bit, the fit
- * of a fresh instance that saw only the last n samples.  (The float build
- * recomputes each fit from the window; the test holds there as well.)
+ * A fit depends only on the window: after 200000 pushes of data over the
+ * whole range (so both the short and the wide path of the fixed build's fit
+ * run, docs/gm11.md) the fit must equal, bit for bit, the fit of a fresh
+ * instance that saw only the last n samples.  Nothing is carried from one
+ * window to the next in either build.
  */
-static void test_gm11_running_sums_should_not_drift_over_long_streams(void **state)
+static void test_gm11_fit_should_depend_only_on_the_window_after_long_streams(void **state)
 {
     static const uint8_t ns[3] = { 4u, 9u, 16u };
     static const double scale[3] = { 0.001, 20.0, 30000.0 };
@@ -496,6 +496,143 @@ static void test_gm11_running_sums_should_not_drift_over_long_streams(void **sta
         }
     }
 }
+
+#if ASSG_FIXED && defined(__SIZEOF_INT128__)
+/*
+ * The fixed build's fit is exact integer arithmetic with one documented cut
+ * (docs/gm11.md): Spq and Spp of eq. 28 exactly, both cut to the 32
+ * significant bits of Spp, a = -round(un 2^28 / ud) (Q4.27), and
+ * c - L = round((2 sum d 2^16 + round(Q a / 2^11)) / 2N).  This reference
+ * recomputes those integers in 128-bit arithmetic straight from the shifted
+ * series x' (eq. 24), its AGO (eq. 25) and z' (eq. 26), with none of the
+ * library's identities, so every path of the library (short windows, wide
+ * ranges, large levels) must give the same a and c, bit for bit.
+ */
+__extension__ typedef __int128 i128_t;
+__extension__ typedef unsigned __int128 u128_t;
+
+static i128_t floor_div(i128_t x, i128_t d) /* d > 0 */
+{
+    i128_t q = x / d;
+    if ((x % d) != 0 && x < 0) {
+        q -= 1;
+    }
+    return q;
+}
+
+static void exact_fit(const int32_t *x, unsigned n, int shift, int32_t level, int32_t *a_out, int64_t *c_out)
+{
+    const i128_t N = (i128_t)n - 1;
+    i128_t xs[ASSG_GM11_MAX_N], X = 0, z2[ASSG_GM11_MAX_N];
+    i128_t m0 = x[0], L, sx = 0, sz = 0, sxz = 0, szz = 0, spq, spp, sd = 0, q;
+    u128_t un, ud, num;
+    unsigned k, bits = 0u, sh;
+    int64_t a;
+    for (k = 1u; k < n; k++) {
+        m0 = (x[k] < m0) ? x[k] : m0;
+    }
+    L = (shift == (int)ASSG_GM11_SHIFT_NONE) ? m0 : (i128_t)level;
+    for (k = 0u; k < n; k++) {
+        xs[k] = L + (x[k] - m0);                    /* eq. 24 shifted: x'(k) */
+        z2[k] = 2 * X + xs[k];                      /* eq. 26: 2 z'(k) = X'(k-1) + X'(k) */
+        X += xs[k];                                 /* eq. 25 */
+    }
+    for (k = 1u; k < n; k++) {                      /* rows k = 2..n */
+        sx += xs[k];
+        sz += z2[k];
+        sxz += xs[k] * z2[k];
+        szz += z2[k] * z2[k];
+        sd += x[k] - m0;
+    }
+    spq = N * sxz - sz * sx;                        /* N-scaled centred cross products */
+    spp = N * szz - sz * sz;
+    for (ud = (u128_t)spp; ud != 0u; ud >>= 1) {
+        bits++;
+    }
+    sh = (bits > 32u) ? bits - 32u : 0u;
+    ud = (u128_t)spp >> sh;
+    un = (u128_t)(spq < 0 ? -spq : spq) >> sh;
+    if (un > ud) {
+        a = (int64_t)1 << 28;
+    } else {
+        num = (un << 28) + (ud >> 1);
+        a = (int64_t)(num / ud);
+    }
+    a = (spq < 0) ? a : -a;
+    q = sz - 2 * N * xs[0];                          /* 2N (zbar' - x'(1)) */
+    {
+        const i128_t t = floor_div(q * a + ((i128_t)1 << 10), (i128_t)1 << 11);
+        const i128_t v = sd * ((i128_t)2 << 16) + t;
+        const i128_t mag = ((v < 0 ? -v : v) + N) / (2 * N);     /* round half away from zero */
+        const i128_t cml = (v < 0) ? -mag : mag;
+        *a_out = (int32_t)a;
+        *c_out = (int64_t)(L * 65536 + cml);
+    }
+}
+
+static void test_gm11_fixed_fit_should_equal_the_exact_integer_reference(void **state)
+{
+    uint32_t seed = 2024u;
+    unsigned t, paths[3] = { 0u, 0u, 0u };
+    (void)state;
+    for (t = 0u; t < 60000u; t++) {
+        const unsigned n = 4u + (t % 13u);
+        const unsigned rbits = (t / 13u) % 33u;    /* window ranges from 1 raw unit to 2^32 */
+        const int shift = ((t / 429u) % 3u == 0u) ? (int)ASSG_GM11_SHIFT_NONE : (int)ASSG_GM11_SHIFT_TO_LEVEL;
+        const int32_t level = (int32_t)(1.0 + (lcg_unit(&seed) + 1.0) * 0.5 * (double)((1u << (t % 31u)) - 1u) +
+                                        (double)(t % 31u == 30u) * 1073741823.0); /* 1 .. 2^31 - 1 */
+        int32_t w[ASSG_GM11_MAX_N], a_ref, lo = INT32_MAX, hi = INT32_MIN;
+        int64_t c_ref, base, span;
+        assg_gm11_t g;
+        unsigned k;
+        span = (rbits == 0u) ? 0 : (((int64_t)1 << rbits) - 1);
+        base = (shift == (int)ASSG_GM11_SHIFT_NONE) ? 1 + (int64_t)((lcg_unit(&seed) + 1.0) * 1e9) :
+                                                       (int64_t)(lcg_unit(&seed) * 2147483647.0);
+        for (k = 0u; k < n; k++) {
+            int64_t v = base + (int64_t)((lcg_unit(&seed) + 1.0) * 0.5 * (double)span);
+            if ((t % 7u) == 0u) {
+                v = base + (int64_t)k * (span / (int64_t)n); /* a clean ramp */
+            }
+            v = (v > INT32_MAX) ? INT32_MAX : ((v < INT32_MIN + 1) ? INT32_MIN + 1 : v);
+            if (shift == (int)ASSG_GM11_SHIFT_NONE && v < 1) {
+                v = 1;
+            }
+            w[k] = (int32_t)v;
+            lo = (w[k] < lo) ? w[k] : lo;
+            hi = (w[k] > hi) ? w[k] : hi;
+        }
+        {
+            assg_gm11_cfg_t c;
+            memset(&c, 0, sizeof c);
+            c.n = (uint8_t)n;
+            c.shift = (assg_gm11_shift_t)shift;
+            c.level = (shift == (int)ASSG_GM11_SHIFT_NONE) ? 0 : level;
+            assert_int_equal(assg_gm11_init(&g, &c), ASSG_OK);
+        }
+        for (k = 0u; k < t % n; k++) {              /* rotate the ring */
+            assert_int_equal(assg_gm11_push(&g, 12345), ASSG_OK);
+        }
+        for (k = 0u; k < n; k++) {
+            assert_int_equal(assg_gm11_push(&g, w[k]), ASSG_OK);
+        }
+        assert_int_equal(assg_gm11_fit(&g), ASSG_OK);
+        exact_fit(w, n, shift, level, &a_ref, &c_ref);
+        if (g.a != a_ref || g.c != c_ref) {
+            print_message("n %u range 2^%u shift %d level %d: a %d ref %d, c %lld ref %lld\n", n, rbits, shift,
+                          (int)level, (int)g.a, (int)a_ref, (long long)g.c, (long long)c_ref);
+        }
+        assert_int_equal(g.a, a_ref);
+        assert_true(g.c == c_ref);
+        paths[((uint32_t)hi - (uint32_t)lo < (1u << 19)) ? 0 : 1]++;
+        if (shift != (int)ASSG_GM11_SHIFT_NONE && level > (1 << 26)) {
+            paths[2]++;
+        }
+    }
+    print_message("  exact reference: %u short-path windows, %u wide-range windows, %u with level > 2^26\n",
+                  paths[0], paths[1], paths[2]);
+    assert_true(paths[0] > 10000u && paths[1] > 10000u && paths[2] > 3000u);
+}
+#endif
 
 /* ---- published vectors ---------------------------------------------------- */
 static void check_published(const double *x, unsigned n, double a_pub, double b_pub, const double *p_pub,
@@ -1021,7 +1158,10 @@ int main(void)
         cmocka_unit_test(test_gm11_push_should_reject_non_finite_input_and_keep_the_window),
 #endif
         cmocka_unit_test(test_gm11_push_should_keep_only_the_last_n_samples),
-        cmocka_unit_test(test_gm11_running_sums_should_not_drift_over_long_streams),
+        cmocka_unit_test(test_gm11_fit_should_depend_only_on_the_window_after_long_streams),
+#if ASSG_FIXED && defined(__SIZEOF_INT128__)
+        cmocka_unit_test(test_gm11_fixed_fit_should_equal_the_exact_integer_reference),
+#endif
         cmocka_unit_test(test_gm11_fit_should_reproduce_published_vector_v1),
         cmocka_unit_test(test_gm11_fit_should_reproduce_published_vector_v2),
         cmocka_unit_test(test_gm11_predict_should_match_the_reference_on_a_1khz_sinusoid),

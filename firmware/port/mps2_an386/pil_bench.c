@@ -24,6 +24,7 @@
 #include "ecu_replay.h"
 #include "mps2_an386.h"
 #include "semihost.h"
+#include "assg/fuzzy_rules.h"
 
 typedef struct {
     const uint8_t *data;
@@ -105,6 +106,19 @@ static int part_step(uint32_t part, uint32_t k, assg_real_t *u)
         return assg_sgp_step(&part_sgp, tab_r[k], tab_y[k], &yh, &rh, u, 0);
     case 1: /* the adaptive sliding-mode PID alone */
         return assg_aspid_step(&part_aspid, tab_r[k], tab_y[k], u, 0);
+    case 3: /* one GM(1,1) push alone */
+        (void)assg_gm11_push(&part_gm, tab_y[k]);
+        *u = tab_y[k];
+        return 0;
+    case 4: /* one GM(1,1) push and fit (eqs. 25-29) */
+        (void)assg_gm11_push(&part_gm, tab_y[k]);
+        (void)assg_gm11_fit(&part_gm);
+        *u = tab_y[k];
+        return 0;
+    case 5: /* one fuzzy evaluation (the APS of Table 1) */
+        (void)assg_fuzzy_eval(&assg_fuzzy_aps, part_sgp.delta_c, assg_mul(assg_sub(tab_r[k], tab_y[k], &part_sgp.sat), part_sgp.inv_e_scale, &part_sgp.sat),
+                              ASSG_R(0.25), u, &part_sgp.sat);
+        return 0;
     default: /* one GM(1,1): push, fit (eqs. 25-29), one prediction (eqs. 30-31) */
         (void)assg_gm11_push(&part_gm, tab_y[k]);
         (void)assg_gm11_fit(&part_gm);
@@ -260,9 +274,9 @@ int main(void)
         sh_puts("\n");
     }
     {
-        static const char *const parts[3] = { "assg.sgp", "assg.aspid", "assg.gm11_fit_predict" };
+        static const char *const parts[6] = { "assg.sgp", "assg.aspid", "assg.gm11_fit_predict", "assg.gm11_push", "assg.gm11_push_fit", "assg.fuzzy_eval" };
         (void)ecu_ctl_assg_cfg(&params.assg, params.task.period_us, &assg_cfg);
-        for (i = 0; i < 3u; i++) {
+        for (i = 0; i < 6u; i++) {
             const uint32_t c1 = run_parts(i, BENCH_N), c2 = run_parts(i, 2u * BENCH_N);
             const uint32_t raw = ((c2 - c1) * 10u + BENCH_N / 2u) / BENCH_N;
             sh_puts("bench ");

@@ -44,10 +44,9 @@ static inline int gm11__check(const assg_gm11_t *g)
 /*
  * Formats (raw = the integer of a Q16.16 value):
  *   samples, m0, L               Q16.16 int32 (raw)
- *   running sums A, G, F         raw in int64, exact (< 2^35, 2^39, 2^42)
- *   u = 4T - B                   raw^2, exact modulo 2^64 (|u| < 2^75)
- *   Spq, Spp                     raw^2, exact: in wrapping 64-bit arithmetic
- *                                when N W < 2^30 (then < 2^62), else in 128 bits (< 2^83)
+ *   deviations d, AGO D, P       uint32 when the window's range is < 2^22, else int64
+ *   sums of d, P, u d, u P       int64, exact
+ *   Spq, Spp                     raw^2, exact in 128 bits (< 2^83)
  *   a                            Q4.27 int32, |a| <= 2 (one 64-bit division)
  *   x'(1), L                     raw in int64
  *   c, base = m0 + c - L         Q32.32 in int64 (raw * 2^16: 16 guard bits, so
@@ -65,9 +64,6 @@ static inline int gm11__check(const assg_gm11_t *g)
 #define GM11_XF        16u                                     /* guard bits of c and base */
 /* -2^b <= x < 2^b, as one unsigned comparison */
 #define GM11_IN(x, b)  (((uint64_t)(x) + ((uint64_t)1 << (b))) < ((uint64_t)1 << ((b) + 1u)))
-#ifndef GM11_FAST_NW
-#define GM11_FAST_NW   ((int64_t)1 << 31)  /* N W below this: 64-bit fit (a test build may lower it to force the 128-bit one) */
-#endif
 
 /*
  * floor(x / 2^s), 0 <= s <= 63, for every int64 x.  No negative value is
@@ -328,46 +324,17 @@ static inline gm11_w_t gm11__wmul_u(gm11_w_t w, uint32_t m)
     return r;
 }
 
-/* the int64 whose two's complement is v (no implementation-defined conversion; compiles to nothing) */
-static inline int64_t gm11__s64(uint64_t v)
+/* x y for |y| < 2^31, exact: two 32 x 32 -> 64 products of the magnitudes (|x y| < 2^95) */
+static gm11_w_t gm11__wmul32(int64_t x, int32_t y)
 {
-    return ((v >> 63) != 0u) ? -(int64_t)(~v) - 1 : (int64_t)v;
-}
-
-/*
- * The running sums (gm11.h) after pushing x; xo is the sample that drops out
- * of a full window.  With A = sum x, G = sum X(k), F = sum k X(k),
- * T = sum_{k<n} X(k)^2, B = sum x^2 and u = 4T - B:
- *   filling (count c -> c + 1):  X(c + 1) = A + x, so
- *     A += x, G += A, F += (c + 1) A, T += A_old^2, B += x^2;
- *   sliding (the window x(1..n) loses x(1) = xo): X'(k) = X(k + 1) - xo, so
- *     T' = T + A^2 - 2 xo G + n xo^2, B' = B - xo^2 + x^2,
- *     A' = A - xo + x, G' = G - n xo + A', F' = F + n (A + x) - G - xo n (n + 1) / 2
- *   (A, G, F, T on the right are the old values).
- * A, G and F are exact int64 integers (< 2^35, 2^39, 2^42).  u can reach
- * 2^75, so it is kept modulo 2^64 in unsigned arithmetic (every product that
- * may leave int64 is taken unsigned, so nothing overflows): reduction modulo
- * 2^64 commutes with +, - and *, so the stored u is exactly u mod 2^64 after
- * any number of pushes.  Nothing is rounded anywhere: the sums cannot drift.
- */
-static void gm11__sums_push(assg_gm11_t *g, int32_t x, int32_t xo, int full)
-{
-    const int64_t A = g->sx, G = g->sX;
-    const uint64_t ua = (uint64_t)A, uxx = (uint64_t)((int64_t)x * x);
-    if (full) {
-        const int64_t n = g->n;
-        const uint64_t uxo = (uint64_t)((int64_t)xo * xo);
-        /* u' = u + 4 (A^2 - 2 xo G + n xo^2) + xo^2 - x^2  (mod 2^64) */
-        g->su += 4u * (ua * ua - 2u * ((uint64_t)(int64_t)xo * (uint64_t)G)) + (uint64_t)(4 * n + 1) * uxo - uxx;
-        g->sx = A - xo + x;
-        g->sX = G - n * xo + g->sx;
-        g->skX = g->skX + n * (A + x) - G - xo * ((n * (n + 1)) / 2);
-    } else {
-        g->su += 4u * ua * ua - uxx;                         /* T += X(c)^2 = A^2, B += x^2 */
-        g->sx = A + x;
-        g->sX = G + g->sx;
-        g->skX = g->skX + ((int64_t)g->count + 1) * g->sx;
-    }
+    const uint64_t ux = (x < 0) ? (uint64_t)0 - (uint64_t)x : (uint64_t)x;
+    const uint32_t uy = (y < 0) ? 0u - (uint32_t)y : (uint32_t)y;
+    const uint64_t p0 = (ux & 0xFFFFFFFFu) * uy;
+    const uint64_t p1 = (ux >> 32) * uy + (p0 >> 32);       /* < 2^64 */
+    gm11_w_t r;
+    r.lo = (p1 << 32) | (p0 & 0xFFFFFFFFu);
+    r.hi = p1 >> 32;
+    return ((x < 0) != (y < 0)) ? gm11__wsub(gm11__w(0), r) : r;
 }
 
 /* model fallback after SINGULAR / RANGE: hold x(n); a = 0, b = x'(n) */
@@ -451,169 +418,177 @@ static inline int32_t gm11__suu(unsigned n)
     return (int32_t)((N * (N * N - 1u)) / 3u);
 }
 
-/* min of p[0..n-1] (a function of its own, so that the loop keeps its registers) */
-static GM11_NOINLINE int32_t gm11__min(const int32_t *p, unsigned n)
+/* the int32 whose two's complement is v (no implementation-defined conversion; compiles to nothing) */
+static inline int32_t gm11__s32(uint32_t v)
 {
-    int32_t m = *p++;
-    unsigned k = n - 1u;                                     /* n >= 4 */
-    do {
-        const int32_t v = *p++;
-        m = (v < m) ? v : m;
-    } while (--k != 0u);
-    return m;
+    return ((v >> 31) != 0u) ? -(int32_t)(~v) - 1 : (int32_t)v;
 }
 
-/* ud = Spp / 2^s and un = |Spq| / 2^s (truncated) with s such that ud has at most 32 bits; neg = Spq < 0 */
+/* x y for 0 <= y < 2^32, exact (|x| < 2^63: |x y| < 2^95) */
+static gm11_w_t gm11__wmul_u32(int64_t x, uint32_t y)
+{
+    const uint64_t ux = (x < 0) ? (uint64_t)0 - (uint64_t)x : (uint64_t)x;
+    const uint64_t p0 = (ux & 0xFFFFFFFFu) * y;
+    const uint64_t p1 = (ux >> 32) * y + (p0 >> 32);        /* < 2^64 */
+    gm11_w_t r;
+    r.lo = (p1 << 32) | (p0 & 0xFFFFFFFFu);
+    r.hi = p1 >> 32;
+    return (x < 0) ? gm11__wsub(gm11__w(0), r) : r;
+}
+
+/* the sums of the fit that the prediction needs besides a (eq. 28): sum d over the rows and Q = 2N (zbar' - x'(1)) */
 typedef struct {
-    uint64_t un, ud;
-    int neg;
-} gm11_ratio_t;
+    gm11_w_t spq, spp;          /* Spq, Spp of eq. 28, exact */
+    int64_t sd;                 /* sum_{k>=2} d(k), d = x - m0 */
+    int64_t q;                  /* 2N (zbar' - x'(1)) = sum P + N^2 L - 2N d(1), > 0, < 2^42 */
+} gm11_cross_t;
 
 /*
- * Spq and Spp exactly in 128 bits (windows with N W >= 2^31, see
- * gm11__fit_impl).  The instance keeps u only modulo 2^64; its high part comes
- * from a coarse recomputation over the ring, v = 4 sum_{k<n} (X(k) >> 8)^2 -
- * sum (x(k) >> 8)^2 (floor shifts, int64: < 2^61), whose 2^16 v is within
- * 2^52 of u: each X^2 - (2^8 (X >> 8))^2 is below 2^8 (2 |X| + 2^8) < 2^45.
- * So u = 2^16 v + d with d = (u - 2^16 v) modulo 2^64 taken as an int64:
- * exact.  0, or 1 if Spp <= 0 (unreachable).
+ * Spq and Spp of windows whose range is 2^19 or more (not a physical signal
+ * at a control rate, but any data is allowed): the deviation form with
+ * d(k) = x(k) - m0 < 2^32, D its AGO (eq. 25), P(k) = D(k-1) + D(k) = 2 Zd(k)
+ * (eq. 26), u(k) = 2k - n - 2 (sum 0), every product exact in 128 bits:
+ *   Spq = N sum P d - sum P sum d + L N sum u d
+ *   Spp = N sum P^2 - (sum P)^2 + L (2 N sum u P + L N sum u^2)
+ * with sum d < 2^36, sum P < 2^42, |sum u d| < 2^40, |sum u P| < 2^46.
  */
-static GM11_NOINLINE int gm11__cross_wide(const assg_gm11_t *g, int64_t DL, gm11_ratio_t *r)
+static GM11_NOINLINE void gm11__cross_wide(const assg_gm11_t *g, int32_t m0, int32_t L, gm11_cross_t *c)
 {
     const unsigned n = g->n;
-    const int64_t N = (int64_t)n - 1, A = g->sx, G = g->sX;
-    const int32_t x1 = g->buf[g->pos];
-    const int64_t Q = A - x1, SP = 2 * G - A - x1;
-    unsigned i = g->pos, k, s;
-    int64_t X = 0, v = 0;
-    gm11_w_t u, spq, spp;
-    for (k = 1u; k <= n; k++) {                              /* oldest first */
-        const int32_t xt = (int32_t)gm11__sra(g->buf[i], 8u);
-        X += g->buf[i];                                      /* eq. 25: X(k) */
-        if (k < n) {
-            const int64_t Xt = gm11__sra(X, 8u);             /* |.| < 2^27 */
-            v += 4 * Xt * Xt;
+    const int64_t N = (int64_t)n - 1;
+    const int32_t *const buf = g->buf;
+    const int32_t *const end = buf + n;
+    const int32_t *p = buf + g->pos;
+    const int64_t d1 = (int64_t)*p - m0;
+    int64_t Dp = d1, sd = 0, sP = 0, sud = 0, suP = 0, u = 2 - (int64_t)n;   /* u(2) */
+    gm11_w_t sPd = gm11__w(0), sPP = gm11__w(0);
+    unsigned k;
+    for (k = 2u; k <= n; k++) {
+        int64_t d, D, P;
+        if (++p == end) {
+            p = buf;
         }
-        v -= (int64_t)xt * xt;
-        i = (i + 1u == n) ? 0u : i + 1u;
+        d = (int64_t)*p - m0;                                /* 0 <= d < 2^32 */
+        D = Dp + d;                                          /* eq. 25, < 2^36 */
+        P = Dp + D;                                          /* eq. 26, < 2^37 */
+        sd += d;
+        sP += P;
+        sPd = gm11__wadd(sPd, gm11__wmul(P, d));
+        sPP = gm11__wadd(sPP, gm11__wmul(P, P));
+        sud += u * d;
+        suP += u * P;
+        u += 2;
+        Dp = D;
     }
-    u.lo = (uint64_t)v << 16;                                /* 2^16 v, v sign-extended */
-    u.hi = (uint64_t)gm11__sra(v, 48u);
-    u = gm11__wadd(u, gm11__w(gm11__s64(g->su - u.lo)));     /* exact u = 4T - B */
-    {
-        const gm11_w_t AA = gm11__wmul(A, A);
-        const gm11_w_t A2 = gm11__wsub(AA, gm11__w((int64_t)x1 * x1));                   /* A^2 - x1^2 */
-        spq = gm11__wmul_u(A2, (uint32_t)N);
-        spq = gm11__wsub(spq, gm11__wmul(SP, Q));
-        spq = gm11__wadd(spq, gm11__wmul(DL, N * ((int64_t)n * A - 2 * G + (int64_t)n * x1)));
-        spp = gm11__wmul_u(gm11__wadd(gm11__wadd(u, A2), AA), (uint32_t)N);              /* N sum P^2 */
-        spp = gm11__wsub(spp, gm11__wmul(SP, SP));
-        spp = gm11__wadd(spp, gm11__wmul(DL, N * (2 * (4 * g->skX - (2 * (int64_t)n + 2) * G - (int64_t)n * A +
-                                                        (int64_t)n * x1) + DL * gm11__suu(n))));
-    }
-    if ((spp.hi >> 63) != 0u || (spp.hi == 0u && spp.lo == 0u)) {
-        return 1;
-    }
-    k = (spp.hi != 0u) ? 64u + gm11__bitlen(spp.hi) : gm11__bitlen(spp.lo);
-    s = (k > 32u) ? k - 32u : 0u;
-    r->neg = ((spq.hi >> 63) != 0u);
-    r->ud = gm11__wabs_shr(spp, s);
-    r->un = gm11__wabs_shr(spq, s);
-    return 0;
+    c->spq = gm11__wadd(gm11__wsub(gm11__wmul_u(sPd, (uint32_t)N), gm11__wmul(sP, sd)),
+                        gm11__wmul32(N * sud, L));
+    c->spp = gm11__wadd(gm11__wsub(gm11__wmul_u(sPP, (uint32_t)N), gm11__wmul(sP, sP)),
+                        gm11__wmul32(N * (2 * suP + (int64_t)L * gm11__suu(n)), L));
+    c->sd = sd;
+    c->q = sP + N * N * L - 2 * N * d1;
 }
 
 /*
- * The fit from the running sums (eqs. 25-29).  Rows k = 2..n, N = n - 1,
- * P(k) = X(k-1) + X(k) = 2 z(k) of the raw data, u(k) = 2k - n - 2 (sum 0),
- * DL = L - m0 (x' = x + DL, 2 z' = P + (2k - 1) DL).  The N-scaled centred
- * cross products of eq. 28 are
- *   Spq = N sum (2z' - mean)(x' - mean) = N sum P x - sum P sum x + DL N sum u x
- *   Spp = N sum (2z' - mean)^2 = N sum P^2 - (sum P)^2 + 2 DL N sum u P + DL^2 N sum u^2
- * with, from the sums of the instance (exact identities),
- *   sum P x  = A^2 - x(1)^2            (P(k) x(k) = X(k)^2 - X(k-1)^2 telescopes)
- *   sum P^2  = u + 2 A^2 - x(1)^2      (P^2 = 2 X(k-1)^2 + 2 X(k)^2 - x(k)^2)
- *   sum P    = 2G - A - x(1),  sum x = A - x(1)
- *   sum u x  = n A - 2G + n x(1),  sum u P = 4F - (2n + 2) G - n A + n x(1)
- *   sum u^2  = N (N^2 - 1) / 3.
- * Range: 2z' increases with k by x'(k-1) + x'(k), so its N values lie in an
- * interval of length <= 2W, W = sum_{k>=2} x'(k); their squared deviations
- * sum to at most N (2W)^2 / 4 (Popoviciu), so |Spq| < Spp <= N^2 W^2
- * (|a| < 2).  If N W < 2^31 both are below 2^62 and are computed exactly in
- * wrapping 64-bit arithmetic (every term is right modulo 2^64, and the result
- * is in range); otherwise exactly in 128 bits.  Spp >= L^2 N sum u^2 > 0.
- * a = -Sxy / Sxx = -2 Spq / Spp: both are cut to the 32 significant bits of
- * Spp (relative error < 2^-31 each), then one 64 / 32 division.  The two
- * paths produce the same integers, so the result does not depend on the path.
+ * The fit (eqs. 25-29), exact.  Rows k = 2..n, N = n - 1; the shifted
+ * series x'(k) = L + x(k) - m0 (eq. 24 with TO_LEVEL; L = m0 for NONE).
+ * The fit depends only on x', and x' = L' + e(k) for any reference: one
+ * pass over the ring takes e(k) = x(k) - x(1) (so e(1) = 0, L' = L + x(1) - m0)
+ * and the minimum and maximum at the same time.  With E the AGO of e
+ * (eq. 25), P(k) = E(k-1) + E(k) = 2 Ze(k) (eq. 26), u(k) = 2k - n - 2 and
+ * only G = sum E(k), F = sum k E(k), sum P^2 accumulated, exact identities give
+ *   sum e = E(n),  sum P = 2G - E(n),  sum P e = E(n)^2  (P(k) e(k) = E(k)^2 - E(k-1)^2),
+ *   sum u e = n E(n) - 2G,  sum u P = 4F - n E(n) - 2 (n + 1) G,
+ * and the N-scaled centred cross products of eq. 28,
+ *   Spq = N sum (2z' - mean)(x' - mean) = N E(n)^2 - sum P E(n) + L' N sum u e
+ *   Spp = N sum (2z' - mean)^2          = N sum P^2 - (sum P)^2 + L' (2 N sum u P + L' N sum u^2).
+ * Range: if max - min < 2^19 (8 in Q16.16 units: every window of a
+ * physical signal at a control rate), |e| < 2^19, |E| < 2^23, |G| < 2^26,
+ * |F| < 2^30, |P| < 2^24, so the pass runs in 32-bit words (wrapping, and
+ * read back as int32 only then) with sum P^2 < 2^52 on SMLAL, and
+ * |Spq| < 2^63 (|L' N sum u e| < 2^62), Spp < 2^83 in 96 bits.  Otherwise
+ * gm11__cross_wide recomputes from the window.  |Spq| < Spp (|a| < 2) and
+ * Spp >= L'^2 N sum u^2 > 0 (Popoviciu, docs/gm11.md).  a = -Sxy / Sxx =
+ * -2 Spq / Spp: both are cut to the 32 significant bits of Spp (relative
+ * error < 2^-31 each), then one 64 / 32 division.  Both ways give the same
+ * integers (tests/unit/test_gm11.c checks them against a 128-bit reference).
  */
 static int gm11__fit_impl(assg_gm11_t *g)
 {
     const unsigned n = g->n;
     const int64_t N = (int64_t)n - 1;
-    const int32_t x1 = g->buf[g->pos];                       /* eq. 24: x(1), the oldest sample */
-    const int32_t xn = g->buf[(g->pos == 0u) ? n - 1u : g->pos - 1u];
-    const int32_t m0 = gm11__min(g->buf, n);                 /* the window minimum */
-    int32_t a;
-    int64_t L, DL, Q, SP, cml;
-    gm11_ratio_t r;
-    if (g->shift == (uint8_t)ASSG_GM11_SHIFT_NONE) {
-        if (m0 <= 0) {
-            return gm11__hold(g, xn, m0, m0, ASSG_ERR_RANGE);
+    const int32_t *const buf = g->buf;
+    const int32_t *const end = buf + n;
+    const int32_t *p = buf + g->pos;
+    const int32_t x1 = *p;                                   /* eq. 24: x(1), the oldest sample */
+    int32_t lo = x1, hi = x1, xn, L, a;
+    uint32_t E = 0u, G = 0u, F = 0u, k;                      /* E(1) = e(1) = 0 */
+    uint64_t spp = 0u;                                       /* sum P^2 (P(1) = 0) */
+    gm11_cross_t c;
+    unsigned bits, sh;
+    uint64_t un, ud;
+    for (k = 2u; k <= n; k++) {
+        int32_t x, Ps;
+        uint32_t e, P;
+        if (++p == end) {
+            p = buf;
         }
-        L = m0;
+        x = *p;
+        lo = (x < lo) ? x : lo;
+        hi = (x > hi) ? x : hi;
+        e = (uint32_t)x - (uint32_t)x1;                      /* modulo 2^32 */
+        P = 2u * E + e;                                      /* eq. 26: 2 Ze(k) = E(k-1) + E(k) */
+        E += e;                                              /* eq. 25 */
+        G += E;
+        F += k * E;
+        Ps = gm11__s32(P);
+        spp += (uint64_t)((int64_t)Ps * Ps);                 /* < 2^62 each: no overflow, modulo 2^64 */
+    }
+    xn = *p;                                                 /* x(n), the newest */
+    if (g->shift == (uint8_t)ASSG_GM11_SHIFT_NONE) {
+        if (lo <= 0) {
+            return gm11__hold(g, xn, lo, lo, ASSG_ERR_RANGE);
+        }
+        L = lo;
     } else {
         L = g->level;
     }
-    DL = L - m0;                                             /* x'(k) = x(k) + DL */
-    Q = g->sx - x1;                                          /* sum x(k), k = 2..n */
-    SP = 2 * g->sX - g->sx - x1;                             /* eq. 26: sum 2 z(k) of x */
-    if (N * (Q + N * DL) < GM11_FAST_NW) {                  /* N W < 2^31 */
-        /*
-         * eq. 28, centred, modulo 2^64:
-         *   Spq = N (A^2 - x1^2) - SP Q + DL N (n A - 2G + n x1)
-         *   Spp = N (u + 2 A^2 - x1^2) - SP^2 + DL N (2 (4F - (2n + 2) G - n A + n x1) + DL N (N^2 - 1) / 3)
-         */
-        const uint64_t uA = (uint64_t)g->sx, uG = (uint64_t)g->sX, uN = (uint64_t)N, uD = (uint64_t)DL;
-        const uint64_t x1q = (uint64_t)((int64_t)x1 * x1), nx = (uint64_t)n * uA - (uint64_t)((int64_t)n * x1);
-        const uint64_t a2 = uA * uA - x1q;                   /* A^2 - x1^2 */
-        const uint64_t spq = uN * (a2 + uD * (nx - 2u * uG + 2u * (uint64_t)((int64_t)n * x1))) -
-                             (uint64_t)SP * (uint64_t)Q;
-        const uint64_t spp = uN * (g->su + a2 + uA * uA +
-                                   uD * (2u * (4u * (uint64_t)g->skX - (uint64_t)(2u * n + 2u) * uG - nx) +
-                                         uD * (uint64_t)gm11__suu(n))) -
-                             (uint64_t)SP * (uint64_t)SP;
-        const int64_t sq = gm11__s64(spq), sp = gm11__s64(spp);
-        unsigned s, k;
-        if (sp <= 0) {
-            /* unreachable: Spp >= L^2 N sum u^2 > 0 */
-            return gm11__hold(g, xn, m0, L, ASSG_ERR_SINGULAR);
-        }
-        k = gm11__bitlen((uint64_t)sp);
-        s = (k > 32u) ? k - 32u : 0u;
-        r.neg = (sq < 0);
-        r.ud = (uint64_t)sp >> s;
-        r.un = (r.neg ? (uint64_t)0 - (uint64_t)sq : (uint64_t)sq) >> s;
-    } else if (gm11__cross_wide(g, DL, &r) != 0) {
-        /* unreachable: Spp >= L^2 N sum u^2 > 0 */
-        return gm11__hold(g, xn, m0, L, ASSG_ERR_SINGULAR);
+    if ((uint32_t)hi - (uint32_t)lo < ((uint32_t)1 << 19)) {
+        const int32_t En = gm11__s32(E), Gs = gm11__s32(G), Fs = gm11__s32(F);
+        const uint32_t Lp = (uint32_t)L + ((uint32_t)x1 - (uint32_t)lo);   /* L' = L + x(1) - m0 < 2^32 */
+        const int64_t sP = 2 * (int64_t)Gs - En;                            /* |.| < 2^27 */
+        const int32_t M1 = (int32_t)N * ((int32_t)n * En - 2 * Gs);        /* N sum u e, |.| < 2^30 */
+        const int64_t suP = 4 * (int64_t)Fs - (int64_t)n * En - 2 * (int64_t)(n + 1u) * Gs;   /* |.| < 2^32 */
+        const int64_t X = N * (2 * suP + (int64_t)Lp * gm11__suu(n));      /* |.| < 2^51 */
+        const int64_t spq = N * ((int64_t)En * En) - sP * En + (int64_t)M1 * (int64_t)Lp;     /* eq. 28 */
+        c.spq = gm11__w(spq);
+        c.spp = gm11__wadd(gm11__w((int64_t)((uint64_t)N * spp) - sP * sP), gm11__wmul_u32(X, Lp)); /* eq. 28 */
+        c.sd = En + N * ((int64_t)Lp - L);                                  /* sum d = sum e + N (L' - L) */
+        c.q = sP + N * N * (int64_t)Lp;                                     /* sum P + N^2 L' - 2N e(1) */
+    } else {
+        gm11__cross_wide(g, lo, L, &c);
     }
+    if ((c.spp.hi >> 63) != 0u || (c.spp.hi == 0u && c.spp.lo == 0u)) {
+        /* unreachable: Spp >= L^2 N sum u^2 > 0 */
+        return gm11__hold(g, xn, lo, L, ASSG_ERR_SINGULAR);
+    }
+    bits = (c.spp.hi != 0u) ? 64u + gm11__bitlen(c.spp.hi) : gm11__bitlen(c.spp.lo);
+    sh = (bits > 32u) ? bits - 32u : 0u;
+    ud = gm11__wabs_shr(c.spp, sh);
+    un = gm11__wabs_shr(c.spq, sh);
     /* eq. 28: a = -2 Spq / Spp in Q4.27; |a| < 2 means un <= ud */
-    if (r.un > r.ud) {                                       /* rounding only */
+    if (un > ud) {                                           /* rounding only */
         assg__sat_hit(&g->sat);
         a = (int32_t)GM11_A_LIM;
     } else {
-        a = (int32_t)gm11__div_q28(r.un, r.ud);              /* <= 2^28 */
+        a = (int32_t)gm11__div_q28(un, ud);                  /* <= 2^28 */
     }
-    a = r.neg ? a : -a;
-    /*
-     * c - L = (2 (Sx - N m0) + a Q) / 2N, c = b - a x'(1) (eqs. 28, 30), with
-     * Q = 2N (zbar' - x'(1)) = SP + N^2 DL - 2N x(1) (> 0, < 2^42); c - L in Q.32.
-     */
-    cml = gm11__div_small((Q - N * m0) * ((int64_t)2 << GM11_XF) +
-                          gm11__mul_coef_x(SP + N * N * DL - 2 * N * (int64_t)x1, a), (uint32_t)(2 * N));
+    a = ((c.spq.hi >> 63) != 0u) ? a : -a;
+    /* c - L = (2 sum d + a Q) / 2N, c = b - a x'(1) (eqs. 28, 30); c - L in Q.32 */
+    g->c = (int64_t)L * ((int64_t)1 << GM11_XF) +
+           gm11__div_small(c.sd * ((int64_t)2 << GM11_XF) + gm11__mul_coef_x(c.q, a), (uint32_t)(2 * N));
     g->a = a;
-    g->c = L * ((int64_t)1 << GM11_XF) + cml;
     g->x1 = x1;
-    g->m0 = m0;
+    g->m0 = lo;
     g->model = (uint8_t)ASSG_GM11_MODEL_FIT;
     return ASSG_OK;
 }
@@ -852,10 +827,6 @@ int assg_gm11_reset(assg_gm11_t *g)
     g->a = ASSG_C(0.0);
     g->c = 0;
 #if ASSG_FIXED
-    g->sx = 0;
-    g->sX = 0;
-    g->skX = 0;
-    g->su = 0u;
     g->x1 = 0;
 #else
     g->base = 0;
@@ -878,9 +849,6 @@ int assg_gm11_push(assg_gm11_t *g, assg_real_t x)
     }
     n = g->n;
     p = g->pos;
-#if ASSG_FIXED
-    gm11__sums_push(g, x, g->buf[p], g->count == n);         /* eqs. 24-25: the running sums */
-#endif
     g->buf[p] = x;                                           /* eq. 24: rolling window */
     g->pos = (uint8_t)((p + 1u == n) ? 0u : p + 1u);
     if (g->count < n) {

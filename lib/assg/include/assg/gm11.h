@@ -18,10 +18,11 @@
  * b/a, and returns it in the original units (the shift removed).  The math,
  * the Q formats and the measured error bounds are in docs/gm11.md.
  *
- * Cost: fixed build: push updates exact running sums of the window in O(1);
- * a fit is O(1) from them plus a scan for the window minimum, with one
- * 64 / 32 division by 32-bit UDIV steps (windows with large values take an
- * exact 128-bit path with one more pass).  Float build: a fit makes three
+ * Cost: fixed build: push writes the ring; a fit is one pass over the
+ * window for its minimum and maximum and one for the sums of the deviation
+ * form, on 32 x 32 -> 64 products (windows whose range exceeds 2^22 raw,
+ * 64 units, take exact 128-bit products), then one 64 / 32 division by
+ * 32-bit UDIV steps.  Float build: a fit makes three
  * passes over the window.  A prediction is O(1) and division-free.  No heap,
  * no static state: everything lives in assg_gm11_t.
  */
@@ -73,21 +74,12 @@ typedef float assg_gm11_wide_t;   /*!< float build: plain float */
  * to newest is buf[pos .. n - 1] followed by buf[0 .. pos - 1] once it is
  * full (before that, buf[0 .. count - 1]).
  *
- * Fixed build: push keeps four exact integer sums of the window (raw
- * Q16.16 integers x(k), AGO X(k) = x(1) + ... + x(k), k = 1..count):
- * sx = sum x(k), sX = sum X(k), skX = sum k X(k) and
- * su = 4 sum_{k<count} X(k)^2 - sum x(k)^2 modulo 2^64, so that a fit costs
- * O(1) besides the scan for the minimum.  Every update is exact integer
- * arithmetic, so the sums never drift (docs/gm11.md).
+ * Fixed build: push only writes the ring; a fit makes one pass over the
+ * window in exact integers, from the deviations d(k) = x(k) - min
+ * (docs/gm11.md), so nothing is carried from one window to the next.
  */
 typedef struct {
     assg_real_t buf[ASSG_GM11_MAX_N]; /*!< ring of the last n samples */
-#if ASSG_FIXED
-    int64_t sx;                   /*!< sum of x(k) over the window, raw (|.| < 2^35) */
-    int64_t sX;                   /*!< sum of the AGO X(k), raw (|.| < 2^39) */
-    int64_t skX;                  /*!< sum of k X(k), raw (|.| < 2^42) */
-    uint64_t su;                  /*!< 4 sum_{k=1}^{count-1} X(k)^2 - sum x(k)^2, modulo 2^64 */
-#endif
     assg_gm11_wide_t c;           /*!< c = b - a x'(1) (FIT); x'(n) (HOLD); fixed build: Q32.32 (16 guard bits) */
 #if !ASSG_FIXED
     assg_gm11_wide_t base;        /*!< m0 + c - L, the prediction for g = 0 (FIT); x(n) (HOLD) */
