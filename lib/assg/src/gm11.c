@@ -424,24 +424,13 @@ static inline int32_t gm11__s32(uint32_t v)
     return ((v >> 31) != 0u) ? -(int32_t)(~v) - 1 : (int32_t)v;
 }
 
-/* x y for 0 <= y < 2^32, exact (|x| < 2^63: |x y| < 2^95) */
-static gm11_w_t gm11__wmul_u32(int64_t x, uint32_t y)
-{
-    const uint64_t ux = (x < 0) ? (uint64_t)0 - (uint64_t)x : (uint64_t)x;
-    const uint64_t p0 = (ux & 0xFFFFFFFFu) * y;
-    const uint64_t p1 = (ux >> 32) * y + (p0 >> 32);        /* < 2^64 */
-    gm11_w_t r;
-    r.lo = (p1 << 32) | (p0 & 0xFFFFFFFFu);
-    r.hi = p1 >> 32;
-    return (x < 0) ? gm11__wsub(gm11__w(0), r) : r;
-}
-
-/* the sums of the fit that the prediction needs besides a (eq. 28): sum d over the rows and Q = 2N (zbar' - x'(1)) */
+/* ud = Spp / 2^s and un = |Spq| / 2^s (truncated), s such that ud has 32 significant bits (s = 0 if it has fewer) */
 typedef struct {
-    gm11_w_t spq, spp;          /* Spq, Spp of eq. 28, exact */
+    uint64_t un, ud;
+    int neg;                    /* Spq < 0 */
     int64_t sd;                 /* sum_{k>=2} d(k), d = x - m0 */
-    int64_t q;                  /* 2N (zbar' - x'(1)) = sum P + N^2 L - 2N d(1), > 0, < 2^42 */
-} gm11_cross_t;
+    int64_t q;                  /* 2N (zbar' - x'(1)), > 0, < 2^42 */
+} gm11_ratio_t;
 
 /*
  * Spq and Spp of windows whose range is 2^19 or more (not a physical signal
@@ -451,8 +440,9 @@ typedef struct {
  *   Spq = N sum P d - sum P sum d + L N sum u d
  *   Spp = N sum P^2 - (sum P)^2 + L (2 N sum u P + L N sum u^2)
  * with sum d < 2^36, sum P < 2^42, |sum u d| < 2^40, |sum u P| < 2^46.
+ * 0, or 1 if Spp <= 0 (unreachable).
  */
-static GM11_NOINLINE void gm11__cross_wide(const assg_gm11_t *g, int32_t m0, int32_t L, gm11_cross_t *c)
+static GM11_NOINLINE int gm11__cross_wide(const assg_gm11_t *g, int32_t m0, int32_t L, gm11_ratio_t *r)
 {
     const unsigned n = g->n;
     const int64_t N = (int64_t)n - 1;
@@ -461,8 +451,8 @@ static GM11_NOINLINE void gm11__cross_wide(const assg_gm11_t *g, int32_t m0, int
     const int32_t *p = buf + g->pos;
     const int64_t d1 = (int64_t)*p - m0;
     int64_t Dp = d1, sd = 0, sP = 0, sud = 0, suP = 0, u = 2 - (int64_t)n;   /* u(2) */
-    gm11_w_t sPd = gm11__w(0), sPP = gm11__w(0);
-    unsigned k;
+    gm11_w_t sPd = gm11__w(0), sPP = gm11__w(0), spq, spp;
+    unsigned k, s;
     for (k = 2u; k <= n; k++) {
         int64_t d, D, P;
         if (++p == end) {
@@ -480,12 +470,58 @@ static GM11_NOINLINE void gm11__cross_wide(const assg_gm11_t *g, int32_t m0, int
         u += 2;
         Dp = D;
     }
-    c->spq = gm11__wadd(gm11__wsub(gm11__wmul_u(sPd, (uint32_t)N), gm11__wmul(sP, sd)),
-                        gm11__wmul32(N * sud, L));
-    c->spp = gm11__wadd(gm11__wsub(gm11__wmul_u(sPP, (uint32_t)N), gm11__wmul(sP, sP)),
-                        gm11__wmul32(N * (2 * suP + (int64_t)L * gm11__suu(n)), L));
-    c->sd = sd;
-    c->q = sP + N * N * L - 2 * N * d1;
+    spq = gm11__wadd(gm11__wsub(gm11__wmul_u(sPd, (uint32_t)N), gm11__wmul(sP, sd)), gm11__wmul32(N * sud, L));
+    spp = gm11__wadd(gm11__wsub(gm11__wmul_u(sPP, (uint32_t)N), gm11__wmul(sP, sP)),
+                     gm11__wmul32(N * (2 * suP + (int64_t)L * gm11__suu(n)), L));
+    if ((spp.hi >> 63) != 0u || (spp.hi == 0u && spp.lo == 0u)) {
+        return 1;
+    }
+    k = (spp.hi != 0u) ? 64u + gm11__bitlen(spp.hi) : gm11__bitlen(spp.lo);
+    s = (k > 32u) ? k - 32u : 0u;
+    r->neg = ((spq.hi >> 63) != 0u);
+    r->ud = gm11__wabs_shr(spp, s);
+    r->un = gm11__wabs_shr(spq, s);
+    r->sd = sd;
+    r->q = sP + N * N * L - 2 * N * d1;
+    return 0;
+}
+
+/* the accumulators of the one pass (gm11__fit_impl) */
+typedef struct {
+    uint32_t E, G, H;           /* E(k), G = sum E, H = sum G, in 32-bit words (modulo 2^32) */
+    uint64_t spp;               /* sum P(k)^2, modulo 2^64 */
+    int32_t lo, hi;             /* window minimum and maximum */
+} gm11_pass_t;
+
+#if defined(__GNUC__)
+#define GM11_INLINE static inline __attribute__((always_inline))
+#else
+#define GM11_INLINE static inline
+#endif
+
+/* one contiguous piece [p, end) of the ring (the pass runs over two of them) */
+GM11_INLINE void gm11__pass(const int32_t *p, const int32_t *end, uint32_t x1, gm11_pass_t *s)
+{
+    uint32_t E = s->E, G = s->G, H = s->H;
+    uint64_t spp = s->spp;
+    int32_t lo = s->lo, hi = s->hi;
+    for (; p != end; p++) {
+        const int32_t x = *p;
+        const uint32_t e = (uint32_t)x - x1;                 /* modulo 2^32 */
+        const int32_t P = gm11__s32(2u * E + e);             /* eq. 26: 2 Ze(k) = E(k-1) + E(k) */
+        lo = (x < lo) ? x : lo;
+        hi = (x > hi) ? x : hi;
+        E += e;                                              /* eq. 25 */
+        G += E;
+        H += G;
+        spp += (uint64_t)((int64_t)P * P);                   /* each < 2^62: no overflow; the sum modulo 2^64 */
+    }
+    s->E = E;
+    s->G = G;
+    s->H = H;
+    s->spp = spp;
+    s->lo = lo;
+    s->hi = hi;
 }
 
 /*
@@ -494,19 +530,22 @@ static GM11_NOINLINE void gm11__cross_wide(const assg_gm11_t *g, int32_t m0, int
  * The fit depends only on x', and x' = L' + e(k) for any reference: one
  * pass over the ring takes e(k) = x(k) - x(1) (so e(1) = 0, L' = L + x(1) - m0)
  * and the minimum and maximum at the same time.  With E the AGO of e
- * (eq. 25), P(k) = E(k-1) + E(k) = 2 Ze(k) (eq. 26), u(k) = 2k - n - 2 and
- * only G = sum E(k), F = sum k E(k), sum P^2 accumulated, exact identities give
+ * (eq. 25), P(k) = E(k-1) + E(k) = 2 Ze(k) (eq. 26), u(k) = 2k - n - 2, the
+ * pass accumulates only G = sum E(k), H = sum_k sum_{j<=k} E(j) and sum P^2,
+ * and exact identities give (F = sum k E(k) = (n + 1) G - H)
  *   sum e = E(n),  sum P = 2G - E(n),  sum P e = E(n)^2  (P(k) e(k) = E(k)^2 - E(k-1)^2),
- *   sum u e = n E(n) - 2G,  sum u P = 4F - n E(n) - 2 (n + 1) G,
+ *   sum u e = n E(n) - 2G,  sum u P = 4F - n E(n) - 2 (n + 1) G = 2 (n + 1) G - 4H - n E(n),
  * and the N-scaled centred cross products of eq. 28,
  *   Spq = N sum (2z' - mean)(x' - mean) = N E(n)^2 - sum P E(n) + L' N sum u e
- *   Spp = N sum (2z' - mean)^2          = N sum P^2 - (sum P)^2 + L' (2 N sum u P + L' N sum u^2).
+ *       = sum u e (E(n) + N L')
+ *   Spp = N sum (2z' - mean)^2 = N sum P^2 - (sum P)^2 + L' N (2 sum u P + L' sum u^2).
  * Range: if max - min < 2^19 (8 in Q16.16 units: every window of a
  * physical signal at a control rate), |e| < 2^19, |E| < 2^23, |G| < 2^26,
- * |F| < 2^30, |P| < 2^24, so the pass runs in 32-bit words (wrapping, and
- * read back as int32 only then) with sum P^2 < 2^52 on SMLAL, and
- * |Spq| < 2^63 (|L' N sum u e| < 2^62), Spp < 2^83 in 96 bits.  Otherwise
- * gm11__cross_wide recomputes from the window.  |Spq| < Spp (|a| < 2) and
+ * |H| < 2^30, |P| < 2^24, so the pass runs in 32-bit words (unsigned: the
+ * wrapping is defined, and the words are read as int32 only after the range
+ * check) with sum P^2 < 2^52 on SMLAL; |sum u e| < 2^26, so |Spq| < 2^62,
+ * and Spp < 2^83 is formed in 96 bits.  Otherwise gm11__cross_wide
+ * recomputes from the window.  |Spq| < Spp (|a| < 2) and
  * Spp >= L'^2 N sum u^2 > 0 (Popoviciu, docs/gm11.md).  a = -Sxy / Sxx =
  * -2 Spq / Spp: both are cut to the 32 significant bits of Spp (relative
  * error < 2^-31 each), then one 64 / 32 division.  Both ways give the same
@@ -517,78 +556,76 @@ static int gm11__fit_impl(assg_gm11_t *g)
     const unsigned n = g->n;
     const int64_t N = (int64_t)n - 1;
     const int32_t *const buf = g->buf;
-    const int32_t *const end = buf + n;
-    const int32_t *p = buf + g->pos;
-    const int32_t x1 = *p;                                   /* eq. 24: x(1), the oldest sample */
-    int32_t lo = x1, hi = x1, xn, L, a;
-    uint32_t E = 0u, G = 0u, F = 0u, k;                      /* E(1) = e(1) = 0 */
-    uint64_t spp = 0u;                                       /* sum P^2 (P(1) = 0) */
-    gm11_cross_t c;
-    unsigned bits, sh;
-    uint64_t un, ud;
-    for (k = 2u; k <= n; k++) {
-        int32_t x, Ps;
-        uint32_t e, P;
-        if (++p == end) {
-            p = buf;
-        }
-        x = *p;
-        lo = (x < lo) ? x : lo;
-        hi = (x > hi) ? x : hi;
-        e = (uint32_t)x - (uint32_t)x1;                      /* modulo 2^32 */
-        P = 2u * E + e;                                      /* eq. 26: 2 Ze(k) = E(k-1) + E(k) */
-        E += e;                                              /* eq. 25 */
-        G += E;
-        F += k * E;
-        Ps = gm11__s32(P);
-        spp += (uint64_t)((int64_t)Ps * Ps);                 /* < 2^62 each: no overflow, modulo 2^64 */
-    }
-    xn = *p;                                                 /* x(n), the newest */
+    const unsigned pos = g->pos;
+    const int32_t x1 = buf[pos];                             /* eq. 24: x(1), the oldest sample */
+    const int32_t xn = buf[(pos == 0u) ? n - 1u : pos - 1u]; /* x(n), the newest */
+    int32_t L, a;
+    gm11_pass_t s;
+    gm11_ratio_t r;
+    s.E = 0u;                                                /* E(1) = e(1) = 0, so G, H and P(1) start at 0 */
+    s.G = 0u;
+    s.H = 0u;
+    s.spp = 0u;
+    s.lo = x1;
+    s.hi = x1;
+    gm11__pass(buf + pos + 1u, buf + n, (uint32_t)x1, &s);   /* x(2) .. the end of the ring */
+    gm11__pass(buf, buf + pos, (uint32_t)x1, &s);            /* then the start of the ring .. x(n) */
     if (g->shift == (uint8_t)ASSG_GM11_SHIFT_NONE) {
-        if (lo <= 0) {
-            return gm11__hold(g, xn, lo, lo, ASSG_ERR_RANGE);
+        if (s.lo <= 0) {
+            return gm11__hold(g, xn, s.lo, s.lo, ASSG_ERR_RANGE);
         }
-        L = lo;
+        L = s.lo;
     } else {
         L = g->level;
     }
-    if ((uint32_t)hi - (uint32_t)lo < ((uint32_t)1 << 19)) {
-        const int32_t En = gm11__s32(E), Gs = gm11__s32(G), Fs = gm11__s32(F);
-        const uint32_t Lp = (uint32_t)L + ((uint32_t)x1 - (uint32_t)lo);   /* L' = L + x(1) - m0 < 2^32 */
-        const int64_t sP = 2 * (int64_t)Gs - En;                            /* |.| < 2^27 */
-        const int32_t M1 = (int32_t)N * ((int32_t)n * En - 2 * Gs);        /* N sum u e, |.| < 2^30 */
-        const int64_t suP = 4 * (int64_t)Fs - (int64_t)n * En - 2 * (int64_t)(n + 1u) * Gs;   /* |.| < 2^32 */
-        const int64_t X = N * (2 * suP + (int64_t)Lp * gm11__suu(n));      /* |.| < 2^51 */
-        const int64_t spq = N * ((int64_t)En * En) - sP * En + (int64_t)M1 * (int64_t)Lp;     /* eq. 28 */
-        c.spq = gm11__w(spq);
-        c.spp = gm11__wadd(gm11__w((int64_t)((uint64_t)N * spp) - sP * sP), gm11__wmul_u32(X, Lp)); /* eq. 28 */
-        c.sd = En + N * ((int64_t)Lp - L);                                  /* sum d = sum e + N (L' - L) */
-        c.q = sP + N * N * (int64_t)Lp;                                     /* sum P + N^2 L' - 2N e(1) */
-    } else {
-        gm11__cross_wide(g, lo, L, &c);
-    }
-    if ((c.spp.hi >> 63) != 0u || (c.spp.hi == 0u && c.spp.lo == 0u)) {
+    if ((uint32_t)s.hi - (uint32_t)s.lo < ((uint32_t)1 << 19)) {
+        const int32_t En = gm11__s32(s.E), G = gm11__s32(s.G), H = gm11__s32(s.H);
+        const uint32_t Lp = (uint32_t)L + ((uint32_t)x1 - (uint32_t)s.lo);        /* L' = L + x(1) - m0 < 2^32 */
+        const int32_t sP = 2 * G - En;                                              /* |.| < 2^27 */
+        const int32_t sue = (int32_t)n * En - 2 * G;                                /* sum u e, |.| < 2^26 */
+        const int64_t suP = 2 * (int64_t)(n + 1u) * G - 4 * (int64_t)H - (int64_t)n * En;   /* |.| < 2^32 */
+        const int64_t Y = N * (2 * suP + (int64_t)Lp * gm11__suu(n));              /* |.| < 2^51 */
+        const int64_t spq = (int64_t)sue * (En + N * (int64_t)Lp);                  /* eq. 28 */
+        const int64_t C = (int64_t)((uint64_t)N * s.spp) - (int64_t)sP * sP;        /* 0 <= . < 2^56 */
+        /* eq. 28: Spp = C + L' Y = M 2^32 + l, Y = Yh 2^32 + Yl */
+        const int32_t Yh = (int32_t)gm11__sra(Y, 32u);
+        const uint64_t t0 = (uint64_t)Lp * (uint32_t)((uint64_t)Y & 0xFFFFFFFFu) + ((uint64_t)C & 0xFFFFFFFFu);
+        const int64_t M = (int64_t)Lp * Yh + (int64_t)(t0 >> 32) + gm11__sra(C, 32u);    /* < 2^51 */
+        const uint32_t l = (uint32_t)t0;
+        const uint64_t uq = (spq < 0) ? (uint64_t)0 - (uint64_t)spq : (uint64_t)spq;
+        if (M < 0 || (M == 0 && l == 0u)) {
+            /* unreachable: Spp >= L'^2 N sum u^2 > 0 */
+            return gm11__hold(g, xn, s.lo, L, ASSG_ERR_SINGULAR);
+        }
+        if (M == 0) {
+            r.ud = l;
+            r.un = uq;
+        } else {
+            const unsigned sh = gm11__bitlen((uint64_t)M);   /* Spp has 32 + sh bits, 1 <= sh <= 51 */
+            r.ud = (sh <= 32u) ? (((uint64_t)M << (32u - sh)) | ((uint64_t)l >> sh)) : ((uint64_t)M >> (sh - 32u));
+            r.un = uq >> sh;
+        }
+        r.neg = (spq < 0);
+        r.sd = En + N * ((int64_t)Lp - L);                   /* sum d = sum e + N (L' - L) */
+        r.q = sP + N * N * (int64_t)Lp;                      /* sum P + N^2 L' - 2N e(1) */
+    } else if (gm11__cross_wide(g, s.lo, L, &r) != 0) {
         /* unreachable: Spp >= L^2 N sum u^2 > 0 */
-        return gm11__hold(g, xn, lo, L, ASSG_ERR_SINGULAR);
+        return gm11__hold(g, xn, s.lo, L, ASSG_ERR_SINGULAR);
     }
-    bits = (c.spp.hi != 0u) ? 64u + gm11__bitlen(c.spp.hi) : gm11__bitlen(c.spp.lo);
-    sh = (bits > 32u) ? bits - 32u : 0u;
-    ud = gm11__wabs_shr(c.spp, sh);
-    un = gm11__wabs_shr(c.spq, sh);
     /* eq. 28: a = -2 Spq / Spp in Q4.27; |a| < 2 means un <= ud */
-    if (un > ud) {                                           /* rounding only */
+    if (r.un > r.ud) {                                       /* rounding only */
         assg__sat_hit(&g->sat);
         a = (int32_t)GM11_A_LIM;
     } else {
-        a = (int32_t)gm11__div_q28(un, ud);                  /* <= 2^28 */
+        a = (int32_t)gm11__div_q28(r.un, r.ud);              /* <= 2^28 */
     }
-    a = ((c.spq.hi >> 63) != 0u) ? a : -a;
+    a = r.neg ? a : -a;
     /* c - L = (2 sum d + a Q) / 2N, c = b - a x'(1) (eqs. 28, 30); c - L in Q.32 */
     g->c = (int64_t)L * ((int64_t)1 << GM11_XF) +
-           gm11__div_small(c.sd * ((int64_t)2 << GM11_XF) + gm11__mul_coef_x(c.q, a), (uint32_t)(2 * N));
+           gm11__div_small(r.sd * ((int64_t)2 << GM11_XF) + gm11__mul_coef_x(r.q, a), (uint32_t)(2 * N));
     g->a = a;
     g->x1 = x1;
-    g->m0 = lo;
+    g->m0 = s.lo;
     g->model = (uint8_t)ASSG_GM11_MODEL_FIT;
     return ASSG_OK;
 }
