@@ -913,6 +913,69 @@ static void test_gm11_fit_should_report_singular_only_below_the_precision_of_the
 #endif
 }
 
+/*
+ * predict2 is two predictions of one fit for less: on random windows of
+ * every kind (growing, decaying, noisy, constant; in range and saturating)
+ * its outputs and status equal those of two assg_gm11_predict calls, bit for
+ * bit; bad arguments write nothing; HOLD and NOT_READY behave as predict.
+ */
+static void test_gm11_predict2_should_equal_two_single_predictions(void **state)
+{
+    uint32_t seed = 77u;
+    unsigned t, ranged = 0u;
+    assg_gm11_t g;
+    assg_real_t o1, o2, r1, r2;
+    (void)state;
+    init_gm(&g, 6u, ASSG_GM11_SHIFT_NONE, 0.0);
+    o1 = 1;
+    o2 = 2;
+    assert_int_equal(assg_gm11_predict2(&g, to_real(1.0), to_real(2.0), &o1, &o2), ASSG_ERR_NOT_READY);
+    assert_true(o1 == 1 && o2 == 2);
+    assert_int_equal(assg_gm11_predict2(NULL, to_real(1.0), to_real(2.0), &o1, &o2), ASSG_ERR_NULL);
+    assert_int_equal(assg_gm11_predict2(&g, to_real(1.0), to_real(2.0), NULL, &o2), ASSG_ERR_NULL);
+    for (t = 0u; t < 4000u; t++) {
+        const unsigned n = 4u + (t % 13u);
+        const double growth = 1.0 + 0.6 * lcg_unit(&seed);
+        const double noise = (t % 3u == 0u) ? 0.0 : 0.02 * (lcg_unit(&seed) + 1.0);
+        const double d1 = 16.0 * (lcg_unit(&seed) + 1.0), d2 = (t % 2u) ? 1.0 : 16.0 * (lcg_unit(&seed) + 1.0);
+        double v = 1.0 + 4.0 * (lcg_unit(&seed) + 1.0);
+        unsigned k;
+        int s1, s2;
+        init_gm(&g, n, (t % 4u == 0u) ? ASSG_GM11_SHIFT_NONE : ASSG_GM11_SHIFT_TO_LEVEL, 0.5 + 50.0 * (t % 5u));
+        for (k = 0u; k < n; k++) {
+            assert_int_equal(assg_gm11_push(&g, to_real(v * (1.0 + noise * lcg_unit(&seed)))), ASSG_OK);
+            v *= growth;
+        }
+        (void)assg_gm11_fit(&g);
+        o1 = r1 = 11;
+        o2 = r2 = 22;
+        s1 = assg_gm11_predict(&g, to_real(d1), &r1);
+        s2 = assg_gm11_predict(&g, to_real(d2), &r2);
+        assert_int_equal(assg_gm11_predict2(&g, to_real(d1), to_real(d2), &o1, &o2),
+                         (s1 != ASSG_OK) ? s1 : s2);
+        assert_true(memcmp(&o1, &r1, sizeof o1) == 0 && memcmp(&o2, &r2, sizeof o2) == 0);
+        ranged += (s1 == ASSG_ERR_RANGE || s2 == ASSG_ERR_RANGE) ? 1u : 0u;
+        o1 = 11;
+        o2 = 22;
+        assert_int_equal(assg_gm11_predict2(&g, to_real(d1), to_real(-1.0), &o1, &o2), ASSG_ERR_ARG);
+        assert_int_equal(assg_gm11_predict2(&g, to_real(33.0), to_real(d2), &o1, &o2), ASSG_ERR_ARG);
+        assert_true(o1 == 11 && o2 == 22);
+    }
+    print_message("  predict2: 4000 fits, %u with a saturated prediction\n", ranged);
+#if ASSG_FIXED
+    assert_true(ranged > 100u && ranged < 3900u); /* both kinds of outcome were compared (float saturates only at FLT_MAX) */
+#endif
+    /* HOLD (non-positive data without a shift): both are x(n) */
+    init_gm(&g, 4u, ASSG_GM11_SHIFT_NONE, 0.0);
+    {
+        static const double x[4] = { 1.0, -2.0, 3.0, 4.0 };
+        push_all(&g, x, 4u);
+    }
+    assert_int_equal(assg_gm11_fit(&g), ASSG_ERR_RANGE);
+    assert_int_equal(assg_gm11_predict2(&g, to_real(1.0), to_real(5.0), &o1, &o2), ASSG_OK);
+    assert_true(to_dbl(o1) == 4.0 && to_dbl(o2) == 4.0);
+}
+
 static void test_gm11_predict_should_saturate_and_report_an_exploding_model(void **state)
 {
     assg_gm11_t g;
@@ -1172,6 +1235,7 @@ int main(void)
         cmocka_unit_test(test_gm11_fit_should_predict_constant_data_exactly),
         cmocka_unit_test(test_gm11_fit_should_reject_non_positive_data_without_shift_and_hold),
         cmocka_unit_test(test_gm11_fit_should_report_singular_only_below_the_precision_of_the_build),
+        cmocka_unit_test(test_gm11_predict2_should_equal_two_single_predictions),
         cmocka_unit_test(test_gm11_predict_should_saturate_and_report_an_exploding_model),
         cmocka_unit_test(test_gm11_predict_should_stay_within_the_error_model_on_random_windows),
 #if !ASSG_FIXED

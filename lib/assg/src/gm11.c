@@ -630,21 +630,21 @@ static int gm11__fit_impl(assg_gm11_t *g)
     return ASSG_OK;
 }
 
-static int gm11__predict_impl(const assg_gm11_t *g, assg_real_t delta, assg_real_t *out)
+/* what the predictions of one fit share: base = m0 + c - L and s = sinhc(a/2) - 1 */
+typedef struct {
+    int64_t base;               /* Q.32 */
+    uint32_t sv;                /* Q.32, < 0.1753 */
+} gm11_pred_t;
+
+GM11_INLINE void gm11__pred_prep(const assg_gm11_t *g, gm11_pred_t *p)
 {
-    /* m - 1/2 = n + delta - 3/2, Q16.16, <= 46.5 * 2^16 < 2^22 */
-    const int32_t mh = (int32_t)g->n * 65536 - 98304 + delta;
     const int32_t a = g->a;                                      /* |a| <= 2^28 */
-    const int64_t t = gm11__rshr((int64_t)(-a) * mh, 11u);       /* -a (m - 1/2): Q.43 -> Q.32, |.| < 2^50 */
     /* (a/2)^2 in Q.31, <= 2^31 (|a| <= 2): an unsigned word */
     const uint32_t y = (uint32_t)(((uint64_t)((int64_t)a * a) + ((uint64_t)1 << 24)) >> 25);
+    uint32_t sv;
     /* base = m0 + c - L, the prediction for g = 0 (L = m0 for SHIFT_NONE) */
-    const int64_t base = g->c + ((g->shift == (uint8_t)ASSG_GM11_SHIFT_NONE) ? 0 :
-                                 ((int64_t)g->m0 - g->level) * ((int64_t)1 << GM11_XF));
-    int hit = 0;
-    int64_t E, eh, gq, o;
-    uint32_t sv, el;
-    E = gm11__expm1_q32(t, &hit);                                /* eqs. 30-31 */
+    p->base = g->c + ((g->shift == (uint8_t)ASSG_GM11_SHIFT_NONE) ? 0 :
+                      ((int64_t)g->m0 - g->level) * ((int64_t)1 << GM11_XF));
     /*
      * s = sinhc(a/2) - 1 = y/3! + y^2/5! + ... in Q.32 (< 0.1753 < 2^30), Horner
      * on unsigned 32 x 32 -> 64 products (UMULL): sv_j = c_j + round(y sv / 2^31);
@@ -662,12 +662,26 @@ static int gm11__predict_impl(const assg_gm11_t *g, assg_real_t delta, assg_real
         sv = (uint32_t)GM11_Q32(1.0 / 6.0) + (uint32_t)(((uint64_t)y * sv + (1u << 30)) >> 31);
     }
     sv = (uint32_t)(((uint64_t)y * sv + (1u << 30)) >> 31);     /* s = sinhc(a/2) - 1, Q.32, < 0.1753 */
+    p->sv = sv;
+}
+
+/* the prediction for one delta (eqs. 30-31) from the shared part */
+static int gm11__pred_eval(const assg_gm11_t *g, const gm11_pred_t *p, assg_real_t delta, assg_real_t *out)
+{
+    /* m - 1/2 = n + delta - 3/2, Q16.16, <= 46.5 * 2^16 < 2^22 */
+    const int32_t mh = (int32_t)g->n * 65536 - 98304 + delta;
+    const int64_t t = gm11__rshr((int64_t)(-g->a) * mh, 11u);    /* -a (m - 1/2): Q.43 -> Q.32, |.| < 2^50 */
+    const uint32_t sv = p->sv;
+    int hit = 0;
+    int64_t E, eh, gq, o;
+    uint32_t el;
+    E = gm11__expm1_q32(t, &hit);                                /* eqs. 30-31 */
     eh = gm11__sra(E, 32u);                                      /* E = eh 2^32 + el, 0 <= el < 2^32, |eh| <= 2^24 */
     el = (uint32_t)((uint64_t)E & 0xFFFFFFFFu);
     /* g = E + s + E s: eh s (SMULL, < 2^54) + round(el s / 2^32) (UMULL) */
     gq = E + (int64_t)sv + (int64_t)(int32_t)eh * (int32_t)sv + (int64_t)(((uint64_t)el * sv + ((uint64_t)1 << 31)) >> 32);
     /* output = m0 + (P - L) = base + c g, Q.32 -> Q16.16 */
-    o = gm11__rshr(base + gm11__mul_cg(g->c, gq, &hit), GM11_XF);
+    o = gm11__rshr(p->base + gm11__mul_cg(g->c, gq, &hit), GM11_XF);
     if (o > INT32_MAX) {
         hit = 1;
         o = INT32_MAX;
@@ -677,6 +691,25 @@ static int gm11__predict_impl(const assg_gm11_t *g, assg_real_t delta, assg_real
     }
     *out = (assg_real_t)o;
     return hit ? ASSG_ERR_RANGE : ASSG_OK;
+}
+
+
+static int gm11__predict_impl(const assg_gm11_t *g, assg_real_t delta, assg_real_t *out)
+{
+    gm11_pred_t p;
+    gm11__pred_prep(g, &p);
+    return gm11__pred_eval(g, &p, delta, out);
+}
+
+static int gm11__predict2_impl(const assg_gm11_t *g, assg_real_t d1, assg_real_t d2, assg_real_t *o1,
+                               assg_real_t *o2)
+{
+    gm11_pred_t p;
+    int st1, st2;
+    gm11__pred_prep(g, &p);
+    st1 = gm11__pred_eval(g, &p, d1, o1);
+    st2 = gm11__pred_eval(g, &p, d2, o2);
+    return (st1 != ASSG_OK) ? st1 : st2;
 }
 
 static void gm11__get_ab_impl(const assg_gm11_t *g, float *a, float *b)
@@ -815,6 +848,14 @@ static int gm11__predict_impl(const assg_gm11_t *g, assg_real_t delta, assg_real
     return hit ? ASSG_ERR_RANGE : ASSG_OK;
 }
 
+static int gm11__predict2_impl(const assg_gm11_t *g, assg_real_t d1, assg_real_t d2, assg_real_t *o1,
+                               assg_real_t *o2)
+{
+    const int st1 = gm11__predict_impl(g, d1, o1);
+    const int st2 = gm11__predict_impl(g, d2, o2);
+    return (st1 != ASSG_OK) ? st1 : st2;
+}
+
 static void gm11__get_ab_impl(const assg_gm11_t *g, float *a, float *b)
 {
     *a = g->a;
@@ -929,6 +970,45 @@ int assg_gm11_predict(const assg_gm11_t *g, assg_real_t delta, assg_real_t *out)
         return ASSG_OK;
     }
     return gm11__predict_impl(g, delta, out);
+}
+
+static int gm11__delta_check(assg_real_t delta)
+{
+    if (!assg_is_finite(delta)) {
+        return ASSG_ERR_NONFINITE;
+    }
+    if (delta < ASSG_R(0.0) || delta > ASSG_R(ASSG_GM11_DELTA_MAX)) {
+        return ASSG_ERR_ARG;
+    }
+    return ASSG_OK;
+}
+
+int assg_gm11_predict2(const assg_gm11_t *g, assg_real_t delta1, assg_real_t delta2, assg_real_t *out1,
+                       assg_real_t *out2)
+{
+    int st = gm11__check(g);
+    if (st != ASSG_OK) {
+        return st;
+    }
+    if (out1 == NULL || out2 == NULL) {
+        return ASSG_ERR_NULL;
+    }
+    st = gm11__delta_check(delta1);
+    if (st == ASSG_OK) {
+        st = gm11__delta_check(delta2);
+    }
+    if (st != ASSG_OK) {
+        return st;
+    }
+    if (g->model == (uint8_t)ASSG_GM11_MODEL_NONE) {
+        return ASSG_ERR_NOT_READY;
+    }
+    if (g->model == (uint8_t)ASSG_GM11_MODEL_HOLD) {
+        *out1 = g->m0;
+        *out2 = g->m0;
+        return ASSG_OK;
+    }
+    return gm11__predict2_impl(g, delta1, delta2, out1, out2);
 }
 
 int assg_gm11_get_ab(const assg_gm11_t *g, float *a, float *b)

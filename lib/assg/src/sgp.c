@@ -179,8 +179,7 @@ int assg_sgp_step(assg_sgp_t *s, assg_real_t r, assg_real_t y, assg_real_t *y_ha
     s->delta = assg_clamp(d, s->delta_c[0], s->delta_c[4]);
     /* 4. GM1: yhat(k + delta) and yhat(k + 1) (eqs. 25-31) */
     st1 = assg_gm11_fit(&s->gm1);
-    if (st1 == ASSG_OK && assg_gm11_predict(&s->gm1, s->delta, &yh) == ASSG_OK &&
-        assg_gm11_predict(&s->gm1, ASSG_R(1.0), &s->y_hat1) == ASSG_OK) {
+    if (st1 == ASSG_OK && assg_gm11_predict2(&s->gm1, s->delta, ASSG_R(1.0), &yh, &s->y_hat1) == ASSG_OK) {
         s->have_y_hat1 = 1;
         s->ramp1 = (uint8_t)((s->ramp1 < ASSG_SGP_RAMP) ? s->ramp1 + 1u : ASSG_SGP_RAMP);
     } else {

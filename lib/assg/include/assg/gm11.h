@@ -156,6 +156,20 @@ int assg_gm11_fit(assg_gm11_t *g);
 int assg_gm11_predict(const assg_gm11_t *g, assg_real_t delta, assg_real_t *out);
 
 /**
+ * \brief Two predictions of the same fit: the same values and statuses as
+ *        assg_gm11_predict(g, delta1, out1) and assg_gm11_predict(g, delta2, out2),
+ *        for less than the cost of two calls (the fixed build computes the part
+ *        they share once).
+ * \return ASSG_ERR_NULL, ASSG_ERR_STATE, ASSG_ERR_NONFINITE, ASSG_ERR_ARG or
+ *         ASSG_ERR_NOT_READY with neither output written (a bad delta2 refuses
+ *         both); otherwise the status of the first prediction if it is not
+ *         ASSG_OK, else that of the second (each output as its single call
+ *         would leave it).
+ */
+int assg_gm11_predict2(const assg_gm11_t *g, assg_real_t delta1, assg_real_t delta2, assg_real_t *out1,
+                       assg_real_t *out2);
+
+/**
  * \brief Development coefficient a and grey input b of the (shifted) series x' of the last fit.
  *
  * For SHIFT_NONE x' is the data itself; for TO_LEVEL x' = x - min + level.
