@@ -8,6 +8,8 @@
 #   make test-target    processor-in-the-loop in QEMU (mps2-an386): bit-exact replay of the
 #                       host's records, the closed loop with the plant on the target, the
 #                       cost per controller step -> results/bench_target.md
+#   make profile-target per-function instruction profile of the M4 bench image (QEMU exec
+#                       trace, ~1 min, not in make test) -> results/profile_m4_fixed.md
 #   make test-firmware  cmocka tests of the application with the HAL mocked
 #                       (gcc and clang, float and fixed, and gcc under ASan + UBSan)
 #   make fw-linux       $(BUILD)/linux/assg_ecu (fixed) and assg_ecu-float: the virtual ECU
@@ -300,3 +302,12 @@ test-firmware: $(foreach v,$(FW_TVARIANTS),$($(v)_FWT)) $(FW_LNX_CLANG)
 	  echo "=== $$t"; \
 	  $$t || { echo "*** FAILED: $$t"; fail=1; }; \
 	done; exit $$fail
+
+# make profile-target: where the instructions of the bench image go, per function
+# (QEMU exec trace, scripts/qemu_profile.py; about a minute; not part of make test)
+.PHONY: profile-target
+profile-target: $(FW_PIL_BENCH_FX)
+	$(Q)mkdir -p results
+	$(Q)QEMU=$(QEMU) CROSS=$(CROSS) $(FW_PYTHON) scripts/qemu_profile.py $(FW_PIL_BENCH_FX) --top 40 --annotate assg_gm11_fit \
+	  --out results/profile_m4_fixed.md > /dev/null
+	@echo "profile-target: wrote results/profile_m4_fixed.md"

@@ -36,6 +36,17 @@ static inline int64_t ecu__div_round(int64_t a, int64_t b)
     return (a >= 0) ? (a + b / 2) / b : -((-a + b / 2) / b);
 }
 
+/* ecu__div_round(a, b) for 0 < b < 2^16; a 32-bit UDIV when 0 <= a < 2^31 (the
+ * Horner terms of ecu_sin_q30 are in [0, 2^30]): the same quotient, and no
+ * call to the 64-bit division of the run-time library on a 32-bit core */
+static inline int64_t ecu__div_round_u16(int64_t a, uint32_t b)
+{
+    if (a >= 0 && a < ((int64_t)1 << 31)) {
+        return (int64_t)(((uint32_t)a + b / 2u) / b);
+    }
+    return ecu__div_round(a, (int64_t)b);
+}
+
 /** round(x * num / den) (den > 0; den == 0 gives 0). */
 static inline assg_real_t ecu_real_scale(assg_real_t x, uint32_t num, uint32_t den)
 {
@@ -44,7 +55,10 @@ static inline assg_real_t ecu_real_scale(assg_real_t x, uint32_t num, uint32_t d
     }
 #if ASSG_FIXED
     {
-        int64_t q = ecu__div_round((int64_t)x * (int64_t)num, (int64_t)den);
+        /* den | num (a rate at 1 kHz: 1e6 / 1000 us): the exact product, without the
+         * 64-bit division of the run-time library; the same value either way */
+        int64_t q = ((num % den) == 0u) ? (int64_t)x * (int64_t)(num / den)
+                                        : ecu__div_round((int64_t)x * (int64_t)num, (int64_t)den);
         if (q > INT32_MAX) {
             q = INT32_MAX;
         }
@@ -149,17 +163,17 @@ static inline int32_t ecu_sin_q30(uint32_t phase)
     if (!use_cos) {
         /* sin t = t (1 - t^2/6 (1 - t^2/20 (1 - t^2/42 (1 - t^2/72)))) */
         p = one - ecu__mul_q30(t2, one / 72);
-        p = one - ecu__mul_q30(t2, ecu__div_round(p, 42));
-        p = one - ecu__mul_q30(t2, ecu__div_round(p, 20));
-        p = one - ecu__mul_q30(t2, ecu__div_round(p, 6));
+        p = one - ecu__mul_q30(t2, ecu__div_round_u16(p, 42u));
+        p = one - ecu__mul_q30(t2, ecu__div_round_u16(p, 20u));
+        p = one - ecu__mul_q30(t2, ecu__div_round_u16(p, 6u));
         p = ecu__mul_q30(th, p);
     } else {
         /* cos t = 1 - t^2/2 (1 - t^2/12 (1 - t^2/30 (1 - t^2/56 (1 - t^2/90)))) */
         p = one - ecu__mul_q30(t2, one / 90);
-        p = one - ecu__mul_q30(t2, ecu__div_round(p, 56));
-        p = one - ecu__mul_q30(t2, ecu__div_round(p, 30));
-        p = one - ecu__mul_q30(t2, ecu__div_round(p, 12));
-        p = one - ecu__mul_q30(t2, ecu__div_round(p, 2));
+        p = one - ecu__mul_q30(t2, ecu__div_round_u16(p, 56u));
+        p = one - ecu__mul_q30(t2, ecu__div_round_u16(p, 30u));
+        p = one - ecu__mul_q30(t2, ecu__div_round_u16(p, 12u));
+        p = one - ecu__mul_q30(t2, ecu__div_round_u16(p, 2u));
     }
     if (p > one) {
         p = one;

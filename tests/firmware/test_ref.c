@@ -60,6 +60,40 @@ static void check_limits(const double *r, unsigned n, double r0, double v_max, d
 
 static double r_buf[20000];
 
+#if ASSG_FIXED
+/* round(x num / den) against long double, ties away from zero, saturated to int32 */
+static int64_t scale_ref(int32_t x, uint32_t num, uint32_t den)
+{
+    const long double v = (long double)x * (long double)num / (long double)den;
+    long double q = (v >= 0.0L) ? floorl(v + 0.5L) : -floorl(-v + 0.5L);
+    q = (q > 2147483647.0L) ? 2147483647.0L : ((q < -2147483648.0L) ? -2147483648.0L : q);
+    return (int64_t)q;
+}
+#endif
+
+/* the integer helpers take their short ways (a 32-bit UDIV, an exact product when den | num)
+ * only where those give the same value as the 64-bit division */
+static void test_the_scaling_helpers_should_round_as_the_64_bit_division(void **state)
+{
+    uint32_t seed = 5u, i;
+    (void)state;
+    for (i = 0; i < 100000u; i++) {
+        static const uint32_t dens[6] = { 1000u, 250u, 1000000u, 999u, 7u, 1u };
+        const int32_t x = (int32_t)(seed = seed * 1664525u + 1013904223u);
+        const uint32_t den = dens[i % 6u];
+        const uint32_t num = (i % 2u) ? den * (1u + (i % 1000u)) : (seed >> 12) + 1u;
+        const int64_t a = (int64_t)x * (int64_t)(int32_t)(seed >> 3) / ((int64_t)1 << (i % 40u));
+        const uint32_t b = 1u + (seed >> 17) % 90u;
+        assert_true(ecu__div_round_u16(a, b) == ecu__div_round(a, (int64_t)b));
+        assert_true(ecu__div_round_u16(a & 0x7FFFFFFF, b) == ecu__div_round(a & 0x7FFFFFFF, (int64_t)b));
+#if ASSG_FIXED
+        assert_true((int64_t)ecu_real_scale(x, num, den) == scale_ref(x, num, den));
+#else
+        (void)num;
+#endif
+    }
+}
+
 static void test_the_fixed_point_sine_should_be_accurate_to_4e_9(void **state)
 {
     uint32_t i;
@@ -278,6 +312,7 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_the_fixed_point_sine_should_be_accurate_to_4e_9),
+        cmocka_unit_test(test_the_scaling_helpers_should_round_as_the_64_bit_division),
         cmocka_unit_test(test_hold_should_keep_the_level),
         cmocka_unit_test(test_a_step_should_respect_both_limits_and_stop_on_the_target),
         cmocka_unit_test(test_a_step_without_limits_should_jump),
