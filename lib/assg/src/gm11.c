@@ -44,11 +44,12 @@ static inline int gm11__check(const assg_gm11_t *g)
 /*
  * Formats (raw = the integer of a Q16.16 value):
  *   samples, m0, L               Q16.16 int32 (raw)
- *   deviations d, AGO D, P       uint32 when the window's range is < 2^22, else int64
- *   sums of d, P, u d, u P       int64, exact
- *   Spq, Spp                     raw^2, exact in 128 bits (< 2^83)
+ *   e = x - x(1), AGO E, P, G, H uint32 words, read as int32, when the window's range is < 2^19
+ *   sum P^2                      uint64 (< 2^52) in that case
+ *   Spq, Spp                     raw^2, exact: int64 and 96 bits in that case (< 2^62, < 2^83)
+ *   d = x - m0, D, P, the sums   otherwise int64, with the products and Spq, Spp in 128 bits
  *   a                            Q4.27 int32, |a| <= 2 (one 64-bit division)
- *   x'(1), L                     raw in int64
+ *   x'(1), L, L' = L + x(1) - m0  raw (L' in uint32)
  *   c, base = m0 + c - L         Q32.32 in int64 (raw * 2^16: 16 guard bits, so
  *                                that e^(-a m) does not amplify their rounding)
  *   t, E, s, g                   Q31.32 in int64 (prediction)

@@ -19,10 +19,10 @@
  * the Q formats and the measured error bounds are in docs/gm11.md.
  *
  * Cost: fixed build: push writes the ring; a fit is one pass over the
- * window for its minimum and maximum and one for the sums of the deviation
- * form, on 32 x 32 -> 64 products (windows whose range exceeds 2^22 raw,
- * 64 units, take exact 128-bit products), then one 64 / 32 division by
- * 32-bit UDIV steps.  Float build: a fit makes three
+ * window (its minimum, maximum and three sums, in 32-bit words), exact
+ * identities and one 64 / 32 division by 32-bit UDIV steps (windows whose
+ * range is 2^19 raw, 8 units, or more take a second pass with exact 128-bit
+ * products).  Float build: a fit makes three
  * passes over the window.  A prediction is O(1) and division-free.  No heap,
  * no static state: everything lives in assg_gm11_t.
  */
@@ -75,8 +75,8 @@ typedef float assg_gm11_wide_t;   /*!< float build: plain float */
  * full (before that, buf[0 .. count - 1]).
  *
  * Fixed build: push only writes the ring; a fit makes one pass over the
- * window in exact integers, from the deviations d(k) = x(k) - min
- * (docs/gm11.md), so nothing is carried from one window to the next.
+ * window in exact integers, relative to its oldest sample (docs/gm11.md),
+ * so nothing is carried from one window to the next.
  */
 typedef struct {
     assg_real_t buf[ASSG_GM11_MAX_N]; /*!< ring of the last n samples */
