@@ -434,8 +434,8 @@ typedef struct {
 } gm11_ratio_t;
 
 /*
- * Spq and Spp of windows whose range is 2^19 or more (not a physical signal
- * at a control rate, but any data is allowed): the deviation form with
+ * Spq and Spp of windows whose range is 2^19 or more (8 mm of travel within
+ * one window: a loop gone unstable, or any data a caller gives): the deviation form with
  * d(k) = x(k) - m0 < 2^32, D its AGO (eq. 25), P(k) = D(k-1) + D(k) = 2 Zd(k)
  * (eq. 26), u(k) = 2k - n - 2 (sum 0), every product exact in 128 bits:
  *   Spq = N sum P d - sum P sum d + L N sum u d
@@ -540,8 +540,8 @@ GM11_INLINE void gm11__pass(const int32_t *p, const int32_t *end, uint32_t x1, g
  *   Spq = N sum (2z' - mean)(x' - mean) = N E(n)^2 - sum P E(n) + L' N sum u e
  *       = sum u e (E(n) + N L')
  *   Spp = N sum (2z' - mean)^2 = N sum P^2 - (sum P)^2 + L' N (2 sum u P + L' sum u^2).
- * Range: if max - min < 2^19 (8 in Q16.16 units: every window of a
- * physical signal at a control rate), |e| < 2^19, |E| < 2^23, |G| < 2^26,
+ * Range: if max - min < 2^19 (8 in Q16.16 units: the windows of every
+ * tuned loop at its control rate), |e| < 2^19, |E| < 2^23, |G| < 2^26,
  * |H| < 2^30, |P| < 2^24, so the pass runs in 32-bit words (unsigned: the
  * wrapping is defined, and the words are read as int32 only after the range
  * check) with sum P^2 < 2^52 on SMLAL; |sum u e| < 2^26, so |Spq| < 2^62,
