@@ -166,7 +166,7 @@ def main():
     labels = {"app_tick_assg": "app tick (ASSG)", "assg.sgp": "  of ASSG: smart grey predictor",
               "assg.aspid": "  of ASSG: ASPID", "assg.gm11_fit_predict": "  one GM(1,1) push + fit + predict",
               "assg.gm11_push_fit": "  one GM(1,1) push + fit", "assg.gm11_push": "  one GM(1,1) push",
-              "assg.fuzzy_eval": "  one fuzzy evaluation (APS)"}
+              "assg.fuzzy_eval": "  one fuzzy evaluation (APS) with one input scaling"}
     parts = ["assg.sgp", "assg.aspid", "assg.gm11_fit_predict", "assg.gm11_push_fit", "assg.gm11_push",
              "assg.fuzzy_eval", "app_tick_assg"]
     for c in ctls + parts:
