@@ -51,27 +51,34 @@ def run(elf, lo, hi, timeout):
     with tempfile.TemporaryDirectory() as d:
         fifo = os.path.join(d, "trace")
         os.mkfifo(fifo)
+
+        def read_trace():
+            with open(fifo, "r", encoding="ascii", errors="replace") as f:
+                for line in f:
+                    # "Trace 0: 0x7f.. [00800408/000061d0/00000010/ff020201] symbol"
+                    if line.startswith("Trace"):
+                        i = line.find("[")
+                        if i >= 0:
+                            counts[int(line[i + 10:i + 18], 16)] += 1
+
+        reader = threading.Thread(target=read_trace, daemon=True)
+        reader.start()
         cmd = QEMU + ["-singlestep", "-d", "exec,nochain", "-dfilter", f"{lo:#x}..{hi - 1:#x}", "-D", fifo,
                       "-kernel", elf]
-        proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-        console = []
-        reader = threading.Thread(target=lambda: console.extend(proc.stdout), daemon=True)
-        reader.start()
-        with open(fifo, "r", encoding="ascii", errors="replace") as f:
-            for line in f:
-                # "Trace 0: 0x7f.. [00800408/000061d0/00000010/ff020201] symbol"
-                if line.startswith("Trace"):
-                    i = line.find("[")
-                    if i >= 0:
-                        counts[int(line[i + 10:i + 18], 16)] += 1
         try:
-            rc = proc.wait(timeout=timeout)
+            proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, check=False)
         except subprocess.TimeoutExpired:
-            proc.kill()
-            sys.exit("qemu_profile: QEMU did not finish")
-        reader.join(timeout=5)
-        if rc != 0:
-            sys.exit(f"qemu_profile: QEMU exited with {rc}:\n" + "".join(console))
+            sys.exit(f"qemu_profile: QEMU did not finish within {timeout:.0f} s")
+        # if QEMU never opened its log, the reader still waits in open(): give it a writer that closes at once
+        try:
+            os.close(os.open(fifo, os.O_WRONLY | os.O_NONBLOCK))
+        except OSError:
+            pass
+        reader.join(timeout=60)
+        if proc.returncode != 0:
+            sys.exit(f"qemu_profile: QEMU exited with {proc.returncode}:\n{proc.stdout}{proc.stderr}")
+        if not counts:
+            sys.exit("qemu_profile: the trace was empty")
     return counts
 
 
@@ -86,6 +93,8 @@ def main():
                     help="also list the call sites of FN (bl FN) with how often each ran")
     ap.add_argument("--timeout", type=float, default=900.0)
     a = ap.parse_args()
+    if not os.path.isfile(a.elf):
+        sys.exit(f"qemu_profile: no such image: {a.elf}")
     syms = symbols(a.elf)
     lo, hi = text_range(syms)
     print(f"qemu_profile: tracing {a.elf} ({lo:#x}..{hi:#x}); this takes about a minute", file=sys.stderr)
