@@ -948,31 +948,7 @@ int assg_gm11_fit(assg_gm11_t *g)
     return gm11__fit_impl(g);
 }
 
-int assg_gm11_predict(const assg_gm11_t *g, assg_real_t delta, assg_real_t *out)
-{
-    const int st = gm11__check(g);
-    if (st != ASSG_OK) {
-        return st;
-    }
-    if (out == NULL) {
-        return ASSG_ERR_NULL;
-    }
-    if (!assg_is_finite(delta)) {
-        return ASSG_ERR_NONFINITE;
-    }
-    if (delta < ASSG_R(0.0) || delta > ASSG_R(ASSG_GM11_DELTA_MAX)) {
-        return ASSG_ERR_ARG;
-    }
-    if (g->model == (uint8_t)ASSG_GM11_MODEL_NONE) {
-        return ASSG_ERR_NOT_READY;
-    }
-    if (g->model == (uint8_t)ASSG_GM11_MODEL_HOLD) {
-        *out = g->m0;
-        return ASSG_OK;
-    }
-    return gm11__predict_impl(g, delta, out);
-}
-
+/* NONFINITE or ARG for a delta predict refuses */
 static int gm11__delta_check(assg_real_t delta)
 {
     if (!assg_is_finite(delta)) {
@@ -982,6 +958,29 @@ static int gm11__delta_check(assg_real_t delta)
         return ASSG_ERR_ARG;
     }
     return ASSG_OK;
+}
+
+int assg_gm11_predict(const assg_gm11_t *g, assg_real_t delta, assg_real_t *out)
+{
+    int st = gm11__check(g);
+    if (st != ASSG_OK) {
+        return st;
+    }
+    if (out == NULL) {
+        return ASSG_ERR_NULL;
+    }
+    st = gm11__delta_check(delta);
+    if (st != ASSG_OK) {
+        return st;
+    }
+    if (g->model == (uint8_t)ASSG_GM11_MODEL_NONE) {
+        return ASSG_ERR_NOT_READY;
+    }
+    if (g->model == (uint8_t)ASSG_GM11_MODEL_HOLD) {
+        *out = g->m0;
+        return ASSG_OK;
+    }
+    return gm11__predict_impl(g, delta, out);
 }
 
 int assg_gm11_predict2(const assg_gm11_t *g, assg_real_t delta1, assg_real_t delta2, assg_real_t *out1,
