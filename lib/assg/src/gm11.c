@@ -729,25 +729,12 @@ static void gm11__get_ab_impl(const assg_gm11_t *g, float *a, float *b)
 /* ========================================================================= */
 #include <float.h>
 
-/* The window from oldest to newest, copied out of the ring (eq. 24). */
-static void gm11__window(const assg_gm11_t *g, assg_real_t *w)
-{
-    const unsigned n = g->n;
-    unsigned i = g->pos, j;
-    w[0] = g->buf[i];
-    for (j = 1u; j < n; j++) {
-        i = (i + 1u == n) ? 0u : i + 1u;
-        w[j] = g->buf[i];
-    }
-}
-
 #define GM11_SXX_MIN 1e-30f   /* Sxx below this (data level and range < ~1e-15) is singular */
 #define GM11_T_MAX   88.0f    /* largest growth exponent: e^88 < FLT_MAX */
 
 /* model fallback after SINGULAR / RANGE: hold x(n); a = 0, b = x'(n) */
-static int gm11__hold(assg_gm11_t *g, const assg_real_t *x, float m0, float L, int status)
+static int gm11__hold(assg_gm11_t *g, float xn, float m0, float L, int status)
 {
-    const float xn = x[g->n - 1u];
     g->a = 0.0f;
     g->c = L + (xn - m0);
     g->base = xn;
@@ -757,70 +744,82 @@ static int gm11__hold(assg_gm11_t *g, const assg_real_t *x, float m0, float L, i
     return status;
 }
 
+/*
+ * The fit (eqs. 25-29) in two passes over the ring, relative to the oldest
+ * sample: e(k) = x(k) - x(1), so x'(k) = L' + e(k) with L' = L + x(1) - m0
+ * (= x'(1)), and z'(k) = (k - 1/2) L' + Ze(k), Ze(k) = E(k-1) + e(k)/2 with
+ * E the AGO of e (eqs. 25-26).  Pass 1 takes the minimum and the means,
+ * pass 2 the centred cross products of eq. 28 with
+ * z' - zbar' = u L' + (Ze - Zebar), u(k) = k - (n + 2)/2, and
+ * x' - xbar' = e - ebar; then
+ * c - L = ebar + (x(1) - m0) + a (N L' / 2 + Zebar) (docs/gm11.md).
+ */
 static int gm11__fit_impl(assg_gm11_t *g)
 {
     const unsigned n = g->n;
+    const unsigned pos = g->pos;
     const float N = (float)(n - 1u);
-    float x[ASSG_GM11_MAX_N];                                /* eq. 24: x(1..n) = x[0..n-1], written by gm11__window */
-    float d[ASSG_GM11_MAX_N], zd[ASSG_GM11_MAX_N];
-    float m0, L, D, Sd = 0.0f, SZ = 0.0f, dbar, zbar, u, Sxy = 0.0f, Sxx = 0.0f, a, cml;
-    unsigned k;
-    gm11__window(g, x);
-    m0 = x[0];
-    for (k = 1u; k < n; k++) {
-        m0 = (x[k] < m0) ? x[k] : m0;
+    const float *const buf = g->buf;
+    const float x1 = buf[pos];                               /* eq. 24: x(1), the oldest sample */
+    const float xn = buf[(pos == 0u) ? n - 1u : pos - 1u];   /* x(n), the newest */
+    float L, lp, ebar, zbar, a, cml, E = 0.0f, se = 0.0f, sz = 0.0f, lo = x1, u, sxy = 0.0f, sxx = 0.0f;
+    unsigned i, k;
+    for (k = 1u, i = pos; k < n; k++) {                      /* pass 1: rows k = 2..n */
+        float x, e;
+        i = (i + 1u == n) ? 0u : i + 1u;
+        x = buf[i];
+        e = x - x1;
+        lo = (x < lo) ? x : lo;
+        sz += E + 0.5f * e;                                  /* eq. 26: Ze(k) */
+        E += e;                                              /* eq. 25 */
+        se += e;
     }
     if (g->shift == (uint8_t)ASSG_GM11_SHIFT_NONE) {
-        if (!(m0 > 0.0f)) {
-            return gm11__hold(g, x, m0, m0, ASSG_ERR_RANGE);
+        if (!(lo > 0.0f)) {
+            return gm11__hold(g, xn, lo, lo, ASSG_ERR_RANGE);
         }
-        L = m0;
+        L = lo;
     } else {
         L = g->level;
     }
-    /* pass 2: deviations, AGO and background values of d */
-    d[0] = x[0] - m0;
-    D = d[0];
-    for (k = 1u; k < n; k++) {
-        d[k] = x[k] - m0;
-        zd[k] = D + 0.5f * d[k];                             /* eq. 26: z(k) - (k - 1/2) L */
-        D += d[k];                                           /* eq. 25 */
-        Sd += d[k];
-        SZ += zd[k];
-    }
-    dbar = Sd / N;
-    zbar = SZ / N;
-    /* pass 3: centred cross products; z - zbar = (k - kbar) L + (Zd - Zdbar) */
-    u = 0.5f - 0.5f * N;                                     /* k - kbar at k = 2 */
-    for (k = 1u; k < n; k++) {
-        const float w = u * L + (zd[k] - zbar);
-        const float v = d[k] - dbar;
-        Sxy += w * v;
-        Sxx += w * w;
+    lp = L + (x1 - lo);                                      /* L' = x'(1) */
+    ebar = se / N;
+    zbar = sz / N;
+    E = 0.0f;
+    u = 1.0f - 0.5f * (float)n;                              /* u(2) = 2 - (n + 2)/2 */
+    for (k = 1u, i = pos; k < n; k++) {                      /* pass 2 */
+        float e, w, v;
+        i = (i + 1u == n) ? 0u : i + 1u;
+        e = buf[i] - x1;
+        w = u * lp + ((E + 0.5f * e) - zbar);
+        v = e - ebar;
+        E += e;
+        sxy += w * v;
+        sxx += w * w;
         u += 1.0f;
     }
-    if (!isfinite(Sxx) || !isfinite(Sxy)) {
+    if (!isfinite(sxx) || !isfinite(sxy)) {
         assg__sat_hit(&g->sat);
-        return gm11__hold(g, x, m0, L, ASSG_ERR_RANGE);
+        return gm11__hold(g, xn, lo, L, ASSG_ERR_RANGE);
     }
-    if (!(Sxx >= GM11_SXX_MIN)) {
-        return gm11__hold(g, x, m0, L, ASSG_ERR_SINGULAR);
+    if (!(sxx >= GM11_SXX_MIN)) {
+        return gm11__hold(g, xn, lo, L, ASSG_ERR_SINGULAR);
     }
-    a = -Sxy / Sxx;                                          /* eqs. 28-29 */
+    a = -sxy / sxx;                                      /* eqs. 28-29 */
     if (a > 2.0f || a < -2.0f) {                             /* |a| < 2 for x' > 0: rounding only */
         assg__sat_hit(&g->sat);
         a = (a > 0.0f) ? 2.0f : -2.0f;
     }
-    cml = dbar + a * (0.5f * N * L + zbar - d[0]);           /* c - L, c = b - a x'(1) */
+    cml = (ebar + (x1 - lo)) + a * (0.5f * N * lp + zbar);   /* c - L, c = b - a x'(1) (eqs. 28, 30) */
     if (!isfinite(cml)) {
         assg__sat_hit(&g->sat);
-        return gm11__hold(g, x, m0, L, ASSG_ERR_RANGE);
+        return gm11__hold(g, xn, lo, L, ASSG_ERR_RANGE);
     }
     g->a = a;
     g->c = L + cml;
-    g->base = m0 + cml;
-    g->x1s = L + d[0];
-    g->m0 = m0;
+    g->base = lo + cml;
+    g->x1s = lp;
+    g->m0 = lo;
     g->model = (uint8_t)ASSG_GM11_MODEL_FIT;
     return ASSG_OK;
 }
