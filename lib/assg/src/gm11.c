@@ -26,6 +26,13 @@
 #if defined(__GNUC__)
 __attribute__((always_inline))
 #endif
+/* the passes of a fit over the two contiguous pieces of the ring, inlined into the fit */
+#if defined(__GNUC__)
+#define GM11_INLINE static inline __attribute__((always_inline))
+#else
+#define GM11_INLINE static inline
+#endif
+
 static inline int gm11__check(const assg_gm11_t *g)
 {
     if (g == NULL) {
@@ -494,11 +501,6 @@ typedef struct {
     int32_t lo, hi;             /* window minimum and maximum */
 } gm11_pass_t;
 
-#if defined(__GNUC__)
-#define GM11_INLINE static inline __attribute__((always_inline))
-#else
-#define GM11_INLINE static inline
-#endif
 
 /* one contiguous piece [p, end) of the ring (the pass runs over two of them) */
 GM11_INLINE void gm11__pass(const int32_t *p, const int32_t *end, uint32_t x1, gm11_pass_t *s)
@@ -744,6 +746,52 @@ static int gm11__hold(assg_gm11_t *g, float xn, float m0, float L, int status)
     return status;
 }
 
+/* the running sums of the float fit's two passes (gm11__fit_impl) */
+typedef struct {
+    float E;                    /* E(k), the AGO of e (eq. 25) */
+    float se, sz, lo;           /* pass 1: sum e, sum Ze, the window minimum */
+    float u, lp, ebar, zbar;    /* pass 2: u(k) = k - (n + 2)/2, L', the means */
+    float sxy, sxx;             /* pass 2: the centred cross products (eq. 28) */
+} gm11_fsum_t;
+
+/* pass 1 over one contiguous piece [p, end) of the ring: the minimum and the sums of e and Ze */
+GM11_INLINE void gm11__fpass1(const float *p, const float *end, float x1, gm11_fsum_t *s)
+{
+    float E = s->E, se = s->se, sz = s->sz, lo = s->lo;
+    for (; p != end; p++) {
+        const float x = *p;
+        const float e = x - x1;
+        lo = (x < lo) ? x : lo;
+        sz += E + 0.5f * e;                                  /* eq. 26: Ze(k) = E(k-1) + e(k)/2 */
+        E += e;                                              /* eq. 25 */
+        se += e;
+    }
+    s->E = E;
+    s->se = se;
+    s->sz = sz;
+    s->lo = lo;
+}
+
+/* pass 2 over one piece: w = z' - zbar' = u L' + (Ze - Zebar), v = x' - xbar' = e - ebar */
+GM11_INLINE void gm11__fpass2(const float *p, const float *end, float x1, gm11_fsum_t *s)
+{
+    float E = s->E, u = s->u, sxy = s->sxy, sxx = s->sxx;
+    const float lp = s->lp, ebar = s->ebar, zbar = s->zbar;
+    for (; p != end; p++) {
+        const float e = *p - x1;
+        const float w = u * lp + ((E + 0.5f * e) - zbar);
+        const float v = e - ebar;
+        E += e;
+        sxy += w * v;
+        sxx += w * w;
+        u += 1.0f;
+    }
+    s->E = E;
+    s->u = u;
+    s->sxy = sxy;
+    s->sxx = sxx;
+}
+
 /*
  * The fit (eqs. 25-29) in two passes over the ring, relative to the oldest
  * sample: e(k) = x(k) - x(1), so x'(k) = L' + e(k) with L' = L + x(1) - m0
@@ -762,18 +810,15 @@ static int gm11__fit_impl(assg_gm11_t *g)
     const float *const buf = g->buf;
     const float x1 = buf[pos];                               /* eq. 24: x(1), the oldest sample */
     const float xn = buf[(pos == 0u) ? n - 1u : pos - 1u];   /* x(n), the newest */
-    float L, lp, ebar, zbar, a, cml, E = 0.0f, se = 0.0f, sz = 0.0f, lo = x1, u, sxy = 0.0f, sxx = 0.0f;
-    unsigned i, k;
-    for (k = 1u, i = pos; k < n; k++) {                      /* pass 1: rows k = 2..n */
-        float x, e;
-        i = (i + 1u == n) ? 0u : i + 1u;
-        x = buf[i];
-        e = x - x1;
-        lo = (x < lo) ? x : lo;
-        sz += E + 0.5f * e;                                  /* eq. 26: Ze(k) */
-        E += e;                                              /* eq. 25 */
-        se += e;
-    }
+    float L, lo, sxy, sxx, a, cml;
+    gm11_fsum_t s;
+    s.E = 0.0f;                                              /* E(1) = e(1) = 0 */
+    s.se = 0.0f;
+    s.sz = 0.0f;
+    s.lo = x1;
+    gm11__fpass1(buf + pos + 1u, buf + n, x1, &s);           /* x(2) .. the end of the ring */
+    gm11__fpass1(buf, buf + pos, x1, &s);                    /* then the start of the ring .. x(n) */
+    lo = s.lo;
     if (g->shift == (uint8_t)ASSG_GM11_SHIFT_NONE) {
         if (!(lo > 0.0f)) {
             return gm11__hold(g, xn, lo, lo, ASSG_ERR_RANGE);
@@ -782,22 +827,17 @@ static int gm11__fit_impl(assg_gm11_t *g)
     } else {
         L = g->level;
     }
-    lp = L + (x1 - lo);                                      /* L' = x'(1) */
-    ebar = se / N;
-    zbar = sz / N;
-    E = 0.0f;
-    u = 1.0f - 0.5f * (float)n;                              /* u(2) = 2 - (n + 2)/2 */
-    for (k = 1u, i = pos; k < n; k++) {                      /* pass 2 */
-        float e, w, v;
-        i = (i + 1u == n) ? 0u : i + 1u;
-        e = buf[i] - x1;
-        w = u * lp + ((E + 0.5f * e) - zbar);
-        v = e - ebar;
-        E += e;
-        sxy += w * v;
-        sxx += w * w;
-        u += 1.0f;
-    }
+    s.lp = L + (x1 - lo);                                    /* L' = x'(1) */
+    s.ebar = s.se / N;
+    s.zbar = s.sz / N;
+    s.E = 0.0f;
+    s.u = 1.0f - 0.5f * (float)n;                            /* u(2) = 2 - (n + 2)/2 */
+    s.sxy = 0.0f;
+    s.sxx = 0.0f;
+    gm11__fpass2(buf + pos + 1u, buf + n, x1, &s);
+    gm11__fpass2(buf, buf + pos, x1, &s);
+    sxy = s.sxy;
+    sxx = s.sxx;
     if (!isfinite(sxx) || !isfinite(sxy)) {
         assg__sat_hit(&g->sat);
         return gm11__hold(g, xn, lo, L, ASSG_ERR_RANGE);
@@ -810,7 +850,7 @@ static int gm11__fit_impl(assg_gm11_t *g)
         assg__sat_hit(&g->sat);
         a = (a > 0.0f) ? 2.0f : -2.0f;
     }
-    cml = (ebar + (x1 - lo)) + a * (0.5f * N * lp + zbar);   /* c - L, c = b - a x'(1) (eqs. 28, 30) */
+    cml = (s.ebar + (x1 - lo)) + a * (0.5f * N * s.lp + s.zbar);   /* c - L, c = b - a x'(1) (eqs. 28, 30) */
     if (!isfinite(cml)) {
         assg__sat_hit(&g->sat);
         return gm11__hold(g, xn, lo, L, ASSG_ERR_RANGE);
@@ -818,7 +858,7 @@ static int gm11__fit_impl(assg_gm11_t *g)
     g->a = a;
     g->c = L + cml;
     g->base = lo + cml;
-    g->x1s = lp;
+    g->x1s = s.lp;
     g->m0 = lo;
     g->model = (uint8_t)ASSG_GM11_MODEL_FIT;
     return ASSG_OK;
