@@ -864,20 +864,42 @@ static int gm11__fit_impl(assg_gm11_t *g)
     return ASSG_OK;
 }
 
-static int gm11__predict_impl(const assg_gm11_t *g, assg_real_t delta, assg_real_t *out)
+/* s = sinhc(a/2) - 1 = y/3! + y^2/5! + ..., y = (a/2)^2 <= 1, to y^6/13!: what the predictions of one fit share */
+static float gm11__fsinhc1(float a)
+{
+    const float y = 0.25f * a * a;
+    if (y < 0x1p-14f) {                                      /* |a| < 2^-6: the rest < y^3/7! < 2^-54 */
+        return y * (1.0f / 6.0f + y * (1.0f / 120.0f));
+    }
+    return y * (1.0f / 6.0f + y * (1.0f / 120.0f + y * (1.0f / 5040.0f + y * (1.0f / 362880.0f +
+           y * (1.0f / 39916800.0f + y * (1.0f / 6227020800.0f))))));
+}
+
+/*
+ * e^t - 1 (eqs. 30-31): for |t| <= 1/4 the series to t^8/8! (truncation
+ * below 1.1e-9 |t|, a fiftieth of a float ulp), which is every prediction of
+ * a slowly changing window (|a| (n + delta) small); expm1f beyond.
+ */
+static float gm11__fexpm1(float t)
+{
+    if (t > 0.25f || t < -0.25f) {
+        return expm1f(t);
+    }
+    return t * (1.0f + t * (1.0f / 2.0f + t * (1.0f / 6.0f + t * (1.0f / 24.0f + t * (1.0f / 120.0f +
+           t * (1.0f / 720.0f + t * (1.0f / 5040.0f + t * (1.0f / 40320.0f))))))));
+}
+
+/* the prediction for one delta from s = sinhc(a/2) - 1 */
+static int gm11__fpred(const assg_gm11_t *g, float s, assg_real_t delta, assg_real_t *out)
 {
     const float mh = (float)g->n - 1.5f + delta;        /* m - 1/2 */
-    const float a = g->a;
-    float t = -a * mh, E, y, s, gg, o;
+    float t = -g->a * mh, E, gg, o;
     int hit = 0;
     if (t > GM11_T_MAX) {
         hit = 1;
         t = GM11_T_MAX;
     }
-    E = expm1f(t);                                           /* eqs. 30-31 */
-    y = 0.25f * a * a;                                       /* (a/2)^2 <= 1 */
-    s = y * (1.0f / 6.0f + y * (1.0f / 120.0f + y * (1.0f / 5040.0f + y * (1.0f / 362880.0f +
-        y * (1.0f / 39916800.0f + y * (1.0f / 6227020800.0f))))));  /* sinhc(a/2) - 1 */
+    E = gm11__fexpm1(t);                                     /* eqs. 30-31 */
     gg = E + s + E * s;                                      /* g = phi(a) e^(-a m) - 1 */
     o = g->base + g->c * gg;                                 /* m0 + (P - L) */
     if (!isfinite(o)) {
@@ -888,11 +910,17 @@ static int gm11__predict_impl(const assg_gm11_t *g, assg_real_t delta, assg_real
     return hit ? ASSG_ERR_RANGE : ASSG_OK;
 }
 
+static int gm11__predict_impl(const assg_gm11_t *g, assg_real_t delta, assg_real_t *out)
+{
+    return gm11__fpred(g, gm11__fsinhc1(g->a), delta, out);
+}
+
 static int gm11__predict2_impl(const assg_gm11_t *g, assg_real_t d1, assg_real_t d2, assg_real_t *o1,
                                assg_real_t *o2)
 {
-    const int st1 = gm11__predict_impl(g, d1, o1);
-    const int st2 = gm11__predict_impl(g, d2, o2);
+    const float s = gm11__fsinhc1(g->a);
+    const int st1 = gm11__fpred(g, s, d1, o1);
+    const int st2 = gm11__fpred(g, s, d2, o2);
     return (st1 != ASSG_OK) ? st1 : st2;
 }
 
@@ -988,7 +1016,7 @@ int assg_gm11_fit(assg_gm11_t *g)
 }
 
 /* NONFINITE or ARG for a delta predict refuses */
-static int gm11__delta_check(assg_real_t delta)
+GM11_INLINE int gm11__delta_check(assg_real_t delta)
 {
     if (!assg_is_finite(delta)) {
         return ASSG_ERR_NONFINITE;
