@@ -876,9 +876,10 @@ static float gm11__fsinhc1(float a)
 }
 
 /*
- * e^t - 1 (eqs. 30-31): for |t| <= 1/4 the series to t^8/8! (truncation
- * below 1.1e-9 |t|, a fiftieth of a float ulp), which is every prediction of
- * a slowly changing window (|a| (n + delta) small); expm1f beyond.
+ * e^t - 1 (eqs. 30-31): for |t| <= 1/4 the series to t^8/8! (the terms left
+ * out sum to less than 4.4e-11 |t|, 1/1000 of a float rounding), which is
+ * every prediction of a slowly changing window (|a| (n + delta) small);
+ * expm1f beyond.
  */
 static float gm11__fexpm1(float t)
 {
