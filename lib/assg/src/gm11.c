@@ -23,17 +23,14 @@
 
 #define ASSG_GM11_MAGIC 0x474D3131u /* "GM11" */
 
-#if defined(__GNUC__)
-__attribute__((always_inline))
-#endif
-/* the passes of a fit over the two contiguous pieces of the ring, inlined into the fit */
+/* small helpers forced inline (the passes of a fit over the two pieces of the ring, the argument checks) */
 #if defined(__GNUC__)
 #define GM11_INLINE static inline __attribute__((always_inline))
 #else
 #define GM11_INLINE static inline
 #endif
 
-static inline int gm11__check(const assg_gm11_t *g)
+GM11_INLINE int gm11__check(const assg_gm11_t *g)
 {
     if (g == NULL) {
         return ASSG_ERR_NULL;
@@ -501,7 +498,6 @@ typedef struct {
     int32_t lo, hi;             /* window minimum and maximum */
 } gm11_pass_t;
 
-
 /* one contiguous piece [p, end) of the ring (the pass runs over two of them) */
 GM11_INLINE void gm11__pass(const int32_t *p, const int32_t *end, uint32_t x1, gm11_pass_t *s)
 {
@@ -845,7 +841,7 @@ static int gm11__fit_impl(assg_gm11_t *g)
     if (!(sxx >= GM11_SXX_MIN)) {
         return gm11__hold(g, xn, lo, L, ASSG_ERR_SINGULAR);
     }
-    a = -sxy / sxx;                                      /* eqs. 28-29 */
+    a = -sxy / sxx;                                          /* eqs. 28-29 */
     if (a > 2.0f || a < -2.0f) {                             /* |a| < 2 for x' > 0: rounding only */
         assg__sat_hit(&g->sat);
         a = (a > 0.0f) ? 2.0f : -2.0f;
