@@ -812,6 +812,12 @@ static int gm11__fit_impl(assg_gm11_t *g)
     s.se = 0.0f;
     s.sz = 0.0f;
     s.lo = x1;
+    s.u = 0.0f;                                              /* pass 2's fields, set after pass 1 */
+    s.lp = 0.0f;
+    s.ebar = 0.0f;
+    s.zbar = 0.0f;
+    s.sxy = 0.0f;
+    s.sxx = 0.0f;
     gm11__fpass1(buf + pos + 1u, buf + n, x1, &s);           /* x(2) .. the end of the ring */
     gm11__fpass1(buf, buf + pos, x1, &s);                    /* then the start of the ring .. x(n) */
     lo = s.lo;
@@ -828,8 +834,6 @@ static int gm11__fit_impl(assg_gm11_t *g)
     s.zbar = s.sz / N;
     s.E = 0.0f;
     s.u = 1.0f - 0.5f * (float)n;                            /* u(2) = 2 - (n + 2)/2 */
-    s.sxy = 0.0f;
-    s.sxx = 0.0f;
     gm11__fpass2(buf + pos + 1u, buf + n, x1, &s);
     gm11__fpass2(buf, buf + pos, x1, &s);
     sxy = s.sxy;
