@@ -9,7 +9,8 @@ DIR holds what the make rules left there:
   host_<ctl>.json      metrics of the host's virtual ECU (fixed build, --accel 0)
   rec_<ctl>.bin        the host's record (sensor value, reference, command per tick)
   replay-<core>.log    the replay images' console: one line per record
-  closed-<ctl>.log     the closed-loop image's metrics (JSON)
+  closed-<ctl>.log     the closed-loop image's metrics (JSON), fixed build
+  closed-float-<ctl>.log, host_float_<ctl>.json   the same for the float build
   bench-<core>-<build>.log  instruction counts per step
 
 Fails (exit 1) unless every record replays bit-exact on every core (the
@@ -124,24 +125,30 @@ def main():
     # ---- closed loop ----------------------------------------------------------
     md += ["## Closed loop on the target", "",
            "The application and the EHA plant (host_sim, double precision in software on the M4F) run the "
-           "sinusoid in QEMU on the virtual clock; RMSE against the host's virtual ECU (same code, x86-64).", "",
-           "| controller | RMSE target [m] | RMSE host [m] | difference | max error target [m] | within 1 % |",
-           "|---|---:|---:|---:|---:|---|"]
-    for c in a.closed.split():
-        try:
-            with open(os.path.join(a.pil, f"closed-{c}.log")) as f:
-                t = json.loads([ln for ln in f if ln.startswith("{")][-1])
-            with open(os.path.join(a.pil, f"host_{c}.json")) as f:
-                h = json.loads(f.read().strip().splitlines()[-1])
-        except (OSError, IndexError, ValueError) as e:
-            failures.append(f"closed {c}: {e}")
-            continue
-        rel = abs(t["rmse_m"] - h["rmse_m"]) / h["rmse_m"]
-        ok = rel <= 0.01 and t.get("faults", 1) == 0
-        if not ok:
-            failures.append(f"closed {c}: RMSE {t['rmse_m']} vs host {h['rmse_m']} ({100 * rel:.3f} %)")
-        md.append(f"| {c} | {t['rmse_m']:.9f} | {h['rmse_m']:.9f} | {100 * rel:.4f} % | {t['max_abs_err_m']:.9f} | "
-                  f"{'yes' if ok else 'NO'} |")
+           "sinusoid in QEMU on the virtual clock; RMSE against the host's virtual ECU of the same build "
+           "(same code, x86-64). The fixed build's commands are also bit-exact (above); the float build's "
+           "are not bit-identical to the host's (another compiler and C library round float and double "
+           "expressions differently in their last bits), so only its closed-loop metrics are compared.", "",
+           "| build | controller | RMSE target [m] | RMSE host [m] | difference | max error target [m] | within 1 % |",
+           "|---|---|---:|---:|---:|---:|---|"]
+    for build, log_prefix, host_prefix in (("fixed", "closed-", "host_"), ("float", "closed-float-", "host_float_")):
+        for c in a.closed.split():
+            try:
+                with open(os.path.join(a.pil, f"{log_prefix}{c}.log")) as f:
+                    t = json.loads([ln for ln in f if ln.startswith("{")][-1])
+                with open(os.path.join(a.pil, f"{host_prefix}{c}.json")) as f:
+                    h = json.loads(f.read().strip().splitlines()[-1])
+            except (OSError, IndexError, ValueError) as e:
+                failures.append(f"closed {build} {c}: {e}")
+                continue
+            if t.get("build") != build:
+                failures.append(f"closed {build} {c}: the image reports build {t.get('build')!r}")
+            rel = abs(t["rmse_m"] - h["rmse_m"]) / h["rmse_m"]
+            ok = rel <= 0.01 and t.get("faults", 1) == 0
+            if not ok:
+                failures.append(f"closed {build} {c}: RMSE {t['rmse_m']} vs host {h['rmse_m']} ({100 * rel:.3f} %)")
+            md.append(f"| {build} | {c} | {t['rmse_m']:.9f} | {h['rmse_m']:.9f} | {100 * rel:.4f} % | "
+                      f"{t['max_abs_err_m']:.9f} | {'yes' if ok else 'NO'} |")
     md.append("")
 
     # ---- cost -------------------------------------------------------------------
