@@ -1028,21 +1028,35 @@ GM11_INLINE int gm11__delta_check(assg_real_t delta)
     return ASSG_OK;
 }
 
-int assg_gm11_predict(const assg_gm11_t *g, assg_real_t delta, assg_real_t *out)
+/*
+ * What predict and predict2 check before they write anything, in this order:
+ * the instance, the outputs (outs_ok), the deltas, a model.  predict passes
+ * its delta twice (the second test folds into the first).
+ */
+GM11_INLINE int gm11__pred_check(const assg_gm11_t *g, int outs_ok, assg_real_t delta1, assg_real_t delta2)
 {
     int st = gm11__check(g);
     if (st != ASSG_OK) {
         return st;
     }
-    if (out == NULL) {
+    if (!outs_ok) {
         return ASSG_ERR_NULL;
     }
-    st = gm11__delta_check(delta);
+    st = gm11__delta_check(delta1);
+    if (st == ASSG_OK) {
+        st = gm11__delta_check(delta2);
+    }
     if (st != ASSG_OK) {
         return st;
     }
-    if (g->model == (uint8_t)ASSG_GM11_MODEL_NONE) {
-        return ASSG_ERR_NOT_READY;
+    return (g->model == (uint8_t)ASSG_GM11_MODEL_NONE) ? ASSG_ERR_NOT_READY : ASSG_OK;
+}
+
+int assg_gm11_predict(const assg_gm11_t *g, assg_real_t delta, assg_real_t *out)
+{
+    const int st = gm11__pred_check(g, out != NULL, delta, delta);
+    if (st != ASSG_OK) {
+        return st;
     }
     if (g->model == (uint8_t)ASSG_GM11_MODEL_HOLD) {
         *out = g->m0;
@@ -1054,22 +1068,9 @@ int assg_gm11_predict(const assg_gm11_t *g, assg_real_t delta, assg_real_t *out)
 int assg_gm11_predict2(const assg_gm11_t *g, assg_real_t delta1, assg_real_t delta2, assg_real_t *out1,
                        assg_real_t *out2)
 {
-    int st = gm11__check(g);
+    const int st = gm11__pred_check(g, out1 != NULL && out2 != NULL, delta1, delta2);
     if (st != ASSG_OK) {
         return st;
-    }
-    if (out1 == NULL || out2 == NULL) {
-        return ASSG_ERR_NULL;
-    }
-    st = gm11__delta_check(delta1);
-    if (st == ASSG_OK) {
-        st = gm11__delta_check(delta2);
-    }
-    if (st != ASSG_OK) {
-        return st;
-    }
-    if (g->model == (uint8_t)ASSG_GM11_MODEL_NONE) {
-        return ASSG_ERR_NOT_READY;
     }
     if (g->model == (uint8_t)ASSG_GM11_MODEL_HOLD) {
         *out1 = g->m0;

@@ -7,8 +7,8 @@
  * shifts the window to x'(k) = L + d(k), d(k) = x(k) - min(window) >= 0,
  * with L = min(window) (ASSG_GM11_SHIFT_NONE: x' = x) or L = cfg.level
  * (ASSG_GM11_SHIFT_TO_LEVEL), and solves x'(k) + a z(k) = b for k = 2..n by
- * least squares (eqs. 25-29), centred (float build: from the deviations d;
- * fixed build: from exact integer sums, docs/gm11.md).
+ * least squares (eqs. 25-29), centred (float build: from the deviations
+ * from x(1); fixed build: from exact integer sums, docs/gm11.md).
  * A prediction evaluates eqs. 30-31,
  *
  *     x^(n + delta) = c * phi(a) * e^(-a (n + delta - 1)),  c = b - a x'(1),
@@ -22,8 +22,9 @@
  * window (its minimum, maximum and three sums, in 32-bit words), exact
  * identities and one 64 / 32 division by 32-bit UDIV steps (windows whose
  * range is 2^19 raw, 8 units, or more take a second pass with exact 128-bit
- * products).  Float build: a fit makes three
- * passes over the window.  A prediction is O(1) and division-free.  No heap,
+ * products).  Float build: a fit makes two passes over the ring in place.
+ * A prediction is O(1) and division-free (float build: below |t| = 1/4,
+ * where e^t - 1 is a series).  No heap,
  * no static state: everything lives in assg_gm11_t.
  */
 #ifndef ASSG_GM11_H
