@@ -1131,6 +1131,36 @@ int eha_plant_set_state(eha_plant_t *plant, double y_m, double v_m_s, double p_h
     return EHA_OK;
 }
 
+int eha_plant_set_params(eha_plant_t *plant, const eha_params_t *p)
+{
+    double ph, pr;
+    if (plant == NULL || p == NULL) {
+        return EHA_ERR_NULL;
+    }
+    if (plant->magic != EHA_MAGIC) {
+        return EHA_ERR_STATE;
+    }
+    if (eha_params_check(p, NULL, NULL) != EHA_OK) {
+        return EHA_ERR_CONFIG;
+    }
+    if (p->piston_diameter_m != plant->p.piston_diameter_m ||
+        p->rod_diameter_m != plant->p.rod_diameter_m || p->stroke_m != plant->p.stroke_m ||
+        p->dead_volume_head_m3 != plant->p.dead_volume_head_m3 ||
+        p->dead_volume_rod_m3 != plant->p.dead_volume_rod_m3 ||
+        p->valve_set != plant->p.valve_set || p->substep_max_s != plant->p.substep_max_s) {
+        return EHA_ERR_ARG;
+    }
+    /* the pressures are continuous across the change; the densities follow */
+    ph = plant->s.p_head_pa;
+    pr = plant->s.p_rod_pa;
+    plant->p = *p;
+    derive(plant);
+    plant->phi_head = phi_of_p(plant, ph);
+    plant->phi_rod = phi_of_p(plant, pr);
+    refresh_outputs(plant, 0.0);
+    return EHA_OK;
+}
+
 int eha_plant_reset_counters(eha_plant_t *plant)
 {
     if (plant == NULL) {

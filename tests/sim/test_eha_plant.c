@@ -666,6 +666,44 @@ static void test_step_should_refuse_a_non_physical_state(void **state)
     assert_true(after.y_m == before.y_m && after.v_m_s == before.v_m_s && after.t_s == before.t_s);
 }
 
+/* Drift: parameters change mid-run with the pressures continuous; geometry cannot change. */
+static void test_set_params_should_keep_pressures_and_refuse_geometry(void **state)
+{
+    eha_params_t p, q;
+    eha_plant_t pl;
+    eha_state_t before, after;
+    (void)state;
+    assert_int_equal(eha_params_default(&p), EHA_OK);
+    assert_int_equal(eha_plant_init(&pl, &p, 0.25), EHA_OK);
+    for (int k = 0; k < 200; ++k) {
+        assert_int_equal(eha_plant_step(&pl, 100.0, 2000.0, 0.0, 1e-3), EHA_OK);
+    }
+    assert_int_equal(eha_plant_get_state(&pl, &before), EHA_OK);
+    q = p;
+    q.bulk_modulus_pa = 0.7 * p.bulk_modulus_pa;
+    q.mass_kg = 2.0 * p.mass_kg;
+    assert_int_equal(eha_plant_set_params(&pl, &q), EHA_OK);
+    assert_int_equal(eha_plant_get_state(&pl, &after), EHA_OK);
+    assert_true(fabs(after.p_head_pa - before.p_head_pa) <= 1e-6 * before.p_head_pa);
+    assert_true(fabs(after.p_rod_pa - before.p_rod_pa) <= 1e-6 * before.p_rod_pa);
+    assert_true(after.y_m == before.y_m && after.v_m_s == before.v_m_s && after.t_s == before.t_s);
+    assert_int_equal(eha_plant_step(&pl, 100.0, 2000.0, 0.0, 1e-3), EHA_OK);
+    /* a geometry change, a valve-set change and an invalid set are refused, plant unchanged */
+    assert_int_equal(eha_plant_get_state(&pl, &before), EHA_OK);
+    q.stroke_m = 0.4;
+    assert_int_equal(eha_plant_set_params(&pl, &q), EHA_ERR_ARG);
+    q.stroke_m = p.stroke_m;
+    q.valve_set = (p.valve_set == EHA_VALVES_POCV) ? EHA_VALVES_LITERAL : EHA_VALVES_POCV;
+    assert_int_equal(eha_plant_set_params(&pl, &q), EHA_ERR_ARG);
+    q.valve_set = p.valve_set;
+    q.mass_kg = -1.0;
+    assert_int_equal(eha_plant_set_params(&pl, &q), EHA_ERR_CONFIG);
+    assert_int_equal(eha_plant_set_params(NULL, &q), EHA_ERR_NULL);
+    assert_int_equal(eha_plant_get_state(&pl, &after), EHA_OK);
+    assert_true(after.p_head_pa == before.p_head_pa && after.y_m == before.y_m);
+    assert_true(pl.p.mass_kg == 2.0 * p.mass_kg);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -686,6 +724,7 @@ int main(void)
         cmocka_unit_test(test_runs_should_be_bitwise_reproducible),
         cmocka_unit_test(test_pocv_should_avoid_pumping_up_on_retraction),
         cmocka_unit_test(test_stribeck_friction_should_oppose_motion),
+        cmocka_unit_test(test_set_params_should_keep_pressures_and_refuse_geometry),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

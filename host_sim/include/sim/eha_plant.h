@@ -227,6 +227,20 @@ int eha_plant_init(eha_plant_t *plant, const eha_params_t *p, double y0_m);
 int eha_plant_set_state(eha_plant_t *plant, double y_m, double v_m_s, double p_head_pa,
                         double p_rod_pa, double omega_rad_s);
 
+/**
+ * \brief Change the parameters of a running plant (drift during a run): the
+ *        mass, friction, fluid, leakage, valve, pump and motor parameters.
+ *        The chamber pressures, position, velocity, motor speed, pilot
+ *        openings, counters and time are kept; the log-density states are
+ *        recomputed from the kept pressures under the new fluid model.
+ *        The geometry (piston, rod, stroke, dead volumes), the valve set and
+ *        the solver sub-step cannot change during a run.
+ * \return EHA_OK, EHA_ERR_NULL, EHA_ERR_STATE, EHA_ERR_CONFIG (rejected by
+ *         eha_params_check()) or EHA_ERR_ARG (a geometry, valve-set or
+ *         sub-step change); on an error the plant is unchanged.
+ */
+int eha_plant_set_params(eha_plant_t *plant, const eha_params_t *p);
+
 /** \brief Zero the counters (energy, volumes, times) and the flags. */
 int eha_plant_reset_counters(eha_plant_t *plant);
 
