@@ -133,47 +133,71 @@ $(eval $(call ARM_RULES,arm-m4-float,$(ARM_FLAGS)))
 $(eval $(call ARM_RULES,arm-m4-fixed,$(ARM_FLAGS) -DASSG_FIXED=1))
 $(eval $(call ARM_RULES,arm-m0-fixed,$(ARM_M0) -DASSG_FIXED=1))
 
-.PHONY: all lib lib-arm test test-unit test-python check-heap lint bench sil clean venv deps
-all: $(gcc-float_LIB) $(gcc-fixed_LIB) $(if $(SIM_SRC),$(gcc-float_SIM))
-
-lib: $($(DEFAULT_VARIANT)_LIB)
-
-lib-arm: $(BUILD)/arm-m4-float/libassg.a $(BUILD)/arm-m4-fixed/libassg.a $(BUILD)/arm-m0-fixed/libassg.a
+.PHONY: all lib lib-arm test test-build check check-python check-firmware help test-unit \
+        test-python check-heap lint bench sil clean venv deps
+all: $(gcc-float_LIB) $(gcc-fixed_LIB) $(if $(SIM_SRC),$(gcc-float_SIM)) ## host library (float and fixed), the plant, the SIL runners and tools
+lib: $($(DEFAULT_VARIANT)_LIB) ## the host library in one build (FIXED=1 for the Q format)
+lib-arm: $(BUILD)/arm-m4-float/libassg.a $(BUILD)/arm-m4-fixed/libassg.a $(BUILD)/arm-m0-fixed/libassg.a ## the library for Cortex-M4F (float, fixed) and Cortex-M0+ (fixed)
 	@echo "  arm-none-eabi library builds: clean"
 	@$(CROSS)size -t $^ | tail -n 1
 
 # No object of the library may reference the heap.
-check-heap: $(gcc-float_LIB) $(gcc-fixed_LIB) lib-arm
+check-heap: $(gcc-float_LIB) $(gcc-fixed_LIB) lib-arm ## no object of the library references the heap
 	@for a in $^; do case $$a in *.a) \
 	  if nm $$a 2>/dev/null | grep -E ' U (malloc|calloc|realloc|free)$$'; then echo "*** $$a uses the heap"; exit 1; fi;; esac; done
 	@echo "  heap check: no object references malloc/calloc/realloc/free"
 
 # Debian packages and the pinned Python venv (scripts/deps.sh only acts on what is missing).
-deps:
+deps: ## installs and checks the Debian packages and the Python venv (scripts/deps.sh)
 	@scripts/deps.sh
 venv: deps
 
-test-unit: $(addprefix test-,$(VARIANTS))
-
-test-python: venv all fw-linux
+test-unit: $(addprefix test-,$(VARIANTS)) ## cmocka unit tests: gcc, clang, ASan+UBSan; float and fixed
+test-python: venv all fw-linux ## the Python tests (cross-checks, tools, CAN, SIL)
 	@if ls tests/python/test_*.py >/dev/null 2>&1; then \
 	  PYTHONPATH=$(CURDIR)/tools $(PYTHON) -m pytest -q tests/python; \
 	else echo "no python tests"; fi
 
-test: deps
-	@fail=0; \
-	for t in test-unit lib-arm check-heap test-firmware test-linux fuzz firmware test-target test-python test-vcan lint; do \
-	  echo "################ make $$t"; \
-	  $(MAKE) --no-print-directory $$t || { echo "*** make $$t FAILED"; fail=1; }; \
-	done; \
-	if [ $$fail = 0 ]; then echo "ALL TEST SUITES PASSED"; else echo "SOME TEST SUITES FAILED"; fi; \
-	exit $$fail
+# make test: one parallel build of everything the suites need, then the suites,
+# TEST_JOBS at a time (scripts/run_suites.sh: each suite's log whole when it ends,
+# its time, a table at the end). The suites share no output files and no bus:
+# the vcan test runs in its own VM, the Python tests' virtual ECUs take their own
+# multicast groups. TEST_JOBS=1 runs them one after another.
+TEST_SUITES ?= test-vcan test-python fuzz test-target lint test-unit test-firmware test-linux \
+               lib-arm check-heap firmware
+TEST_JOBS   ?= 2
+test: deps ## every test suite of the project, TEST_JOBS at a time, with each one's time
+	$(Q)$(MAKE) --no-print-directory -j2 test-build
+	$(Q)MAKE="$(MAKE)" scripts/run_suites.sh $(TEST_JOBS) $(TEST_SUITES)
 
-lint:
+# make check: the edit-test loop (under 2 minutes on 2 cores): the unit tests of both
+# builds with gcc, the firmware tests with gcc, and the Python tests not marked slow.
+check: deps ## quick checks for the edit-test loop: unit, firmware and quick Python tests
+	$(Q)$(MAKE) --no-print-directory -j2 build-gcc-float build-gcc-fixed fw-linux eha-tools \
+	  $(gcc-float_FWT) $(gcc-fixed_FWT)
+	$(Q)MAKE="$(MAKE)" SUITE_LOGS=$(BUILD)/check-logs scripts/run_suites.sh 2 test-gcc-float test-gcc-fixed \
+	  check-firmware check-python
+
+lint: ## cppcheck and clang-tidy, zero findings
 	@scripts/lint.sh
 
-clean:
+clean: ## removes build/
 	rm -rf $(BUILD)
 
 # Sub-makefiles of the parts of the project (plant tools, SIL, firmware, ...).
 -include $(sort $(wildcard mk/*.mk))
+
+# Everything the suites of make test build, built once in parallel before they start
+# (so that suites running side by side never build the same file at once).
+test-build: all $(foreach v,$(VARIANTS),build-$(v)) lib-arm fw-linux firmware $(EHA_OPENLOOP) $(FUZZ_BIN) \
+            $(foreach v,$(LNX_TVARIANTS),$($(v)_LNXT)) $(foreach v,$(FW_TVARIANTS),$($(v)_FWT)) $(FW_LNX_CLANG)
+
+check-firmware:
+	@fail=0; for t in $(gcc-float_FWT) $(gcc-fixed_FWT); do echo "=== $$t"; $$t || { echo "*** FAILED: $$t"; fail=1; }; done; exit $$fail
+check-python: venv
+	$(Q)PYTHONPATH=$(CURDIR)/tools EHA_OPENLOOP=$(abspath $(EHA_OPENLOOP)) $(PYTHON) -m pytest -q -m "not slow" tests/python
+
+# make help: every target that has a "## what it does" comment on its rule line.
+help: ## this list
+	@grep -hE '^[a-zA-Z0-9_-]+:.*## ' $(MAKEFILE_LIST) | sort -u | \
+	  awk 'BEGIN {FS = ":.*## "} {printf "  make %-16s %s\n", $$1, $$2}'

@@ -10,6 +10,6 @@ $(BUILD)/gcc-fixed/bench_step: tests/bench/bench_step.c $(gcc-fixed_LIB)
 	$(Q)$(CC) $(WARN) -O2 -DASSG_FIXED=1 $(INC) $< $(gcc-fixed_LIB) -lm -o $@
 
 .PHONY: bench
-bench: deps $(BENCH_BIN_float) $(BENCH_BIN_fixed) sil-bin
+bench: deps $(BENCH_BIN_float) $(BENCH_BIN_fixed) sil-bin ## instruction counts per step (callgrind), sizes, SIL speed: results/bench.*
 	$(Q)mkdir -p results
 	$(Q)$(PYTHON) scripts/bench.py --float $(BENCH_BIN_float) --fixed $(BENCH_BIN_fixed) --sil $(SIL_BIN) --out results

@@ -18,7 +18,7 @@ CAN_GEN    := firmware/can/gen
 CAN_GENOPT := --database-name assg_can --no-floating-point-numbers
 
 .PHONY: can-gen fuzz
-can-gen: venv
+can-gen: venv ## regenerates the CAN codec from firmware/can/assg.dbc (pinned cantools)
 	$(Q)$(CANTOOLS) generate_c_source $(CAN_GENOPT) $(CAN_DBC) -o $(CAN_GEN)
 
 # ---- fuzzing ----------------------------------------------------------------------------
@@ -33,7 +33,7 @@ $(FUZZ_BIN): tests/fuzz/fuzz_proto.c $(FW_APP_ALL) $(FW_HDR) $(LIB_SRC) $(wildca
 	@echo "  LD [libFuzzer] $@"
 	$(Q)$(CLANG) $(WARN) $(FUZZ_CFL) $(INC) $(FW_INC) $< $(FW_APP_ALL) $(LIB_SRC) -lm -o $@
 
-fuzz: $(FUZZ_BIN)
+fuzz: $(FUZZ_BIN) ## libFuzzer on the CAN frame handler (FUZZ_RUNS=1000000)
 	@mkdir -p $(FUZZ_DIR)/corpus
 	@echo "  FUZZ $(FUZZ_BIN): $(FUZZ_RUNS) inputs (corpus tests/fuzz/corpus, new inputs in $(FUZZ_DIR)/corpus)"
 	$(Q)cd $(FUZZ_DIR) && ./fuzz_proto -runs=$(FUZZ_RUNS) -max_len=256 -print_final_stats=1 \

@@ -160,6 +160,7 @@ $(FW_ARM)/stack_report.txt: $(FW_PRODUCT_M4) $(FW_PRODUCT_M0) scripts/stack_repo
 	$(Q)cat $@.m4 $@.m0 > $@ && rm -f $@.m4 $@.m0
 
 .PHONY: firmware fw-size fw-linux test-target test-firmware
+firmware: ## ECU images for the Cortex-M4F and M0+ in build/arm/, sizes, stack
 firmware: $(FW_PRODUCT_M4) $(FW_PRODUCT_M4:.elf=.bin) $(FW_PRODUCT_M4:.elf=.hex) \
           $(FW_PRODUCT_M0) $(FW_PRODUCT_M0:.elf=.bin) $(FW_PRODUCT_M0:.elf=.hex) $(FW_PRODUCT_M4FL) \
           $(FW_ARM)/stack_report.txt
@@ -190,7 +191,7 @@ $(FW_LNX)/assg_ecu-float: $(FW_LNX_SRC) $(FW_GEN)/ecu_scn_builtin.c $(FW_HDR) $(
 	@echo "  LD $@"
 	$(Q)$(CC) $(FW_LNX_CFL) $(FW_LNX_SRC) $(FW_GEN)/ecu_scn_builtin.c $(gcc-float_SIM) $(gcc-float_LIB) $(FW_LNX_LIBS) -o $@
 
-fw-linux: $(FW_LNX)/assg_ecu $(FW_LNX)/assg_ecu-float
+fw-linux: $(FW_LNX)/assg_ecu $(FW_LNX)/assg_ecu-float ## the Linux virtual ECU build/linux/assg_ecu (and -float)
 
 # ---- processor in the loop (QEMU) ------------------------------------------------
 FW_QEMU := $(QEMU) -M mps2-an386 -nographic -monitor none -semihosting-config enable=on,target=native
@@ -271,6 +272,7 @@ FW_PIL_LOGS := $(FW_PIL)/replay-m4.log $(FW_PIL)/replay-m0plus.log \
                $(FW_PIL)/bench-m4-fixed.log $(FW_PIL)/bench-m4-float.log $(FW_PIL)/bench-m0plus-fixed.log \
                $(FW_PIL)/product-m4.log
 
+test-target: ## QEMU mps2-an386: bit-exact replay, closed loop, instructions per step
 test-target: $(FW_PIL_LOGS) $(foreach c,$(FW_PIL_CTLS),$(FW_PIL)/host_$(c).json) \
              $(foreach c,$(FW_CLOSED_CTLS),$(FW_PIL)/host_float_$(c).json) firmware/tools/pil_check.py \
              $(FW_PRODUCT_M4) $(FW_PRODUCT_M0) $(FW_PRODUCT_M4FL)
@@ -311,7 +313,7 @@ $(FW_TEST)/clang-check/%.o: firmware/port/linux/%.c $(FW_HDR) $(FW_LNX_HDR)
 	@mkdir -p $(@D)
 	$(Q)$(CLANG) $(FW_LNX_CFL) -DASSG_FIXED=1 -c $< -o $@
 
-test-firmware: $(foreach v,$(FW_TVARIANTS),$($(v)_FWT)) $(FW_LNX_CLANG)
+test-firmware: $(foreach v,$(FW_TVARIANTS),$($(v)_FWT)) $(FW_LNX_CLANG) ## cmocka tests of the ECU application, HAL mocked
 	@fail=0; for t in $(foreach v,$(FW_TVARIANTS),$($(v)_FWT)); do \
 	  echo "=== $$t"; \
 	  $$t || { echo "*** FAILED: $$t"; fail=1; }; \
@@ -320,7 +322,7 @@ test-firmware: $(foreach v,$(FW_TVARIANTS),$($(v)_FWT)) $(FW_LNX_CLANG)
 # make profile-target: where the instructions of the bench image go, per function
 # (QEMU exec trace, scripts/qemu_profile.py; about a minute; not part of make test)
 .PHONY: profile-target
-profile-target: $(FW_PIL_BENCH_FX)
+profile-target: $(FW_PIL_BENCH_FX) ## per-function instruction profile of the M4 bench image
 	$(Q)mkdir -p results
 	$(Q)QEMU=$(QEMU) CROSS=$(CROSS) $(FW_PYTHON) scripts/qemu_profile.py $(FW_PIL_BENCH_FX) --top 40 --annotate assg_gm11_fit \
 	  --out results/profile_m4_fixed.md > /dev/null

@@ -36,11 +36,11 @@ endef
 $(foreach v,$(LNX_TVARIANTS),$(eval $(call LNX_TEST_VARIANT,$(v))))
 
 .PHONY: can-echo test-linux test-vcan
-can-echo: $(LNX_CAN_ECHO)
+can-echo: $(LNX_CAN_ECHO) ## the transports test peer build/linux/can_echo
 all: $(LNX_CAN_ECHO)
 
 # (clang also compiles can_echo.c, with the rule of mk/firmware.mk for the port's sources)
-test-linux: $(foreach v,$(LNX_TVARIANTS),$($(v)_LNXT)) $(FW_TEST)/clang-check/can_echo.o
+test-linux: $(foreach v,$(LNX_TVARIANTS),$($(v)_LNXT)) $(FW_TEST)/clang-check/can_echo.o ## cmocka tests of the Linux CAN transports
 	@fail=0; for t in $(foreach v,$(LNX_TVARIANTS),$($(v)_LNXT)); do \
 	  echo "=== $$t"; \
 	  $$t || { echo "*** FAILED: $$t"; fail=1; }; \
@@ -52,5 +52,5 @@ test-linux: $(foreach v,$(LNX_TVARIANTS),$($(v)_LNXT)) $(FW_TEST)/clang-check/ca
 VCAN_TIMEOUT ?= 600
 VCAN_CPUS    ?= 1
 VCAN_PYTEST  ?=
-test-vcan: deps $(LNX_CAN_ECHO) $(FW_LNX)/assg_ecu $(FW_LNX)/assg_ecu-float
+test-vcan: deps $(LNX_CAN_ECHO) $(FW_LNX)/assg_ecu $(FW_LNX)/assg_ecu-float ## real SocketCAN in a QEMU VM (virtme-ng): the ECU over vcan0, can-utils
 	$(Q)$(PYTHON) scripts/vcan_vm.py --timeout $(VCAN_TIMEOUT) --cpus $(VCAN_CPUS) $(if $(VCAN_PYTEST),-- $(VCAN_PYTEST))

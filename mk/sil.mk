@@ -24,13 +24,13 @@ all: sil-bin
 TOOLS_PY := PYTHONPATH=$(CURDIR)/tools $(PYTHON)
 
 .PHONY: sil tune sweep
-sil: deps sil-bin
+sil: deps sil-bin ## the paper comparison (Table 4, figures) on the committed parameters, to results/
 	$(Q)$(TOOLS_PY) -m assg_tools.sil_report --bin $(SIL_BIN) --out results
 
 # Re-tunes every controller with the same procedure and budget and rewrites params/ctl_*.ini.
-tune: deps sil-bin
+tune: deps sil-bin ## re-tunes the four controllers, rewrites params/ctl_*.ini
 	$(Q)$(TOOLS_PY) -m assg_tools.tune --bin $(SIL_BIN) --out params
 
 SWEEP_N ?= 200
-sweep: deps sil-bin
+sweep: deps sil-bin ## robustness sweep over randomised plants (SWEEP_N=200), results/sweep.*
 	$(Q)$(TOOLS_PY) -m assg_tools.sweep --bin $(SIL_BIN) --n $(SWEEP_N) --out results

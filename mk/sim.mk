@@ -15,12 +15,12 @@ $(EHA_OPENLOOP): host_sim/tools/eha_openloop.c $(gcc-float_SIM) $(wildcard host_
 	$(Q)$(CC) $(WARN) $(VFL_gcc-float) $(INC) $< $(gcc-float_SIM) -linih -lm -o $@
 
 .PHONY: eha-tools eha-bench
-eha-tools: $(EHA_OPENLOOP)
+eha-tools: $(EHA_OPENLOOP) ## the open-loop plant tool build/gcc-float/eha_openloop
 
 test-python: $(EHA_OPENLOOP)
 test-python: export EHA_OPENLOOP := $(abspath $(EHA_OPENLOOP))
 
-eha-bench: $(EHA_OPENLOOP)
+eha-bench: $(EHA_OPENLOOP) ## the plant alone: 20 s at 1 kHz, CPU time and real-time factor
 	@$(PYTHON) -c "import math; print('\n'.join(f'{k*1e-3:.3f} {6*math.sin(math.pi*k*1e-3):.9f} 200' for k in range(20001)))" > $(BUILD)/eha_bench_profile.txt
 	@for vs in pocv literal; do echo "  valve_set=$$vs"; \
 	  $(EHA_OPENLOOP) --profile $(BUILD)/eha_bench_profile.txt --equilibrium-load 200 \
