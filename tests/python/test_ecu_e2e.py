@@ -67,9 +67,11 @@ def group():
 
 @pytest.fixture
 def ecu(group, tmp_path):
-    # fast telemetry every tick, so that the log holds every sample of the run
+    # fast telemetry every tick, so that the log holds every sample of the run; the plant held
+    # outside RUN (--freeze-idle), so that the run starts from the SIL's initial state however long
+    # the tools take to start (an idle EHA creeps by its pump leakage: 1.9 mm/s on this plant)
     p = subprocess.Popen([str(ECU), "--can", f"udp_multicast:{group}", "--scenario", str(ROOT / "scenarios" / "sine.ini"),
-                          "--set", "can.telem_fast_ms=1", "--metrics"],
+                          "--set", "can.telem_fast_ms=1", "--metrics", "--freeze-idle"],
                          cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     time.sleep(0.3)
     yield p

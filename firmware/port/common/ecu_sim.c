@@ -206,6 +206,13 @@ int ecu_sim_run_tick(ecu_sim_t *sim, ecu_app_t *app)
         sim->n++;
     }
     dt = (double)sim->period_us * 1e-6;
+    if (sim->drv.passive && sim->freeze_idle && !running) {
+        /* held outside RUN, as by a lock valve: a run starts from the same state however long
+         * the ECU idled before it (an idle EHA creeps by its pump leakage) */
+        sim->now_us += sim->period_us;
+        ecu_scn_ticked(&sim->drv);
+        return rc;
+    }
     {
         const double u_rad_s = ecu_scn_to_double(sim->u_cmd) * ECU_SIM_RAD_S_PER_RPM;
         const int ps_rc = eha_plant_step(&sim->plant, u_rad_s, ecu_scn_load(sim->scn, t),

@@ -61,6 +61,7 @@ typedef struct {
     long n, n_rel;
     ecu_sim_record_fn record;
     void *record_user;
+    int freeze_idle;        /* passive runs: the plant does not move outside RUN (set after init) */
 } ecu_sim_t;
 
 /* Plant (pp, or the default plant when NULL) at the scenario's initial reference, at rest;

@@ -138,6 +138,8 @@ static void usage(const char *argv0)
             "  --accel 1 real time (default), X > 1 accelerated, 0 as fast as possible (virtual clock)\n"
             "  --can socketcan:IFACE | udp_multicast:GROUP[:PORT] (default port 43113): the bus is the\n"
             "        master; runs --duration S, or until SIGINT/SIGTERM.  --node 1..31 (default 1)\n"
+            "  --freeze-idle  with --can: the plant does not move outside RUN (as if a lock valve held it),\n"
+            "        so that a run starts from the same state however long the ECU idled before it\n"
             "  parameter names: %s --list\n",
             argv0, argv0);
 }
@@ -390,7 +392,7 @@ int main(int argc, char **argv)
     uint32_t can_node = 1u;
     int node_given = 0;
     const char *sets[64];
-    int n_sets = 0, want_metrics = 0, want_save = 0, i, kind = ECU_CTL_ASSG, rc = 0;
+    int n_sets = 0, want_metrics = 0, want_save = 0, freeze_idle = 0, i, kind = ECU_CTL_ASSG, rc = 0;
     double accel = 1.0, duration = -1.0, status_every = 0.0, next_status = 0.0;
     const ecu_scn_t *scn = &ecu_scn_builtin;
     ecu_scn_t scn_copy;
@@ -444,6 +446,8 @@ int main(int argc, char **argv)
             want_metrics = 1;
         } else if (strcmp(a, "--save") == 0) {
             want_save = 1;
+        } else if (strcmp(a, "--freeze-idle") == 0) {
+            freeze_idle = 1;
         } else if (strcmp(a, "--list") == 0) {
             list_params();
             return 0;
@@ -507,6 +511,7 @@ int main(int argc, char **argv)
             return 1;
         }
         (void)ecu_scn_driver_set_passive(&sim->drv, 1);
+        sim->freeze_idle = freeze_idle;
     }
     if (accel > 0.0) {
         board.rt.accel = accel;
