@@ -137,7 +137,7 @@ class GM11:
             return False
         # eqs. 28-29: [a b]^T = (D^T D)^-1 D^T E with D = [-z 1]; in centred form
         self.a = self.rd(-sxy / sxx, "coef")
-        self.b = self.rd(ym + self.a * zm)
+        self.b = ym + self.a * zm
         self.x1 = xs[0]
         self.m0 = m0
         self.fit_ok = True
@@ -151,7 +151,7 @@ class GM11:
         # x0^(n+delta) = (b - a x'(1)) * (e^a - 1)/a * e^(-a m); the same expression, written without b/a.
         phi = math.expm1(a) / a if a != 0.0 else 1.0
         p = (b - a * self.x1) * phi * math.exp(-a * m)
-        return self.rd(p) + self.m0 - self.level
+        return self.rd(p + self.m0 - self.level)
 
 
 # ---------------------------------------------------------------------------

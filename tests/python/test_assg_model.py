@@ -43,6 +43,7 @@ from assg_model import AssgModel  # noqa: E402
 ROOT = Path(__file__).resolve().parents[2]
 PARAMS = ROOT / "params" / "ctl_assg.ini"
 SCENARIO = ROOT / "scenarios" / "sine.ini"
+PLANT = ROOT / "params" / "eha_default.ini"
 DURATION_S = 4.0
 SEED = 20261219
 
@@ -85,8 +86,9 @@ def sil_measurement(sil: Path, workdir: Path) -> list[tuple[float, float]]:
     scen = workdir / "sine_short.ini"
     scen.write_text(text)
     csv = workdir / "sil.csv"
-    subprocess.run([str(sil), "--scenario", str(scen), "--controller", "assg", "--params", str(PARAMS),
-                    "--csv", str(csv)], check=True, capture_output=True, text=True)
+    p = subprocess.run([str(sil), "--scenario", str(scen), "--controller", "assg", "--params", str(PARAMS),
+                        "--plant", str(PLANT), "--csv", str(csv)], capture_output=True, text=True, cwd=ROOT)
+    assert p.returncode == 0, f"{sil} failed ({p.returncode}): {p.stderr}"
     data = np.genfromtxt(csv, delimiter=",", names=True)
     noise = configparser.ConfigParser(inline_comment_prefixes=(";",))
     noise.read(SCENARIO)
@@ -125,7 +127,7 @@ def run_driver(binary: Path, sets: list[str], samples) -> tuple[dict, list[dict]
 
 SIGNALS = ("u", "u_raw", "u_pid", "u_sw", "u_add", "du", "e", "de", "ie", "s", "kp", "ki", "kd", "kp_next",
            "ki_next", "kd_next", "delta", "delta_as", "gamma", "y_hat", "r_hat", "resid", "resid_hat")
-K_PROBE = 5.0
+K_PROBE = 8.0
 _SPREAD_CACHE: dict[tuple, dict[str, float]] = {}
 
 
@@ -168,11 +170,14 @@ def probe_spread(cfg: dict, samples) -> dict[str, float]:
 def tolerances(cfg: dict, rows: list[dict], samples) -> dict[str, float]:
     """Absolute tolerance per signal: K_PROBE times the probe's spread, plus the report's resolution.
 
-    - K_PROBE = 5: the probe rounds once per stage; the C rounds inside the stages too (the
-      GM(1,1) sums, the fuzzy products, the filter updates), and its rounding errors are other
-      samples of the same distribution.  Over the runs of this file the worst C error is 3.5
-      times the probe's spread (docs/notes/assg_model.md), so 5 leaves a margin and still sees a
-      1 % change of any rate of eq. 21 (the tests below).
+    - K_PROBE = 8: the probe rounds once per stage; the C rounds inside the stages too (the
+      GM(1,1) sums, the fuzzy products, the filter updates), and its rounding errors are another
+      realisation of the same kind of error.  For the integrated states (int e, and the gains,
+      which sum 4000 increments eta S x like a random walk) one realisation can end several
+      times further out than another: over the runs of this file the worst C error is 4.7 times
+      the probe's spread (the fixed build's ki), every other signal at most 3.4 times
+      (docs/notes/assg_model.md).  8 leaves a margin and still sees a 1 % change of a rate of
+      eq. 21, of k_SG, c1 or gamma_L, and an off-by-one in eq. 30 (the tests below).
     - resolution: the value as reported.  Fixed build: two LSB of Q16.16 (the gains and int e are
       held in Q32.32 but reported through assg_real_t, 1 LSB of rounding).  Float build: two
       ulps of binary32 at the largest magnitude the signal has in the run.
