@@ -29,6 +29,9 @@ import numpy as np
 # docs/fuzzy.md.  Rows are input 1, columns input 2.  Table 1's "LB"/"LP"
 # labels are the seventh term BP (docs/controller.md).
 # ---------------------------------------------------------------------------
+# The ramp-in length R of the prediction and the compensation (docs/controller.md, "Ramp-in").
+RAMP = 16
+
 APS_OUT = ["ES", "S", "M", "L", "EL"]
 APS_TABLE = """
 EL EL L  M  ES ES ES
@@ -164,7 +167,7 @@ class AssgModel:
         self.c = dict(cfg)
         c = self.c
         self.dt = c["dt_us"] * 1e-6
-        self.ramp = int(c.get("ramp", 16))
+        self.ramp = RAMP
         # loop: derivative filter gain dt/(d_tau + dt) (types.h)
         self.d_alpha = self.dt / (c["d_tau"] + self.dt)
         self.sgp_alpha = self.dt / (c["de_tau"] + self.dt)
