@@ -151,7 +151,7 @@ int main(int argc, char **argv)
     for (i = 1; i < argc; i++) {
         if (strcmp(argv[i], "--set") == 0 && i + 1 < argc) {
             if (sil_ctl_params_set(&p, argv[i + 1], err, sizeof err) != 0) {
-                fprintf(stderr, "assg_trace: --set %s: %s\n", argv[i + 1], err);
+                fprintf(stderr, "assg_trace: %s\n", err);
                 return 2;
             }
             i++;
