@@ -43,6 +43,8 @@ from assg_model import AssgModel  # noqa: E402
 ROOT = Path(__file__).resolve().parents[2]
 PARAMS = ROOT / "params" / "ctl_assg.ini"
 SCENARIO = ROOT / "scenarios" / "sine.ini"
+TRAPEZOID = ROOT / "scenarios" / "trapezoid.ini"
+TRAPEZOID_S = 6.0                # rest, rise, hold high, fall, hold low: one whole cycle
 PLANT = ROOT / "params" / "eha_default.ini"
 DURATION_S = 4.0
 SEED = 20261219
@@ -79,11 +81,12 @@ def drivers() -> dict[str, Path]:
     }
 
 
-def sil_measurement(sil: Path, workdir: Path) -> list[tuple[float, float]]:
+def sil_measurement(sil: Path, workdir: Path, scenario: Path = SCENARIO,
+                    duration_s: float = DURATION_S) -> list[tuple[float, float]]:
     """(r, y) in mm: the SIL's reference and true position, plus the scenario's sensor noise."""
-    text = SCENARIO.read_text().replace("duration_s = 20", f"duration_s = {DURATION_S:g}")
-    assert f"duration_s = {DURATION_S:g}" in text, "scenarios/sine.ini no longer has duration_s = 20"
-    scen = workdir / "sine_short.ini"
+    text = scenario.read_text().replace("duration_s = 20", f"duration_s = {duration_s:g}")
+    assert f"duration_s = {duration_s:g}" in text, f"{scenario} no longer has duration_s = 20"
+    scen = workdir / f"short_{scenario.name}"
     scen.write_text(text)
     csv = workdir / "sil.csv"
     p = subprocess.run([str(sil), "--scenario", str(scen), "--controller", "assg", "--params", str(PARAMS),
@@ -91,7 +94,7 @@ def sil_measurement(sil: Path, workdir: Path) -> list[tuple[float, float]]:
     assert p.returncode == 0, f"{sil} failed ({p.returncode}): {p.stderr}"
     data = np.genfromtxt(csv, delimiter=",", names=True)
     noise = configparser.ConfigParser(inline_comment_prefixes=(";",))
-    noise.read(SCENARIO)
+    noise.read(scenario)
     q = float(noise["noise"]["quantisation_m"])
     white = float(noise["noise"]["white_std_m"])
     amp = float(noise["noise"]["sine_amp_m"])
@@ -107,6 +110,12 @@ def sil_measurement(sil: Path, workdir: Path) -> list[tuple[float, float]]:
 def samples(tmp_path_factory) -> list[tuple[float, float]]:
     sil = _binary("ASSG_SIL", "assg_sil", "sil-bin")
     return sil_measurement(sil, tmp_path_factory.mktemp("assg_model"))
+
+
+@pytest.fixture(scope="module")
+def trapezoid_samples(tmp_path_factory) -> list[tuple[float, float]]:
+    sil = _binary("ASSG_SIL", "assg_sil", "sil-bin")
+    return sil_measurement(sil, tmp_path_factory.mktemp("assg_model_trap"), TRAPEZOID, TRAPEZOID_S)
 
 
 def run_driver(binary: Path, sets: list[str], samples) -> tuple[dict, list[dict]]:
@@ -127,7 +136,7 @@ def run_driver(binary: Path, sets: list[str], samples) -> tuple[dict, list[dict]
 
 SIGNALS = ("u", "u_raw", "u_pid", "u_sw", "u_add", "du", "e", "de", "ie", "s", "kp", "ki", "kd", "kp_next",
            "ki_next", "kd_next", "delta", "delta_as", "gamma", "y_hat", "r_hat", "resid", "resid_hat")
-K_PROBE = 8.0
+K_PROBE = 10.0
 _SPREAD_CACHE: dict[tuple, dict[str, float]] = {}
 
 
@@ -170,13 +179,13 @@ def probe_spread(cfg: dict, samples) -> dict[str, float]:
 def tolerances(cfg: dict, rows: list[dict], samples) -> dict[str, float]:
     """Absolute tolerance per signal: K_PROBE times the probe's spread, plus the report's resolution.
 
-    - K_PROBE = 8: the probe rounds once per stage; the C rounds inside the stages too (the
+    - K_PROBE = 10: the probe rounds once per stage; the C rounds inside the stages too (the
       GM(1,1) sums, the fuzzy products, the filter updates), and its rounding errors are another
       realisation of the same kind of error.  For the integrated states (int e, and the gains,
       which sum 4000 increments eta S x like a random walk) one realisation can end several
-      times further out than another: over the runs of this file the worst C error is 4.7 times
-      the probe's spread (the fixed build's ki), every other signal at most 3.4 times
-      (docs/notes/assg_model.md).  8 leaves a margin and still sees a 1 % change of a rate of
+      times further out than another: over the runs of this file the worst C error is 5.5 times
+      the probe's spread (ki, float build, trapezoid), every other signal at most 3.4 times
+      (docs/notes/assg_model.md).  10 leaves a margin and still sees a 1 % change of a rate of
       eq. 21, of k_SG, c1 or gamma_L, and an off-by-one in eq. 30 (the tests below).
     - resolution: the value as reported.  Fixed build: two LSB of Q16.16 (the gains and int e are
       held in Q32.32 but reported through assg_real_t, 1 LSB of rounding).  Float build: two
@@ -285,6 +294,16 @@ def test_assg_step_should_match_the_double_model(drivers, samples, build, config
     if config == "clipped":
         assert sum(r["sat_dir"] != 0 for r in rows) > 50, "the output was rarely clipped"
         assert sum(r["adapted"] == 0 and r["sat_dir"] == 0 for r in rows) > 50, "the dead zone never acted"
+
+
+@pytest.mark.parametrize("build", ["float", "fixed"])
+@pytest.mark.parametrize("config", ["tuned", "clipped"])
+def test_assg_step_should_match_the_double_model_on_the_trapezoid(drivers, trapezoid_samples, build, config):
+    """The trapezoid of scenarios/trapezoid.ini: holds with a nearly constant output (GM(1,1) near a = 0)."""
+    cmp_ = compare(drivers[build], CONFIGS[config], trapezoid_samples)
+    fails = cmp_.failures()
+    assert not fails, f"{build} build, config {config}, trapezoid:\n  " + "\n  ".join(fails[:20])
+    assert sum(r["gm1_status"] == 0 for r in cmp_.rows) > 0.9 * len(cmp_.rows), "GM1 fit rarely succeeded"
 
 
 # ---- the comparison must be able to fail -----------------------------------------------------
