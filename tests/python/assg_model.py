@@ -264,8 +264,9 @@ class AssgModel:
         gamma_aef = self.rd(fuzzy_eval(AEF_RULES, self.gamma_c, self.rd(resid * self.inv["r_scale"]),
                                        self.rd(dres * self.inv["dr_scale"])))
         gamma_l = self.gamma_c[3]
-        # ramp-in (docs/controller.md): gamma = gamma_L + w1 (gamma_AEF - gamma_L), w1 from the good
-        # GM1 predictions made before this sample (this sample's is made with the delta below)
+        # ramp-in (docs/controller.md): gamma = gamma_L + w1 (gamma_AEF - gamma_L).
+        # DECISION: w1 counts the good GM1 predictions made before this sample (this sample's is
+        # made with the delta computed here); y_hat below uses the count including this sample's.
         w1_prev = min(self.ramp1, self.ramp) / self.ramp
         gamma = gamma_l + w1_prev * (gamma_aef - gamma_l)
         delta = gamma * self.delta + (1.0 - gamma) * delta_as           # eq. 32
@@ -336,6 +337,9 @@ class AssgModel:
         self.sat_dir = sat_dir
         # eq. 21 with the guards of docs/controller.md: dead zone, leakage, no update while clipped,
         # projection.  The new gains act from the next sample.
+        # DECISION: "clipped" is this step's output; leakage acts only when eq. 21 is applied
+        # (docs/controller.md "at each update"; aspid.h says "every sample"), on the gain after
+        # the gradient step, before the projection.
         adapted = abs(s) > c["s_dead"] and sat_dir == 0
         if adapted:
             grad = [e, ie, de]
