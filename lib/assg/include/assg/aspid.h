@@ -7,7 +7,9 @@
  *
  * Guards against parameter drift (documented in docs/controller.md):
  *  - dead zone: no adaptation while |S| <= s_dead (noise floor of S);
- *  - leakage: every sample k <- k - leak (k - k_nominal) (sigma modification);
+ *  - leakage: at each adaptation update (not while the dead zone or clipping
+ *    holds the gains), after the gradient step, k <- k - leak (k - k_nominal)
+ *    (sigma modification);
  *  - no adaptation while the output is clipped;
  *  - projection: each gain is clamped into [k_min, k_max] ("robust checking",
  *    the bounds come from the 3 dB gain-margin rule of docs/controller.md).
@@ -33,7 +35,7 @@ typedef struct {
     assg_real_t ki_min, ki_max; /*!< bounds on ki */
     assg_real_t kd_min, kd_max; /*!< bounds on kd */
     assg_real_t s_dead;       /*!< dead zone on |S|, >= 0 */
-    assg_coef_t leak;         /*!< leakage per sample, in [0, 1) */
+    assg_coef_t leak;         /*!< leakage per adaptation update, in [0, 1) */
 } assg_aspid_cfg_t;
 
 /** \brief What one ASPID step computed. */
