@@ -9,7 +9,11 @@ decoded CSV of ``assg-log --decoded``.  Output (matplotlib, Agg):
 ``<prefix>_tracking.png`` (reference and position), ``_error.png``,
 ``_gains.png`` (kp, ki, kd and the grey-predictor delta) and ``_motor.png``.
 It prints the tracking RMSE computed from the Error signal of TelemetryFast
-(the ECU's reference minus position, saturated at +-32.767 mm).
+(the ECU's reference minus position, saturated at +-32.767 mm) over each RUN
+phase of the log: a phase is a run of Status frames with Mode Run, widened to
+the Status frames around it (Status comes at 10 Hz) less the samples there
+whose Error is exactly 0 (outside RUN the reference follows the measurement).
+A log without Status frames in Run gets the RMSE over the whole log, and says so.
 """
 
 from __future__ import annotations
@@ -35,8 +39,19 @@ SERIES = {
     "ki": ("ControlGains", "Ki"),
     "kd": ("ControlSliding", "Kd"),
     "delta": ("ControlPredictor", "Delta"),
+    "mode": ("Status", "Mode"),
 }
 ERROR_LIMIT_MM = 32.767
+#: Status.Mode (VAL_ of the DBC): the decoded CSV writes the names, raw logs give the numbers
+MODE_VALUES = {"Init": 0, "Idle": 1, "Run": 2, "Fault": 3}
+MODE_RUN = MODE_VALUES["Run"]
+
+
+def _number(cell) -> float:
+    """A signal's value as a number (Status.Mode may come by name)."""
+    if isinstance(cell, str) and cell in MODE_VALUES:
+        return float(MODE_VALUES[cell])
+    return float(cell)
 
 
 class Run:
@@ -49,7 +64,7 @@ class Run:
     def add(self, msg: str, t: float, sig: dict) -> None:
         self._t.setdefault(msg, []).append(t)
         for name in {s for m, s in SERIES.values() if m == msg}:
-            self._v.setdefault((msg, name), []).append(float(sig.get(name, np.nan)))
+            self._v.setdefault((msg, name), []).append(_number(sig.get(name, np.nan)))
 
     def series(self, key: str) -> tuple[np.ndarray, np.ndarray]:
         msg, sig = SERIES[key]
@@ -74,7 +89,7 @@ def load_run(path: str, node: int = 1, dbc: str | None = None) -> Run:
             for _m, s in SERIES.values():
                 cell = row.get(f"{msg}.{s}", "")
                 if cell != "":
-                    sig[s] = float(cell)
+                    sig[s] = _number(cell)
             run.add(msg, float(row["time"]), sig)
         return run
     import can
@@ -99,6 +114,39 @@ def load_run(path: str, node: int = 1, dbc: str | None = None) -> Run:
 def rmse(error: np.ndarray) -> float:
     e = error[np.isfinite(error)]
     return float(np.sqrt(np.mean(e * e))) if e.size else float("nan")
+
+
+def run_phases(ts: np.ndarray, mode: np.ndarray, te: np.ndarray, e: np.ndarray) -> list[dict]:
+    """The RUN phases of a log and the Error RMSE of each.
+
+    ``ts``, ``mode``: Status frames (time, Mode); ``te``, ``e``: TelemetryFast Error.
+    A phase is a maximal run of Status frames in Run, from the Status frame before it
+    (or the log's start) to the one after it (or the log's end); the samples between
+    that bracket and the phase's first and last Run status count only where Error is
+    not exactly 0 (outside RUN the reference follows the measurement: Error 0).
+    """
+    out: list[dict] = []
+    order = np.argsort(ts, kind="stable")
+    ts, mode = ts[order], mode[order]
+    i, n = 0, ts.size
+    while i < n:
+        if mode[i] != MODE_RUN:
+            i += 1
+            continue
+        j = i
+        while j + 1 < n and mode[j + 1] == MODE_RUN:
+            j += 1
+        lo = ts[i - 1] if i > 0 else -np.inf
+        hi = ts[j + 1] if j + 1 < n else np.inf
+        inner = (te >= ts[i]) & (te <= ts[j])
+        edge = ((te > lo) & (te < ts[i])) | ((te > ts[j]) & (te < hi))
+        keep = inner | (edge & (e != 0.0))
+        sel = te[keep]
+        out.append({"index": len(out) + 1, "samples": int(sel.size), "rmse_mm": rmse(e[keep]),
+                    "t_start_s": float(sel[0]) if sel.size else float(ts[i]),
+                    "span_s": float(sel[-1] - sel[0]) if sel.size > 1 else 0.0})
+        i = j + 1
+    return out
 
 
 def make_plots(run: Run, outdir: Path, prefix: str, skip: float = 0.0) -> tuple[list[Path], dict]:
@@ -136,9 +184,13 @@ def make_plots(run: Run, outdir: Path, prefix: str, skip: float = 0.0) -> tuple[
     save(fig, "tracking")
 
     te, e = ser("error")
+    tsm, mode = ser("mode")
+    phases = run_phases(tsm, mode, te, e)
     fig, ax = plt.subplots(figsize=(9, 3.5))
     ax.plot(te, e, lw=0.9, color="tab:red")
-    ax.set(xlabel="time [s]", ylabel="mm", title=f"Error (reference - position), RMSE {rmse(e):.4g} mm")
+    title = ", ".join(f"RUN {p['index']}: RMSE {p['rmse_mm']:.4g} mm" for p in phases) or \
+        f"RMSE {rmse(e):.4g} mm over the log (no RUN phase)"
+    ax.set(xlabel="time [s]", ylabel="mm", title=f"Error (reference - position), {title}")
     ax.grid(True, alpha=0.3)
     save(fig, "error")
 
@@ -165,7 +217,8 @@ def make_plots(run: Run, outdir: Path, prefix: str, skip: float = 0.0) -> tuple[
 
     stats = {"samples": int(e.size), "rmse_mm": rmse(e),
              "span_s": float(te[-1] - te[0]) if te.size > 1 else 0.0,
-             "saturated": int(np.sum(np.abs(e) >= ERROR_LIMIT_MM - 1e-6))}
+             "saturated": int(np.sum(np.abs(e) >= ERROR_LIMIT_MM - 1e-6)),
+             "runs": phases}
     return paths, stats
 
 
@@ -200,8 +253,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     for p in paths:
         print(f"wrote {p}")
     sat = f"; {st['saturated']} samples at the signal's +-{ERROR_LIMIT_MM} mm limit" if st["saturated"] else ""
-    print(f"tracking RMSE (Error signal, {st['samples']} samples over {st['span_s']:.2f} s): "
-          f"{st['rmse_mm']:.6g} mm{sat}")
+    runs = st["runs"]
+    for ph in runs:
+        which = f"RUN phase {ph['index']} of {len(runs)}, from {ph['t_start_s']:.2f} s"
+        print(f"tracking RMSE (Error signal, {which}, {ph['samples']} samples over {ph['span_s']:.2f} s): "
+              f"{ph['rmse_mm']:.6g} mm")
+    if not runs:
+        print(f"tracking RMSE (Error signal, whole log: no Status frame with Mode Run, "
+              f"{st['samples']} samples over {st['span_s']:.2f} s): {st['rmse_mm']:.6g} mm")
+    if sat:
+        print(sat[2:])
     return 0
 
 
