@@ -46,7 +46,7 @@ def test_the_generated_codec_names_the_pinned_cantools_version():
     assert cantools.__version__ == pinned
 
 
-@pytest.mark.skipif(not ECU.exists(), reason="build/linux/assg_ecu not built (make fw-linux)")
+@pytest.mark.needs_build(ECU, "fw-linux")
 def test_param_ids_in_the_dbc_are_the_firmware_table():
     listing = subprocess.run([str(ECU), "--list"], capture_output=True, text=True, timeout=30, check=True).stdout
     names = [ln.split()[0] for ln in listing.splitlines() if ln.strip()]

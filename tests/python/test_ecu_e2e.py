@@ -43,8 +43,8 @@ E2E_CTL = os.environ.get("ASSG_E2E_CONTROLLER", "assg")
 # of RUN, which lasts the tool's 10 s of wall-clock time plus up to ~0.2 s)
 SELF_TOL = 0.02
 
-pytestmark = pytest.mark.skipif(not (ECU.exists() and SIL.exists() and (BIN / "assg-ctl").exists()),
-                                reason="needs build/linux/assg_ecu, build/host/assg_sil and the installed tools")
+pytestmark = [pytest.mark.needs_build(ECU, "fw-linux"), pytest.mark.needs_build(SIL, "sil-bin"),
+              pytest.mark.needs_build(BIN / "assg-ctl", "venv")]
 
 
 def _multicast_ok() -> bool:

@@ -10,7 +10,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[2]
 SIL = ROOT / "build" / "host" / "assg_sil"
 
-pytestmark = pytest.mark.skipif(not SIL.exists(), reason="build/host/assg_sil not built (make sil-bin)")
+pytestmark = pytest.mark.needs_build(SIL, "sil-bin")
 
 GOOD = """[scenario]
 name = t

@@ -49,7 +49,7 @@ def measure() -> dict:
 @pytest.fixture(scope="module")
 def measured():
     if not SIL.exists():
-        pytest.skip("build/host/assg_sil not built (make sil-bin)")
+        pytest.fail(f"{SIL} is missing: run `make sil-bin` (`make test-python` builds it first)", pytrace=False)
     return measure()
 
 

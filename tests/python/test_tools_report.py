@@ -248,7 +248,7 @@ def test_objective_runs_and_plants():
     assert all(j.plant == ROOT / "params" / "eha_default.ini" for j in jobs)
 
 
-@pytest.mark.skipif(not SIL_BIN.is_file(), reason=f"{SIL_BIN} is not built (make sil-bin)")
+@pytest.mark.needs_build(SIL_BIN, "sil-bin")
 def test_one_short_real_run(tmp_path):
     scen = tmp_path / "short.ini"
     scen.write_text(
