@@ -126,7 +126,8 @@ static void test_crc8_should_give_the_profile_1_check_value(void **state)
     assert_int_equal(ecu_crc8(0x00u, (const uint8_t *)"123456789", 9u), 0x37);
     assert_int_equal(ecu_crc8(0x00u, (const uint8_t *)"", 0u), 0x00);
     {
-        /* FACTS.md: data id 0x0123, eight zero bytes, the counter in byte 1 */
+        /* E2E Profile 1 vector (tests/reference/README.md): data id 0x0123, eight zero
+         * bytes, the counter in byte 1 */
         static const uint8_t want[3] = { 0xCCu, 0x91u, 0x76u };
         uint8_t c;
         for (c = 0u; c < 3u; c++) {

@@ -95,7 +95,7 @@ def test_benign_steps_pocv(tmp_path):
 
 def test_check_and_relief_literal(tmp_path):
     """Literal valve set: the rod check feeds suction while extending, and the
-    retraction pumps the rod side up to its relief valve (FACTS.md)."""
+    retraction pumps the rod side up to its relief valve (tests/reference/README.md, Plant)."""
     c, ref = compare(STEPS, 0.6, 0.25, 200.0, ["valves.valve_set=literal"], tmp_path)
     p = plant_ref.load_params(INI, ["valves.valve_set=literal"])
     assert ref["q_v2_m3_s"].max() > 1e-5  # check valve opened

@@ -94,7 +94,7 @@ def test_plant_from_default_file():
     # 100 cc/rev over a 25 mm piston: 3.395 mm/s per rpm
     assert phys.kv_mm_s_per_rpm() == pytest.approx(3.395, abs=1e-3)
     wh, zeta = phys.hydraulic_mode()
-    # FACTS.md independent model: mode at -93 +- 538j 1/s (about 86 Hz)
+    # independent model of eqs 1-4: mode at -93 +- 538j 1/s, about 86 Hz (tests/reference/README.md, Plant)
     lam = -zeta * wh + 1j * wh * math.sqrt(1 - zeta**2)
     assert lam.real == pytest.approx(-93, abs=2)
     assert lam.imag == pytest.approx(538, abs=3)

@@ -121,7 +121,7 @@ def test_markdown_tolerates_missing_runs():
 
 
 def test_paper_constants_are_table4():
-    # Table 4 of the paper (shared/reference/000_ca488b401f14fbc0.txt)
+    # Table 4 of the paper (tests/reference/README.md, Results)
     assert sil_report.PAPER_TABLE4["sinusoid"]["assg"] == (0.001345, 0.1198)
     assert sil_report.PAPER_TABLE4["trapezoid"]["pid"] == (0.006105, 0.5019)
 

@@ -2,7 +2,8 @@
  * bases (fuzzy_rules.h).  Run in the float and in the fixed build.
  *
  * Expected values never come from the library's own tables: the paper's
- * tables (and the fuzzy-PID tables) are written again below as strings, and
+ * Tables 1-2 (copied with their source in tests/reference/README.md) and the
+ * fuzzy-PID tables are written again below as strings, and
  * an independent double-precision model (membership by division, a loop
  * over all rules, min-max, height defuzzification) gives the reference.
  *

@@ -1,6 +1,6 @@
 /*
  * GM(1,1): configuration and state errors, the published vectors V1/V2
- * (shared/reference/FACTS.md), agreement with an independent long-double
+ * (tests/reference/README.md, with their sources), agreement with an independent long-double
  * textbook implementation (eqs. 25-31 with the normal equations and the b/a
  * form) on 1 kHz sinusoids, ramps and noisy data, the TO_LEVEL shift,
  * fallbacks and saturation.  Runs unchanged in the float and the fixed build.
@@ -1121,7 +1121,7 @@ static void test_gm11_predict_should_stay_within_the_error_model_on_random_windo
 
 #if !ASSG_FIXED
 /*
- * Demonstration (FACTS.md): the textbook form in float32 (raw normal
+ * Demonstration (tests/reference/README.md, GM(1,1)): the textbook form in float32 (raw normal
  * equations and b/a) on the same 1 kHz windows loses orders of magnitude.
  */
 static float naive_float_predict(const float *x, unsigned n, float delta)

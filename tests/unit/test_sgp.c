@@ -132,7 +132,7 @@ static void test_sgp_aps_should_pick_table1_row_bp_column_z(void **state)
     assert_near(tr(in.delta_as), 3.0, 16 * REAL_LSB);
 }
 
-/* Textbook GM(1,1) in double (FACTS.md recipe) on x[0..n-1] shifted so that
+/* Textbook GM(1,1) in double (the recipe in tests/reference/README.md) on x[0..n-1] shifted so that
  * its minimum is `level`, evaluated at sample n + delta, shifted back. */
 static double ref_gm11(const double *x, int n, double level, double delta)
 {
