@@ -226,7 +226,7 @@ int ecu_app_set_reference(ecu_app_t *app, uint32_t mode, const assg_real_t *leve
     if (mode >= (uint32_t)ECU_REF_MODE_COUNT) {
         return ECU_ERR_ARG;
     }
-    if (level != NULL && !(assg_is_finite(*level) && *level >= app->params.mon.pos_min_mm &&
+    if (level != NULL && !(ecu_ref_level_ok(*level) && *level >= app->params.mon.pos_min_mm &&
                            *level <= app->params.mon.pos_max_mm)) {
         return ECU_ERR_RANGE;
     }
@@ -245,7 +245,7 @@ int ecu_app_stream_setpoint(ecu_app_t *app, assg_real_t setpoint_mm)
     if (!app_ok(app)) {
         return ECU_ERR_STATE;
     }
-    if (!(assg_is_finite(setpoint_mm) && setpoint_mm >= app->params.mon.pos_min_mm &&
+    if (!(ecu_ref_level_ok(setpoint_mm) && setpoint_mm >= app->params.mon.pos_min_mm &&
           setpoint_mm <= app->params.mon.pos_max_mm)) {
         return ECU_ERR_RANGE;
     }

@@ -175,12 +175,14 @@ int ecu_app_request(ecu_app_t *app, uint32_t req);
 
 /**
  * \brief Start reference shape \p mode at the next RUN tick (or when RUN starts).
- * \param level optional level for HOLD, STEP and RAMP (NULL: the page's values)
- * \return ECU_OK, ECU_ERR_NULL, ECU_ERR_ARG
+ * \param level optional level for HOLD, STEP and RAMP (NULL: the page's values); the
+ *              reference keeps ECU_REF_MARGIN_MM off the stroke's ends (ecu_ref.h)
+ * \return ECU_OK, ECU_ERR_NULL, ECU_ERR_ARG, ECU_ERR_RANGE (level outside the stroke
+ *         [0, ECU_STROKE_MM] or the sensor range, or not finite)
  */
 int ecu_app_set_reference(ecu_app_t *app, uint32_t mode, const assg_real_t *level);
 
-/** \brief A new streamed set-point [mm] for ECU_REF_STREAM. \return ECU_OK, ECU_ERR_NULL, ECU_ERR_RANGE (outside the sensor range, or not finite) */
+/** \brief A new streamed set-point [mm] for ECU_REF_STREAM. \return ECU_OK, ECU_ERR_NULL, ECU_ERR_RANGE (outside the stroke or the sensor range, or not finite) */
 int ecu_app_stream_setpoint(ecu_app_t *app, assg_real_t setpoint_mm);
 
 /** \brief Select the controller (the same as writing task.controller). */

@@ -9,6 +9,7 @@
 
 #include "ecu_ctl.h"
 #include "ecu_num.h"
+#include "ecu_ref.h"
 #include "ecu_param_defaults.h" /* generated from params/ctl_<kind>.ini and scenarios/<name>.ini */
 
 /* ---- defaults that are firmware choices (docs/firmware.md, "Parameters") -- */
@@ -27,10 +28,12 @@
 #define ECU_DEF_FOLLOW_MS 50u
 #define ECU_DEF_OVERRUN_LIMIT 10u
 #define ECU_DEF_V_MAX 1000.0            /* mm/s; the paper's sinusoid peaks at 314 mm/s, the trapezoid at 200 */
-/* Off: the paper's shapes start (sinusoid) and turn (trapezoid) with a speed step, as in the
- * SIL; with an acceleration limit the limiter, which has no preview, would round those corners
- * by v^2 / (2 a) and the ECU would no longer reproduce the SIL (docs/firmware.md). */
-#define ECU_DEF_A_MAX 0.0               /* mm/s^2 */
+/* Shapes every level move (HOLD to a level, STEP, RAMP) and the catch-up of a trajectory
+ * after a jump; the paper's own speed steps pass unchanged (ecu_ref.h), so the ECU still
+ * reproduces the SIL.  A 250 mm move takes 1 s (peak 500 mm/s); a step to the edge of the
+ * stroke window overshoots it by at most 0.84 mm on the virtual ECU's plant (a raw
+ * 50 mm step at 1000 mm/s: 22 mm), inside ECU_REF_MARGIN_MM.  0 gives the raw step. */
+#define ECU_DEF_A_MAX 1000.0            /* mm/s^2 */
 #define ECU_DEF_STEP_MM 250.0           /* mid-stroke */
 #define ECU_DEF_RAMP_TARGET_MM 250.0
 #define ECU_DEF_RAMP_RATE 50.0          /* mm/s */
@@ -472,16 +475,18 @@ static int page_checks_ok(const ecu_params_t *p, uint32_t page, ecu_ctl_t *scrat
         return 1;
     case ECU_PAGE_MON:
         return (m->pos_min_mm < m->pos_max_mm) ? 1 : 0;
-    case ECU_PAGE_REF:
-        /* every shape must stay inside the valid sensor range */
-        return (within(ecu_real_sub(r->sine_offset_mm, r->sine_amplitude_mm), m->pos_min_mm, m->pos_max_mm) &&
-                within(ecu_real_add(r->sine_offset_mm, r->sine_amplitude_mm), m->pos_min_mm, m->pos_max_mm) &&
-                within(r->trap_low_mm, m->pos_min_mm, m->pos_max_mm) &&
-                within(r->trap_high_mm, m->pos_min_mm, m->pos_max_mm) &&
-                within(r->step_mm, m->pos_min_mm, m->pos_max_mm) &&
-                within(r->ramp_target_mm, m->pos_min_mm, m->pos_max_mm))
+    case ECU_PAGE_REF: {
+        /* every shape must stay inside the valid sensor range and the stroke (the
+         * generator then keeps it ECU_REF_MARGIN_MM off the stroke's ends) */
+        const assg_real_t lo = assg_max(m->pos_min_mm, ASSG_R(0.0));
+        const assg_real_t hi = assg_min(m->pos_max_mm, ASSG_R(ECU_STROKE_MM));
+        return (within(ecu_real_sub(r->sine_offset_mm, r->sine_amplitude_mm), lo, hi) &&
+                within(ecu_real_add(r->sine_offset_mm, r->sine_amplitude_mm), lo, hi) &&
+                within(r->trap_low_mm, lo, hi) && within(r->trap_high_mm, lo, hi) &&
+                within(r->step_mm, lo, hi) && within(r->ramp_target_mm, lo, hi))
                    ? 1
                    : 0;
+    }
     case ECU_PAGE_PID:
         return (ecu_ctl_init(scratch, ECU_CTL_PID, p) == ECU_OK) ? 1 : 0;
     case ECU_PAGE_FPID:

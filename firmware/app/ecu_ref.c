@@ -113,8 +113,15 @@ int ecu_ref_init(ecu_ref_t *g, uint32_t period_us, assg_real_t r0)
     g->r = r0;
     g->s_prev = r0;
     g->v = ASSG_R(0.0);
+    g->lo = ASSG_R(ECU_REF_MARGIN_MM);
+    g->hi = ASSG_R(ECU_STROKE_MM - ECU_REF_MARGIN_MM);
     g->ready = ECU_REF_MAGIC_READY;
     return ECU_OK;
+}
+
+int ecu_ref_level_ok(assg_real_t level)
+{
+    return (assg_is_finite(level) && level >= ASSG_R(0.0) && level <= ASSG_R(ECU_STROKE_MM)) ? 1 : 0;
 }
 
 int ecu_ref_track(ecu_ref_t *g, assg_real_t r0)
@@ -277,9 +284,19 @@ static assg_real_t advance(ecu_ref_t *g, assg_real_t v)
 #endif
 }
 
+/* a_max shapes this tick's feasibility test: always for the level shapes, for the
+ * trajectories (sinusoid, trapezoid, stream) only while catching up after a jump */
+static int accel_limited(const ecu_ref_t *g)
+{
+    const int trajectory =
+        (g->mode == ECU_REF_SINE || g->mode == ECU_REF_TRAPEZOID || g->mode == ECU_REF_STREAM);
+    return (g->a_max > ASSG_R(0.0) && (!trajectory || g->limited)) ? 1 : 0;
+}
+
 int ecu_ref_step(ecu_ref_t *g, const ecu_ref_stream_t *stream, assg_real_t *r)
 {
-    assg_real_t s, vc, vs, d, vn;
+    assg_real_t s, s_shape, vc, vs, d, vn;
+    int clamped;
     const uint32_t us = g != NULL ? g->period_us : 0u;
     if (g == NULL || r == NULL) {
         return ECU_ERR_NULL;
@@ -290,7 +307,10 @@ int ecu_ref_step(ecu_ref_t *g, const ecu_ref_stream_t *stream, assg_real_t *r)
     if (g->mode == ECU_REF_STREAM) {
         stream_update(g, stream);
     }
-    s = shape_at(g, g->n);
+    /* the stroke window: the shape never asks for the end stops (ECU_REF_MARGIN_MM) */
+    s_shape = shape_at(g, g->n);
+    s = assg_clamp(s_shape, g->lo, g->hi);
+    clamped = (s != s_shape) ? 1 : 0;
     if (g->n < UINT32_MAX) {
         g->n++;
     }
@@ -300,14 +320,17 @@ int ecu_ref_step(ecu_ref_t *g, const ecu_ref_stream_t *stream, assg_real_t *r)
     vc = ecu_real_scale(d, 1000000u, us);
     vs = g->s_prev_valid ? ecu_real_scale(ecu_real_sub(s, g->s_prev), 1000000u, us) : vc;
     if ((g->v_max <= ASSG_R(0.0) || ecu_real_abs(vc) <= g->v_max) &&
-        (g->a_max <= ASSG_R(0.0) || (ecu_real_abs(ecu_real_sub(vc, g->v)) <= g->a_dt &&
-                                     ecu_real_abs(ecu_real_sub(vc, vs)) <= g->a_dt))) {
+        (!accel_limited(g) || (ecu_real_abs(ecu_real_sub(vc, g->v)) <= g->a_dt &&
+                               ecu_real_abs(ecu_real_sub(vc, vs)) <= g->a_dt))) {
         g->r = s;
         g->v = vc;
         g->rem = 0;
         g->s_prev = s;
         g->s_prev_valid = 1u;
         g->limited = 0u;
+        if (clamped) {
+            g->limited_ticks++; /* the window changed the shape */
+        }
         *r = s;
         return ECU_OK;
     }

@@ -15,14 +15,23 @@
  *    output moved at the shape's speed (the square root is the discrete stopping
  *    distance of a_max, the linear term closes a small gap in one tick);
  *    the change of v is clamped to a_max dt and v to v_max, then r += v dt.
- * So |r(k) - r(k-1)| <= v_max dt and the change of the velocity per tick is at most
- * a_max dt, by construction; a step target is approached with an overshoot
- * below a_max dt^2 / 4 (tests/firmware/test_ref.c), and a shape whose speed
- * or acceleration exceeds the limits deviates from it by about v^2 / (2 a_max)
- * at its corners (the limiter has no preview: 1 mm at the 200 mm/s corners of
- * the paper's trapezoid with the default a_max; a_max = 0 passes the paper's
- * shapes unchanged).  A limit of 0 turns
- * that limit off.
+ * So |r(k) - r(k-1)| <= v_max dt and, in a shaped move, the change of the velocity
+ * per tick is at most a_max dt, by construction; a step target is approached with an
+ * overshoot below a_max dt^2 / 4 (tests/firmware/test_ref.c).  A limit of 0 turns
+ * that limit off (a_max = 0 and v_max = 0: a raw step).
+ *
+ * Which moves a_max shapes: every move of HOLD, STEP and RAMP, whose targets are
+ * levels; for the shapes that are trajectories already (the sinusoid, the trapezoid
+ * and a stream of set-points) only the catch-up after a jump that v_max cannot cover
+ * in one tick (a start away from the output, a streamed set-point far from the last),
+ * until the output has caught up.  Their own speed steps (the sinusoid starts at
+ * 314 mm/s, the trapezoid turns at 200 mm/s) pass unchanged, as the paper and the SIL
+ * define them, so the virtual ECU reproduces the SIL with the default limits.
+ *
+ * The stroke window: the shape's value is clamped to
+ * [ECU_REF_MARGIN_MM, ECU_STROKE_MM - ECU_REF_MARGIN_MM] before the limiter, so the
+ * reference never asks for the end stops (a level of 499 mm holds at 495 mm); a tick
+ * in which the window clamps the shape counts in limited_ticks.
  *
  * The shapes' times count in ticks from the start of the shape, so the phase
  * of a long sinusoid does not drift: the phase is a 48-bit fraction of a turn
@@ -40,6 +49,25 @@
 #ifdef __cplusplus
 extern "C" {
 #endif
+
+/**
+ * Stroke of the actuator [mm]: Table 3, HJ020, length of stroke 0.5 m
+ * (params/eha_default.ini [cylinder] stroke_m; tests/firmware/test_params_sil.c checks
+ * that the two agree).  Levels outside [0, ECU_STROKE_MM] are refused (ecu_ref_level_ok).
+ */
+#define ECU_STROKE_MM 500.0
+/**
+ * Distance [mm] the reference keeps from each end of the stroke.  With the default
+ * limits (ref.v_max_mm_s 1000, ref.a_max_mm_s2 1000) a step to the window's edge
+ * overshoots it by at most 0.84 mm on the plant of the virtual ECU (ASSG; PID,
+ * FPID, SMCPID 0.62-0.68 mm), and the scenario's 150 N load pulses move a held piston
+ * by at most 0.3 mm: 1.2 mm together.  5 mm is four times that, for a slower plant and
+ * for a_max up to 5000 mm/s^2 (3.6 mm overshoot); it keeps the piston off the
+ * penalty end stops at 0 and 500 mm and inside the sensor window of the monitors
+ * (mon.pos_min_mm, mon.pos_max_mm: -10 and 510 mm).  A raw step (a_max = 0) overshoots
+ * by up to 22 mm (a 50 mm step at 1000 mm/s) and can still reach them.
+ */
+#define ECU_REF_MARGIN_MM 5.0
 
 /** \brief Streamed set-point, as the protocol layer leaves it in the inbox. */
 typedef struct {
@@ -71,12 +99,13 @@ typedef struct {
     assg_real_t v_max;         /*!< [mm/s], 0: off */
     assg_real_t a_max;         /*!< [mm/s^2], 0: off */
     assg_real_t a_dt;          /*!< a_max dt [mm/s] */
+    assg_real_t lo, hi;        /*!< stroke window of the shape value [mm] */
     assg_real_t r;             /*!< output r(k-1) */
     assg_real_t v;             /*!< output velocity [mm/s] */
     int64_t rem;               /*!< remainder of v dt (fixed build: exact integration) */
     assg_real_t s_prev;        /*!< s(k-1) */
     uint8_t s_prev_valid;      /*!< s_prev belongs to the running shape */
-    uint8_t limited;           /*!< the limiter changed the shape in the last step */
+    uint8_t limited;           /*!< the limiter changed the shape in the last step (a catch-up is under way) */
     uint8_t ready;             /*!< set by ecu_ref_init */
     uint32_t limited_ticks;    /*!< steps in which the limiter acted (diagnostics) */
     uint32_t stale_events;     /*!< streamed set-point timeouts (diagnostics) */
@@ -116,6 +145,13 @@ int ecu_ref_step(ecu_ref_t *g, const ecu_ref_stream_t *stream, assg_real_t *r);
 
 /** \brief The unlimited shape value at tick n of the running shape (for tests and telemetry). */
 int ecu_ref_shape_at(const ecu_ref_t *g, uint32_t n, assg_real_t *s);
+
+/**
+ * \brief Whether a commanded level (HOLD, STEP or RAMP level, streamed set-point) lies
+ *        within the stroke [0, ECU_STROKE_MM] (and is finite).
+ * \return 1 if it does, else 0 (the inbox refuses it with ECU_ERR_RANGE)
+ */
+int ecu_ref_level_ok(assg_real_t level);
 
 #ifdef __cplusplus
 }

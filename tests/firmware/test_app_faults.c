@@ -235,6 +235,7 @@ static void test_fault_should_ramp_the_command_to_zero_at_the_quick_stop_rate(vo
     (void)state;
     fw_start_run(&app, &hal);
     assert_int_equal(fw_set_real(&app, "mon.follow_max_mm", 1000.0), ECU_OK);
+    assert_int_equal(fw_set_real(&app, "ref.a_max_mm_s2", 0.0), ECU_OK); /* a raw step: a large command */
     assert_int_equal(ecu_app_set_reference(&app, ECU_REF_STEP, &(assg_real_t){ fw_r(500.0) }), ECU_OK);
     fw_run(&app, 150); /* the reference moves at ref.v_max_mm_s */
     prev = fw_d(fw_m.u);

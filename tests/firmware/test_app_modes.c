@@ -113,7 +113,8 @@ static void test_run_should_go_to_idle_on_disable_and_ramp_the_command_to_zero(v
     unsigned i;
     (void)state;
     fw_start_run(&app, &hal);
-    /* a far step target makes the command large */
+    /* a far raw step target (ref.a_max_mm_s2 = 0) makes the command large */
+    assert_int_equal(fw_set_real(&app, "ref.a_max_mm_s2", 0.0), ECU_OK);
     assert_int_equal(ecu_app_set_reference(&app, ECU_REF_STEP, &(assg_real_t){ fw_r(300.0) }), ECU_OK);
     fw_run(&app, 30); /* the reference still ramps (1 mm per tick until tick 50): a command of ~300 rpm */
     prev = fw_d(fw_m.u);
@@ -133,6 +134,7 @@ static void test_run_should_go_to_fault_and_command_zero(void **state)
     unsigned i;
     (void)state;
     fw_start_run(&app, &hal);
+    assert_int_equal(fw_set_real(&app, "ref.a_max_mm_s2", 0.0), ECU_OK); /* a raw step */
     assert_int_equal(ecu_app_set_reference(&app, ECU_REF_STEP, &(assg_real_t){ fw_r(300.0) }), ECU_OK);
     fw_run(&app, 30); /* the reference still ramps (1 mm per tick until tick 50): a command of ~300 rpm */
     assert_true(fw_d(fw_m.u) > 20.0);

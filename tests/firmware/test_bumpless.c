@@ -71,6 +71,7 @@ static void test_enable_while_the_command_ramps_down_should_continue_from_it(voi
 {
     (void)state;
     fw_start_run(&app, &hal);
+    assert_int_equal(fw_set_real(&app, "ref.a_max_mm_s2", 0.0), ECU_OK); /* a raw step */
     assert_int_equal(ecu_app_set_reference(&app, ECU_REF_STEP, &(assg_real_t){ fw_r(300.0) }), ECU_OK);
     fw_run(&app, 30); /* the reference still ramps (1 mm per tick until tick 50): a command of ~300 rpm */
     assert_int_equal(ecu_app_request(&app, ECU_REQ_DISABLE), ECU_OK);
@@ -131,6 +132,7 @@ static void test_the_stop_ramps_should_bound_every_change_of_the_command(void **
 {
     (void)state;
     fw_start_run(&app, &hal);
+    assert_int_equal(fw_set_real(&app, "ref.a_max_mm_s2", 0.0), ECU_OK); /* a raw step */
     assert_int_equal(ecu_app_set_reference(&app, ECU_REF_STEP, &(assg_real_t){ fw_r(300.0) }), ECU_OK);
     fw_run(&app, 30); /* the reference still ramps (1 mm per tick until tick 50): a command of ~300 rpm */
     assert_int_equal(ecu_app_request(&app, ECU_REQ_DISABLE), ECU_OK);

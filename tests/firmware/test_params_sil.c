@@ -1,12 +1,16 @@
 /*
  * The compiled-in defaults are the SIL's parameter files: the library
  * configurations the firmware builds from its defaults equal, byte for byte,
- * those the SIL builds from params/ctl_<controller>.ini (host_sim/sil/ctl_params.c).
+ * those the SIL builds from params/ctl_<controller>.ini (host_sim/sil/ctl_params.c),
+ * and the reference generator's stroke is the plant's (params/eha_default.ini).
  * Run from the repository root (make test-firmware does).
  */
 #include "fw_mock.h"
 
+#include <stdlib.h>
 #include <string.h>
+
+#include <ini.h>
 
 #include "ctl_params.h"
 
@@ -74,6 +78,25 @@ static void test_the_assg_defaults_should_equal_params_ctl_assg_ini(void **state
     assert_memory_equal(&sil, &fw, sizeof sil);
 }
 
+/* [cylinder] stroke_m of the plant's parameter file, read with inih */
+static int stroke_handler(void *user, const char *section, const char *name, const char *value)
+{
+    if (strcmp(section, "cylinder") == 0 && strcmp(name, "stroke_m") == 0) {
+        *(double *)user = strtod(value, NULL);
+    }
+    return 1;
+}
+
+static void test_the_reference_stroke_should_be_the_plants(void **state)
+{
+    double stroke_m = -1.0;
+    (void)state;
+    assert_int_equal(ini_parse("params/eha_default.ini", stroke_handler, &stroke_m), 0);
+    assert_true(stroke_m == 0.5);                         /* Table 3, HJ020: length of stroke 0.5 m */
+    assert_true(ECU_STROKE_MM == stroke_m * 1000.0);
+    assert_true(ECU_REF_MARGIN_MM > 0.0 && 2.0 * ECU_REF_MARGIN_MM < ECU_STROKE_MM);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -81,6 +104,7 @@ int main(void)
         cmocka_unit_test(test_the_fpid_defaults_should_equal_params_ctl_fpid_ini),
         cmocka_unit_test(test_the_smcpid_defaults_should_equal_params_ctl_smcpid_ini),
         cmocka_unit_test(test_the_assg_defaults_should_equal_params_ctl_assg_ini),
+        cmocka_unit_test(test_the_reference_stroke_should_be_the_plants),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -338,15 +338,19 @@ static void test_reference_and_setpoint_frames_should_drive_the_reference(void *
     assert_int_equal(ecu_app_get_status(&app, &st), ECU_OK);
     assert_int_equal(st.ref_mode, ECU_REF_STREAM);
     fw_can_push((ecu_can_frame_t[]){ setp(3u, 262.5) });
-    fw_run(&app, 50); /* the rate limit takes the reference there */
+    fw_run(&app, 300); /* the limiter takes the reference there: a 12.5 mm catch-up at the default
+                        * ref.a_max_mm_s2 takes 2 sqrt(12.5 / 1000) s = 0.22 s */
     assert_int_equal(ecu_app_get_status(&app, &st), ECU_OK);
     assert_near(fw_d(st.r_mm), 262.5, 1e-3);
     /* out of the sensor range, a shape that does not exist */
     assert_int_equal(rx(&app, setp(4u, 900.0)), ECU_PROTO_REJ_RANGE);
     assert_int_equal(rx(&app, refr(4u, 9u, 0, 0.0)), ECU_PROTO_REJ_RANGE);
     assert_int_equal(rx(&app, refr(4u, ASSG_CAN_REFERENCE_SHAPE_STEP_CHOICE, 1, -50.0)), ECU_PROTO_REJ_RANGE);
+    /* inside the sensor window (mon.pos_*: -10 ... 510 mm) but beyond the 0 ... 500 mm stroke */
+    assert_int_equal(rx(&app, refr(4u, ASSG_CAN_REFERENCE_SHAPE_STEP_CHOICE, 1, 505.0)), ECU_PROTO_REJ_RANGE);
+    assert_int_equal(rx(&app, setp(4u, -5.0)), ECU_PROTO_REJ_RANGE);
     assert_int_equal(rx(&app, refr(4u, ASSG_CAN_REFERENCE_SHAPE_HOLD_CHOICE, 1, 240.0)), ECU_PROTO_ACCEPTED);
-    fw_run(&app, 100);
+    fw_run(&app, 400); /* 22.5 mm at the default limits: 2 sqrt(22.5 / 1000) s = 0.3 s */
     assert_int_equal(ecu_app_get_status(&app, &st), ECU_OK);
     assert_int_equal(st.ref_mode, ECU_REF_HOLD);
     assert_near(fw_d(st.r_mm), 240.0, 1e-3);

@@ -40,10 +40,10 @@ static void run(double *r, unsigned n, const ecu_ref_stream_t *in)
     }
 }
 
-/* the limits hold over r[] (r0 the output before r[0], v0 its velocity) */
-static void check_limits(const double *r, unsigned n, double r0, double v_max, double a_max)
+/* the limits hold over r[] (r0 the output before r[0], at velocity v0) */
+static void check_limits_v0(const double *r, unsigned n, double r0, double v0, double v_max, double a_max)
 {
-    double prev = r0, v_prev = 0.0;
+    double prev = r0, v_prev = v0;
     unsigned k;
     for (k = 0; k < n; k++) {
         const double v = (r[k] - prev) / DT;
@@ -56,6 +56,12 @@ static void check_limits(const double *r, unsigned n, double r0, double v_max, d
         v_prev = v;
         prev = r[k];
     }
+}
+
+/* the same, starting at rest */
+static void check_limits(const double *r, unsigned n, double r0, double v_max, double a_max)
+{
+    check_limits_v0(r, n, r0, 0.0, v_max, a_max);
 }
 
 static double r_buf[20000];
@@ -195,32 +201,62 @@ static void test_a_ramp_should_move_at_its_rate_and_hold_the_target(void **state
     }
 }
 
-static void test_the_sinusoid_should_follow_the_paper_shape_within_the_limits(void **state)
+/* the paper's sinusoid, exact to 4 LSB */
+static void check_sine_shape(void)
 {
-    const double v_max = 1000.0, a_max = 20000.0;
-    unsigned k, locked = 0;
+    unsigned k;
     double worst = 0.0;
+    for (k = 0; k < 20000; k++) {
+        assg_real_t sh;
+        const double exact = 250.0 + 100.0 * sin(2.0 * PI * 0.5 * (double)k * DT);
+        assert_int_equal(ecu_ref_shape_at(&g, k, &sh), ECU_OK);
+        worst = fmax(worst, fabs(fw_d(sh) - exact));
+    }
+    assert_true(worst < 4.0 * LSB + 1e-6);
+}
+
+static void test_the_sinusoid_should_pass_unchanged_from_its_start_with_the_limits_set(void **state)
+{
+    unsigned k;
     (void)state;
-    setup_cfg(v_max, a_max); /* defaults: 250 mm + 100 mm sin(2 pi 0.5 t) */
+    setup_cfg(1000.0, 20000.0); /* defaults: 250 mm + 100 mm sin(2 pi 0.5 t) */
     assert_int_equal(ecu_ref_init(&g, 1000u, fw_r(250.0)), ECU_OK);
     assert_int_equal(ecu_ref_start(&g, &cfg, ECU_REF_SINE, NULL, NULL), ECU_OK);
     run(r_buf, 20000, NULL);
-    check_limits(r_buf, 20000, 250.0, v_max, a_max);
+    check_sine_shape();
+    /* its start at 314 mm/s from rest is the paper's (and the SIL's): a_max does not round it */
     for (k = 0; k < 20000; k++) {
-        assg_real_t s;
-        const double exact = 250.0 + 100.0 * sin(2.0 * PI * 0.5 * (double)k * DT);
-        assert_int_equal(ecu_ref_shape_at(&g, k, &s), ECU_OK);
-        worst = fmax(worst, fabs(fw_d(s) - exact));
-        if (locked == 0 && r_buf[k] == fw_d(s)) {
+        assg_real_t sh;
+        assert_int_equal(ecu_ref_shape_at(&g, k, &sh), ECU_OK);
+        assert_true(r_buf[k] == fw_d(sh));
+    }
+    assert_int_equal(g.limited_ticks, 0u);
+    check_limits(r_buf, 20000, 250.0, 1000.0, 0.0);
+}
+
+static void test_a_sinusoid_started_away_should_be_caught_up_within_the_limits(void **state)
+{
+    const double v_max = 1000.0, a_max = 20000.0;
+    unsigned k, locked = 0;
+    (void)state;
+    setup_cfg(v_max, a_max);
+    assert_int_equal(ecu_ref_init(&g, 1000u, fw_r(200.0)), ECU_OK); /* 50 mm below the start */
+    assert_int_equal(ecu_ref_start(&g, &cfg, ECU_REF_SINE, NULL, NULL), ECU_OK);
+    run(r_buf, 20000, NULL);
+    check_sine_shape();
+    for (k = 0; k < 20000; k++) {
+        assg_real_t sh;
+        assert_int_equal(ecu_ref_shape_at(&g, k, &sh), ECU_OK);
+        if (locked == 0 && r_buf[k] == fw_d(sh)) {
             locked = k;
         }
         if (locked != 0) {
-            assert_true(r_buf[k] == fw_d(s)); /* a feasible shape passes bit for bit */
+            assert_true(r_buf[k] == fw_d(sh)); /* once caught up, bit for bit */
         }
     }
-    assert_true(worst < 4.0 * LSB + 1e-6);
-    /* the start at rest: the limiter catches up with the moving shape within 0.1 s */
-    assert_true(locked > 0 && locked < 100);
+    /* the catch-up keeps both limits: 50 mm plus the shape's motion, about 0.1 s */
+    assert_true(locked > 50 && locked < 200);
+    check_limits(r_buf, locked, 200.0, v_max, a_max);
 }
 
 static void test_the_trapezoid_should_equal_the_sil_shape(void **state)
@@ -242,13 +278,8 @@ static void test_the_trapezoid_should_equal_the_sil_shape(void **state)
             exact = (tau < 1.0) ? 150.0 + 200.0 * tau
                     : (tau < 2.5) ? 350.0 : (tau < 3.5) ? 350.0 - 200.0 * (tau - 2.5) : 150.0;
         }
-        /* the corners are rounded by the 20000 mm/s^2 limit: 200 mm/s change in 10 ms,
-         * a lag of v^2 / (2 a) = 1 mm; on the plateaus and mid-ramp the shape passes exactly */
-        assert_true(fabs(r_buf[k] - exact) < 1.2);
-        assert_true(r_buf[k] <= 350.0 + 200.0 * 200.0 / (2.0 * 20000.0) + 0.01); /* no preview: v^2/(2a) */
-        if (k > 1200 && (k - 1000) % 5000 > 300 && (k - 1000) % 5000 < 900) {
-            assert_true(fabs(r_buf[k] - exact) < 4.0 * LSB);
-        }
+        /* the corners (200 mm/s speed steps) are the paper's: a_max does not round them */
+        assert_true(fabs(r_buf[k] - exact) < 4.0 * LSB + (ASSG_FIXED ? 0.0 : 1e-4));
     }
 }
 
@@ -288,8 +319,79 @@ static void test_a_change_of_shape_should_not_jump(void **state)
     run(r_buf, 400, NULL);
     assert_int_equal(ecu_ref_start(&g, &cfg, ECU_REF_HOLD, &(assg_real_t){ fw_r(200.0) }, NULL), ECU_OK);
     run(r_buf + 400, 1000, NULL);
-    check_limits(r_buf, 1400, 250.0, 1000.0, 20000.0);
+    /* the hold's move starts at the sinusoid's present speed and keeps both limits */
+    check_limits_v0(r_buf + 400, 1000, r_buf[399], (r_buf[399] - r_buf[398]) / DT, 1000.0, 20000.0);
     assert_true(r_buf[1399] == fw_d(fw_r(200.0)));
+}
+
+static void test_the_reference_should_stay_inside_the_stroke_window(void **state)
+{
+    const double lo = ECU_REF_MARGIN_MM, hi = ECU_STROKE_MM - ECU_REF_MARGIN_MM;
+    unsigned k;
+    (void)state;
+    assert_true(lo == 5.0 && hi == 495.0);
+    setup_cfg(1000.0, 1000.0);
+    assert_int_equal(ecu_ref_init(&g, 1000u, fw_r(250.0)), ECU_OK);
+    assert_int_equal(ecu_ref_start(&g, &cfg, ECU_REF_HOLD, &(assg_real_t){ fw_r(499.0) }, NULL), ECU_OK);
+    run(r_buf, 3000, NULL);
+    check_limits(r_buf, 3000, 250.0, 1000.0, 1000.0); /* a shaped move, at the default limits */
+    for (k = 0; k < 3000; k++) {
+        assert_true(r_buf[k] <= hi + 4.0 * LSB);
+    }
+    assert_true(r_buf[2999] == fw_d(fw_r(hi)));     /* 499 mm holds at 495 mm */
+    assert_true(g.limited_ticks >= 3000u);          /* every tick: the window, then the limiter too */
+    /* the other end, and a trajectory (a sinusoid over the whole stroke) */
+    assert_int_equal(ecu_ref_start(&g, &cfg, ECU_REF_STEP, &(assg_real_t){ fw_r(0.0) }, NULL), ECU_OK);
+    run(r_buf, 3000, NULL);
+    assert_true(r_buf[2999] == fw_d(fw_r(lo)));
+    cfg.sine_offset_mm = fw_r(250.0);
+    cfg.sine_amplitude_mm = fw_r(250.0);
+    assert_int_equal(ecu_ref_init(&g, 1000u, fw_r(250.0)), ECU_OK);
+    assert_int_equal(ecu_ref_start(&g, &cfg, ECU_REF_SINE, NULL, NULL), ECU_OK);
+    run(r_buf, 4000, NULL);
+    for (k = 0; k < 4000; k++) {
+        assert_true(r_buf[k] >= lo - 4.0 * LSB && r_buf[k] <= hi + 4.0 * LSB);
+    }
+    assert_true(r_buf[500] == fw_d(fw_r(hi)) && r_buf[1500] == fw_d(fw_r(lo))); /* clamped at the crests */
+}
+
+static void test_levels_outside_the_stroke_should_be_refused(void **state)
+{
+    (void)state;
+    assert_int_equal(ecu_ref_level_ok(fw_r(0.0)), 1);
+    assert_int_equal(ecu_ref_level_ok(fw_r(499.0)), 1);
+    assert_int_equal(ecu_ref_level_ok(fw_r(ECU_STROKE_MM)), 1);
+    assert_int_equal(ecu_ref_level_ok(fw_r(ECU_STROKE_MM + 0.01)), 0);
+    assert_int_equal(ecu_ref_level_ok(fw_r(-0.01)), 0);
+#if !ASSG_FIXED
+    assert_int_equal(ecu_ref_level_ok(NAN), 0);
+    assert_int_equal(ecu_ref_level_ok(INFINITY), 0);
+#endif
+}
+
+static void test_a_streamed_jump_should_be_shaped_and_a_smooth_stream_pass(void **state)
+{
+    ecu_ref_stream_t in;
+    unsigned k;
+    (void)state;
+    setup_cfg(1000.0, 1000.0); /* the defaults */
+    memset(&in, 0, sizeof in);
+    assert_int_equal(ecu_ref_init(&g, 1000u, fw_r(250.0)), ECU_OK);
+    assert_int_equal(ecu_ref_start(&g, &cfg, ECU_REF_STREAM, NULL, &in), ECU_OK);
+    for (k = 0; k < 200; k++) { /* 100 mm/s from rest, one set-point per tick: passes unchanged */
+        in.setpoint_mm = fw_r(250.0 + 0.1 * (double)(k + 1));
+        in.seq++;
+        run(r_buf, 1, &in);
+        assert_true(r_buf[0] == fw_d(in.setpoint_mm));
+    }
+    assert_int_equal(g.limited_ticks, 0u);
+    in.setpoint_mm = fw_r(320.0); /* a 50 mm jump: a shaped catch-up */
+    in.seq++;
+    run(r_buf + 1, 2000, &in);
+    r_buf[0] = 270.0;
+    check_limits_v0(r_buf + 1, 2000, 270.0, 100.0, 1000.0, 1000.0);
+    assert_true(r_buf[2000] == fw_d(fw_r(320.0)));
+    assert_true(g.limited_ticks > 300u);
 }
 
 static void test_ecu_ref_functions_should_check_their_arguments(void **state)
@@ -318,10 +420,14 @@ int main(void)
         cmocka_unit_test(test_a_step_without_limits_should_jump),
         cmocka_unit_test(test_a_velocity_limit_alone_should_give_a_constant_slope),
         cmocka_unit_test(test_a_ramp_should_move_at_its_rate_and_hold_the_target),
-        cmocka_unit_test(test_the_sinusoid_should_follow_the_paper_shape_within_the_limits),
+        cmocka_unit_test(test_the_sinusoid_should_pass_unchanged_from_its_start_with_the_limits_set),
+        cmocka_unit_test(test_a_sinusoid_started_away_should_be_caught_up_within_the_limits),
         cmocka_unit_test(test_the_trapezoid_should_equal_the_sil_shape),
         cmocka_unit_test(test_the_stream_should_follow_set_points_and_hold_a_stale_one),
         cmocka_unit_test(test_a_change_of_shape_should_not_jump),
+        cmocka_unit_test(test_the_reference_should_stay_inside_the_stroke_window),
+        cmocka_unit_test(test_levels_outside_the_stroke_should_be_refused),
+        cmocka_unit_test(test_a_streamed_jump_should_be_shaped_and_a_smooth_stream_pass),
         cmocka_unit_test(test_ecu_ref_functions_should_check_their_arguments),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

@@ -1,10 +1,13 @@
 /*
  * The processor-in-the-loop machinery on the host: the virtual hardware
  * closes the loop on the plant, and the replay of a recorded run reproduces
- * every command bit for bit (and notices a single changed bit).
+ * every command bit for bit (and notices a single changed bit).  On the same
+ * plant: steps and holds to the end of the stroke with the default reference
+ * limits (ecu_ref.h: the stroke window, the default acceleration limit).
  */
 #include "fw_mock.h"
 
+#include <math.h>
 #include <string.h>
 
 #include "ecu_replay.h"
@@ -112,6 +115,115 @@ static void test_a_record_of_the_other_build_should_be_refused_for_replay(void *
     assert_int_equal(ecu_replay_open(&rp, rec, 10u), ECU_ERR_ARG);
 }
 
+/* ---- moves to the end of the stroke, in closed loop with the plant --------------- */
+
+typedef struct {
+    double y_max_mm, y_min_mm;  /* true piston position over the move */
+    double y_end_mm, r_end_mm;
+    uint32_t mode, fault;
+} move_t;
+
+/* The virtual ECU holds mid-stroke (the HOLD scenario at 250 mm, the sinusoid's load and
+ * disturbance pulses), then gets `mode` to `level` through the inbox, as a Reference frame
+ * does, and runs 4 s. */
+static move_t move_to(uint32_t controller, uint32_t mode, double level, double a_max)
+{
+    move_t mv;
+    uint32_t k;
+    ecu_app_status_t st;
+    scn = ecu_scn_builtin;
+    scn.shape = ECU_SCN_HOLD;
+    scn.offset_m = 0.25;
+    scn.duration_s = 10.0;
+    assert_int_equal(ecu_sim_init(&sim, &scn, controller, NULL), ECU_OK);
+    assert_int_equal(ecu_sim_hal(&sim, &hal), ECU_OK);
+    assert_int_equal(ecu_app_init(&app, &hal), ECU_OK);
+    for (k = 0; k < 1000u; k++) {
+        assert_true(ecu_sim_run_tick(&sim, &app) >= ECU_OK);
+    }
+    assert_int_equal(fw_mode(&app), ECU_MODE_RUN);
+    if (a_max >= 0.0) {
+        assert_int_equal(fw_set_real(&app, "ref.a_max_mm_s2", a_max), ECU_OK);
+    }
+    assert_int_equal(ecu_app_set_reference(&app, mode, &(assg_real_t){ fw_r(level) }), ECU_OK);
+    mv.y_max_mm = -1e9;
+    mv.y_min_mm = 1e9;
+    for (k = 0; k < 4000u; k++) {
+        double y;
+        assert_true(ecu_sim_run_tick(&sim, &app) >= ECU_OK);
+        y = sim.plant.s.y_m * 1e3;
+        mv.y_max_mm = fmax(mv.y_max_mm, y);
+        mv.y_min_mm = fmin(mv.y_min_mm, y);
+    }
+    assert_int_equal(sim.plant_status, 0);
+    assert_int_equal(ecu_app_get_status(&app, &st), ECU_OK);
+    mv.mode = st.mode;
+    mv.fault = st.fault;
+    mv.y_end_mm = sim.plant.s.y_m * 1e3;
+    mv.r_end_mm = fw_d(app.r);
+    return mv;
+}
+
+static void test_a_step_and_a_hold_to_499_mm_should_stay_in_run_off_the_end_stop(void **state)
+{
+    static const uint32_t modes[2] = { ECU_REF_STEP, ECU_REF_HOLD };
+    uint32_t c, i;
+    (void)state;
+    for (c = 0; c < ECU_CTL_COUNT; c++) {
+        for (i = 0; i < 2u; i++) {
+            const move_t mv = move_to(c, modes[i], 499.0, -1.0); /* the default limits */
+            print_message("controller %u, %s to 499 mm: max %.3f mm, end %.3f mm\n", (unsigned)c,
+                          i ? "hold" : "step", mv.y_max_mm, mv.y_end_mm);
+            assert_int_equal(mv.fault, ECU_FAULT_NONE);
+            assert_int_equal(mv.mode, ECU_MODE_RUN);
+            assert_true(mv.r_end_mm == ECU_STROKE_MM - ECU_REF_MARGIN_MM); /* held at the window's edge */
+            assert_true(fabs(mv.y_end_mm - mv.r_end_mm) < 0.1);
+            assert_true(mv.y_max_mm < ECU_STROKE_MM);                     /* never on the end stop */
+        }
+    }
+}
+
+static void test_a_step_to_the_other_end_should_stay_off_the_end_stop(void **state)
+{
+    const move_t mv = move_to(ECU_CTL_ASSG, ECU_REF_STEP, 1.0, -1.0);
+    (void)state;
+    assert_int_equal(mv.fault, ECU_FAULT_NONE);
+    assert_true(mv.r_end_mm == ECU_REF_MARGIN_MM);
+    assert_true(mv.y_min_mm > 0.0);
+}
+
+static void test_a_raw_step_to_the_window_edge_should_still_overshoot(void **state)
+{
+    /* a_max = 0 is the user's raw step: rate-limited only, it overshoots the 495 mm edge by
+     * some 20 mm, into the end stop and the sensor window's limit (what the default prevents) */
+    const move_t mv = move_to(ECU_CTL_ASSG, ECU_REF_STEP, 499.0, 0.0);
+    (void)state;
+    assert_int_equal(mv.mode, ECU_MODE_FAULT);
+    assert_int_equal(mv.fault, ECU_FAULT_SENSOR_RANGE);
+    assert_true(mv.y_max_mm > 510.0);
+}
+
+static void test_a_level_beyond_the_stroke_should_be_refused(void **state)
+{
+    uint32_t k;
+    (void)state;
+    (void)move_to(ECU_CTL_ASSG, ECU_REF_HOLD, 250.0, -1.0);
+    /* inside the sensor window (-10 ... 510 mm) but beyond the 0 ... 500 mm stroke */
+    assert_int_equal(ecu_app_set_reference(&app, ECU_REF_STEP, &(assg_real_t){ fw_r(505.0) }), ECU_ERR_RANGE);
+    assert_int_equal(ecu_app_set_reference(&app, ECU_REF_HOLD, &(assg_real_t){ fw_r(-5.0) }), ECU_ERR_RANGE);
+    assert_int_equal(ecu_app_stream_setpoint(&app, fw_r(500.5)), ECU_ERR_RANGE);
+    assert_int_equal(ecu_app_set_reference(&app, ECU_REF_STEP, &(assg_real_t){ fw_r(500.0) }), ECU_OK);
+    assert_int_equal(ecu_app_set_reference(&app, ECU_REF_HOLD, &(assg_real_t){ fw_r(250.0) }), ECU_OK);
+    for (k = 0; k < 100u; k++) {
+        assert_true(ecu_sim_run_tick(&sim, &app) >= ECU_OK);
+    }
+    assert_true(fabs(fw_d(app.r) - 250.0) < 1e-3); /* the refused commands changed nothing */
+    assert_int_equal(fw_mode(&app), ECU_MODE_RUN);
+    /* the shape pages: a step target beyond the stroke fails the cross-check */
+    assert_int_equal(fw_set_real(&app, "ref.step_mm", 505.0), ECU_ERR_REJECTED);
+    assert_int_equal(fw_set_real(&app, "ref.step_mm", 499.0), ECU_OK);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -119,6 +231,10 @@ int main(void)
         cmocka_unit_test(test_a_replay_should_reproduce_every_command_bit_for_bit),
         cmocka_unit_test(test_a_replay_should_notice_one_changed_bit),
         cmocka_unit_test(test_a_record_of_the_other_build_should_be_refused_for_replay),
+        cmocka_unit_test(test_a_step_and_a_hold_to_499_mm_should_stay_in_run_off_the_end_stop),
+        cmocka_unit_test(test_a_step_to_the_other_end_should_stay_off_the_end_stop),
+        cmocka_unit_test(test_a_raw_step_to_the_window_edge_should_still_overshoot),
+        cmocka_unit_test(test_a_level_beyond_the_stroke_should_be_refused),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
