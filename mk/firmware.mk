@@ -245,27 +245,31 @@ $(FW_PIL_BENCH_FL): $(m4-float_FWD)/port/pil_bench.o $(m4-float_FWD)/pil/records
 
 FW_PIL_IMAGES := $(FW_PIL_REPLAY_M4) $(FW_PIL_REPLAY_M0) $(FW_PIL_CLOSED) $(FW_PIL_CLOSED_FL) $(FW_PIL_BENCH_FX) $(FW_PIL_BENCH_FL) $(FW_PIL_BENCH_M0)
 
-# Each QEMU run writes its console to a log; a run that fails prints it.
+# Each QEMU run writes its console to a log; a run that fails prints it and says how it ended.
+# QEMU_TIMEOUT only catches a hang: a run takes 5-30 s on a quiet machine and several times that on
+# a loaded one (the instruction counts under -icount do not depend on the load).
+QEMU_TIMEOUT ?= 900
+# $(call FW_QEMU_RUN,qemu arguments): runs $(FW_QEMU) with them, console to $@
+define FW_QEMU_RUN
+	$(Q)timeout $(QEMU_TIMEOUT) $(FW_QEMU) $(1) > $@.tmp 2>&1; rc=$$?; cat $@.tmp; \
+	  if [ $$rc = 124 ]; then echo "*** $< still running after $(QEMU_TIMEOUT) s (QEMU_TIMEOUT)"; exit 1; fi; \
+	  if [ $$rc != 0 ]; then echo "*** $< exited with $$rc"; exit 1; fi; mv $@.tmp $@
+endef
 $(FW_PIL)/replay-%.log: $(FW_PIL)/replay-%.elf
 	@echo "  QEMU $<"
-	$(Q)timeout 120 $(FW_QEMU) -kernel $< > $@.tmp 2>&1; rc=$$?; cat $@.tmp; \
-	  if [ $$rc != 0 ]; then echo "*** $< exited with $$rc"; exit 1; fi; mv $@.tmp $@
+	$(call FW_QEMU_RUN,-kernel $<)
 $(FW_PIL)/closed-%.log: $(FW_PIL_CLOSED)
 	@echo "  QEMU $< (controller $*)"
-	$(Q)timeout 120 $(FW_QEMU) -kernel $< -append "ctl=$*" > $@.tmp 2>&1; rc=$$?; cat $@.tmp; \
-	  if [ $$rc != 0 ]; then echo "*** $< exited with $$rc"; exit 1; fi; mv $@.tmp $@
+	$(call FW_QEMU_RUN,-kernel $< -append "ctl=$*")
 $(FW_PIL)/closed-float-%.log: $(FW_PIL_CLOSED_FL)
 	@echo "  QEMU $< (controller $*)"
-	$(Q)timeout 120 $(FW_QEMU) -kernel $< -append "ctl=$*" > $@.tmp 2>&1; rc=$$?; cat $@.tmp; \
-	  if [ $$rc != 0 ]; then echo "*** $< exited with $$rc"; exit 1; fi; mv $@.tmp $@
+	$(call FW_QEMU_RUN,-kernel $< -append "ctl=$*")
 $(FW_PIL)/bench-%.log: $(FW_PIL)/bench-%.elf
 	@echo "  QEMU -icount shift=0 $<"
-	$(Q)timeout 120 $(FW_QEMU) -icount shift=0 -kernel $< > $@.tmp 2>&1; rc=$$?; cat $@.tmp; \
-	  if [ $$rc != 0 ]; then echo "*** $< exited with $$rc"; exit 1; fi; mv $@.tmp $@
+	$(call FW_QEMU_RUN,-icount shift=0 -kernel $<)
 $(FW_PIL)/product-m4.log: $(FW_PRODUCT_M4)
 	@echo "  QEMU -icount shift=0 $< (2000 ticks at 1 kHz)"
-	$(Q)timeout 60 $(FW_QEMU) -icount shift=0 -kernel $< -append "ticks=2000" > $@.tmp 2>&1; rc=$$?; cat $@.tmp; \
-	  if [ $$rc != 0 ]; then echo "*** $< exited with $$rc"; exit 1; fi; mv $@.tmp $@
+	$(call FW_QEMU_RUN,-icount shift=0 -kernel $< -append "ticks=2000")
 
 FW_PIL_LOGS := $(FW_PIL)/replay-m4.log $(FW_PIL)/replay-m0plus.log \
                $(foreach c,$(FW_CLOSED_CTLS),$(FW_PIL)/closed-$(c).log $(FW_PIL)/closed-float-$(c).log) \
