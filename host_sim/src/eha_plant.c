@@ -31,6 +31,8 @@
 #define ROS2_GAMMA (1.0 - 0.70710678118654752440)
 
 #define MAX_ATTEMPTS 4      /* one sub-step: first try + up to 3 region redos */
+#define SPLIT_LEVELS 6      /* a sub-step whose active set does not converge is halved, up to 2^6 parts */
+#define SUBSTEP_SPLIT 1     /* substep(): not converged, nothing changed, split it */
 #define VOLUME_FLOOR_FRACTION 0.01
 #define CAVITATION_FLAG_FRACTION 1.0e-3
 #define NX 6                /* y, v, phi_H, phi_R, x_H, x_R */
@@ -909,7 +911,7 @@ static void accumulate_volumes(eha_plant_t *pl, const eval_t *e0, const eval_t *
  * omega enters through f at the stage times (exact servo solution).
  */
 static int substep(eha_plant_t *pl, double h, double wcmd, double f_ext, double decay,
-                   const eval_t *e0, eval_t *e1)
+                   int may_split, const eval_t *e0, eval_t *e1)
 {
     eha_state_t *s = &pl->s;
     const double x0[NX] = { s->y_m, s->v_m_s, pl->phi_head, pl->phi_rod, pl->pilot[H],
@@ -965,6 +967,12 @@ static int substep(eha_plant_t *pl, double h, double wcmd, double f_ext, double 
         evaluate(pl, x0, w0, f_ext, &force, &e0f);
         start = &e0f;
     }
+    if (!consistent && may_split) {
+        /* Several elements switch within this sub-step and the active set
+         * did not settle: nothing is committed, the caller halves the step
+         * so that the elements switch one at a time. */
+        return SUBSTEP_SPLIT;
+    }
     for (i = 0; i < NX; ++i) {
         if (!isfinite(x1[i])) {
             return EHA_ERR_NUMERIC;
@@ -998,6 +1006,48 @@ static int substep(eha_plant_t *pl, double h, double wcmd, double f_ext, double 
      * one when its forced regions were the natural ones) */
     if (!consistent) {
         evaluate(pl, x1, w1, f_ext, NULL, e1);
+    }
+    return EHA_OK;
+}
+
+/*
+ * One nominal sub-step of length hn: a single ROS2 step, or, where its active
+ * set does not converge, halves of it (recursively, at most SPLIT_LEVELS deep,
+ * walked in order with an integer position in units of hn / 2^SPLIT_LEVELS).
+ * At the deepest level a non-converged step is accepted as before (flag
+ * EHA_FLAG_KINK_STEP).  *cur holds the natural evaluation at the current
+ * state; the two buffers are swapped per accepted step.
+ */
+static int advance(eha_plant_t *pl, double hn, double wcmd, double f_ext, double decay,
+                   eval_t **cur, eval_t **nxt)
+{
+    const uint32_t whole = 1u << SPLIT_LEVELS;
+    double dec[SPLIT_LEVELS + 1];
+    uint32_t pos = 0u;
+    int lvl = 0;
+    dec[0] = decay;
+    while (pos < whole) {
+        const uint32_t len = whole >> lvl;
+        const double hl = ldexp(hn, -lvl);
+        const int st = substep(pl, hl, wcmd, f_ext, dec[lvl], lvl < SPLIT_LEVELS, *cur, *nxt);
+        if (st == SUBSTEP_SPLIT) {
+            ++lvl;
+            dec[lvl] = exp(-ldexp(hn, -lvl) / pl->p.motor_time_constant_s);
+            continue;
+        }
+        if (st != EHA_OK) {
+            return st;
+        }
+        {
+            eval_t *t = *cur;
+            *cur = *nxt;
+            *nxt = t;
+        }
+        pos += len;
+        /* back up while the position closes the parent's interval */
+        while (lvl > 0 && (pos & ((whole >> (lvl - 1)) - 1u)) == 0u) {
+            --lvl;
+        }
     }
     return EHA_OK;
 }
@@ -1218,8 +1268,7 @@ int eha_plant_step(eha_plant_t *plant, double omega_cmd_rad_s, double f_load_n,
         evaluate(plant, x, plant->s.omega_rad_s, f_ext, NULL, cur);
     }
     for (i = 0; i < n; ++i) {
-        eval_t *t;
-        if (substep(plant, h, wcmd, f_ext, decay, cur, nxt) != EHA_OK) {
+        if (advance(plant, h, wcmd, f_ext, decay, &cur, &nxt) != EHA_OK) {
             plant->s = saved;
             plant->phi_head = saved_x[0];
             plant->phi_rod = saved_x[1];
@@ -1227,9 +1276,6 @@ int eha_plant_step(eha_plant_t *plant, double omega_cmd_rad_s, double f_load_n,
             plant->pilot[R] = saved_x[3];
             return EHA_ERR_NUMERIC;
         }
-        t = cur;
-        cur = nxt;
-        nxt = t;
     }
     plant->s.omega_cmd_rad_s = wcmd;
     plant->s.t_s = saved.t_s + dt_s;

@@ -464,28 +464,44 @@ static void test_volumes_should_be_conserved(void **state)
                 1e-15);
 }
 
-/* E_hyd = integral |(pH - pR) Q_pump| dt, re-integrated from the logged states. */
+/* E_hyd = integral |(pH - pR) Q_pump| dt, re-integrated from the logged states.
+ * A call whose sub-step the plant split (its active set did not converge, see
+ * advance() in eha_plant.c) integrates over states the caller never sees; its
+ * increment is taken from the plant, and such calls must stay rare. */
 static void test_energy_should_match_its_definition(void **state)
 {
     eha_params_t p;
     eha_plant_t pl;
     const eha_state_t *s;
-    double h, e = 0.0, prev;
-    long k, n;
+    double h, e = 0.0, prev, e_prev;
+    long k, n, split = 0;
+    uint32_t sub_prev;
     (void)state;
     eha_params_default(&p);
     h = p.substep_max_s;
     assert_int_equal(eha_plant_init(&pl, &p, 0.3), EHA_OK);
     prev = fabs(eha_plant_state(&pl)->power_hyd_w);
+    e_prev = 0.0;
+    sub_prev = eha_plant_state(&pl)->substeps;
     n = (long)(0.4 / h + 0.5);
     for (k = 0; k < n; ++k) {
         assert_int_equal(eha_plant_step(&pl, (k * h < 0.2) ? 15.0 : -15.0, 150.0, 0.0, h),
                          EHA_OK);
         s = eha_plant_state(&pl);
-        e += 0.5 * h * (prev + fabs(s->power_hyd_w));
+        if (s->substeps - sub_prev == 1u) {
+            e += 0.5 * h * (prev + fabs(s->power_hyd_w));
+        } else {
+            e += s->acc.energy_hyd_j - e_prev;
+            split++;
+        }
         prev = fabs(s->power_hyd_w);
+        e_prev = s->acc.energy_hyd_j;
+        sub_prev = s->substeps;
     }
     s = eha_plant_state(&pl);
+    print_message("E_hyd %.9e J, re-integrated %.9e J, %ld of %ld calls split\n",
+                  s->acc.energy_hyd_j, e, split, n);
+    assert_true(split * 100 < n);
     assert_true(s->acc.energy_hyd_j > 1.0);
     assert_true(fabs(s->acc.energy_hyd_j - e) < 1e-9 * e);
     assert_true(s->acc.energy_shaft_j >= 0.0);
