@@ -2,7 +2,9 @@
  * EHA plant (eha_plant.h): paper eqs (1)-(4), Table 3, integrated with a
  * linearly implicit two-stage Rosenbrock/W-method (ROS2, Verwer et al. 1999)
  * and an active-set treatment of the piecewise-linear elements (valves, end
- * stops, vapour floor, pilot clamp).  See docs/plant.md.
+ * stops, vapour floor, pilot clamp).  A nominal sub-step (substep_max_s) is
+ * halved, recursively, where its local error estimate exceeds the tolerance or
+ * its active set does not settle (advance()).  See docs/plant.md.
  *
  * Integrated state x = [y, v, phi_H, phi_R, x_H, x_R]:
  *   phi = ln(rho / rho_ambient) = integral of dp / beta(p) is used instead of
@@ -31,8 +33,24 @@
 #define ROS2_GAMMA (1.0 - 0.70710678118654752440)
 
 #define MAX_ATTEMPTS 4      /* one sub-step: first try + up to 3 region redos */
-#define SPLIT_LEVELS 6      /* a sub-step whose active set does not converge is halved, up to 2^6 parts */
+#define SPLIT_LEVELS EHA_SPLIT_LEVELS /* a sub-step is halved up to 2^6 parts */
 #define SUBSTEP_SPLIT 1     /* substep(): not converged, nothing changed, split it */
+/* Local error tolerances per sub-step (max norm of the ROS2 - embedded Euler
+ * difference): 1 um, 1 mm/s, 0.02 bar (as phi: / bulk modulus), 1 % pilot.
+ * Measured (docs/plant.md "Integration"): 10x looser saves 12 % of the
+ * instructions and doubles the SIL's sub-step sensitivity. */
+#ifndef TOL_Y_M
+#define TOL_Y_M 1e-6
+#endif
+#ifndef TOL_V_M_S
+#define TOL_V_M_S 1e-3
+#endif
+#ifndef TOL_P_PA
+#define TOL_P_PA 2e3
+#endif
+#ifndef TOL_PILOT
+#define TOL_PILOT 1e-2
+#endif
 #define VOLUME_FLOOR_FRACTION 0.01
 #define CAVITATION_FLAG_FRACTION 1.0e-3
 #define NX 6                /* y, v, phi_H, phi_R, x_H, x_R */
@@ -100,7 +118,7 @@ int eha_params_default(eha_params_t *p)
     p->pump_leakage_m3_per_s_pa = 5.0e-12;
     p->motor_time_constant_s = 0.01;
     p->motor_accel_limit_rad_s2 = 1.0e4;
-    p->substep_max_s = 2.5e-4;
+    p->substep_max_s = 1.0e-3;
     return EHA_OK;
 }
 
@@ -231,23 +249,18 @@ int eha_params_check(const eha_params_t *p, eha_param_id_t *which, const char **
 enum { REG_CLOSED = 0, REG_CHECK = 1, REG_PILOT = 2 };   /* valves (relief: 0/1) */
 enum { PIL_ZERO = 0, PIL_RAMP = 1, PIL_ONE = 2 };         /* pilot target clamp */
 
-typedef struct {
-    signed char valve[4];
-    signed char stop;      /* 0 none, -1 lower stop pushing, +1 upper stop pushing */
-    signed char liq[2];    /* 1 liquid, 0 on the vapour floor (constant-beta fluid only) */
-    signed char pilot[2];
-} regions_t;
+/* regions_t and eval_t (everything one evaluation of the right-hand side
+ * produces) are declared in eha_plant.h as eha_regions_t and eha_eval_t: the
+ * instance keeps the last evaluation of a call for the next one. */
+typedef eha_regions_t regions_t;
+typedef eha_eval_t eval_t;
+
+
 
 static int regions_equal(const regions_t *a, const regions_t *b)
 {
-    int i;
-    for (i = 0; i < 4; ++i) {
-        if (a->valve[i] != b->valve[i]) {
-            return 0;
-        }
-    }
-    return a->stop == b->stop && a->liq[0] == b->liq[0] && a->liq[1] == b->liq[1] &&
-           a->pilot[0] == b->pilot[0] && a->pilot[1] == b->pilot[1];
+    /* nine signed chars, no padding */
+    return memcmp(a, b, sizeof(*a)) == 0;
 }
 
 /* For an element that flips back and forth at its kink: the stiffer side. */
@@ -273,27 +286,7 @@ static void regions_merge_stiff(regions_t *f, const regions_t *n)
     }
 }
 
-/* Everything one evaluation of the right-hand side produces. */
-typedef struct {
-    regions_t used;       /* regions the affine laws were taken from */
-    regions_t nat;        /* regions the state actually lies in */
-    double p[2];          /* absolute pressures (on a forced liquid branch may dip below p_vap) */
-    double beta[2];       /* dp/dphi */
-    double vol[2];        /* chamber volumes */
-    double ivol[2];       /* 1 / vol */
-    double dvol_dy[2];    /* their y-derivatives (0 on the floor) */
-    double x[2];          /* POCV pilot openings (states) */
-    double dxs[2][2];     /* d(pilot target of valve c)/d(p_H, p_R) */
-    double q[4];          /* valve flows, nominal direction positive */
-    double dq[4][3];      /* d q_i / d(p_H, p_R, own pilot opening) */
-    double qp, qpl, qcl;  /* Q_pump, pump leakage, cylinder leakage */
-    double disp;          /* D * omega */
-    double fes, dfes_dy, dfes_dv;  /* end-stop force (+ extends) and partials */
-    int beyond;           /* -1 below 0, +1 beyond the stroke, 0 inside */
-    double ffr, dffr_dv;  /* friction force (opposes v) and its v-derivative */
-    double d[NX];         /* dx/dt */
-    unsigned vfloor;      /* 1 if a volume is on its floor */
-} eval_t;
+
 
 /* ------------------------------------------------------------------------- */
 /* fluid: phi <-> p                                                          */
@@ -318,8 +311,8 @@ static double phi_of_p(const eha_plant_t *pl, double p)
 }
 
 /* p(phi); *liq = natural region; force_liq < 0: natural, else forced branch */
-static void p_of_phi(const eha_plant_t *pl, double phi, int force_liq, double *p, double *beta,
-                     int *liq)
+static inline void p_of_phi(const eha_plant_t *pl, double phi, int force_liq, double *p,
+                            double *beta, int *liq)
 {
     const double b0 = pl->p.bulk_modulus_pa;
     const double pv = pl->p.vapour_pressure_pa;
@@ -578,12 +571,21 @@ static void evaluate(const eha_plant_t *pl, const double x[NX], double omega, do
     /* eq (1): m y'' = pH A_H - pR A_R - F - friction + end stop (absolute
      * pressures: ambient acts on the rod cross-section A_H - A_R) */
     fp = e->p[H] * a_h - e->p[R] * a_r - p->ambient_pressure_pa * (a_h - a_r);
+    e->fp = fp;
     e->d[0] = v;
     e->d[1] = (fp - f_ext - e->ffr + e->fes) * pl->inv_mass;
 }
 
-/* J = df/dx of the affine-in-regions model at e (all partials from e). */
-static void jacobian(const eha_plant_t *pl, const eval_t *e, double j[NX][NX])
+/* J = df/dx of the affine-in-regions model at e (all partials from e): its
+ * non-zero entries, j[r][c] named jrc (j01 = 1). */
+typedef struct {
+    double j10, j11, j12, j13;
+    double j20, j21, j22, j23, j24;
+    double j30, j31, j32, j33, j35;
+    double j42, j43, j44, j52, j53, j55;
+} jac_t;
+
+static void jacobian(const eha_plant_t *pl, const eval_t *e, jac_t *j)
 {
     const eha_params_t *p = &pl->p;
     const double a_h = pl->a_head_m2, a_r = pl->a_rod_m2;
@@ -595,30 +597,30 @@ static void jacobian(const eha_plant_t *pl, const eval_t *e, double j[NX][NX])
     const double dqr_dr = -kl + e->dq[1][R] - e->dq[3][R];
     const double bh = e->beta[H], br = e->beta[R];
     const double ivh = e->ivol[H], ivr = e->ivol[R];
-    memset(j, 0, sizeof(double) * NX * NX);
-    j[0][1] = 1.0;
-    j[1][0] = e->dfes_dy * im;
-    j[1][1] = (e->dfes_dv - e->dffr_dv) * im;
-    j[1][2] = a_h * bh * im;
-    j[1][3] = -a_r * br * im;
-    j[2][0] = -e->d[2] * e->dvol_dy[H] * ivh;
-    j[2][1] = -a_h * ivh;
-    j[2][2] = dqh_dh * bh * ivh;
-    j[2][3] = dqh_dr * br * ivh;
-    j[2][4] = e->dq[0][2] * ivh;
-    j[3][0] = -e->d[3] * e->dvol_dy[R] * ivr;
-    j[3][1] = a_r * ivr;
-    j[3][2] = dqr_dh * bh * ivr;
-    j[3][3] = dqr_dr * br * ivr;
-    j[3][5] = e->dq[1][2] * ivr;
+    j->j10 = e->dfes_dy * im;
+    j->j11 = (e->dfes_dv - e->dffr_dv) * im;
+    j->j12 = a_h * bh * im;
+    j->j13 = -a_r * br * im;
+    j->j20 = -e->d[2] * e->dvol_dy[H] * ivh;
+    j->j21 = -a_h * ivh;
+    j->j22 = dqh_dh * bh * ivh;
+    j->j23 = dqh_dr * br * ivh;
+    j->j24 = e->dq[0][2] * ivh;
+    j->j30 = -e->d[3] * e->dvol_dy[R] * ivr;
+    j->j31 = a_r * ivr;
+    j->j32 = dqr_dh * bh * ivr;
+    j->j33 = dqr_dr * br * ivr;
+    j->j35 = e->dq[1][2] * ivr;
     if (p->valve_set == EHA_VALVES_POCV) {
         const double it = pl->inv_tau_pilot;
-        j[4][2] = e->dxs[H][H] * bh * it;
-        j[4][3] = e->dxs[H][R] * br * it;
-        j[4][4] = -it;
-        j[5][2] = e->dxs[R][H] * bh * it;
-        j[5][3] = e->dxs[R][R] * br * it;
-        j[5][5] = -it;
+        j->j42 = e->dxs[H][H] * bh * it;
+        j->j43 = e->dxs[H][R] * br * it;
+        j->j44 = -it;
+        j->j52 = e->dxs[R][H] * bh * it;
+        j->j53 = e->dxs[R][R] * br * it;
+        j->j55 = -it;
+    } else {
+        j->j42 = j->j43 = j->j44 = j->j52 = j->j53 = j->j55 = 0.0;
     }
 }
 
@@ -698,31 +700,31 @@ typedef struct {
     int piv[NX];
 } wsolve_t;
 
-static int w_prepare(double j[NX][NX], double c, wsolve_t *w)
+static int w_prepare(const jac_t *j, double c, wsolve_t *w)
 {
     double m[3][3], det, scale;
     int i, k;
     w->c = c;
-    w->j10 = j[1][0];
-    w->j20 = j[2][0];
-    w->j30 = j[3][0];
-    w->j24 = j[2][4];
-    w->j35 = j[3][5];
-    w->j42 = j[4][2];
-    w->j43 = j[4][3];
-    w->j52 = j[5][2];
-    w->j53 = j[5][3];
-    w->d4i = 1.0 / (1.0 - c * j[4][4]);
-    w->d5i = 1.0 / (1.0 - c * j[5][5]);
-    m[0][0] = 1.0 - c * j[1][1] - c * c * j[1][0];
-    m[0][1] = -c * j[1][2];
-    m[0][2] = -c * j[1][3];
-    m[1][0] = -c * c * j[2][0] - c * j[2][1];
-    m[1][1] = 1.0 - c * j[2][2] - c * c * j[2][4] * j[4][2] * w->d4i;
-    m[1][2] = -c * j[2][3] - c * c * j[2][4] * j[4][3] * w->d4i;
-    m[2][0] = -c * c * j[3][0] - c * j[3][1];
-    m[2][1] = -c * j[3][2] - c * c * j[3][5] * j[5][2] * w->d5i;
-    m[2][2] = 1.0 - c * j[3][3] - c * c * j[3][5] * j[5][3] * w->d5i;
+    w->j10 = j->j10;
+    w->j20 = j->j20;
+    w->j30 = j->j30;
+    w->j24 = j->j24;
+    w->j35 = j->j35;
+    w->j42 = j->j42;
+    w->j43 = j->j43;
+    w->j52 = j->j52;
+    w->j53 = j->j53;
+    w->d4i = 1.0 / (1.0 - c * j->j44);
+    w->d5i = 1.0 / (1.0 - c * j->j55);
+    m[0][0] = 1.0 - c * j->j11 - c * c * j->j10;
+    m[0][1] = -c * j->j12;
+    m[0][2] = -c * j->j13;
+    m[1][0] = -c * c * j->j20 - c * j->j21;
+    m[1][1] = 1.0 - c * j->j22 - c * c * j->j24 * j->j42 * w->d4i;
+    m[1][2] = -c * j->j23 - c * c * j->j24 * j->j43 * w->d4i;
+    m[2][0] = -c * c * j->j30 - c * j->j31;
+    m[2][1] = -c * j->j32 - c * c * j->j35 * j->j52 * w->d5i;
+    m[2][2] = 1.0 - c * j->j33 - c * c * j->j35 * j->j53 * w->d5i;
     w->mi[0][0] = m[1][1] * m[2][2] - m[1][2] * m[2][1];
     w->mi[0][1] = m[0][2] * m[2][1] - m[0][1] * m[2][2];
     w->mi[0][2] = m[0][1] * m[1][2] - m[0][2] * m[1][1];
@@ -753,9 +755,34 @@ static int w_prepare(double j[NX][NX], double c, wsolve_t *w)
     }
     /* fallback: generic pivoted LU of W */
     w->reduced = 0;
-    for (i = 0; i < NX; ++i) {
-        for (k = 0; k < NX; ++k) {
-            w->lu[i][k] = ((i == k) ? 1.0 : 0.0) - c * j[i][k];
+    {
+        double jf[NX][NX];
+        memset(jf, 0, sizeof(jf));
+        jf[0][1] = 1.0;
+        jf[1][0] = j->j10;
+        jf[1][1] = j->j11;
+        jf[1][2] = j->j12;
+        jf[1][3] = j->j13;
+        jf[2][0] = j->j20;
+        jf[2][1] = j->j21;
+        jf[2][2] = j->j22;
+        jf[2][3] = j->j23;
+        jf[2][4] = j->j24;
+        jf[3][0] = j->j30;
+        jf[3][1] = j->j31;
+        jf[3][2] = j->j32;
+        jf[3][3] = j->j33;
+        jf[3][5] = j->j35;
+        jf[4][2] = j->j42;
+        jf[4][3] = j->j43;
+        jf[4][4] = j->j44;
+        jf[5][2] = j->j52;
+        jf[5][3] = j->j53;
+        jf[5][5] = j->j55;
+        for (i = 0; i < NX; ++i) {
+            for (k = 0; k < NX; ++k) {
+                w->lu[i][k] = ((i == k) ? 1.0 : 0.0) - c * jf[i][k];
+            }
         }
     }
     return lu_factor(w->lu, w->piv);
@@ -879,18 +906,19 @@ static void flow_times(const eha_plant_t *pl, const eval_t *e, const double k[NX
 static void accumulate_volumes(eha_plant_t *pl, const eval_t *e0, const eval_t *es,
                                const double k1[NX], const double k2[NX], double h)
 {
+    /* h (3/2 k1c + 1/2 k2c) = h/2 (F(x_n) + F(x_s) + gamma h dF/dx (k1 + k2)) */
     eha_counters_t *c = &pl->s.acc;
-    const double gh = ROS2_GAMMA * h;
-    double f0[NF], fs[NF], j1[NF], j2[NF], d[NF];
+    const double gh = ROS2_GAMMA * h, hh = 0.5 * h;
+    double f0[NF], fs[NF], jk[NF], ks[NX], d[NF];
     int i;
+    for (i = 0; i < NX; ++i) {
+        ks[i] = k1[i] + k2[i];
+    }
     flow_vector(e0, f0);
     flow_vector(es, fs);
-    flow_times(pl, e0, k1, j1);
-    flow_times(pl, e0, k2, j2);
+    flow_times(pl, e0, ks, jk);
     for (i = 0; i < NF; ++i) {
-        const double k1c = f0[i] + gh * j1[i];
-        const double k2c = fs[i] - 2.0 * k1c + gh * j2[i];
-        d[i] = h * (1.5 * k1c + 0.5 * k2c);
+        d[i] = hh * (f0[i] + fs[i] + gh * jk[i]);
     }
     for (i = 0; i < 4; ++i) {
         c->vol_valve_m3[i] += d[i];
@@ -927,10 +955,11 @@ static int substep(eha_plant_t *pl, double h, double wcmd, double f_ext, double 
     int attempt, i, consistent = 0;
 
     for (attempt = 0; attempt < MAX_ATTEMPTS; ++attempt) {
-        double j[NX][NX], xs[NX];
+        double xs[NX];
+        jac_t j;
         wsolve_t w;
-        jacobian(pl, start, j);
-        if (w_prepare(j, gh, &w) != EHA_OK) {
+        jacobian(pl, start, &j);
+        if (w_prepare(&j, gh, &w) != EHA_OK) {
             return EHA_ERR_NUMERIC;
         }
         for (i = 0; i < NX; ++i) {
@@ -967,11 +996,20 @@ static int substep(eha_plant_t *pl, double h, double wcmd, double f_ext, double 
         evaluate(pl, x0, w0, f_ext, &force, &e0f);
         start = &e0f;
     }
-    if (!consistent && may_split) {
+    if (may_split) {
         /* Several elements switch within this sub-step and the active set
-         * did not settle: nothing is committed, the caller halves the step
-         * so that the elements switch one at a time. */
-        return SUBSTEP_SPLIT;
+         * did not settle, or the local error is too large: nothing is
+         * committed, the caller halves the step. */
+        if (!consistent) {
+            return SUBSTEP_SPLIT;
+        }
+        /* local error estimate: ROS2 against its embedded first-order
+         * solution x0 + h k1, i.e. h (k1 + k2) / 2, in units of the tolerance */
+        for (i = 0; i < NX; ++i) {
+            if (fabs(h * 0.5 * (k1[i] + k2[i])) > pl->tol[i]) {
+                return SUBSTEP_SPLIT;
+            }
+        }
     }
     for (i = 0; i < NX; ++i) {
         if (!isfinite(x1[i])) {
@@ -1018,21 +1056,25 @@ static int substep(eha_plant_t *pl, double h, double wcmd, double f_ext, double 
  * EHA_FLAG_KINK_STEP).  *cur holds the natural evaluation at the current
  * state; the two buffers are swapped per accepted step.
  */
-static int advance(eha_plant_t *pl, double hn, double wcmd, double f_ext, double decay,
-                   eval_t **cur, eval_t **nxt)
+static int advance(eha_plant_t *pl, double hn, double wcmd, double f_ext, eval_t **cur,
+                   eval_t **nxt)
 {
     const uint32_t whole = 1u << SPLIT_LEVELS;
-    double dec[SPLIT_LEVELS + 1];
     uint32_t pos = 0u;
-    int lvl = 0;
-    dec[0] = decay;
+    int lvl = pl->lvl_hint, deepest = 0;
+    if (hn != pl->dec_h) {
+        int l;
+        for (l = 0; l <= SPLIT_LEVELS; ++l) {
+            pl->dec[l] = exp(-ldexp(hn, -l) / pl->p.motor_time_constant_s);
+        }
+        pl->dec_h = hn;
+    }
     while (pos < whole) {
         const uint32_t len = whole >> lvl;
-        const double hl = ldexp(hn, -lvl);
-        const int st = substep(pl, hl, wcmd, f_ext, dec[lvl], lvl < SPLIT_LEVELS, *cur, *nxt);
+        const double hl = (lvl == 0) ? hn : ldexp(hn, -lvl);
+        const int st = substep(pl, hl, wcmd, f_ext, pl->dec[lvl], lvl < SPLIT_LEVELS, *cur, *nxt);
         if (st == SUBSTEP_SPLIT) {
             ++lvl;
-            dec[lvl] = exp(-ldexp(hn, -lvl) / pl->p.motor_time_constant_s);
             continue;
         }
         if (st != EHA_OK) {
@@ -1043,12 +1085,17 @@ static int advance(eha_plant_t *pl, double hn, double wcmd, double f_ext, double
             *cur = *nxt;
             *nxt = t;
         }
+        if (lvl > deepest) {
+            deepest = lvl;
+        }
         pos += len;
         /* back up while the position closes the parent's interval */
         while (lvl > 0 && (pos & ((whole >> (lvl - 1)) - 1u)) == 0u) {
             --lvl;
         }
     }
+    /* the next interval starts one level above the deepest one needed here */
+    pl->lvl_hint = (deepest > 0) ? deepest - 1 : 0;
     return EHA_OK;
 }
 
@@ -1066,6 +1113,14 @@ static void derive(eha_plant_t *pl)
     pl->inv_mass = 1.0 / p->mass_kg;
     pl->inv_tau_pilot = 1.0 / p->pocv_pilot_time_constant_s;
     pl->inv_range = 1.0 / p->pocv_opening_range_pa;
+    /* local error tolerances of a sub-step, per state (advance()) */
+    pl->tol[0] = TOL_Y_M;
+    pl->tol[1] = TOL_V_M_S;
+    pl->tol[2] = TOL_P_PA / p->bulk_modulus_pa;
+    pl->tol[3] = TOL_P_PA / p->bulk_modulus_pa;
+    pl->tol[4] = TOL_PILOT;
+    pl->tol[5] = TOL_PILOT;
+    pl->dec_h = 0.0; /* motor decay table: recomputed on the next step */
 }
 
 /* POCV pilot openings at rest: their static targets at the current pressures. */
@@ -1085,9 +1140,10 @@ static void refresh_outputs(eha_plant_t *pl, double f_ext)
 {
     const double x[NX] = { pl->s.y_m, pl->s.v_m_s, pl->phi_head, pl->phi_rod, pl->pilot[H],
                            pl->pilot[R] };
-    eval_t e;
-    evaluate(pl, x, pl->s.omega_rad_s, f_ext, NULL, &e);
-    publish(pl, &e);
+    eval_t *e = &pl->ev[pl->ev_cur];
+    evaluate(pl, x, pl->s.omega_rad_s, f_ext, NULL, e);
+    publish(pl, e);
+    pl->ev_ok = 1; /* the next step starts from it */
 }
 
 int eha_plant_equilibrium(const eha_params_t *p, double f_load_n, double *p_head_pa,
@@ -1177,6 +1233,7 @@ int eha_plant_set_state(eha_plant_t *plant, double y_m, double v_m_s, double p_h
     plant->phi_head = phi_of_p(plant, p_head_pa);
     plant->phi_rod = phi_of_p(plant, p_rod_pa);
     settle_pilots(plant, p_head_pa, p_rod_pa);
+    plant->lvl_hint = 0;
     refresh_outputs(plant, 0.0);
     return EHA_OK;
 }
@@ -1229,9 +1286,9 @@ int eha_plant_step(eha_plant_t *plant, double omega_cmd_rad_s, double f_load_n,
 {
     eha_state_t saved;
     double saved_x[4];
-    eval_t buf[2];
-    eval_t *cur = &buf[0], *nxt = &buf[1];
-    double h, wcmd, lim, f_ext, decay, nd;
+    eval_t *cur, *nxt;
+    double h, wcmd, lim, f_ext, nd;
+    int saved_hint;
     uint32_t n, i;
     if (plant == NULL) {
         return EHA_ERR_NULL;
@@ -1256,30 +1313,39 @@ int eha_plant_step(eha_plant_t *plant, double omega_cmd_rad_s, double f_load_n,
     saved_x[1] = plant->phi_rod;
     saved_x[2] = plant->pilot[H];
     saved_x[3] = plant->pilot[R];
+    saved_hint = plant->lvl_hint;
     if (wcmd > lim || wcmd < -lim) {
         wcmd = (wcmd > 0.0) ? lim : -lim;
         plant->s.flags |= EHA_FLAG_SPEED_LIMIT;
     }
     f_ext = f_load_n + f_dist_n;
-    decay = exp(-h / plant->p.motor_time_constant_s);
-    {
+    cur = &plant->ev[plant->ev_cur];
+    nxt = &plant->ev[1 - plant->ev_cur];
+    if (plant->ev_ok) {
+        /* the last call ended with the natural evaluation at this state; only
+         * the external force of eq (1) is new */
+        cur->d[1] = (cur->fp - f_ext - cur->ffr + cur->fes) * plant->inv_mass;
+    } else {
         const double x[NX] = { plant->s.y_m, plant->s.v_m_s, plant->phi_head, plant->phi_rod,
                                plant->pilot[H], plant->pilot[R] };
         evaluate(plant, x, plant->s.omega_rad_s, f_ext, NULL, cur);
     }
+    plant->ev_ok = 0; /* set again when the call succeeds */
     for (i = 0; i < n; ++i) {
-        if (advance(plant, h, wcmd, f_ext, decay, &cur, &nxt) != EHA_OK) {
+        if (advance(plant, h, wcmd, f_ext, &cur, &nxt) != EHA_OK) {
             plant->s = saved;
             plant->phi_head = saved_x[0];
             plant->phi_rod = saved_x[1];
             plant->pilot[H] = saved_x[2];
             plant->pilot[R] = saved_x[3];
+            plant->lvl_hint = saved_hint;
             return EHA_ERR_NUMERIC;
         }
     }
     plant->s.omega_cmd_rad_s = wcmd;
     plant->s.t_s = saved.t_s + dt_s;
     publish(plant, cur);
+    plant->ev_cur = (cur == &plant->ev[0]) ? 0 : 1;
     /* Physical-domain guard: the end stops hold the piston within centimetres
      * of the stroke (the relief force over the contact stiffness is < 0.04 m)
      * and the relief valves cap the pressures near 150 bar; a state far
@@ -1293,8 +1359,10 @@ int eha_plant_step(eha_plant_t *plant, double omega_cmd_rad_s, double f_load_n,
         plant->phi_rod = saved_x[1];
         plant->pilot[H] = saved_x[2];
         plant->pilot[R] = saved_x[3];
+        plant->lvl_hint = saved_hint;
         return EHA_ERR_NUMERIC;
     }
+    plant->ev_ok = 1;
     return EHA_OK;
 }
 

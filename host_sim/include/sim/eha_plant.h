@@ -120,7 +120,7 @@ typedef struct {
     double motor_speed_limit_rad_s;    /*!< |omega| limit, > 0 */
     double motor_accel_limit_rad_s2;   /*!< |domega/dt| limit, > 0 */
     /* solver */
-    double substep_max_s;              /*!< largest internal step, (0, 0.01] */
+    double substep_max_s;              /*!< largest internal step, (0, 0.01]; error-controlled halving below it */
 } eha_params_t;
 
 /** \brief Index of a parameter, used by eha_params_check() to name the culprit. */
@@ -185,6 +185,40 @@ typedef struct {
     eha_counters_t acc;           /*!< integrated quantities */
 } eha_state_t;
 
+/** \brief Private: region of each piecewise-linear element (eha_plant.c). */
+typedef struct {
+    signed char valve[4];  /*!< valves: closed, check branch, pilot branch */
+    signed char stop;      /*!< 0 none, -1 lower stop pushing, +1 upper stop pushing */
+    signed char liq[2];    /*!< 1 liquid, 0 on the vapour floor (constant-beta fluid only) */
+    signed char pilot[2];  /*!< pilot target clamp: 0, ramp, 1 */
+} eha_regions_t;
+
+/** \brief Private: everything one evaluation of the right-hand side produces (eha_plant.c). */
+typedef struct {
+    eha_regions_t used;   /*!< regions the affine laws were taken from */
+    eha_regions_t nat;    /*!< regions the state actually lies in */
+    double p[2];          /*!< absolute pressures (on a forced liquid branch may dip below p_vap) */
+    double beta[2];       /*!< dp/dphi */
+    double vol[2];        /*!< chamber volumes */
+    double ivol[2];       /*!< 1 / vol */
+    double dvol_dy[2];    /*!< their y-derivatives (0 on the floor) */
+    double x[2];          /*!< POCV pilot openings (states) */
+    double dxs[2][2];     /*!< d(pilot target of valve c)/d(p_H, p_R) */
+    double q[4];          /*!< valve flows, nominal direction positive */
+    double dq[4][3];      /*!< d q_i / d(p_H, p_R, own pilot opening) */
+    double qp, qpl, qcl;  /*!< Q_pump, pump leakage, cylinder leakage */
+    double disp;          /*!< D * omega */
+    double fes, dfes_dy, dfes_dv; /*!< end-stop force (+ extends) and partials */
+    int beyond;           /*!< -1 below 0, +1 beyond the stroke, 0 inside */
+    double ffr, dffr_dv;  /*!< friction force (opposes v) and its v-derivative */
+    double fp;            /*!< pressure force on the piston, eq (1) */
+    double d[6];          /*!< dx/dt */
+    unsigned vfloor;      /*!< 1 if a volume is on its floor */
+} eha_eval_t;
+
+/** \brief Depth of the sub-step halving: a nominal sub-step splits into at most 2^6 parts. */
+#define EHA_SPLIT_LEVELS 6
+
 /** \brief Plant instance; caller-owned, treat the members as private. */
 typedef struct {
     eha_params_t p;               /*!< validated copy of the parameters */
@@ -194,6 +228,13 @@ typedef struct {
     double inv_mass, inv_tau_pilot, inv_range; /*!< derived reciprocals */
     double phi_head, phi_rod;     /*!< integrated states: log-density ln(rho/rho_ambient) */
     double pilot[2];              /*!< integrated states: POCV pilot openings */
+    double tol[6];                /*!< local error tolerance per integrated state */
+    double dec_h;                 /*!< nominal sub-step of the decay table (0: stale) */
+    double dec[EHA_SPLIT_LEVELS + 1]; /*!< motor decay exp(-h/tau) per halving level */
+    int lvl_hint;                 /*!< halving level the next nominal sub-step starts at */
+    eha_eval_t ev[2];             /*!< evaluation buffers; ev[ev_cur] is the natural one at the state */
+    int ev_cur;                   /*!< which buffer holds it */
+    int ev_ok;                    /*!< 1 if it is valid (set by a step, cleared by a failed one) */
     eha_state_t s;                /*!< public state */
     uint32_t magic;               /*!< set by init */
 } eha_plant_t;
@@ -254,7 +295,9 @@ int eha_plant_equilibrium(const eha_params_t *p, double f_load_n, double *p_head
 
 /**
  * \brief Advance the plant by one control period \p dt_s with the inputs held
- *        (zero-order hold).  Internal sub-steps: ceil(dt / substep_max).
+ *        (zero-order hold).  Internal sub-steps: ceil(dt / substep_max), each
+ *        halved (up to 2^EHA_SPLIT_LEVELS parts) where its local error or its
+ *        valve regions ask for it.
  * \param omega_cmd_rad_s motor speed command (clipped to the speed limit)
  * \param f_load_n        external load force (pneumatic cylinder), + opposes extension
  * \param f_dist_n        disturbance force, same sign convention
