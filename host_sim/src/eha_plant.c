@@ -33,7 +33,7 @@
 #define ROS2_GAMMA (1.0 - 0.70710678118654752440)
 
 #define MAX_ATTEMPTS 4      /* one sub-step: first try + up to 3 region redos */
-#define SPLIT_LEVELS EHA_SPLIT_LEVELS /* a sub-step is halved up to 2^6 parts */
+#define SPLIT_LEVELS ((unsigned)EHA_SPLIT_LEVELS) /* a sub-step is halved up to 2^6 parts */
 #define SUBSTEP_SPLIT 1     /* substep(): not converged, nothing changed, split it */
 /* Local error tolerances per sub-step (max norm of the ROS2 - embedded Euler
  * difference): 1 um, 1 mm/s, 0.02 bar (as phi: / bulk modulus), 1 % pilot.
@@ -1061,19 +1061,20 @@ static int advance(eha_plant_t *pl, double hn, double wcmd, double f_ext, eval_t
 {
     const uint32_t whole = 1u << SPLIT_LEVELS;
     uint32_t pos = 0u;
-    int lvl = pl->lvl_hint, deepest = 0;
+    unsigned lvl = (pl->lvl_hint > 0 && pl->lvl_hint <= EHA_SPLIT_LEVELS) ? (unsigned)pl->lvl_hint : 0u;
+    unsigned deepest = 0u;
     if (hn != pl->dec_h) {
         int l;
-        for (l = 0; l <= SPLIT_LEVELS; ++l) {
+        for (l = 0; l <= EHA_SPLIT_LEVELS; ++l) {
             pl->dec[l] = exp(-ldexp(hn, -l) / pl->p.motor_time_constant_s);
         }
         pl->dec_h = hn;
     }
     while (pos < whole) {
         const uint32_t len = whole >> lvl;
-        const double hl = (lvl == 0) ? hn : ldexp(hn, -lvl);
+        const double hl = (lvl == 0u) ? hn : ldexp(hn, -(int)lvl);
         const int st = substep(pl, hl, wcmd, f_ext, pl->dec[lvl], lvl < SPLIT_LEVELS, *cur, *nxt);
-        if (st == SUBSTEP_SPLIT) {
+        if (st == SUBSTEP_SPLIT && lvl < SPLIT_LEVELS) {
             ++lvl;
             continue;
         }
@@ -1090,12 +1091,12 @@ static int advance(eha_plant_t *pl, double hn, double wcmd, double f_ext, eval_t
         }
         pos += len;
         /* back up while the position closes the parent's interval */
-        while (lvl > 0 && (pos & ((whole >> (lvl - 1)) - 1u)) == 0u) {
+        while (lvl > 0u && (pos & ((whole >> (lvl - 1u)) - 1u)) == 0u) {
             --lvl;
         }
     }
     /* the next interval starts one level above the deepest one needed here */
-    pl->lvl_hint = (deepest > 0) ? deepest - 1 : 0;
+    pl->lvl_hint = (deepest > 0u) ? (int)deepest - 1 : 0;
     return EHA_OK;
 }
 

@@ -7,7 +7,7 @@ A physical limit cycle is a result; a numerical failure of the plant
   sinusoid on both valve sets.  On the pilot-operated checks it drives the valve
   circuit into a limit cycle (RMSE about 6 mm); the test also checks that this
   is the plant's behaviour and not the integrator's: halving the sub-step moves
-  its RMSE by under 2 % (measured 0.5 %).
+  its RMSE by under 2 % (measured 0.1 %).
 - 30 random PID gain sets drawn log-uniformly from the tuner's search space
   (``tune.SPACES["pid"]``, fixed seed), 2 s of the sinusoid each, on both valve
   sets: none may end in a plant failure.  Most of these loops are unstable and
