@@ -240,7 +240,8 @@ def test_objective_runs_and_plants():
                      ("nominal-half-substep", "substep", 1, False), ("nominal-fixed-build", "fixed", 0, True)]
     slow = obj.runs[2].scenario.read_text()
     assert "[plant]\nfluid.bulk_modulus_pa = 700000000\nmechanics.mass_kg = 50\n" in slow
-    assert "solver.substep_max_s = 0.000125" in obj.runs[4].scenario.read_text()
+    half = tune.plant_substep_s(ROOT / "params" / "eha_default.ini") / 2.0
+    assert f"solver.substep_max_s = {silrun.format_value(half)}" in obj.runs[4].scenario.read_text()
     # w_hf = Kv tau_m: 100 cm^3/rev over the 25 mm piston, 10 ms
     assert obj.chatter_weight == pytest.approx(100e-6 / 60 / (math.pi / 4 * 0.025**2) * 0.01)
     jobs = obj.jobs({"pid.kp": 1.0})
