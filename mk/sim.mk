@@ -4,8 +4,8 @@
 #   make eha-tools   build $(BUILD)/gcc-float/eha_openloop
 #   make eha-bench   20 s at 1 kHz control, CPU time and real-time factor
 #
-# test-python needs the open-loop tool for tests/python/test_plant_crosscheck.py;
-# the path is passed to pytest in EHA_OPENLOOP.
+# test-python needs the open-loop tool for tests/python/test_plant_crosscheck.py
+# (the path is passed to pytest in EHA_OPENLOOP) and the SIL runners (sil-bin).
 
 EHA_OPENLOOP := $(BUILD)/gcc-float/eha_openloop
 
@@ -19,6 +19,8 @@ eha-tools: $(EHA_OPENLOOP)
 
 test-python: $(EHA_OPENLOOP)
 test-python: export EHA_OPENLOOP := $(abspath $(EHA_OPENLOOP))
+# the SIL tests (convergence, robustness, change detector) run both runners
+test-python: sil-bin
 
 eha-bench: $(EHA_OPENLOOP)
 	@$(PYTHON) -c "import math; print('\n'.join(f'{k*1e-3:.3f} {6*math.sin(math.pi*k*1e-3):.9f} 200' for k in range(20001)))" > $(BUILD)/eha_bench_profile.txt
