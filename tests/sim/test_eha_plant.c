@@ -726,6 +726,44 @@ static void test_set_params_should_keep_pressures_and_refuse_geometry(void **sta
     assert_true(pl.p.mass_kg == 2.0 * p.mass_kg);
 }
 
+/* The per-run constants the plant caches (error tolerances from the bulk
+ * modulus, the motor decay table, the last evaluation) follow a parameter
+ * change: a plant changed at rest runs exactly like one started with the new
+ * parameters at the same state (literal valves: no pilot states, which
+ * eha_plant_set_state() would settle). */
+static void test_set_params_should_refresh_the_cached_constants(void **state)
+{
+    eha_params_t p, q;
+    eha_plant_t a, b;
+    const eha_state_t *sa, *sb;
+    int k;
+    (void)state;
+    assert_int_equal(eha_params_default(&p), EHA_OK);
+    p.valve_set = EHA_VALVES_LITERAL;
+    q = p;
+    q.motor_time_constant_s = 3.0 * p.motor_time_constant_s;
+    q.bulk_modulus_pa = 0.5 * p.bulk_modulus_pa;
+    q.mass_kg = 3.0 * p.mass_kg;
+    assert_int_equal(eha_plant_init(&a, &p, 0.25), EHA_OK);
+    for (k = 0; k < 20; ++k) { /* at rest: fills the caches with p's values */
+        assert_int_equal(eha_plant_step(&a, 0.0, 0.0, 0.0, 1e-3), EHA_OK);
+    }
+    assert_int_equal(eha_plant_set_params(&a, &q), EHA_OK);
+    sa = eha_plant_state(&a);
+    assert_int_equal(eha_plant_init(&b, &q, 0.25), EHA_OK);
+    assert_int_equal(eha_plant_set_state(&b, sa->y_m, sa->v_m_s, sa->p_head_pa, sa->p_rod_pa,
+                                         sa->omega_rad_s), EHA_OK);
+    sb = eha_plant_state(&b);
+    for (k = 0; k < 300; ++k) {
+        const double w = (k < 150) ? 40.0 : -40.0;
+        assert_int_equal(eha_plant_step(&a, w, 150.0, 0.0, 1e-3), EHA_OK);
+        assert_int_equal(eha_plant_step(&b, w, 150.0, 0.0, 1e-3), EHA_OK);
+        assert_true(sa->y_m == sb->y_m && sa->p_head_pa == sb->p_head_pa &&
+                    sa->p_rod_pa == sb->p_rod_pa && sa->omega_rad_s == sb->omega_rad_s);
+    }
+    assert_true(sa->substeps - 20u == sb->substeps);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -747,6 +785,7 @@ int main(void)
         cmocka_unit_test(test_pocv_should_avoid_pumping_up_on_retraction),
         cmocka_unit_test(test_stribeck_friction_should_oppose_motion),
         cmocka_unit_test(test_set_params_should_keep_pressures_and_refuse_geometry),
+        cmocka_unit_test(test_set_params_should_refresh_the_cached_constants),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
