@@ -105,7 +105,7 @@ def sil_instructions(sil: str) -> dict:
                        "fixed_cost_instructions_in_main": fixed_main}
                 out[f"{ctl}_{build}"] = row
                 print(f"bench: SIL {ctl} {build}: {total / sim / 1e6:.2f} M instr per simulated s, "
-                      f"plant {100 * plant / total:.0f} % = {plant / (steps * nsub):.0f} per sub-step; "
+                      f"plant {100 * plant / total:.0f} % = {plant / (steps * nsub):.0f} per nominal sub-step; "
                       f"fixed cost of a run {fixed_cost / 1e6:.3f} M ({fixed_main / 1e6:.3f} M in main)")
     return out
 
@@ -173,12 +173,13 @@ def main() -> None:
                   "One `assg_sil` run of `scenarios/sine.ini` (20 s simulated, 1 kHz control) under "
                   "`valgrind --tool=callgrind`: the whole process, and the part inside `eha_plant_step` "
                   "(`--toggle-collect`). A nominal sub-step is one of the `ceil(dt / substep_max_s)` sub-steps "
-                  "of a control step; the plant halves one where its valve regions do not settle, and that cost "
-                  "is included. The fixed cost of a run (process start, dynamic linking, file reading, init; the "
+                  "of a control step (`solver.substep_max_s` of `params/eha_default.ini`); the plant halves one where "
+                  "its local error or its valve regions ask for it, and that cost is included (docs/plant.md, "
+                  "\"Integration\"). The fixed cost of a run (process start, dynamic linking, file reading, init; the "
                   "kernel's part of `exec` is not counted) is extrapolated to 0 s from 0.01 s and 0.02 s runs. "
                   "Repeatable. Goals (float): PID <= 2.0 M, ASSG <= 4.0 M.", "",
                   "| run | M instr / simulated s | plant share | plant instr / control step "
-                  "| plant instr / sub-step | fixed cost of a run [M instr] | of it in main |",
+                  "| plant instr / nominal sub-step | fixed cost of a run [M instr] | of it in main |",
                   "|---|---:|---:|---:|---:|---:|---:|"]
         for k, r in sil_ir.items():
             lines.append(f"| {k.replace('_', ' ')} | {r['instructions_per_sim_s'] / 1e6:.2f} | "
