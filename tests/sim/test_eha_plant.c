@@ -464,28 +464,44 @@ static void test_volumes_should_be_conserved(void **state)
                 1e-15);
 }
 
-/* E_hyd = integral |(pH - pR) Q_pump| dt, re-integrated from the logged states. */
+/* E_hyd = integral |(pH - pR) Q_pump| dt, re-integrated from the logged states.
+ * A call whose sub-step the plant split (its active set did not converge, see
+ * advance() in eha_plant.c) integrates over states the caller never sees; its
+ * increment is taken from the plant, and such calls must stay rare. */
 static void test_energy_should_match_its_definition(void **state)
 {
     eha_params_t p;
     eha_plant_t pl;
     const eha_state_t *s;
-    double h, e = 0.0, prev;
-    long k, n;
+    double h, e = 0.0, prev, e_prev;
+    long k, n, split = 0;
+    uint32_t sub_prev;
     (void)state;
     eha_params_default(&p);
-    h = p.substep_max_s;
+    h = 1.25e-4; /* calls short enough that the plant rarely splits one */
     assert_int_equal(eha_plant_init(&pl, &p, 0.3), EHA_OK);
     prev = fabs(eha_plant_state(&pl)->power_hyd_w);
+    e_prev = 0.0;
+    sub_prev = eha_plant_state(&pl)->substeps;
     n = (long)(0.4 / h + 0.5);
     for (k = 0; k < n; ++k) {
         assert_int_equal(eha_plant_step(&pl, (k * h < 0.2) ? 15.0 : -15.0, 150.0, 0.0, h),
                          EHA_OK);
         s = eha_plant_state(&pl);
-        e += 0.5 * h * (prev + fabs(s->power_hyd_w));
+        if (s->substeps - sub_prev == 1u) {
+            e += 0.5 * h * (prev + fabs(s->power_hyd_w));
+        } else {
+            e += s->acc.energy_hyd_j - e_prev;
+            split++;
+        }
         prev = fabs(s->power_hyd_w);
+        e_prev = s->acc.energy_hyd_j;
+        sub_prev = s->substeps;
     }
     s = eha_plant_state(&pl);
+    print_message("E_hyd %.9e J, re-integrated %.9e J, %ld of %ld calls split\n",
+                  s->acc.energy_hyd_j, e, split, n);
+    assert_true(split * 20 < n); /* measured: 47 of 3200 */
     assert_true(s->acc.energy_hyd_j > 1.0);
     assert_true(fabs(s->acc.energy_hyd_j - e) < 1e-9 * e);
     assert_true(s->acc.energy_shaft_j >= 0.0);
@@ -561,18 +577,24 @@ static void test_halving_the_substep_should_barely_change_the_result(void **stat
     (void)state;
     for (vs = 0; vs < 2; ++vs) {
         double a[3], b[3], c[3], d[3];
-        run_profile((eha_valve_set_t)vs, 2.5e-4, a);
-        run_profile((eha_valve_set_t)vs, 1.25e-4, b);
-        run_profile((eha_valve_set_t)vs, 6.25e-5, c);
-        run_profile((eha_valve_set_t)vs, 3.125e-5, d);
-        print_message("valve set %d: mean y change %.2e, %.2e, %.2e m; final y %.2e, %.2e, %.2e m\n",
+        run_profile((eha_valve_set_t)vs, 1e-3, a); /* the default */
+        run_profile((eha_valve_set_t)vs, 5e-4, b);
+        run_profile((eha_valve_set_t)vs, 2.5e-4, c);
+        run_profile((eha_valve_set_t)vs, 1.25e-4, d);
+        print_message("valve set %d: mean y change %.2e, %.2e, %.2e m; final y %.2e, %.2e, %.2e m; "
+                      "mean p sum %.2e, %.2e, %.2e Pa\n",
                       vs, fabs(a[0] - b[0]), fabs(b[0] - c[0]), fabs(c[0] - d[0]),
-                      fabs(a[2] - b[2]), fabs(b[2] - c[2]), fabs(c[2] - d[2]));
+                      fabs(a[2] - b[2]), fabs(b[2] - c[2]), fabs(c[2] - d[2]),
+                      fabs(a[1] - b[1]), fabs(b[1] - c[1]), fabs(c[1] - d[1]));
+        /* The sub-steps are error-controlled (advance() in eha_plant.c), so
+         * every halving, from the default on, moves the result by about the
+         * local tolerance, far inside these bounds (measured: <= 7e-8 m). */
         assert_true(fabs(a[0] - b[0]) < 2e-5);          /* mean position, m */
         assert_true(fabs(a[1] - b[1]) < 0.05e5);        /* mean pressure sum, Pa */
         assert_true(fabs(a[2] - b[2]) < 5e-5);          /* final position, m */
-        assert_true(fabs(c[0] - d[0]) < fabs(a[0] - b[0]));
-        assert_true(fabs(c[2] - d[2]) < fabs(a[2] - b[2]));
+        assert_true(fabs(b[0] - c[0]) < 2e-5 && fabs(c[0] - d[0]) < 2e-5);
+        assert_true(fabs(b[1] - c[1]) < 0.05e5 && fabs(c[1] - d[1]) < 0.05e5);
+        assert_true(fabs(b[2] - c[2]) < 5e-5 && fabs(c[2] - d[2]) < 5e-5);
     }
 }
 
@@ -704,6 +726,44 @@ static void test_set_params_should_keep_pressures_and_refuse_geometry(void **sta
     assert_true(pl.p.mass_kg == 2.0 * p.mass_kg);
 }
 
+/* The per-run constants the plant caches (error tolerances from the bulk
+ * modulus, the motor decay table, the last evaluation) follow a parameter
+ * change: a plant changed at rest runs exactly like one started with the new
+ * parameters at the same state (literal valves: no pilot states, which
+ * eha_plant_set_state() would settle). */
+static void test_set_params_should_refresh_the_cached_constants(void **state)
+{
+    eha_params_t p, q;
+    eha_plant_t a, b;
+    const eha_state_t *sa, *sb;
+    int k;
+    (void)state;
+    assert_int_equal(eha_params_default(&p), EHA_OK);
+    p.valve_set = EHA_VALVES_LITERAL;
+    q = p;
+    q.motor_time_constant_s = 3.0 * p.motor_time_constant_s;
+    q.bulk_modulus_pa = 0.5 * p.bulk_modulus_pa;
+    q.mass_kg = 3.0 * p.mass_kg;
+    assert_int_equal(eha_plant_init(&a, &p, 0.25), EHA_OK);
+    for (k = 0; k < 20; ++k) { /* at rest: fills the caches with p's values */
+        assert_int_equal(eha_plant_step(&a, 0.0, 0.0, 0.0, 1e-3), EHA_OK);
+    }
+    assert_int_equal(eha_plant_set_params(&a, &q), EHA_OK);
+    sa = eha_plant_state(&a);
+    assert_int_equal(eha_plant_init(&b, &q, 0.25), EHA_OK);
+    assert_int_equal(eha_plant_set_state(&b, sa->y_m, sa->v_m_s, sa->p_head_pa, sa->p_rod_pa,
+                                         sa->omega_rad_s), EHA_OK);
+    sb = eha_plant_state(&b);
+    for (k = 0; k < 300; ++k) {
+        const double w = (k < 150) ? 40.0 : -40.0;
+        assert_int_equal(eha_plant_step(&a, w, 150.0, 0.0, 1e-3), EHA_OK);
+        assert_int_equal(eha_plant_step(&b, w, 150.0, 0.0, 1e-3), EHA_OK);
+        assert_true(sa->y_m == sb->y_m && sa->p_head_pa == sb->p_head_pa &&
+                    sa->p_rod_pa == sb->p_rod_pa && sa->omega_rad_s == sb->omega_rad_s);
+    }
+    assert_true(sa->substeps - 20u == sb->substeps);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -725,6 +785,7 @@ int main(void)
         cmocka_unit_test(test_pocv_should_avoid_pumping_up_on_retraction),
         cmocka_unit_test(test_stribeck_friction_should_oppose_motion),
         cmocka_unit_test(test_set_params_should_keep_pressures_and_refuse_geometry),
+        cmocka_unit_test(test_set_params_should_refresh_the_cached_constants),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
