@@ -18,7 +18,13 @@ typedef struct {
     size_t errlen;
     int failed;
     unsigned seen; /* bit per required field */
+    int sensor_delay_line, actuator_delay_line;
 } ctx_t;
+
+static const char *const drift_keys[SIL_DRIFT_COUNT] = {
+    "bulk_modulus_factor", "mass_factor", "cyl_leakage_factor", "pump_leakage_factor",
+    "friction_factor", "viscous_factor", "motor_time_constant_factor",
+};
 
 enum { REQ_DURATION = 1u, REQ_DT = 2u, REQ_SHAPE = 4u, REQ_SEED = 8u };
 
@@ -234,6 +240,58 @@ static int on_entry(void *user, const char *sec, const char *key, const char *va
             s->n_pulses = n;
             return 1;
         }
+    } else if (strcmp(sec, "sensor") == 0 || strcmp(sec, "actuator") == 0) {
+        if (strcmp(key, "delay_s") == 0) {
+            const int is_sensor = (strcmp(sec, "sensor") == 0);
+            double *dst = is_sensor ? &s->sensor_delay_s : &s->actuator_delay_s;
+            if (is_sensor) {
+                c->sensor_delay_line = line;
+            } else {
+                c->actuator_delay_line = line;
+            }
+            return num_in(c, line, sec, key, val, 0.0, SIL_MAX_DELAY_S, dst);
+        }
+    } else if (strcmp(sec, "drift") == 0) {
+        int kind;
+        for (kind = 0; kind < SIL_DRIFT_COUNT; kind++) {
+            if (strcmp(key, drift_keys[kind]) == 0) {
+                break;
+            }
+        }
+        if (kind < SIL_DRIFT_COUNT) {
+            sil_drift_t *d = &s->drift[kind];
+            double g[2 * SIL_MAX_DRIFT_POINTS];
+            int n = 0, i;
+            if (d->n > 0) {
+                return fail(c, line, sec, key, "%s is given twice", key);
+            }
+            if (parse_groups(val, 2, SIL_MAX_DRIFT_POINTS, g, &n) != 0 || n == 0) {
+                return fail(c, line, sec, key, "'%s' must be 1..16 groups t_s:factor", val);
+            }
+            for (i = 0; i < n; i++) {
+                if (g[2 * i] < 0.0 || (i > 0 && g[2 * i] < g[2 * i - 2])) {
+                    return fail(c, line, sec, key, "'%s': times must be >= 0 and non-decreasing", val);
+                }
+                if (i > 1 && g[2 * i] == g[2 * i - 4]) {
+                    return fail(c, line, sec, key, "'%s': at most two points at the same time (a step)", val);
+                }
+                /* leakage may drift to 0 (none); every other factor must stay > 0 */
+                if (!(g[2 * i + 1] <= SIL_DRIFT_FACTOR_MAX) ||
+                    !((kind == SIL_DRIFT_CYL_LEAKAGE || kind == SIL_DRIFT_PUMP_LEAKAGE) ? g[2 * i + 1] >= 0.0
+                                                                                         : g[2 * i + 1] > 0.0)) {
+                    return fail(c, line, sec, key, "'%s': each factor must be in (0, 100] ([0, 100] for leakage)",
+                                val);
+                }
+                d->t_s[i] = g[2 * i];
+                d->factor[i] = g[2 * i + 1];
+            }
+            d->n = n;
+            d->line = line;
+            s->n_drift++;
+            return 1;
+        }
+        return fail(c, line, sec, key, "unknown key (bulk_modulus_factor, mass_factor, cyl_leakage_factor, "
+                    "pump_leakage_factor, friction_factor, viscous_factor, motor_time_constant_factor)%s", "");
     } else if (strcmp(sec, "plant") == 0) {
         /* "section.key = value": checked against the plant's own loader later */
         const char *dot = strchr(key, '.');
@@ -270,6 +328,7 @@ int sil_scenario_load(const char *path, sil_scenario_t *s, char *err, size_t err
     c.errlen = errlen;
     c.failed = 0;
     c.seen = 0;
+    c.sensor_delay_line = c.actuator_delay_line = 0;
     rc = eha_ini_parse(path, on_entry, &c, NULL);
     if (rc == -1) {
         snprintf(err, errlen, "%s: cannot open: %s", path, strerror(errno));
@@ -313,6 +372,84 @@ int sil_scenario_load(const char *path, sil_scenario_t *s, char *err, size_t err
     if (s->noise_sine_m > 0.0 && !(s->noise_sine_hz > 0.0)) {
         snprintf(err, errlen, "%s: [noise] sine_amp_m > 0 needs sine_freq_hz > 0", path);
         return -1;
+    }
+    {
+        /* delays rounded to whole control periods (the period is known only now) */
+        const double dt_s = (double)s->dt_us * 1e-6;
+        const double ns = floor(s->sensor_delay_s / dt_s + 0.5), na = floor(s->actuator_delay_s / dt_s + 0.5);
+        if (ns > (double)SIL_MAX_DELAY_TICKS) {
+            snprintf(err, errlen, "%s:%d: [sensor] delay_s: %g s is %.0f control periods of %u us, more than %d",
+                     path, c.sensor_delay_line, s->sensor_delay_s, ns, (unsigned)s->dt_us, SIL_MAX_DELAY_TICKS);
+            return -1;
+        }
+        if (na > (double)SIL_MAX_DELAY_TICKS) {
+            snprintf(err, errlen, "%s:%d: [actuator] delay_s: %g s is %.0f control periods of %u us, more than %d",
+                     path, c.actuator_delay_line, s->actuator_delay_s, na, (unsigned)s->dt_us, SIL_MAX_DELAY_TICKS);
+            return -1;
+        }
+        s->sensor_delay_ticks = (long)ns;
+        s->actuator_delay_ticks = (long)na;
+    }
+    return 0;
+}
+
+const char *sil_drift_key(sil_drift_kind_t kind)
+{
+    return ((int)kind >= 0 && kind < SIL_DRIFT_COUNT) ? drift_keys[kind] : "?";
+}
+
+double sil_drift_factor(const sil_drift_t *d, double time_s)
+{
+    int i;
+    if (d->n == 0) {
+        return 1.0;
+    }
+    if (time_s < d->t_s[0]) {
+        return d->factor[0];
+    }
+    for (i = 1; i < d->n; i++) {
+        if (time_s < d->t_s[i]) {
+            const double span = d->t_s[i] - d->t_s[i - 1];
+            const double w = (span > 0.0) ? (time_s - d->t_s[i - 1]) / span : 1.0;
+            return d->factor[i - 1] + w * (d->factor[i] - d->factor[i - 1]);
+        }
+    }
+    return d->factor[d->n - 1];
+}
+
+void sil_drift_apply(const sil_scenario_t *s, const eha_params_t *base, double time_s, eha_params_t *out)
+{
+    const sil_drift_t *d = s->drift;
+    double f;
+    *out = *base;
+    out->bulk_modulus_pa = base->bulk_modulus_pa * sil_drift_factor(&d[SIL_DRIFT_BULK_MODULUS], time_s);
+    out->mass_kg = base->mass_kg * sil_drift_factor(&d[SIL_DRIFT_MASS], time_s);
+    out->cyl_leakage_m3_per_s_pa = base->cyl_leakage_m3_per_s_pa * sil_drift_factor(&d[SIL_DRIFT_CYL_LEAKAGE], time_s);
+    out->pump_leakage_m3_per_s_pa =
+        base->pump_leakage_m3_per_s_pa * sil_drift_factor(&d[SIL_DRIFT_PUMP_LEAKAGE], time_s);
+    f = sil_drift_factor(&d[SIL_DRIFT_FRICTION], time_s);
+    out->coulomb_n = base->coulomb_n * f;
+    out->stribeck_n = base->stribeck_n * f;
+    out->viscous_n_s_per_m = base->viscous_n_s_per_m * sil_drift_factor(&d[SIL_DRIFT_VISCOUS], time_s);
+    out->motor_time_constant_s = base->motor_time_constant_s * sil_drift_factor(&d[SIL_DRIFT_MOTOR_TAU], time_s);
+}
+
+int sil_drift_check(const sil_scenario_t *s, const eha_params_t *base, char *err, size_t errlen)
+{
+    int k, i;
+    for (k = 0; k < SIL_DRIFT_COUNT; k++) {
+        const sil_drift_t *d = &s->drift[k];
+        for (i = 0; i < d->n; i++) {
+            eha_params_t p;
+            const char *why = NULL;
+            eha_param_id_t which = EHA_P_NONE;
+            sil_drift_apply(s, base, d->t_s[i], &p);
+            if (eha_params_check(&p, &which, &why) != EHA_OK) {
+                snprintf(err, errlen, "%s:%d: [drift] %s: at t = %g s the plant parameters are rejected: %s",
+                         s->path, d->line, drift_keys[k], d->t_s[i], why != NULL ? why : "invalid");
+                return -1;
+            }
+        }
     }
     return 0;
 }

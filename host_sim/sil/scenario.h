@@ -11,10 +11,38 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "sim/eha_plant.h"
+
 #define SIL_MAX_POINTS 64
 #define SIL_MAX_PULSES 32
 #define SIL_MAX_OVERRIDES 32
 #define SIL_MAX_SINES 4
+/* Transport delays ([sensor] delay_s, [actuator] delay_s) are held in ring
+ * buffers of the runner: at most SIL_MAX_DELAY_TICKS control periods and at
+ * most SIL_MAX_DELAY_S (1 s at 1 kHz). */
+#define SIL_MAX_DELAY_TICKS 1000
+#define SIL_MAX_DELAY_S 1.0
+#define SIL_MAX_DRIFT_POINTS 16
+#define SIL_DRIFT_FACTOR_MAX 100.0
+
+/* [drift] keys: each scales plant parameters by a piecewise-linear factor of time. */
+typedef enum {
+    SIL_DRIFT_BULK_MODULUS = 0, /* fluid.bulk_modulus_pa */
+    SIL_DRIFT_MASS,             /* mechanics.mass_kg */
+    SIL_DRIFT_CYL_LEAKAGE,      /* cylinder internal leakage */
+    SIL_DRIFT_PUMP_LEAKAGE,     /* pump leakage */
+    SIL_DRIFT_FRICTION,         /* Coulomb and Stribeck levels together */
+    SIL_DRIFT_VISCOUS,          /* viscous friction */
+    SIL_DRIFT_MOTOR_TAU,        /* motor time constant */
+    SIL_DRIFT_COUNT
+} sil_drift_kind_t;
+
+typedef struct {
+    int n;                                  /* 0: this parameter does not drift */
+    double t_s[SIL_MAX_DRIFT_POINTS];       /* non-decreasing; two equal times make a step */
+    double factor[SIL_MAX_DRIFT_POINTS];    /* times the plant file's value (after [plant]) */
+    int line;
+} sil_drift_t;
 
 typedef enum { SIL_TRAJ_SINE = 0, SIL_TRAJ_TRAPEZOID, SIL_TRAJ_STEP, SIL_TRAJ_HOLD, SIL_TRAJ_MULTISINE } sil_traj_shape_t;
 
@@ -46,6 +74,10 @@ typedef struct {
     int n_overrides;                              /* plant parameter overrides "section.key = value" */
     char ov_sec[SIL_MAX_OVERRIDES][32], ov_key[SIL_MAX_OVERRIDES][64], ov_val[SIL_MAX_OVERRIDES][64];
     int ov_line[SIL_MAX_OVERRIDES];
+    double sensor_delay_s, actuator_delay_s;      /* as written */
+    long sensor_delay_ticks, actuator_delay_ticks; /* rounded to control periods */
+    sil_drift_t drift[SIL_DRIFT_COUNT];
+    int n_drift;                                  /* number of drifting parameters */
     char path[256];
 } sil_scenario_t;
 
@@ -59,5 +91,15 @@ void sil_traj_range(const sil_traj_t *t, double duration_s, double *lo, double *
 double sil_load_eval(const sil_scenario_t *s, double time_s);
 /* Sum of the disturbance pulses active at time t [N]. */
 double sil_dist_eval(const sil_scenario_t *s, double time_s);
+
+/* [drift] key name of a kind ("bulk_modulus_factor", ...). */
+const char *sil_drift_key(sil_drift_kind_t kind);
+/* The factor of one drift at time t: piecewise linear, held beyond the points (1 if it does not drift). */
+double sil_drift_factor(const sil_drift_t *d, double time_s);
+/* out = base with every drift factor of s applied at time t. */
+void sil_drift_apply(const sil_scenario_t *s, const eha_params_t *base, double time_s, eha_params_t *out);
+/* Check that the drifted parameters pass eha_params_check() at every drift point time:
+ * 0, or -1 with "file:line: [drift] key: reason" in err. */
+int sil_drift_check(const sil_scenario_t *s, const eha_params_t *base, char *err, size_t errlen);
 
 #endif /* SIL_SCENARIO_H */

@@ -4,7 +4,10 @@
  *   assg_sil --scenario FILE --controller pid|fpid|smcpid|assg [--params FILE]
  *            [--plant FILE] [--fixed] [--csv OUT] [--set section.key=value ...]
  *
- * Prints one JSON line of metrics.  The controller works in mm and rpm; the
+ * Prints one JSON line of metrics.  Scenario transport delays ([sensor] and
+ * [actuator] delay_s) are ring buffers here, in the runner, not in the
+ * controller; [drift] changes plant parameters during the run through
+ * eha_plant_set_params() at every control step where they change.  The controller works in mm and rpm; the
  * plant in SI units.  Metrics compare the reference with the true piston
  * position (not the noisy measurement), in double precision.
  * The binary is built once per number build; `--fixed` in the float binary
@@ -74,6 +77,56 @@ typedef struct {
     double kp, ki, kd;  /* gains used this step */
     double delta;       /* prediction step (ASSG), NAN otherwise */
 } sil_trace_t;
+
+/* Transport delays: ring buffers of SIL_MAX_DELAY_TICKS + 1 samples. */
+typedef struct {
+    double y_m[SIL_MAX_DELAY_TICKS + 1];   /* measured positions the controller has not seen yet */
+    double u_rpm[SIL_MAX_DELAY_TICKS + 1]; /* commands the motor has not received yet */
+} sil_delay_t;
+
+/* Time an adaptive gain spends at its bounds (eq. 21 in practice). */
+typedef struct {
+    double lo[3], hi[3];     /* kp, ki, kd bounds of the [adapt] section */
+    double at_lo_s[3], at_hi_s[3];
+    double tol[3];
+} sil_bound_time_t;
+
+static void bound_time_init(sil_bound_time_t *b, const sil_ctl_params_t *cp)
+{
+    const int id_lo[3] = {SIL_P_KP_MIN, SIL_P_KI_MIN, SIL_P_KD_MIN};
+    const int id_hi[3] = {SIL_P_KP_MAX, SIL_P_KI_MAX, SIL_P_KD_MAX};
+    int i;
+    for (i = 0; i < 3; i++) {
+        b->lo[i] = cp->v[id_lo[i]];
+        b->hi[i] = cp->v[id_hi[i]];
+        /* "at a bound": within 1e-4 of the bound interval, and (fixed build) within 2 LSB of Q16.16 */
+        b->tol[i] = 1e-4 * (b->hi[i] - b->lo[i]) + (ASSG_FIXED ? 2.0 / 65536.0 : 0.0);
+        b->at_lo_s[i] = b->at_hi_s[i] = 0.0;
+    }
+}
+
+static void bound_time_step(sil_bound_time_t *b, const sil_trace_t *tr, double dt)
+{
+    const double g[3] = {tr->kp, tr->ki, tr->kd};
+    int i;
+    for (i = 0; i < 3; i++) {
+        if (g[i] <= b->lo[i] + b->tol[i]) {
+            b->at_lo_s[i] += dt;
+        } else if (g[i] >= b->hi[i] - b->tol[i]) {
+            b->at_hi_s[i] += dt;
+        }
+    }
+}
+
+/* Whether a [drift] parameter differs between two parameter sets (the fields sil_drift_apply() sets). */
+static int drift_changed(const eha_params_t *a, const eha_params_t *b)
+{
+    return a->bulk_modulus_pa != b->bulk_modulus_pa || a->mass_kg != b->mass_kg ||
+           a->cyl_leakage_m3_per_s_pa != b->cyl_leakage_m3_per_s_pa ||
+           a->pump_leakage_m3_per_s_pa != b->pump_leakage_m3_per_s_pa || a->coulomb_n != b->coulomb_n ||
+           a->stribeck_n != b->stribeck_n || a->viscous_n_s_per_m != b->viscous_n_s_per_m ||
+           a->motor_time_constant_s != b->motor_time_constant_s;
+}
 
 static void usage(const char *argv0)
 {
@@ -233,6 +286,9 @@ int main(int argc, char **argv)
     int n_sets = 0, want_fixed = 0, i, kind;
     char err[512], default_params[256];
     static sil_scenario_t sc;
+    static sil_delay_t dl;
+    sil_bound_time_t bt;
+    eha_params_t pp_base, pp_now, pp_next;
     sil_ctl_params_t cp;
     eha_params_t pp;
     eha_plant_t plant;
@@ -310,6 +366,13 @@ int main(int argc, char **argv)
         fprintf(stderr, "assg_sil: %s: plant parameters after the overrides: %s\n", sc.path, err);
         return 1;
     }
+    pp_base = pp;
+    if (sil_drift_check(&sc, &pp_base, err, sizeof err) != 0) {
+        fprintf(stderr, "assg_sil: %s\n", err);
+        return 1;
+    }
+    sil_drift_apply(&sc, &pp_base, 0.0, &pp);
+    pp_now = pp;
     sil_traj_range(&sc.traj, sc.duration_s, &lo, &hi);
     if (lo < 0.0 || hi > pp.stroke_m) {
         fprintf(stderr, "assg_sil: %s: [trajectory] the reference spans [%g, %g] m, outside the %g m stroke\n",
@@ -341,8 +404,10 @@ int main(int argc, char **argv)
             fprintf(stderr, "assg_sil: cannot write %s: %s\n", csv_path, strerror(errno));
             return 1;
         }
-        fprintf(csv, "t_s,ref_m,pos_m,err_m,u_rpm,p_h_bar,p_r_bar,load_n,pred_m,pred_err_m,kp,ki,kd,delta\n");
+        fprintf(csv, "t_s,ref_m,pos_m,err_m,u_rpm,p_h_bar,p_r_bar,load_n,pred_m,pred_err_m,kp,ki,kd,delta,"
+                     "y_ctl_m,u_applied_rpm,bulk_modulus_pa,mass_kg\n");
     }
+    bound_time_init(&bt, &cp);
     dt = (double)sc.dt_us * 1e-6;
     n_steps = (long)floor(sc.duration_s / dt + 0.5);
     /* chatter: the command above the motor's bandwidth 1/(2 pi tau_m), cut below Nyquist */
@@ -358,12 +423,39 @@ int main(int argc, char **argv)
         assg_real_t u;
         sil_trace_t tr;
         int cs, ps;
+        double y_ctl, u_app;
+        if (sc.n_drift > 0 && k > 0) {
+            sil_drift_apply(&sc, &pp_base, t, &pp_next);
+            if (drift_changed(&pp_next, &pp_now)) {
+                ps = eha_plant_set_params(&plant, &pp_next);
+                if (ps != EHA_OK) {
+                    fprintf(stderr, "assg_sil: %s: [drift] at t = %.4f s the plant refused the parameters: %s\n",
+                            sc.path, t, eha_status_str(ps));
+                    if (csv != NULL) {
+                        fclose(csv);
+                    }
+                    return 1;
+                }
+                pp_now = pp_next;
+            }
+        }
         st = eha_plant_state(&plant);
         (void)eha_sensor_measure(&sensor, st->y_m, t, &y_meas);
-        cs = ctl_step(&ctl, dtor(r * 1e3), dtor(y_meas * 1e3), &u, &tr);
+        /* [sensor] delay_s: the controller sees the measurement of sensor_delay_ticks steps ago
+         * (the first measurement until then) */
+        dl.y_m[k % (sc.sensor_delay_ticks + 1)] = y_meas;
+        y_ctl = dl.y_m[(k >= sc.sensor_delay_ticks ? k - sc.sensor_delay_ticks : 0) % (sc.sensor_delay_ticks + 1)];
+        cs = ctl_step(&ctl, dtor(r * 1e3), dtor(y_ctl * 1e3), &u, &tr);
         if (cs != ASSG_OK) {
             n_err++;
         }
+        if (ctl.kind == SIL_CTL_ASSG) {
+            bound_time_step(&bt, &tr, dt);
+        }
+        /* [actuator] delay_s: the motor receives the command of actuator_delay_ticks steps ago (0 rpm until then) */
+        dl.u_rpm[k % (sc.actuator_delay_ticks + 1)] = rtod(u);
+        u_app = (k >= sc.actuator_delay_ticks) ? dl.u_rpm[(k - sc.actuator_delay_ticks) % (sc.actuator_delay_ticks + 1)]
+                                               : 0.0;
         {
             const double ud = rtod(u);
             double h;
@@ -386,11 +478,12 @@ int main(int argc, char **argv)
             maxe = fabs(e);
         }
         if (csv != NULL) {
-            fprintf(csv, "%.6f,%.9g,%.9g,%.9g,%.6g,%.6g,%.6g,%.6g,%.9g,%.9g,%.6g,%.6g,%.6g,%.4g\n", t, r, st->y_m, e,
-                    rtod(u), st->p_head_pa * 1e-5, st->p_rod_pa * 1e-5, f_load, tr.pred_m, tr.pred_err_m, tr.kp,
-                    tr.ki, tr.kd, tr.delta);
+            fprintf(csv, "%.6f,%.9g,%.9g,%.9g,%.6g,%.6g,%.6g,%.6g,%.9g,%.9g,%.6g,%.6g,%.6g,%.4g,%.9g,%.9g,%.9g,%.9g\n",
+                    t, r, st->y_m, e, rtod(u), st->p_head_pa * 1e-5, st->p_rod_pa * 1e-5, f_load, tr.pred_m,
+                    tr.pred_err_m, tr.kp, tr.ki, tr.kd, tr.delta, y_ctl, u_app, pp_now.bulk_modulus_pa,
+                    pp_now.mass_kg);
         }
-        ps = eha_plant_step(&plant, rtod(u) * SIL_RPM_TO_RAD_S, f_load, sil_dist_eval(&sc, t), dt);
+        ps = eha_plant_step(&plant, u_app * SIL_RPM_TO_RAD_S, f_load, sil_dist_eval(&sc, t), dt);
         if (ps != EHA_OK) {
             fprintf(stderr, "assg_sil: plant step at t = %.4f s failed: %s\n", t, eha_status_str(ps));
             if (csv != NULL) {
@@ -407,10 +500,21 @@ int main(int argc, char **argv)
     printf("{\"scenario\": \"%s\", \"controller\": \"%s\", \"build\": \"%s\", \"rmse_m\": %.9g, "
            "\"are_pct\": %.9g, \"max_abs_err_m\": %.9g, \"energy_j\": %.9g, \"saturations\": %u, "
            "\"steps\": %ld, \"step_errors\": %ld, \"duration_s\": %.6g, \"u_hf_rms_rpm\": %.9g, "
-           "\"u_tv_rpm_per_s\": %.9g, \"hf_corner_hz\": %.6g}\n",
+           "\"u_tv_rpm_per_s\": %.9g, \"hf_corner_hz\": %.6g, \"sensor_delay_steps\": %ld, "
+           "\"actuator_delay_steps\": %ld, \"drifting_params\": %d",
            sc.name, ctl_name, ASSG_FIXED ? "fixed" : "float", sqrt(sq / (double)n_steps),
            n_rel > 0 ? 100.0 * rel / (double)n_rel : 0.0, maxe, st->acc.energy_hyd_j,
            (unsigned)ctl_saturations(&ctl), n_steps, n_err, sc.duration_s, sqrt(hf_sq / (double)n_steps),
-           tv / ((double)n_steps * dt), fc_hz);
+           tv / ((double)n_steps * dt), fc_hz, sc.sensor_delay_ticks, sc.actuator_delay_ticks, sc.n_drift);
+    if (ctl.kind == SIL_CTL_ASSG) {
+        /* eq. 21 in practice: seconds each adaptive gain sat at its [adapt] bounds */
+        printf(", \"kp_at_min_s\": %.6g, \"kp_at_max_s\": %.6g, \"ki_at_min_s\": %.6g, \"ki_at_max_s\": %.6g, "
+               "\"kd_at_min_s\": %.6g, \"kd_at_max_s\": %.6g",
+               bt.at_lo_s[0], bt.at_hi_s[0], bt.at_lo_s[1], bt.at_hi_s[1], bt.at_lo_s[2], bt.at_hi_s[2]);
+    } else {
+        printf(", \"kp_at_min_s\": null, \"kp_at_max_s\": null, \"ki_at_min_s\": null, \"ki_at_max_s\": null, "
+               "\"kd_at_min_s\": null, \"kd_at_max_s\": null");
+    }
+    printf("}\n");
     return 0;
 }

@@ -60,7 +60,8 @@ def test_csv_has_one_row_per_step_and_the_documented_columns(tmp_path):
     r = run(["--scenario", str(p), "--controller", "pid", "--csv", str(csv)])
     assert r.returncode == 0, r.stderr
     lines = csv.read_text().splitlines()
-    assert lines[0] == "t_s,ref_m,pos_m,err_m,u_rpm,p_h_bar,p_r_bar,load_n,pred_m,pred_err_m,kp,ki,kd,delta"
+    assert lines[0] == ("t_s,ref_m,pos_m,err_m,u_rpm,p_h_bar,p_r_bar,load_n,pred_m,pred_err_m,kp,ki,kd,delta,"
+                        "y_ctl_m,u_applied_rpm,bulk_modulus_pa,mass_kg")
     assert len(lines) == 501
 
 
@@ -120,3 +121,153 @@ def test_controller_parameter_errors(tmp_path):
     assert r.returncode != 0 and f"{bad}:" in r.stderr and "c0" in r.stderr
     r = run(["--scenario", str(p), "--controller", "nope"])
     assert r.returncode == 2
+
+
+# ----------------------------------------------------------------- delays and drift
+NOISELESS = """[scenario]
+name = t
+duration_s = 1.0
+control_period_us = 1000
+seed = 3
+[trajectory]
+shape = sine
+offset_m = 0.25
+amplitude_m = 0.05
+frequency_hz = 2
+[load]
+points = 0:0 0.2:100
+"""
+
+
+def read_csv(path):
+    import numpy as np
+
+    return np.genfromtxt(path, delimiter=",", names=True)
+
+
+def run_csv(tmp_path, text, controller="pid", name="s.ini"):
+    p = write(tmp_path, text, name)
+    csv = tmp_path / (name + ".csv")
+    r = run(["--scenario", str(p), "--controller", controller, "--csv", str(csv)])
+    assert r.returncode == 0, r.stderr
+    return json.loads(r.stdout.strip()), read_csv(csv)
+
+
+@pytest.mark.parametrize("delay_s,ticks", [(0.0, 0), (0.005, 5), (0.0104, 10), (0.0226, 23)])
+def test_sensor_delay_shifts_the_measurement_by_exactly_n_control_periods(tmp_path, delay_s, ticks):
+    # no sensor noise: the measurement the controller gets equals the true position n steps earlier
+    out, a = run_csv(tmp_path, NOISELESS + f"[sensor]\ndelay_s = {delay_s}\n")
+    assert out["sensor_delay_steps"] == ticks and out["actuator_delay_steps"] == 0
+    y_ctl, pos = a["y_ctl_m"], a["pos_m"]
+    assert (y_ctl[ticks:] == pos[: len(pos) - ticks]).all()
+    assert (y_ctl[:ticks + 1] == pos[0]).all()  # the first measurement until the delay has passed
+    if ticks:
+        assert not (y_ctl[ticks:] == pos[ticks:]).all()
+
+
+@pytest.mark.parametrize("delay_s,ticks", [(0.003, 3), (0.01, 10)])
+def test_actuator_delay_shifts_the_command_by_exactly_n_control_periods(tmp_path, delay_s, ticks):
+    out, a = run_csv(tmp_path, NOISELESS + f"[actuator]\ndelay_s = {delay_s}\n")
+    assert out["actuator_delay_steps"] == ticks
+    u, ua = a["u_rpm"], a["u_applied_rpm"]
+    assert (ua[:ticks] == 0.0).all()
+    # the CSV prints u with 6 digits and the applied command with 9
+    assert ua[ticks:] == pytest.approx(u[: len(u) - ticks], rel=1e-5, abs=1e-6)
+
+
+def test_actuator_delay_reaches_the_plant(tmp_path):
+    # the delayed command is what moves the piston: with 10 ms of actuator delay the plant follows the same path
+    # as under a zero command for 10 steps (the piston settles a little from its initial state), then leaves it
+    p0 = write(tmp_path, NOISELESS, "zero.ini")
+    csv0 = tmp_path / "zero.csv"
+    r = run(["--scenario", str(p0), "--controller", "pid", "--csv", str(csv0), "--set", "pid.kp=0",
+             "--set", "pid.ki=0", "--set", "pid.kd=0"])
+    assert r.returncode == 0, r.stderr
+    a0 = read_csv(csv0)
+    assert (a0["u_rpm"] == 0).all()
+    _, a1 = run_csv(tmp_path, NOISELESS + "[actuator]\ndelay_s = 0.01\n", name="b.ini")
+    assert (a1["pos_m"][:11] == a0["pos_m"][:11]).all()
+    assert a1["pos_m"][12] != a0["pos_m"][12]
+
+
+def test_drift_ramp_reaches_its_end_value_at_its_end_time(tmp_path):
+    text = NOISELESS + "[drift]\nbulk_modulus_factor = 0.2:1 0.6:0.7\nmass_factor = 0.5:1 0.5:2\n"
+    out, a = run_csv(tmp_path, text, controller="assg")
+    assert out["drifting_params"] == 2
+    t, beta, m = a["t_s"], a["bulk_modulus_pa"], a["mass_kg"]
+    b0, m0 = beta[0], m[0]
+    i02, i04, i06 = (int(round(x / 1e-3)) for x in (0.2, 0.4, 0.6))
+    assert (beta[: i02 + 1] == b0).all()
+    assert beta[i04] == pytest.approx(0.85 * b0, rel=1e-9)  # half way
+    assert beta[i06] == pytest.approx(0.7 * b0, rel=1e-12) and beta[i06 - 1] > 0.7 * b0
+    assert (beta[i06:] == beta[i06]).all()
+    assert np_monotone(beta[i02:i06 + 1])
+    i05 = int(round(0.5 / 1e-3))
+    assert (m[:i05] == m0).all() and (m[i05:] == 2 * m0).all()  # a step at 0.5 s
+
+
+def np_monotone(x):
+    import numpy as np
+
+    return bool((np.diff(x) < 0).all())
+
+
+def test_drift_changes_the_closed_loop(tmp_path):
+    # the plant gets the drifted parameters: halving the bulk modulus and doubling the mass changes the run
+    base, _ = run_csv(tmp_path, NOISELESS, name="a.ini")
+    drift, _ = run_csv(tmp_path, NOISELESS + "[drift]\nbulk_modulus_factor = 0.2:1 0.3:0.5\n"
+                       "mass_factor = 0.3:1 0.3:2\n", name="b.ini")
+    assert drift["rmse_m"] != base["rmse_m"]
+
+
+@pytest.mark.parametrize("section,text,line,field", [
+    ("sensor", "delay_s = -0.001", 2, "delay_s"),
+    ("sensor", "delay_s = nan", 2, "delay_s"),
+    ("sensor", "delay_s = inf", 2, "delay_s"),
+    ("sensor", "delay_s = 1.5", 2, "delay_s"),
+    ("actuator", "delay_s = abc", 2, "delay_s"),
+    ("sensor", "lag_s = 0.1", 2, "lag_s"),
+    ("drift", "bulk_modulus_factor = 1:0.7 0.5:1", 2, "bulk_modulus_factor"),
+    ("drift", "bulk_modulus_factor = 1:-0.7", 2, "bulk_modulus_factor"),
+    ("drift", "mass_factor = 1:0", 2, "mass_factor"),
+    ("drift", "mass_factor = 1:nan", 2, "mass_factor"),
+    ("drift", "mass_factor = 1:1000", 2, "mass_factor"),
+    ("drift", "mass_factor = 1", 2, "mass_factor"),
+    ("drift", "mass_factor = 1:1 1:2 1:3", 2, "mass_factor"),
+    ("drift", "stroke_factor = 1:2", 2, "stroke_factor"),
+    ("drift", "mass_factor = 1:2\nmass_factor = 2:3", 3, "mass_factor"),
+])
+def test_bad_delay_or_drift_names_file_line_and_key(tmp_path, section, text, line, field):
+    head = NOISELESS.count("\n")
+    p = write(tmp_path, NOISELESS + f"[{section}]\n{text}\n")
+    r = run(["--scenario", str(p), "--controller", "pid"])
+    assert r.returncode == 1
+    assert f"{p}:{head + line}:" in r.stderr and field in r.stderr, r.stderr
+
+
+def test_delay_longer_than_the_ring_buffer_names_file_line(tmp_path):
+    # 0.5 s at a 100 us control period is 5000 periods: more than the 1000 the runner holds
+    text = NOISELESS.replace("control_period_us = 1000", "control_period_us = 100") + "[actuator]\ndelay_s = 0.5\n"
+    p = write(tmp_path, text)
+    r = run(["--scenario", str(p), "--controller", "pid"])
+    assert r.returncode == 1
+    assert f"{p}:{NOISELESS.count(chr(10)) + 2}: [actuator] delay_s" in r.stderr and "1000" in r.stderr, r.stderr
+
+
+def test_adaptive_gain_bound_times_are_reported(tmp_path):
+    p = write(tmp_path, NOISELESS)
+    for ctl in ("assg", "pid"):
+        r = run(["--scenario", str(p), "--controller", ctl])
+        out = json.loads(r.stdout)
+        keys = [f"{g}_at_{b}_s" for g in ("kp", "ki", "kd") for b in ("min", "max")]
+        if ctl == "pid":
+            assert all(out[k] is None for k in keys)
+        else:
+            assert all(0.0 <= out[k] <= out["duration_s"] + 1e-9 for k in keys)
+            for g in ("kp", "ki", "kd"):
+                assert out[f"{g}_at_min_s"] + out[f"{g}_at_max_s"] <= out["duration_s"] + 1e-9
+    # gains frozen at the bounds' midpoint never touch them; gains with a zero-width interval always do
+    r = run(["--scenario", str(p), "--controller", "assg", "--set", "adapt.eta_p=0", "--set", "adapt.eta_i=0",
+             "--set", "adapt.eta_d=0"])
+    out = json.loads(r.stdout)
+    assert out["kp_at_min_s"] == 0 and out["kp_at_max_s"] == 0, out
