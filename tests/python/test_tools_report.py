@@ -181,7 +181,7 @@ def test_search_space_mapping_round_trips_and_respects_bounds():
     assert ranges["pid.kp"] == (0.0, 10000.0) and ranges["smc.c0"] == (1e-3, 30000.0)
     for c, space in tune.SPACES.items():
         for d in space:
-            lo, hi = ranges[d.key]
+            lo, hi = ranges.get(d.key, (d.lo, d.hi))  # a derived coordinate has no runner range
             assert lo <= d.lo and d.hi <= hi, (c, d.key)
         keys = [d.key for d in space]
         assert len(keys) == len(set(keys)), c
@@ -189,7 +189,7 @@ def test_search_space_mapping_round_trips_and_respects_bounds():
             assert d.lo < d.hi
             assert d.lo <= d.x0 <= d.hi
             assert d.from_unit(d.to_unit(d.x0)) == pytest.approx(d.x0, rel=1e-5)
-            assert d.from_unit(-1.0) == pytest.approx(d.lo) and d.from_unit(2.0) == pytest.approx(d.hi)
+            assert d.from_unit(-1.0) == (0.0 if d.off else pytest.approx(d.lo)) and d.from_unit(2.0) == pytest.approx(d.hi)
             if d.log:
                 assert d.hi / d.lo <= 10 ** (2 * tune.DECADES) * (1 + 1e-9)  # DECADES either side
     # ASSG tunes its SMCPID part exactly like SMCPID

@@ -24,24 +24,30 @@ FIXED_RMSE_TOL away from the float run's).  docs/sil.md says why.
 
 Search space: every gain-like parameter of the controller (SPACES below), in log10
 space for strictly positive parameters (DECADES = 3 decades either side of the
-hand-set start value, cut to the ctl_params.h ranges), linear for d_ref_weight in
-[0, 1] and for k_sg (either sign) in [-20, 20].  Every other key keeps the value of
-the initial file.  For ASSG the [adapt] gain bounds are computed for each candidate
-from its nominal gains with the 3 dB gain-margin rule (linear.adaptation_bounds) and
-passed along with the candidate.
+hand-set start value, cut to the ctl_params.h ranges), linear for d_ref_weight and
+preview in [0, 1] and for k_sg (either sign) in +-1/(Kv T), the dead-beat scale of the
+plant file and the control period.  A parameter marked ``off`` also takes exactly 0
+(the lowest OFF_FRACTION of its unit interval): the adaptation rates, SMCPID's switching
+gain, FPID's fuzzy corrections, ASSG's compensation limit.  ASSG's prediction step
+interval is searched as delta_min in [0.01, 8] and delta_max / delta_min.  So every
+nested point (NESTS, nested_point) is in the search space.  Every other key keeps the
+value of the initial file.  For ASSG the [adapt] gain bounds are computed for each
+candidate from its nominal gains with the 3 dB gain-margin rule
+(linear.adaptation_bounds), unless the candidate gives them (the nested SMCPID point:
+bounds = nominal gains).
 
-Optimiser, with the same budget B of evaluations of J for every controller:
- 1. exploration: the hand-set start and B*EXPLORE_FRACTION - 1 points of a scrambled
-    Latin hypercube (scipy.stats.qmc, seeded) in the unit cube of the search space,
-    evaluated over 2 processes;
- 2. refinement: NM_LANES Nelder-Mead lanes (scipy.optimize.minimize, bounds [0, 1],
-    adaptive coefficients, initial simplex NM_STEP of each interval), one from each
-    of the NM_LANES best distinct exploration points, each with an equal share of
-    the remaining budget, 2 lanes at a time; a lane that converges restarts from its
-    best point with half the simplex size (back to NM_STEP below NM_STEP/8) until its
-    share is spent.
-The best point of all is written.  Every step is deterministic (seeded exploration,
-deterministic runner), so the result is reproducible.
+Optimiser: a tuning run cannot lose a point it has seen.
+ 1. candidates: the initial file (the incumbent), the hand-set start, and the nested
+    points of the simpler controllers it contains (ASSG > SMCPID > PID, FPID > PID),
+    mapped into its parameters from their tuned best; all evaluated first;
+ 2. CMA-ES (the ``cmaes`` package, seeded) in the unit cube from the best candidate,
+    step size CMA_SIGMA0, default population, until the budget B = BUDGET_PER_PARAM x
+    (number of tuned parameters) is spent or the best J has improved by less than
+    PLATEAU_REL (relative) over PLATEAU_GENERATIONS generations;
+ 3. the best point of all -- candidates included -- is written, so J(result) <=
+    J(incumbent) and J(result) <= J(nested point).  The evaluations used are recorded.
+Every step is deterministic (seeded CMA-ES, deterministic runner), so a seed gives the
+same result on any number of workers.
 """
 
 from __future__ import annotations
@@ -85,17 +91,15 @@ FRAGILITY_SLOPE = 1000.0
 #: (a quarter of the 2 % the evaluation asks for: a parameter such as a large smc.beta, whose
 #: reciprocal Q16.16 holds to a few LSB only, shifts a gain systematically)
 FIXED_RMSE_TOL = 0.005
-EXPLORE_FRACTION = 0.2  # share of the budget for the exploration stage
-NM_LANES = 4            # Nelder-Mead lanes of the refinement stage
-NM_STEP = 0.1           # initial simplex: this fraction of each search interval
-DEFAULT_BUDGET = 2000
 DEFAULT_SEED = 1
 SIG_DIGITS = 6         # candidates are rounded to this many significant digits before they run
 
 
 @dataclass(frozen=True)
 class Dim:
-    """One tuned parameter: INI key, bounds, hand-set start, scale."""
+    """One tuned parameter: INI key, bounds, hand-set start, scale.  With ``off`` the
+    lowest OFF_FRACTION of the unit interval maps to exactly 0 (the parameter switched
+    off: adaptation rate 0, switching gain 0, ...) and the rest to [lo, hi]."""
 
     key: str
     lo: float
@@ -103,19 +107,37 @@ class Dim:
     x0: float
     log: bool = True
     why: str = ""
+    off: bool = False
+
+    def _span(self) -> tuple[float, float]:
+        return (OFF_FRACTION, 1.0) if self.off else (0.0, 1.0)
 
     def to_unit(self, x: float) -> float:
+        a, b = self._span()
+        if self.off and x <= 0.0:
+            return 0.0
+        x = min(max(float(x), self.lo), self.hi)
         if self.log:
-            return (math.log10(x) - math.log10(self.lo)) / (math.log10(self.hi) - math.log10(self.lo))
-        return (x - self.lo) / (self.hi - self.lo)
+            w = (math.log10(x) - math.log10(self.lo)) / (math.log10(self.hi) - math.log10(self.lo))
+        else:
+            w = (x - self.lo) / (self.hi - self.lo)
+        return a + (b - a) * w
 
     def from_unit(self, u: float) -> float:
         u = min(max(float(u), 0.0), 1.0)
+        a, b = self._span()
+        if self.off and u < OFF_FRACTION:
+            return 0.0
+        u = (u - a) / (b - a)
         if self.log:
             x = 10.0 ** (math.log10(self.lo) + u * (math.log10(self.hi) - math.log10(self.lo)))
         else:
             x = self.lo + u * (self.hi - self.lo)
         return round_sig(min(max(x, self.lo), self.hi), SIG_DIGITS)
+
+
+#: share of the unit interval of an ``off`` dimension that means "exactly 0"
+OFF_FRACTION = 0.05
 
 
 def round_sig(x: float, digits: int = SIG_DIGITS) -> float:
@@ -128,14 +150,16 @@ def round_sig(x: float, digits: int = SIG_DIGITS) -> float:
 DECADES = 3.0
 
 
-def decade(key: str, x0: float, lo_limit: float | None = None, hi_limit: float | None = None, why: str = "") -> Dim:
-    """log10 space, DECADES either side of x0, cut to the ctl_params.h range."""
+def decade(key: str, x0: float, lo_limit: float | None = None, hi_limit: float | None = None, why: str = "",
+           off: bool = False) -> Dim:
+    """log10 space, DECADES either side of x0, cut to the ctl_params.h range (with ``off``:
+    and exactly 0 at the low end)."""
     lo, hi = x0 / 10.0**DECADES, x0 * 10.0**DECADES
     if lo_limit is not None:
         lo = max(lo, lo_limit)
     if hi_limit is not None:
         hi = min(hi, hi_limit)
-    return Dim(key, lo, hi, x0, True, why)
+    return Dim(key, lo, hi, x0, True, why, off)
 
 
 # The hand-set start values are those of the initial parameter files (params/ctl_*.ini
@@ -151,36 +175,64 @@ _PID_CORE = (
 _FPID_EXTRA = (
     decade("fpid.e_scale_mm", 2.0),
     decade("fpid.de_scale_mm_s", 50.0),
-    decade("fpid.dkp_max", 2.0),
-    decade("fpid.dki_max", 3.0),
-    decade("fpid.dkd_max", 0.02),
+    # off: the fuzzy corrections switched off make FPID = PID exactly (the nested point)
+    decade("fpid.dkp_max", 2.0, off=True),
+    decade("fpid.dki_max", 3.0, off=True),
+    decade("fpid.dkd_max", 0.02, off=True),
 )
 _SMC_EXTRA = (
     decade("smc.c1", 20.0),
     decade("smc.c0", 100.0),
-    decade("smc.k_max_rpm", 5.0),
+    # off: no switching term; with integ_limit = i_max / ki this is the PID (nested point)
+    decade("smc.k_max_rpm", 5.0, off=True),
     decade("smc.beta", 10.0),
 )
-# ASSG: its SMCPID part exactly like SMCPID, plus this subset of the adaptation and
-# predictor parameters (docs/sil.md says why these and not the others).
-_ASSG_EXTRA = (
-    decade("adapt.eta_p", 1e-5, why="eq. 21 rate of kp"),
-    decade("adapt.eta_i", 1e-5, why="eq. 21 rate of ki"),
-    # 4e-9: the smallest decade-side value the fixed build represents (Q4.27 LSB 7.5e-9 / 2)
-    decade("adapt.eta_d", 1e-8, lo_limit=4e-9, why="eq. 21 rate of kd"),
-    decade("adapt.s_dead", 0.5, why="dead zone on S: the noise floor of the adaptation"),
-    Dim("sgp.k_sg", -20.0, 20.0, -2.0, False, why="eq. 41 compensation gain, either sign"),
-    # delta_max > delta_init = 2 is required by the runner's [sgp] checks
-    decade("sgp.delta_max", 5.0, lo_limit=2.5, why="largest prediction step of the APS"),
-    decade("sgp.gm1_level_mm", 100.0, why="GM1 shift level: how much the prediction bends"),
-)
 
-_SPACES_UNCUT: dict[str, tuple[Dim, ...]] = {
-    "pid": _PID_CORE,
-    "fpid": _PID_CORE + _FPID_EXTRA,
-    "smcpid": _PID_CORE + _SMC_EXTRA,
-    "assg": _PID_CORE + _SMC_EXTRA + _ASSG_EXTRA,
-}
+
+def ksg_scale_rpm_per_mm(phys: linear.PlantPhysics, dt_s: float = 1e-3) -> float:
+    """The dead-beat scale of the eq. 41 compensation gain: a position error of 1 mm is
+    removed in one control period T by 1 / (Kv T) rpm (Kv = D / A_H in mm/s per rpm):
+    295 rpm/mm with the default plant file and T = 1 ms."""
+    return 1.0 / (phys.kv_mm_s_per_rpm() * dt_s)
+
+
+#: the k_sg interval is +-KSG_SPAN_FACTOR times the dead-beat scale
+KSG_SPAN_FACTOR = 1.0
+
+
+def _assg_extra(ksg_scale: float) -> tuple[Dim, ...]:
+    """ASSG: its SMCPID part exactly like SMCPID, plus the adaptation and predictor
+    parameters; every one of them can express the nested SMCPID point (rates 0, k_sg 0,
+    comp_limit 0, preview 0, delta -> 0.01)."""
+    k = round_sig(KSG_SPAN_FACTOR * ksg_scale, 3)
+    return (
+        decade("adapt.eta_p", 1e-5, why="eq. 21 rate of kp; 0 = off", off=True),
+        decade("adapt.eta_i", 1e-5, why="eq. 21 rate of ki; 0 = off", off=True),
+        # 4e-9: the smallest decade-side value the fixed build represents (Q4.27 LSB 7.5e-9 / 2)
+        decade("adapt.eta_d", 1e-8, lo_limit=4e-9, why="eq. 21 rate of kd; 0 = off", off=True),
+        decade("adapt.s_dead", 0.5, why="dead zone on S: the noise floor of the adaptation"),
+        Dim("sgp.k_sg", -k, k, -2.0, False,
+            why=f"eq. 41 compensation gain, either sign, +-{KSG_SPAN_FACTOR:g} x the dead-beat scale 1/(Kv T)"),
+        Dim("sgp.comp_limit_rpm", 0.2, 200.0, 20.0, True, why="eq. 41 limit |du|; 0 = off", off=True),
+        Dim("sgp.preview", 0.0, 1.0, 1.0, False, why="reference extrapolation weight (0 = none)"),
+        Dim("sgp.delta_min", 0.01, 8.0, 1.0, True, why="smallest prediction step of the APS (0.01: no prediction)"),
+        Dim(DELTA_RATIO, 1.01, 16.0, 2.0, True, why="delta_max / delta_min; delta_init = clamp(2, min, max)"),
+        decade("sgp.gm1_level_mm", 100.0, why="GM1 shift level: how much the prediction bends"),
+    )
+
+
+#: a derived search coordinate: delta_max = delta_min * ratio (tune.derive_sets)
+DELTA_RATIO = "sgp.delta_max_over_min"
+DELTA_INIT = 2.0
+
+
+def _spaces_uncut(ksg_scale: float) -> dict[str, tuple[Dim, ...]]:
+    return {
+        "pid": _PID_CORE,
+        "fpid": _PID_CORE + _FPID_EXTRA,
+        "smcpid": _PID_CORE + _SMC_EXTRA,
+        "assg": _PID_CORE + _SMC_EXTRA + _assg_extra(ksg_scale),
+    }
 
 
 CTL_PARAMS_H = "host_sim/sil/ctl_params.h"
@@ -203,18 +255,106 @@ def cut_to_ranges(space: Sequence[Dim], ranges: Mapping[str, tuple[float, float]
     stay above 0)."""
     out = []
     for d in space:
+        if d.key not in ranges:  # a derived coordinate (DELTA_RATIO)
+            out.append(d)
+            continue
         lo, hi = ranges[d.key]
         nlo, nhi = max(d.lo, lo), min(d.hi, hi)
         if d.log and nlo <= 0.0:
             nlo = d.lo
         if not nlo < nhi or not nlo <= d.x0 <= nhi:
             raise ValueError(f"{d.key}: search interval [{nlo}, {nhi}] is empty or misses the start {d.x0}")
-        out.append(Dim(d.key, nlo, nhi, d.x0, d.log, d.why))
+        out.append(Dim(d.key, nlo, nhi, d.x0, d.log, d.why, d.off))
     return tuple(out)
 
 
 _RANGES = ctl_param_ranges()
-SPACES: dict[str, tuple[Dim, ...]] = {c: cut_to_ranges(v, _RANGES) for c, v in _SPACES_UNCUT.items()}
+
+
+def spaces_for(plant_file: Path | None = None, dt_s: float = 1e-3) -> dict[str, tuple[Dim, ...]]:
+    """The search spaces; the k_sg interval is scaled from the plant file (Kv) and the
+    control period."""
+    phys = linear.read_plant_physics(plant_file or silrun.repo_root() / DEFAULT_PLANT)
+    return {c: cut_to_ranges(v, _RANGES) for c, v in _spaces_uncut(ksg_scale_rpm_per_mm(phys, dt_s)).items()}
+
+
+SPACES: dict[str, tuple[Dim, ...]] = spaces_for()
+
+
+def derive_sets(controller: str, cand: Mapping[str, float]) -> dict[str, float]:
+    """A candidate of the search space as runner keys: DELTA_RATIO becomes sgp.delta_max
+    and sgp.delta_init (delta_min <= delta_init <= delta_max)."""
+    out = dict(cand)
+    if DELTA_RATIO in out:
+        ratio = out.pop(DELTA_RATIO)
+        dmin = out.get("sgp.delta_min", 1.0)
+        dmax = round_sig(min(32.0, dmin * ratio))
+        out["sgp.delta_max"] = dmax
+        out["sgp.delta_init"] = round_sig(min(max(DELTA_INIT, dmin), dmax))
+    return out
+
+
+def to_space(space: Sequence[Dim], values: Mapping[str, float]) -> np.ndarray:
+    """A full parameter set (runner keys) as a point of the unit cube of ``space``."""
+    u = []
+    for d in space:
+        if d.key == DELTA_RATIO:
+            x = values.get("sgp.delta_max", d.x0) / max(values.get("sgp.delta_min", 1.0), 1e-9)
+        else:
+            x = values.get(d.key, d.x0)
+        u.append(d.to_unit(x))
+    return np.clip(np.array(u, dtype=float), 0.0, 1.0)
+
+
+# ------------------------------------------------------------- nested controllers
+#: which simpler controllers each controller contains (docs/sil.md, "Nested points")
+NESTS: dict[str, tuple[str, ...]] = {"pid": (), "fpid": ("pid",), "smcpid": ("pid",), "assg": ("smcpid", "pid")}
+#: the order in which a study tunes them: a controller after those it contains
+TUNE_ORDER = ("pid", "fpid", "smcpid", "assg")
+
+
+def nested_point(small: str, big: str, p: Mapping[str, float]) -> dict[str, float]:
+    """The parameters of controller ``big`` that make it behave as controller ``small``
+    with the (full, runner-key) parameters ``p``:
+
+    - PID in FPID: the same PID keys, dkp_max = dki_max = dkd_max = 0 (exact);
+    - PID in SMCPID: the same gains and loop keys, k_max = 0, integ_limit = i_max / ki
+      (the PID clamps ki*int(e) to +-i_max, SMCPID clamps int(e)); within 1e-5 in RMSE;
+    - SMCPID in ASSG: the SMCPID keys, eta = 0, adaptation bounds = the nominal gains,
+      k_sg = 0, comp_limit = 0, preview = 0, delta in [0.01, 0.02]: the grey predictor
+      cannot be switched off, so this point differs from SMCPID by the GM(1,1) fit at
+      delta 0.01 (about 1 % in RMSE on the tuning scenarios; the study records it);
+    - PID in ASSG: PID in SMCPID, then SMCPID in ASSG."""
+    loop = {k: v for k, v in p.items() if k.startswith("loop.")}
+    gains = {k: p[k] for k in ("pid.kp", "pid.ki", "pid.kd")}
+    if small == big:
+        return dict(p)
+    if small == "pid" and big == "fpid":
+        out = dict(loop, **gains)
+        out["pid.i_max_rpm"] = p["pid.i_max_rpm"]
+        out.update({"fpid.dkp_max": 0.0, "fpid.dki_max": 0.0, "fpid.dkd_max": 0.0})
+        return out
+    if small == "pid" and big == "smcpid":
+        out = dict(loop, **gains)
+        lim = p["pid.i_max_rpm"] / p["pid.ki"] if p["pid.ki"] > 0 else 1e4
+        out["smc.integ_limit_mm_times_s"] = round_sig(min(max(lim, 1e-3), 1e4))
+        out["smc.k_max_rpm"] = 0.0
+        return out
+    if small == "smcpid" and big == "assg":
+        out = {k: v for k, v in p.items() if k.split(".")[0] in ("loop", "pid", "smc")}
+        out.update({"adapt.eta_p": 0.0, "adapt.eta_i": 0.0, "adapt.eta_d": 0.0,
+                    "adapt.kp_min": p["pid.kp"], "adapt.kp_max": p["pid.kp"],
+                    "adapt.ki_min": p["pid.ki"], "adapt.ki_max": p["pid.ki"],
+                    "adapt.kd_min": p["pid.kd"], "adapt.kd_max": p["pid.kd"],
+                    "sgp.k_sg": 0.0, "sgp.comp_limit_rpm": 0.0, "sgp.preview": 0.0,
+                    "sgp.delta_min": 0.01, "sgp.delta_init": 0.02, "sgp.delta_max": 0.02})
+        return out
+    if small == "pid" and big == "assg":
+        smc = nested_point("pid", "smcpid", p)
+        # the SMCPID keys PID does not have: any value works with k_max = 0 except the surface
+        # (it scales nothing without the switching term); keep those of the ASSG file
+        return nested_point("smcpid", "assg", smc)
+    raise ValueError(f"{small} is not nested in {big}")
 
 
 # ------------------------------------------------------------------- INI helpers
@@ -331,15 +471,32 @@ def _derived_dir() -> Path:
     return _DERIVED_DIR[0]
 
 
-def scenario_on_plant(scenario: Path, plant: TunePlant) -> Path:
-    """The scenario file itself for the nominal plant, else a copy with a [plant] section."""
+def _plant_keys(text: str) -> set[str]:
+    """The keys of the [plant] sections of a scenario file."""
+    keys, sec = set(), None
+    for line in text.splitlines():
+        t = line.strip()
+        if t.startswith("[") and t.endswith("]"):
+            sec = t[1:-1].strip()
+        elif sec == "plant" and "=" in t and not t.startswith((";", "#")):
+            keys.add(t.split("=", 1)[0].strip())
+    return keys
+
+
+def scenario_on_plant(scenario: Path, plant: TunePlant, derived_dir: Path | None = None) -> Path:
+    """The scenario file itself for the nominal plant, else a copy with a [plant] section
+    appended (a key the scenario's own [plant] section sets may not be overridden)."""
     if not plant.overrides:
         return scenario
     text = scenario.read_text(encoding="utf-8")
-    if re.search(r"^\s*\[plant\]", text, re.M):
-        raise ValueError(f"{scenario}: a tuning scenario may not have its own [plant] section")
+    both = _plant_keys(text) & set(plant.overrides)
+    if both:
+        raise ValueError(f"{scenario}: its [plant] section sets {', '.join(sorted(both))}, which the tuning plant "
+                         f"'{plant.name}' overrides")
     lines = [f"{k} = {silrun.format_value(v)}" for k, v in plant.overrides.items()]
-    out = _derived_dir() / f"{scenario.stem}@{plant.name}.ini"
+    d = derived_dir if derived_dir is not None else _derived_dir()
+    d.mkdir(parents=True, exist_ok=True)
+    out = d / f"{scenario.parent.name}_{scenario.stem}@{plant.name}.ini"
     out.write_text(text.rstrip("\n") + f"\n\n; tuning plant '{plant.name}': {plant.why}\n[plant]\n"
                    + "\n".join(lines) + "\n", encoding="utf-8")
     return out
@@ -379,22 +536,28 @@ class Objective:
         scenarios: Sequence[str] = TUNE_SCENARIOS,
         plant_lin: linear.PlantLin | None = None,
         plant_file: Path | None = None,
+        plants: Sequence[TunePlant] | None = None,
+        derived_dir: Path | None = None,
     ):
         self.binary = binary
         self.controller = controller
         self.params_file = params_file
         self.root = root
+        self.scenarios = [str(x) for x in scenarios]
         self.plant_file = Path(plant_file) if plant_file is not None else root / DEFAULT_PLANT
         phys = linear.read_plant_physics(self.plant_file)
-        self.plants = tune_plants(phys)
+        self.plants = tuple(plants) if plants is not None else tune_plants(phys)
+        if plant_lin is None and controller == "assg":
+            plant_lin = linear.plant_from_ini(self.plant_file, delay_s=1e-3)
         self.chatter_weight = chatter_weight_m_per_rpm(phys)
         self.half_substep_s = plant_substep_s(self.plant_file) / 2.0
         half = TunePlant("nominal-half-substep", {"solver.substep_max_s": self.half_substep_s},
                          "the nominal plant integrated with half the sub-step (fragility check)")
         # every scenario on every plant (plants outer), then the checks of the nominal runs
-        self.runs: list[RunSpec] = [RunSpec(scenario_on_plant(root / sc, p), p.name)
+        self.runs: list[RunSpec] = [RunSpec(scenario_on_plant(root / sc, p, derived_dir), p.name)
                                     for p in self.plants for sc in scenarios]
-        self.runs += [RunSpec(scenario_on_plant(root / sc, half), half.name, check_of=i, check="substep")
+        self.runs += [RunSpec(scenario_on_plant(root / sc, half, derived_dir), half.name, check_of=i,
+                              check="substep")
                       for i, sc in enumerate(scenarios)]
         # the first scenario on the nominal plant in the fixed-point build
         self.runs.append(RunSpec(self.runs[0].scenario, "nominal-fixed-build", check_of=0, check="fixed", fixed=True))
@@ -408,7 +571,7 @@ class Objective:
                        "u_hf_rms_rpm + fragility penalty "
                        f"(+ {PENALTY_FLAG_M:g} m per run with step errors, + {PENALTY_FLAG_M:g} m per run with "
                        f"saturations; a failed run costs {FAIL_RMSE_M:g} m)",
-            "scenarios": list(TUNE_SCENARIOS),
+            "scenarios": list(self.scenarios),
             "plants": [{"name": p.name, "overrides": dict(p.overrides), "why": p.why} for p in self.plants],
             "chatter_weight_m_per_rpm": self.chatter_weight,
             "chatter": "u_hf_rms_rpm: RMS of the command after a 2nd-order Butterworth high-pass at "
@@ -416,7 +579,7 @@ class Objective:
             "fragility": f"each nominal-plant run again with solver.substep_max_s = {self.half_substep_s:g} s; "
                          f"d = |RMSE(half) / RMSE - 1|; the run's cost grows by "
                          f"{FRAGILITY_SLOPE:g} * RMSE * max(0, d - {FRAGILITY_MAX:g})",
-            "fixed_build_check": f"{TUNE_SCENARIOS[0]} on the nominal plant again in the fixed-point build: "
+            "fixed_build_check": f"{self.scenarios[0]} on the first plant again in the fixed-point build: "
                                  f"+ {PENALTY_FLAG_M:g} m for saturations, + {PENALTY_FLAG_M:g} m for step "
                                  f"errors, + {PENALTY_FLAG_M:g} m if its RMSE is more than "
                                  f"{100 * FIXED_RMSE_TOL:g} % away from the float build's",
@@ -424,9 +587,9 @@ class Objective:
 
     def sets_for(self, cand: Mapping[str, float]) -> dict[str, float]:
         """The --set options of a candidate (with ASSG's gain-margin bounds)."""
-        sets = dict(cand)
-        if self.controller == "assg":
-            sets.update(self.assg_bounds(cand).as_sets())
+        sets = derive_sets(self.controller, cand)
+        if self.controller == "assg" and "adapt.kp_min" not in sets:
+            sets.update(self.assg_bounds(sets).as_sets())
         return sets
 
     def assg_bounds(self, cand: Mapping[str, float]) -> linear.GainBounds:
@@ -554,151 +717,95 @@ def summarise_runs(info: Sequence[dict]) -> dict:
 
 
 # --------------------------------------------------------------------- optimiser
+#: evaluations of J per tuned parameter (the budget grows with the dimension)
+BUDGET_PER_PARAM = 60
+#: plateau rule: stop when the best J has improved by less than PLATEAU_REL (relative)
+#: over the last PLATEAU_GENERATIONS CMA-ES generations
+PLATEAU_REL = 1e-3
+PLATEAU_GENERATIONS = 8
+#: CMA-ES step size in the unit cube
+CMA_SIGMA0 = 0.15
+
+#: map_fn(fn, [args, ...]) -> [fn(*args), ...]: how candidates are evaluated in parallel
+MapFn = Callable[[Callable, Sequence[tuple]], list]
+
+
+def thread_map(workers: int) -> MapFn:
+    """Evaluate candidates over ``workers`` threads, each waiting on its runner processes."""
+
+    def _map(fn, args):
+        with ThreadPoolExecutor(max_workers=max(1, workers)) as pool:
+            return list(pool.map(lambda a: fn(*a), args))
+
+    return _map
+
+
+def eval_candidate(obj: "Objective", cand: Mapping[str, float]) -> tuple[float, list[dict]]:
+    """J of one candidate (a module-level function, so that Dask can ship it)."""
+    return obj.evaluate(cand, workers=1)
+
+
+def budget_for(d: int, per_param: int = BUDGET_PER_PARAM) -> int:
+    return max(10, per_param * d)
+
+
 class Progress:
-    def __init__(self, name: str, budget: int, log: Callable[[str], None] = print, every_s: float = 5.0):
+    def __init__(self, name: str, budget: int, log: Callable[[str], None] = print, every_s: float = 10.0):
         self.name, self.budget, self.log, self.every_s = name, budget, log, every_s
         self.done = 0
         self.best = math.inf
         self.t0 = time.perf_counter()
         self.t_last = -math.inf
-        self.lock = threading.Lock()
 
-    def tick(self, j: float, stage: str) -> None:
-        with self.lock:
-            self.done += 1
-            self.best = min(self.best, j)
-            now = time.perf_counter()
-            if now - self.t_last >= self.every_s or self.done == self.budget:
-                self.t_last = now
-                el = now - self.t0
-                eta = el / self.done * (self.budget - self.done)
-                self.log(
-                    f"  [{self.name}] {stage:7s} {self.done:4d}/{self.budget} evaluations, "
-                    f"best J {self.best * 1e3:.4f} mm, {el:5.0f} s elapsed, ETA {eta:4.0f} s"
-                )
+    def tick(self, js: Sequence[float], stage: str, force: bool = False) -> None:
+        self.done += len(js)
+        self.best = min([self.best, *js])
+        now = time.perf_counter()
+        if force or now - self.t_last >= self.every_s:
+            self.t_last = now
+            self.log(f"  [{self.name}] {stage:7s} {self.done:4d}/{self.budget} evaluations, "
+                     f"best J {self.best * 1e3:.4f} mm, {now - self.t0:5.0f} s")
 
 
-class _BudgetSpent(Exception):
-    pass
-
-
-@dataclass
-class Lane:
-    """One Nelder-Mead lane with its own budget and cache (deterministic)."""
-
-    f: Callable[[np.ndarray], float]
-    budget: int
-    used: int = 0
-
-    def __post_init__(self):
-        self.cache: dict[tuple, float] = {}
-        self.best_u: np.ndarray | None = None
-        self.best_j = math.inf
-
-    def __call__(self, u: np.ndarray) -> float:
-        u = np.clip(np.asarray(u, dtype=float), 0.0, 1.0)
-        key = tuple(np.round(u, 9))
-        if key in self.cache:
-            return self.cache[key]
-        if self.used >= self.budget:
-            raise _BudgetSpent
-        self.used += 1
-        j = self.f(u)
-        self.cache[key] = j
-        if j < self.best_j:
-            self.best_j, self.best_u = j, u.copy()
-        return j
-
-    def run(self, u0: np.ndarray, j0: float, step: float = NM_STEP, min_step: float = NM_STEP / 8) -> None:
-        from scipy.optimize import minimize
-
-        self.cache[tuple(np.round(u0, 9))] = j0
-        self.best_u, self.best_j = u0.copy(), j0
-        d = len(u0)
-        while self.used < self.budget:
-            if step < min_step:
-                step = NM_STEP  # start over with a large simplex: the share is always spent
-            start = self.best_u.copy()
-            simplex = [start]
-            for i in range(d):
-                v = start.copy()
-                v[i] = v[i] + step if v[i] + step <= 1.0 else v[i] - step
-                simplex.append(v)
-            try:
-                minimize(
-                    self,
-                    start,
-                    method="Nelder-Mead",
-                    bounds=[(0.0, 1.0)] * d,
-                    options={
-                        "initial_simplex": np.array(simplex),
-                        "maxfev": 10**9,
-                        "xatol": 1e-3,
-                        "fatol": 1e-8,
-                        "adaptive": True,
-                    },
-                )
-            except _BudgetSpent:
-                break
-            step /= 2.0
-
-
-def optimise(
-    f_unit: Callable[[np.ndarray], float],
-    d: int,
-    u_start: np.ndarray,
+def cma_search(
+    evaluate: Callable[[list[np.ndarray]], list[float]],
+    u0: np.ndarray,
+    j0: float,
     budget: int,
     seed: int,
-    workers: int,
     progress: Progress | None = None,
 ) -> dict:
-    """Exploration (start + Latin hypercube), then NM_LANES Nelder-Mead lanes from the
-    best distinct exploration points, run over ``workers`` threads (each lane runs its
-    candidates one after the other, so at most ``workers`` runner processes run)."""
-    from scipy.stats import qmc
+    """CMA-ES (the ``cmaes`` package) in the unit cube from u0, until ``budget``
+    evaluations are spent or J has plateaued (PLATEAU_REL over PLATEAU_GENERATIONS
+    generations).  Returns the best point it saw (u0 with j0 if nothing beat it)."""
+    from cmaes import CMA
 
-    n_explore = max(2, int(round(budget * EXPLORE_FRACTION)))
-    n_explore = min(n_explore, budget)
-    lhs = qmc.LatinHypercube(d=d, scramble=True, seed=seed).random(n_explore - 1)
-    pts = [np.asarray(u_start, dtype=float)] + [np.asarray(p) for p in lhs]
-
-    def f_tick(u, stage):
-        j = f_unit(u)
+    d = len(u0)
+    opt = CMA(mean=np.clip(u0, 0.0, 1.0), sigma=CMA_SIGMA0, bounds=np.array([[0.0, 1.0]] * d), seed=seed)
+    best_u, best_j = np.array(u0, dtype=float), float(j0)
+    used, history = 0, [best_j]
+    stop = "budget"
+    while used + opt.population_size <= budget:
+        xs = [opt.ask() for _ in range(opt.population_size)]
+        js = evaluate(xs)
+        used += len(xs)
+        opt.tell(list(zip(xs, js)))
+        for x, j in zip(xs, js):
+            if j < best_j:
+                best_u, best_j = np.array(x), float(j)
+        history.append(best_j)
         if progress:
-            progress.tick(j, stage)
-        return j
-
-    with ThreadPoolExecutor(max_workers=workers) as pool:
-        js = list(pool.map(lambda u: f_tick(u, "explore"), pts))
-    order = np.argsort(js, kind="stable")
-    history = {"explore_j": [float(j) for j in js]}
-    remaining = budget - n_explore
-    # lanes: from the NM_LANES best distinct exploration points, while each gets at
-    # least 2 (d + 1) evaluations
-    n_lanes = max(0, min(NM_LANES, remaining // (2 * (d + 1)))) or (1 if remaining > 0 else 0)
-    starts: list[int] = []
-    for k in order:
-        if len(starts) >= n_lanes:
+            progress.tick(js, "cma-es")
+        if len(history) > PLATEAU_GENERATIONS:
+            old = history[-1 - PLATEAU_GENERATIONS]
+            if old - best_j <= PLATEAU_REL * abs(old):
+                stop = "plateau"
+                break
+        if opt.should_stop():
+            stop = "converged"
             break
-        if all(np.max(np.abs(pts[k] - pts[j])) > 1e-6 for j in starts):
-            starts.append(int(k))
-    per = [remaining // len(starts) + (1 if i < remaining % len(starts) else 0) for i in range(len(starts))] if starts else []
-    lanes = [Lane(lambda u: f_tick(u, "refine"), per[i]) for i in range(len(starts))]
-    if lanes:
-        with ThreadPoolExecutor(max_workers=min(workers, len(lanes))) as pool:
-            futs = [pool.submit(lanes[i].run, pts[k], js[k]) for i, k in enumerate(starts)]
-            for fu in futs:
-                fu.result()
-    cands = [(js[order[0]], pts[order[0]])] + [(ln.best_j, ln.best_u) for ln in lanes if ln.best_u is not None]
-    best_j, best_u = min(cands, key=lambda x: x[0])
-    history["lane_used"] = [ln.used for ln in lanes]
-    history["lane_best_j"] = [ln.best_j for ln in lanes]
-    return {
-        "best_u": best_u,
-        "best_j": float(best_j),
-        "evaluations": n_explore + sum(ln.used for ln in lanes),
-        "history": history,
-    }
+    return {"best_u": best_u, "best_j": best_j, "evaluations": used, "generations": len(history) - 1,
+            "stop": stop, "best_j_per_generation": history}
 
 
 # ------------------------------------------------------------------ one controller
@@ -709,64 +816,102 @@ def tune_controller(
     root: Path,
     init_file: Path,
     plant_file: Path,
-    budget: int,
+    budget: int | None = None,
     seed: int,
     workers: int = 2,
     log: Callable[[str], None] = print,
+    candidates: Mapping[str, Mapping[str, float]] | None = None,
+    scenarios: Sequence[str] = TUNE_SCENARIOS,
+    plants: Sequence[TunePlant] | None = None,
+    map_fn: MapFn | None = None,
+    derived_dir: Path | None = None,
+    budget_per_param: int = BUDGET_PER_PARAM,
+    label: str | None = None,
 ) -> dict:
-    space = SPACES[controller]
-    plant_lin = linear.plant_from_ini(plant_file, delay_s=1e-3) if controller == "assg" else None
-    obj = Objective(binary, controller, init_file, root, plant_lin=plant_lin, plant_file=plant_file)
+    """Tune one controller.  The candidate set is evaluated first: the initial file
+    (the incumbent), the hand-set start and ``candidates`` (name -> runner keys, e.g. the
+    nested points of the simpler controllers' best); CMA-ES then starts from the best
+    of them.  The result is the best point of all, so J(result) <= J(every candidate)."""
+    space = spaces_for(plant_file)[controller]
+    obj = Objective(binary, controller, init_file, root, scenarios=scenarios, plant_file=plant_file,
+                    plants=plants, derived_dir=derived_dir)
+    mapper = map_fn or thread_map(workers)
+    budget = budget if budget is not None else budget_for(len(space), budget_per_param)
+    name = label or controller
     t0 = time.perf_counter()
 
     def decode(u: np.ndarray) -> dict[str, float]:
         return {dm.key: dm.from_unit(x) for dm, x in zip(space, u)}
 
-    def f_unit(u: np.ndarray) -> float:
-        j, _ = obj.evaluate(decode(u), workers=1)
-        return j
-
-    j_init, info_init = obj.evaluate_file(init_file, workers=workers)
     start = {dm.key: dm.x0 for dm in space}
-    u_start = np.array([dm.to_unit(dm.x0) for dm in space])
-    differs = {k: (obj.base.get(k), v) for k, v in start.items() if obj.base.get(k) != v}
-    log(
-        f"[{controller}] {len(space)} parameters, budget {budget}, seed {seed}; "
-        f"initial file J = {j_init * 1e3:.4f} mm"
-        + (f" (it differs from the hand-set start in {', '.join(differs)})" if differs else "")
-    )
-    prog = Progress(controller, budget, log)
-    res = optimise(f_unit, len(space), u_start, budget, seed, workers, prog)
-    best = decode(res["best_u"])
-    sets = obj.sets_for(best)
-    _, info_best = obj.evaluate(best, workers=workers)  # what went into the best J, per run
+    cands: dict[str, dict[str, float]] = {"initial_file": {}, "hand_set_start": start}
+    for k, v in (candidates or {}).items():
+        cands[k] = dict(v)
+    names = list(cands)
+    res0 = mapper(eval_candidate, [(obj, cands[k]) for k in names])
+    cand_j = {k: float(r[0]) for k, r in zip(names, res0)}
+    log(f"[{name}] {len(space)} parameters, budget {budget}, seed {seed}; candidates: "
+        + ", ".join(f"{k} J = {cand_j[k] * 1e3:.4f} mm" for k in names))
+    best_name = min(names, key=lambda k: (cand_j[k], names.index(k)))
+    full_best = dict(obj.base)
+    full_best.update(derive_sets(controller, cands[best_name]))
+    u0 = to_space(space, full_best)
+    prog = Progress(name, budget, log)
+    prog.best = cand_j[best_name]
+
+    def evaluate(us: list[np.ndarray]) -> list[float]:
+        return [float(r[0]) for r in mapper(eval_candidate, [(obj, decode(u)) for u in us])]
+
+    res = cma_search(evaluate, u0, cand_j[best_name], budget, seed, prog)
+    if res["best_j"] < cand_j[best_name]:
+        best, origin = decode(res["best_u"]), "cma-es"
+    else:
+        best, origin = cands[best_name], best_name
+    sets = obj.sets_for(best) if best else {}
+    j_best, info_best = obj.evaluate(best, workers=workers)  # what went into the best J, per run
     wall = time.perf_counter() - t0
+    prog.tick([], f"done ({res['stop']})", force=True)
     out = {
         "controller": controller,
         "budget": budget,
+        "budget_rule": f"{budget_per_param} evaluations per tuned parameter, or stop when the best J improves by "
+                       f"< {PLATEAU_REL:g} (relative) over {PLATEAU_GENERATIONS} CMA-ES generations",
         "seed": seed,
-        "evaluations": res["evaluations"],
-        "J_initial_file_m": j_init,
-        "J_initial_runs": info_init,
-        "J_start_m": res["history"]["explore_j"][0],
-        "J_tuned_m": res["best_j"],
+        "evaluations": res["evaluations"] + len(names),
+        "stop": res["stop"],
+        "generations": res["generations"],
+        "candidates_j_m": cand_j,
+        "best_origin": origin,
+        "J_initial_file_m": cand_j["initial_file"],
+        "J_initial_runs": [],
+        "J_start_m": cand_j["hand_set_start"],
+        "J_tuned_m": float(j_best),
+        "J_search_m": min(res["best_j"], cand_j[best_name]),
         "J_tuned_runs": info_best,
         "J_tuned_parts": summarise_runs(info_best),
         "objective": obj.describe(),
         "tuned": {k: best[k] for k in best},
         "written": sets,
         "space": [
-            {"key": dm.key, "lo": dm.lo, "hi": dm.hi, "start": dm.x0, "scale": "log10" if dm.log else "linear"}
+            {"key": dm.key, "lo": dm.lo, "hi": dm.hi, "start": dm.x0, "scale": "log10" if dm.log else "linear",
+             "off": dm.off}
             for dm in space
         ],
         "wall_s": wall,
-        "lanes": {"used": res["history"]["lane_used"], "best_j_m": res["history"]["lane_best_j"]},
+        "best_j_per_generation_m": res["best_j_per_generation"],
     }
-    if controller == "assg":
-        b = obj.assg_bounds(best)
+    if controller == "assg" and "adapt.kp_min" not in best:
+        b = obj.assg_bounds(derive_sets(controller, best))
         out["gain_margin_db"] = b.gm0_db
         out["bound_factors"] = list(b.factors)
     return out
+
+
+def full_params(init_file: Path, result: dict) -> dict[str, float]:
+    """The complete parameter set (runner keys) of a tuning result."""
+    p = read_ini_flat(init_file)
+    p.update(result["written"])
+    return p
 
 
 def write_params(controller: str, result: dict, init_file: Path, out_file: Path, when: str) -> None:
@@ -778,9 +923,10 @@ def write_params(controller: str, result: dict, init_file: Path, out_file: Path,
     text = "\n".join(lines) + "\n"
     header = [
         f"written by the tuner (python -m assg_tools.tune, make tune) on {when}",
-        f"budget {result['budget']} evaluations of J, seed {result['seed']}, {result['evaluations']} used",
+        f"CMA-ES (cmaes), budget {result['budget']} evaluations of J, seed {result['seed']}, "
+        f"{result['evaluations']} used (stop: {result['stop']}); best point from: {result['best_origin']}",
         f"J = {result['J_tuned_m'] * 1e3:.6g} mm = mean of RMSE + w_hf * u_hf (+ fragility penalty) over "
-        + ", ".join(TUNE_SCENARIOS) + " on the plants "
+        + ", ".join(result["objective"]["scenarios"]) + " on the plants "
         + ", ".join(p["name"] for p in result["objective"]["plants"])
         + f" (w_hf = {result['objective']['chatter_weight_m_per_rpm'] * 1e3:.4g} mm/rpm; docs/sil.md)",
         *[
@@ -795,7 +941,7 @@ def write_params(controller: str, result: dict, init_file: Path, out_file: Path,
         "tuned keys: " + " ".join(result["tuned"]),
         "the other keys keep their hand-set values (docs/sil.md, Tuning)",
     ]
-    if controller == "assg":
+    if controller == "assg" and "gain_margin_db" in result:
         header.append(
             "[adapt] kp/ki/kd bounds: the 3 dB gain-margin rule (tools/assg_tools/linear.py) at the tuned "
             f"nominal gains, GM0 = {result['gain_margin_db']:.2f} dB"
@@ -807,7 +953,9 @@ def write_params(controller: str, result: dict, init_file: Path, out_file: Path,
 def main(argv: Sequence[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="assg-tune", description=__doc__.split("\n\n")[0])
     ap.add_argument("--bin", default="build/host/assg_sil")
-    ap.add_argument("--budget", type=int, default=DEFAULT_BUDGET, help="evaluations of J per controller")
+    ap.add_argument("--budget", type=int, default=None,
+                    help=f"evaluations of J per controller (default {BUDGET_PER_PARAM} per tuned parameter)")
+    ap.add_argument("--budget-per-param", type=int, default=BUDGET_PER_PARAM)
     ap.add_argument("--seed", type=int, default=DEFAULT_SEED)
     ap.add_argument("--controllers", nargs="+", default=list(CONTROLLERS), choices=CONTROLLERS)
     ap.add_argument("--out", default="params", help="where ctl_<controller>.ini is written")
@@ -817,7 +965,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--root", default=None)
     ap.add_argument("--workers", type=int, default=None)
     args = ap.parse_args(argv)
-    if args.budget < 2:
+    if args.budget is not None and args.budget < 2:
         ap.error("--budget must be at least 2")
 
     root = Path(args.root).resolve() if args.root else silrun.repo_root()
@@ -840,12 +988,21 @@ def main(argv: Sequence[str] | None = None) -> int:
         except (ValueError, AttributeError):
             summary = {}
     t0 = time.perf_counter()
-    for c in args.controllers:
+    best_full: dict[str, dict[str, float]] = {}
+    for c in [x for x in TUNE_ORDER if x in args.controllers]:
         init_file = init_dir / f"ctl_{c}.ini"
+        # nested points of the simpler controllers: their best of this run, else their file in --out
+        nested = {}
+        for small in NESTS[c]:
+            p_small = best_full.get(small)
+            if p_small is None and (out_dir / f"ctl_{small}.ini").is_file():
+                p_small = read_ini_flat(out_dir / f"ctl_{small}.ini")
+            if p_small is not None:
+                nested[f"nested_{small}"] = nested_point(small, c, p_small)
         try:
             res = tune_controller(
                 c, binary=binary, root=root, init_file=init_file, plant_file=plant, budget=args.budget,
-                seed=args.seed, workers=workers,
+                seed=args.seed, workers=workers, candidates=nested, budget_per_param=args.budget_per_param,
             )
         except (SilError, OSError, ValueError) as exc:
             print(f"assg-tune: {c}: {exc}", file=sys.stderr)
@@ -853,6 +1010,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         when = _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
         out_file = out_dir / f"ctl_{c}.ini"
         write_params(c, res, init_file, out_file, when)
+        best_full[c] = read_ini_flat(out_file)
         # check the written file: same J in the float build, and the fixed build's J
         obj = Objective(binary, c, out_file, root, plant_file=plant)
         j_file, _ = obj.evaluate_file(out_file, workers=workers)

@@ -1,0 +1,99 @@
+"""The tuner cannot lose a point it has seen: nested points of the simpler controllers
+are in the search space, reproduce the simpler controller on the runner, and a tuning
+run's result is never worse than any of its candidates."""
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(ROOT / "tools"))
+from assg_tools import silrun, tune  # noqa: E402
+
+SIL = ROOT / "build" / "host" / "assg_sil"
+needs_sil = pytest.mark.skipif(not SIL.exists(), reason="build/host/assg_sil not built (make sil-bin)")
+
+
+def params(c):
+    return tune.read_ini_flat(ROOT / "params" / f"ctl_{c}.ini")
+
+
+@pytest.mark.parametrize("small,big", [("pid", "fpid"), ("pid", "smcpid"), ("smcpid", "assg"), ("pid", "assg")])
+def test_nested_point_is_in_the_search_space(small, big):
+    space = tune.SPACES[big]
+    full = params(big)
+    nest = tune.nested_point(small, big, params(small))
+    full.update(nest)
+    u = tune.to_space(space, full)
+    back = tune.derive_sets(big, {d.key: d.from_unit(x) for d, x in zip(space, u)})
+    for k, v in back.items():
+        if k in nest:
+            assert v == pytest.approx(nest[k], rel=1e-5, abs=1e-12), k
+    # the switches the brief names are reached exactly
+    for k in ("adapt.eta_p", "adapt.eta_i", "adapt.eta_d", "sgp.k_sg", "sgp.preview", "sgp.comp_limit_rpm",
+              "smc.k_max_rpm", "fpid.dkp_max", "fpid.dki_max", "fpid.dkd_max"):
+        if nest.get(k) == 0.0:
+            assert back[k] == 0.0, k
+
+
+def test_ksg_interval_is_the_dead_beat_scale_of_the_plant():
+    phys = tune.linear.read_plant_physics(ROOT / "params" / "eha_default.ini")
+    k = 1.0 / (phys.kv_mm_s_per_rpm() * 1e-3)
+    d = {x.key: x for x in tune.SPACES["assg"]}["sgp.k_sg"]
+    assert d.hi == pytest.approx(k, rel=1e-2) and d.lo == -d.hi
+    assert 200 < k < 400  # ~295 rpm/mm with the default file (Kv = D/A_H, T = 1 ms)
+
+
+def run(c, scen, sets):
+    return silrun.run(SIL, scen, c, params=ROOT / "params" / f"ctl_{c}.ini", sets=sets, root=ROOT)["rmse_m"]
+
+
+@needs_sil
+@pytest.mark.parametrize("small,big,rel", [("pid", "fpid", 0.0), ("pid", "smcpid", 1e-4), ("smcpid", "assg", 0.02)])
+def test_nested_point_reproduces_the_smaller_controller(small, big, rel):
+    # FPID with its corrections off is PID exactly; SMCPID without switching term is PID within 1e-4;
+    # ASSG cannot switch its grey predictor off, so its nested SMCPID point differs by the GM(1,1) fit at
+    # delta = 0.01 (measured ~1 %; the tuner never relies on this: it evaluates the point)
+    for scen in ("scenarios/tune_multisine.ini", "scenarios/tune_trapezoid.ini"):
+        a = run(small, scen, {})
+        b = run(big, scen, tune.nested_point(small, big, params(small)))
+        assert b == pytest.approx(a, rel=rel, abs=0.0 if rel == 0 else 1e-12), (scen, a, b)
+
+
+@needs_sil
+def test_tuning_run_is_never_worse_than_its_candidates(tmp_path):
+    # a tiny budget from a bad start: the result must still be the incumbent file or better
+    log = []
+    res = tune.tune_controller("pid", binary=SIL, root=ROOT, init_file=ROOT / "params" / "ctl_pid.ini",
+                               plant_file=ROOT / "params" / "eha_default.ini", budget=8, seed=3, workers=2,
+                               log=log.append, candidates={"bad": {"pid.kp": 0.5, "pid.ki": 1.0}})
+    assert res["J_tuned_m"] <= min(res["candidates_j_m"].values()) * (1 + 1e-12)
+    assert res["evaluations"] == len(res["candidates_j_m"]) + 8
+    assert res["stop"] in ("budget", "plateau", "converged")
+    assert any("candidates" in line for line in log)
+
+
+def test_budget_grows_with_the_dimension():
+    assert tune.budget_for(19) > tune.budget_for(9) > tune.budget_for(5)
+
+
+def test_cma_search_stops_on_a_plateau_and_keeps_the_start_if_nothing_beats_it():
+    calls = []
+
+    def flat(us):
+        calls.append(len(us))
+        return [1.0 for _ in us]
+
+    r = tune.cma_search(flat, np.full(3, 0.5), 0.5, 10_000, seed=1)
+    assert r["stop"] == "plateau" and r["best_j"] == 0.5 and np.all(r["best_u"] == 0.5)
+    assert sum(calls) == r["evaluations"] < 10_000
+
+    def bowl(us):
+        return [float(np.sum((np.asarray(u) - 0.3) ** 2)) for u in us]
+
+    r1 = tune.cma_search(bowl, np.full(4, 0.8), 1.0, 600, seed=7)
+    r2 = tune.cma_search(bowl, np.full(4, 0.8), 1.0, 600, seed=7)
+    assert r1["best_j"] < 1e-3 and r1["best_j"] == r2["best_j"]  # converges, and a seed repeats exactly
