@@ -319,7 +319,8 @@ def nested_point(small: str, big: str, p: Mapping[str, float]) -> dict[str, floa
 
     - PID in FPID: the same PID keys, dkp_max = dki_max = dkd_max = 0 (exact);
     - PID in SMCPID: the same gains and loop keys, k_max = 0, integ_limit = i_max / ki
-      (the PID clamps ki*int(e) to +-i_max, SMCPID clamps int(e)); within 1e-5 in RMSE;
+      (the PID clamps ki*int(e) to +-i_max, SMCPID clamps int(e)), c1 = c0 = 1 (the
+      surface is unused; small, so the fixed build does not saturate); within 1e-4 in RMSE;
     - SMCPID in ASSG: the SMCPID keys, eta = 0, adaptation bounds = the nominal gains,
       k_sg = 0, comp_limit = 0, preview = 0, delta in [0.01, 0.02]: the grey predictor
       cannot be switched off, so this point differs from SMCPID by the GM(1,1) fit at
@@ -339,6 +340,10 @@ def nested_point(small: str, big: str, p: Mapping[str, float]) -> dict[str, floa
         lim = p["pid.i_max_rpm"] / p["pid.ki"] if p["pid.ki"] > 0 else 1e4
         out["smc.integ_limit_mm_times_s"] = round_sig(min(max(lim, 1e-3), 1e4))
         out["smc.k_max_rpm"] = 0.0
+        # S (eq. 9) does nothing without the switching term, but in the fixed build a large
+        # c0 * int(e) overflows Q16.16 and counts as saturations: keep the surface small
+        out["smc.c1"] = 1.0
+        out["smc.c0"] = 1.0
         return out
     if small == "smcpid" and big == "assg":
         out = {k: v for k, v in p.items() if k.split(".")[0] in ("loop", "pid", "smc")}
@@ -351,8 +356,7 @@ def nested_point(small: str, big: str, p: Mapping[str, float]) -> dict[str, floa
         return out
     if small == "pid" and big == "assg":
         smc = nested_point("pid", "smcpid", p)
-        # the SMCPID keys PID does not have: any value works with k_max = 0 except the surface
-        # (it scales nothing without the switching term); keep those of the ASSG file
+        # beta, the SMCPID key PID does not set, does nothing with k_max = 0: the ASSG file's
         return nested_point("smcpid", "assg", smc)
     raise ValueError(f"{small} is not nested in {big}")
 

@@ -1,0 +1,16 @@
+# The controller study (docs/sil.md, "The study"): every controller tuned on every
+# condition of scenarios/study/ with 3 seeds, evaluated on the condition's sine and
+# trapezoid in both builds.  Runs on Dask distributed: a LocalCluster of STUDY_WORKERS
+# worker processes, or an existing scheduler (make study SCHEDULER=tcp://HOST:8786).
+# STUDY_SMALL=1: the small configuration (2 conditions, 2 controllers, 2 seeds, tiny
+# budgets, 3 s scenarios) into build/study-small/ instead of results/.
+STUDY_WORKERS ?= 2
+SCHEDULER ?=
+STUDY_SMALL ?=
+STUDY_OUT := $(if $(STUDY_SMALL),$(BUILD)/study-small,results)
+STUDY_ARGS := --bin $(SIL_BIN) --out $(STUDY_OUT) --workers $(STUDY_WORKERS) \
+	$(if $(SCHEDULER),--scheduler $(SCHEDULER)) $(if $(STUDY_SMALL),--small)
+
+.PHONY: study
+study: deps sil-bin
+	$(Q)$(TOOLS_PY) -m assg_tools.study $(STUDY_ARGS)

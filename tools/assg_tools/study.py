@@ -1,0 +1,420 @@
+"""The controller study (`make study`; docs/sil.md, "The study").
+
+    python -m assg_tools.study --bin build/host/assg_sil --out results [--small] [--scheduler tcp://HOST:8786]
+
+For every condition (scenarios/study/<condition>.ini, appended to each base scenario),
+every seed and every controller, in the order PID, FPID, SMCPID, ASSG, the tuner
+(tune.tune_controller: CMA-ES from the best of the incumbent file, the hand-set start
+and the nested points of the simpler controllers of the same condition and seed) tunes
+on the condition's tuning scenarios; the tuned files are then evaluated on the
+condition's sine and trapezoid in both builds, and ASSG's best seed is ablated.
+
+Evaluations run on Dask distributed: a LocalCluster of --workers single-threaded worker
+processes by default, or the scheduler given with --scheduler (the workers must see the
+repository and the build at the same path).  Every tuning run is deterministic, so the
+numbers do not depend on the number of workers or the scheduler.
+
+Outputs (in --out): study.csv, study_tuning.csv, ablation.csv, study_bounds.csv,
+study.md, study_rmse.png and params/<condition>/seed<k>/ctl_<controller>.ini.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import datetime as _dt
+import json
+import math
+import statistics
+import sys
+import threading
+import time
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable, Mapping, Sequence
+
+from . import linear, silrun, tune
+
+STUDY_DIR = "scenarios/study"
+CONDITIONS = ("nominal", "delay_5ms", "delay_10ms", "mismatch", "drift", "paper_like")
+EVAL = {"sine": "scenarios/sine.ini", "trapezoid": "scenarios/trapezoid.ini"}
+SEEDS = (1, 2, 3)
+#: the small configuration (tests): 2 conditions, 2 controllers, 2 seeds, tiny budgets, 3 s scenarios
+SMALL = {"conditions": ("nominal", "delay_10ms"), "controllers": ("pid", "assg"), "seeds": (1, 2),
+         "budget": 24, "duration_s": 3.0}
+ABLATIONS = ("tuned", "no_compensation", "frozen_gains", "no_prediction")
+LABEL = {"pid": "PID", "fpid": "FPID", "smcpid": "SMCPID", "assg": "ASSG"}
+#: the nested SMCPID point of ASSG reproduces SMCPID only to the GM(1,1) fit at delta = 0.01
+#: (tune.nested_point); the order J(ASSG) <= J(SMCPID) is checked with this tolerance
+NEST_TOL = {("assg", "smcpid"): 0.02, ("assg", "pid"): 0.02, ("smcpid", "pid"): 1e-4, ("fpid", "pid"): 1e-9}
+
+
+@dataclass(frozen=True)
+class Config:
+    conditions: tuple[str, ...] = CONDITIONS
+    controllers: tuple[str, ...] = tune.TUNE_ORDER
+    seeds: tuple[int, ...] = SEEDS
+    budget: int | None = None           # None: tune.BUDGET_PER_PARAM per parameter
+    duration_s: float | None = None     # None: the scenarios' own durations
+
+
+def compose(base: Path, condition: Path, out: Path, duration_s: float | None = None) -> Path:
+    """A base scenario with a condition file appended (and optionally a shorter run)."""
+    text = base.read_text(encoding="utf-8").rstrip("\n")
+    text += f"\n\n; ---- study condition {condition.stem} ({condition.name})\n"
+    text += condition.read_text(encoding="utf-8")
+    if duration_s is not None:
+        text += f"\n[scenario]\nduration_s = {duration_s:g}\n"
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(text, encoding="utf-8")
+    return out
+
+
+def condition_files(root: Path, out: Path, cond: str, cfg: Config) -> tuple[list[Path], dict[str, Path]]:
+    cfile = root / STUDY_DIR / f"{cond}.ini"
+    if not cfile.is_file():
+        raise FileNotFoundError(f"{cfile}: no such study condition")
+    d = out / "scenarios" / cond
+    tunes = [compose(root / s, cfile, d / Path(s).name, cfg.duration_s) for s in tune.TUNE_SCENARIOS]
+    evals = {t: compose(root / s, cfile, d / Path(s).name, cfg.duration_s) for t, s in EVAL.items()}
+    return tunes, evals
+
+
+def tuning_plants(cond: str, plant_file: Path) -> tuple[tune.TunePlant, ...]:
+    """nominal: the plants of `make tune` (nominal and the slow corner); every other
+    condition: its own plant (the condition file says it)."""
+    if cond == "nominal":
+        return tune.tune_plants(linear.read_plant_physics(plant_file))
+    return (tune.TunePlant(cond, {}, f"the plant of condition {cond} (scenarios/study/{cond}.ini)"),)
+
+
+# ------------------------------------------------------------------ distribution
+class Cluster:
+    """Dask distributed: a LocalCluster of single-threaded worker processes, or an
+    existing scheduler.  map(fn, args) runs fn(*a) for every a on the workers."""
+
+    def __init__(self, scheduler: str | None, workers: int):
+        from dask.distributed import Client, LocalCluster
+
+        self.cluster = None
+        if scheduler:
+            self.client = Client(scheduler)
+        else:
+            self.cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                        dashboard_address=None, host="127.0.0.1")
+            self.client = Client(self.cluster)
+        self.where = scheduler or f"LocalCluster({workers} workers)"
+        self.n_workers = len(self.client.scheduler_info().get("workers", {})) or workers
+
+    def map(self, fn: Callable, args: Sequence[tuple]) -> list:
+        if not args:
+            return []
+        futs = self.client.map(fn, *zip(*args), pure=False)
+        return self.client.gather(futs)
+
+    def close(self) -> None:
+        self.client.close()
+        if self.cluster is not None:
+            self.cluster.close()
+
+
+def run_one(binary: str, root: str, scenario: str, controller: str, params: str, fixed: bool,
+            sets: Mapping[str, float], csv_path: str | None = None) -> dict:
+    """One runner run (a module-level function for Dask)."""
+    try:
+        return silrun.run(binary, scenario, controller, fixed=fixed, params=params, sets=sets, root=root,
+                          csv=csv_path)
+    except silrun.SilError as exc:
+        return {"failed": str(exc).splitlines()[0]}
+
+
+# ------------------------------------------------------------------------ study
+def run_study(binary: Path, root: Path, out: Path, cfg: Config, cluster: Cluster, plant_file: Path,
+              log: Callable[[str], None] = print) -> dict:
+    out.mkdir(parents=True, exist_ok=True)
+    t_start = time.perf_counter()
+    lock = threading.Lock()
+    files = {c: condition_files(root, out, c, cfg) for c in cfg.conditions}
+    chains = [(c, s) for c in cfg.conditions for s in cfg.seeds]
+    n_runs = len(chains) * len(cfg.controllers)
+    done = [0]
+    tuning: dict[tuple[str, str, int], dict] = {}
+
+    def chain(cond: str, seed: int) -> None:
+        tunes, _ = files[cond]
+        best_full: dict[str, dict[str, float]] = {}
+        for c in [x for x in tune.TUNE_ORDER if x in cfg.controllers]:
+            init = root / "params" / f"ctl_{c}.ini"
+            nested = {f"nested_{s}": tune.nested_point(s, c, best_full[s]) for s in tune.NESTS[c] if s in best_full}
+            label = f"{cond}/{c}/seed{seed}"
+            res = tune.tune_controller(
+                c, binary=binary, root=root, init_file=init, plant_file=plant_file, budget=cfg.budget, seed=seed,
+                candidates=nested, scenarios=[str(p) for p in tunes], plants=tuning_plants(cond, plant_file),
+                map_fn=cluster.map, derived_dir=out / "scenarios" / cond / "derived", label=label,
+                log=lambda m: None)
+            pdir = out / "params" / cond / f"seed{seed}"
+            pdir.mkdir(parents=True, exist_ok=True)
+            when = _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
+            tune.write_params(c, res, init, pdir / f"ctl_{c}.ini", when)
+            best_full[c] = tune.read_ini_flat(pdir / f"ctl_{c}.ini")
+            res["params_file"] = str(pdir / f"ctl_{c}.ini")
+            with lock:
+                tuning[(cond, c, seed)] = res
+                done[0] += 1
+                el = time.perf_counter() - t_start
+                log(f"[{done[0]:3d}/{n_runs}] tuned {label}: J {res['J_tuned_m'] * 1e3:.4f} mm "
+                    f"(from {res['best_origin']}), {res['evaluations']} evaluations ({res['stop']}), "
+                    f"{res['wall_s']:.0f} s; {el:.0f} s elapsed, ETA {el / done[0] * (n_runs - done[0]):.0f} s")
+
+    # independent chains in parallel; each submits its candidates to the cluster
+    with ThreadPoolExecutor(max_workers=max(1, min(len(chains), 2 * cluster.n_workers))) as pool:
+        for f in [pool.submit(chain, c, s) for c, s in chains]:
+            f.result()
+
+    # evaluation: sine and trapezoid, both builds
+    jobs, keys = [], []
+    for (cond, c, seed), res in sorted(tuning.items()):
+        for traj, scen in files[cond][1].items():
+            for build in silrun.BUILDS:
+                jobs.append((str(binary), str(root), str(scen), c, res["params_file"], build == "fixed", {}))
+                keys.append((cond, traj, c, build, seed))
+    log(f"evaluating {len(jobs)} runs")
+    evals = dict(zip(keys, cluster.map(run_one, jobs)))
+
+    # ablation of ASSG (best seed per condition, float build)
+    abl_rows: list[dict] = []
+    if "assg" in cfg.controllers:
+        ajobs, akeys = [], []
+        for cond in cfg.conditions:
+            seed = min(cfg.seeds, key=lambda s: tuning[(cond, "assg", s)]["J_tuned_m"])
+            pf = tuning[(cond, "assg", seed)]["params_file"]
+            p = tune.read_ini_flat(pf)
+            for traj, scen in files[cond][1].items():
+                csvp = out / "csv" / f"{cond}_{traj}_assg_seed{seed}.csv"
+                csvp.parent.mkdir(parents=True, exist_ok=True)
+                r = run_one(str(binary), str(root), str(scen), "assg", pf, False, {}, str(csvp))
+                ops = operating_gains(csvp)
+                for v in ABLATIONS:
+                    ajobs.append((str(binary), str(root), str(scen), "assg", pf, False, ablation_sets(v, p, ops)))
+                    akeys.append((cond, traj, v, seed))
+        for k, r in zip(akeys, cluster.map(run_one, ajobs)):
+            abl_rows.append({"condition": k[0], "trajectory": k[1], "variant": k[2], "seed": k[3],
+                             "rmse_m": r.get("rmse_m", math.nan)})
+    wall = time.perf_counter() - t_start
+    summary = write_outputs(out, cfg, tuning, evals, abl_rows, wall, cluster.where)
+    log(f"study: done in {wall:.0f} s on {cluster.where}; wrote {out / 'study.md'}")
+    return summary
+
+
+def operating_gains(csv_path: Path) -> dict[str, float]:
+    """The time-mean of ASSG's adapted gains in a run (its CSV): the operating point
+    that frozen_gains keeps."""
+    import numpy as np
+
+    a = np.genfromtxt(csv_path, delimiter=",", names=True)
+    return {"pid.kp": float(np.mean(a["kp"])), "pid.ki": float(np.mean(a["ki"])), "pid.kd": float(np.mean(a["kd"]))}
+
+
+def ablation_sets(variant: str, p: Mapping[str, float], ops: Mapping[str, float]) -> dict[str, float]:
+    if variant == "tuned":
+        return {}
+    if variant == "no_compensation":
+        return {"sgp.k_sg": 0.0}
+    if variant == "frozen_gains":
+        g = {k: tune.round_sig(v) for k, v in ops.items()}
+        out = {"adapt.eta_p": 0.0, "adapt.eta_i": 0.0, "adapt.eta_d": 0.0, **g}
+        for n, k in (("kp", "pid.kp"), ("ki", "pid.ki"), ("kd", "pid.kd")):
+            out[f"adapt.{n}_min"] = min(p[f"adapt.{n}_min"], g[k])
+            out[f"adapt.{n}_max"] = max(p[f"adapt.{n}_max"], g[k])
+        return out
+    if variant == "no_prediction":
+        return {"sgp.delta_min": 0.01, "sgp.delta_init": 0.02, "sgp.delta_max": 0.02, "sgp.preview": 0.0}
+    raise ValueError(variant)
+
+
+# ---------------------------------------------------------------------- outputs
+STUDY_COLS = ("condition", "trajectory", "controller", "build", "seed", "rmse_m", "are_pct", "max_abs_err_m",
+              "energy_j", "u_hf_rms_rpm")
+TUNING_COLS = ("condition", "controller", "seed", "J", "evaluations", "seconds")
+ABL_COLS = ("condition", "trajectory", "variant", "rmse_m")
+BOUND_KEYS = tuple(f"{g}_at_{b}_s" for g in ("kp", "ki", "kd") for b in ("min", "max"))
+
+
+def _w(path: Path, cols: Sequence[str], rows: Sequence[Mapping]) -> None:
+    with open(path, "w", newline="", encoding="utf-8") as f:
+        w = csv.writer(f)
+        w.writerow(cols)
+        for r in rows:
+            w.writerow([r[c] for c in cols])
+
+
+def write_outputs(out: Path, cfg: Config, tuning: dict, evals: dict, abl_rows: list, wall: float, where: str) -> dict:
+    rows = []
+    for (cond, traj, c, build, seed), r in sorted(evals.items()):
+        rows.append({"condition": cond, "trajectory": traj, "controller": c, "build": build, "seed": seed,
+                     **{k: r.get(k, math.nan) for k in STUDY_COLS[5:]}})
+    _w(out / "study.csv", STUDY_COLS, rows)
+    trows = [{"condition": k[0], "controller": k[1], "seed": k[2], "J": v["J_tuned_m"],
+              "evaluations": v["evaluations"], "seconds": round(v["wall_s"], 1)} for k, v in sorted(tuning.items())]
+    _w(out / "study_tuning.csv", TUNING_COLS, trows)
+    _w(out / "ablation.csv", ABL_COLS, abl_rows)
+    brows = [{"condition": k[0], "trajectory": k[1], "build": k[3], "seed": k[4], **{b: r.get(b) for b in BOUND_KEYS}}
+             for k, r in sorted(evals.items()) if k[2] == "assg"]
+    _w(out / "study_bounds.csv", ("condition", "trajectory", "build", "seed", *BOUND_KEYS), brows)
+    (out / "study_tuning.json").write_text(json.dumps({f"{k[0]}/{k[1]}/seed{k[2]}": {
+        x: v[x] for x in ("J_tuned_m", "evaluations", "stop", "best_origin", "candidates_j_m", "budget", "written")}
+        for k, v in sorted(tuning.items())}, indent=1, default=float) + "\n", encoding="utf-8")
+    md = report(cfg, rows, trows, abl_rows, brows, tuning, wall, where)
+    (out / "study.md").write_text(md, encoding="utf-8")
+    try:
+        plot(out / "study_rmse.png", cfg, rows)
+    except ImportError:
+        pass
+    return {"rows": rows, "tuning": trows}
+
+
+def spread(xs: Sequence[float]) -> tuple[float, float, float]:
+    xs = [x for x in xs if isinstance(x, float) and math.isfinite(x)]
+    if not xs:
+        return (math.nan,) * 3
+    return statistics.fmean(xs), min(xs), max(xs)
+
+
+def report(cfg, rows, trows, abl_rows, brows, tuning, wall, where) -> str:
+    L = ["# The controller study", "",
+         f"Conditions {', '.join(cfg.conditions)}; controllers {', '.join(LABEL[c] for c in cfg.controllers)}; "
+         f"seeds {', '.join(map(str, cfg.seeds))}; every controller tuned by the same procedure (tools/assg_tools/"
+         "tune.py: CMA-ES from the best of the incumbent file, the hand-set start and the nested points of the "
+         "simpler controllers) on the condition's tuning scenarios, evaluated on its sine and trapezoid in both "
+         f"builds. Plant file params/eha_default.ini (its valve set). Ran on {where} in {wall:.0f} s. "
+         "Generated by `make study`; nothing in it is typed by hand.", ""]
+    L += ["## RMSE [mm], float build: mean over the seeds (min–max)", ""]
+    for traj in EVAL:
+        L += [f"### {traj}", "", "| condition | " + " | ".join(LABEL[c] for c in cfg.controllers) + " | ranking |",
+              "|---|" + "---|" * (len(cfg.controllers) + 1)]
+        for cond in cfg.conditions:
+            st = {c: spread([r["rmse_m"] for r in rows if r["condition"] == cond and r["trajectory"] == traj
+                             and r["controller"] == c and r["build"] == "float"]) for c in cfg.controllers}
+            cells = [f"{st[c][0] * 1e3:.3f} ({st[c][1] * 1e3:.3f}–{st[c][2] * 1e3:.3f})" for c in cfg.controllers]
+            L.append(f"| {cond} | " + " | ".join(cells) + f" | {ranking(st)} |")
+        L.append("")
+    L += ["A ranking puts `<` between two controllers whose seed ranges do not overlap and `≈` (a tie) where they do.",
+          ""]
+    L += ["## Tuning", "", "| condition | controller | seed | J [mm] | from | evaluations | stop | seconds |",
+          "|---|---|---|---|---|---|---|---|"]
+    for (cond, c, seed), v in sorted(tuning.items()):
+        L.append(f"| {cond} | {LABEL[c]} | {seed} | {v['J_tuned_m'] * 1e3:.4f} | {v['best_origin']} | "
+                 f"{v['evaluations']} | {v['stop']} | {v['wall_s']:.0f} |")
+    L += ["", "### Nesting: J of a controller against the controllers it contains (same condition and seed)", ""]
+    for (big, small), tol in NEST_TOL.items():
+        for cond in cfg.conditions:
+            for seed in cfg.seeds:
+                if (cond, big, seed) in tuning and (cond, small, seed) in tuning:
+                    jb, js = tuning[(cond, big, seed)]["J_tuned_m"], tuning[(cond, small, seed)]["J_tuned_m"]
+                    ok = "holds" if jb <= js * (1 + tol) else "VIOLATED"
+                    L.append(f"- {cond}, seed {seed}: J({LABEL[big]}) = {jb * 1e3:.4f} mm, J({LABEL[small]}) = "
+                             f"{js * 1e3:.4f} mm: {ok} (tolerance {tol:g}, the nesting error)")
+    if abl_rows:
+        L += ["", "## ASSG ablation (best seed, float build), RMSE [mm]", "",
+              "| condition | trajectory | " + " | ".join(ABLATIONS) + " |", "|---|---|" + "---|" * len(ABLATIONS)]
+        for cond in cfg.conditions:
+            for traj in EVAL:
+                v = {r["variant"]: r["rmse_m"] for r in abl_rows if r["condition"] == cond and r["trajectory"] == traj}
+                L.append(f"| {cond} | {traj} | " + " | ".join(f"{v.get(a, math.nan) * 1e3:.3f}" for a in ABLATIONS)
+                         + " |")
+    if brows:
+        L += ["", "## eq. 21 in practice: seconds each ASSG gain sits at a bound (float build, mean over seeds)", "",
+              "| condition | trajectory | " + " | ".join(BOUND_KEYS) + " |", "|---|---|" + "---|" * len(BOUND_KEYS)]
+        for cond in cfg.conditions:
+            for traj in EVAL:
+                sel = [b for b in brows if b["condition"] == cond and b["trajectory"] == traj and b["build"] == "float"]
+                L.append(f"| {cond} | {traj} | " + " | ".join(
+                    f"{spread([float(b[k]) for b in sel if b[k] is not None])[0]:.2f}" for k in BOUND_KEYS) + " |")
+    if "paper_like" in cfg.conditions and "pid" in cfg.controllers:
+        m = spread([r["rmse_m"] for r in rows if r["condition"] == "paper_like" and r["trajectory"] == "sine"
+                    and r["controller"] == "pid" and r["build"] == "float"])[0]
+        L += ["", "## paper_like: the hypothesis test", "",
+              f"Hypothesis: under scenarios/study/paper_like.ini a fairly tuned PID lands near the paper's 6.3 mm "
+              f"(Table 4, sine). Measured: {m * 1e3:.3f} mm. "
+              + ("Within a factor 2 of 6.3 mm: the hypothesis is not rejected." if 3.15e-3 <= m <= 12.6e-3 else
+                 "Not within a factor 2 of 6.3 mm: the hypothesis is rejected; this condition does not explain "
+                 "the paper's numbers.")]
+    return "\n".join(L) + "\n"
+
+
+def ranking(st: Mapping[str, tuple[float, float, float]]) -> str:
+    order = sorted(st, key=lambda c: st[c][0])
+    out = LABEL[order[0]]
+    for a, b in zip(order, order[1:]):
+        out += (" < " if st[a][2] < st[b][1] else " ≈ ") + LABEL[b]
+    return out
+
+
+def plot(path: Path, cfg: Config, rows) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    fig, axes = plt.subplots(1, len(EVAL), figsize=(6 * len(EVAL), 4), squeeze=False)
+    w = 0.8 / len(cfg.controllers)
+    for ax, traj in zip(axes[0], EVAL):
+        for i, c in enumerate(cfg.controllers):
+            st = [spread([r["rmse_m"] * 1e3 for r in rows if r["condition"] == cond and r["trajectory"] == traj
+                          and r["controller"] == c and r["build"] == "float"]) for cond in cfg.conditions]
+            x = np.arange(len(cfg.conditions)) + i * w
+            m = np.array([s[0] for s in st])
+            ax.bar(x, m, w, label=LABEL[c],
+                   yerr=[m - np.array([s[1] for s in st]), np.array([s[2] for s in st]) - m], capsize=2)
+        ax.set_xticks(np.arange(len(cfg.conditions)) + 0.4 - w / 2, cfg.conditions, rotation=20)
+        ax.set_yscale("log")
+        ax.set_ylabel("RMSE [mm] (bars: seed mean, whiskers: min-max)")
+        ax.set_title(traj)
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="assg-study", description=__doc__.split("\n\n")[0])
+    ap.add_argument("--bin", default="build/host/assg_sil")
+    ap.add_argument("--out", default="results")
+    ap.add_argument("--small", action="store_true", help="the small configuration (tests), see SMALL")
+    ap.add_argument("--scheduler", default=None, help="tcp://HOST:8786 of a running dask scheduler")
+    ap.add_argument("--workers", type=int, default=None, help="LocalCluster workers (default 2)")
+    ap.add_argument("--conditions", nargs="+", default=None, choices=CONDITIONS)
+    ap.add_argument("--controllers", nargs="+", default=None, choices=silrun.CONTROLLERS)
+    ap.add_argument("--seeds", nargs="+", type=int, default=None)
+    ap.add_argument("--budget", type=int, default=None, help="evaluations per tuning run (default: per parameter)")
+    ap.add_argument("--plant", default="params/eha_default.ini")
+    args = ap.parse_args(argv)
+    root = silrun.repo_root()
+    base = Config(**SMALL) if args.small else Config()
+    cfg = Config(
+        conditions=tuple(args.conditions or base.conditions),
+        controllers=tuple(x for x in tune.TUNE_ORDER if x in (args.controllers or base.controllers)),
+        seeds=tuple(args.seeds or base.seeds),
+        budget=args.budget if args.budget is not None else base.budget,
+        duration_s=base.duration_s,
+    )
+
+    def absp(p):
+        q = Path(p)
+        return q if q.is_absolute() else (Path.cwd() / q).resolve()
+
+    cluster = Cluster(args.scheduler, args.workers or silrun.default_workers())
+    try:
+        run_study(absp(args.bin), root, absp(args.out), cfg, cluster, absp(args.plant))
+    except (silrun.SilError, OSError, ValueError) as exc:
+        print(f"assg-study: {exc}", file=sys.stderr)
+        return 1
+    finally:
+        cluster.close()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
