@@ -378,6 +378,33 @@ def plot(path: Path, cfg: Config, rows) -> None:
     plt.close(fig)
 
 
+def measure_cost(binary: Path, root: Path, out: Path, conditions: Sequence[str], repeats: int = 4,
+                 log: Callable[[str], None] = print) -> dict:
+    """CPU seconds per evaluation of J (runner processes, and this process's Python side),
+    per condition and controller, on the full-length tuning scenarios: the base of the
+    study's cost estimate (docs/sil.md, "What the full study costs")."""
+    import os
+
+    cfg = Config()
+    res = {}
+    for cond in conditions:
+        tunes, _ = condition_files(root, out, cond, cfg)
+        for c in tune.TUNE_ORDER:
+            obj = tune.Objective(binary, c, root / "params" / f"ctl_{c}.ini", root, scenarios=[str(p) for p in tunes],
+                                 plants=tuning_plants(cond, root / tune.DEFAULT_PLANT), derived_dir=out / "derived")
+            t0 = os.times()
+            for _ in range(repeats):
+                obj.evaluate({}, workers=1)
+            t1 = os.times()
+            run_cpu = (t1.children_user + t1.children_system - t0.children_user - t0.children_system) / repeats
+            py_cpu = (t1.user + t1.system - t0.user - t0.system) / repeats
+            n = tune.budget_for(len(tune.SPACES[c]))
+            res[(cond, c)] = (run_cpu, py_cpu, n)
+            log(f"{cond:10s} {c:6s} {len(obj.runs)} runs per J: runner {run_cpu:.3f} s + Python {py_cpu:.3f} s CPU "
+                f"per J; full budget {n} evaluations = {n * (run_cpu + py_cpu):.0f} CPU s")
+    return res
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="assg-study", description=__doc__.split("\n\n")[0])
     ap.add_argument("--bin", default="build/host/assg_sil")
@@ -390,8 +417,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--seeds", nargs="+", type=int, default=None)
     ap.add_argument("--budget", type=int, default=None, help="evaluations per tuning run (default: per parameter)")
     ap.add_argument("--plant", default="params/eha_default.ini")
+    ap.add_argument("--cost", action="store_true",
+                    help="only measure the CPU cost of one evaluation of J per condition and controller")
     args = ap.parse_args(argv)
     root = silrun.repo_root()
+    if args.cost:
+        measure_cost(Path(args.bin).resolve(), root, Path(args.out).resolve() / "cost",
+                     args.conditions or ("nominal", "delay_10ms"))
+        return 0
     base = Config(**SMALL) if args.small else Config()
     cfg = Config(
         conditions=tuple(args.conditions or base.conditions),
