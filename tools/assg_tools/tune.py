@@ -43,7 +43,7 @@ Optimiser: a tuning run cannot lose a point it has seen.
  2. CMA-ES (the ``cmaes`` package, seeded) in the unit cube from the best candidate,
     step size CMA_SIGMA0, default population, until the budget B = BUDGET_PER_PARAM x
     (number of tuned parameters) is spent or the best J has improved by less than
-    PLATEAU_REL (relative) over PLATEAU_GENERATIONS generations;
+    PLATEAU_REL (relative) over 10 + ceil(30 d / population) generations (plateau_generations);
  3. the best point of all -- candidates included -- is written, so J(result) <=
     J(incumbent) and J(result) <= J(nested point).  The evaluations used are recorded.
 Every step is deterministic (seeded CMA-ES, deterministic runner), so a seed gives the
@@ -724,9 +724,14 @@ def summarise_runs(info: Sequence[dict]) -> dict:
 #: evaluations of J per tuned parameter (the budget grows with the dimension)
 BUDGET_PER_PARAM = 60
 #: plateau rule: stop when the best J has improved by less than PLATEAU_REL (relative)
-#: over the last PLATEAU_GENERATIONS CMA-ES generations
+#: over the last plateau_generations(d, population) CMA-ES generations
 PLATEAU_REL = 1e-3
-PLATEAU_GENERATIONS = 8
+
+
+def plateau_generations(d: int, population: int) -> int:
+    """The history window of CMA-ES's usual TolHistFun rule, 10 + ceil(30 d / lambda)
+    generations (Hansen, "The CMA Evolution Strategy: A Tutorial", B.3)."""
+    return 10 + math.ceil(30 * d / population)
 #: CMA-ES step size in the unit cube
 CMA_SIGMA0 = 0.15
 
@@ -780,7 +785,7 @@ def cma_search(
     progress: Progress | None = None,
 ) -> dict:
     """CMA-ES (the ``cmaes`` package) in the unit cube from u0, until ``budget``
-    evaluations are spent or J has plateaued (PLATEAU_REL over PLATEAU_GENERATIONS
+    evaluations are spent or J has plateaued (PLATEAU_REL over plateau_generations()
     generations).  Returns the best point it saw (u0 with j0 if nothing beat it)."""
     from cmaes import CMA
 
@@ -800,8 +805,9 @@ def cma_search(
         history.append(best_j)
         if progress:
             progress.tick(js, "cma-es")
-        if len(history) > PLATEAU_GENERATIONS:
-            old = history[-1 - PLATEAU_GENERATIONS]
+        window = plateau_generations(d, opt.population_size)
+        if len(history) > window:
+            old = history[-1 - window]
             if old - best_j <= PLATEAU_REL * abs(old):
                 stop = "plateau"
                 break
@@ -879,7 +885,7 @@ def tune_controller(
         "controller": controller,
         "budget": budget,
         "budget_rule": f"{budget_per_param} evaluations per tuned parameter, or stop when the best J improves by "
-                       f"< {PLATEAU_REL:g} (relative) over {PLATEAU_GENERATIONS} CMA-ES generations",
+                       f"< {PLATEAU_REL:g} (relative) over 10 + ceil(30 d / population) CMA-ES generations",
         "seed": seed,
         "evaluations": res["evaluations"] + len(names),
         "stop": res["stop"],
