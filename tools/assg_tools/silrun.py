@@ -7,7 +7,10 @@ The runner (host_sim/sil/sil_main.c) is called as::
 
 and prints one JSON line with ``scenario, controller, build, rmse_m, are_pct,
 max_abs_err_m, energy_j, saturations, steps, step_errors, duration_s,
-u_hf_rms_rpm, u_tv_rpm_per_s, hf_corner_hz``.  A
+u_hf_rms_rpm, u_tv_rpm_per_s, hf_corner_hz`` (required here), then
+``sensor_delay_steps, actuator_delay_steps, drifting_params`` and the seconds each
+ASSG gain sat at its eq. 21 bounds, ``kp_at_min_s`` ... ``kd_at_max_s`` (null for the
+other controllers; OPTIONAL_FIELDS).  A
 non-zero exit raises :class:`SilError` with the runner's stderr.
 
 The runner resolves its default ``params/ctl_<controller>.ini`` and
@@ -43,6 +46,19 @@ JSON_FIELDS = (
     "u_hf_rms_rpm",
     "u_tv_rpm_per_s",
     "hf_corner_hz",
+)
+
+#: Fields the runner prints after those (docs/sil.md, "The runner").
+OPTIONAL_FIELDS = (
+    "sensor_delay_steps",
+    "actuator_delay_steps",
+    "drifting_params",
+    "kp_at_min_s",
+    "kp_at_max_s",
+    "ki_at_min_s",
+    "ki_at_max_s",
+    "kd_at_min_s",
+    "kd_at_max_s",
 )
 
 CONTROLLERS = ("pid", "fpid", "smcpid", "assg")
