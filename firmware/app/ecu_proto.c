@@ -393,13 +393,41 @@ static void send_status(ecu_app_t *a)
     send_frame(a, ASSG_CAN_STATUS_FRAME_ID, buf, ASSG_CAN_STATUS_LENGTH);
 }
 
+/* Diagnostics page 4 LinkState: 0 error-active, 1 error-passive, 2 bus-off, 3 not measured */
+static uint8_t link_state(const ecu_can_stats_t *l)
+{
+    if ((l->have & ECU_CAN_STATS_ERR_STATE) == 0u) {
+        return 3u;
+    }
+    if (l->bus_off != 0u) {
+        return 2u;
+    }
+    return (l->error_passive != 0u) ? 1u : 0u;
+}
+
+/* the HAL's link statistics, once per Diagnostics period (not per frame: a syscall on Linux) */
+static void read_link(ecu_app_t *a)
+{
+    ecu_can_stats_t st;
+    const ecu_hal_t *h = a->hal;
+    if (h->can_stats != NULL && h->can_stats(h->ctx, &st) == ECU_HAL_OK) {
+        a->proto.diag.link = st;
+        if (a->proto.diag.link_reads < 0xFFFFFFFFu) {
+            a->proto.diag.link_reads++;
+        }
+    }
+}
+
+#define DIAG_PAGES 5u
+
 static void send_diag(ecu_app_t *a)
 {
     struct assg_can_diagnostics_t m;
     uint8_t buf[8];
     const ecu_proto_diag_t *d = &a->proto.diag;
     uint8_t page;
-    for (page = 0u; page < 4u; page++) {
+    read_link(a);
+    for (page = 0u; page < DIAG_PAGES; page++) {
         memset(&m, 0, sizeof m);
         m.page = page;
         switch (page) {
@@ -417,9 +445,14 @@ static void send_diag(ecu_app_t *a)
             m.overruns = a->diag.overruns;
             m.master_timeouts = sat16(d->master_timeouts);
             break;
-        default:
+        case 3u:
             m.tx_frames = d->tx_frames;
             m.tx_failed = sat16(d->tx_failed);
+            break;
+        default:
+            m.rx_dropped = d->link.rx_dropped;
+            m.rx_errors = sat16(d->link.rx_errors);
+            m.link_state = link_state(&d->link);
             break;
         }
         (void)assg_can_diagnostics_pack(buf, &m, sizeof buf);

@@ -27,6 +27,14 @@
  * the same silence (500 ms when the timeout is off) the E2E receiver forgets
  * the counter, so a new master session is accepted from its first frame.
  *
+ * Link statistics: when the HAL has can_stats, the protocol layer reads it
+ * once per Diagnostics period and reports the frames the driver or kernel
+ * dropped before the application could read them (Diagnostics page 4
+ * RxDropped), so that a lost master frame is counted where it was lost.  The
+ * alive counter alone cannot tell: it sees a loss of 1..2 frames in a row as
+ * an accepted jump, 3..13 as a rejected (stale) counter, and a loss of a
+ * multiple of 15 frames not at all (docs/can.md, "Frame loss").
+ *
  * All functions run in the control task (ecu_app_tick calls them).
  */
 #ifndef ECU_PROTO_H
@@ -72,6 +80,9 @@ typedef struct {
     uint32_t tx_frames;            /*!< frames the HAL accepted for transmission */
     uint32_t tx_failed;            /*!< frames the HAL refused (queue full, bus off) */
     uint32_t rx_overflow;          /*!< ticks that left frames in the HAL for the next tick */
+    ecu_can_stats_t link;          /*!< the HAL's link statistics (can_stats), as of the last
+                                        Diagnostics period; all 0 without can_stats */
+    uint32_t link_reads;           /*!< can_stats calls that succeeded */
 } ecu_proto_diag_t;
 
 /** \brief State of the protocol layer (part of ecu_app_t). */

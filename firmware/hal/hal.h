@@ -62,6 +62,45 @@ typedef struct {
     uint8_t data[8];           /*!< payload */
 } ecu_can_frame_t;
 
+/** \brief Which fields of ecu_can_stats_t a driver fills (ecu_can_stats_t.have). */
+#define ECU_CAN_STATS_RX_DROPPED 0x01u /*!< rx_dropped: the driver/kernel counts what it dropped */
+#define ECU_CAN_STATS_ERR_STATE 0x02u  /*!< error_passive, bus_off, bus_off_count: the controller's state */
+#define ECU_CAN_STATS_ERR_COUNT 0x04u  /*!< tec, rec: the controller's error counters */
+
+/**
+ * \brief Statistics of one CAN link, as its driver sees them (can_stats).
+ *
+ * Every counter counts from start-up and saturates at its maximum (no wrap).
+ * A field the driver cannot know stays 0 and its bit in `have` stays clear,
+ * so that a 0 in a report says "none" only when the driver measures it.
+ *
+ * What fills them, for instance:
+ *  - Linux SocketCAN / udp_multicast (firmware/port/linux/can_port.h):
+ *    rx_dropped is the socket's drop count (SO_RXQ_OVFL, SO_MEMINFO): frames
+ *    the kernel discarded because the socket's receive queue was full, before
+ *    the application could read them; no controller state (a vcan or a UDP
+ *    socket has none);
+ *  - a bxCAN/FDCAN driver: rx_dropped from the FIFO overrun flags (FOVR) and a
+ *    full software ring, error_passive/bus_off from the error status register
+ *    (ESR: EPVF, BOFF), tec/rec from ESR.TEC/REC, bus_off_count from its
+ *    bus-off interrupts.
+ */
+typedef struct {
+    uint32_t rx_frames;        /*!< frames the driver handed to the application (can_recv OK) */
+    uint32_t rx_dropped;       /*!< frames lost before the application read them (queue or FIFO full) */
+    uint32_t rx_errors;        /*!< receive calls that failed, malformed or undecodable frames */
+    uint32_t tx_frames;        /*!< frames accepted for transmission */
+    uint32_t tx_errors;        /*!< transmissions that failed (interface down, a bad frame) */
+    uint32_t tx_dropped;       /*!< frames refused because the transmit queue/mailboxes were full */
+    uint32_t bus_off_count;    /*!< times the controller went bus-off (ECU_CAN_STATS_ERR_STATE) */
+    uint32_t rcvbuf_bytes;     /*!< receive queue the driver has (a socket's SO_RCVBUF; 0: unknown) */
+    uint8_t error_passive;     /*!< 1: the controller is error-passive now (ECU_CAN_STATS_ERR_STATE) */
+    uint8_t bus_off;           /*!< 1: the controller is bus-off now (ECU_CAN_STATS_ERR_STATE) */
+    uint8_t tec;               /*!< transmit error counter (ECU_CAN_STATS_ERR_COUNT; 255 and up: 255) */
+    uint8_t rec;               /*!< receive error counter (ECU_CAN_STATS_ERR_COUNT; 255 and up: 255) */
+    uint32_t have;             /*!< ECU_CAN_STATS_* bits: which of the optional fields are measured */
+} ecu_can_stats_t;
+
 /** \brief Auxiliary measurements a board may have (telemetry only, no control use). */
 typedef struct {
     assg_real_t p_head_bar;    /*!< head-side chamber pressure [bar] */
@@ -69,7 +108,7 @@ typedef struct {
     assg_real_t load_n;        /*!< external load force [N] */
 } ecu_aux_t;
 
-/** \brief The HAL table.  Every pointer except the CAN pair is required. */
+/** \brief The HAL table.  Every pointer except the CAN ones and aux_read is required. */
 typedef struct ecu_hal {
     void *ctx;                 /*!< passed to every function */
 
@@ -114,6 +153,9 @@ typedef struct ecu_hal {
     /** Take one received frame; ECU_HAL_ERR_EMPTY when none is waiting.  The port
      *  may filter by identifier (ecu_proto_filters()); the protocol layer checks anyway. */
     int (*can_recv)(void *ctx, ecu_can_frame_t *frame);
+    /** The link's statistics (may be NULL: none).  Called once per Diagnostics
+     *  period (can.diag_ms), not per frame. */
+    int (*can_stats)(void *ctx, ecu_can_stats_t *stats);
 
     /* ---- auxiliary measurements (optional, may be NULL) ------------------- */
     /** Chamber pressures and load force, for the Pressures telemetry. */

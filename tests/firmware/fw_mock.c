@@ -112,6 +112,17 @@ static int mock_can_recv(void *ctx, ecu_can_frame_t *frame)
     return ECU_HAL_OK;
 }
 
+static int mock_can_stats(void *ctx, ecu_can_stats_t *st)
+{
+    (void)ctx;
+    fw_m.can_stats_calls++;
+    if (fw_m.can_stats_status != 0) {
+        return fw_m.can_stats_status;
+    }
+    *st = fw_m.can_stats;
+    return ECU_HAL_OK;
+}
+
 static int mock_aux_read(void *ctx, ecu_aux_t *aux)
 {
     (void)ctx;
@@ -123,6 +134,7 @@ void fw_can_attach(ecu_hal_t *hal)
 {
     hal->can_send = mock_can_send;
     hal->can_recv = mock_can_recv;
+    hal->can_stats = mock_can_stats;
     hal->aux_read = mock_aux_read;
 }
 

@@ -65,6 +65,9 @@ typedef struct {
     ecu_can_frame_t tx[FW_CAN_TX];
     unsigned n_tx;            /* frames sent in total; tx[] keeps the last FW_CAN_TX */
     int can_send_status;
+    ecu_can_stats_t can_stats; /* what can_stats reports */
+    int can_stats_status;     /* != 0: can_stats fails with it */
+    unsigned can_stats_calls;
     ecu_aux_t aux;
 } fw_mock_t;
 
@@ -73,7 +76,7 @@ extern fw_mock_t fw_m;        /* the one mock of a test program (reset by fw_set
 int mock_wdg_feed(void *ctx);
 int mock_motor_set(void *ctx, assg_real_t speed);
 
-/* Give the HAL the mocked CAN pair and aux_read (no CAN by default). */
+/* Give the HAL the mocked CAN functions (send, recv, stats) and aux_read (no CAN by default). */
 void fw_can_attach(ecu_hal_t *hal);
 /* Queue one frame for the application's next can_recv. */
 void fw_can_push(const ecu_can_frame_t *f);

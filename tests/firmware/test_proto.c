@@ -467,11 +467,84 @@ static void test_telemetry_should_follow_the_default_periods(void **state)
     assert_int_equal(fw_can_sent(ASSG_CAN_CONTROL_GAINS_FRAME_ID, NULL), 100u);
     assert_int_equal(fw_can_sent(ASSG_CAN_PRESSURES_FRAME_ID, NULL), 100u);
     assert_int_equal(fw_can_sent(ASSG_CAN_STATUS_FRAME_ID, NULL), 10u);
-    assert_int_equal(fw_can_sent(ASSG_CAN_DIAGNOSTICS_FRAME_ID, NULL), 4u);
+    assert_int_equal(fw_can_sent(ASSG_CAN_DIAGNOSTICS_FRAME_ID, NULL), 5u); /* pages 0..4 */
     assert_int_equal(fw_can_sent(ASSG_CAN_HEARTBEAT_FRAME_ID, &f), 1u);
     assert_int_equal(assg_can_heartbeat_unpack(&hb, f.data, f.len), 0);
     assert_int_equal(hb.state, 0x7F); /* IDLE: pre-operational */
     assert_int_equal(pdiag(&app).tx_frames, 1u + fw_m.n_tx);
+}
+
+/* the last Diagnostics page 4 sent */
+static struct assg_can_diagnostics_t last_diag_page4(void)
+{
+    struct assg_can_diagnostics_t d;
+    unsigned i;
+    memset(&d, 0, sizeof d);
+    d.page = 0xFFu;
+    for (i = (fw_m.n_tx > FW_CAN_TX) ? fw_m.n_tx - FW_CAN_TX : 0u; i < fw_m.n_tx; i++) {
+        const ecu_can_frame_t *f = &fw_m.tx[i % FW_CAN_TX];
+        struct assg_can_diagnostics_t x;
+        if (f->id == ASSG_CAN_DIAGNOSTICS_FRAME_ID && assg_can_diagnostics_unpack(&x, f->data, f->len) == 0 &&
+            x.page == 4u) {
+            d = x;
+        }
+    }
+    return d;
+}
+
+static void test_diagnostics_page_4_should_report_the_link_statistics(void **state)
+{
+    ecu_app_t app;
+    ecu_hal_t hal;
+    struct assg_can_diagnostics_t d;
+    (void)state;
+    fw_start(&app, &hal);
+    fw_can_attach(&hal);
+    fw_m.can_stats.rx_dropped = 518u;      /* frames the kernel dropped before the ECU read them */
+    fw_m.can_stats.rx_errors = 70000u;     /* saturates at 16 bits on the bus */
+    fw_m.can_stats.have = ECU_CAN_STATS_RX_DROPPED;
+    fw_run(&app, 1000);
+    d = last_diag_page4();
+    assert_int_equal(d.page, 4u);
+    assert_int_equal(d.rx_dropped, 518u);
+    assert_int_equal(d.rx_errors, 65535u);
+    assert_int_equal(d.link_state, 3u); /* no controller state measured */
+    assert_int_equal(fw_m.can_stats_calls, 1u); /* once per Diagnostics period, not per tick */
+    assert_int_equal(pdiag(&app).link.rx_dropped, 518u);
+    /* a controller that is error-passive, then bus-off */
+    fw_m.can_stats.have |= ECU_CAN_STATS_ERR_STATE;
+    fw_m.can_stats.error_passive = 1u;
+    fw_m.can_stats.rx_dropped = 0xFFFFFFFFu;
+    fw_run(&app, 1000);
+    d = last_diag_page4();
+    assert_int_equal(d.link_state, 1u);
+    assert_int_equal(d.rx_dropped, 0xFFFFFFFFu);
+    fw_m.can_stats.bus_off = 1u;
+    fw_run(&app, 1000);
+    assert_int_equal(last_diag_page4().link_state, 2u);
+    /* a failing can_stats keeps the last values */
+    fw_m.can_stats_status = ECU_HAL_ERR;
+    fw_m.can_stats.rx_dropped = 1u;
+    fw_run(&app, 1000);
+    assert_int_equal(last_diag_page4().rx_dropped, 0xFFFFFFFFu);
+    assert_int_equal(pdiag(&app).link_reads, 3u);
+}
+
+static void test_diagnostics_page_4_without_can_stats_should_say_not_measured(void **state)
+{
+    ecu_app_t app;
+    ecu_hal_t hal;
+    struct assg_can_diagnostics_t d;
+    (void)state;
+    fw_start(&app, &hal);
+    fw_can_attach(&hal);
+    hal.can_stats = NULL;
+    fw_run(&app, 1000);
+    d = last_diag_page4();
+    assert_int_equal(d.page, 4u);
+    assert_int_equal(d.rx_dropped, 0u);
+    assert_int_equal(d.link_state, 3u);
+    assert_int_equal(fw_m.can_stats_calls, 0u);
 }
 
 static void test_fast_telemetry_should_carry_the_scaled_loop_signals(void **state)
@@ -640,6 +713,8 @@ int main(void)
         cmocka_unit_test(test_parameter_requests_should_be_answered_and_validated),
         cmocka_unit_test(test_an_adaptation_rate_should_round_trip_through_binary32),
         cmocka_unit_test(test_telemetry_should_follow_the_default_periods),
+        cmocka_unit_test(test_diagnostics_page_4_should_report_the_link_statistics),
+        cmocka_unit_test(test_diagnostics_page_4_without_can_stats_should_say_not_measured),
         cmocka_unit_test(test_fast_telemetry_should_carry_the_scaled_loop_signals),
         cmocka_unit_test(test_a_refused_send_should_be_counted),
         cmocka_unit_test(test_binary32_conversions_should_match_the_compiler),

@@ -4,7 +4,9 @@
  * writes for Message(arbitration_id=0x123, data=[1,2,3],
  * is_extended_id=False, timestamp=1.5); tests/python/test_can_udpmc_interop.py
  * checks them against python-can itself), the strict decoder, the counting
- * of dropped datagrams, the filters and the spec parser.
+ * of dropped datagrams, the filters and the spec parser; on real loopback
+ * multicast sockets, the kernel's drop count (SO_RXQ_OVFL, SO_MEMINFO) and the
+ * receive buffer.
  */
 #include <math.h>
 #include <setjmp.h>
@@ -14,6 +16,8 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
+#include <unistd.h>
 
 #include <cmocka.h>
 #include <msgpack.h>
@@ -726,6 +730,126 @@ static void test_socketcan_should_explain_a_missing_kernel_or_interface(void **s
     assert_true(strstr(err, "udp_multicast") != NULL || strstr(err, "no such interface") != NULL);
 }
 
+/* ---- real sockets: what the kernel drops is counted ---------------------------------------- */
+/* a group and port of this process alone (other tests and ECUs share the machine) */
+static void own_spec(char *spec, size_t len, unsigned salt)
+{
+    const unsigned r = (unsigned)getpid() * 2654435761u + (unsigned)time(NULL) + salt * 7919u;
+    snprintf(spec, len, "udp_multicast:239.%u.%u.%u:%u", 100u + (r >> 24) % 100u, (r >> 16) & 0xFFu,
+             1u + (r >> 8) % 250u, 20000u + r % 30000u);
+}
+
+static void settle(void)
+{
+    const struct timespec ts = { 0, 100 * 1000 * 1000 }; /* let loopback deliver what was sent */
+    (void)nanosleep(&ts, NULL);
+}
+
+static void open_pair(can_port_t *rx, can_port_t *tx, unsigned salt)
+{
+    can_port_filter_t flt[CAN_PORT_MAX_FILTERS];
+    const size_t n = port_can_filters(5, flt, CAN_PORT_MAX_FILTERS);
+    char spec[64], err[256];
+    own_spec(spec, sizeof spec, salt);
+    if (can_port_open(rx, spec, flt, n, err, sizeof err) != 0 || can_port_open(tx, spec, NULL, 0, err, sizeof err) != 0) {
+        fail_msg("%s: %s", spec, err);
+    }
+}
+
+static unsigned send_n(can_port_t *tx, unsigned n)
+{
+    ecu_can_frame_t f = example_frame();
+    unsigned i, ok = 0;
+    f.id = 0x105u; /* node 5's Command */
+    for (i = 0; i < n; i++) {
+        ok += (can_port_send(tx, &f) == ECU_HAL_OK) ? 1u : 0u;
+    }
+    return ok;
+}
+
+static unsigned drain(can_port_t *rx)
+{
+    ecu_can_frame_t f;
+    unsigned n = 0;
+    while (can_port_recv(rx, &f) == ECU_HAL_OK) {
+        n++;
+    }
+    return n;
+}
+
+static void test_a_full_receive_queue_should_count_every_dropped_frame(void **state)
+{
+    can_port_t rx, tx;
+    ecu_can_stats_t st;
+    char err[256];
+    unsigned got;
+    const unsigned sent_n = 300u;
+    (void)state;
+    open_pair(&rx, &tx, 1u);
+    assert_int_equal(can_port_set_rcvbuf(&rx, 1u, err, sizeof err), 0); /* the kernel's minimum */
+    assert_true(rx.cnt.rcvbuf < 16384u);
+    assert_int_equal(send_n(&tx, sent_n), sent_n);
+    settle();
+    got = drain(&rx);
+    assert_true(got > 0u && got < sent_n); /* the queue overflowed */
+    /* no datagram arrived after the drops, so no recvmsg carried the count yet: SO_MEMINFO has it */
+    assert_int_equal(can_port_stats(&rx, &st), ECU_HAL_OK);
+    assert_int_equal(st.rx_dropped, sent_n - got);
+    assert_int_equal(st.rx_frames, got);
+    assert_int_equal(st.have & ECU_CAN_STATS_RX_DROPPED, ECU_CAN_STATS_RX_DROPPED);
+    assert_int_equal(rx.cnt.rx + rx.cnt.rx_dropped, sent_n); /* every frame: read or counted */
+    can_port_close(&rx);
+    can_port_close(&tx);
+}
+
+static void test_the_next_datagram_should_carry_the_drop_count(void **state)
+{
+    can_port_t rx, tx;
+    char err[256];
+    unsigned got;
+    const unsigned sent_n = 300u;
+    (void)state;
+    open_pair(&rx, &tx, 2u);
+    assert_int_equal(can_port_set_rcvbuf(&rx, 1u, err, sizeof err), 0);
+    assert_int_equal(send_n(&tx, sent_n), sent_n);
+    settle();
+    got = drain(&rx);
+    assert_int_equal(rx.cnt.rx_dropped, 0u); /* not known yet: the queued datagrams predate the drops */
+    assert_int_equal(send_n(&tx, 1u), 1u);   /* SO_RXQ_OVFL on a UDP socket: sk_drops with the next one */
+    settle();
+    got += drain(&rx);
+    assert_int_equal(got, rx.cnt.rx);
+    assert_int_equal(rx.cnt.rx_dropped, sent_n + 1u - got);
+    can_port_close(&rx);
+    can_port_close(&tx);
+}
+
+static void test_the_default_receive_buffer_should_hold_200_ms_of_a_full_bus(void **state)
+{
+    can_port_t rx, tx;
+    ecu_can_stats_t st;
+    unsigned n;
+    (void)state;
+    open_pair(&rx, &tx, 3u);
+    assert_true(rx.cnt.rcvbuf > 0u);
+    if (!rx.cnt.rcvbuf_forced) {
+        /* without CAP_NET_ADMIN the kernel caps it at net.core.rmem_max: say so, check what fits */
+        print_message("no CAP_NET_ADMIN: receive buffer %u bytes (rmem_max)\n", (unsigned)rx.cnt.rcvbuf);
+    } else {
+        assert_int_equal(rx.cnt.rcvbuf, 2u * CAN_PORT_RCVBUF_DEFAULT); /* the kernel doubles the request */
+    }
+    /* 200 ms of a 1 Mbit/s bus: 1,800 frames (9,000 frames/s); fewer when the grant is capped */
+    n = rx.cnt.rcvbuf_forced ? 1800u : rx.cnt.rcvbuf / 1024u;
+    assert_int_equal(send_n(&tx, n), n);
+    settle();
+    assert_int_equal(drain(&rx), n);
+    assert_int_equal(can_port_stats(&rx, &st), ECU_HAL_OK);
+    assert_int_equal(st.rx_dropped, 0u);
+    assert_int_equal(st.rcvbuf_bytes, rx.cnt.rcvbuf);
+    can_port_close(&rx);
+    can_port_close(&tx);
+}
+
 static void test_the_counters_should_print_as_json_keys(void **state)
 {
     can_port_counters_t c;
@@ -734,7 +858,11 @@ static void test_the_counters_should_print_as_json_keys(void **state)
     memset(&c, 0, sizeof c);
     c.tx = 3;
     c.malformed = 7;
+    c.rx_dropped = 518;
+    c.rcvbuf = 4194304;
     assert_int_equal(can_port_counters_json(&c, buf, sizeof buf), 0);
+    assert_non_null(strstr(buf, "\"can_rx_dropped\": 518"));
+    assert_non_null(strstr(buf, "\"can_rcvbuf\": 4194304"));
     assert_non_null(strstr(buf, "\"can_tx\": 3"));
     assert_non_null(strstr(buf, "\"can_malformed\": 7"));
     assert_non_null(strstr(buf, "\"can_rx\": 0"));
@@ -767,6 +895,9 @@ int main(void)
         cmocka_unit_test(test_bad_specs_should_be_refused_with_a_message),
         cmocka_unit_test(test_socketcan_should_explain_a_missing_kernel_or_interface),
         cmocka_unit_test(test_the_counters_should_print_as_json_keys),
+        cmocka_unit_test(test_a_full_receive_queue_should_count_every_dropped_frame),
+        cmocka_unit_test(test_the_next_datagram_should_carry_the_drop_count),
+        cmocka_unit_test(test_the_default_receive_buffer_should_hold_200_ms_of_a_full_bus),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -3,7 +3,8 @@
  * filters for the caller's 11-bit ids, classic frames only (CAN_RAW_FD_FRAMES
  * stays off, no error frames are subscribed, our own frames are not received:
  * CAN_RAW_RECV_OWN_MSGS stays off, while loopback to other sockets on the
- * host, candump for example, stays on).
+ * host, candump for example, stays on).  SO_RXQ_OVFL is on (can_port.c): each
+ * recvmsg() carries the number of frames the kernel dropped on this socket.
  */
 #include "can_port.h"
 
@@ -94,7 +95,7 @@ int can_socketcan_send(can_port_t *p, const ecu_can_frame_t *frame)
     } else {
         memcpy(cf.data, frame->data, frame->len);
     }
-    w = write(p->fd, &cf, sizeof cf);
+    w = can_port_tx_hook(p) ? (ssize_t)sizeof cf : write(p->fd, &cf, sizeof cf);
     if (w != (ssize_t)sizeof cf) {
         p->cnt.tx_fail++; /* EAGAIN/ENOBUFS: the queue is full; ENETDOWN: the interface is down */
         return ECU_HAL_ERR;
@@ -108,7 +109,7 @@ int can_socketcan_recv(can_port_t *p, ecu_can_frame_t *frame)
     unsigned budget;
     for (budget = 0; budget < CAN_PORT_RECV_BUDGET; budget++) {
         struct can_frame cf;
-        const ssize_t r = read(p->fd, &cf, sizeof cf);
+        const long r = can_port_recvmsg(p, &cf, sizeof cf, NULL, 0u); /* + the socket's drop count */
         if (r < 0) {
             if (errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR) {
                 return ECU_HAL_ERR_EMPTY;
@@ -116,7 +117,7 @@ int can_socketcan_recv(can_port_t *p, ecu_can_frame_t *frame)
             p->cnt.rx_err++;
             return ECU_HAL_ERR;
         }
-        if (r != (ssize_t)sizeof cf || cf.can_dlc > 8u) {
+        if (r != (long)sizeof cf || cf.can_dlc > 8u) {
             p->cnt.malformed++;
             continue;
         }

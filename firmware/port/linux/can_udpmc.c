@@ -13,6 +13,8 @@
  *     gives the source address and port our datagrams carry: the rx side
  *     drops exactly those (our own frames), and keeps every other sender's,
  *     also another ECU's or python-can's on this host.
+ * The receiving socket has SO_RXQ_OVFL on and a large receive buffer (can_port.c):
+ * the kernel's drops of datagrams for it are counted (rx_dropped), not silent.
  * Timestamps are the wall clock (CLOCK_REALTIME) in seconds, as python-can's
  * Message timestamps; a python-can receiver replaces them with its receive time.
  */
@@ -146,7 +148,7 @@ int can_udpmc_send(can_port_t *p, const ecu_can_frame_t *frame)
         p->cnt.tx_fail++;
         return ECU_HAL_ERR_ARG;
     }
-    w = send(p->tx_fd, out, n, 0);
+    w = can_port_tx_hook(p) ? (ssize_t)n : send(p->tx_fd, out, n, 0);
     if (w != (ssize_t)n) {
         p->cnt.tx_fail++; /* EAGAIN: the socket buffer is full */
         return ECU_HAL_ERR;
@@ -190,10 +192,9 @@ int can_udpmc_recv(can_port_t *p, ecu_can_frame_t *frame)
     unsigned budget;
     for (budget = 0; budget < CAN_PORT_RECV_BUDGET; budget++) {
         struct sockaddr_in src;
-        socklen_t sl = (socklen_t)sizeof src;
-        ssize_t r;
+        long r;
         memset(&src, 0, sizeof src);
-        r = recvfrom(p->fd, p->buf, sizeof p->buf, 0, (struct sockaddr *)&src, &sl);
+        r = can_port_recvmsg(p, p->buf, sizeof p->buf, &src, sizeof src); /* + the socket's drop count */
         if (r < 0) {
             if (errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR) {
                 return ECU_HAL_ERR_EMPTY;

@@ -6,7 +6,7 @@
  *
  *   assg_ecu [--controller pid|fpid|smcpid|assg] [--scenario FILE] [--duration S]
  *            [--accel X] [--metrics] [--status-every S] [--record FILE]
- *            [--nv FILE] [--set name=value ...] [--can SPEC [--node N]]
+ *            [--nv FILE] [--set name=value ...] [--can SPEC [--node N] [--can-rcvbuf BYTES]]
  *
  *   --accel X   1: real time (default); X > 1: X times faster; 0: as fast as
  *               possible, on a virtual clock (deterministic, no overruns)
@@ -26,6 +26,16 @@
  *               --metrics line as can_* keys, else one line on stderr).
  *   --node N    the node id on the bus (1..31, default 1): the receive filters
  *               are the master -> ECU ids of that node (ecu_proto_filters)
+ *   --can-rcvbuf BYTES  the receive buffer to ask for (default
+ *               CAN_PORT_RCVBUF_DEFAULT, 2 MiB, which the kernel doubles);
+ *               what the kernel granted is printed at start (stderr) and in
+ *               the counters (can_rcvbuf).  Frames the kernel drops because
+ *               the buffer is full are counted (can_rx_dropped, Diagnostics
+ *               page 4 RxDropped).
+ *
+ * Test hook (load tests only): ASSG_ECU_TEST_DROP_TX=N in the environment
+ * makes the N-th frame the ECU sends vanish (counted as sent, not written),
+ * so that a load test can show it notices one lost frame.
  */
 #include <errno.h>
 #include <math.h>
@@ -95,6 +105,32 @@ static int lnx_can_recv(void *ctx, ecu_can_frame_t *frame)
     return can_port_recv(&b->can, frame);
 }
 
+static int lnx_can_stats(void *ctx, ecu_can_stats_t *stats)
+{
+    lnx_board_t *b = (lnx_board_t *)ctx;
+    return can_port_stats(&b->can, stats);
+}
+
+/* ASSG_ECU_TEST_DROP_TX=N: the test hook of can_port_t (drop_tx_at); 0 when unset */
+static int test_drop_tx(uint32_t *at)
+{
+    const char *s = getenv("ASSG_ECU_TEST_DROP_TX");
+    char *end = NULL;
+    unsigned long v;
+    *at = 0u;
+    if (s == NULL || s[0] == '\0') {
+        return 0;
+    }
+    errno = 0;
+    v = strtoul(s, &end, 10);
+    if (end == s || *end != '\0' || errno != 0 || v == 0ul || v > 0xFFFFFFFFul) {
+        fprintf(stderr, "assg_ecu: ASSG_ECU_TEST_DROP_TX=%s: expected a frame number >= 1\n", s);
+        return -1;
+    }
+    *at = (uint32_t)v;
+    return 0;
+}
+
 /*
  * Puts the ECU on the bus: opens the transport `spec` with the receive filters
  * of node `node` (ecu_proto_filters: the application's own list of the master
@@ -103,7 +139,7 @@ static int lnx_can_recv(void *ctx, ecu_can_frame_t *frame)
  * transport filters on it here, and board.can_node keeps it for the
  * application's CAN configuration (the protocol layer latches its node id).
  */
-static int can_attach(lnx_board_t *b, ecu_hal_t *hal, const char *spec, uint32_t node)
+static int can_attach(lnx_board_t *b, ecu_hal_t *hal, const char *spec, uint32_t node, uint32_t rcvbuf)
 {
     can_port_filter_t filters[ECU_PROTO_RX_IDS];
     uint32_t ids[ECU_PROTO_RX_IDS];
@@ -122,10 +158,28 @@ static int can_attach(lnx_board_t *b, ecu_hal_t *hal, const char *spec, uint32_t
         fprintf(stderr, "assg_ecu: --can %s: %s\n", spec, err);
         return -1;
     }
+    if (rcvbuf != 0u && can_port_set_rcvbuf(&b->can, rcvbuf, err, sizeof err) != 0) {
+        fprintf(stderr, "assg_ecu: --can-rcvbuf %u: %s\n", (unsigned)rcvbuf, err);
+        can_port_close(&b->can);
+        return -1;
+    }
+    if (test_drop_tx(&b->can.drop_tx_at) != 0) {
+        can_port_close(&b->can);
+        return -1;
+    }
+    /* what the kernel granted (it doubles the request; SO_RCVBUF is capped at net.core.rmem_max);
+     * ~830 bytes per queued frame (can_port.h), a full 1 Mbit/s bus ~9,000 frames/s */
+    fprintf(stderr, "assg_ecu: CAN %s: receive buffer %u bytes (%s), about %u frames = %u ms of a full "
+            "1 Mbit/s bus%s\n", spec, (unsigned)b->can.cnt.rcvbuf,
+            b->can.cnt.rcvbuf_forced ? "SO_RCVBUFFORCE" : "SO_RCVBUF, capped at net.core.rmem_max",
+            (unsigned)(b->can.cnt.rcvbuf / 830u), (unsigned)(b->can.cnt.rcvbuf / 830u / 9u),
+            (b->can.cnt.rcvbuf / 830u / 9u < 200u) ? "; less than 200 ms: raise net.core.rmem_max or run with "
+                                                    "CAP_NET_ADMIN" : "");
     b->have_can = 1;
     b->can_node = node;
     hal->can_send = lnx_can_send;
     hal->can_recv = lnx_can_recv;
+    hal->can_stats = lnx_can_stats;
     return 0;
 }
 
@@ -134,10 +188,11 @@ static void usage(const char *argv0)
     fprintf(stderr,
             "usage: %s [--controller pid|fpid|smcpid|assg] [--scenario FILE] [--duration S]\n"
             "          [--accel X] [--metrics] [--status-every S] [--record FILE] [--nv FILE] [--save]\n"
-            "          [--set name=value ...] [--can SPEC [--node N]]\n"
+            "          [--set name=value ...] [--can SPEC [--node N] [--can-rcvbuf BYTES]]\n"
             "  --accel 1 real time (default), X > 1 accelerated, 0 as fast as possible (virtual clock)\n"
             "  --can socketcan:IFACE | udp_multicast:GROUP[:PORT] (default port 43113): the bus is the\n"
             "        master; runs --duration S, or until SIGINT/SIGTERM.  --node 1..31 (default 1)\n"
+            "  --can-rcvbuf BYTES: receive buffer to ask for (default 2 MiB; the kernel doubles it)\n"
             "  parameter names: %s --list\n",
             argv0, argv0);
 }
@@ -387,7 +442,7 @@ int main(int argc, char **argv)
     static ecu_scn_t scn_file;
     ecu_sim_t *const sim = &board.sim;
     const char *scen_path = NULL, *record_path = NULL, *nv_path = NULL, *can_spec = NULL;
-    uint32_t can_node = 1u;
+    uint32_t can_node = 1u, can_rcvbuf = 0u;
     int node_given = 0;
     const char *sets[64];
     int n_sets = 0, want_metrics = 0, want_save = 0, i, kind = ECU_CTL_ASSG, rc = 0;
@@ -434,6 +489,15 @@ int main(int argc, char **argv)
             }
             can_node = (uint32_t)v;
             node_given = 1;
+        } else if (strcmp(a, "--can-rcvbuf") == 0 && has) {
+            char *end = NULL;
+            const long v = strtol(argv[++i], &end, 10);
+            if (end == argv[i] || *end != '\0' || v < 1 || v > 0x3FFFFFFFL) {
+                fprintf(stderr, "assg_ecu: --can-rcvbuf %s: expected bytes, 1..%ld\n", argv[i], 0x3FFFFFFFL);
+                return 2;
+            }
+            can_rcvbuf = (uint32_t)v;
+            node_given = 1;
         } else if (strcmp(a, "--set") == 0 && has) {
             if (n_sets >= 64) {
                 fprintf(stderr, "assg_ecu: at most 64 --set options\n");
@@ -461,7 +525,7 @@ int main(int argc, char **argv)
         return 2;
     }
     if (node_given && can_spec == NULL) {
-        fprintf(stderr, "assg_ecu: --node needs --can\n");
+        fprintf(stderr, "assg_ecu: --node and --can-rcvbuf need --can\n");
         return 2;
     }
     (void)eha_params_default(&pp);
@@ -503,7 +567,7 @@ int main(int argc, char **argv)
     (void)ecu_sim_hal(sim, &hal);
     hal.ctx = &board; /* == sim: the first member */
     if (can_spec != NULL) {
-        if (can_attach(&board, &hal, can_spec, can_node) != 0) {
+        if (can_attach(&board, &hal, can_spec, can_node, can_rcvbuf) != 0) {
             return 1;
         }
         (void)ecu_scn_driver_set_passive(&sim->drv, 1);
@@ -586,14 +650,16 @@ int main(int argc, char **argv)
         rc = 1;
     }
     if (board.have_can) {
+        ecu_can_stats_t cs;
+        (void)can_port_stats(&board.can, &cs); /* the kernel's final drop count (SO_MEMINFO) */
         if (!want_metrics) {
             const can_port_counters_t *c = &board.can.cnt;
             fprintf(stderr,
                     "assg_ecu: CAN %s node %u: tx %u, rx %u, tx_fail %u, malformed %u, filtered %u, own %u, "
-                    "rx_err %u\n",
+                    "rx_err %u, rx_dropped %u\n",
                     board.can.name, (unsigned)board.can_node, (unsigned)c->tx, (unsigned)c->rx,
                     (unsigned)c->tx_fail, (unsigned)c->malformed, (unsigned)c->filtered, (unsigned)c->own,
-                    (unsigned)c->rx_err);
+                    (unsigned)c->rx_err, (unsigned)c->rx_dropped);
         }
         can_port_close(&board.can);
     }
@@ -601,9 +667,9 @@ int main(int argc, char **argv)
         ecu_sim_metrics_t m;
         ecu_diag_t d;
         ecu_app_status_t s;
-        char can_json[448] = "";
+        char can_json[512] = "";
         if (board.have_can) {
-            char frag[256];
+            char frag[320];
             (void)can_port_counters_json(&board.can.cnt, frag, sizeof frag);
             snprintf(can_json, sizeof can_json, ", \"can\": \"%s\", \"can_node\": %u, %s", board.can.name,
                      (unsigned)board.can_node, frag);
