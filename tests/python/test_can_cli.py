@@ -287,6 +287,7 @@ def test_monitor_once(fake, capsys):
     assert "error +0.050 mm" in out
     assert "Bus load" in out and "% of 500 kbit/s" in out
     assert "Rejected   length 0  crc 0" in out
+    assert "ECU rx     dropped before read 0  errors 0  link not measured\n" in out
 
 
 def test_monitor_duration_and_loss(fake, capsys):
@@ -294,6 +295,13 @@ def test_monitor_duration_and_loss(fake, capsys):
     out = capsys.readouterr().out
     assert out.count("assg-monitor  node 1") >= 2
     assert "loss 0.0 %" in out.split("\n\n")[-2]
+
+
+def test_monitor_shows_the_frames_the_ecu_lost_before_reading_them(fake, capsys):
+    fake.rx_dropped = 518  # Diagnostics page 4 RxDropped: the ECU's kernel dropped 518 frames
+    assert monitor.main(bus_args(fake.chan) + ["--once", "--window", "0.5"]) == 0
+    out = capsys.readouterr().out
+    assert "ECU rx     dropped before read 518  errors 0  link not measured  LOST FRAMES" in out
 
 
 def test_monitor_once_nothing_exit_1(capsys):

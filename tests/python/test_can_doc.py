@@ -47,8 +47,8 @@ def test_bus_load_within_budget():
     ecu = tab.percent(ECU)
     assert 0 < ecu <= busload.ECU_BUDGET_PERCENT, f"ECU transmit load {ecu:.2f} % > 30 %"
     assert tab.percent(MASTER) > 0          # the keep-alive
-    # hand check: 4 x 135 + 115 bits every 10 ms, Status 135/100 ms, 4 x 135/1 s, heartbeat 65/1 s
-    assert tab.bits_per_s(ECU) == 100 * (4 * 135 + 115) + 10 * 135 + 4 * 135 + 65
+    # hand check: 4 x 135 + 115 bits every 10 ms, Status 135/100 ms, 5 x 135/1 s (Diagnostics pages), heartbeat 65/1 s
+    assert tab.bits_per_s(ECU) == 100 * (4 * 135 + 115) + 10 * 135 + 5 * 135 + 65
     fast = busload.load_table(db, 500_000, busload.telemetry_periods(1.0))
     assert fast.percent(ECU) > 100          # documented: 1 ms telemetry does not fit 500 kbit/s
 

@@ -94,6 +94,7 @@ class FakeEcu:
         self.answer_params = answer_params
         self.saves = 0
         self.tx_frames = 0
+        self.rx_dropped = 0  # Diagnostics page 4 RxDropped (a test may set it)
         self.lock = threading.RLock()
         self.status_period, self.telem_period, self.diag_period = status_period, telem_period, diag_period
         self._stop = threading.Event()
@@ -298,6 +299,7 @@ class FakeEcu:
                             RejectedFormat=r["format"])
                     self.tx("Diagnostics", Page=2, Overruns=0, MasterTimeouts=0)
                     self.tx("Diagnostics", Page=3, TxFrames=self.tx_frames, TxFailed=0)
+                    self.tx("Diagnostics", Page=4, RxDropped=self.rx_dropped, RxErrors=0, LinkState=3)
                 if now >= t_hb:
                     t_hb = now + 0.2
                     self.tx("Heartbeat", State=HB[self.mode])

@@ -11,6 +11,7 @@ multicast on lo alone does not work.
 from __future__ import annotations
 
 import json
+import os
 import random
 import select
 import signal
@@ -337,3 +338,51 @@ def test_the_virtual_ecu_runs_on_the_bus_and_counts_a_malformed_datagram(port):
     assert m["can_malformed"] == 1 and m["can_rx_err"] == 0 and m["can_tx_fail"] == 0
     assert m["mode"] == "IDLE", "nobody on the bus asked for RUN"
     assert m["steps"] == 0 and m["ticks"] > 300
+
+
+def test_master_frames_the_kernel_drops_are_counted_not_silent(port):
+    """A stalled ECU (SIGSTOP) with a small receive buffer (--can-rcvbuf 32768: about 80 datagrams) while
+    python-can floods it with master frames: the kernel drops most of them, and the ECU counts every one it
+    did not read (can_rx_dropped, SO_RXQ_OVFL/SO_MEMINFO) and reports the count on the bus (Diagnostics
+    page 4 RxDropped).  The alive counter alone would not show this loss at all: no frame follows the gap."""
+    from assg_tools.can import Ecu, e2e
+    from assg_tools.can.dbc import load_db
+    spec = f"udp_multicast:{GROUP}:{port}"
+    ecu = subprocess.Popen([str(ECU), "--can", spec, "--can-rcvbuf", "32768", "--scenario",
+                            str(ROOT / "scenarios" / "sine.ini"), "--metrics", "--set", "can.diag_ms=200"],
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    n_flood = 500
+    db = load_db()
+    cmd = db.get_message_by_name("Command")
+    try:
+        with bus_for(port) as bus:
+            assert wait_for(bus, 0x241, timeout=10.0) is not None, "no Status from the ECU"
+            os.kill(ecu.pid, signal.SIGSTOP)
+            try:
+                for i in range(n_flood):  # keep-alives (Request None), E2E-sealed, counters in sequence
+                    raw = cmd.encode({"CRC": 0, "Counter": i % 15, "Request": 0, "Controller": 15})
+                    bus.send(can.Message(arbitration_id=0x101, data=e2e.protect(0x101, raw, i % 15),
+                                         is_extended_id=False))
+                time.sleep(0.2)
+            finally:
+                os.kill(ecu.pid, signal.SIGCONT)
+            with Ecu(bus, node=1, timeout=3.0) as master:
+                # the bus's own queue may still hold pages sent before the stall: wait for a later set
+                end = time.monotonic() + 15.0
+                while True:
+                    diag = master.diagnostics(fresh=True, timeout=10.0)
+                    if diag["RxDropped"] > 0 or time.monotonic() > end:
+                        break
+    finally:
+        if ecu.poll() is None:
+            ecu.send_signal(signal.SIGTERM)
+        out, err = ecu.communicate(timeout=20)
+    assert ecu.returncode == 0, err
+    m = json.loads(out.strip().splitlines()[-1])
+    print(m, diag)
+    assert "receive buffer 65536 bytes" in err and m["can_rcvbuf"] == 65536, err  # the grant, reported
+    # every master frame the ECU did not read is counted; the drops may also hold its own looped-back frames
+    assert m["can_rx_dropped"] >= n_flood - m["can_rx"] > 0, m
+    assert m["can_rx_dropped"] <= n_flood + m["can_tx"], m
+    # and the master sees it on the bus, in the ECU's Diagnostics
+    assert n_flood - m["can_rx"] <= diag["RxDropped"] <= m["can_rx_dropped"], (diag, m)

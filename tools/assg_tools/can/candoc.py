@@ -28,7 +28,7 @@ PERIOD_PARAM = {
     "ControlPredictor": "can.telem_ctl_ms",
     "Pressures": "can.telem_ctl_ms",
     "Status": "can.status_ms",
-    "Diagnostics": "can.diag_ms (all 4 pages)",
+    "Diagnostics": "can.diag_ms (all 5 pages)",
     "Heartbeat": "can.heartbeat_ms",
     "Command": "master (keep-alive; ECU timeout can.master_timeout_ms)",
 }
@@ -221,6 +221,7 @@ def render(db: Database, global_comment: str = "") -> str:
     w("* Status.Tick counts control ticks; Diagnostics page 3 TxFrames counts the frames the ECU "
       "sent, for loss accounting.")
     w("")
+    _frame_loss(w)
     # ---- messages
     w("## Messages")
     w("")
@@ -262,8 +263,8 @@ def render(db: Database, global_comment: str = "") -> str:
     w("")
     w(f"At {br // 1000} kbit/s, with worst-case bit stuffing: a standard data frame of DLC bytes takes "
       "47 + 8·DLC bits (including the 3-bit intermission) plus floor((34 + 8·DLC − 1) / 4) stuff bits. "
-      "Periods are the DBC's GenMsgCycleTime (Diagnostics: 4 pages every 1000 ms, i.e. one frame per "
-      "250 ms on average); event messages (Reference, Setpoint, ParamRequest, ParamResponse) are not "
+      f"Periods are the DBC's GenMsgCycleTime (Diagnostics: {_diag_pages(db)} pages every 1000 ms, i.e. one "
+      f"frame per {1000 // _diag_pages(db)} ms on average); event messages (Reference, Setpoint, ParamRequest, ParamResponse) are not "
       "in the periodic load.")
     w("")
     tab = busload.load_table(db, br)
@@ -311,6 +312,56 @@ def render(db: Database, global_comment: str = "") -> str:
             break
     w("")
     return "\n".join(out)
+
+
+def _diag_pages(db) -> int:
+    page = db.get_message_by_name("Diagnostics").get_signal_by_name("Page")
+    return int(page.maximum) + 1
+
+
+def _e2e_after_loss(k: int) -> str:
+    """What the ECU's alive-counter check does with the frame after k lost master frames in a row
+    (the rule above: accepted when the counter advanced by 1..3 mod 15)."""
+    delta = (k + 1) % 15
+    if 1 <= delta <= 3:
+        return "accepted: the loss is invisible to the counter" if k else "accepted (nothing lost)"
+    return ("rejected as repeated (RejectedCounter + 1), the next one accepted" if delta == 0
+            else "rejected as stale (RejectedCounter + 1), the next one accepted")
+
+
+def _frame_loss(w) -> None:
+    w("## Frame loss")
+    w("")
+    w("The ECU counts a master frame that never reached it where it was lost, not by its alive counter:")
+    w("")
+    w("* **Diagnostics page 4 RxDropped** counts the frames the ECU's CAN driver or kernel dropped before "
+      "the ECU could read them: on Linux (the virtual ECU) the drop count of its receiving socket "
+      "(SO_RXQ_OVFL with every read, SO_MEMINFO once per Diagnostics period), on a microcontroller the "
+      "receive FIFO overruns. On SocketCAN these are frames that passed the node's kernel filters "
+      "(master frames); on udp_multicast, datagrams of any sender on the group (the ECU filters "
+      "afterwards). `assg-monitor` shows them on its line \"ECU rx\", the virtual ECU's `--metrics` as "
+      "`can_rx_dropped`.")
+    w("* The virtual ECU asks for a 2 MiB receive buffer with SO_RCVBUFFORCE (root), which the kernel "
+      "doubles to 4 MiB: about 5,000 queued frames (about 830 bytes each), 0.55 s of a full 1 Mbit/s bus "
+      "(about 9,000 frames/s) that the ECU may be late in reading before the kernel drops one. Without "
+      "CAP_NET_ADMIN the grant is capped by net.core.rmem_max (stock 212,992: 425,984 bytes, about 500 "
+      "frames, 55 ms); the ECU prints what it was granted when it starts (`--can-rcvbuf` sets the request).")
+    w("* The alive counter (4 bits, 0..14) sees a gap only modulo 15. After k master frames lost in a "
+      "row, the counter of the next one has advanced by (k + 1) mod 15:")
+    w("")
+    w("| Frames lost in a row (k) | The next frame |")
+    w("|---|---|")
+    for k, label in ((1, "1"), (2, "2"), (3, "3"), (13, "13"), (14, "14"), (15, "15"), (16, "16"),
+                     (17, "17"), (18, "18"), (518, "518"), (1713, "1,713"), (16000, "16,000")):
+        w(f"| {label} | {_e2e_after_loss(k)} |")
+    w("")
+    w("  So RejectedCounter counts gaps, not lost frames (a burst of 518 frames counts 1, and the frame "
+      "after the gap is discarded too), and it misses every burst of k ≡ 0, 1 or 2 (mod 15) frames: "
+      "1 or 2 frames, 15..17, 30..32, 1,710..1,712 and so on, three burst lengths in fifteen. "
+      "RxDropped gives the number; the counter guards against replayed and stale frames.")
+    w("* A master that is silent for longer than `can.master_timeout_ms` in RUN stops the ECU "
+      "(FAULT MasterTimeout), however many frames were lost.")
+    w("")
 
 
 def _load_rows(w, tab: busload.LoadTable, br: int) -> None:

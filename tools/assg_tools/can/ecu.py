@@ -48,6 +48,10 @@ DEFAULT_TIMEOUT = 1.0
 #: Command None frames sent before the first real frame of a session (see Ecu.send).
 PRIMING_FRAMES = 2
 MODES = ("Init", "Idle", "Run", "Fault")
+#: The pages of Diagnostics (the DBC's multiplexer Page): all are sent every can.diag_ms.
+DIAG_PAGES = (0, 1, 2, 3, 4)
+#: Diagnostics LinkState values.
+LINK_STATES = ("ErrorActive", "ErrorPassive", "BusOff", "NotMeasured")
 #: Reference shapes that take a Level.
 LEVEL_SHAPES = ("Hold", "Step", "Ramp")
 SHAPE_ALIASES = {"trap": "Trapezoid", "sin": "Sine"}
@@ -706,19 +710,21 @@ class Ecu:
         return self.wait_status(lambda s: s.mode == want, timeout, f"mode {want.upper()}", fresh=True)
 
     def diagnostics(self, timeout: float | None = None, fresh: bool = False) -> dict[str, int]:
-        """The Diagnostics counters (all four pages merged; ``fresh``: pages
-        received after the call).  The ECU sends them every can.diag_ms (1 s)."""
+        """The Diagnostics counters (all five pages merged; ``fresh``: pages
+        received after the call).  The ECU sends them every can.diag_ms (1 s).
+        Page 4 has RxDropped: frames the ECU's driver or kernel dropped before
+        the ECU could read them (docs/can.md, "Frame loss")."""
         timeout = 2.5 if timeout is None else timeout
         with self._cond:
             start = self._diag_seq if fresh else 0
-            need = {0, 1, 2, 3}
+            need = set(DIAG_PAGES)
 
             def have() -> bool:
                 return all(p in self._diag and self._diag[p][0] > start for p in need)
 
             if not self._cond.wait_for(have, timeout):
                 got = sorted(p for p in need if p in self._diag and self._diag[p][0] > start)
-                raise EcuTimeout(f"no complete Diagnostics (pages 0-3) from node {self.node} within "
+                raise EcuTimeout(f"no complete Diagnostics (pages 0-{max(DIAG_PAGES)}) from node {self.node} within "
                                  f"{timeout:g} s (got pages {got})")
             out: dict[str, int] = {}
             for p in sorted(need):

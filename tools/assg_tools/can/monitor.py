@@ -8,7 +8,10 @@ It only listens (it sends nothing, so it keeps nothing alive).  The bus load is
 that of every observed frame, worst-case stuffing (busload.frame_bits), in a
 1 s window, as a percentage of --bitrate (default: the DBC's 500 kbit/s).  Loss:
 the frames received from the ECU against the increase of its Diagnostics
-TxFrames between two page-3 frames.
+TxFrames between two page-3 frames.  ECU rx: the frames the ECU's driver or
+kernel dropped before the ECU could read them (Diagnostics page 4 RxDropped;
+master frames can be among them), its receive errors and the CAN
+controller's state.
 
 Exit status: 0; 1 with --once when nothing came from the node; 4 bus error.
 """
@@ -150,7 +153,7 @@ def render(state: MonitorState, bitrate: int, bus_desc: str = "", errors: int = 
                  f"  prediction {_f(pr, 'Prediction', '{:.2f}')} mm")
     lines.append(f"Pressures  head {_f(ps, 'HeadSide')} bar  rod {_f(ps, 'RodSide')} bar  load "
                  f"{_f(ps, 'LoadForce', '{:.1f}')} N")
-    d0, d1, d2, d3 = (diag.get(i) for i in range(4))
+    d0, d1, d2, d3, d4 = (diag.get(i) for i in range(5))
     lines.append(f"Rejected   length {_f(d0, 'RejectedLength', '{}')}  crc {_f(d0, 'RejectedCrc', '{}')}  "
                  f"counter {_f(d0, 'RejectedCounter', '{}')}  range {_f(d1, 'RejectedRange', '{}')}  "
                  f"state {_f(d1, 'RejectedState', '{}')}  format {_f(d1, 'RejectedFormat', '{}')}")
@@ -159,6 +162,7 @@ def render(state: MonitorState, bitrate: int, bus_desc: str = "", errors: int = 
         losss = f"{100.0 * max(0, loss[0] - loss[1]) / loss[0]:.1f} % ({loss[1]}/{loss[0]} frames)"
     lines.append(f"ECU        overruns {_f(d2, 'Overruns', '{}')}  master timeouts {_f(d2, 'MasterTimeouts', '{}')}"
                  f"  tx frames {_f(d3, 'TxFrames', '{}')}  tx failed {_f(d3, 'TxFailed', '{}')}  loss {losss}")
+    lines.append(render_rx(d4))
     bps, fps = state.meter.rate(now)
     nbps, _ = state.node_meter.rate(now)
     lines.append(f"Bus load   {bps / 1000:.1f} kbit/s = {100 * bps / bitrate:.1f} % of {bitrate / 1000:g} kbit/s, "
@@ -168,6 +172,19 @@ def render(state: MonitorState, bitrate: int, bus_desc: str = "", errors: int = 
     lines.append(f"Frames     {total} seen, {from_node} of node {state.node}, {others} other"
                  + (f", {errors} receive errors" if errors else ""))
     return "\n".join(lines)
+
+
+LINK_STATES = {0: "error-active", 1: "ERROR-PASSIVE", 2: "BUS-OFF", 3: "not measured"}
+
+
+def render_rx(d4: dict | None) -> str:
+    """The ECU's receive side (Diagnostics page 4): a kernel or driver drop is never silent."""
+    if not d4:
+        return "ECU rx     dropped - (no Diagnostics page 4 yet)"
+    dropped = int(d4["RxDropped"])
+    state = LINK_STATES.get(int(d4["LinkState"]), str(d4["LinkState"]))
+    warn = "  LOST FRAMES: the ECU's receive queue overflowed" if dropped else ""
+    return f"ECU rx     dropped before read {dropped}  errors {int(d4['RxErrors'])}  link {state}{warn}"
 
 
 def build_parser() -> argparse.ArgumentParser:
