@@ -14,6 +14,10 @@ and the vcan module), the same guest script runs natively instead.
 
     scripts/vcan_vm.py [--timeout S] [--kernel /boot/vmlinuz-...] [--cpus N] [--vm] [-- pytest args]
 
+The environment variables ASSG_VCAN_LOAD_S (the load test's length, default 60 s),
+ASSG_VCAN_ACCEL (the ECU's clock in the VM, default 0.25) and ASSG_ECU_TEST_DROP_TX
+(the ECU loses its N-th frame: the load test must then fail) reach the tests.
+
 Needs (scripts/deps.sh installs them): linux-image-amd64, qemu-system-x86,
 busybox-static (virtme-ng's initramfs), can-utils, and virtme-ng (PyPI, in
 the venv).  KVM is not used (--disable-kvm): qemu aborts on MSR 0x10a with
@@ -38,6 +42,7 @@ ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / "build" / "vcan"
 GUEST = ROOT / "scripts" / "vcan_guest.sh"
 VENV_BIN = ROOT / ".venv" / "bin"
+PASS_ENV = ("ASSG_VCAN_LOAD_S", "ASSG_VCAN_ACCEL", "ASSG_ECU_TEST_DROP_TX")
 
 
 def log(msg: str) -> None:
@@ -149,7 +154,10 @@ def main() -> int:
             log(f"*** {why}, and the VM needs: " + "; ".join(miss) + " (make deps)")
             return 1
         log(f"{why}: booting {kernel} with virtme-ng (QEMU TCG, {a.cpus} cpu(s), {a.memory})")
-        guest_cmd = " ".join(shlex.quote(x) for x in ["bash", str(GUEST), str(OUT), *a.pytest_args])
+        # the VM does not inherit this environment: pass the tests' own knobs (ASSG_VCAN_LOAD_S,
+        # ASSG_VCAN_ACCEL, the load test's fault injection ASSG_ECU_TEST_DROP_TX) on the command line
+        knobs = [f"{k}={v}" for k, v in sorted(os.environ.items()) if k in PASS_ENV]
+        guest_cmd = " ".join(shlex.quote(x) for x in ["env", *knobs, "bash", str(GUEST), str(OUT), *a.pytest_args])
         argv = [str(VENV_BIN / "vng"), "--run", kernel, "--user", "root", "--disable-kvm",
                 "--cpus", str(a.cpus), "--memory", a.memory, "--rwdir", str(OUT), "--exec", guest_cmd]
         log(" ".join(shlex.quote(x) for x in argv))

@@ -120,13 +120,19 @@ def test_a_logged_sine_run_should_match_the_sil(group, ecu, tmp_path):
     assert r.returncode == 0, r.stderr
     _, err = log.communicate(timeout=30)
     assert log.returncode == 0, err
+    print(err.strip().splitlines()[-1])
+    assert "dropped by the kernel" not in err, err  # the harness lost frames: say so, not a wrong RMSE
     rmse, n, span = run_rmse_from_log(tmp_path / "run.csv")
     ref = sil_rmse(tmp_path)
     ecu.send_signal(signal.SIGTERM)
     out, _ = ecu.communicate(timeout=10)
     own = json.loads(out.strip().splitlines()[-1])
     assert own["fault"] == "none" and own["can_malformed"] == 0
-    assert abs(rmse / (own["rmse_m"] * 1e3) - 1.0) < SELF_TOL, (rmse, own["rmse_m"])
+    # the ECU's own RMSE covers every tick of its RUN (own["steps"]: 10 s of the tool plus its wall-clock
+    # delays, longer on a loaded machine): compare the log over the same ticks
+    rmse_same, n_same, _ = run_rmse_from_log(tmp_path / "run.csv", n_run=own["steps"])
+    assert n_same == own["steps"], (n_same, own["steps"])
+    assert abs(rmse_same / (own["rmse_m"] * 1e3) - 1.0) < SELF_TOL, (rmse_same, own["rmse_m"], own["steps"])
     print(f"decoded RMSE {rmse:.5f} mm over {n} samples ({span:.2f} s in Run); ECU's own {own['rmse_m'] * 1e3:.5f} mm; "
           f"SIL {ref:.5f} mm; ratio to the SIL {rmse / ref:.4f}")
     assert n == 10000, "fast telemetry every tick: 10000 samples in the 10 s run"

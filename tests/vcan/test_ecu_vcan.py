@@ -7,8 +7,9 @@
   master alive, the ECU stops safely (FAULT MasterTimeout, motor command 0).
 - Load: 60 s with every telemetry message at its maximum rate (every tick);
   candump must see every frame the ECU sent, and the ECU must have refused
-  none.  The command-to-telemetry latency (ParamRequest -> ParamResponse round
-  trip) is measured; both go to OUT/bench_vcan.md, which scripts/vcan_vm.py
+  none; a loss is located with the ECU's, the kernel's and candump's
+  counters.  The command-to-telemetry latency (ParamRequest -> ParamResponse
+  round trip) is measured; both go to OUT/bench_vcan.md, which scripts/vcan_vm.py
   copies to results/bench_vcan.md.
 
 The VM emulates its CPU (TCG), so the ECU runs on a slowed clock (ACCEL: one
@@ -18,8 +19,11 @@ from __future__ import annotations
 
 import json
 import os
+import re
+import shutil
 import statistics
 import subprocess
+import tempfile
 import time
 from pathlib import Path
 
@@ -109,22 +113,55 @@ def test_cansend_enable_without_keepalive_stops_safely_and_candump_decodes(bg, b
     assert cmds and cmds[-1] == 0.0
 
 
+def iface_counters(iface: str) -> dict[str, int]:
+    """The kernel's counters of the interface (vcan: every frame written to it is one tx_packet)."""
+    d = Path("/sys/class/net") / iface / "statistics"
+    return {k: int((d / k).read_text()) for k in ("tx_packets", "rx_packets", "tx_dropped", "rx_dropped")}
+
+
+def candump_log(workdir: Path) -> tuple[list[str], int]:
+    """candump -l's log in workdir: its frame lines and the total of its socket drops (DROPCOUNT lines)."""
+    logs = sorted(workdir.glob("candump-*.log"))
+    assert logs, f"candump wrote no log in {workdir}"
+    lines = logs[-1].read_text().splitlines()
+    drops = 0
+    for ln in lines:
+        m = re.search(r"DROPCOUNT: .*\(total drops (\d+)\)", ln)
+        if m:
+            drops = max(drops, int(m.group(1)))
+    return [ln for ln in lines if ln.startswith("(")], drops
+
+
 def test_max_rate_telemetry_loses_no_frame_and_latency_is_measured(bg, bins, iface, out_dir):
+    """Every frame the ECU sends at its maximum telemetry rate reaches candump, and where one is lost the
+    counters say where: the ECU's (tx, tx_fail), the kernel's (vcan0 tx_packets: frames the interface
+    carried), candump's socket (its DROPCOUNT, SO_RXQ_OVFL) and candump's log.
+
+    The harness keeps up on a loaded machine: candump writes with -l (buffered, to a local tmpfs; -L on
+    stdout flushes every frame), has a 16 MiB receive buffer (-r; root: SO_RCVBUFFORCE) and a higher
+    priority (nice -10), and is not stopped: it drains its queue and ends by itself after -T ms without a
+    frame.  ASSG_ECU_TEST_DROP_TX=N (scripts/vcan_vm.py passes it to the VM) makes the ECU lose its N-th
+    frame, to see this test fail and name the place."""
     db = cantools.database.load_file(str(DBC))
-    log = out_dir / "candump_load.log"
-    # candump first: it must see the ECU's very first frame.  -r: a 16 MiB receive
-    # buffer (root in the VM: SO_RCVBUFFORCE), so that a receiver descheduled by the
-    # emulated CPU for a while does not overflow its socket queue; -d: it reports
-    # frames the kernel had to drop on its socket
-    with open(log, "w") as f:
-        dump = bg.start(["candump", "-L", "-d", "-r", str(16 << 20), iface], stdout=f)
+    work = Path(tempfile.mkdtemp(prefix="candump-"))  # the VM's /tmp (tmpfs), not the shared OUT
+    c0 = iface_counters(iface)
+    # candump first: it must see the ECU's very first frame.  -d: it reports the frames the kernel dropped
+    # on its socket (one DROPCOUNT line with the running total at the next frame after a drop)
+    dump = bg.start(["nice", "-n", "-10", "candump", "-l", "-d", "-r", str(16 << 20), "-T", "15000", iface],
+                    cwd=work)
     time.sleep(0.5)
     p = start_ecu(bg, bins, iface, "--set", "can.telem_fast_ms=1", "--set", "can.telem_ctl_ms=1",
                   "--set", "can.status_ms=1", "--set", "can.master_timeout_ms=0")
-    time.sleep(0.5)
     # latency: ParamRequest (read) -> ParamResponse, on the bus with the load
     rtt = []
+    ours = 0  # frames this test writes to the bus
     with can.Bus(interface="socketcan", channel=iface) as bus:
+        # the ECU is up when its Status comes (an emulated CPU on a loaded host starts slowly)
+        bus.set_filters([{"can_id": 0x241, "can_mask": 0x7FF}])
+        t_up = time.monotonic() + 60.0
+        while (st := bus.recv(1.0)) is None and time.monotonic() < t_up and p.poll() is None:
+            pass
+        assert st is not None, f"no Status from the ECU within 60 s (exit code {p.poll()})"
         bus.set_filters([{"can_id": 0x221, "can_mask": 0x7FF}])
         t_end = time.monotonic() + LOAD_S
         n = 0
@@ -133,9 +170,13 @@ def test_max_rate_telemetry_loses_no_frame_and_latency_is_measured(bg, bins, ifa
                 req = seal(db, "ParamRequest", n % 15, Op=0, Kind=0, ParamId=73, ValueReal=0.0)
                 t0 = time.monotonic()
                 bus.send(req)
+                ours += 1
                 while True:
-                    r = bus.recv(1.0)
-                    assert r is not None, "no ParamResponse within 1 s"
+                    r = bus.recv(10.0)  # slack: an emulated CPU on a loaded host stalls now and then
+                    if r is None:
+                        out, err = bg.stop(p)
+                        pytest.fail(f"no ParamResponse to request {n} within 10 s; the ECU (exit {p.returncode}): "
+                                    f"{out[-2000:]} {err[-2000:]}")
                     if (r.data[1] & 0x0F) == n % 15:
                         rtt.append(time.monotonic() - t0)
                         break
@@ -143,14 +184,22 @@ def test_max_rate_telemetry_loses_no_frame_and_latency_is_measured(bg, bins, ifa
                 time.sleep(0.05)
             else:
                 time.sleep(0.2)
-    time.sleep(0.5)
-    m = ecu_metrics(bg, p)
-    time.sleep(0.5)
-    bg.stop(dump)
+        time.sleep(0.5)
+        m = ecu_metrics(bg, p)
+        # one last frame after the ECU's: candump reports a drop only with the next frame it receives
+        bus.send(can.Message(arbitration_id=0x7FF, data=b"END", is_extended_id=False))
+        ours += 1
+    try:
+        dump.wait(timeout=600)  # it drains what is queued, then -T ends it
+    except subprocess.TimeoutExpired:
+        bg.stop(dump)
+        pytest.fail("candump did not finish draining its queue within 600 s")
+    c1 = iface_counters(iface)
+    lines, dropped = candump_log(work)
+    shutil.copytree(work, out_dir / "candump_load", dirs_exist_ok=True)
     ecu_ids = {msg.frame_id for msg in db.messages if "ECU" in msg.senders}
-    lines = [ln for ln in log.read_text().splitlines() if ln.startswith("(")]
     seen = sum(1 for line in lines if int(line.split()[2].split("#")[0], 16) in ecu_ids)
-    drops = [ln for ln in log.read_text().splitlines() if "DROPCOUNT" in ln or "dropped" in ln.lower()]
+    carried = c1["tx_packets"] - c0["tx_packets"] - ours  # the ECU's frames that vcan0 carried
     ticks = m["ticks"]
     sim_s = ticks * 1e-3
     rate = m["can_tx"] / (sim_s / ACCEL)
@@ -160,16 +209,29 @@ def test_max_rate_telemetry_loses_no_frame_and_latency_is_measured(bg, bins, ifa
         "# SocketCAN load and latency (make test-vcan, vcan0 in a QEMU/TCG VM)", "",
         f"- Every telemetry message at its maximum rate (every control tick), the ECU clock at {ACCEL}x real time "
         f"(the VM emulates its CPU): {LOAD_S:.0f} s of wall time, {ticks} ticks.",
-        f"- The ECU sent {m['can_tx']} frames ({rate:.0f} frames/s of wall time), refused {m['can_tx_fail']}; "
-        f"candump saw {seen} of them: {m['can_tx'] - seen} lost.",
+        f"- Where the frames went: the ECU sent {m['can_tx']} ({rate:.0f} frames/s of wall time) and could not "
+        f"send {m['can_tx_fail']}; vcan0 carried {carried} of them; candump's socket dropped {dropped}; its log "
+        f"holds {seen}: {m['can_tx'] - seen} lost.",
+        f"- The ECU's receive side: {m['can_rx']} master frames read, {m['can_rx_dropped']} dropped by the kernel "
+        f"(SO_RXQ_OVFL), receive buffer {m['can_rcvbuf']} bytes granted.",
         f"- Command-to-telemetry latency, ParamRequest to ParamResponse through the ECU's control task, "
         f"{len(rtt_ms)} requests under that load: median {med:.2f} ms, 99th percentile {p99:.2f} ms, "
         f"max {rtt_ms[-1]:.2f} ms of wall time (the ECU answers in the tick after the frame arrives: one tick is "
         f"{1.0 / ACCEL:.1f} ms of wall time here).",
-        f"- ECU overruns {m['overruns']}, late starts {m['late_starts']}; candump's socket drops reported: "
-        f"{drops[-1] if drops else 'none'}.", ""])
+        f"- ECU overruns {m['overruns']}, late starts {m['late_starts']}.", ""])
     (out_dir / "bench_vcan.md").write_text(text)
     print(text)
-    assert m["can_tx_fail"] == 0
-    assert seen == m["can_tx"], f"candump saw {seen} of {m['can_tx']} frames"
-    assert len(rtt_ms) == 200
+    where = []
+    if m["can_tx_fail"]:
+        where.append(f"the ECU could not send {m['can_tx_fail']} frames (its socket refused them: can_tx_fail)")
+    if carried != m["can_tx"]:
+        where.append(f"the ECU counted {m['can_tx']} frames sent but vcan0 carried {carried}: "
+                     f"{m['can_tx'] - carried} lost in the ECU's transmit path, before the kernel")
+    if dropped:
+        where.append(f"the harness lost {dropped}: candump's socket queue overflowed (its DROPCOUNT)")
+    if seen + dropped != carried:
+        where.append(f"{carried - seen - dropped} frames that vcan0 carried are neither in candump's log nor in "
+                     f"its drop count")
+    assert not where, f"candump saw {seen} of the {m['can_tx']} frames the ECU sent: " + "; ".join(where)
+    assert m["can_rx_dropped"] == 0, f"the kernel dropped {m['can_rx_dropped']} master frames for the ECU"
+    assert len(rtt_ms) == min(n, 200) and n > 0  # every request answered

@@ -79,6 +79,51 @@ def _cast(v: str) -> Any:
     return v
 
 
+#: Receive buffer a recorder (assg-log) asks for on the bus's socket (the kernel doubles it): 4 MiB
+#: hold about 5,000 queued frames, 0.5 s of a full 1 Mbit/s bus, when the machine stalls it now and then.
+RCVBUF_BYTES = 2 * 1024 * 1024
+_SO_RCVBUFFORCE, _SO_MEMINFO, _SK_MEMINFO_DROPS = 33, 55, 8  # Linux <asm-generic/socket.h>, sock_diag.h
+
+
+def _bus_socket(bus: can.BusABC):
+    """The receiving socket of a socketcan or udp_multicast bus (python-can 4.6 internals), else None."""
+    sock = getattr(bus, "socket", None)  # socketcan
+    if sock is None:
+        sock = getattr(getattr(bus, "_multicast", None), "_socket", None)  # udp_multicast
+    return sock if hasattr(sock, "setsockopt") else None
+
+
+def enlarge_receive_buffer(bus: can.BusABC, nbytes: int = RCVBUF_BYTES) -> int | None:
+    """Ask for an nbytes receive buffer (SO_RCVBUFFORCE as root, else SO_RCVBUF, capped at
+    net.core.rmem_max); the size granted, or None for a bus without a socket (virtual)."""
+    import socket
+    sock = _bus_socket(bus)
+    if sock is None:
+        return None
+    try:
+        sock.setsockopt(socket.SOL_SOCKET, _SO_RCVBUFFORCE, nbytes)
+    except OSError:
+        try:
+            sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, nbytes)
+        except OSError:
+            pass
+    return sock.getsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF)
+
+
+def socket_drops(bus: can.BusABC) -> int | None:
+    """Frames the kernel dropped on the bus's socket because its queue was full (SO_MEMINFO), or None."""
+    import socket
+    import struct
+    sock = _bus_socket(bus)
+    if sock is None:
+        return None
+    try:
+        raw = sock.getsockopt(socket.SOL_SOCKET, _SO_MEMINFO, 4 * (_SK_MEMINFO_DROPS + 1))
+    except OSError:
+        return None
+    return struct.unpack(f"{len(raw) // 4}I", raw[: len(raw) // 4 * 4])[_SK_MEMINFO_DROPS]
+
+
 def open_bus(interface: str | None = None, channel: str | None = None, bitrate: int | None = None,
              **kwargs: Any) -> can.BusABC:
     """``can.Bus`` with the defaults above."""

@@ -123,6 +123,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except Exception as e:
         print(busopt.open_error(PROG, args, e), file=sys.stderr)
         return 4
+    busopt.enlarge_receive_buffer(bus)  # a recorder must not lose frames when the machine stalls it
     writers: list = []
     try:
         for path in args.outputs:
@@ -177,6 +178,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 last_t, last_total, last_by = now, total, by
     finally:
         notifier.stop()   # stops (closes) the writers too
+        dropped = busopt.socket_drops(bus)
         bus.shutdown()
         for sig, h in old.items():
             signal.signal(sig, h)
@@ -185,7 +187,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         sys.stderr.write("\n")
     outs = ", ".join(list(args.outputs) + ([f"{args.decoded} (decoded)"] if args.decoded else []))
     print(f"{PROG}: {rates.total} frames in {dt:.1f} s to {outs}; {errors.errors} receive errors"
-          + (f" (last: {errors.last})" if errors.last else ""), file=sys.stderr)
+          + (f" (last: {errors.last})" if errors.last else "")
+          + (f"; {dropped} frames dropped by the kernel (this tool's socket queue was full): the log is "
+             f"incomplete" if dropped else ""), file=sys.stderr)
     return rc
 
 
