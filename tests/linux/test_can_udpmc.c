@@ -22,6 +22,11 @@
 #include <cmocka.h>
 #include <msgpack.h>
 
+#include <sys/socket.h>
+
+#include <asm/socket.h>      /* SO_MEMINFO */
+#include <linux/sock_diag.h> /* SK_MEMINFO_DROPS */
+
 #include "can_port.h"
 #include "can_udpmc_codec.h"
 
@@ -739,12 +744,6 @@ static void own_spec(char *spec, size_t len, unsigned salt)
              1u + (r >> 8) % 250u, 20000u + r % 30000u);
 }
 
-static void settle(void)
-{
-    const struct timespec ts = { 0, 100 * 1000 * 1000 }; /* let loopback deliver what was sent */
-    (void)nanosleep(&ts, NULL);
-}
-
 static void open_pair(can_port_t *rx, can_port_t *tx, unsigned salt)
 {
     can_port_filter_t flt[CAN_PORT_MAX_FILTERS];
@@ -767,14 +766,35 @@ static unsigned send_n(can_port_t *tx, unsigned n)
     return ok;
 }
 
-static unsigned drain(can_port_t *rx)
+/* the kernel's drop count of the port's receiving socket, read beside the port (SO_MEMINFO) */
+static unsigned kernel_drops(const can_port_t *p)
+{
+    uint32_t mi[SK_MEMINFO_VARS];
+    socklen_t sl = (socklen_t)sizeof mi;
+    memset(mi, 0, sizeof mi);
+    assert_int_equal(getsockopt(p->fd, SOL_SOCKET, SO_MEMINFO, mi, &sl), 0);
+    return mi[SK_MEMINFO_DROPS];
+}
+
+/* Read until each of the `sent` datagrams was either read or dropped by the kernel (loopback delivers
+ * in a softirq, later than send() returns on a loaded machine), at most 20 s; the number read. */
+static unsigned drain(can_port_t *rx, unsigned sent)
 {
     ecu_can_frame_t f;
-    unsigned n = 0;
-    while (can_port_recv(rx, &f) == ECU_HAL_OK) {
-        n++;
+    unsigned n = 0, waits = 0;
+    for (;;) {
+        if (can_port_recv(rx, &f) == ECU_HAL_OK) {
+            n++;
+            continue;
+        }
+        if (n + kernel_drops(rx) >= sent || waits++ >= 2000u) {
+            return n;
+        }
+        {
+            const struct timespec ts = { 0, 10 * 1000 * 1000 };
+            (void)nanosleep(&ts, NULL);
+        }
     }
-    return n;
 }
 
 static void test_a_full_receive_queue_should_count_every_dropped_frame(void **state)
@@ -789,8 +809,7 @@ static void test_a_full_receive_queue_should_count_every_dropped_frame(void **st
     assert_int_equal(can_port_set_rcvbuf(&rx, 1u, err, sizeof err), 0); /* the kernel's minimum */
     assert_true(rx.cnt.rcvbuf < 16384u);
     assert_int_equal(send_n(&tx, sent_n), sent_n);
-    settle();
-    got = drain(&rx);
+    got = drain(&rx, sent_n);
     assert_true(got > 0u && got < sent_n); /* the queue overflowed */
     /* no datagram arrived after the drops, so no recvmsg carried the count yet: SO_MEMINFO has it */
     assert_int_equal(can_port_stats(&rx, &st), ECU_HAL_OK);
@@ -812,12 +831,11 @@ static void test_the_next_datagram_should_carry_the_drop_count(void **state)
     open_pair(&rx, &tx, 2u);
     assert_int_equal(can_port_set_rcvbuf(&rx, 1u, err, sizeof err), 0);
     assert_int_equal(send_n(&tx, sent_n), sent_n);
-    settle();
-    got = drain(&rx);
+    got = drain(&rx, sent_n);
+    assert_true(got < sent_n);
     assert_int_equal(rx.cnt.rx_dropped, 0u); /* not known yet: the queued datagrams predate the drops */
     assert_int_equal(send_n(&tx, 1u), 1u);   /* SO_RXQ_OVFL on a UDP socket: sk_drops with the next one */
-    settle();
-    got += drain(&rx);
+    got += drain(&rx, sent_n + 1u);
     assert_int_equal(got, rx.cnt.rx);
     assert_int_equal(rx.cnt.rx_dropped, sent_n + 1u - got);
     can_port_close(&rx);
@@ -841,8 +859,7 @@ static void test_the_default_receive_buffer_should_hold_200_ms_of_a_full_bus(voi
     /* 200 ms of a 1 Mbit/s bus: 1,800 frames (9,000 frames/s); fewer when the grant is capped */
     n = rx.cnt.rcvbuf_forced ? 1800u : rx.cnt.rcvbuf / 1024u;
     assert_int_equal(send_n(&tx, n), n);
-    settle();
-    assert_int_equal(drain(&rx), n);
+    assert_int_equal(drain(&rx, n), n);
     assert_int_equal(can_port_stats(&rx, &st), ECU_HAL_OK);
     assert_int_equal(st.rx_dropped, 0u);
     assert_int_equal(st.rcvbuf_bytes, rx.cnt.rcvbuf);
