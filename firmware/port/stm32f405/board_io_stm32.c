@@ -1,0 +1,138 @@
+/*
+ * Encoder in, DAC out (board_io_stm32.h).  TIM3: RM0090 18.3.16 (encoder
+ * interface mode), 18.4; DAC: RM0090 14.3, 14.5.
+ */
+#include "board_io_stm32.h"
+
+#include "board.h"
+#include "board_io.h"
+#include "hal.h"
+#include "stm32_gpio.h"
+#include "stm32_reg.h"
+#include "stm32f405.h"
+
+static board_io_t board_io; /* the board's one encoder and DAC */
+
+assg_real_t board_io_counts_to_mm(int32_t counts)
+{
+#if ASSG_FIXED
+    /* mm in Q16.16 = counts * nm_per_count * 65536 / 1e6, rounded half away from zero */
+    const int64_t num = (int64_t)counts * BOARD_ENC_NM_PER_COUNT * 65536;
+    const int64_t q = (num >= 0 ? num + 500000 : num - 500000) / 1000000;
+    return (assg_real_t)(q + (int64_t)BOARD_ENC_ZERO_MM * 65536);
+#else
+    return (float)counts * ((float)BOARD_ENC_NM_PER_COUNT * 1e-6f) + (float)BOARD_ENC_ZERO_MM;
+#endif
+}
+
+uint32_t board_io_rpm_to_code(assg_real_t rpm)
+{
+    /* code = 2048 + rpm * 2047 / FS, saturated to 0..4095 */
+#if ASSG_FIXED
+    const int64_t num = (int64_t)rpm * 2047; /* rpm in Q16.16 */
+    const int64_t den = (int64_t)BOARD_DAC_RPM_FS * 65536;
+    int64_t c = (num >= 0 ? num + den / 2 : num - den / 2) / den + (int64_t)BOARD_DAC_MID;
+#else
+    float cf;
+    int64_t c;
+    if (!(rpm == rpm)) {
+        return BOARD_DAC_MID; /* NaN: stop */
+    }
+    cf = rpm * (2047.0f / (float)BOARD_DAC_RPM_FS);
+    if (cf > 4096.0f) {
+        cf = 4096.0f;
+    } else if (cf < -4096.0f) {
+        cf = -4096.0f;
+    }
+    c = (int64_t)(cf >= 0.0f ? cf + 0.5f : cf - 0.5f) + (int64_t)BOARD_DAC_MID;
+#endif
+    if (c < 0) {
+        c = 0;
+    } else if (c > (int64_t)BOARD_DAC_MAX) {
+        c = (int64_t)BOARD_DAC_MAX;
+    }
+    return (uint32_t)c;
+}
+
+int board_io_start(board_io_t *io)
+{
+    const uint32_t t = STM32_TIM3_BASE;
+    if (io == 0) {
+        return ECU_HAL_ERR_ARG;
+    }
+    STM32_SET(RCC_AHB1ENR, RCC_AHB1ENR_GPIOA | RCC_AHB1ENR_GPIOB);
+    STM32_SET(RCC_APB1ENR, RCC_APB1ENR_TIM3 | RCC_APB1ENR_DAC);
+    stm32_gpio_af(BOARD_ENC_A_PORT, BOARD_ENC_A_PIN, BOARD_ENC_AF);
+    stm32_gpio_af(BOARD_ENC_B_PORT, BOARD_ENC_B_PIN, BOARD_ENC_AF);
+    stm32_gpio_mode(BOARD_DAC_PORT, BOARD_DAC_PIN, GPIO_MODE_ANALOG);
+    /* TI1 -> IC1, TI2 -> IC2 with a digital filter (N = 4 at f_DTS), both edges of both: x4 */
+    STM32_WR(TIM_CR1(t), 0u);
+    STM32_WR(TIM_CCMR1(t), TIM_CCMR1_CC1S_TI1 | TIM_CCMR1_IC1F(2u) | TIM_CCMR1_CC2S_TI2 | TIM_CCMR1_IC2F(2u));
+    STM32_WR(TIM_CCER(t), 0u); /* CC1P = CC2P = 0: non-inverted */
+    STM32_WR(TIM_SMCR(t), TIM_SMCR_SMS_ENC3);
+    STM32_WR(TIM_ARR(t), 0xFFFFu);
+    STM32_WR(TIM_CNT(t), 0u);
+    STM32_WR(TIM_CR1(t), TIM_CR1_CEN);
+    /* DAC channel 1, output buffer on, mid-scale = 0 rpm */
+    STM32_WR(DAC_DHR12R1, BOARD_DAC_MID);
+    STM32_WR(DAC_CR, DAC_CR_EN1);
+    io->last_cnt = 0u;
+    io->counts = 0;
+    io->dac_code = BOARD_DAC_MID;
+    io->started = 1u;
+    return ECU_HAL_OK;
+}
+
+int board_io_pos(board_io_t *io, assg_real_t *pos_mm)
+{
+    uint32_t cnt, d;
+    int32_t delta;
+    if (io == 0 || pos_mm == 0) {
+        return ECU_HAL_ERR_ARG;
+    }
+    if (!io->started) {
+        return ECU_HAL_ERR;
+    }
+    cnt = STM32_RD(TIM_CNT(STM32_TIM3_BASE)) & 0xFFFFu;
+    d = (cnt - io->last_cnt) & 0xFFFFu;
+    delta = (d >= 0x8000u) ? (int32_t)d - 0x10000 : (int32_t)d; /* no implementation-defined conversion */
+    io->last_cnt = cnt;
+    if ((delta > 0 && io->counts > INT32_MAX - delta) || (delta < 0 && io->counts < INT32_MIN - delta)) {
+        return ECU_HAL_ERR_INVALID; /* beyond 2^31 um: not a position of this actuator */
+    }
+    io->counts += delta;
+    *pos_mm = board_io_counts_to_mm(io->counts);
+    return ECU_HAL_OK;
+}
+
+int board_io_speed(board_io_t *io, assg_real_t rpm)
+{
+    if (io == 0) {
+        return ECU_HAL_ERR_ARG;
+    }
+    if (!io->started) {
+        return ECU_HAL_ERR;
+    }
+    io->dac_code = board_io_rpm_to_code(rpm);
+    STM32_WR(DAC_DHR12R1, io->dac_code);
+    return ECU_HAL_OK;
+}
+
+/* ---- board_io.h: the HAL's sensor and motor ------------------------------------- */
+int board_pos_read(void *ctx, assg_real_t *pos_mm)
+{
+    (void)ctx;
+    if (!board_io.started) {
+        (void)board_io_start(&board_io);
+    }
+    return board_io_pos(&board_io, pos_mm);
+}
+
+int board_motor_set(void *ctx, assg_real_t speed_rpm)
+{
+    (void)ctx;
+    if (!board_io.started) {
+        (void)board_io_start(&board_io);
+    }
+    return board_io_speed(&board_io, speed_rpm);
+}

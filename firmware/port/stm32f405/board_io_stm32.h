@@ -1,0 +1,49 @@
+/*
+ * Position in from a quadrature encoder, speed command out on the DAC: the
+ * actuator I/O of the STM32F405 port behind board_io.h.
+ *
+ * Scaling (the same as the rest of the project's): the position sensor is a
+ * linear scale with 1 um per count (eha_sensor's default resolution and
+ * scenarios/sine.ini's quantisation_m = 1e-6), read by TIM3 in encoder mode
+ * 3 (x4: RM0090 18.3.16) and extended to 32 bits in software at every read
+ * (a 16-bit counter read at 1 kHz follows up to 32.767 m/s); position 0 mm
+ * is the count at start-up plus BOARD_ENC_ZERO_MM (an incremental scale
+ * needs homing at a known end: the integrator's job).  The speed command is
+ * DAC channel 1 (PA4), 12 bits, mid-scale 2048 = 0 rpm, full scale
+ * +/- BOARD_DAC_RPM_FS = the controllers' u_max_rpm (params/ctl_*.ini, 600
+ * rpm); beyond it the code saturates.
+ *
+ * The conversions are plain functions so that tests/stm32/test_board_io.c
+ * checks them against the register model.
+ */
+#ifndef BOARD_IO_STM32_H
+#define BOARD_IO_STM32_H
+
+#include <stdint.h>
+
+#include "assg/scalar.h"
+
+#define BOARD_ENC_NM_PER_COUNT 1000  /* 1 um per count */
+#define BOARD_ENC_ZERO_MM 0
+#define BOARD_DAC_RPM_FS 600
+#define BOARD_DAC_MID 2048u
+#define BOARD_DAC_MAX 4095u
+
+typedef struct {
+    uint32_t last_cnt;   /*!< last 16-bit counter value */
+    int32_t counts;      /*!< extended count since start */
+    uint32_t dac_code;   /*!< last code written */
+    uint32_t started;    /*!< 1 after board_io_start */
+} board_io_t;
+
+/** Clocks, pins, TIM3 in encoder mode, DAC channel 1 at mid-scale. */
+int board_io_start(board_io_t *io);
+/** Extend the counter (read now) and convert: counts -> mm. */
+int board_io_pos(board_io_t *io, assg_real_t *pos_mm);
+/** rpm -> DAC code (saturating), written to DHR12R1. */
+int board_io_speed(board_io_t *io, assg_real_t rpm);
+/** The conversions alone. */
+assg_real_t board_io_counts_to_mm(int32_t counts);
+uint32_t board_io_rpm_to_code(assg_real_t rpm);
+
+#endif /* BOARD_IO_STM32_H */

@@ -1,0 +1,212 @@
+/*
+ * HAL of the STM32F405 port (hal_stm32.h).
+ */
+#include "hal_stm32.h"
+
+#include <string.h>
+
+#include "board.h"
+#include "board_io.h"
+#include "ecu_proto.h"
+#include "stm32_gpio.h"
+#include "stm32_console.h"
+#include "stm32_reg.h"
+#include "stm32f405.h"
+
+extern uint32_t __nv_start__; /* linker script: the store's sectors */
+extern uint32_t __nv_end__;
+
+/* ---- time base: TIM5 at 1 MHz (RM0090 18.4) ------------------------------------ */
+static void timebase_start(uint32_t tim_hz)
+{
+    const uint32_t b = STM32_TIM5_BASE;
+    STM32_SET(RCC_APB1ENR, RCC_APB1ENR_TIM5);
+    STM32_WR(TIM_PSC(b), tim_hz / 1000000u - 1u);
+    STM32_WR(TIM_ARR(b), 0xFFFFFFFFu);
+    STM32_WR(TIM_EGR(b), TIM_EGR_UG);
+    STM32_WR(TIM_CR1(b), TIM_CR1_CEN);
+}
+
+static int stm32_time_us(void *ctx, uint32_t *now_us)
+{
+    (void)ctx;
+    if (now_us == 0) {
+        return ECU_HAL_ERR_ARG;
+    }
+    *now_us = STM32_RD(TIM_CNT(STM32_TIM5_BASE));
+    return ECU_HAL_OK;
+}
+
+/* ---- watchdog: the request; the reload is stm32_task_end's ------------------- */
+static int stm32_wdg_feed(void *ctx)
+{
+    stm32_board_t *b = (stm32_board_t *)ctx;
+    stm32_task_request_feed(&b->task);
+    return ECU_HAL_OK;
+}
+
+static int stm32_reset_cause(void *ctx, ecu_reset_cause_t *cause)
+{
+    const stm32_board_t *b = (const stm32_board_t *)ctx;
+    if (cause == 0) {
+        return ECU_HAL_ERR_ARG;
+    }
+    if ((b->reset_csr & (RCC_CSR_IWDGRSTF | RCC_CSR_WWDGRSTF)) != 0u) {
+        *cause = ECU_RESET_WATCHDOG;
+    } else if ((b->reset_csr & RCC_CSR_SFTRSTF) != 0u) {
+        *cause = ECU_RESET_SOFTWARE;
+    } else if ((b->reset_csr & RCC_CSR_LPWRRSTF) != 0u) {
+        *cause = ECU_RESET_OTHER;
+    } else {
+        *cause = ECU_RESET_POWER_ON; /* POR/BOR, the reset pin, or no flag (QEMU reads 0) */
+    }
+    return ECU_HAL_OK;
+}
+
+/* ---- non-volatile store ------------------------------------------------------ */
+static int stm32_nv_read(void *ctx, uint32_t page, void *buf, uint32_t len)
+{
+    stm32_board_t *b = (stm32_board_t *)ctx;
+    int rc;
+    if (!b->nv_mounted) {
+        return ECU_HAL_ERR_BLANK;
+    }
+    rc = nvstore_read(&b->nv, page, buf, len);
+    return rc == NVS_OK ? ECU_HAL_OK : (rc == NVS_ERR_BLANK ? ECU_HAL_ERR_BLANK : ECU_HAL_ERR_ARG);
+}
+
+static int stm32_nv_write(void *ctx, uint32_t page, const void *buf, uint32_t len)
+{
+    stm32_board_t *b = (stm32_board_t *)ctx;
+    int rc;
+    if (!b->nv_mounted) {
+        return ECU_HAL_ERR;
+    }
+    rc = nvstore_write(&b->nv, page, buf, len);
+    return rc == NVS_OK ? ECU_HAL_OK : (rc == NVS_ERR_ARG ? ECU_HAL_ERR_ARG : ECU_HAL_ERR);
+}
+
+/* ---- status: the console, on change ------------------------------------------- */
+static int stm32_status_out(void *ctx, uint8_t mode, uint16_t fault)
+{
+    static const char *const names[4] = { "INIT", "IDLE", "RUN", "FAULT" };
+    stm32_board_t *b = (stm32_board_t *)ctx;
+    if (mode != b->last_mode || fault != b->last_fault) {
+        con_puts("ecu: mode ");
+        con_puts(mode < 4u ? names[mode] : "?");
+        con_puts(" fault ");
+        con_put_hex32(fault);
+        con_puts("\n");
+        b->last_mode = mode;
+        b->last_fault = fault;
+    }
+    return ECU_HAL_OK;
+}
+
+/* ---- CAN: bxCAN CAN1 ------------------------------------------------------------ */
+static stm32_board_t *can_board; /* the instance the CAN interrupts serve */
+
+void CAN1_TX_IRQHandler(void);
+void CAN1_RX0_IRQHandler(void);
+void CAN1_SCE_IRQHandler(void);
+void CAN1_TX_IRQHandler(void)
+{
+    bxcan_tx_isr(&can_board->can);
+}
+void CAN1_RX0_IRQHandler(void)
+{
+    bxcan_rx0_isr(&can_board->can);
+}
+void CAN1_SCE_IRQHandler(void)
+{
+    bxcan_sce_isr(&can_board->can);
+}
+
+static int stm32_can_send(void *ctx, const ecu_can_frame_t *frame)
+{
+    stm32_board_t *b = (stm32_board_t *)ctx;
+    if (b->can_status != BXCAN_OK && b->can_status != BXCAN_ERR_LEAVE_TIMEOUT) {
+        return ECU_HAL_ERR;
+    }
+    return bxcan_send(&b->can, frame) == BXCAN_OK ? ECU_HAL_OK : ECU_HAL_ERR;
+}
+
+static int stm32_can_recv(void *ctx, ecu_can_frame_t *frame)
+{
+    stm32_board_t *b = (stm32_board_t *)ctx;
+    if (b->can_status != BXCAN_OK && b->can_status != BXCAN_ERR_LEAVE_TIMEOUT) {
+        return ECU_HAL_ERR_EMPTY;
+    }
+    return bxcan_recv(&b->can, frame) == BXCAN_OK ? ECU_HAL_OK : ECU_HAL_ERR_EMPTY;
+}
+
+int stm32_board_can_start(stm32_board_t *b, uint32_t node)
+{
+    uint32_t ids[ECU_PROTO_RX_IDS], irq;
+    static const uint32_t irqs[3] = { STM32_IRQ_CAN1_TX, STM32_IRQ_CAN1_RX0, STM32_IRQ_CAN1_SCE };
+    if (b == 0 || ecu_proto_filters(node, ids) != ECU_OK) {
+        return BXCAN_ERR_ARG;
+    }
+    STM32_SET(RCC_AHB1ENR, RCC_AHB1ENR_GPIOB);
+    STM32_SET(RCC_APB1ENR, RCC_APB1ENR_CAN1);
+    stm32_gpio_af(BOARD_CAN_RX_PORT, BOARD_CAN_RX_PIN, BOARD_CAN_AF);
+    stm32_gpio_af(BOARD_CAN_TX_PORT, BOARD_CAN_TX_PIN, BOARD_CAN_AF);
+    can_board = b;
+    b->can_status = bxcan_init(&b->can, STM32_CAN1_BASE, b->clock.pclk1_hz, BOARD_CAN_BITRATE, ids,
+                               ECU_PROTO_RX_IDS, 100000u);
+    if (b->can_status == BXCAN_OK || b->can_status == BXCAN_ERR_LEAVE_TIMEOUT) {
+        /* the CAN interrupts above the control task's TIM2 (priority 0x80 < 0xC0) */
+        for (irq = 0; irq < 3u; irq++) {
+            const uint32_t n = irqs[irq];
+            STM32_WR(NVIC_IPR(n & ~3u),
+                     (STM32_RD(NVIC_IPR(n & ~3u)) & ~(0xFFu << (8u * (n & 3u)))) | (0x80u << (8u * (n & 3u))));
+            STM32_WR(NVIC_ISER(n / 32u), 1u << (n % 32u));
+        }
+    }
+    con_puts("stm32f405: can1 ");
+    con_puts(b->can_status == BXCAN_OK ? "on the bus" :
+             b->can_status == BXCAN_ERR_LEAVE_TIMEOUT ? "configured, waiting for an idle bus" :
+             b->can_status == BXCAN_ERR_INIT_TIMEOUT ? "not responding (INAK timeout)" : "configuration refused");
+    con_puts("\n");
+    return b->can_status;
+}
+
+int stm32_board_init(stm32_board_t *b, ecu_hal_t *hal, int use_flash_store)
+{
+    if (b == 0 || hal == 0) {
+        return -1;
+    }
+    memset(b, 0, sizeof *b);
+    b->last_mode = 0xFFu;
+    b->last_fault = 0xFFFFu;
+    b->can_status = STM32_CAN_NOT_STARTED;
+    (void)stm32_clock_init(&b->clock, BOARD_HSE_HZ, STM32_CLOCK_POLLS);
+    (void)con_init(b->clock.pclk1_hz, BOARD_CON_BAUD);
+    con_puts("stm32f405: board " BOARD_NAME "\nstm32f405: clock ");
+    con_puts(stm32_clock_str(&b->clock));
+    con_puts("\n");
+    b->reset_csr = STM32_RD(RCC_CSR);
+    STM32_SET(RCC_CSR, RCC_CSR_RMVF); /* clear the reset flags for the next start */
+    timebase_start(b->clock.tim1_hz);
+    (void)stm32_task_init(&b->task);
+    if (use_flash_store && (uintptr_t)&__nv_end__ - (uintptr_t)&__nv_start__ == 2u * 0x4000u) {
+        b->nv_mounted = (nvstore_mount(&b->nv, (uint32_t)(uintptr_t)&__nv_start__, BOARD_NV_SECTOR_A,
+                                       (uint32_t)(uintptr_t)&__nv_start__ + 0x4000u, BOARD_NV_SECTOR_B,
+                                       0x4000u) == NVS_OK);
+    }
+    memset(hal, 0, sizeof *hal);
+    hal->ctx = b;
+    hal->time_us = stm32_time_us;
+    hal->pos_read = board_pos_read;
+    hal->motor_set = board_motor_set;
+    hal->wdg_feed = stm32_wdg_feed;
+    hal->reset_cause = stm32_reset_cause;
+    hal->nv_read = stm32_nv_read;
+    hal->nv_write = stm32_nv_write;
+    hal->nv_page_size = NVS_PAGE_SIZE;
+    hal->nv_pages = NVS_PAGES;
+    hal->status_out = stm32_status_out;
+    hal->can_send = stm32_can_send;
+    hal->can_recv = stm32_can_recv;
+    return 0;
+}

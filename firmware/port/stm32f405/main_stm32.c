@@ -1,0 +1,121 @@
+/*
+ * Product image of the STM32F405 port: the ECU application on the board's
+ * HAL, one control task per TIM2 period.
+ *
+ * TIM2 interrupts at task.period_us (1 kHz); the main loop sleeps (WFI) until
+ * a period has elapsed and runs one ecu_app_tick() in thread mode between
+ * stm32_task_begin() and stm32_task_end(): an overrunning task delays the
+ * next one instead of nesting, the port counts it as an overrun, and the
+ * watchdog is reloaded only at the end of a completed, healthy, timely task.
+ *
+ * Built with -DSTM32_BOOT_TICKS=N (the QEMU boot image of make test-stm32)
+ * the loop stops after N tasks, prints the diagnostics and exits through
+ * semihosting; it also enables RUN holding the present position, so that
+ * the whole loop runs on the loopback sensor.  The product has no such
+ * limit and runs forever.
+ */
+#include <stdint.h>
+
+#include "board.h"
+#include "ecu_app.h"
+#include "hal_stm32.h"
+#include "stm32_console.h"
+#include "stm32_reg.h"
+#include "stm32_startup.h"
+#include "stm32f405.h"
+
+static ecu_app_t app;
+static ecu_hal_t hal;
+static stm32_board_t board;
+
+void TIM2_IRQHandler(void);
+void TIM2_IRQHandler(void)
+{
+    STM32_WR(TIM_SR(STM32_TIM2_BASE), 0u); /* UIF is rc_w0 */
+    stm32_task_isr(&board.task);
+}
+
+#ifdef STM32_BOOT_TICKS
+static void print_diag(void)
+{
+    ecu_diag_t d;
+    (void)ecu_app_get_diag(&app, &d);
+    con_puts("ecu: ticks ");
+    con_put_u32(d.ticks);
+    con_puts(" overruns ");
+    con_put_u32(d.overruns);
+    con_puts(" task_overruns ");
+    con_put_u32(board.task.overruns);
+    con_puts(" skipped ");
+    con_put_u32(board.task.skipped);
+    con_puts(" faults ");
+    con_put_u32(d.faults);
+    con_puts(" wdg_feeds ");
+    con_put_u32(d.wdg_feeds);
+    con_puts(" iwdg_reloads ");
+    con_put_u32(board.task.feeds);
+    con_puts(" clock_failed ");
+    con_put_u32(board.clock.failed);
+    con_puts(" stack_used ");
+    con_put_u32(stm32_stack_size_bytes() - stm32_stack_unused_bytes());
+    con_puts(" of ");
+    con_put_u32(stm32_stack_size_bytes());
+    con_puts("\n");
+}
+#endif
+
+int main(void)
+{
+    uint32_t period_us = 1000u, done = 0u;
+    (void)stm32_board_init(&board, &hal, 1);
+    if (ecu_app_init(&app, &hal) != ECU_OK) {
+        con_puts("ecu: init failed\n");
+        return 2;
+    }
+    (void)ecu_app_period_us(&app, &period_us);
+    {
+        ecu_pval_t node;
+        if (ecu_app_param_read(&app, ECU_PID_CAN_NODE_ID, &node) == ECU_OK) {
+            (void)stm32_board_can_start(&board, node.u);
+        }
+    }
+#ifndef STM32_BOOT_TICKS
+    (void)stm32_task_iwdg_start(&board.task, BOARD_IWDG_TIMEOUT_MS);
+#endif
+    if (stm32_task_timer_start(board.clock.tim1_hz, period_us) != 0) {
+        con_puts("ecu: timer set-up failed\n");
+        return 3;
+    }
+#ifdef STM32_BOOT_TICKS
+    (void)ecu_app_set_reference(&app, ECU_REF_HOLD, NULL);
+#endif
+    for (;;) {
+        int rc;
+        if (stm32_task_begin(&board.task) == 0u) {
+            __asm__ volatile("wfi" ::: "memory");
+            continue;
+        }
+#ifdef STM32_BOOT_TICKS
+        {
+            ecu_app_status_t st;
+            (void)ecu_app_get_status(&app, &st);
+            if (st.mode == ECU_MODE_IDLE && done < 16u) {
+                (void)ecu_app_request(&app, ECU_REQ_ENABLE);
+            }
+        }
+#endif
+        rc = ecu_app_tick(&app);
+        (void)stm32_task_end(&board.task, rc);
+        done++;
+#ifdef STM32_BOOT_TICKS
+        if (done >= (uint32_t)STM32_BOOT_TICKS) {
+            ecu_app_status_t st;
+            ecu_diag_t d;
+            print_diag();
+            (void)ecu_app_get_status(&app, &st);
+            (void)ecu_app_get_diag(&app, &d);
+            return (d.faults == 0u && st.mode == ECU_MODE_RUN) ? 0 : 1;
+        }
+#endif
+    }
+}

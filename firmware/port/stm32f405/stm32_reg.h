@@ -1,0 +1,39 @@
+/*
+ * Register access of the STM32F405 port.  Every driver of the port reads and
+ * writes peripheral registers (and the flash array it programs) through these
+ * two macros, never through a pointer of its own.  On the target they are
+ * volatile 32-bit accesses; the cmocka tests (tests/stm32/) build the drivers
+ * with -DSTM32_REG_MODEL, which routes every access to a register model of
+ * the peripheral written from the reference manual (tests/stm32/reg_model.h),
+ * so that a test sees the order of the accesses and the model can answer as
+ * the hardware does (INAK after INRQ, BSY during an erase, ...).
+ */
+#ifndef STM32_REG_H
+#define STM32_REG_H
+
+#include <stdint.h>
+
+#ifdef STM32_REG_MODEL
+uint32_t stm32_model_rd(uintptr_t addr);
+void stm32_model_wr(uintptr_t addr, uint32_t value);
+#define STM32_RD(addr) stm32_model_rd((uintptr_t)(addr))
+#define STM32_WR(addr, value) stm32_model_wr((uintptr_t)(addr), (uint32_t)(value))
+#else
+#define STM32_RD(addr) (*(volatile const uint32_t *)(uintptr_t)(addr))
+#define STM32_WR(addr, value) (*(volatile uint32_t *)(uintptr_t)(addr) = (uint32_t)(value))
+#endif
+
+/* interrupt mask around the few read-modify-write sequences shared with an ISR */
+#ifdef STM32_REG_MODEL
+#define STM32_IRQ_OFF() ((void)0)
+#define STM32_IRQ_ON() ((void)0)
+#else
+#define STM32_IRQ_OFF() __asm__ volatile("cpsid i" ::: "memory")
+#define STM32_IRQ_ON() __asm__ volatile("cpsie i" ::: "memory")
+#endif
+
+/* read-modify-write helpers */
+#define STM32_SET(addr, bits) STM32_WR((addr), STM32_RD(addr) | (uint32_t)(bits))
+#define STM32_CLR(addr, bits) STM32_WR((addr), STM32_RD(addr) & ~(uint32_t)(bits))
+
+#endif /* STM32_REG_H */

@@ -1,0 +1,92 @@
+/*
+ * Register models of the STM32F405 peripherals the port's drivers use,
+ * written from RM0090 (sections in reg_model.c).  The drivers are built with
+ * -DSTM32_REG_MODEL, so every STM32_RD/STM32_WR of theirs lands in
+ * stm32_model_rd/stm32_model_wr here.
+ *
+ *   bxCAN (32)       the INRQ/INAK and sleep handshakes with programmable delays
+ *                    (or never), BTR and filters writable only where the manual
+ *                    allows (violations counted), three TX mailboxes that a test
+ *                    completes (TXOK, ALST, TERR), RX FIFO 0 of three frames with
+ *                    FMP, FULL, FOVR and RFOM, ESR set by the test
+ *   flash (3)        KEYR unlock sequence, LOCK, SR with BSY, erase of a sector
+ *                    and 32-bit programming of the store's sectors 1-2, with
+ *                    erase-before-program and PSIZE checks, and a power cut at a
+ *                    chosen operation (the operation is left half done, every
+ *                    later write is lost)
+ *   RCC (6)          HSERDY, PLLRDY and SWS that follow their enables, or never
+ *   IWDG (21)        the key register: reloads counted
+ *   everything else  plain memory (GPIO, TIM, DAC, NVIC, ...)
+ */
+#ifndef REG_MODEL_H
+#define REG_MODEL_H
+
+#include <stdint.h>
+
+#include "hal.h"
+
+void model_reset(void);
+
+/* ---- bxCAN ---- */
+typedef struct {
+    uint32_t base;
+    uint32_t mcr, msr, btr, ier, esr, fmr, fm1r, fs1r, ffa1r, fa1r;
+    uint32_t fr1[28], fr2[28];
+    /* handshake: INAK follows INRQ after this many MSR reads; UINT32_MAX: never */
+    uint32_t inak_set_delay, inak_clear_delay, msr_reads_since;
+    /* violations of the manual's rules */
+    uint32_t btr_write_outside_init, filter_write_outside_finit;
+    /* TX mailboxes */
+    uint32_t tir[3], tdtr[3], tdlr[3], tdhr[3];
+    uint32_t tsr;                 /* RQCP/TXOK/ALST/TERR bits (TME computed from busy) */
+    uint32_t busy[3];
+    uint32_t tx_order[64];        /* mailbox numbers in the order their TXRQ was set */
+    uint32_t tx_n;
+    /* RX FIFO 0 */
+    ecu_can_frame_t fifo[3];
+    uint32_t fifo_n, fovr, full, rfom_count;
+} model_can_t;
+extern model_can_t mcan;
+/* a frame arrives in FIFO 0 (FOVR when three are waiting) */
+void model_can_rx(const ecu_can_frame_t *f);
+/* mailbox m finishes: ok -> TXOK, else ALST/TERR as given */
+void model_can_complete(uint32_t m, int ok, int alst, int terr);
+/* the identifier of mailbox m as the driver wrote it (standard ids) */
+uint32_t model_can_tx_id(uint32_t m);
+
+/* ---- flash ---- */
+#define MODEL_FLASH_BASE 0x08004000u
+#define MODEL_FLASH_SECTOR 0x4000u   /* sectors 1 and 2: 16 KiB each */
+typedef struct {
+    uint32_t mem[2 * MODEL_FLASH_SECTOR / 4u];
+    uint32_t cr, sr, locked, key_state, bus_error;
+    uint32_t busy_reads;          /* SR reads left with BSY */
+    uint32_t ops;                 /* erases + word programs done (or begun) */
+    uint32_t cut_at;              /* 0: never; n: the n-th operation is cut */
+    uint32_t dead;                /* the power is gone: writes are lost */
+    uint32_t program_not_erased;  /* erase-before-program violations */
+    uint32_t program_bad_psize, program_without_pg, write_while_locked, erases;
+    uint32_t rng;
+} model_flash_t;
+extern model_flash_t mflash;
+void model_flash_power_on(void); /* a restart after a cut: the memory stays, the interface resets */
+
+/* ---- RCC ---- */
+typedef struct {
+    uint32_t cr, pllcfgr, cfgr, csr;
+    int hse_works, pll_works, switch_works;
+    uint32_t hse_reads;           /* reads of RCC_CR with HSEON before HSERDY */
+} model_rcc_t;
+extern model_rcc_t mrcc;
+
+/* ---- IWDG ---- */
+typedef struct {
+    uint32_t reloads, starts, unlocks, pr, rlr;
+} model_iwdg_t;
+extern model_iwdg_t miwdg;
+
+/* plain memory for every other address */
+uint32_t model_mem_get(uintptr_t addr);
+void model_mem_set(uintptr_t addr, uint32_t v);
+
+#endif /* REG_MODEL_H */
