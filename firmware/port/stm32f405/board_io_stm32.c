@@ -21,7 +21,8 @@ assg_real_t board_io_counts_to_mm(int32_t counts)
     const int64_t q = (num >= 0 ? num + 500000 : num - 500000) / 1000000;
     return (assg_real_t)(q + (int64_t)BOARD_ENC_ZERO_MM * 65536);
 #else
-    return (float)counts * ((float)BOARD_ENC_NM_PER_COUNT * 1e-6f) + (float)BOARD_ENC_ZERO_MM;
+    /* one division, correctly rounded: a whole number of mm comes out exact */
+    return (float)counts / (1e6f / (float)BOARD_ENC_NM_PER_COUNT) + (float)BOARD_ENC_ZERO_MM;
 #endif
 }
 
