@@ -173,3 +173,8 @@ endif
 .PHONY: flash-check
 flash-check: tests/stm32/st_flash_check.py
 	$(Q)$(FW_PYTHON) tests/stm32/st_flash_check.py --make "$(MAKE)" --elf $(ST_PRODUCT) --openocd $(OPENOCD)
+
+# ---- the virtual ECU's --nv store file (firmware/port/linux/nv_file.c) ------------------------
+# Added to the Linux port's sources here; the lead may move it into FW_LNX_SRC of mk/firmware.mk.
+FW_LNX_SRC += firmware/port/linux/nv_file.c
+$(FW_LNX)/assg_ecu $(FW_LNX)/assg_ecu-float: firmware/port/linux/nv_file.c firmware/port/linux/nv_file.h

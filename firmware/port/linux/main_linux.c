@@ -13,8 +13,10 @@
  *   --metrics   print one JSON line of metrics at the end (as assg_sil)
  *   --record    write every tick (sensor value, reference, command) to FILE,
  *               the input of the bit-exact replay on the target
- *   --nv FILE   keep the non-volatile store in FILE (loaded at start, saved
- *               when the run ends; `--set` values persist with --save)
+ *   --nv FILE   keep the non-volatile store in FILE: loaded at start, written
+ *               after every tick that saved parameters, by atomic replacement
+ *               (nv_file.h), so a kill loses no completed Save; `--set` values
+ *               persist with --save
  *   --save      save the parameter set to the store before running
  *   --can SPEC  socketcan:IFACE or udp_multicast:GROUP[:PORT]: the HAL's
  *               can_send/can_recv use this transport (the protocol layer polls
@@ -36,6 +38,7 @@
 #include <time.h>
 
 #include "can_port.h"
+#include "nv_file.h"
 #include "ecu_app.h"
 #include "ecu_scn.h"
 #include "ecu_sim.h"
@@ -335,39 +338,20 @@ static int write_header(FILE *f, uint32_t controller, uint32_t dt_us, uint32_t n
     return (fwrite(h, 1, sizeof h, f) == sizeof h) ? 0 : -1;
 }
 
-/* ---- non-volatile store file --------------------------------------------------- */
-static void nv_load(ecu_sim_t *sim, const char *path)
+/* ---- non-volatile store file (nv_file.h): written at every Save ----------------- */
+static int nv_save_if_written(const ecu_sim_t *sim, const char *path, uint32_t *saved_writes)
 {
-    FILE *f = fopen(path, "rb");
-    uint32_t p;
-    if (f == NULL) {
-        return; /* a new store: every page blank */
+    char err[512];
+    if (sim->nv_writes == *saved_writes) {
+        return 0;
     }
-    for (p = 0; p < ECU_SIM_NV_PAGES; p++) {
-        unsigned char flag;
-        if (fread(&flag, 1, 1, f) != 1 || fread(sim->nv[p], 1, ECU_SIM_NV_PAGE_SIZE, f) != ECU_SIM_NV_PAGE_SIZE) {
-            break;
-        }
-        sim->nv_written[p] = flag;
-    }
-    fclose(f);
-}
-
-static int nv_store(const ecu_sim_t *sim, const char *path)
-{
-    FILE *f = fopen(path, "wb");
-    uint32_t p;
-    int ok = 1;
-    if (f == NULL) {
+    if (nv_file_store(path, &sim->nv[0][0], sim->nv_written, ECU_SIM_NV_PAGES, ECU_SIM_NV_PAGE_SIZE, err,
+                      sizeof err) != 0) {
+        fprintf(stderr, "assg_ecu: %s\n", err);
         return -1;
     }
-    for (p = 0; p < ECU_SIM_NV_PAGES; p++) {
-        const unsigned char flag = sim->nv_written[p];
-        ok &= (fwrite(&flag, 1, 1, f) == 1);
-        ok &= (fwrite(sim->nv[p], 1, ECU_SIM_NV_PAGE_SIZE, f) == ECU_SIM_NV_PAGE_SIZE);
-    }
-    ok &= (fclose(f) == 0);
-    return ok ? 0 : -1;
+    *saved_writes = sim->nv_writes;
+    return 0;
 }
 
 static void timespec_add_ns(struct timespec *t, long ns)
@@ -388,6 +372,7 @@ int main(int argc, char **argv)
     ecu_sim_t *const sim = &board.sim;
     const char *scen_path = NULL, *record_path = NULL, *nv_path = NULL, *can_spec = NULL;
     uint32_t can_node = 1u;
+    uint32_t nv_saved_writes = 0u; /* sim->nv_writes already in the --nv file */
     int node_given = 0;
     const char *sets[64];
     int n_sets = 0, want_metrics = 0, want_save = 0, i, kind = ECU_CTL_ASSG, rc = 0;
@@ -498,7 +483,12 @@ int main(int argc, char **argv)
         return 1;
     }
     if (nv_path != NULL) {
-        nv_load(sim, nv_path);
+        char err[512];
+        if (nv_file_load(nv_path, &sim->nv[0][0], sim->nv_written, ECU_SIM_NV_PAGES, ECU_SIM_NV_PAGE_SIZE, err,
+                         sizeof err) < 0) {
+            fprintf(stderr, "assg_ecu: --nv %s (the file is left as it is)\n", err);
+            return 1;
+        }
     }
     (void)ecu_sim_hal(sim, &hal);
     hal.ctx = &board; /* == sim: the first member */
@@ -552,6 +542,9 @@ int main(int argc, char **argv)
             }
         }
         st = ecu_sim_run_tick(sim, &app);
+        if (nv_path != NULL && nv_save_if_written(sim, nv_path, &nv_saved_writes) != 0) {
+            rc = 1;
+        }
         if (st < -100) {
             fprintf(stderr, "assg_ecu: plant step failed at tick %u: %s\n", (unsigned)sim->drv.tick,
                     eha_status_str(sim->plant_status));
@@ -581,9 +574,8 @@ int main(int argc, char **argv)
             rc = 1;
         }
     }
-    if (nv_path != NULL && nv_store(sim, nv_path) != 0) {
-        fprintf(stderr, "assg_ecu: cannot write %s\n", nv_path);
-        rc = 1;
+    if (nv_path != NULL && nv_save_if_written(sim, nv_path, &nv_saved_writes) != 0) {
+        rc = 1; /* a last try of a store that failed during the run */
     }
     if (board.have_can) {
         if (!want_metrics) {

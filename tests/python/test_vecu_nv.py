@@ -1,0 +1,116 @@
+"""The virtual ECU's parameter store (--nv FILE) survives a kill right after a Save.
+
+`build/linux/assg_ecu --can udp_multicast:GROUP:PORT --nv FILE` runs on a bus of
+its own (a random group and port, so that runs on one host do not mix).  The
+test, as the master (assg_tools.can.Ecu over python-can's udp_multicast), writes
+a parameter, sends Save, waits two fresh Status frames (the tick that saved and
+the store write after it are then over), and kills the process with SIGKILL:
+no orderly exit, nothing flushed at the end.  A new process started on the same
+FILE must come up with the saved value; the file must have been replaced, not
+rewritten in place (its inode changes at every Save), and no temporary file
+may be left next to it.  A file that is not a store of this build is refused
+with a clear message and left as it was.
+"""
+import os
+import random
+import signal
+import socket
+import subprocess
+import time
+from pathlib import Path
+
+import can
+import pytest
+
+from assg_tools.can import Ecu
+
+ROOT = Path(__file__).resolve().parents[2]
+ECU = ROOT / "build" / "linux" / "assg_ecu"
+PARAM = "pid.pid.kp"
+
+pytestmark = pytest.mark.skipif(not ECU.exists(), reason="needs build/linux/assg_ecu (make fw-linux)")
+
+
+def _multicast_ok() -> bool:
+    try:
+        s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        s.setsockopt(socket.IPPROTO_IP, socket.IP_ADD_MEMBERSHIP, socket.inet_aton("239.74.163.3") + socket.inet_aton("0.0.0.0"))
+        s.close()
+        return True
+    except OSError:
+        return False
+
+
+@pytest.fixture
+def bus_addr():
+    if not _multicast_ok():
+        pytest.skip("IPv4 multicast is not available on this host (no route for 224.0.0.0/4)")
+    return f"239.75.{random.randint(2, 250)}.{random.randint(2, 250)}", random.randint(40000, 60000)
+
+
+def _start(nv: Path, addr) -> subprocess.Popen:
+    group, port = addr
+    return subprocess.Popen([str(ECU), "--can", f"udp_multicast:{group}:{port}", "--nv", str(nv)],
+                            cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+
+
+def _kill(p: subprocess.Popen) -> None:
+    if p.poll() is None:
+        p.send_signal(signal.SIGKILL)
+    p.wait(timeout=10)
+
+
+def _save_and_kill(p: subprocess.Popen, m: Ecu, value: float) -> float:
+    m.status(timeout=10)                      # the ECU is on the bus
+    got = m.write_param(PARAM, value, timeout=5)
+    m.save()
+    m.status(fresh=True, timeout=5)           # a Status after the Save ...
+    m.status(fresh=True, timeout=5)           # ... and one more: the saving tick is over
+    p.send_signal(signal.SIGKILL)
+    p.wait(timeout=10)
+    return got
+
+
+def test_save_survives_sigkill(tmp_path, bus_addr):
+    nv = tmp_path / "ecu.nv"
+    group, port = bus_addr
+    with can.Bus(interface="udp_multicast", channel=group, port=port) as bus, Ecu(bus, node=1) as m:
+        p = _start(nv, bus_addr)
+        try:
+            default = m.read_param(PARAM, timeout=10)
+            first = _save_and_kill(p, m, default * 1.5)
+        finally:
+            _kill(p)
+        assert nv.exists(), "no store file after a Save: the store is written only at an orderly exit"
+        inode1 = nv.stat().st_ino
+        assert nv.stat().st_size == 8 * (1 + 256)
+
+        p = _start(nv, bus_addr)
+        try:
+            assert m.read_param(PARAM, timeout=10) == first     # came back from the file
+            second = _save_and_kill(p, m, default * 0.5)
+        finally:
+            _kill(p)
+        assert nv.stat().st_ino != inode1, "the file was rewritten in place, not replaced"
+
+        p = _start(nv, bus_addr)
+        try:
+            assert m.read_param(PARAM, timeout=10) == second
+        finally:
+            p.send_signal(signal.SIGTERM)
+            p.wait(timeout=10)
+    assert sorted(os.listdir(tmp_path)) == ["ecu.nv"], "a temporary file was left behind"
+
+
+def test_foreign_file_refused_and_kept(tmp_path, bus_addr):
+    nv = tmp_path / "ecu.nv"
+    junk = b"not a parameter store\n" * 3
+    nv.write_bytes(junk)
+    p = _start(nv, bus_addr)
+    try:
+        _, err = p.communicate(timeout=20)
+    finally:
+        _kill(p)
+    assert p.returncode != 0
+    assert str(nv) in err and "not this build's store" in err
+    assert nv.read_bytes() == junk
