@@ -151,14 +151,14 @@ test-stm32: test-stm32-unit firmware-stm32 test-stm32-qemu flash-check
 
 # ---- make flash --------------------------------------------------------------------------
 # OpenOCD writes the ELF's sections only (sectors 0, 3, 4: the parameter store in sectors 1-2
-# survives), verifies and resets; st-flash writes the .bin from 0x08000000 (the store's sectors
-# become erased: parameters back to their defaults), then resets.
+# survives), verifies and resets; st-flash (FLASH_TOOL=stlink) writes the Intel HEX, which has
+# the same ranges, verifies it (st-flash reads every written page back) and resets.
 FLASH_TOOL ?= openocd
 OPENOCD    ?= openocd
 ST_FLASH   ?= st-flash
 ST_OPENOCD_CFG := interface/stlink.cfg target/stm32f4x.cfg
 ifeq ($(FLASH_TOOL),stlink)
-ST_FLASH_CMD = $(ST_FLASH) --reset write $(ST_OUT)/assg_ecu.bin 0x08000000
+ST_FLASH_CMD = $(ST_FLASH) --reset --format ihex write $(ST_OUT)/assg_ecu.hex
 else
 ST_FLASH_CMD = $(OPENOCD) $(foreach f,$(ST_OPENOCD_CFG),-f $(f)) -c "program $(ST_PRODUCT) verify reset exit"
 endif
@@ -172,7 +172,8 @@ endif
 # What can be checked without a board: the command lines and the OpenOCD scripts they name.
 .PHONY: flash-check
 flash-check: tests/stm32/st_flash_check.py
-	$(Q)$(FW_PYTHON) tests/stm32/st_flash_check.py --make "$(MAKE)" --elf $(ST_PRODUCT) --openocd $(OPENOCD)
+	$(Q)$(FW_PYTHON) tests/stm32/st_flash_check.py --make "$(MAKE)" --elf $(ST_PRODUCT) --hex $(ST_OUT)/assg_ecu.hex \
+	  --openocd $(OPENOCD) --st-flash $(ST_FLASH) --readelf $(CROSS)readelf
 
 # ---- the virtual ECU's --nv store file (firmware/port/linux/nv_file.c) ------------------------
 # Added to the Linux port's sources here; the lead may move it into FW_LNX_SRC of mk/firmware.mk.
