@@ -47,7 +47,7 @@ def check_boot(path, fails):
         fails.append(f"{path}: the clock line does not report the HSI fallback with its reason")
     if "ecu: mode RUN" not in log:
         fails.append(f"{path}: the loop never reached RUN")
-    m = re.search(r"ecu: ticks (\d+) overruns (\d+) task_overruns (\d+) skipped (\d+) faults (\d+) "
+    m = re.search(r"ecu: ticks (\d+) overruns (\d+) exec_us_max \d+ task_overruns (\d+) skipped (\d+) faults (\d+) "
                   r"wdg_feeds (\d+) iwdg_reloads (\d+) clock_failed (\d+)", log)
     if not m:
         fails.append(f"{path}: no diagnostics line")

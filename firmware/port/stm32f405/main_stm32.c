@@ -44,6 +44,8 @@ static void print_diag(void)
     con_put_u32(d.ticks);
     con_puts(" overruns ");
     con_put_u32(d.overruns);
+    con_puts(" exec_us_max ");
+    con_put_u32(d.exec_us_max);
     con_puts(" task_overruns ");
     con_put_u32(board.task.overruns);
     con_puts(" skipped ");
@@ -64,10 +66,34 @@ static void print_diag(void)
 }
 #endif
 
+#ifdef STM32_BOOT_TICKS
+/* QEMU's timers do not follow the RCC: this measures what one TIM5 count is in
+ * executed instructions (-icount shift=0: one instruction per ns), with a loop
+ * of 2 instructions per turn (subs, bne) run 10 000 times. */
+static void calibrate(void)
+{
+    uint32_t t0, t1, n = 10000u;
+    t0 = STM32_RD(TIM_CNT(STM32_TIM5_BASE));
+    __asm__ volatile("1: subs %0, %0, #1\n\tbne 1b" : "+r"(n) : : "cc");
+    t1 = STM32_RD(TIM_CNT(STM32_TIM5_BASE));
+    con_puts("stm32f405: calibration 20000 instructions = ");
+    con_put_u32(t1 - t0);
+    con_puts(" TIM5 counts\n");
+}
+#endif
+
 int main(void)
 {
     uint32_t period_us = 1000u, done = 0u;
     (void)stm32_board_init(&board, &hal, 1);
+#ifdef STM32_BOOT_TICKS
+    /* QEMU has no bxCAN (the start-up below reports it): the boot image runs
+     * without the protocol layer, as the MPS2 image does, so that no master
+     * timeout stops the loop */
+    hal.can_send = NULL;
+    hal.can_recv = NULL;
+    calibrate();
+#endif
     if (ecu_app_init(&app, &hal) != ECU_OK) {
         con_puts("ecu: init failed\n");
         return 2;
