@@ -171,7 +171,7 @@ endif
 
 # What can be checked without a board: the command lines and the OpenOCD scripts they name.
 .PHONY: flash-check
-flash-check: tests/stm32/st_flash_check.py
+flash-check: tests/stm32/st_flash_check.py firmware-stm32
 	$(Q)$(FW_PYTHON) tests/stm32/st_flash_check.py --make "$(MAKE)" --elf $(ST_PRODUCT) --hex $(ST_OUT)/assg_ecu.hex \
 	  --openocd $(OPENOCD) --st-flash $(ST_FLASH) --readelf $(CROSS)readelf
 

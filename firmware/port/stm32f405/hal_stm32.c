@@ -142,7 +142,7 @@ static int stm32_can_recv(void *ctx, ecu_can_frame_t *frame)
 
 int stm32_board_can_start(stm32_board_t *b, uint32_t node)
 {
-    uint32_t ids[ECU_PROTO_RX_IDS], irq;
+    uint32_t ids[ECU_PROTO_RX_IDS];
     static const uint32_t irqs[3] = { STM32_IRQ_CAN1_TX, STM32_IRQ_CAN1_RX0, STM32_IRQ_CAN1_SCE };
     if (b == 0 || ecu_proto_filters(node, ids) != ECU_OK) {
         return BXCAN_ERR_ARG;
@@ -155,6 +155,7 @@ int stm32_board_can_start(stm32_board_t *b, uint32_t node)
     b->can_status = bxcan_init(&b->can, STM32_CAN1_BASE, b->clock.pclk1_hz, BOARD_CAN_BITRATE, ids,
                                ECU_PROTO_RX_IDS, 100000u);
     if (b->can_status == BXCAN_OK || b->can_status == BXCAN_ERR_LEAVE_TIMEOUT) {
+        uint32_t irq;
         /* the CAN interrupts above the control task's TIM2 (priority 0x80 < 0xC0) */
         for (irq = 0; irq < 3u; irq++) {
             const uint32_t n = irqs[irq];
