@@ -132,7 +132,7 @@ ST_TDRV_test_bxcan      := $(ST_DIR)/bxcan.c
 ST_TDRV_test_nvstore    := $(ST_DIR)/stm32_flash.c $(ST_DIR)/stm32_nvstore.c $(FW_APP_ALL)
 ST_TDRV_test_task       := $(ST_DIR)/stm32_task.c $(ST_DIR)/stm32_clock.c
 ST_TDRV_test_board_io   := $(ST_DIR)/board_io_stm32.c
-ST_TVARIANTS := gcc-fixed gcc-float asan-fixed
+ST_TVARIANTS := gcc-fixed gcc-float clang-fixed asan-fixed
 
 define ST_TEST_VARIANT
 $(1)_STT := $$(patsubst tests/stm32/%.c,$(ST_OUT)/tests/$(1)/%,$(ST_TEST_SRC))

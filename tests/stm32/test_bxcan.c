@@ -308,13 +308,12 @@ static void test_error_states_and_busoff(void **state)
     assert_int_equal(can.st.tx_busoff_drop, 1);
     assert_int_equal(bxcan_send(&can, &f), BXCAN_ERR_BUSOFF);
     assert_int_equal(can.st.tx_busoff_drop, 2);
-    /* ABOM recovered after 128 x 11 recessive bits: error active again, sending works */
+    /* ABOM recovered after 128 x 11 recessive bits; no interrupt says so: the next send sees it */
     mcan.esr = 0u;
-    bxcan_sce_isr(&can);
+    assert_int_equal(bxcan_send(&can, &f), BXCAN_OK);
     assert_int_equal(can.st.state, BXCAN_ERROR_ACTIVE);
     assert_int_equal(can.st.busoff_recoveries, 1);
     assert_int_equal(can.st.busoff_entries, 1);
-    assert_int_equal(bxcan_send(&can, &f), BXCAN_OK);
 }
 
 int main(void)

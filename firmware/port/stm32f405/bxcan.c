@@ -8,6 +8,8 @@
 #include "stm32_reg.h"
 #include "stm32f405.h"
 
+static void update_state(bxcan_t *c);
+
 /* ---- bit timing (RM0090 32.7.7) ----------------------------------------------- */
 int bxcan_timing(uint32_t pclk_hz, uint32_t bitrate, bxcan_timing_t *t)
 {
@@ -196,6 +198,10 @@ int bxcan_send(bxcan_t *c, const ecu_can_frame_t *f)
     key = frame_key(f);
     STM32_IRQ_OFF();
     if (c->st.state == BXCAN_BUS_OFF) {
+        /* leaving bus-off raises no status interrupt: look whether ABOM has recovered */
+        update_state(c);
+    }
+    if (c->st.state == BXCAN_BUS_OFF) {
         c->st.tx_busoff_drop++;
         rc = BXCAN_ERR_BUSOFF;
     } else if (c->txq_n >= BXCAN_TXQ) {
@@ -298,11 +304,12 @@ int bxcan_recv(bxcan_t *c, ecu_can_frame_t *f)
 }
 
 /* ---- errors (RM0090 32.7.6, 32.9.2 CAN_ESR) --------------------------------------------- */
-void bxcan_sce_isr(bxcan_t *c)
+/* The state from CAN_ESR; entries and the return from bus-off counted. */
+static void update_state(bxcan_t *c)
 {
     const uint32_t esr = STM32_RD(CAN_ESR(c->base));
-    uint32_t state;
     const uint32_t lec = (esr >> CAN_ESR_LEC_SHIFT) & 0x7u;
+    uint32_t state;
     c->st.tec = (esr >> CAN_ESR_TEC_SHIFT) & 0xFFu;
     c->st.rec = (esr >> CAN_ESR_REC_SHIFT) & 0xFFu;
     if (lec != 0u && lec != 7u) {
@@ -337,5 +344,10 @@ void bxcan_sce_isr(bxcan_t *c)
         }
         c->st.state = state;
     }
+}
+
+void bxcan_sce_isr(bxcan_t *c)
+{
+    update_state(c);
     STM32_WR(CAN_MSR(c->base), CAN_MSR_ERRI); /* rc_w1 */
 }

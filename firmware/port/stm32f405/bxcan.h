@@ -21,7 +21,9 @@
  *                released (RFOM); overruns (FOVR) and ring overflows are counted
  *   errors       the status-change interrupt: TEC, REC, last error code,
  *                error-warning / error-passive / bus-off entries, bus-off
- *                recoveries (ABOM recovers after 128 x 11 recessive bits)
+ *                recoveries (ABOM recovers after 128 x 11 recessive bits; leaving
+ *                bus-off raises no interrupt, so bxcan_send looks at CAN_ESR while
+ *                the driver is in bus-off)
  *
  * Counters are in bxcan_stats_t.  The send and receive functions run in the
  * control task, the *_isr functions in the CAN interrupts; the shared queue
@@ -117,7 +119,7 @@ int bxcan_recv(bxcan_t *c, ecu_can_frame_t *f);
 void bxcan_tx_isr(bxcan_t *c);
 /** CAN1_RX0 interrupt: drain FIFO 0. */
 void bxcan_rx0_isr(bxcan_t *c);
-/** CAN1_SCE interrupt (and a periodic call): error counters and state. */
+/** CAN1_SCE interrupt: error counters and state. */
 void bxcan_sce_isr(bxcan_t *c);
 
 #endif /* BXCAN_H */
