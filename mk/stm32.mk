@@ -130,6 +130,7 @@ ST_TEST_HDR := $(wildcard tests/stm32/*.h)
 # the port's drivers each test links (host build, registers through the model)
 ST_TDRV_test_bxcan      := $(ST_DIR)/bxcan.c
 ST_TDRV_test_nvstore    := $(ST_DIR)/stm32_flash.c $(ST_DIR)/stm32_nvstore.c $(FW_APP_ALL)
+ST_TDRV_test_params_flash := $(ST_DIR)/stm32_flash.c $(ST_DIR)/stm32_nvstore.c $(FW_APP_ALL)
 ST_TDRV_test_task       := $(ST_DIR)/stm32_task.c $(ST_DIR)/stm32_clock.c
 ST_TDRV_test_board_io   := $(ST_DIR)/board_io_stm32.c
 ST_TVARIANTS := gcc-fixed gcc-float clang-fixed asan-fixed
