@@ -84,6 +84,7 @@ int main(void)
     con_puts("stm32f405: clock ");
     con_puts(stm32_clock_str(&clk));
     con_puts("\n");
+    con_flush();
     if (sh_cmdline(cmdline, (uint32_t)sizeof cmdline) >= 0) {
         uint32_t i;
         for (i = 0; i < 4u; i++) {
@@ -137,5 +138,6 @@ int main(void)
     con_puts(", \"ctl_errors\": ");
     con_put_u32(d.ctl_errors);
     con_puts("}\n");
+    con_flush();
     return (d.faults == 0u) ? 0 : 1;
 }

@@ -96,6 +96,7 @@ int main(void)
 #endif
     if (ecu_app_init(&app, &hal) != ECU_OK) {
         con_puts("ecu: init failed\n");
+        con_flush();
         return 2;
     }
     (void)ecu_app_period_us(&app, &period_us);
@@ -108,8 +109,10 @@ int main(void)
 #ifndef STM32_BOOT_TICKS
     (void)stm32_task_iwdg_start(&board.task, BOARD_IWDG_TIMEOUT_MS);
 #endif
+    con_flush(); /* the start-up messages, before the task runs */
     if (stm32_task_timer_start(board.clock.tim1_hz, period_us) != 0) {
         con_puts("ecu: timer set-up failed\n");
+        con_flush();
         return 3;
     }
 #ifdef STM32_BOOT_TICKS
@@ -118,6 +121,7 @@ int main(void)
     for (;;) {
         int rc;
         if (stm32_task_begin(&board.task) == 0u) {
+            con_poll(); /* the console between tasks, never waiting */
             __asm__ volatile("wfi" ::: "memory");
             continue;
         }
@@ -138,6 +142,7 @@ int main(void)
             ecu_app_status_t st;
             ecu_diag_t d;
             print_diag();
+            con_flush();
             (void)ecu_app_get_status(&app, &st);
             (void)ecu_app_get_diag(&app, &d);
             return (d.faults == 0u && st.mode == ECU_MODE_RUN) ? 0 : 1;

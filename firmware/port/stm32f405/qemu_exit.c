@@ -15,10 +15,12 @@ void stm32_fatal(uint32_t exception)
     con_puts("\n*** unexpected exception ");
     con_put_u32(exception);
     con_puts("\n");
+    con_flush();
     sh_exit(100 + (int)exception);
 }
 
 void stm32_exit(int status)
 {
+    con_flush();
     sh_exit(status);
 }

@@ -10,6 +10,11 @@
 
 #define CON_BASE STM32_USART2_BASE
 #define CON_TXE_POLLS 20000u /* >= 10 character times at 115200 Bd from a 168 MHz core */
+#define CON_RING 512u
+
+/* the console's one ring: written by the thread only (the task and the main loop) */
+static char ring[CON_RING];
+static uint32_t ring_head, ring_n, dropped;
 
 int con_init(uint32_t pclk1_hz, uint32_t baud)
 {
@@ -28,10 +33,38 @@ int con_init(uint32_t pclk1_hz, uint32_t baud)
 
 static void con_putc(char ch)
 {
-    uint32_t i;
-    for (i = 0; i < CON_TXE_POLLS && (STM32_RD(USART_SR(CON_BASE)) & USART_SR_TXE) == 0u; i++) {
+    if (ring_n >= CON_RING) {
+        dropped++;
+        return;
     }
-    STM32_WR(USART_DR(CON_BASE), (uint32_t)(uint8_t)ch);
+    ring[(ring_head + ring_n) % CON_RING] = ch;
+    ring_n++;
+}
+
+void con_poll(void)
+{
+    while (ring_n != 0u && (STM32_RD(USART_SR(CON_BASE)) & USART_SR_TXE) != 0u) {
+        STM32_WR(USART_DR(CON_BASE), (uint32_t)(uint8_t)ring[ring_head]);
+        ring_head = (ring_head + 1u) % CON_RING;
+        ring_n--;
+    }
+}
+
+void con_flush(void)
+{
+    while (ring_n != 0u) {
+        uint32_t i;
+        for (i = 0; i < CON_TXE_POLLS && (STM32_RD(USART_SR(CON_BASE)) & USART_SR_TXE) == 0u; i++) {
+        }
+        STM32_WR(USART_DR(CON_BASE), (uint32_t)(uint8_t)ring[ring_head]);
+        ring_head = (ring_head + 1u) % CON_RING;
+        ring_n--;
+    }
+}
+
+uint32_t con_dropped(void)
+{
+    return dropped;
 }
 
 void con_puts(const char *s)
