@@ -163,7 +163,7 @@ test-python: venv all fw-linux ## the Python tests (cross-checks, tools, CAN, SI
 # its time, a table at the end). The suites share no output files and no bus:
 # the vcan test runs in its own VM, the Python tests' virtual ECUs take their own
 # multicast groups. TEST_JOBS=1 runs them one after another.
-TEST_SUITES ?= test-vcan test-python fuzz test-target lint test-unit test-firmware test-linux \
+TEST_SUITES ?= test-vcan test-python fuzz test-target test-stm32 lint test-unit test-firmware test-linux \
                lib-arm check-heap firmware
 TEST_JOBS   ?= 2
 test: deps ## every test suite of the project, TEST_JOBS at a time, with each one's time
@@ -190,7 +190,8 @@ clean: ## removes build/
 # Everything the suites of make test build, built once in parallel before they start
 # (so that suites running side by side never build the same file at once).
 test-build: all $(foreach v,$(VARIANTS),build-$(v)) lib-arm fw-linux firmware $(EHA_OPENLOOP) $(FUZZ_BIN) \
-            $(foreach v,$(LNX_TVARIANTS),$($(v)_LNXT)) $(foreach v,$(FW_TVARIANTS),$($(v)_FWT)) $(FW_LNX_CLANG)
+            $(foreach v,$(LNX_TVARIANTS),$($(v)_LNXT)) $(foreach v,$(FW_TVARIANTS),$($(v)_FWT)) $(FW_LNX_CLANG) \
+            firmware-stm32 $(ST_BOOT) $(ST_CLOSED) $(ST_CLOSED_FL) $(foreach v,$(ST_TVARIANTS),$($(v)_STT))
 
 check-firmware:
 	@fail=0; for t in $(gcc-float_FWT) $(gcc-fixed_FWT); do echo "=== $$t"; $$t || { echo "*** FAILED: $$t"; fail=1; }; done; exit $$fail

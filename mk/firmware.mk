@@ -176,8 +176,8 @@ FW_LNX_CAN := firmware/port/linux/can_port.c firmware/port/linux/can_socketcan.c
               firmware/port/linux/can_udpmc.c firmware/port/linux/can_udpmc_codec.c
 FW_LNX_HDR := $(wildcard firmware/port/linux/*.h)
 FW_LNX_SRC := $(FW_APP_ALL) firmware/port/common/ecu_scn.c firmware/port/common/ecu_sim.c \
-              firmware/port/common/ecu_replay.c firmware/port/linux/main_linux.c $(FW_LNX_CAN) \
-              host_sim/sil/scenario.c host_sim/src/ini_lines.c
+              firmware/port/common/ecu_replay.c firmware/port/linux/main_linux.c firmware/port/linux/nv_file.c \
+              $(FW_LNX_CAN) host_sim/sil/scenario.c host_sim/src/ini_lines.c
 FW_LNX_CFL := $(WARN) -O2 -g -D_POSIX_C_SOURCE=200809L $(INC) -Ihost_sim/sil $(FW_INC) -Ifirmware/port/common \
               -Ifirmware/port/linux
 FW_LNX_LIBS := -linih -lmsgpackc -lm
@@ -249,27 +249,27 @@ FW_PIL_IMAGES := $(FW_PIL_REPLAY_M4) $(FW_PIL_REPLAY_M0) $(FW_PIL_CLOSED) $(FW_P
 # QEMU_TIMEOUT only catches a hang: a run takes 5-30 s on a quiet machine and several times that on
 # a loaded one (the instruction counts under -icount do not depend on the load).
 QEMU_TIMEOUT ?= 900
-# $(call FW_QEMU_RUN,qemu arguments): runs $(FW_QEMU) with them, console to $@
+# $(call FW_QEMU_RUN,qemu command line): runs it, console to $@ (also used by mk/stm32.mk)
 define FW_QEMU_RUN
-	$(Q)timeout $(QEMU_TIMEOUT) $(FW_QEMU) $(1) > $@.tmp 2>&1; rc=$$?; cat $@.tmp; \
+	$(Q)timeout $(QEMU_TIMEOUT) $(1) > $@.tmp 2>&1; rc=$$?; cat $@.tmp; \
 	  if [ $$rc = 124 ]; then echo "*** $< still running after $(QEMU_TIMEOUT) s (QEMU_TIMEOUT)"; exit 1; fi; \
 	  if [ $$rc != 0 ]; then echo "*** $< exited with $$rc"; exit 1; fi; mv $@.tmp $@
 endef
 $(FW_PIL)/replay-%.log: $(FW_PIL)/replay-%.elf
 	@echo "  QEMU $<"
-	$(call FW_QEMU_RUN,-kernel $<)
+	$(call FW_QEMU_RUN,$(FW_QEMU) -kernel $<)
 $(FW_PIL)/closed-%.log: $(FW_PIL_CLOSED)
 	@echo "  QEMU $< (controller $*)"
-	$(call FW_QEMU_RUN,-kernel $< -append "ctl=$*")
+	$(call FW_QEMU_RUN,$(FW_QEMU) -kernel $< -append "ctl=$*")
 $(FW_PIL)/closed-float-%.log: $(FW_PIL_CLOSED_FL)
 	@echo "  QEMU $< (controller $*)"
-	$(call FW_QEMU_RUN,-kernel $< -append "ctl=$*")
+	$(call FW_QEMU_RUN,$(FW_QEMU) -kernel $< -append "ctl=$*")
 $(FW_PIL)/bench-%.log: $(FW_PIL)/bench-%.elf
 	@echo "  QEMU -icount shift=0 $<"
-	$(call FW_QEMU_RUN,-icount shift=0 -kernel $<)
+	$(call FW_QEMU_RUN,$(FW_QEMU) -icount shift=0 -kernel $<)
 $(FW_PIL)/product-m4.log: $(FW_PRODUCT_M4)
 	@echo "  QEMU -icount shift=0 $< (2000 ticks at 1 kHz)"
-	$(call FW_QEMU_RUN,-icount shift=0 -kernel $< -append "ticks=2000")
+	$(call FW_QEMU_RUN,$(FW_QEMU) -icount shift=0 -kernel $< -append "ticks=2000")
 
 FW_PIL_LOGS := $(FW_PIL)/replay-m4.log $(FW_PIL)/replay-m0plus.log \
                $(foreach c,$(FW_CLOSED_CTLS),$(FW_PIL)/closed-$(c).log $(FW_PIL)/closed-float-$(c).log) \

@@ -14,7 +14,7 @@
 #   make flash           program a board: OpenOCD through an ST-LINK, verify, reset
 #                        (FLASH_TOOL=stlink: st-flash); FLASH_DRY_RUN=1 prints the command
 #
-# Variables: ST_QEMU_TIMEOUT (seconds per QEMU run), ST_CLOSED_CTLS (controllers run in
+# Variables: QEMU_TIMEOUT (seconds per QEMU run, mk/firmware.mk), ST_CLOSED_CTLS (controllers run in
 # closed loop, ~10 s of QEMU each), FLASH_TOOL (openocd | stlink), OPENOCD, ST_FLASH.
 
 ST_DIR   := firmware/port/stm32f405
@@ -23,7 +23,6 @@ ST_MPS2  := firmware/port/mps2_an386
 ST_HDR   := $(wildcard $(ST_DIR)/*.h)
 ST_LD    := -nostartfiles --specs=nano.specs -L$(ST_DIR) -Wl,--gc-sections -Wl,--enable-non-contiguous-regions
 ST_INC   := $(FW_ARM_INC) -I$(ST_DIR) -I$(ST_MPS2)
-ST_QEMU_TIMEOUT ?= 900
 ST_CLOSED_CTLS  ?= assg pid
 ST_QEMU  := $(QEMU) -M netduinoplus2 -display none -monitor none -serial null -serial stdio \
             -semihosting-config enable=on,target=native -icount shift=0,sleep=off
@@ -105,16 +104,13 @@ firmware-stm32: $(ST_PRODUCT) $(ST_OUT)/assg_ecu.bin $(ST_OUT)/assg_ecu.hex $(ST
 # ---- QEMU runs ---------------------------------------------------------------------
 $(ST_OUT)/test/boot.log: $(ST_BOOT)
 	@echo "  QEMU netduinoplus2 $< (2000 tasks)"
-	$(Q)timeout $(ST_QEMU_TIMEOUT) $(ST_QEMU) -kernel $< > $@.tmp 2>&1; rc=$$?; cat $@.tmp; \
-	  if [ $$rc != 0 ]; then echo "*** $< exited with $$rc"; exit 1; fi; mv $@.tmp $@
+	$(call FW_QEMU_RUN,$(ST_QEMU) -kernel $<)
 $(ST_OUT)/test/closed-fixed-%.log: $(ST_CLOSED)
 	@echo "  QEMU netduinoplus2 $< (controller $*)"
-	$(Q)timeout $(ST_QEMU_TIMEOUT) $(ST_QEMU) -kernel $< -append "ctl=$*" > $@.tmp 2>&1; rc=$$?; cat $@.tmp; \
-	  if [ $$rc != 0 ]; then echo "*** $< exited with $$rc"; exit 1; fi; mv $@.tmp $@
+	$(call FW_QEMU_RUN,$(ST_QEMU) -kernel $< -append "ctl=$*")
 $(ST_OUT)/test/closed-float-%.log: $(ST_CLOSED_FL)
 	@echo "  QEMU netduinoplus2 $< (controller $*)"
-	$(Q)timeout $(ST_QEMU_TIMEOUT) $(ST_QEMU) -kernel $< -append "ctl=$*" > $@.tmp 2>&1; rc=$$?; cat $@.tmp; \
-	  if [ $$rc != 0 ]; then echo "*** $< exited with $$rc"; exit 1; fi; mv $@.tmp $@
+	$(call FW_QEMU_RUN,$(ST_QEMU) -kernel $< -append "ctl=$*")
 
 ST_QEMU_LOGS := $(ST_OUT)/test/boot.log $(foreach c,$(ST_CLOSED_CTLS),$(ST_OUT)/test/closed-fixed-$(c).log \
                 $(ST_OUT)/test/closed-float-$(c).log)
@@ -131,6 +127,7 @@ ST_TEST_HDR := $(wildcard tests/stm32/*.h)
 ST_TDRV_test_bxcan      := $(ST_DIR)/bxcan.c
 ST_TDRV_test_nvstore    := $(ST_DIR)/stm32_flash.c $(ST_DIR)/stm32_nvstore.c $(FW_APP_ALL)
 ST_TDRV_test_params_flash := $(ST_DIR)/stm32_flash.c $(ST_DIR)/stm32_nvstore.c $(FW_APP_ALL)
+ST_TDRV_test_hal        := $(addprefix $(ST_DIR)/,hal_stm32.c stm32_clock.c stm32_console.c stm32_task.c stm32_nvstore.c stm32_flash.c bxcan.c board_io_stm32.c) $(FW_APP_ALL)
 ST_TDRV_test_task       := $(ST_DIR)/stm32_task.c $(ST_DIR)/stm32_clock.c
 ST_TDRV_test_board_io   := $(ST_DIR)/board_io_stm32.c
 ST_TVARIANTS := gcc-fixed gcc-float clang-fixed asan-fixed
@@ -175,8 +172,3 @@ endif
 flash-check: tests/stm32/st_flash_check.py firmware-stm32
 	$(Q)$(FW_PYTHON) tests/stm32/st_flash_check.py --make "$(MAKE)" --elf $(ST_PRODUCT) --hex $(ST_OUT)/assg_ecu.hex \
 	  --openocd $(OPENOCD) --st-flash $(ST_FLASH) --readelf $(CROSS)readelf
-
-# ---- the virtual ECU's --nv store file (firmware/port/linux/nv_file.c) ------------------------
-# Added to the Linux port's sources here; the lead may move it into FW_LNX_SRC of mk/firmware.mk.
-FW_LNX_SRC += firmware/port/linux/nv_file.c
-$(FW_LNX)/assg_ecu $(FW_LNX)/assg_ecu-float: firmware/port/linux/nv_file.c firmware/port/linux/nv_file.h

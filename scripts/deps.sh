@@ -78,6 +78,10 @@ probe_qemu_x86() { qemu-system-x86_64 --version >/dev/null 2>&1; }
 probe_file()     { command -v file >/dev/null && command -v strings >/dev/null; }
 probe_busybox()  { [ -x /bin/busybox ] && ! ldd /bin/busybox >/dev/null 2>&1; }
 probe_guest()    { command -v ip >/dev/null && command -v modprobe >/dev/null; }
+# make flash and its board-less check (flash-check): OpenOCD must find and parse the ST-LINK and
+# STM32F4 scripts the flash command names; st-flash must run.
+probe_openocd()  { openocd -f interface/stlink.cfg -f target/stm32f4x.cfg -c shutdown 2>&1 | grep -q "shutdown command invoked"; }
+probe_stflash()  { st-flash --version >/dev/null 2>&1; }
 
 # probe  package(s)  what-needs-it
 PROBES=(
@@ -99,6 +103,8 @@ PROBES=(
     "probe_file|file binutils|make test-vcan (virtme-ng runs file and strings)"
     "probe_busybox|busybox-static|make test-vcan (virtme-ng's initramfs needs a static busybox)"
     "probe_guest|iproute2 kmod|make test-vcan (the guest creates vcan0 with modprobe and ip)"
+    "probe_openocd|openocd|make flash, make flash-check (OpenOCD with its stlink and stm32f4x scripts)"
+    "probe_stflash|stlink-tools|make flash FLASH_TOOL=stlink, make flash-check (st-flash)"
 )
 
 run_probes() { # prints "pkgs|why" for each failing probe

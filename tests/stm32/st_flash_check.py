@@ -15,8 +15,8 @@
   lies in flash sectors 0, 3 or 4, so that programming never touches the
   parameter store in sectors 1-2.
 * st-flash answers --version.
-Tools that are not installed are reported as skipped (scripts/deps.sh
-installs openocd and stlink-tools).  Nothing here talks to a board.
+A tool that is not installed fails the check, naming its package
+(`make deps` installs openocd and stlink-tools).  Nothing here talks to a board.
 Standard library only.
 """
 import argparse
@@ -104,7 +104,7 @@ def main():
         else:
             print(f"  openocd: {' and '.join(cfgs)} found and parsed")
     else:
-        print(f"  SKIPPED: {a.openocd} is not installed (apt-get install openocd)")
+        fails.append(f"{a.openocd} is not installed: make deps (Debian package openocd)")
     if shutil.which(a.st_flash):
         r = subprocess.run([a.st_flash, "--version"], capture_output=True, text=True, timeout=30)
         if r.returncode != 0:
@@ -112,7 +112,7 @@ def main():
         else:
             print(f"  st-flash: {r.stdout.strip() or r.stderr.strip()}")
     else:
-        print(f"  SKIPPED: {a.st_flash} is not installed (apt-get install stlink-tools)")
+        fails.append(f"{a.st_flash} is not installed: make deps (Debian package stlink-tools)")
     for f in fails:
         print("*** " + f)
     return 1 if fails else 0

@@ -1,0 +1,154 @@
+/*
+ * The STM32F405 HAL table (hal_stm32.c) on the register models: the reset
+ * cause from RCC_CSR (RM0090 6.3.21) and the flags cleared, the watchdog
+ * rule through the HAL (the application's wdg_feed alone never reloads the
+ * IWDG, the end of a completed task does), CAN start-up with the protocol's
+ * filters for the node and frames through the HAL's can_send/can_recv, and a
+ * CAN controller that does not answer (as in QEMU) making can_send fail.
+ */
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <string.h>
+
+#include <cmocka.h>
+
+#include "ecu_proto.h"
+#include "hal_stm32.h"
+#include "reg_model.h"
+#include "stm32f405.h"
+
+/* the linker script's store symbols: here not two sectors, so the store stays unmounted */
+uint32_t __nv_start__;
+uint32_t __nv_end__;
+
+static stm32_board_t board;
+static ecu_hal_t hal;
+
+static int setup(void **state)
+{
+    (void)state;
+    model_reset();
+    return 0;
+}
+
+static void init_with_csr(uint32_t csr)
+{
+    model_reset();
+    mrcc.csr = csr;
+    assert_int_equal(stm32_board_init(&board, &hal, 1), 0);
+}
+
+static void test_reset_cause(void **state)
+{
+    ecu_reset_cause_t c;
+    (void)state;
+    init_with_csr(RCC_CSR_IWDGRSTF | RCC_CSR_PINRSTF);
+    assert_int_equal(hal.reset_cause(hal.ctx, &c), ECU_HAL_OK);
+    assert_int_equal(c, ECU_RESET_WATCHDOG);
+    assert_int_equal(mrcc.csr & 0xFF000000u, 0u); /* RMVF cleared the flags for the next start */
+    init_with_csr(RCC_CSR_SFTRSTF | RCC_CSR_PINRSTF);
+    assert_int_equal(hal.reset_cause(hal.ctx, &c), ECU_HAL_OK);
+    assert_int_equal(c, ECU_RESET_SOFTWARE);
+    init_with_csr(RCC_CSR_PORRSTF | RCC_CSR_PINRSTF);
+    assert_int_equal(hal.reset_cause(hal.ctx, &c), ECU_HAL_OK);
+    assert_int_equal(c, ECU_RESET_POWER_ON);
+    init_with_csr(RCC_CSR_LPWRRSTF);
+    assert_int_equal(hal.reset_cause(hal.ctx, &c), ECU_HAL_OK);
+    assert_int_equal(c, ECU_RESET_OTHER);
+    init_with_csr(0u); /* QEMU: no flag */
+    assert_int_equal(hal.reset_cause(hal.ctx, &c), ECU_HAL_OK);
+    assert_int_equal(c, ECU_RESET_POWER_ON);
+    assert_int_equal(hal.reset_cause(hal.ctx, NULL), ECU_HAL_ERR_ARG);
+}
+
+static void test_feed_through_the_hal(void **state)
+{
+    uint32_t r0;
+    (void)state;
+    init_with_csr(0u);
+    assert_int_equal(stm32_task_iwdg_start(&board.task, 1500u), 0);
+    r0 = miwdg.reloads;
+    /* between tasks the application's feed does nothing */
+    assert_int_equal(hal.wdg_feed(hal.ctx), ECU_HAL_OK);
+    assert_int_equal(miwdg.reloads, r0);
+    /* inside a task it is a request; the reload comes at the task's end */
+    stm32_task_isr(&board.task);
+    assert_int_equal(stm32_task_begin(&board.task), 1);
+    assert_int_equal(hal.wdg_feed(hal.ctx), ECU_HAL_OK);
+    assert_int_equal(miwdg.reloads, r0);
+    assert_int_equal(stm32_task_end(&board.task, 0), 1);
+    assert_int_equal(miwdg.reloads, r0 + 1u);
+}
+
+static void test_time_and_store_unmounted(void **state)
+{
+    uint32_t now = 0u;
+    uint8_t buf[16];
+    (void)state;
+    init_with_csr(0u);
+    model_mem_set(TIM_CNT(STM32_TIM5_BASE), 123456u);
+    assert_int_equal(hal.time_us(hal.ctx, &now), ECU_HAL_OK);
+    assert_int_equal(now, 123456u);
+    /* TIM5 at 1 MHz from the timer clock (16 MHz on the fallback: PSC 15) */
+    assert_int_equal(model_mem_get(TIM_PSC(STM32_TIM5_BASE)), 15u);
+    assert_int_equal(board.nv_mounted, 0);
+    assert_int_equal(hal.nv_read(hal.ctx, 0u, buf, sizeof buf), ECU_HAL_ERR_BLANK);
+    assert_int_equal(hal.nv_write(hal.ctx, 0u, buf, sizeof buf), ECU_HAL_ERR);
+    assert_int_equal(hal.nv_page_size, NVS_PAGE_SIZE);
+    assert_true(hal.nv_page_size >= ECU_NV_IMAGE_MAX);
+}
+
+static void test_can_through_the_hal(void **state)
+{
+    uint32_t ids[ECU_PROTO_RX_IDS];
+    ecu_can_frame_t f, g;
+    (void)state;
+    init_with_csr(0u);
+    assert_int_equal(stm32_board_can_start(&board, 5u), BXCAN_OK);
+    assert_int_equal(ecu_proto_filters(5u, ids), ECU_OK);
+    assert_int_equal(mcan.fr1[0], (ids[0] << 5) | ((ids[1] << 5) << 16));
+    assert_int_equal(mcan.fr2[0], (ids[2] << 5) | ((ids[3] << 5) << 16));
+    /* 500 kbit/s from the 16 MHz APB1 of the fallback clock: BRP 2, 16 tq, 13 + 2 */
+    assert_int_equal(mcan.btr, (1u << 20) | (12u << 16) | 1u);
+    memset(&f, 0, sizeof f);
+    f.id = 0x185u;
+    f.len = 1u;
+    f.data[0] = 0x5Au;
+    assert_int_equal(hal.can_send(hal.ctx, &f), ECU_HAL_OK);
+    assert_int_equal(model_can_tx_id(0), 0x185u);
+    assert_int_equal(hal.can_recv(hal.ctx, &g), ECU_HAL_ERR_EMPTY);
+    f.id = ids[0];
+    model_can_rx(&f);
+    bxcan_rx0_isr(&board.can);
+    assert_int_equal(hal.can_recv(hal.ctx, &g), ECU_HAL_OK);
+    assert_int_equal(g.id, ids[0]);
+    assert_int_equal(g.data[0], 0x5A);
+}
+
+static void test_can_absent(void **state)
+{
+    ecu_can_frame_t f;
+    (void)state;
+    init_with_csr(0u);
+    memset(&f, 0, sizeof f);
+    assert_int_equal(hal.can_send(hal.ctx, &f), ECU_HAL_ERR); /* not started */
+    mcan.inak_set_delay = UINT32_MAX;                      /* QEMU: INAK never sets */
+    assert_int_equal(stm32_board_can_start(&board, 1u), BXCAN_ERR_INIT_TIMEOUT);
+    assert_int_equal(hal.can_send(hal.ctx, &f), ECU_HAL_ERR);
+    assert_int_equal(hal.can_recv(hal.ctx, &f), ECU_HAL_ERR_EMPTY);
+    assert_int_equal(stm32_board_can_start(&board, 0u), BXCAN_ERR_ARG); /* node 0 does not exist */
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test_setup(test_reset_cause, setup),
+        cmocka_unit_test_setup(test_feed_through_the_hal, setup),
+        cmocka_unit_test_setup(test_time_and_store_unmounted, setup),
+        cmocka_unit_test_setup(test_can_through_the_hal, setup),
+        cmocka_unit_test_setup(test_can_absent, setup),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
