@@ -106,6 +106,7 @@ int ecu_ctl_assg_cfg(const ecu_page_assg_t *pg, uint32_t period_us, assg_ctrl_cf
     cfg->sgp.k_sg = pg->k_sg;
     cfg->sgp.comp_limit = pg->comp_limit_rpm;
     cfg->sgp.preview = pg->preview;
+    cfg->sgp.pred_weight = ASSG_R(1.0); /* the paper's predictor; the off switch is a SIL study knob */
     return ECU_OK;
 }
 

@@ -354,5 +354,6 @@ int sil_ctl_params_to_assg(const sil_ctl_params_t *p, uint32_t dt_us, assg_ctrl_
     c->sgp.k_sg = RR(K_SG);
     c->sgp.comp_limit = RR(COMP_LIM);
     c->sgp.preview = RR(PREVIEW);
+    c->sgp.pred_weight = RR(PRED_W);
     return finish(&cv, err, errlen);
 }

@@ -68,7 +68,8 @@ typedef enum { SIL_CTL_PID = 0, SIL_CTL_FPID, SIL_CTL_SMCPID, SIL_CTL_ASSG, SIL_
     X(S_DETAU,    "sgp",  "de_tau_s",         0.0,    1.0,    SIL_U_A)                     \
     X(K_SG,       "sgp",  "k_sg",             -1000.0, 1000.0, SIL_U_A)                    \
     X(COMP_LIM,   "sgp",  "comp_limit_rpm",   0.0,    3000.0, SIL_U_A)                     \
-    X(PREVIEW,    "sgp",  "preview",          0.0,    1.0,    SIL_U_A)
+    X(PREVIEW,    "sgp",  "preview",          0.0,    1.0,    SIL_U_A)                     \
+    X(PRED_W,     "sgp",  "pred_weight",      0.0,    1.0,    SIL_U_A)
 
 typedef enum {
 #define SIL_X_ENUM(id, sec, key, lo, hi, users) SIL_P_##id,

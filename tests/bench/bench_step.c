@@ -78,6 +78,7 @@ static assg_ctrl_cfg_t assg_cfg(void)
     c.sgp.k_sg = ASSG_R(-2.0);
     c.sgp.comp_limit = ASSG_R(20.0);
     c.sgp.preview = ASSG_R(1.0);
+    c.sgp.pred_weight = ASSG_R(1.0);
     return c;
 }
 

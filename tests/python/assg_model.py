@@ -295,6 +295,12 @@ class AssgModel:
             du = self.rd(min(c["comp_limit"], max(-c["comp_limit"], du)))
         else:
             self.ramp2 = 0
+        # not in the paper: the prediction's weight in y_hat (1: the paper, 0: off, y_hat = y)
+        w = c.get("pred_weight", 1.0)
+        if w == 0.0:
+            y_hat = y
+        elif w != 1.0:
+            y_hat = self.rd(y + self.rd(w * self.rd(y_hat - y)))  # as the C: three rounded operations
         # 6. reference carried to the same horizon (docs/controller.md)
         r_hat = self.rd(r + c["preview"] * delta * (r - self.prev_r))
         self.prev_r = r

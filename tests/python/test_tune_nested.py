@@ -14,7 +14,7 @@ sys.path.insert(0, str(ROOT / "tools"))
 from assg_tools import silrun, tune  # noqa: E402
 
 SIL = ROOT / "build" / "host" / "assg_sil"
-needs_sil = pytest.mark.skipif(not SIL.exists(), reason="build/host/assg_sil not built (make sil-bin)")
+needs_sil = pytest.mark.needs_build(str(SIL), "sil-bin")
 
 
 def params(c):
@@ -34,6 +34,7 @@ def test_nested_point_is_in_the_search_space(small, big):
             assert v == pytest.approx(nest[k], rel=1e-5, abs=1e-12), k
     # the switches the brief names are reached exactly
     for k in ("adapt.eta_p", "adapt.eta_i", "adapt.eta_d", "sgp.k_sg", "sgp.preview", "sgp.comp_limit_rpm",
+              "sgp.pred_weight",
               "smc.k_max_rpm", "fpid.dkp_max", "fpid.dki_max", "fpid.dkd_max"):
         if nest.get(k) == 0.0:
             assert back[k] == 0.0, k
@@ -52,11 +53,11 @@ def run(c, scen, sets):
 
 
 @needs_sil
-@pytest.mark.parametrize("small,big,rel", [("pid", "fpid", 0.0), ("pid", "smcpid", 1e-4), ("smcpid", "assg", 0.02)])
+@pytest.mark.parametrize("small,big,rel", [("pid", "fpid", 0.0), ("pid", "smcpid", 1e-4), ("smcpid", "assg", 0.0),
+                                           ("pid", "assg", 1e-4)])
 def test_nested_point_reproduces_the_smaller_controller(small, big, rel):
     # FPID with its corrections off is PID exactly; SMCPID without switching term is PID within 1e-4;
-    # ASSG cannot switch its grey predictor off, so its nested SMCPID point differs by the GM(1,1) fit at
-    # delta = 0.01 (measured ~1 %; the tuner never relies on this: it evaluates the point)
+    # ASSG with its adaptation, compensation and prediction off (pred_weight 0) is SMCPID exactly
     for scen in ("scenarios/tune_multisine.ini", "scenarios/tune_trapezoid.ini"):
         a = run(small, scen, {})
         b = run(big, scen, tune.nested_point(small, big, params(small)))

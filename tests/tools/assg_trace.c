@@ -84,9 +84,9 @@ static void print_cfg(const assg_ctrl_cfg_t *c)
            real_d(g->delta_min), real_d(g->delta_max), real_d(g->delta_init), real_d(g->gamma_c[0]),
            real_d(g->gamma_c[1]), real_d(g->gamma_c[2]), real_d(g->gamma_c[3]));
     printf("\"e_scale\": %.17g, \"de_scale\": %.17g, \"r_scale\": %.17g, \"dr_scale\": %.17g, \"de_tau\": %.17g, "
-           "\"k_sg\": %.17g, \"comp_limit\": %.17g, \"preview\": %.17g, \"ramp\": %u}\n",
+           "\"k_sg\": %.17g, \"comp_limit\": %.17g, \"preview\": %.17g, \"pred_weight\": %.17g, \"ramp\": %u}\n",
            real_d(g->e_scale), real_d(g->de_scale), real_d(g->r_scale), real_d(g->dr_scale), real_d(g->de_tau),
-           real_d(g->k_sg), real_d(g->comp_limit), real_d(g->preview), (unsigned)ASSG_SGP_RAMP);
+           real_d(g->k_sg), real_d(g->comp_limit), real_d(g->preview), real_d(g->pred_weight), (unsigned)ASSG_SGP_RAMP);
 }
 
 static const char header[] =

@@ -61,6 +61,7 @@ static assg_ctrl_cfg_t base_cfg(void)
     c.sgp.k_sg = R(-2.0);
     c.sgp.comp_limit = R(10.0);
     c.sgp.preview = R(1.0);
+    c.sgp.pred_weight = R(1.0);
     return c;
 }
 

@@ -39,6 +39,7 @@ static assg_sgp_cfg_t base_cfg(void)
     c.k_sg = R(-2.0);
     c.comp_limit = R(1.0);
     c.preview = R(1.0);
+    c.pred_weight = R(1.0);
     return c;
 }
 
@@ -63,6 +64,10 @@ static void test_sgp_init_should_reject_invalid_configs(void **state)
     c = base_cfg(); c.e_scale = R(0.0);
     assert_int_equal(assg_sgp_init(&s, &c), ASSG_ERR_CONFIG);
     c = base_cfg(); c.preview = R(1.5);
+    assert_int_equal(assg_sgp_init(&s, &c), ASSG_ERR_CONFIG);
+    c = base_cfg(); c.pred_weight = R(-0.1);
+    assert_int_equal(assg_sgp_init(&s, &c), ASSG_ERR_CONFIG);
+    c = base_cfg(); c.pred_weight = R(1.01);
     assert_int_equal(assg_sgp_init(&s, &c), ASSG_ERR_CONFIG);
     c = base_cfg(); c.gm1.n = 3u;               /* GM(1,1) needs n >= 4 */
     assert_int_equal(assg_sgp_init(&s, &c), ASSG_ERR_CONFIG);
@@ -184,6 +189,33 @@ static void test_sgp_step_should_extrapolate_a_ramp_and_the_reference(void **sta
     }
 }
 
+/* not in the paper: pred_weight scales the prediction in yhat; 0 switches it off exactly */
+static void test_sgp_pred_weight_should_scale_the_prediction_and_zero_should_give_y(void **state)
+{
+    assg_sgp_t s0, sh, s1;
+    assg_sgp_cfg_t c0 = base_cfg(), ch = base_cfg(), c1 = base_cfg();
+    assg_real_t yh0, yhh, yh1, rh, du;
+    int k;
+    (void)state;
+    c0.pred_weight = R(0.0);
+    ch.pred_weight = R(0.5);
+    assert_int_equal(assg_sgp_init(&s0, &c0), ASSG_OK);
+    assert_int_equal(assg_sgp_init(&sh, &ch), ASSG_OK);
+    assert_int_equal(assg_sgp_init(&s1, &c1), ASSG_OK);
+    for (k = 0; k < 40; k++) {
+        const double y = 150.0 + 0.3 * k, r = 151.0 + 0.3 * k;
+        assert_int_equal(assg_sgp_step(&s0, R(r), R(y), &yh0, &rh, &du, NULL), ASSG_OK);
+        assert_int_equal(assg_sgp_step(&sh, R(r), R(y), &yhh, &rh, &du, NULL), ASSG_OK);
+        assert_int_equal(assg_sgp_step(&s1, R(r), R(y), &yh1, &rh, &du, NULL), ASSG_OK);
+        assert_true(yh0 == R(y)); /* off: the controller sees the measurement itself */
+        /* half the weight: half the step from y to the full prediction */
+        assert_near(tr(yhh), y + 0.5 * (tr(yh1) - y), 4 * REAL_LSB + 1e-9);
+        if (k >= 24) {
+            assert_true(tr(yh1) - y > 0.1); /* the full prediction is ahead of y on this ramp */
+        }
+    }
+}
+
 static void test_sgp_step_should_compensate_with_eq41_and_its_limit(void **state)
 {
     assg_sgp_t s;
@@ -299,6 +331,7 @@ int main(void)
         cmocka_unit_test(test_sgp_delta_should_follow_eq32_towards_the_table_value),
         cmocka_unit_test(test_sgp_aps_should_pick_table1_row_bp_column_z),
         cmocka_unit_test(test_sgp_step_should_extrapolate_a_ramp_and_the_reference),
+        cmocka_unit_test(test_sgp_pred_weight_should_scale_the_prediction_and_zero_should_give_y),
         cmocka_unit_test(test_sgp_step_should_compensate_with_eq41_and_its_limit),
         cmocka_unit_test(test_sgp_step_should_ramp_the_prediction_in),
         cmocka_unit_test(test_sgp_step_should_reject_bad_input),

@@ -45,9 +45,13 @@ SMALL = {"conditions": ("nominal", "delay_10ms"), "controllers": ("pid", "assg")
          "budget": 24, "duration_s": 3.0}
 ABLATIONS = ("tuned", "no_compensation", "frozen_gains", "no_prediction")
 LABEL = {"pid": "PID", "fpid": "FPID", "smcpid": "SMCPID", "assg": "ASSG"}
-#: the nested SMCPID point of ASSG reproduces SMCPID only to the GM(1,1) fit at delta = 0.01
-#: (tune.nested_point); the order J(ASSG) <= J(SMCPID) is checked with this tolerance
-NEST_TOL = {("assg", "smcpid"): 0.02, ("assg", "pid"): 0.02, ("smcpid", "pid"): 1e-4, ("fpid", "pid"): 1e-9}
+#: how closely a nested point reproduces the smaller controller (tune.nested_point,
+#: tests/python/test_tune_nested.py): FPID contains PID and ASSG contains SMCPID exactly.
+#: SMCPID contains PID only up to rounding: the PID integrates ki e, SMCPID integrates e and
+#: multiplies by ki (eq. 16), equal in exact arithmetic; in float the difference grows in the
+#: loop's limit cycles (1e-4 in J on the nominal tuning scenarios, 2.7e-4 measured with a
+#: 10 ms sensor delay).  Checked: J(big) <= J(small) (1 + tol).
+NEST_TOL = {("assg", "smcpid"): 1e-12, ("assg", "pid"): 1e-3, ("smcpid", "pid"): 1e-3, ("fpid", "pid"): 1e-12}
 
 
 @dataclass(frozen=True)
@@ -233,7 +237,7 @@ def ablation_sets(variant: str, p: Mapping[str, float], ops: Mapping[str, float]
             out[f"adapt.{n}_max"] = max(p[f"adapt.{n}_max"], g[k])
         return out
     if variant == "no_prediction":
-        return {"sgp.delta_min": 0.01, "sgp.delta_init": 0.02, "sgp.delta_max": 0.02, "sgp.preview": 0.0}
+        return {"sgp.pred_weight": 0.0, "sgp.preview": 0.0}
     raise ValueError(variant)
 
 

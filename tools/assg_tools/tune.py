@@ -203,7 +203,7 @@ KSG_SPAN_FACTOR = 1.0
 def _assg_extra(ksg_scale: float) -> tuple[Dim, ...]:
     """ASSG: its SMCPID part exactly like SMCPID, plus the adaptation and predictor
     parameters; every one of them can express the nested SMCPID point (rates 0, k_sg 0,
-    comp_limit 0, preview 0, delta -> 0.01)."""
+    comp_limit 0, preview 0, pred_weight 0)."""
     k = round_sig(KSG_SPAN_FACTOR * ksg_scale, 3)
     return (
         decade("adapt.eta_p", 1e-5, why="eq. 21 rate of kp; 0 = off", off=True),
@@ -215,6 +215,8 @@ def _assg_extra(ksg_scale: float) -> tuple[Dim, ...]:
             why=f"eq. 41 compensation gain, either sign, +-{KSG_SPAN_FACTOR:g} x the dead-beat scale 1/(Kv T)"),
         Dim("sgp.comp_limit_rpm", 0.2, 200.0, 20.0, True, why="eq. 41 limit |du|; 0 = off", off=True),
         Dim("sgp.preview", 0.0, 1.0, 1.0, False, why="reference extrapolation weight (0 = none)"),
+        Dim("sgp.pred_weight", 0.0, 1.0, 1.0, False, off=True,
+            why="weight of the prediction in y_hat (not in the paper; 1 = the paper, 0 = predictor off)"),
         Dim("sgp.delta_min", 0.01, 8.0, 1.0, True, why="smallest prediction step of the APS (0.01: no prediction)"),
         Dim(DELTA_RATIO, 1.01, 16.0, 2.0, True, why="delta_max / delta_min; delta_init = clamp(2, min, max)"),
         decade("sgp.gm1_level_mm", 100.0, why="GM1 shift level: how much the prediction bends"),
@@ -322,9 +324,8 @@ def nested_point(small: str, big: str, p: Mapping[str, float]) -> dict[str, floa
       (the PID clamps ki*int(e) to +-i_max, SMCPID clamps int(e)), c1 = c0 = 1 (the
       surface is unused; small, so the fixed build does not saturate); within 1e-4 in RMSE;
     - SMCPID in ASSG: the SMCPID keys, eta = 0, adaptation bounds = the nominal gains,
-      k_sg = 0, comp_limit = 0, preview = 0, delta in [0.01, 0.02]: the grey predictor
-      cannot be switched off, so this point differs from SMCPID by the GM(1,1) fit at
-      delta 0.01 (about 1 % in RMSE on the tuning scenarios; the study records it);
+      k_sg = 0, comp_limit = 0, preview = 0, pred_weight = 0 (the predictor off: the
+      ASPID sees y), delta in [0.01, 0.02] (unused): the same law as SMCPID;
     - PID in ASSG: PID in SMCPID, then SMCPID in ASSG."""
     loop = {k: v for k, v in p.items() if k.startswith("loop.")}
     gains = {k: p[k] for k in ("pid.kp", "pid.ki", "pid.kd")}
@@ -351,7 +352,7 @@ def nested_point(small: str, big: str, p: Mapping[str, float]) -> dict[str, floa
                     "adapt.kp_min": p["pid.kp"], "adapt.kp_max": p["pid.kp"],
                     "adapt.ki_min": p["pid.ki"], "adapt.ki_max": p["pid.ki"],
                     "adapt.kd_min": p["pid.kd"], "adapt.kd_max": p["pid.kd"],
-                    "sgp.k_sg": 0.0, "sgp.comp_limit_rpm": 0.0, "sgp.preview": 0.0,
+                    "sgp.k_sg": 0.0, "sgp.comp_limit_rpm": 0.0, "sgp.preview": 0.0, "sgp.pred_weight": 0.0,
                     "sgp.delta_min": 0.01, "sgp.delta_init": 0.02, "sgp.delta_max": 0.02})
         return out
     if small == "pid" and big == "assg":

@@ -48,7 +48,8 @@ int assg_sgp_init(assg_sgp_t *s, const assg_sgp_cfg_t *cfg)
     if (!pos(cfg->e_scale) || !pos(cfg->de_scale) || !pos(cfg->r_scale) || !pos(cfg->dr_scale) ||
         !assg_is_finite(cfg->de_tau) || cfg->de_tau < ASSG_R(0.0) || !assg_is_finite(cfg->k_sg) ||
         !assg_is_finite(cfg->comp_limit) || cfg->comp_limit < ASSG_R(0.0) ||
-        !assg_is_finite(cfg->preview) || cfg->preview < ASSG_R(0.0) || cfg->preview > ASSG_R(1.0)) {
+        !assg_is_finite(cfg->preview) || cfg->preview < ASSG_R(0.0) || cfg->preview > ASSG_R(1.0) ||
+        !assg_is_finite(cfg->pred_weight) || cfg->pred_weight < ASSG_R(0.0) || cfg->pred_weight > ASSG_R(1.0)) {
         return ASSG_ERR_CONFIG;
     }
     st = assg_gm11_init(&s->gm1, &cfg->gm1);
@@ -82,6 +83,7 @@ int assg_sgp_init(assg_sgp_t *s, const assg_sgp_cfg_t *cfg)
     s->k_sg = cfg->k_sg;
     s->comp_limit = cfg->comp_limit;
     s->preview = cfg->preview;
+    s->pred_weight = cfg->pred_weight;
     if (sat != 0u) {
         return ASSG_ERR_CONFIG; /* a scale too small for the number format */
     }
@@ -203,6 +205,12 @@ int assg_sgp_step(assg_sgp_t *s, assg_real_t r, assg_real_t y, assg_real_t *y_ha
     /* ramp-in: the prediction enters with the weight w1 = ramp1 / R (sgp.h) */
     if (s->ramp1 < ASSG_SGP_RAMP && s->ramp1 != 0u) {
         yh = assg_add(y, assg_mul(sgp__ramp_weight(s->ramp1), assg_sub(yh, y, sat), sat), sat);
+    }
+    /* not in the paper: yhat = y + pred_weight (yhat - y) (sgp.h); 1 leaves the paper's yhat, 0 gives y */
+    if (s->pred_weight == ASSG_R(0.0)) {
+        yh = y;
+    } else if (s->pred_weight != ASSG_R(1.0)) {
+        yh = assg_add(y, assg_mul(s->pred_weight, assg_sub(yh, y, sat), sat), sat);
     }
     /* 6. the reference at the same horizon */
     rh = assg_add(r, assg_mul(assg_mul(s->preview, s->delta, sat), assg_sub(r, s->prev_r, sat), sat), sat);

@@ -21,6 +21,11 @@
  * Until a window is full, or when a fit fails, the SGP falls back to
  * yhat = y (delta has no effect) and du = 0, and reports it.
  *
+ * Not in the paper: pred_weight w scales the prediction the controller sees,
+ * yhat = y + w (yhat_GM1 - y).  w = 1 is the paper's scheme; w = 0 switches
+ * the predictor off exactly (yhat = y), so that with preview = 0 and
+ * k_SG = 0 the ASSG is its ASPID, which a tuner and an ablation need.
+ *
  * Ramp-in: the predictor does not switch on at once.  With j the number of
  * consecutive good GM1 predictions and w1 = min(j, R) / R, the controller
  * sees yhat = y + w1 (yhat_GM1 - y), and the AEF output that enters eq. 32
@@ -63,6 +68,7 @@ typedef struct {
     assg_real_t k_sg;           /*!< compensation gain k_SG of eq. 41 (any sign) */
     assg_real_t comp_limit;     /*!< |du| <= comp_limit, >= 0 */
     assg_real_t preview;        /*!< reference extrapolation weight in [0, 1] */
+    assg_real_t pred_weight;    /*!< weight of the prediction in yhat, in [0, 1]: 1 the paper, 0 off (not in the paper) */
 } assg_sgp_cfg_t;
 
 /** \brief What one SGP step computed. */
@@ -91,6 +97,7 @@ typedef struct {
     assg_real_t inv_dt;         /*!< 1/dt */
     assg_real_t de_alpha;       /*!< filter gain of de */
     assg_real_t k_sg, comp_limit, preview;
+    assg_real_t pred_weight;    /*!< weight of the prediction in yhat (not in the paper) */
     assg_real_t prev_e;         /*!< e(k-1) */
     assg_real_t de;             /*!< filtered de/dt */
     assg_real_t prev_r;         /*!< r(k-1) */
