@@ -127,6 +127,51 @@ static void test_can_through_the_hal(void **state)
     assert_int_equal(g.data[0], 0x5A);
 }
 
+/* Diagnostics page 4 on the STM32: the driver's counters through the HAL's can_stats */
+static void test_can_stats_through_the_hal(void **state)
+{
+    uint32_t ids[ECU_PROTO_RX_IDS];
+    ecu_can_frame_t f;
+    ecu_can_stats_t st;
+    uint32_t i;
+    (void)state;
+    init_with_csr(0u);
+    assert_non_null(hal.can_stats);
+    assert_int_equal(hal.can_stats(hal.ctx, &st), ECU_HAL_ERR); /* not started */
+    assert_int_equal(stm32_board_can_start(&board, 5u), BXCAN_OK);
+    assert_int_equal(ecu_proto_filters(5u, ids), ECU_OK);
+    memset(&f, 0, sizeof f);
+    f.id = ids[0];
+    f.len = 1u;
+    for (i = 0; i < 4u; i++) { /* the fourth overruns the three-frame FIFO */
+        model_can_rx(&f);
+    }
+    bxcan_rx0_isr(&board.can);
+    f.id = 0x185u;
+    assert_int_equal(hal.can_send(hal.ctx, &f), ECU_HAL_OK);
+    /* error-passive with TEC 130 and REC 7, read from CAN_ESR without an interrupt */
+    mcan.esr = CAN_ESR_EWGF | CAN_ESR_EPVF | (130u << CAN_ESR_TEC_SHIFT) | (7u << CAN_ESR_REC_SHIFT);
+    assert_int_equal(hal.can_stats(hal.ctx, &st), ECU_HAL_OK);
+    assert_int_equal(st.rx_frames, 3u);
+    assert_int_equal(st.rx_dropped, 1u);
+    assert_int_equal(st.tx_frames, 1u);
+    assert_int_equal(st.tx_dropped, 0u);
+    assert_int_equal(st.error_passive, 1u);
+    assert_int_equal(st.bus_off, 0u);
+    assert_int_equal(st.tec, 130u);
+    assert_int_equal(st.rec, 7u);
+    assert_int_equal(st.bus_off_count, 0u);
+    assert_int_equal(st.have, ECU_CAN_STATS_RX_DROPPED | ECU_CAN_STATS_ERR_STATE | ECU_CAN_STATS_ERR_COUNT);
+    /* bus-off: counted, the state reported, TEC saturates at 255 */
+    mcan.esr = CAN_ESR_EWGF | CAN_ESR_EPVF | CAN_ESR_BOFF | (255u << CAN_ESR_TEC_SHIFT);
+    assert_int_equal(hal.can_stats(hal.ctx, &st), ECU_HAL_OK);
+    assert_int_equal(st.bus_off, 1u);
+    assert_int_equal(st.error_passive, 0u);
+    assert_int_equal(st.bus_off_count, 1u);
+    assert_int_equal(st.tec, 255u);
+    assert_int_equal(hal.can_stats(hal.ctx, NULL), ECU_HAL_ERR_ARG);
+}
+
 static void test_can_absent(void **state)
 {
     ecu_can_frame_t f;
@@ -148,6 +193,7 @@ int main(void)
         cmocka_unit_test_setup(test_feed_through_the_hal, setup),
         cmocka_unit_test_setup(test_time_and_store_unmounted, setup),
         cmocka_unit_test_setup(test_can_through_the_hal, setup),
+        cmocka_unit_test_setup(test_can_stats_through_the_hal, setup),
         cmocka_unit_test_setup(test_can_absent, setup),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

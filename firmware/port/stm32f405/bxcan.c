@@ -351,3 +351,15 @@ void bxcan_sce_isr(bxcan_t *c)
     update_state(c);
     STM32_WR(CAN_MSR(c->base), CAN_MSR_ERRI); /* rc_w1 */
 }
+
+int bxcan_stats(bxcan_t *c, bxcan_stats_t *out)
+{
+    if (c == NULL || out == NULL) {
+        return BXCAN_ERR_ARG;
+    }
+    STM32_IRQ_OFF();
+    update_state(c); /* TEC and REC move without an interrupt: read them now */
+    *out = c->st;
+    STM32_IRQ_ON();
+    return BXCAN_OK;
+}

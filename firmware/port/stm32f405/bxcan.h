@@ -121,5 +121,7 @@ void bxcan_tx_isr(bxcan_t *c);
 void bxcan_rx0_isr(bxcan_t *c);
 /** CAN1_SCE interrupt: error counters and state. */
 void bxcan_sce_isr(bxcan_t *c);
+/** The counters, with the error counters and state read from CAN_ESR now. \return BXCAN_OK, BXCAN_ERR_ARG */
+int bxcan_stats(bxcan_t *c, bxcan_stats_t *out);
 
 #endif /* BXCAN_H */

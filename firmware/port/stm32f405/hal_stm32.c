@@ -140,6 +140,45 @@ static int stm32_can_recv(void *ctx, ecu_can_frame_t *frame)
     return bxcan_recv(&b->can, frame) == BXCAN_OK ? ECU_HAL_OK : ECU_HAL_ERR_EMPTY;
 }
 
+static uint8_t sat_u8(uint32_t v)
+{
+    return (uint8_t)((v > 255u) ? 255u : v);
+}
+
+/* The bxCAN driver's counters in the HAL's terms (hal.h, ecu_can_stats_t): Diagnostics page 4.
+ * rx_dropped: frames the hardware FIFO overwrote (FOVR) and frames the software ring refused;
+ * tx_errors: transmissions that ended with an error (TERR) or without TXOK; tx_dropped: frames
+ * refused because the queue was full or the controller bus-off; the state and TEC/REC from
+ * CAN_ESR; rcvbuf_bytes: the software receive ring. */
+static int stm32_can_stats(void *ctx, ecu_can_stats_t *s)
+{
+    stm32_board_t *b = (stm32_board_t *)ctx;
+    bxcan_stats_t c;
+    if (b == NULL || s == NULL) {
+        return ECU_HAL_ERR_ARG;
+    }
+    if (b->can_status != BXCAN_OK && b->can_status != BXCAN_ERR_LEAVE_TIMEOUT) {
+        return ECU_HAL_ERR;
+    }
+    if (bxcan_stats(&b->can, &c) != BXCAN_OK) {
+        return ECU_HAL_ERR;
+    }
+    memset(s, 0, sizeof *s);
+    s->rx_frames = c.rx_frames;
+    s->rx_dropped = c.rx_fifo_overruns + c.rx_ring_overflow;
+    s->tx_frames = c.tx_queued;
+    s->tx_errors = c.tx_errors + c.tx_aborted;
+    s->tx_dropped = c.tx_queue_full + c.tx_busoff_drop;
+    s->bus_off_count = c.busoff_entries;
+    s->rcvbuf_bytes = (uint32_t)(BXCAN_RXQ * sizeof(ecu_can_frame_t));
+    s->error_passive = (uint8_t)((c.state == (uint32_t)BXCAN_ERROR_PASSIVE) ? 1u : 0u);
+    s->bus_off = (uint8_t)((c.state == (uint32_t)BXCAN_BUS_OFF) ? 1u : 0u);
+    s->tec = sat_u8(c.tec);
+    s->rec = sat_u8(c.rec);
+    s->have = ECU_CAN_STATS_RX_DROPPED | ECU_CAN_STATS_ERR_STATE | ECU_CAN_STATS_ERR_COUNT;
+    return ECU_HAL_OK;
+}
+
 int stm32_board_can_start(stm32_board_t *b, uint32_t node)
 {
     uint32_t ids[ECU_PROTO_RX_IDS];
@@ -209,5 +248,6 @@ int stm32_board_init(stm32_board_t *b, ecu_hal_t *hal, int use_flash_store)
     hal->status_out = stm32_status_out;
     hal->can_send = stm32_can_send;
     hal->can_recv = stm32_can_recv;
+    hal->can_stats = stm32_can_stats;
     return 0;
 }
