@@ -155,7 +155,7 @@ venv: deps
 test-unit: $(addprefix test-,$(VARIANTS)) ## cmocka unit tests: gcc, clang, ASan+UBSan; float and fixed
 test-python: venv all fw-linux ## the Python tests (cross-checks, tools, CAN, SIL)
 	@if ls tests/python/test_*.py >/dev/null 2>&1; then \
-	  PYTHONPATH=$(CURDIR)/tools $(PYTHON) -m pytest -q tests/python; \
+	  PYTHONPATH=$(CURDIR)/tools $(PYTHON) -m pytest -q --durations=10 tests/python; \
 	else echo "no python tests"; fi
 
 # make test: one parallel build of everything the suites need, then the suites,

@@ -334,16 +334,31 @@ def test_refused_requests_do_not_desync(chan, resync_first):
 
 def test_level_checked_against_position_limits(pair):
     fake, ecu = pair
-    with pytest.raises(EcuRejected, match=r"level 600 mm outside \[mon.pos_min_mm, mon.pos_max_mm\]") as ei:
+    with pytest.raises(EcuRejected, match=r"level 600 mm outside the stroke 0..500 mm") as ei:
         ecu.set_reference("step", level=600.0)
     assert ei.value.result == "Range"
     assert ecu.position_limits() == (0.0, 500.0)
-    ecu.write_param("mon.pos_max_mm", 580.0)          # the cache follows our own write
-    ecu.set_reference("step", level=550.0)
+    ecu.write_param("mon.pos_max_mm", 400.0)          # the cache follows our own write
+    with pytest.raises(EcuRejected, match=r"level 450 mm outside \[mon.pos_min_mm, mon.pos_max_mm\]"):
+        ecu.set_reference("step", level=450.0)
+    ecu.set_reference("step", level=350.0)
     with pytest.raises(EcuRejected, match="set-point -5 mm"):
         ecu.stream_setpoint(-5.0)
-    assert fake.wait_for(lambda: fake.reference == 550.0)
+    assert fake.wait_for(lambda: fake.reference == 350.0)
     n = len(fake.accepted)
     ecu.set_reference("step", level=600.0, check_limits=False)   # sent: the ECU refuses it
     assert fake.wait_for(lambda: ("Reference", "range") in fake.rejects)
     assert len(fake.accepted) == n
+
+
+def test_the_client_knows_the_firmware_stroke_and_refuses_a_level_outside_it():
+    import re
+    from pathlib import Path
+
+    from assg_tools.can import ecu as ecu_mod
+    hdr = (Path(__file__).resolve().parents[2] / "firmware" / "app" / "ecu_ref.h").read_text()
+    stroke = float(re.search(r"#define ECU_STROKE_MM ([0-9.]+)", hdr).group(1))
+    assert ecu_mod.STROKE_MM == stroke
+    for mm in (-0.5, stroke + 0.5):
+        with pytest.raises(EcuRejected, match="stroke"):
+            Ecu._check_limits(None, mm, "level", None)  # refused before the ECU's limits are read

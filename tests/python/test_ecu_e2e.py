@@ -113,6 +113,7 @@ def run_rmse_from_log(path: Path, n_run: int = 10000) -> tuple[float, int, float
     return float(np.sqrt(np.mean(e ** 2))), len(e), seg[-1][0] - seg[0][0]
 
 
+@pytest.mark.slow  # a 10 s run in real time
 def test_a_logged_sine_run_should_match_the_sil(group, ecu, tmp_path):
     log = subprocess.Popen([str(BIN / "assg-log"), "-i", "udp_multicast", "-c", group, "--duration", "13",
                             "--progress", "0", str(tmp_path / "run.blf"), "--decoded", str(tmp_path / "run.csv")],

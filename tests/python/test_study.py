@@ -18,8 +18,9 @@ import pytest
 ROOT = Path(__file__).resolve().parents[2]
 SIL = ROOT / "build" / "host" / "assg_sil"
 DASK = Path(sys.executable).with_name("dask")
-pytestmark = pytest.mark.skipif(not (SIL.exists() and (SIL.parent / "assg_sil-fixed").exists()),
-                                reason="build/host/assg_sil(-fixed) not built (make sil-bin)")
+# slow: a small study, twice (about 45 s); make check leaves it to make test
+pytestmark = [pytest.mark.needs_build(str(SIL), "sil-bin"),
+              pytest.mark.needs_build(str(SIL.parent / "assg_sil-fixed"), "sil-bin"), pytest.mark.slow]
 sys.path.insert(0, str(ROOT / "tools"))
 from assg_tools import study  # noqa: E402
 

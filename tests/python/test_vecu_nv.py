@@ -28,7 +28,8 @@ ROOT = Path(__file__).resolve().parents[2]
 ECU = ROOT / "build" / "linux" / "assg_ecu"
 PARAM = "pid.pid.kp"
 
-pytestmark = pytest.mark.skipif(not ECU.exists(), reason="needs build/linux/assg_ecu (make fw-linux)")
+# slow: about 30 s of vECU runs; make check leaves it to make test
+pytestmark = [pytest.mark.needs_build(str(ECU), "fw-linux"), pytest.mark.slow]
 
 
 def _multicast_ok() -> bool:

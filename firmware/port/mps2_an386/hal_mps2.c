@@ -119,7 +119,9 @@ static int mps2_reset_cause(void *ctx, ecu_reset_cause_t *cause)
 }
 
 /* ---- non-volatile store ------------------------------------------------------ */
-#define NV_BASE 0x00008000u
+/* above the FLASH region of both images (product.ld 32 KiB, product-m0.ld 64 KiB): at 0x8000 the
+ * M0+ image, 35.7 KiB, had its code under the store */
+#define NV_BASE 0x00010000u
 #define NV_PAGES 8u
 #define NV_PAGE_SIZE 256u
 

@@ -7,8 +7,8 @@
  *   watchdog     CMSDK APB watchdog (interrupt, then reset on the second timeout)
  *   reset cause  a marker in RAM that is not initialised at start-up (.noinit),
  *                set by the watchdog's NMI just before the reset
- *   NV store     8 pages of 256 bytes at 0x00008000, just above the 32 KiB
- *                image (on the AN386, and in QEMU, this is RAM: the contents
+ *   NV store     8 pages of 256 bytes at 0x00010000, above the flash region of
+ *                either image (32 KiB M4F, 64 KiB M0+) (on the AN386, and in QEMU, this is RAM: the contents
  *                survive a reset but not a power cycle; a real board maps
  *                these functions to flash or EEPROM, see docs/porting.md)
  *   status       the mode and fault are printed on the console when they change

@@ -57,6 +57,9 @@ LEVEL_SHAPES = ("Hold", "Step", "Ramp")
 SHAPE_ALIASES = {"trap": "Trapezoid", "sin": "Sine"}
 #: The parameters that bound Reference.Level and Setpoint.Position.
 LIMIT_PARAMS = ("mon.pos_min_mm", "mon.pos_max_mm")
+#: the cylinder's stroke [mm]: the ECU refuses a level or set-point outside 0..STROKE_MM
+#: (firmware/app/ecu_ref.h ECU_STROKE_MM; the DBC's Level and Position comments)
+STROKE_MM = 500.0
 
 
 # ---------------------------------------------------------------- exceptions
@@ -500,6 +503,9 @@ class Ecu:
         return self._limits
 
     def _check_limits(self, mm: float, what: str, timeout: float | None) -> None:
+        if not 0.0 <= mm <= STROKE_MM:
+            raise EcuRejected(f"{what} {mm:g} mm outside the stroke 0..{STROKE_MM:g} mm: the ECU would refuse it",
+                              "Range")
         lo, hi = self.position_limits(timeout)
         if not lo <= mm <= hi:
             raise EcuRejected(f"{what} {mm:g} mm outside [mon.pos_min_mm, mon.pos_max_mm] = "
