@@ -6,6 +6,7 @@
 #include <string.h>
 
 #include "ecu_num.h"
+#include "ecu_param_defaults.h" /* generated from params/ctl_<kind>.ini */
 
 static void loop_cfg(const ecu_p_loop_t *l, uint32_t period_us, assg_loop_cfg_t *c)
 {
@@ -106,7 +107,8 @@ int ecu_ctl_assg_cfg(const ecu_page_assg_t *pg, uint32_t period_us, assg_ctrl_cf
     cfg->sgp.k_sg = pg->k_sg;
     cfg->sgp.comp_limit = pg->comp_limit_rpm;
     cfg->sgp.preview = pg->preview;
-    cfg->sgp.pred_weight = ASSG_R(1.0); /* the paper's predictor; the off switch is a SIL study knob */
+    /* not a CAN parameter: the value of params/ctl_assg.ini at build time (1, the paper's predictor) */
+    cfg->sgp.pred_weight = ASSG_R(ECU_DEF_ASSG_SGP_PRED_WEIGHT);
     return ECU_OK;
 }
 
