@@ -23,7 +23,14 @@ WARN := -std=c99 -Wall -Wextra -Wpedantic -Wshadow -Wstrict-prototypes \
         -Wundef -Wdouble-promotion -Werror
 INC  := -Ilib/assg/include -Ihost_sim/include
 
-LIB_SRC   := $(sort $(wildcard lib/assg/src/*.c))
+# The library's sources of one number build: every lib/assg/src/*.c but the other
+# build's *_fixed.c / *_float.c (gm11_fixed.c, gm11_float.c: src/gm11_internal.h).
+# $(call lib_src,NAME) picks by the last word of NAME (gcc-float, arm-m0-fixed, m4-fixed, ...).
+LIB_SRC_ALL   := $(sort $(wildcard lib/assg/src/*.c))
+LIB_SRC_float := $(filter-out %_fixed.c,$(LIB_SRC_ALL))
+LIB_SRC_fixed := $(filter-out %_float.c,$(LIB_SRC_ALL))
+LIB_HDR       := $(wildcard lib/assg/include/assg/*.h) $(wildcard lib/assg/src/*.h)
+lib_src = $(LIB_SRC_$(lastword $(subst -, ,$(1))))
 SIM_SRC   := $(sort $(wildcard host_sim/src/*.c))
 UNIT_SRC  := $(sort $(wildcard tests/unit/test_*.c))
 SIMT_SRC  := $(sort $(wildcard tests/sim/test_*.c))
@@ -58,13 +65,13 @@ define VARIANT_RULES
 $(1)_DIR  := $(BUILD)/$(1)
 $(1)_LIB  := $$($(1)_DIR)/libassg.a
 $(1)_SIM  := $$($(1)_DIR)/libeha.a
-$(1)_LOBJ := $$(patsubst lib/assg/src/%.c,$$($(1)_DIR)/lib/%.o,$(LIB_SRC))
+$(1)_LOBJ := $$(patsubst lib/assg/src/%.c,$$($(1)_DIR)/lib/%.o,$$(call lib_src,$(1)))
 $(1)_SOBJ := $$(patsubst host_sim/src/%.c,$$($(1)_DIR)/sim/%.o,$(SIM_SRC))
 $(1)_TSUP := $$(patsubst tests/support/%.c,$$($(1)_DIR)/tsup/%.o,$(TSUP_SRC))
 $(1)_UNIT := $$(patsubst tests/unit/%.c,$$($(1)_DIR)/tests/%,$(UNIT_SRC))
 $(1)_SIMT := $$(patsubst tests/sim/%.c,$$($(1)_DIR)/simtests/%,$(SIMT_SRC))
 
-$$($(1)_DIR)/lib/%.o: lib/assg/src/%.c $$(wildcard lib/assg/include/assg/*.h) | $$($(1)_DIR)/lib
+$$($(1)_DIR)/lib/%.o: lib/assg/src/%.c $(LIB_HDR) | $$($(1)_DIR)/lib
 	@echo "  CC [$(1)] $$<"
 	$$(Q)$$(VCC_$(1)) $$(WARN) $$(VFL_$(1)) $$(INC) -c $$< -o $$@
 
@@ -121,8 +128,8 @@ ARM_M0    := -mcpu=cortex-m0plus -mthumb -Os -ffunction-sections -fdata-sections
 
 define ARM_RULES
 $(1)_DIR  := $(BUILD)/$(1)
-$(1)_LOBJ := $$(patsubst lib/assg/src/%.c,$$($(1)_DIR)/lib/%.o,$(LIB_SRC))
-$$($(1)_DIR)/lib/%.o: lib/assg/src/%.c $$(wildcard lib/assg/include/assg/*.h)
+$(1)_LOBJ := $$(patsubst lib/assg/src/%.c,$$($(1)_DIR)/lib/%.o,$$(call lib_src,$(1)))
+$$($(1)_DIR)/lib/%.o: lib/assg/src/%.c $(LIB_HDR)
 	@mkdir -p $$(@D)
 	@echo "  CC [$(1)] $$<"
 	$$(Q)$(ARM_CC) $$(WARN) $(2) $$(INC) -c $$< -o $$@

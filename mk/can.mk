@@ -28,10 +28,10 @@ FUZZ_DIR  := $(BUILD)/fuzz
 FUZZ_BIN  := $(FUZZ_DIR)/fuzz_proto
 FUZZ_CFL  := -O1 -g -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined -DASSG_FIXED=1
 
-$(FUZZ_BIN): tests/fuzz/fuzz_proto.c $(FW_APP_ALL) $(FW_HDR) $(LIB_SRC) $(wildcard lib/assg/include/assg/*.h)
+$(FUZZ_BIN): tests/fuzz/fuzz_proto.c $(FW_APP_ALL) $(FW_HDR) $(LIB_SRC_fixed) $(LIB_HDR)
 	@mkdir -p $(@D)
 	@echo "  LD [libFuzzer] $@"
-	$(Q)$(CLANG) $(WARN) $(FUZZ_CFL) $(INC) $(FW_INC) $< $(FW_APP_ALL) $(LIB_SRC) -lm -o $@
+	$(Q)$(CLANG) $(WARN) $(FUZZ_CFL) $(INC) $(FW_INC) $< $(FW_APP_ALL) $(LIB_SRC_fixed) -lm -o $@
 
 fuzz: $(FUZZ_BIN) ## libFuzzer on the CAN frame handler (FUZZ_RUNS=1000000)
 	@mkdir -p $(FUZZ_DIR)/corpus

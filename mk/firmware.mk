@@ -1,5 +1,5 @@
 # ECU firmware (docs/firmware.md, docs/porting.md).  Included by the top-level
-# Makefile, which defines BUILD, CC, CROSS, Q, WARN, INC, LIB_SRC, ARM_FLAGS,
+# Makefile, which defines BUILD, CC, CROSS, Q, WARN, INC, lib_src, LIB_HDR, ARM_FLAGS,
 # ARM_M0, gcc-fixed_LIB, gcc-float_LIB, asan-*_LIB and gcc-float_SIM.
 #
 #   make firmware       $(BUILD)/arm/assg_ecu.{elf,bin,hex,map}: Cortex-M4F, fixed-point library
@@ -76,7 +76,7 @@ FW_INDIRECT := mps2_time_us,board_pos_read,board_motor_set,mps2_wdg_feed,mps2_re
 
 define FW_ARM_VARIANT
 $(1)_FWD   := $(FW_ARM)/$(1)
-$(1)_FWLIB := $$(patsubst lib/assg/src/%.c,$$($(1)_FWD)/lib/%.o,$(LIB_SRC))
+$(1)_FWLIB := $$(patsubst lib/assg/src/%.c,$$($(1)_FWD)/lib/%.o,$$(call lib_src,$(1)))
 $(1)_FWAPP := $$(patsubst firmware/app/%.c,$$($(1)_FWD)/app/%.o,$(FW_APP_SRC)) $$($(1)_FWD)/can/assg_can.o
 
 $$($(1)_FWD)/can/%.o: firmware/can/gen/%.c firmware/can/gen/%.h
@@ -84,7 +84,7 @@ $$($(1)_FWD)/can/%.o: firmware/can/gen/%.c firmware/can/gen/%.h
 	@echo "  CC [arm-$(1)] $$<"
 	$$(Q)$(FW_ARM_CC) $(WARN) $$(FW_CFL_$(1)) $(FW_ARM_XTRA) -c $$< -o $$@
 
-$$($(1)_FWD)/lib/%.o: lib/assg/src/%.c $$(wildcard lib/assg/include/assg/*.h)
+$$($(1)_FWD)/lib/%.o: lib/assg/src/%.c $(LIB_HDR)
 	@mkdir -p $$(@D)
 	@echo "  CC [arm-$(1)] $$<"
 	$$(Q)$(FW_ARM_CC) $(WARN) $$(FW_CFL_$(1)) $(FW_ARM_XTRA) -Ilib/assg/include -c $$< -o $$@
@@ -328,6 +328,6 @@ test-firmware: $(foreach v,$(FW_TVARIANTS),$($(v)_FWT)) $(FW_LNX_CLANG) ## cmock
 .PHONY: profile-target
 profile-target: $(FW_PIL_BENCH_FX) ## per-function instruction profile of the M4 bench image
 	$(Q)mkdir -p results
-	$(Q)QEMU=$(QEMU) CROSS=$(CROSS) $(FW_PYTHON) scripts/qemu_profile.py $(FW_PIL_BENCH_FX) --top 40 --annotate assg_gm11_fit \
+	$(Q)QEMU=$(QEMU) CROSS=$(CROSS) $(FW_PYTHON) scripts/qemu_profile.py $(FW_PIL_BENCH_FX) --top 40 --annotate assg__gm11_fit \
 	  --out results/profile_m4_fixed.md > /dev/null
 	@echo "profile-target: wrote results/profile_m4_fixed.md"

@@ -1,51 +1,10 @@
 /*
- * GM(1,1) grey model on a rolling window (gm11.h).
+ * GM(1,1) of gm11.h, fixed-point build (ASSG_FIXED): the fit (eqs. 25-29)
+ * in exact integers and the prediction (eqs. 30-31) in Q formats.  The
+ * notation is in gm11_internal.h; the public functions, their argument
+ * checks and the window are in gm11_common.c; the math and the error bounds
+ * in docs/gm11.md and docs/notes/gm11_numerics.md.
  *
- * Notation (docs/gm11.md has the derivation and the error bounds):
- *   window x(1..n), x(n) newest; m0 = min x; d(k) = x(k) - m0 >= 0;
- *   L = m0 (SHIFT_NONE) or cfg.level (TO_LEVEL); shifted series
- *   x'(k) = L + d(k) > 0; N = n - 1 regression rows k = 2..n;
- *   D(k) = sum_{i<=k} d(i)                          AGO of d      (eq. 25)
- *   z(k) = (k - 1/2) L + Zd(k), Zd(k) = D(k-1) + d(k)/2            (eq. 26)
- *   y(k) = x'(k) = L + d(k)
- *   a = -Sxy / Sxx over k = 2..n, centred,                    (eqs. 27-29)
- *       z(k) - zbar = (k - kbar) L + (Zd(k) - Zdbar), kbar = (n + 2)/2
- *   c = b - a x'(1) = L + dbar + a (N L / 2 + Zdbar - d(1))
- *   x^(n + delta) = c phi(a) e^(-a m), m = n + delta - 1     (eqs. 30-31)
- *       phi(a) e^(-a m) = sinhc(a/2) e^(-a (m - 1/2)),  so
- *       g = phi(a) e^(-a m) - 1 = E + s + E s,
- *       E = expm1(-a (m - 1/2)), s = sinhc(a/2) - 1 = a^2/24 + a^4/1920 + ...
- *   output = m0 + (c - L) + c g                       (no b/a anywhere)
- * GM2 (eqs. 33-40) is the same model on the residual series.
- */
-#include <stddef.h>
-#include "assg/gm11.h"
-
-#define ASSG_GM11_MAGIC 0x474D3131u /* "GM11" */
-
-/* small helpers forced inline (the passes of a fit over the two pieces of the ring, the argument checks) */
-#if defined(__GNUC__)
-#define GM11_INLINE static inline __attribute__((always_inline))
-#else
-#define GM11_INLINE static inline
-#endif
-
-GM11_INLINE int gm11__check(const assg_gm11_t *g)
-{
-    if (g == NULL) {
-        return ASSG_ERR_NULL;
-    }
-    if (g->magic != ASSG_GM11_MAGIC) {
-        return ASSG_ERR_STATE;
-    }
-    return ASSG_OK;
-}
-
-#if ASSG_FIXED
-/* ========================================================================= */
-/*                          fixed-point build                                */
-/* ========================================================================= */
-/*
  * Formats (raw = the integer of a Q16.16 value):
  *   samples, m0, L               Q16.16 int32 (raw)
  *   e = x - x(1), AGO E, P, G, H uint32 words, read as int32, when the window's range is < 2^19
@@ -58,6 +17,12 @@ GM11_INLINE int gm11__check(const assg_gm11_t *g)
  *                                that e^(-a m) does not amplify their rounding)
  *   t, E, s, g                   Q31.32 in int64 (prediction)
  */
+#include "gm11_internal.h"
+
+#if !ASSG_FIXED
+#error "gm11_fixed.c is the GM(1,1) of the fixed-point build only: the build compiles it instead of the other one (gm11_internal.h)"
+#endif
+
 #define GM11_ONE_Q32   ((int64_t)1 << 32)
 #define GM11_Q32(x)    ((int64_t)((x) * 4294967296.0 + 0.5))   /* x > 0 */
 #define GM11_T_MAX     ((int64_t)16 << 32)                     /* largest growth exponent */
@@ -491,7 +456,7 @@ static GM11_NOINLINE int gm11__cross_wide(const assg_gm11_t *g, int32_t m0, int3
     return 0;
 }
 
-/* the accumulators of the one pass (gm11__fit_impl) */
+/* the accumulators of the one pass (assg__gm11_fit) */
 typedef struct {
     uint32_t E, G, H;           /* E(k), G = sum E, H = sum G, in 32-bit words (modulo 2^32) */
     uint64_t spp;               /* sum P(k)^2, modulo 2^64 */
@@ -550,7 +515,7 @@ GM11_INLINE void gm11__pass(const int32_t *p, const int32_t *end, uint32_t x1, g
  * error < 2^-31 each), then one 64 / 32 division.  Both ways give the same
  * integers (tests/unit/test_gm11.c checks them against a 128-bit reference).
  */
-static int gm11__fit_impl(assg_gm11_t *g)
+int assg__gm11_fit(assg_gm11_t *g)
 {
     const unsigned n = g->n;
     const int64_t N = (int64_t)n - 1;
@@ -693,15 +658,14 @@ static int gm11__pred_eval(const assg_gm11_t *g, const gm11_pred_t *p, assg_real
 }
 
 
-static int gm11__predict_impl(const assg_gm11_t *g, assg_real_t delta, assg_real_t *out)
+int assg__gm11_predict(const assg_gm11_t *g, assg_real_t delta, assg_real_t *out)
 {
     gm11_pred_t p;
     gm11__pred_prep(g, &p);
     return gm11__pred_eval(g, &p, delta, out);
 }
 
-static int gm11__predict2_impl(const assg_gm11_t *g, assg_real_t d1, assg_real_t d2, assg_real_t *o1,
-                               assg_real_t *o2)
+int assg__gm11_predict2(const assg_gm11_t *g, assg_real_t d1, assg_real_t d2, assg_real_t *o1, assg_real_t *o2)
 {
     gm11_pred_t p;
     int st1, st2;
@@ -711,7 +675,7 @@ static int gm11__predict2_impl(const assg_gm11_t *g, assg_real_t d1, assg_real_t
     return (st1 != ASSG_OK) ? st1 : st2;
 }
 
-static void gm11__get_ab_impl(const assg_gm11_t *g, float *a, float *b)
+void assg__gm11_get_ab(const assg_gm11_t *g, float *a, float *b)
 {
     /* b = c + a x'(1), x'(1) = L + x(1) - m0 (= x(1) for SHIFT_NONE), Q.32 */
     const int64_t x1s = (g->shift == (uint8_t)ASSG_GM11_SHIFT_NONE) ? (int64_t)g->x1 :
@@ -719,379 +683,4 @@ static void gm11__get_ab_impl(const assg_gm11_t *g, float *a, float *b)
     const int64_t bq = g->c + gm11__mul_coef_x(x1s, g->a);
     *a = assg_c_to_float(g->a);
     *b = (float)bq * (1.0f / 4294967296.0f);
-}
-
-#else
-/* ========================================================================= */
-/*                              float build                                  */
-/* ========================================================================= */
-#include <float.h>
-
-#define GM11_SXX_MIN 1e-30f   /* Sxx below this (data level and range < ~1e-15) is singular */
-#define GM11_T_MAX   88.0f    /* largest growth exponent: e^88 < FLT_MAX */
-
-/* model fallback after SINGULAR / RANGE: hold x(n); a = 0, b = x'(n) */
-static int gm11__hold(assg_gm11_t *g, float xn, float m0, float L, int status)
-{
-    g->a = 0.0f;
-    g->c = L + (xn - m0);
-    g->base = xn;
-    g->x1s = 0.0f;
-    g->m0 = xn;
-    g->model = (uint8_t)ASSG_GM11_MODEL_HOLD;
-    return status;
-}
-
-/* the running sums of the float fit's two passes (gm11__fit_impl) */
-typedef struct {
-    float E;                    /* E(k), the AGO of e (eq. 25) */
-    float se, sz, lo;           /* pass 1: sum e, sum Ze, the window minimum */
-    float u, lp, ebar, zbar;    /* pass 2: u(k) = k - (n + 2)/2, L', the means */
-    float sxy, sxx;             /* pass 2: the centred cross products (eq. 28) */
-} gm11_fsum_t;
-
-/* pass 1 over one contiguous piece [p, end) of the ring: the minimum and the sums of e and Ze */
-GM11_INLINE void gm11__fpass1(const float *p, const float *end, float x1, gm11_fsum_t *s)
-{
-    float E = s->E, se = s->se, sz = s->sz, lo = s->lo;
-    for (; p != end; p++) {
-        const float x = *p;
-        const float e = x - x1;
-        lo = (x < lo) ? x : lo;
-        sz += E + 0.5f * e;                                  /* eq. 26: Ze(k) = E(k-1) + e(k)/2 */
-        E += e;                                              /* eq. 25 */
-        se += e;
-    }
-    s->E = E;
-    s->se = se;
-    s->sz = sz;
-    s->lo = lo;
-}
-
-/* pass 2 over one piece: w = z' - zbar' = u L' + (Ze - Zebar), v = x' - xbar' = e - ebar */
-GM11_INLINE void gm11__fpass2(const float *p, const float *end, float x1, gm11_fsum_t *s)
-{
-    float E = s->E, u = s->u, sxy = s->sxy, sxx = s->sxx;
-    const float lp = s->lp, ebar = s->ebar, zbar = s->zbar;
-    for (; p != end; p++) {
-        const float e = *p - x1;
-        const float w = u * lp + ((E + 0.5f * e) - zbar);
-        const float v = e - ebar;
-        E += e;
-        sxy += w * v;
-        sxx += w * w;
-        u += 1.0f;
-    }
-    s->E = E;
-    s->u = u;
-    s->sxy = sxy;
-    s->sxx = sxx;
-}
-
-/*
- * The fit (eqs. 25-29) in two passes over the ring, relative to the oldest
- * sample: e(k) = x(k) - x(1), so x'(k) = L' + e(k) with L' = L + x(1) - m0
- * (= x'(1)), and z'(k) = (k - 1/2) L' + Ze(k), Ze(k) = E(k-1) + e(k)/2 with
- * E the AGO of e (eqs. 25-26).  Pass 1 takes the minimum and the means,
- * pass 2 the centred cross products of eq. 28 with
- * z' - zbar' = u L' + (Ze - Zebar), u(k) = k - (n + 2)/2, and
- * x' - xbar' = e - ebar; then
- * c - L = ebar + (x(1) - m0) + a (N L' / 2 + Zebar) (docs/gm11.md).
- */
-static int gm11__fit_impl(assg_gm11_t *g)
-{
-    const unsigned n = g->n;
-    const unsigned pos = g->pos;
-    const float N = (float)(n - 1u);
-    const float *const buf = g->buf;
-    const float x1 = buf[pos];                               /* eq. 24: x(1), the oldest sample */
-    const float xn = buf[(pos == 0u) ? n - 1u : pos - 1u];   /* x(n), the newest */
-    float L, lo, sxy, sxx, a, cml;
-    gm11_fsum_t s;
-    s.E = 0.0f;                                              /* E(1) = e(1) = 0 */
-    s.se = 0.0f;
-    s.sz = 0.0f;
-    s.lo = x1;
-    s.u = 0.0f;                                              /* pass 2's fields, set after pass 1 */
-    s.lp = 0.0f;
-    s.ebar = 0.0f;
-    s.zbar = 0.0f;
-    s.sxy = 0.0f;
-    s.sxx = 0.0f;
-    gm11__fpass1(buf + pos + 1u, buf + n, x1, &s);           /* x(2) .. the end of the ring */
-    gm11__fpass1(buf, buf + pos, x1, &s);                    /* then the start of the ring .. x(n) */
-    lo = s.lo;
-    if (g->shift == (uint8_t)ASSG_GM11_SHIFT_NONE) {
-        if (!(lo > 0.0f)) {
-            return gm11__hold(g, xn, lo, lo, ASSG_ERR_RANGE);
-        }
-        L = lo;
-    } else {
-        L = g->level;
-    }
-    s.lp = L + (x1 - lo);                                    /* L' = x'(1) */
-    s.ebar = s.se / N;
-    s.zbar = s.sz / N;
-    s.E = 0.0f;
-    s.u = 1.0f - 0.5f * (float)n;                            /* u(2) = 2 - (n + 2)/2 */
-    gm11__fpass2(buf + pos + 1u, buf + n, x1, &s);
-    gm11__fpass2(buf, buf + pos, x1, &s);
-    sxy = s.sxy;
-    sxx = s.sxx;
-    if (!isfinite(sxx) || !isfinite(sxy)) {
-        assg__sat_hit(&g->sat);
-        return gm11__hold(g, xn, lo, L, ASSG_ERR_RANGE);
-    }
-    if (!(sxx >= GM11_SXX_MIN)) {
-        return gm11__hold(g, xn, lo, L, ASSG_ERR_SINGULAR);
-    }
-    a = -sxy / sxx;                                          /* eqs. 28-29 */
-    if (a > 2.0f || a < -2.0f) {                             /* |a| < 2 for x' > 0: rounding only */
-        assg__sat_hit(&g->sat);
-        a = (a > 0.0f) ? 2.0f : -2.0f;
-    }
-    cml = (s.ebar + (x1 - lo)) + a * (0.5f * N * s.lp + s.zbar);   /* c - L, c = b - a x'(1) (eqs. 28, 30) */
-    if (!isfinite(cml)) {
-        assg__sat_hit(&g->sat);
-        return gm11__hold(g, xn, lo, L, ASSG_ERR_RANGE);
-    }
-    g->a = a;
-    g->c = L + cml;
-    g->base = lo + cml;
-    g->x1s = s.lp;
-    g->m0 = lo;
-    g->model = (uint8_t)ASSG_GM11_MODEL_FIT;
-    return ASSG_OK;
-}
-
-/* s = sinhc(a/2) - 1 = y/3! + y^2/5! + ..., y = (a/2)^2 <= 1, to y^6/13!: what the predictions of one fit share */
-static float gm11__fsinhc1(float a)
-{
-    const float y = 0.25f * a * a;
-    if (y < 0x1p-14f) {                                      /* |a| < 2^-6: the rest < y^3/7! < 2^-54 */
-        return y * (1.0f / 6.0f + y * (1.0f / 120.0f));
-    }
-    return y * (1.0f / 6.0f + y * (1.0f / 120.0f + y * (1.0f / 5040.0f + y * (1.0f / 362880.0f +
-           y * (1.0f / 39916800.0f + y * (1.0f / 6227020800.0f))))));
-}
-
-/*
- * e^t - 1 (eqs. 30-31): for |t| <= 1/4 the series to t^8/8! (the terms left
- * out sum to less than 4.4e-11 |t|, 1/1000 of a float rounding), which is
- * every prediction of a slowly changing window (|a| (n + delta) small);
- * expm1f beyond.
- */
-static float gm11__fexpm1(float t)
-{
-    if (t > 0.25f || t < -0.25f) {
-        return expm1f(t);
-    }
-    return t * (1.0f + t * (1.0f / 2.0f + t * (1.0f / 6.0f + t * (1.0f / 24.0f + t * (1.0f / 120.0f +
-           t * (1.0f / 720.0f + t * (1.0f / 5040.0f + t * (1.0f / 40320.0f))))))));
-}
-
-/* the prediction for one delta from s = sinhc(a/2) - 1 */
-static int gm11__fpred(const assg_gm11_t *g, float s, assg_real_t delta, assg_real_t *out)
-{
-    const float mh = (float)g->n - 1.5f + delta;        /* m - 1/2 */
-    float t = -g->a * mh, E, gg, o;
-    int hit = 0;
-    if (t > GM11_T_MAX) {
-        hit = 1;
-        t = GM11_T_MAX;
-    }
-    E = gm11__fexpm1(t);                                     /* eqs. 30-31 */
-    gg = E + s + E * s;                                      /* g = phi(a) e^(-a m) - 1 */
-    o = g->base + g->c * gg;                                 /* m0 + (P - L) */
-    if (!isfinite(o)) {
-        hit = 1;
-        o = (o < 0.0f) ? -FLT_MAX : FLT_MAX;
-    }
-    *out = o;
-    return hit ? ASSG_ERR_RANGE : ASSG_OK;
-}
-
-static int gm11__predict_impl(const assg_gm11_t *g, assg_real_t delta, assg_real_t *out)
-{
-    return gm11__fpred(g, gm11__fsinhc1(g->a), delta, out);
-}
-
-static int gm11__predict2_impl(const assg_gm11_t *g, assg_real_t d1, assg_real_t d2, assg_real_t *o1,
-                               assg_real_t *o2)
-{
-    const float s = gm11__fsinhc1(g->a);
-    const int st1 = gm11__fpred(g, s, d1, o1);
-    const int st2 = gm11__fpred(g, s, d2, o2);
-    return (st1 != ASSG_OK) ? st1 : st2;
-}
-
-static void gm11__get_ab_impl(const assg_gm11_t *g, float *a, float *b)
-{
-    *a = g->a;
-    *b = g->c + g->a * g->x1s;                               /* b = c + a x'(1) */
-}
-#endif
-
-/* ========================================================================= */
-/*                            public functions                               */
-/* ========================================================================= */
-int assg_gm11_init(assg_gm11_t *g, const assg_gm11_cfg_t *cfg)
-{
-    if (g == NULL || cfg == NULL) {
-        return ASSG_ERR_NULL;
-    }
-    g->magic = 0u;
-    if (cfg->n < ASSG_GM11_MIN_N || cfg->n > ASSG_GM11_MAX_N) {
-        return ASSG_ERR_CONFIG;
-    }
-    if (cfg->shift != ASSG_GM11_SHIFT_NONE && cfg->shift != ASSG_GM11_SHIFT_TO_LEVEL) {
-        return ASSG_ERR_CONFIG;
-    }
-    if (cfg->shift == ASSG_GM11_SHIFT_TO_LEVEL &&
-        (!assg_is_finite(cfg->level) || !(cfg->level > ASSG_R(0.0)))) {
-        return ASSG_ERR_CONFIG;
-    }
-    g->n = cfg->n;
-    g->shift = (uint8_t)cfg->shift;
-    g->level = (cfg->shift == ASSG_GM11_SHIFT_NONE) ? ASSG_R(0.0) : cfg->level;
-    g->magic = ASSG_GM11_MAGIC;
-    return assg_gm11_reset(g);
-}
-
-int assg_gm11_reset(assg_gm11_t *g)
-{
-    unsigned i;
-    const int st = gm11__check(g);
-    if (st != ASSG_OK) {
-        return st;
-    }
-    for (i = 0u; i < ASSG_GM11_MAX_N; i++) {
-        g->buf[i] = ASSG_R(0.0);
-    }
-    g->pos = 0u;
-    g->count = 0u;
-    g->model = (uint8_t)ASSG_GM11_MODEL_NONE;
-    g->a = ASSG_C(0.0);
-    g->c = 0;
-#if ASSG_FIXED
-    g->x1 = 0;
-#else
-    g->base = 0;
-    g->x1s = 0;
-#endif
-    g->m0 = ASSG_R(0.0);
-    g->sat = 0u;
-    return ASSG_OK;
-}
-
-int assg_gm11_push(assg_gm11_t *g, assg_real_t x)
-{
-    unsigned p, n;
-    const int st = gm11__check(g);
-    if (st != ASSG_OK) {
-        return st;
-    }
-    if (!assg_is_finite(x)) {
-        return ASSG_ERR_NONFINITE;
-    }
-    n = g->n;
-    p = g->pos;
-    g->buf[p] = x;                                           /* eq. 24: rolling window */
-    g->pos = (uint8_t)((p + 1u == n) ? 0u : p + 1u);
-    if (g->count < n) {
-        g->count++;
-    }
-    return ASSG_OK;
-}
-
-int assg_gm11_fit(assg_gm11_t *g)
-{
-    const int st = gm11__check(g);
-    if (st != ASSG_OK) {
-        return st;
-    }
-    if (g->count < g->n) {
-        return ASSG_ERR_NOT_READY;
-    }
-    return gm11__fit_impl(g);
-}
-
-/* NONFINITE or ARG for a delta predict refuses */
-GM11_INLINE int gm11__delta_check(assg_real_t delta)
-{
-    if (!assg_is_finite(delta)) {
-        return ASSG_ERR_NONFINITE;
-    }
-    if (delta < ASSG_R(0.0) || delta > ASSG_R(ASSG_GM11_DELTA_MAX)) {
-        return ASSG_ERR_ARG;
-    }
-    return ASSG_OK;
-}
-
-/*
- * What predict and predict2 check before they write anything, in this order:
- * the instance, the outputs (outs_ok), the deltas, a model.  predict passes
- * its delta twice (the second test folds into the first).
- */
-GM11_INLINE int gm11__pred_check(const assg_gm11_t *g, int outs_ok, assg_real_t delta1, assg_real_t delta2)
-{
-    int st = gm11__check(g);
-    if (st != ASSG_OK) {
-        return st;
-    }
-    if (!outs_ok) {
-        return ASSG_ERR_NULL;
-    }
-    st = gm11__delta_check(delta1);
-    if (st == ASSG_OK) {
-        st = gm11__delta_check(delta2);
-    }
-    if (st != ASSG_OK) {
-        return st;
-    }
-    return (g->model == (uint8_t)ASSG_GM11_MODEL_NONE) ? ASSG_ERR_NOT_READY : ASSG_OK;
-}
-
-int assg_gm11_predict(const assg_gm11_t *g, assg_real_t delta, assg_real_t *out)
-{
-    const int st = gm11__pred_check(g, out != NULL, delta, delta);
-    if (st != ASSG_OK) {
-        return st;
-    }
-    if (g->model == (uint8_t)ASSG_GM11_MODEL_HOLD) {
-        *out = g->m0;
-        return ASSG_OK;
-    }
-    return gm11__predict_impl(g, delta, out);
-}
-
-int assg_gm11_predict2(const assg_gm11_t *g, assg_real_t delta1, assg_real_t delta2, assg_real_t *out1,
-                       assg_real_t *out2)
-{
-    const int st = gm11__pred_check(g, out1 != NULL && out2 != NULL, delta1, delta2);
-    if (st != ASSG_OK) {
-        return st;
-    }
-    if (g->model == (uint8_t)ASSG_GM11_MODEL_HOLD) {
-        *out1 = g->m0;
-        *out2 = g->m0;
-        return ASSG_OK;
-    }
-    return gm11__predict2_impl(g, delta1, delta2, out1, out2);
-}
-
-int assg_gm11_get_ab(const assg_gm11_t *g, float *a, float *b)
-{
-    const int st = gm11__check(g);
-    if (st != ASSG_OK) {
-        return st;
-    }
-    if (a == NULL || b == NULL) {
-        return ASSG_ERR_NULL;
-    }
-    if (g->model == (uint8_t)ASSG_GM11_MODEL_NONE) {
-        return ASSG_ERR_NOT_READY;
-    }
-    gm11__get_ab_impl(g, a, b);
-    return ASSG_OK;
 }
