@@ -100,7 +100,7 @@ $$($(1)_DIR)/lib $$($(1)_DIR)/sim $$($(1)_DIR)/tsup $$($(1)_DIR)/tests $$($(1)_D
 	$$(Q)mkdir -p $$@
 
 .PHONY: build-$(1) test-$(1)
-build-$(1): $$($(1)_LIB) $$(if $(SIM_SRC),$$($(1)_SIM)) $$($(1)_UNIT) $$($(1)_SIMT)
+build-$(1): $$($(1)_LIB) $$(if $(SIM_SRC),$$($(1)_SIM)) $$($(1)_TSUP) $$($(1)_UNIT) $$($(1)_SIMT)
 
 # Runs every test binary of the variant; keeps going so that every summary is
 # printed, then fails if any suite failed.  cmocka prints on stderr.

@@ -4,10 +4,12 @@
 BENCH_BIN_float := $(BUILD)/gcc-float/bench_step
 BENCH_BIN_fixed := $(BUILD)/gcc-fixed/bench_step
 
-$(BUILD)/gcc-float/bench_step: tests/bench/bench_step.c $(gcc-float_LIB)
-	$(Q)$(CC) $(WARN) -O2 $(INC) $< $(gcc-float_LIB) -lm -o $@
-$(BUILD)/gcc-fixed/bench_step: tests/bench/bench_step.c $(gcc-fixed_LIB)
-	$(Q)$(CC) $(WARN) -O2 -DASSG_FIXED=1 $(INC) $< $(gcc-fixed_LIB) -lm -o $@
+BENCH_SRC := tests/bench/bench_step.c tests/support/assg_test_cfg.c
+
+$(BUILD)/gcc-float/bench_step: $(BENCH_SRC) tests/support/assg_test_cfg.h $(gcc-float_LIB)
+	$(Q)$(CC) $(WARN) -O2 $(INC) -Itests/support $(BENCH_SRC) $(gcc-float_LIB) -lm -o $@
+$(BUILD)/gcc-fixed/bench_step: $(BENCH_SRC) tests/support/assg_test_cfg.h $(gcc-fixed_LIB)
+	$(Q)$(CC) $(WARN) -O2 -DASSG_FIXED=1 $(INC) -Itests/support $(BENCH_SRC) $(gcc-fixed_LIB) -lm -o $@
 
 .PHONY: bench
 bench: deps $(BENCH_BIN_float) $(BENCH_BIN_fixed) sil-bin ## instruction counts per step (callgrind), sizes, SIL speed: results/bench.*

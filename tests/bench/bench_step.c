@@ -9,6 +9,7 @@
 #include <string.h>
 #include <math.h>
 #include "assg/assg.h"
+#include "assg_test_cfg.h"
 
 static assg_loop_cfg_t loop_cfg(void)
 {
@@ -56,29 +57,12 @@ static assg_ctrl_cfg_t assg_cfg(void)
     c.aspid.kd_max = ASSG_R(0.1);
     c.aspid.s_dead = ASSG_R(0.05);
     c.aspid.leak = ASSG_C(1e-5);
-    c.sgp.gm1.n = 8u;
-    c.sgp.gm1.shift = ASSG_GM11_SHIFT_TO_LEVEL;
-    c.sgp.gm1.level = ASSG_R(100.0);
+    /* the tests' predictor (tests/support/assg_test_cfg.c) with a GM2 as long as GM1, the loop's
+     * derivative filter and a wider compensation */
+    c.sgp = assg_test_sgp_cfg();
     c.sgp.gm2.n = 8u;
-    c.sgp.gm2.shift = ASSG_GM11_SHIFT_TO_LEVEL;
-    c.sgp.gm2.level = ASSG_R(10.0);
-    c.sgp.dt_us = 1000u;
-    c.sgp.delta_min = ASSG_R(1.0);
-    c.sgp.delta_max = ASSG_R(5.0);
-    c.sgp.delta_init = ASSG_R(2.0);
-    c.sgp.gamma_c[0] = ASSG_R(0.05);
-    c.sgp.gamma_c[1] = ASSG_R(0.3);
-    c.sgp.gamma_c[2] = ASSG_R(0.6);
-    c.sgp.gamma_c[3] = ASSG_R(0.9);
-    c.sgp.e_scale = ASSG_R(2.0);
-    c.sgp.de_scale = ASSG_R(50.0);
-    c.sgp.r_scale = ASSG_R(0.05);
-    c.sgp.dr_scale = ASSG_R(5.0);
-    c.sgp.de_tau = ASSG_R(0.002);
-    c.sgp.k_sg = ASSG_R(-2.0);
+    c.sgp.de_tau = c.aspid.smc.loop.d_tau;
     c.sgp.comp_limit = ASSG_R(20.0);
-    c.sgp.preview = ASSG_R(1.0);
-    c.sgp.pred_weight = ASSG_R(1.0);
     return c;
 }
 

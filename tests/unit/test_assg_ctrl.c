@@ -10,78 +10,26 @@
 #include <cmocka.h>
 #include <string.h>
 #include "assg/assg_ctrl.h"
+#include "assg_test_cfg.h"
 #include "test_util.h"
-
-static assg_ctrl_cfg_t base_cfg(void)
-{
-    assg_ctrl_cfg_t c;
-    memset(&c, 0, sizeof c);
-    c.aspid.smc.loop.dt_us = 1000u;
-    c.aspid.smc.loop.u_min = R(-200.0);
-    c.aspid.smc.loop.u_max = R(200.0);
-    c.aspid.smc.loop.y_min = R(-10.0);
-    c.aspid.smc.loop.y_max = R(510.0);
-    c.aspid.smc.loop.d_tau = R(0.003);
-    c.aspid.smc.loop.d_ref_weight = R(1.0);
-    c.aspid.smc.kp = R(12.0);
-    c.aspid.smc.ki = R(5.0);
-    c.aspid.smc.kd = R(0.05);
-    c.aspid.smc.c1 = R(10.0);
-    c.aspid.smc.c0 = R(25.0);
-    c.aspid.smc.k_max = R(2.0);
-    c.aspid.smc.beta = R(5.0);
-    c.aspid.smc.integ_limit = R(20.0);
-    c.aspid.eta_p = C(1e-4);
-    c.aspid.eta_i = C(1e-4);
-    c.aspid.eta_d = C(1e-7);
-    c.aspid.kp_min = R(6.0);  c.aspid.kp_max = R(16.0);
-    c.aspid.ki_min = R(2.5);  c.aspid.ki_max = R(7.0);
-    c.aspid.kd_min = R(0.025); c.aspid.kd_max = R(0.07);
-    c.aspid.s_dead = R(0.05);
-    c.aspid.leak = C(1e-4);
-    c.sgp.gm1.n = 8u;
-    c.sgp.gm1.shift = ASSG_GM11_SHIFT_TO_LEVEL;
-    c.sgp.gm1.level = R(100.0);
-    c.sgp.gm2.n = 6u;
-    c.sgp.gm2.shift = ASSG_GM11_SHIFT_TO_LEVEL;
-    c.sgp.gm2.level = R(10.0);
-    c.sgp.dt_us = 1000u;
-    c.sgp.delta_min = R(1.0);
-    c.sgp.delta_max = R(4.0);
-    c.sgp.delta_init = R(2.0);
-    c.sgp.gamma_c[0] = R(0.05);
-    c.sgp.gamma_c[1] = R(0.3);
-    c.sgp.gamma_c[2] = R(0.6);
-    c.sgp.gamma_c[3] = R(0.9);
-    c.sgp.e_scale = R(2.0);
-    c.sgp.de_scale = R(50.0);
-    c.sgp.r_scale = R(0.05);
-    c.sgp.dr_scale = R(5.0);
-    c.sgp.de_tau = R(0.003);
-    c.sgp.k_sg = R(-2.0);
-    c.sgp.comp_limit = R(10.0);
-    c.sgp.preview = R(1.0);
-    c.sgp.pred_weight = R(1.0);
-    return c;
-}
 
 static void test_assg_ctrl_init_should_reject_invalid_configs(void **state)
 {
     assg_ctrl_t s;
     assg_ctrl_cfg_t c;
     (void)state;
-    c = base_cfg();
+    c = assg_test_ctrl_cfg();
     assert_int_equal(assg_ctrl_init(NULL, &c), ASSG_ERR_NULL);
     assert_int_equal(assg_ctrl_init(&s, NULL), ASSG_ERR_NULL);
-    c = base_cfg(); c.sgp.dt_us = 500u;          /* predictor and controller periods differ */
+    c = assg_test_ctrl_cfg(); c.sgp.dt_us = 500u;          /* predictor and controller periods differ */
     assert_int_equal(assg_ctrl_init(&s, &c), ASSG_ERR_CONFIG);
-    c = base_cfg(); c.aspid.smc.c1 = R(-1.0);    /* Hurwitz */
+    c = assg_test_ctrl_cfg(); c.aspid.smc.c1 = R(-1.0);    /* Hurwitz */
     assert_int_equal(assg_ctrl_init(&s, &c), ASSG_ERR_CONFIG);
-    c = base_cfg(); c.sgp.gm2.n = 17u;
+    c = assg_test_ctrl_cfg(); c.sgp.gm2.n = 17u;
     assert_int_equal(assg_ctrl_init(&s, &c), ASSG_ERR_CONFIG);
-    c = base_cfg(); c.aspid.kp_max = R(10.0);   /* nominal above the bound */
+    c = assg_test_ctrl_cfg(); c.aspid.kp_max = R(10.0);   /* nominal above the bound */
     assert_int_equal(assg_ctrl_init(&s, &c), ASSG_ERR_CONFIG);
-    c = base_cfg();
+    c = assg_test_ctrl_cfg();
     assert_int_equal(assg_ctrl_init(&s, &c), ASSG_OK);
 }
 
@@ -89,7 +37,7 @@ static void test_assg_ctrl_step_should_equal_the_aspid_while_the_window_fills(vo
 {
     assg_ctrl_t s;
     assg_aspid_t a;
-    assg_ctrl_cfg_t c = base_cfg();
+    assg_ctrl_cfg_t c = assg_test_ctrl_cfg();
     int k;
     (void)state;
     assert_int_equal(assg_ctrl_init(&s, &c), ASSG_OK);
@@ -106,7 +54,7 @@ static void test_assg_ctrl_step_should_equal_the_aspid_while_the_window_fills(vo
 static void test_assg_ctrl_step_should_report_every_internal_signal(void **state)
 {
     assg_ctrl_t s;
-    assg_ctrl_cfg_t c = base_cfg();
+    assg_ctrl_cfg_t c = assg_test_ctrl_cfg();
     assg_ctrl_info_t in;
     assg_real_t u;
     int k;
@@ -138,7 +86,7 @@ static void test_assg_ctrl_step_should_report_every_internal_signal(void **state
 static void test_assg_ctrl_step_should_reject_bad_input_and_keep_its_state(void **state)
 {
     assg_ctrl_t a, b;
-    assg_ctrl_cfg_t c = base_cfg();
+    assg_ctrl_cfg_t c = assg_test_ctrl_cfg();
     assg_real_t ua, ub;
     int k;
     (void)state;
@@ -167,7 +115,7 @@ static void test_assg_ctrl_step_should_reject_bad_input_and_keep_its_state(void 
 static void test_assg_ctrl_closed_loop_should_track_through_disturbances(void **state)
 {
     assg_ctrl_t s;
-    assg_ctrl_cfg_t c = base_cfg();
+    assg_ctrl_cfg_t c = assg_test_ctrl_cfg();
     double y = 250.0, v = 0.0, sq = 0.0;
     const double K = 3.4, T = 0.02, dt = 1e-3;
     int k, n = 0;

@@ -11,76 +11,47 @@
 #include <cmocka.h>
 #include <string.h>
 #include "assg/sgp.h"
+#include "assg_test_cfg.h"
 #include "test_util.h"
-
-static assg_sgp_cfg_t base_cfg(void)
-{
-    assg_sgp_cfg_t c;
-    memset(&c, 0, sizeof c);
-    c.gm1.n = 8u;
-    c.gm1.shift = ASSG_GM11_SHIFT_TO_LEVEL;
-    c.gm1.level = R(100.0);
-    c.gm2.n = 6u;
-    c.gm2.shift = ASSG_GM11_SHIFT_TO_LEVEL;
-    c.gm2.level = R(10.0);
-    c.dt_us = 1000u;
-    c.delta_min = R(1.0);
-    c.delta_max = R(5.0);
-    c.delta_init = R(2.0);
-    c.gamma_c[0] = R(0.05);
-    c.gamma_c[1] = R(0.3);
-    c.gamma_c[2] = R(0.6);
-    c.gamma_c[3] = R(0.9);
-    c.e_scale = R(2.0);
-    c.de_scale = R(50.0);
-    c.r_scale = R(0.05);
-    c.dr_scale = R(5.0);
-    c.de_tau = R(0.0);
-    c.k_sg = R(-2.0);
-    c.comp_limit = R(1.0);
-    c.preview = R(1.0);
-    c.pred_weight = R(1.0);
-    return c;
-}
 
 static void test_sgp_init_should_reject_invalid_configs(void **state)
 {
     assg_sgp_t s;
     assg_sgp_cfg_t c;
     (void)state;
-    c = base_cfg();
+    c = assg_test_sgp_cfg();
     assert_int_equal(assg_sgp_init(NULL, &c), ASSG_ERR_NULL);
     assert_int_equal(assg_sgp_init(&s, NULL), ASSG_ERR_NULL);
-    c = base_cfg(); c.delta_min = R(0.0);
+    c = assg_test_sgp_cfg(); c.delta_min = R(0.0);
     assert_int_equal(assg_sgp_init(&s, &c), ASSG_ERR_CONFIG);
-    c = base_cfg(); c.delta_max = R(40.0);
+    c = assg_test_sgp_cfg(); c.delta_max = R(40.0);
     assert_int_equal(assg_sgp_init(&s, &c), ASSG_ERR_CONFIG);
-    c = base_cfg(); c.delta_init = R(6.0);
+    c = assg_test_sgp_cfg(); c.delta_init = R(6.0);
     assert_int_equal(assg_sgp_init(&s, &c), ASSG_ERR_CONFIG);
-    c = base_cfg(); c.gamma_c[2] = R(0.2);      /* not ascending */
+    c = assg_test_sgp_cfg(); c.gamma_c[2] = R(0.2);      /* not ascending */
     assert_int_equal(assg_sgp_init(&s, &c), ASSG_ERR_CONFIG);
-    c = base_cfg(); c.gamma_c[3] = R(1.0);      /* gamma = 1 would freeze delta */
+    c = assg_test_sgp_cfg(); c.gamma_c[3] = R(1.0);      /* gamma = 1 would freeze delta */
     assert_int_equal(assg_sgp_init(&s, &c), ASSG_ERR_CONFIG);
-    c = base_cfg(); c.e_scale = R(0.0);
+    c = assg_test_sgp_cfg(); c.e_scale = R(0.0);
     assert_int_equal(assg_sgp_init(&s, &c), ASSG_ERR_CONFIG);
-    c = base_cfg(); c.preview = R(1.5);
+    c = assg_test_sgp_cfg(); c.preview = R(1.5);
     assert_int_equal(assg_sgp_init(&s, &c), ASSG_ERR_CONFIG);
-    c = base_cfg(); c.pred_weight = R(-0.1);
+    c = assg_test_sgp_cfg(); c.pred_weight = R(-0.1);
     assert_int_equal(assg_sgp_init(&s, &c), ASSG_ERR_CONFIG);
-    c = base_cfg(); c.pred_weight = R(1.01);
+    c = assg_test_sgp_cfg(); c.pred_weight = R(1.01);
     assert_int_equal(assg_sgp_init(&s, &c), ASSG_ERR_CONFIG);
-    c = base_cfg(); c.gm1.n = 3u;               /* GM(1,1) needs n >= 4 */
+    c = assg_test_sgp_cfg(); c.gm1.n = 3u;               /* GM(1,1) needs n >= 4 */
     assert_int_equal(assg_sgp_init(&s, &c), ASSG_ERR_CONFIG);
-    c = base_cfg(); c.dt_us = 0u;
+    c = assg_test_sgp_cfg(); c.dt_us = 0u;
     assert_int_equal(assg_sgp_init(&s, &c), ASSG_ERR_CONFIG);
-    c = base_cfg();
+    c = assg_test_sgp_cfg();
     assert_int_equal(assg_sgp_init(&s, &c), ASSG_OK);
 }
 
 static void test_sgp_step_should_fall_back_until_the_window_is_full(void **state)
 {
     assg_sgp_t s;
-    assg_sgp_cfg_t c = base_cfg();
+    assg_sgp_cfg_t c = assg_test_sgp_cfg();
     assg_sgp_info_t in;
     assg_real_t yh, rh, du;
     int k;
@@ -103,7 +74,7 @@ static void test_sgp_step_should_fall_back_until_the_window_is_full(void **state
 static void test_sgp_delta_should_follow_eq32_towards_the_table_value(void **state)
 {
     assg_sgp_t s;
-    assg_sgp_cfg_t c = base_cfg();
+    assg_sgp_cfg_t c = assg_test_sgp_cfg();
     assg_sgp_info_t in;
     assg_real_t yh, rh, du;
     const double m = 3.0, gl = tr(c.gamma_c[3]);
@@ -125,7 +96,7 @@ static void test_sgp_delta_should_follow_eq32_towards_the_table_value(void **sta
 static void test_sgp_aps_should_pick_table1_row_bp_column_z(void **state)
 {
     assg_sgp_t s;
-    assg_sgp_cfg_t c = base_cfg();
+    assg_sgp_cfg_t c = assg_test_sgp_cfg();
     assg_sgp_info_t in;
     assg_real_t yh, rh, du;
     (void)state;
@@ -161,7 +132,7 @@ static double ref_gm11(const double *x, int n, double level, double delta)
 static void test_sgp_step_should_extrapolate_a_ramp_and_the_reference(void **state)
 {
     assg_sgp_t s;
-    assg_sgp_cfg_t c = base_cfg();
+    assg_sgp_cfg_t c = assg_test_sgp_cfg();
     assg_sgp_info_t in;
     assg_real_t yh, rh, du;
     int k;
@@ -193,7 +164,7 @@ static void test_sgp_step_should_extrapolate_a_ramp_and_the_reference(void **sta
 static void test_sgp_pred_weight_should_scale_the_prediction_and_zero_should_give_y(void **state)
 {
     assg_sgp_t s0, sh, s1;
-    assg_sgp_cfg_t c0 = base_cfg(), ch = base_cfg(), c1 = base_cfg();
+    assg_sgp_cfg_t c0 = assg_test_sgp_cfg(), ch = assg_test_sgp_cfg(), c1 = assg_test_sgp_cfg();
     assg_real_t yh0, yhh, yh1, rh, du;
     int k;
     (void)state;
@@ -219,7 +190,7 @@ static void test_sgp_pred_weight_should_scale_the_prediction_and_zero_should_giv
 static void test_sgp_step_should_compensate_with_eq41_and_its_limit(void **state)
 {
     assg_sgp_t s;
-    assg_sgp_cfg_t c = base_cfg();
+    assg_sgp_cfg_t c = assg_test_sgp_cfg();
     assg_sgp_info_t in;
     assg_real_t yh, rh, du;
     int k, seen = 0, good = 0;
@@ -253,7 +224,7 @@ static void test_sgp_step_should_compensate_with_eq41_and_its_limit(void **state
 static void test_sgp_step_should_ramp_the_prediction_in(void **state)
 {
     assg_sgp_t s;
-    assg_sgp_cfg_t c = base_cfg();
+    assg_sgp_cfg_t c = assg_test_sgp_cfg();
     assg_sgp_info_t in;
     assg_real_t yh, rh, du;
     double hist[7 + 2 * ASSG_SGP_RAMP];
@@ -307,7 +278,7 @@ static void test_sgp_step_should_ramp_the_prediction_in(void **state)
 static void test_sgp_step_should_reject_bad_input(void **state)
 {
     assg_sgp_t s;
-    assg_sgp_cfg_t c = base_cfg();
+    assg_sgp_cfg_t c = assg_test_sgp_cfg();
     assg_real_t yh = R(9.0), rh = R(9.0), du = R(9.0);
     (void)state;
     memset(&s, 0, sizeof s);
