@@ -766,6 +766,46 @@ static unsigned send_n(can_port_t *tx, unsigned n)
     return ok;
 }
 
+/* n frames at the rate of a full 1 Mbit/s bus, 9 per millisecond (9,000 frames/s), as a bus
+ * delivers them: a burst of thousands would overrun loopback's per-CPU input backlog
+ * (net.core.netdev_max_backlog, 1000), a loss of the harness, not of the port */
+static unsigned send_at_bus_rate(can_port_t *tx, unsigned n)
+{
+    struct timespec t;
+    unsigned sent = 0;
+    assert_int_equal(clock_gettime(CLOCK_MONOTONIC, &t), 0);
+    while (sent < n) {
+        const unsigned k = (n - sent < 9u) ? n - sent : 9u;
+        sent += send_n(tx, k);
+        t.tv_nsec += 1000000L;
+        if (t.tv_nsec >= 1000000000L) {
+            t.tv_nsec -= 1000000000L;
+            t.tv_sec++;
+        }
+        (void)clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &t, NULL);
+    }
+    return sent;
+}
+
+/* frames the kernel dropped at the input backlog of every CPU (/proc/net/softnet_stat, column 2) */
+static unsigned long backlog_drops(void)
+{
+    FILE *f = fopen("/proc/net/softnet_stat", "r");
+    char line[256];
+    unsigned long sum = 0;
+    if (f == NULL) {
+        return 0;
+    }
+    while (fgets(line, sizeof line, f) != NULL) {
+        unsigned long processed, dropped;
+        if (sscanf(line, "%lx %lx", &processed, &dropped) == 2) {
+            sum += dropped;
+        }
+    }
+    (void)fclose(f);
+    return sum;
+}
+
 /* the kernel's drop count of the port's receiving socket, read beside the port (SO_MEMINFO) */
 static unsigned kernel_drops(const can_port_t *p)
 {
@@ -858,8 +898,17 @@ static void test_the_default_receive_buffer_should_hold_200_ms_of_a_full_bus(voi
     }
     /* 200 ms of a 1 Mbit/s bus: 1,800 frames (9,000 frames/s); fewer when the grant is capped */
     n = rx.cnt.rcvbuf_forced ? 1800u : rx.cnt.rcvbuf / 1024u;
-    assert_int_equal(send_n(&tx, n), n);
-    assert_int_equal(drain(&rx, n), n);
+    {
+        const unsigned long backlog0 = backlog_drops();
+        unsigned got;
+        assert_int_equal(send_at_bus_rate(&tx, n), n);
+        got = drain(&rx, n);
+        if (got != n) { /* say where the frames went */
+            print_message("read %u of %u: the socket dropped %u (SO_MEMINFO), loopback's input backlog %lu "
+                          "(/proc/net/softnet_stat)\n", got, n, kernel_drops(&rx), backlog_drops() - backlog0);
+        }
+        assert_int_equal(got, n);
+    }
     assert_int_equal(can_port_stats(&rx, &st), ECU_HAL_OK);
     assert_int_equal(st.rx_dropped, 0u);
     assert_int_equal(st.rcvbuf_bytes, rx.cnt.rcvbuf);
