@@ -194,7 +194,7 @@ def test_drift_ramp_reaches_its_end_value_at_its_end_time(tmp_path):
     text = NOISELESS + "[drift]\nbulk_modulus_factor = 0.2:1 0.6:0.7\nmass_factor = 0.5:1 0.5:2\n"
     out, a = run_csv(tmp_path, text, controller="assg")
     assert out["drifting_params"] == 2
-    t, beta, m = a["t_s"], a["bulk_modulus_pa"], a["mass_kg"]
+    beta, m = a["bulk_modulus_pa"], a["mass_kg"]
     b0, m0 = beta[0], m[0]
     i02, i04, i06 = (int(round(x / 1e-3)) for x in (0.2, 0.4, 0.6))
     assert (beta[: i02 + 1] == b0).all()

@@ -6,11 +6,9 @@ the LocalCluster run."""
 import csv
 import json
 import os
-import shutil
 import socket
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
@@ -120,7 +118,7 @@ def test_dask_scheduler_with_two_workers_gives_the_same_numbers(local, tmp_path)
             c.wait_for_workers(2, timeout=120)
             assert len(c.scheduler_info()["workers"]) == 2
         out = tmp_path / "study-dask"
-        log = run_study(out, "--scheduler", addr)
+        run_study(out, "--scheduler", addr)
         assert addr in (out / "study.md").read_text()
     finally:
         for p in reversed(procs):

@@ -66,7 +66,7 @@ def test_gain_margin_with_delay_matches_brentq_on_the_exact_phase():
     def L(w):
         s = 1j * np.asarray(w)
         return k * np.exp(-s * T) / (s * (tau * s + 1))
-    phase = lambda w: -math.pi / 2 - math.atan(w * tau) - w * T + math.pi  # zero at -180 deg
+    def phase(w): return -math.pi / 2 - math.atan(w * tau) - w * T + math.pi  # zero at -180 deg
     wpc = optimize.brentq(phase, 1.0, 1e4, xtol=1e-12)
     gm_exact = -20 * math.log10(abs(L(wpc)))
     w = linear.default_grid()

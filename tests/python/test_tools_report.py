@@ -70,9 +70,9 @@ def test_markdown_when_assg_wins_everywhere():
     md = sil_report.render_markdown(_rows(PAPER_LIKE))
     assert "## sinusoid" in md and "## trapezoid" in md
     # ratio rows: ours and the paper's (paper sinusoid ASSG/SMCPID = 0.001345/0.002719)
-    line = next(l for l in md.splitlines() if l.startswith("| ASSG / SMCPID"))
+    line = next(ln for ln in md.splitlines() if ln.startswith("| ASSG / SMCPID"))
     assert f"{1.3 / 2.7:.3f}" in line and f"{0.001345 / 0.002719:.3f}" in line
-    line = next(l for l in md.splitlines() if l.startswith("| ASSG / PID"))
+    line = next(ln for ln in md.splitlines() if ln.startswith("| ASSG / PID"))
     assert f"{1.3 / 6.0:.3f}" in line and f"{0.001345 / 0.006342:.3f}" in line
     assert md.count("the paper's ordering **holds**") == 4
     assert "does not beat" not in md
@@ -172,8 +172,8 @@ def test_tuner_ini_writer_keeps_comments_and_replaces_values():
         tune.write_ini(text, {"pid.kd": 1.0}, [])
     # long header lines are wrapped (libinih reads at most 200 characters a line)
     long = tune.write_ini(text, {}, ["tuned keys: " + " ".join(f"sec.key{i}" for i in range(40))])
-    assert max(len(l) for l in long.splitlines()) <= tune.INI_LINE_MAX
-    assert sum(l.startswith("; tune:") for l in long.splitlines()) > 2
+    assert max(len(ln) for ln in long.splitlines()) <= tune.INI_LINE_MAX
+    assert sum(ln.startswith("; tune:") for ln in long.splitlines()) > 2
 
 
 def test_search_space_mapping_round_trips_and_respects_bounds():

@@ -1,8 +1,6 @@
 """The tuner cannot lose a point it has seen: nested points of the simpler controllers
 are in the search space, reproduce the simpler controller on the runner, and a tuning
 run's result is never worse than any of its candidates."""
-import json
-import subprocess
 import sys
 from pathlib import Path
 

@@ -16,7 +16,6 @@ import random
 import signal
 import socket
 import subprocess
-import time
 from pathlib import Path
 
 import can
