@@ -67,10 +67,10 @@ int ecu_e2e_rx_check(const ecu_e2e_rx_t *s, uint8_t counter, uint32_t *verdict)
         return ECU_OK;
     }
     delta = ((uint32_t)counter + ECU_E2E_COUNTER_MOD - (uint32_t)s->last) % ECU_E2E_COUNTER_MOD;
-    if (delta >= 1u && delta <= ECU_E2E_MAX_DELTA) {
+    if ((delta >= 1u && delta <= ECU_E2E_MAX_DELTA) ||
+        /* or resynchronised on the candidate */
+        (s->cand_valid && (uint32_t)counter == ((uint32_t)s->cand + 1u) % ECU_E2E_COUNTER_MOD)) {
         *verdict = ECU_E2E_OK;
-    } else if (s->cand_valid && (uint32_t)counter == ((uint32_t)s->cand + 1u) % ECU_E2E_COUNTER_MOD) {
-        *verdict = ECU_E2E_OK; /* resynchronised on the candidate */
     } else {
         *verdict = (delta == 0u) ? ECU_E2E_REPEATED : ECU_E2E_STALE;
     }

@@ -60,11 +60,11 @@
 #define C_(x) { .c = ASSG_C(x) }
 #define U_(x) { .u = (uint32_t)(x) }
 #define DR(name, page, type, member, lo, hi, def) \
-    { PNAME(name) page, ECU_PT_REAL, (uint16_t)offsetof(type, member), R_(lo), R_(hi), R_(def) }
+    { PNAME(name) (page), ECU_PT_REAL, (uint16_t)offsetof(type, member), R_(lo), R_(hi), R_(def) }
 #define DC(name, page, type, member, lo, hi, def) \
-    { PNAME(name) page, ECU_PT_COEF, (uint16_t)offsetof(type, member), C_(lo), C_(hi), C_(def) }
+    { PNAME(name) (page), ECU_PT_COEF, (uint16_t)offsetof(type, member), C_(lo), C_(hi), C_(def) }
 #define DU(name, page, type, member, lo, hi, def) \
-    { PNAME(name) page, ECU_PT_U32, (uint16_t)offsetof(type, member), U_(lo), U_(hi), U_(def) }
+    { PNAME(name) (page), ECU_PT_U32, (uint16_t)offsetof(type, member), U_(lo), U_(hi), U_(def) }
 
 /* The section macros take a member designator prefix (`m`), which cannot be
  * parenthesised inside offsetof. */

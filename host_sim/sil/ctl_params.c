@@ -150,11 +150,12 @@ int sil_ctl_params_set(sil_ctl_params_t *p, const char *assignment, char *err, s
 {
     char buf[256];
     char *dot, *eq;
-    if (strlen(assignment) >= sizeof buf) {
+    size_t len = strlen(assignment);
+    if (len >= sizeof buf) {
         snprintf(err, errlen, "--set %s: too long", assignment);
         return -1;
     }
-    strcpy(buf, assignment);
+    memcpy(buf, assignment, len + 1u);
     dot = strchr(buf, '.');
     eq = strchr(buf, '=');
     if (dot == NULL || eq == NULL || dot > eq) {

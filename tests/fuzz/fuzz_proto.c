@@ -115,13 +115,14 @@ typedef struct {
     uint32_t mode, fault, ctl_dirty;
 } fz_snap_t;
 
+/* byte images of the members (memcpy: their padding too), on a zeroed snapshot */
 static void snap(const ecu_app_t *a, fz_snap_t *s)
 {
     memset(s, 0, sizeof *s);
-    s->params = a->params;
-    s->inbox = a->inbox;
-    s->ref = a->ref;
-    s->ctl = a->ctl;
+    memcpy(&s->params, &a->params, sizeof s->params);
+    memcpy(&s->inbox, &a->inbox, sizeof s->inbox);
+    memcpy(&s->ref, &a->ref, sizeof s->ref);
+    memcpy(&s->ctl, &a->ctl, sizeof s->ctl);
     s->mode = a->mode;
     s->fault = a->fault;
     s->ctl_dirty = a->ctl_dirty;
@@ -190,6 +191,8 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         f.len = len;
         {
             const size_t n = (len < 8u) ? len : 8u;
+            /* false positive: n is 0..8, and size - i is 0 once the input is used up */
+            /* cppcheck-suppress knownConditionTrueFalse */
             const size_t take = (size - i < n) ? size - i : n;
             memcpy(f.data, data + i, take);
             i += take;
@@ -202,7 +205,9 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
             abort();
         }
         snap(&app, &after);
-        if (verdict != ECU_PROTO_ACCEPTED && memcmp(&before, &after, sizeof before) != 0) {
+        /* the byte images: any byte written counts, padding included (the stricter test) */
+        if (verdict != ECU_PROTO_ACCEPTED &&
+            memcmp(&before, &after, sizeof before) != 0) { /* NOLINT(bugprone-suspicious-memory-comparison,cert-exp42-c,cert-flp37-c) */
             abort(); /* a rejected or ignored frame changed the application */
         }
     }

@@ -108,6 +108,22 @@ static void print_row(unsigned long k, int st, double r, double y, assg_real_t u
            real_d(g->du), (int)g->gm1_status, (int)g->gm2_status);
 }
 
+/* "r y": two numbers and nothing else but blanks (strtod reports where it stopped) */
+static int parse_pair(const char *line, double *r, double *y)
+{
+    char *end;
+    *r = strtod(line, &end);
+    if (end == line) {
+        return -1;
+    }
+    line = end;
+    *y = strtod(line, &end);
+    if (end == line) {
+        return -1;
+    }
+    return (strspn(end, " \t\r\n") == strlen(end)) ? 0 : -1;
+}
+
 static int usage(void)
 {
     fprintf(stderr, "usage: assg_trace --params FILE [--period-us N] [--set section.key=value ...] < IN > OUT\n");
@@ -172,14 +188,13 @@ int main(int argc, char **argv)
     printf("%s\n", header);
     while (fgets(line, (int)sizeof line, stdin) != NULL) {
         double r, y;
-        char extra;
         assg_real_t rr, yy, u = 0;
         assg_ctrl_info_t info;
         lineno++;
         if (line[0] == '#' || strspn(line, " \t\r\n") == strlen(line)) {
             continue;
         }
-        if (sscanf(line, "%lf %lf %c", &r, &y, &extra) != 2 || to_real(r, &rr) != 0 || to_real(y, &yy) != 0) {
+        if (parse_pair(line, &r, &y) != 0 || to_real(r, &rr) != 0 || to_real(y, &yy) != 0) {
             fprintf(stderr, "assg_trace: stdin:%lu: expected two numbers \"r y\" in range, got: %s", lineno, line);
             return 2;
         }

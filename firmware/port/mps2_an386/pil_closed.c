@@ -46,8 +46,8 @@ int main(void)
     if (sh_cmdline(cmdline, (uint32_t)sizeof cmdline) >= 0) {
         uint32_t i;
         for (i = 0; i < 4u; i++) {
-            char key[16] = "ctl=";
-            strcat(key, names[i]);
+            char key[16] = "ctl="; /* + the longest name, "smcpid", and its NUL */
+            memcpy(key + 4, names[i], strlen(names[i]) + 1u);
             if (strstr(cmdline, key) != 0) {
                 kind = i;
             }

@@ -41,13 +41,13 @@
 #define BXCAN_MAX_IDS 8u
 
 #define BXCAN_OK 0
-#define BXCAN_ERR_ARG -1
-#define BXCAN_ERR_TIMING -2       /*!< no bit timing for this clock and bit rate */
-#define BXCAN_ERR_INIT_TIMEOUT -3 /*!< INAK did not set after INRQ */
-#define BXCAN_ERR_LEAVE_TIMEOUT -4 /*!< INAK did not clear: no 11 recessive bits (bus stuck or absent) */
-#define BXCAN_ERR_FULL -5         /*!< transmit queue full */
-#define BXCAN_ERR_BUSOFF -6       /*!< bus-off: nothing is queued until the recovery */
-#define BXCAN_ERR_EMPTY -7
+#define BXCAN_ERR_ARG (-1)
+#define BXCAN_ERR_TIMING (-2)       /*!< no bit timing for this clock and bit rate */
+#define BXCAN_ERR_INIT_TIMEOUT (-3) /*!< INAK did not set after INRQ */
+#define BXCAN_ERR_LEAVE_TIMEOUT (-4) /*!< INAK did not clear: no 11 recessive bits (bus stuck or absent) */
+#define BXCAN_ERR_FULL (-5)         /*!< transmit queue full */
+#define BXCAN_ERR_BUSOFF (-6)       /*!< bus-off: nothing is queued until the recovery */
+#define BXCAN_ERR_EMPTY (-7)
 
 typedef enum {
     BXCAN_ERROR_ACTIVE = 0,

@@ -34,7 +34,7 @@ typedef struct {
     uint16_t last_fault;
 } stm32_board_t;
 
-#define STM32_CAN_NOT_STARTED -100
+#define STM32_CAN_NOT_STARTED (-100)
 
 /** Clock, console, time base, reset cause, store; fills the HAL table. \return 0, -1 */
 int stm32_board_init(stm32_board_t *b, ecu_hal_t *hal, int use_flash_store);

@@ -18,11 +18,11 @@
 #include <stdint.h>
 
 #define STM32_FLASH_OK 0
-#define STM32_FLASH_ERR_LOCKED -1   /*!< the unlock sequence did not clear LOCK */
-#define STM32_FLASH_ERR_TIMEOUT -2  /*!< BSY did not clear within the bound */
-#define STM32_FLASH_ERR_OP -3       /*!< FLASH_SR reported an error (WRPERR, PGSERR, ...) */
-#define STM32_FLASH_ERR_VERIFY -4   /*!< the word read back differs */
-#define STM32_FLASH_ERR_ARG -5
+#define STM32_FLASH_ERR_LOCKED (-1)   /*!< the unlock sequence did not clear LOCK */
+#define STM32_FLASH_ERR_TIMEOUT (-2)  /*!< BSY did not clear within the bound */
+#define STM32_FLASH_ERR_OP (-3)       /*!< FLASH_SR reported an error (WRPERR, PGSERR, ...) */
+#define STM32_FLASH_ERR_VERIFY (-4)   /*!< the word read back differs */
+#define STM32_FLASH_ERR_ARG (-5)
 
 /** Polls of BSY: a sector erase takes up to seconds for the 128 KiB sectors (datasheet);
  *  at 168 MHz one poll is >= 4 cycles, so 200 million polls are >= 4.7 s. */

@@ -38,9 +38,9 @@
 #define NVS_PAGE_SIZE 256u    /*!< HAL nv_page_size: largest record payload */
 
 #define NVS_OK 0
-#define NVS_ERR_ARG -1
-#define NVS_ERR_BLANK -2      /*!< no record of the page */
-#define NVS_ERR_FLASH -3      /*!< an erase or a program failed */
+#define NVS_ERR_ARG (-1)
+#define NVS_ERR_BLANK (-2)      /*!< no record of the page */
+#define NVS_ERR_FLASH (-3)      /*!< an erase or a program failed */
 
 typedef struct {
     uint32_t addr[2];         /*!< base addresses of the two sectors */
