@@ -102,11 +102,11 @@ static int num_in(ctx_t *c, int line, const char *sec, const char *key, const ch
                   double *dst)
 {
     double x;
-    char msg[96];
     if (parse_num(val, &x) != 0) {
         return fail(c, line, sec, key, "'%s' is not a finite number", val);
     }
     if (x < lo || x > hi) {
+        char msg[96];
         snprintf(msg, sizeof msg, "%%s is outside the physical range [%g, %g]", lo, hi);
         return fail(c, line, sec, key, msg, val);
     }
@@ -114,206 +114,274 @@ static int num_in(ctx_t *c, int line, const char *sec, const char *key, const ch
     return 1;
 }
 
+/* each section's handler: 1 (taken), 0 (failed: c->err says why) or NO_KEY (not a key of the section) */
+enum { NO_KEY = -1 };
+
+/* [scenario]: the run: name, duration, control period, seed */
+static int on_scenario(ctx_t *c, const char *sec, const char *key, const char *val, int line)
+{
+    sil_scenario_t *s = c->s;
+    double x;
+    if (KEY("scenario", "name")) {
+        if (strlen(val) >= sizeof s->name || strlen(val) == 0) {
+            return fail(c, line, sec, key, "'%s' must be 1..63 characters", val);
+        }
+        memcpy(s->name, val, strlen(val) + 1u);
+        return 1;
+    }
+    if (KEY("scenario", "duration_s")) {
+        c->seen |= REQ_DURATION;
+        return num_in(c, line, sec, key, val, 0.01, 3600.0, &s->duration_s);
+    }
+    if (KEY("scenario", "control_period_us")) {
+        c->seen |= REQ_DT;
+        if (!num_in(c, line, sec, key, val, 31.0, 100000.0, &x)) {
+            return 0;
+        }
+        if (x != floor(x)) {
+            return fail(c, line, sec, key, "'%s' must be an integer number of microseconds", val);
+        }
+        s->dt_us = (uint32_t)x;
+        return 1;
+    }
+    if (KEY("scenario", "seed")) {
+        c->seen |= REQ_SEED;
+        if (!num_in(c, line, sec, key, val, 0.0, 4294967295.0, &x)) {
+            return 0;
+        }
+        if (x != floor(x)) {
+            return fail(c, line, sec, key, "'%s' must be a non-negative integer", val);
+        }
+        s->seed = (uint32_t)x;
+        return 1;
+    }
+    return NO_KEY;
+}
+
+/* [trajectory]: the reference */
+static int on_trajectory(ctx_t *c, const char *sec, const char *key, const char *val, int line)
+{
+    sil_scenario_t *s = c->s;
+    sil_traj_t *t = &s->traj;
+    if (KEY("trajectory", "shape")) {
+        c->seen |= REQ_SHAPE;
+        if (strcmp(val, "sine") == 0) t->shape = SIL_TRAJ_SINE;
+        else if (strcmp(val, "trapezoid") == 0) t->shape = SIL_TRAJ_TRAPEZOID;
+        else if (strcmp(val, "step") == 0) t->shape = SIL_TRAJ_STEP;
+        else if (strcmp(val, "hold") == 0) t->shape = SIL_TRAJ_HOLD;
+        else if (strcmp(val, "multisine") == 0) t->shape = SIL_TRAJ_MULTISINE;
+        else return fail(c, line, sec, key, "'%s' is not one of sine, trapezoid, step, hold, multisine", val);
+        return 1;
+    }
+    if (KEY("trajectory", "offset_m")) return num_in(c, line, sec, key, val, 0.0, 1.0, &t->offset_m);
+    if (KEY("trajectory", "amplitude_m")) return num_in(c, line, sec, key, val, 0.0, 0.5, &t->amplitude_m);
+    if (KEY("trajectory", "frequency_hz")) return num_in(c, line, sec, key, val, 1e-3, 50.0, &t->frequency_hz);
+    if (KEY("trajectory", "phase_rad")) return num_in(c, line, sec, key, val, -10.0, 10.0, &t->phase_rad);
+    if (KEY("trajectory", "low_m")) return num_in(c, line, sec, key, val, 0.0, 1.0, &t->low_m);
+    if (KEY("trajectory", "high_m")) return num_in(c, line, sec, key, val, 0.0, 1.0, &t->high_m);
+    if (KEY("trajectory", "start_s")) return num_in(c, line, sec, key, val, 0.0, 3600.0, &t->start_s);
+    if (KEY("trajectory", "rise_s")) return num_in(c, line, sec, key, val, 1e-3, 3600.0, &t->rise_s);
+    if (KEY("trajectory", "fall_s")) return num_in(c, line, sec, key, val, 1e-3, 3600.0, &t->fall_s);
+    if (KEY("trajectory", "hold_high_s")) return num_in(c, line, sec, key, val, 0.0, 3600.0, &t->hold_high_s);
+    if (KEY("trajectory", "hold_low_s")) return num_in(c, line, sec, key, val, 0.0, 3600.0, &t->hold_low_s);
+    if (KEY("trajectory", "step_to_m")) return num_in(c, line, sec, key, val, 0.0, 1.0, &t->step_to_m);
+    if (KEY("trajectory", "sines")) {
+        double g[2 * SIL_MAX_SINES];
+        int n = 0;
+        size_t i;
+        if (parse_groups(val, 2, SIL_MAX_SINES, g, &n) != 0 || n == 0) {
+            return fail(c, line, sec, key, "'%s' must be 1..4 groups amplitude_m:frequency_hz", val);
+        }
+        for (i = 0; i < (size_t)n; i++) {
+            if (g[2 * i] < 0.0 || g[2 * i] > 0.5 || g[2 * i + 1] <= 0.0 || g[2 * i + 1] > 50.0) {
+                return fail(c, line, sec, key, "'%s': amplitude in [0, 0.5] m, frequency in (0, 50] Hz", val);
+            }
+            t->sine_amp_m[i] = g[2 * i];
+            t->sine_freq_hz[i] = g[2 * i + 1];
+        }
+        t->n_sines = n;
+        return 1;
+    }
+    return NO_KEY;
+}
+
+/* [load]: the external load profile */
+static int on_load(ctx_t *c, const char *sec, const char *key, const char *val, int line)
+{
+    sil_scenario_t *s = c->s;
+    if (KEY("load", "points")) {
+        double g[2 * SIL_MAX_POINTS];
+        int n = 0;
+        size_t i;
+        if (parse_groups(val, 2, SIL_MAX_POINTS, g, &n) != 0 || n == 0) {
+            return fail(c, line, sec, key, "'%s' must be 1..64 groups t_s:force_n", val);
+        }
+        for (i = 0; i < (size_t)n; i++) {
+            if (g[2 * i] < 0.0 || (i > 0 && g[2 * i] < g[2 * i - 2])) {
+                return fail(c, line, sec, key, "'%s': times must be >= 0 and non-decreasing", val);
+            }
+            if (fabs(g[2 * i + 1]) > 5000.0) {
+                return fail(c, line, sec, key, "'%s': |force| above 5000 N exceeds what the pneumatic "
+                            "load cylinder and the relief valves allow", val);
+            }
+            s->load_t_s[i] = g[2 * i];
+            s->load_n[i] = g[2 * i + 1];
+        }
+        s->n_load = n;
+        return 1;
+    }
+    return NO_KEY;
+}
+
+/* [noise]: the sensor noise */
+static int on_noise(ctx_t *c, const char *sec, const char *key, const char *val, int line)
+{
+    sil_scenario_t *s = c->s;
+    if (KEY("noise", "quantisation_m")) return num_in(c, line, sec, key, val, 0.0, 1e-3, &s->noise_quant_m);
+    if (KEY("noise", "white_std_m")) return num_in(c, line, sec, key, val, 0.0, 1e-2, &s->noise_white_m);
+    if (KEY("noise", "sine_amp_m")) return num_in(c, line, sec, key, val, 0.0, 1e-2, &s->noise_sine_m);
+    if (KEY("noise", "sine_freq_hz")) return num_in(c, line, sec, key, val, 0.0, 10000.0, &s->noise_sine_hz);
+    return NO_KEY;
+}
+
+/* [disturbance]: the force pulses */
+static int on_disturbance(ctx_t *c, const char *sec, const char *key, const char *val, int line)
+{
+    sil_scenario_t *s = c->s;
+    if (KEY("disturbance", "pulses")) {
+        double g[3 * SIL_MAX_PULSES];
+        int n = 0;
+        size_t i;
+        if (parse_groups(val, 3, SIL_MAX_PULSES, g, &n) != 0) {
+            return fail(c, line, sec, key, "'%s' must be up to 32 groups start_s:duration_s:force_n", val);
+        }
+        for (i = 0; i < (size_t)n; i++) {
+            if (g[3 * i] < 0.0 || g[3 * i + 1] <= 0.0 || fabs(g[3 * i + 2]) > 5000.0) {
+                return fail(c, line, sec, key, "'%s': start >= 0, duration > 0, |force| <= 5000 N", val);
+            }
+            s->pulse_t_s[i] = g[3 * i];
+            s->pulse_len_s[i] = g[3 * i + 1];
+            s->pulse_n[i] = g[3 * i + 2];
+        }
+        s->n_pulses = n;
+        return 1;
+    }
+    return NO_KEY;
+}
+
+/* [sensor] and [actuator]: delay_s */
+static int on_delay(ctx_t *c, const char *sec, const char *key, const char *val, int line)
+{
+    sil_scenario_t *s = c->s;
+    if (strcmp(key, "delay_s") == 0) {
+        const int is_sensor = (strcmp(sec, "sensor") == 0);
+        double *dst = is_sensor ? &s->sensor_delay_s : &s->actuator_delay_s;
+        if (is_sensor) {
+            c->sensor_delay_line = line;
+        } else {
+            c->actuator_delay_line = line;
+        }
+        return num_in(c, line, sec, key, val, 0.0, SIL_MAX_DELAY_S, dst);
+    }
+    return NO_KEY;
+}
+
+/* [drift]: the slow parameter drifts */
+static int on_drift(ctx_t *c, const char *sec, const char *key, const char *val, int line)
+{
+    sil_scenario_t *s = c->s;
+    int kind;
+    for (kind = 0; kind < SIL_DRIFT_COUNT; kind++) {
+        if (strcmp(key, drift_keys[kind]) == 0) {
+            break;
+        }
+    }
+    if (kind < SIL_DRIFT_COUNT) {
+        sil_drift_t *d = &s->drift[kind];
+        double g[2 * SIL_MAX_DRIFT_POINTS];
+        int n = 0;
+        size_t i;
+        if (d->n > 0) {
+            return fail(c, line, sec, key, "%s is given twice", key);
+        }
+        if (parse_groups(val, 2, SIL_MAX_DRIFT_POINTS, g, &n) != 0 || n == 0) {
+            return fail(c, line, sec, key, "'%s' must be 1..16 groups t_s:factor", val);
+        }
+        for (i = 0; i < (size_t)n; i++) {
+            if (g[2 * i] < 0.0 || (i > 0 && g[2 * i] < g[2 * i - 2])) {
+                return fail(c, line, sec, key, "'%s': times must be >= 0 and non-decreasing", val);
+            }
+            if (i > 1 && g[2 * i] == g[2 * i - 4]) {
+                return fail(c, line, sec, key, "'%s': at most two points at the same time (a step)", val);
+            }
+            /* leakage may drift to 0 (none); every other factor must stay > 0 */
+            if (!(g[2 * i + 1] <= SIL_DRIFT_FACTOR_MAX) ||
+                !((kind == SIL_DRIFT_CYL_LEAKAGE || kind == SIL_DRIFT_PUMP_LEAKAGE) ? g[2 * i + 1] >= 0.0
+                                                                                     : g[2 * i + 1] > 0.0)) {
+                return fail(c, line, sec, key, "'%s': each factor must be in (0, 100] ([0, 100] for leakage)",
+                            val);
+            }
+            d->t_s[i] = g[2 * i];
+            d->factor[i] = g[2 * i + 1];
+        }
+        d->n = n;
+        d->line = line;
+        s->n_drift++;
+        return 1;
+    }
+    return fail(c, line, sec, key, "unknown key (bulk_modulus_factor, mass_factor, cyl_leakage_factor, "
+                "pump_leakage_factor, friction_factor, viscous_factor, motor_time_constant_factor)%s", "");
+}
+
+/* [plant]: plant overrides, "section.key = value": checked against the plant's own loader later */
+static int on_plant(ctx_t *c, const char *sec, const char *key, const char *val, int line)
+{
+    sil_scenario_t *s = c->s;
+    const char *dot = strchr(key, '.');
+    int n = s->n_overrides;
+    if (dot == NULL || dot == key || dot[1] == '\0' || (size_t)(dot - key) >= sizeof s->ov_sec[0] ||
+        strlen(dot + 1) >= sizeof s->ov_key[0] || strlen(val) >= sizeof s->ov_val[0]) {
+        return fail(c, line, sec, key, "'%s': expected plant_section.key = value", key);
+    }
+    if (n >= SIL_MAX_OVERRIDES) {
+        return fail(c, line, sec, key, "%s: more than 32 overrides", key);
+    }
+    memcpy(s->ov_sec[n], key, (size_t)(dot - key));
+    s->ov_sec[n][dot - key] = '\0';
+    memcpy(s->ov_key[n], dot + 1, strlen(dot + 1) + 1u);
+    memcpy(s->ov_val[n], val, strlen(val) + 1u);
+    s->ov_line[n] = line;
+    s->n_overrides = n + 1;
+    return 1;
+}
+
 static int on_entry(void *user, const char *sec, const char *key, const char *val, int line)
 {
     ctx_t *c = (ctx_t *)user;
-    sil_scenario_t *s = c->s;
-    sil_traj_t *t = &s->traj;
-    double x;
+    int rc;
     if (c->failed) {
         return 0;
     }
     if (strcmp(sec, "scenario") == 0) {
-        if (KEY("scenario", "name")) {
-            if (strlen(val) >= sizeof s->name || strlen(val) == 0) {
-                return fail(c, line, sec, key, "'%s' must be 1..63 characters", val);
-            }
-            strcpy(s->name, val);
-            return 1;
-        }
-        if (KEY("scenario", "duration_s")) {
-            c->seen |= REQ_DURATION;
-            return num_in(c, line, sec, key, val, 0.01, 3600.0, &s->duration_s);
-        }
-        if (KEY("scenario", "control_period_us")) {
-            c->seen |= REQ_DT;
-            if (!num_in(c, line, sec, key, val, 31.0, 100000.0, &x)) {
-                return 0;
-            }
-            if (x != floor(x)) {
-                return fail(c, line, sec, key, "'%s' must be an integer number of microseconds", val);
-            }
-            s->dt_us = (uint32_t)x;
-            return 1;
-        }
-        if (KEY("scenario", "seed")) {
-            c->seen |= REQ_SEED;
-            if (!num_in(c, line, sec, key, val, 0.0, 4294967295.0, &x)) {
-                return 0;
-            }
-            if (x != floor(x)) {
-                return fail(c, line, sec, key, "'%s' must be a non-negative integer", val);
-            }
-            s->seed = (uint32_t)x;
-            return 1;
-        }
+        rc = on_scenario(c, sec, key, val, line);
     } else if (strcmp(sec, "trajectory") == 0) {
-        if (KEY("trajectory", "shape")) {
-            c->seen |= REQ_SHAPE;
-            if (strcmp(val, "sine") == 0) t->shape = SIL_TRAJ_SINE;
-            else if (strcmp(val, "trapezoid") == 0) t->shape = SIL_TRAJ_TRAPEZOID;
-            else if (strcmp(val, "step") == 0) t->shape = SIL_TRAJ_STEP;
-            else if (strcmp(val, "hold") == 0) t->shape = SIL_TRAJ_HOLD;
-            else if (strcmp(val, "multisine") == 0) t->shape = SIL_TRAJ_MULTISINE;
-            else return fail(c, line, sec, key, "'%s' is not one of sine, trapezoid, step, hold, multisine", val);
-            return 1;
-        }
-        if (KEY("trajectory", "offset_m")) return num_in(c, line, sec, key, val, 0.0, 1.0, &t->offset_m);
-        if (KEY("trajectory", "amplitude_m")) return num_in(c, line, sec, key, val, 0.0, 0.5, &t->amplitude_m);
-        if (KEY("trajectory", "frequency_hz")) return num_in(c, line, sec, key, val, 1e-3, 50.0, &t->frequency_hz);
-        if (KEY("trajectory", "phase_rad")) return num_in(c, line, sec, key, val, -10.0, 10.0, &t->phase_rad);
-        if (KEY("trajectory", "low_m")) return num_in(c, line, sec, key, val, 0.0, 1.0, &t->low_m);
-        if (KEY("trajectory", "high_m")) return num_in(c, line, sec, key, val, 0.0, 1.0, &t->high_m);
-        if (KEY("trajectory", "start_s")) return num_in(c, line, sec, key, val, 0.0, 3600.0, &t->start_s);
-        if (KEY("trajectory", "rise_s")) return num_in(c, line, sec, key, val, 1e-3, 3600.0, &t->rise_s);
-        if (KEY("trajectory", "fall_s")) return num_in(c, line, sec, key, val, 1e-3, 3600.0, &t->fall_s);
-        if (KEY("trajectory", "hold_high_s")) return num_in(c, line, sec, key, val, 0.0, 3600.0, &t->hold_high_s);
-        if (KEY("trajectory", "hold_low_s")) return num_in(c, line, sec, key, val, 0.0, 3600.0, &t->hold_low_s);
-        if (KEY("trajectory", "step_to_m")) return num_in(c, line, sec, key, val, 0.0, 1.0, &t->step_to_m);
-        if (KEY("trajectory", "sines")) {
-            double g[2 * SIL_MAX_SINES];
-            int n = 0, i;
-            if (parse_groups(val, 2, SIL_MAX_SINES, g, &n) != 0 || n == 0) {
-                return fail(c, line, sec, key, "'%s' must be 1..4 groups amplitude_m:frequency_hz", val);
-            }
-            for (i = 0; i < n; i++) {
-                if (g[2 * i] < 0.0 || g[2 * i] > 0.5 || g[2 * i + 1] <= 0.0 || g[2 * i + 1] > 50.0) {
-                    return fail(c, line, sec, key, "'%s': amplitude in [0, 0.5] m, frequency in (0, 50] Hz", val);
-                }
-                t->sine_amp_m[i] = g[2 * i];
-                t->sine_freq_hz[i] = g[2 * i + 1];
-            }
-            t->n_sines = n;
-            return 1;
-        }
+        rc = on_trajectory(c, sec, key, val, line);
     } else if (strcmp(sec, "load") == 0) {
-        if (KEY("load", "points")) {
-            double g[2 * SIL_MAX_POINTS];
-            int n = 0, i;
-            if (parse_groups(val, 2, SIL_MAX_POINTS, g, &n) != 0 || n == 0) {
-                return fail(c, line, sec, key, "'%s' must be 1..64 groups t_s:force_n", val);
-            }
-            for (i = 0; i < n; i++) {
-                if (g[2 * i] < 0.0 || (i > 0 && g[2 * i] < g[2 * i - 2])) {
-                    return fail(c, line, sec, key, "'%s': times must be >= 0 and non-decreasing", val);
-                }
-                if (fabs(g[2 * i + 1]) > 5000.0) {
-                    return fail(c, line, sec, key, "'%s': |force| above 5000 N exceeds what the pneumatic "
-                                "load cylinder and the relief valves allow", val);
-                }
-                s->load_t_s[i] = g[2 * i];
-                s->load_n[i] = g[2 * i + 1];
-            }
-            s->n_load = n;
-            return 1;
-        }
+        rc = on_load(c, sec, key, val, line);
     } else if (strcmp(sec, "noise") == 0) {
-        if (KEY("noise", "quantisation_m")) return num_in(c, line, sec, key, val, 0.0, 1e-3, &s->noise_quant_m);
-        if (KEY("noise", "white_std_m")) return num_in(c, line, sec, key, val, 0.0, 1e-2, &s->noise_white_m);
-        if (KEY("noise", "sine_amp_m")) return num_in(c, line, sec, key, val, 0.0, 1e-2, &s->noise_sine_m);
-        if (KEY("noise", "sine_freq_hz")) return num_in(c, line, sec, key, val, 0.0, 10000.0, &s->noise_sine_hz);
+        rc = on_noise(c, sec, key, val, line);
     } else if (strcmp(sec, "disturbance") == 0) {
-        if (KEY("disturbance", "pulses")) {
-            double g[3 * SIL_MAX_PULSES];
-            int n = 0, i;
-            if (parse_groups(val, 3, SIL_MAX_PULSES, g, &n) != 0) {
-                return fail(c, line, sec, key, "'%s' must be up to 32 groups start_s:duration_s:force_n", val);
-            }
-            for (i = 0; i < n; i++) {
-                if (g[3 * i] < 0.0 || g[3 * i + 1] <= 0.0 || fabs(g[3 * i + 2]) > 5000.0) {
-                    return fail(c, line, sec, key, "'%s': start >= 0, duration > 0, |force| <= 5000 N", val);
-                }
-                s->pulse_t_s[i] = g[3 * i];
-                s->pulse_len_s[i] = g[3 * i + 1];
-                s->pulse_n[i] = g[3 * i + 2];
-            }
-            s->n_pulses = n;
-            return 1;
-        }
+        rc = on_disturbance(c, sec, key, val, line);
     } else if (strcmp(sec, "sensor") == 0 || strcmp(sec, "actuator") == 0) {
-        if (strcmp(key, "delay_s") == 0) {
-            const int is_sensor = (strcmp(sec, "sensor") == 0);
-            double *dst = is_sensor ? &s->sensor_delay_s : &s->actuator_delay_s;
-            if (is_sensor) {
-                c->sensor_delay_line = line;
-            } else {
-                c->actuator_delay_line = line;
-            }
-            return num_in(c, line, sec, key, val, 0.0, SIL_MAX_DELAY_S, dst);
-        }
+        rc = on_delay(c, sec, key, val, line);
     } else if (strcmp(sec, "drift") == 0) {
-        int kind;
-        for (kind = 0; kind < SIL_DRIFT_COUNT; kind++) {
-            if (strcmp(key, drift_keys[kind]) == 0) {
-                break;
-            }
-        }
-        if (kind < SIL_DRIFT_COUNT) {
-            sil_drift_t *d = &s->drift[kind];
-            double g[2 * SIL_MAX_DRIFT_POINTS];
-            int n = 0, i;
-            if (d->n > 0) {
-                return fail(c, line, sec, key, "%s is given twice", key);
-            }
-            if (parse_groups(val, 2, SIL_MAX_DRIFT_POINTS, g, &n) != 0 || n == 0) {
-                return fail(c, line, sec, key, "'%s' must be 1..16 groups t_s:factor", val);
-            }
-            for (i = 0; i < n; i++) {
-                if (g[2 * i] < 0.0 || (i > 0 && g[2 * i] < g[2 * i - 2])) {
-                    return fail(c, line, sec, key, "'%s': times must be >= 0 and non-decreasing", val);
-                }
-                if (i > 1 && g[2 * i] == g[2 * i - 4]) {
-                    return fail(c, line, sec, key, "'%s': at most two points at the same time (a step)", val);
-                }
-                /* leakage may drift to 0 (none); every other factor must stay > 0 */
-                if (!(g[2 * i + 1] <= SIL_DRIFT_FACTOR_MAX) ||
-                    !((kind == SIL_DRIFT_CYL_LEAKAGE || kind == SIL_DRIFT_PUMP_LEAKAGE) ? g[2 * i + 1] >= 0.0
-                                                                                         : g[2 * i + 1] > 0.0)) {
-                    return fail(c, line, sec, key, "'%s': each factor must be in (0, 100] ([0, 100] for leakage)",
-                                val);
-                }
-                d->t_s[i] = g[2 * i];
-                d->factor[i] = g[2 * i + 1];
-            }
-            d->n = n;
-            d->line = line;
-            s->n_drift++;
-            return 1;
-        }
-        return fail(c, line, sec, key, "unknown key (bulk_modulus_factor, mass_factor, cyl_leakage_factor, "
-                    "pump_leakage_factor, friction_factor, viscous_factor, motor_time_constant_factor)%s", "");
+        rc = on_drift(c, sec, key, val, line);
     } else if (strcmp(sec, "plant") == 0) {
-        /* "section.key = value": checked against the plant's own loader later */
-        const char *dot = strchr(key, '.');
-        int n = s->n_overrides;
-        if (dot == NULL || dot == key || dot[1] == '\0' || (size_t)(dot - key) >= sizeof s->ov_sec[0] ||
-            strlen(dot + 1) >= sizeof s->ov_key[0] || strlen(val) >= sizeof s->ov_val[0]) {
-            return fail(c, line, sec, key, "'%s': expected plant_section.key = value", key);
-        }
-        if (n >= SIL_MAX_OVERRIDES) {
-            return fail(c, line, sec, key, "%s: more than 32 overrides", key);
-        }
-        memcpy(s->ov_sec[n], key, (size_t)(dot - key));
-        s->ov_sec[n][dot - key] = '\0';
-        strcpy(s->ov_key[n], dot + 1);
-        strcpy(s->ov_val[n], val);
-        s->ov_line[n] = line;
-        s->n_overrides = n + 1;
-        return 1;
+        rc = on_plant(c, sec, key, val, line);
     } else {
         return fail(c, line, sec, key, "unknown section%s", "");
     }
-    return fail(c, line, sec, key, "unknown key%s", "");
+    return (rc != NO_KEY) ? rc : fail(c, line, sec, key, "unknown key%s", "");
 }
 
 int sil_scenario_load(const char *path, sil_scenario_t *s, char *err, size_t errlen)
@@ -497,10 +565,10 @@ double sil_traj_eval(const sil_traj_t *t, double time_s)
 
 void sil_traj_range(const sil_traj_t *t, double duration_s, double *lo, double *hi)
 {
-    double tt;
+    long k;
     *lo = *hi = sil_traj_eval(t, 0.0);
-    for (tt = 0.0; tt <= duration_s; tt += 1e-3) {
-        const double y = sil_traj_eval(t, tt);
+    for (k = 0; (double)k * 1e-3 <= duration_s; k++) { /* every millisecond */
+        const double y = sil_traj_eval(t, (double)k * 1e-3);
         if (y < *lo) *lo = y;
         if (y > *hi) *hi = y;
     }

@@ -272,249 +272,325 @@ static int exec_fixed(char **argv)
         return 2;
     }
     memcpy(path, argv[0], dir);
-    strcpy(path + dir, "assg_sil-fixed");
+    memcpy(path + dir, "assg_sil-fixed", sizeof "assg_sil-fixed");
     execv(path, argv);
     fprintf(stderr, "assg_sil: cannot run %s: %s\n", path, strerror(errno));
     return 2;
 }
 
-int main(int argc, char **argv)
-{
-    const char *scen_path = NULL, *ctl_name = NULL, *params_path = NULL, *csv_path = NULL;
-    const char *plant_path = "params/eha_default.ini";
+/* the command line */
+typedef struct {
+    const char *argv0;
+    const char *scen_path, *ctl_name, *params_path, *csv_path, *plant_path;
     const char *sets[64];
-    int n_sets = 0, want_fixed = 0, i, kind;
-    char err[512], default_params[256];
-    static sil_scenario_t sc;
-    static sil_delay_t dl;
+    int n_sets, want_fixed;
+    char default_params[256];
+} sil_args_t;
+
+/* one run: its inputs, its models and the running sums of its metrics */
+typedef struct {
+    sil_scenario_t sc;
+    sil_delay_t dl;
     sil_bound_time_t bt;
-    eha_params_t pp_base, pp_now, pp_next;
+    eha_params_t pp_base, pp_now, pp_next, pp;
     sil_ctl_params_t cp;
-    eha_params_t pp;
     eha_plant_t plant;
     eha_sensor_t sensor;
-    eha_sensor_params_t scfg;
     sil_ctl_t ctl;
-    FILE *csv = NULL;
-    double dt, sq = 0.0, rel = 0.0, maxe = 0.0, lo, hi;
-    double hf_sq = 0.0, tv = 0.0, u_prev = 0.0, fc_hz;
+    FILE *csv;
+    double dt, fc_hz;
+    long n_steps;
+    double sq, rel, maxe, hf_sq, tv, u_prev;
     sil_hp2_t hp;
-    long k, n_steps, n_rel = 0, n_err = 0;
-    const eha_state_t *st;
+    long n_rel, n_err;
+} sil_run_t;
 
+enum { SIL_GO = -1 };
+
+/* the options into a: SIL_GO, or the exit status (0 after --help) */
+static int parse_args(int argc, char **argv, sil_args_t *a)
+{
+    int i;
+    a->argv0 = argv[0];
+    a->plant_path = "params/eha_default.ini";
     for (i = 1; i < argc; i++) {
-        const char *a = argv[i];
+        const char *o = argv[i];
         const int has_val = (i + 1 < argc);
-        if (strcmp(a, "--scenario") == 0 && has_val) scen_path = argv[++i];
-        else if (strcmp(a, "--controller") == 0 && has_val) ctl_name = argv[++i];
-        else if (strcmp(a, "--params") == 0 && has_val) params_path = argv[++i];
-        else if (strcmp(a, "--plant") == 0 && has_val) plant_path = argv[++i];
-        else if (strcmp(a, "--csv") == 0 && has_val) csv_path = argv[++i];
-        else if (strcmp(a, "--set") == 0 && has_val) {
-            if (n_sets >= 64) {
+        if (strcmp(o, "--scenario") == 0 && has_val) a->scen_path = argv[++i];
+        else if (strcmp(o, "--controller") == 0 && has_val) a->ctl_name = argv[++i];
+        else if (strcmp(o, "--params") == 0 && has_val) a->params_path = argv[++i];
+        else if (strcmp(o, "--plant") == 0 && has_val) a->plant_path = argv[++i];
+        else if (strcmp(o, "--csv") == 0 && has_val) a->csv_path = argv[++i];
+        else if (strcmp(o, "--set") == 0 && has_val) {
+            if (a->n_sets >= 64) {
                 fprintf(stderr, "assg_sil: at most 64 --set options\n");
                 return 2;
             }
-            sets[n_sets++] = argv[++i];
-        } else if (strcmp(a, "--fixed") == 0) want_fixed = 1;
-        else if (strcmp(a, "-h") == 0 || strcmp(a, "--help") == 0) {
+            a->sets[a->n_sets++] = argv[++i];
+        } else if (strcmp(o, "--fixed") == 0) a->want_fixed = 1;
+        else if (strcmp(o, "-h") == 0 || strcmp(o, "--help") == 0) {
             usage(argv[0]);
             return 0;
         } else {
-            fprintf(stderr, "assg_sil: unknown or incomplete option '%s'\n", a);
+            fprintf(stderr, "assg_sil: unknown or incomplete option '%s'\n", o);
             usage(argv[0]);
             return 2;
         }
     }
-    if (want_fixed && !ASSG_FIXED) {
-        return exec_fixed(argv);
-    }
-    if (scen_path == NULL || ctl_name == NULL) {
-        usage(argv[0]);
+    return SIL_GO;
+}
+
+/* the scenario, the controller's parameters with the --set options, the plant's with the
+ * scenario's overrides and drifts, the reference against the stroke: 0 or the exit status */
+static int load_inputs(sil_args_t *a, sil_run_t *run)
+{
+    sil_scenario_t *sc = &run->sc;
+    char err[512];
+    double lo, hi;
+    int i, kind;
+    if (a->scen_path == NULL || a->ctl_name == NULL) {
+        usage(a->argv0);
         return 2;
     }
-    kind = sil_ctl_kind_from_name(ctl_name);
+    kind = sil_ctl_kind_from_name(a->ctl_name);
     if (kind < 0) {
-        fprintf(stderr, "assg_sil: unknown controller '%s' (pid, fpid, smcpid, assg)\n", ctl_name);
+        fprintf(stderr, "assg_sil: unknown controller '%s' (pid, fpid, smcpid, assg)\n", a->ctl_name);
         return 2;
     }
-    if (params_path == NULL) {
-        snprintf(default_params, sizeof default_params, "params/ctl_%s.ini", ctl_name);
-        params_path = default_params;
+    if (a->params_path == NULL) {
+        snprintf(a->default_params, sizeof a->default_params, "params/ctl_%s.ini", a->ctl_name);
+        a->params_path = a->default_params;
     }
-    if (sil_scenario_load(scen_path, &sc, err, sizeof err) != 0 ||
-        sil_ctl_params_load(params_path, (sil_ctl_kind_t)kind, &cp, err, sizeof err) != 0 ||
-        eha_params_load_ini(plant_path, &pp, err, sizeof err) != 0) {
+    if (sil_scenario_load(a->scen_path, sc, err, sizeof err) != 0 ||
+        sil_ctl_params_load(a->params_path, (sil_ctl_kind_t)kind, &run->cp, err, sizeof err) != 0 ||
+        eha_params_load_ini(a->plant_path, &run->pp, err, sizeof err) != 0) {
         fprintf(stderr, "assg_sil: %s\n", err);
         return 1;
     }
-    for (i = 0; i < n_sets; i++) {
-        if (sil_ctl_params_set(&cp, sets[i], err, sizeof err) != 0) {
+    for (i = 0; i < a->n_sets; i++) {
+        if (sil_ctl_params_set(&run->cp, a->sets[i], err, sizeof err) != 0) {
             fprintf(stderr, "assg_sil: %s\n", err);
             return 1;
         }
     }
-    for (i = 0; i < sc.n_overrides; i++) {
+    for (i = 0; i < sc->n_overrides; i++) {
         char msg[256];
-        if (eha_params_set(&pp, sc.ov_sec[i], sc.ov_key[i], sc.ov_val[i], msg, sizeof msg) != 0) {
-            fprintf(stderr, "assg_sil: %s:%d: [plant] %s.%s: %s\n", sc.path, sc.ov_line[i], sc.ov_sec[i],
-                    sc.ov_key[i], msg);
+        if (eha_params_set(&run->pp, sc->ov_sec[i], sc->ov_key[i], sc->ov_val[i], msg, sizeof msg) != 0) {
+            fprintf(stderr, "assg_sil: %s:%d: [plant] %s.%s: %s\n", sc->path, sc->ov_line[i], sc->ov_sec[i],
+                    sc->ov_key[i], msg);
             return 1;
         }
     }
-    if (eha_params_check_msg(&pp, err, sizeof err) != 0) {
-        fprintf(stderr, "assg_sil: %s: plant parameters after the overrides: %s\n", sc.path, err);
+    if (eha_params_check_msg(&run->pp, err, sizeof err) != 0) {
+        fprintf(stderr, "assg_sil: %s: plant parameters after the overrides: %s\n", sc->path, err);
         return 1;
     }
-    pp_base = pp;
-    if (sil_drift_check(&sc, &pp_base, err, sizeof err) != 0) {
+    run->pp_base = run->pp;
+    if (sil_drift_check(sc, &run->pp_base, err, sizeof err) != 0) {
         fprintf(stderr, "assg_sil: %s\n", err);
         return 1;
     }
-    sil_drift_apply(&sc, &pp_base, 0.0, &pp);
-    pp_now = pp;
-    sil_traj_range(&sc.traj, sc.duration_s, &lo, &hi);
-    if (lo < 0.0 || hi > pp.stroke_m) {
+    sil_drift_apply(sc, &run->pp_base, 0.0, &run->pp);
+    run->pp_now = run->pp;
+    sil_traj_range(&sc->traj, sc->duration_s, &lo, &hi);
+    if (lo < 0.0 || hi > run->pp.stroke_m) {
         fprintf(stderr, "assg_sil: %s: [trajectory] the reference spans [%g, %g] m, outside the %g m stroke\n",
-                sc.path, lo, hi, pp.stroke_m);
+                sc->path, lo, hi, run->pp.stroke_m);
         return 1;
     }
-    if (ctl_init(&ctl, &cp, sc.dt_us, err, sizeof err) != 0) {
-        fprintf(stderr, "assg_sil: %s: %s\n", params_path, err);
+    return 0;
+}
+
+/* the controller, the sensor, the plant, the CSV, the step count and the chatter filter's
+ * corner: 0 or the exit status */
+static int init_models(const sil_args_t *a, sil_run_t *run)
+{
+    const sil_scenario_t *sc = &run->sc;
+    eha_sensor_params_t scfg;
+    char err[512];
+    if (ctl_init(&run->ctl, &run->cp, sc->dt_us, err, sizeof err) != 0) {
+        fprintf(stderr, "assg_sil: %s: %s\n", a->params_path, err);
         return 1;
     }
     (void)eha_sensor_params_default(&scfg);
-    scfg.resolution_m = sc.noise_quant_m;
+    scfg.resolution_m = sc->noise_quant_m;
     scfg.offset_m = 0.0;
-    scfg.noise_std_m = sc.noise_white_m;
-    scfg.sine_amplitude_m = sc.noise_sine_m;
-    scfg.sine_frequency_hz = sc.noise_sine_hz;
-    scfg.seed = sc.seed;
-    if (eha_sensor_init(&sensor, &scfg) != EHA_OK) {
-        fprintf(stderr, "assg_sil: %s: [noise] rejected by the sensor model\n", sc.path);
+    scfg.noise_std_m = sc->noise_white_m;
+    scfg.sine_amplitude_m = sc->noise_sine_m;
+    scfg.sine_frequency_hz = sc->noise_sine_hz;
+    scfg.seed = sc->seed;
+    if (eha_sensor_init(&run->sensor, &scfg) != EHA_OK) {
+        fprintf(stderr, "assg_sil: %s: [noise] rejected by the sensor model\n", sc->path);
         return 1;
     }
-    if (eha_plant_init(&plant, &pp, sil_traj_eval(&sc.traj, 0.0)) != EHA_OK) {
+    if (eha_plant_init(&run->plant, &run->pp, sil_traj_eval(&sc->traj, 0.0)) != EHA_OK) {
         fprintf(stderr, "assg_sil: the plant rejected its initial state\n");
         return 1;
     }
-    if (csv_path != NULL) {
-        csv = fopen(csv_path, "w");
-        if (csv == NULL) {
-            fprintf(stderr, "assg_sil: cannot write %s: %s\n", csv_path, strerror(errno));
+    if (a->csv_path != NULL) {
+        run->csv = fopen(a->csv_path, "w");
+        if (run->csv == NULL) {
+            fprintf(stderr, "assg_sil: cannot write %s: %s\n", a->csv_path, strerror(errno));
             return 1;
         }
-        fprintf(csv, "t_s,ref_m,pos_m,err_m,u_rpm,p_h_bar,p_r_bar,load_n,pred_m,pred_err_m,kp,ki,kd,delta,"
-                     "y_ctl_m,u_applied_rpm,bulk_modulus_pa,mass_kg\n");
+        fprintf(run->csv, "t_s,ref_m,pos_m,err_m,u_rpm,p_h_bar,p_r_bar,load_n,pred_m,pred_err_m,kp,ki,kd,delta,"
+                          "y_ctl_m,u_applied_rpm,bulk_modulus_pa,mass_kg\n");
     }
-    bound_time_init(&bt, &cp);
-    dt = (double)sc.dt_us * 1e-6;
-    n_steps = (long)floor(sc.duration_s / dt + 0.5);
+    bound_time_init(&run->bt, &run->cp);
+    run->dt = (double)sc->dt_us * 1e-6;
+    run->n_steps = (long)floor(sc->duration_s / run->dt + 0.5);
     /* chatter: the command above the motor's bandwidth 1/(2 pi tau_m), cut below Nyquist */
-    fc_hz = 1.0 / (2.0 * 3.14159265358979323846 * pp.motor_time_constant_s);
-    if (fc_hz > 0.25 / dt) {
-        fc_hz = 0.25 / dt;
+    run->fc_hz = 1.0 / (2.0 * 3.14159265358979323846 * run->pp.motor_time_constant_s);
+    if (run->fc_hz > 0.25 / run->dt) {
+        run->fc_hz = 0.25 / run->dt;
     }
-    for (k = 0; k < n_steps; k++) {
-        const double t = (double)k * dt;
-        const double r = sil_traj_eval(&sc.traj, t);
-        const double f_load = sil_load_eval(&sc, t);
-        double y_meas, e;
-        assg_real_t u;
-        sil_trace_t tr;
-        int cs, ps;
-        double y_ctl, u_app;
-        if (sc.n_drift > 0 && k > 0) {
-            sil_drift_apply(&sc, &pp_base, t, &pp_next);
-            if (drift_changed(&pp_next, &pp_now)) {
-                ps = eha_plant_set_params(&plant, &pp_next);
-                if (ps != EHA_OK) {
-                    fprintf(stderr, "assg_sil: %s: [drift] at t = %.4f s the plant refused the parameters: %s\n",
-                            sc.path, t, eha_status_str(ps));
-                    if (csv != NULL) {
-                        fclose(csv);
-                    }
-                    return 1;
-                }
-                pp_now = pp_next;
+    return 0;
+}
+
+/* the command's chatter (high-pass energy and total variation) */
+static void chatter_step(sil_run_t *run, long k, double ud)
+{
+    double h;
+    if (k == 0) {
+        hp2_init(&run->hp, run->fc_hz, run->dt, ud);
+    } else {
+        run->tv += fabs(ud - run->u_prev);
+    }
+    h = hp2_step(&run->hp, ud);
+    run->hf_sq += h * h;
+    run->u_prev = ud;
+}
+
+/* control step k: drift, measure, control, delay, sums, CSV row, plant: 0, or 1 on a failure */
+static int run_step(sil_run_t *run, long k)
+{
+    const sil_scenario_t *sc = &run->sc;
+    sil_delay_t *dl = &run->dl;
+    const double dt = run->dt;
+    const double t = (double)k * dt;
+    const double r = sil_traj_eval(&sc->traj, t);
+    const double f_load = sil_load_eval(sc, t);
+    const eha_state_t *st;
+    double y_meas, e;
+    assg_real_t u;
+    sil_trace_t tr;
+    int cs, ps;
+    double y_ctl, u_app;
+    if (sc->n_drift > 0 && k > 0) {
+        sil_drift_apply(sc, &run->pp_base, t, &run->pp_next);
+        if (drift_changed(&run->pp_next, &run->pp_now)) {
+            ps = eha_plant_set_params(&run->plant, &run->pp_next);
+            if (ps != EHA_OK) {
+                fprintf(stderr, "assg_sil: %s: [drift] at t = %.4f s the plant refused the parameters: %s\n",
+                        sc->path, t, eha_status_str(ps));
+                return 1;
             }
-        }
-        st = eha_plant_state(&plant);
-        (void)eha_sensor_measure(&sensor, st->y_m, t, &y_meas);
-        /* [sensor] delay_s: the controller sees the measurement of sensor_delay_ticks steps ago
-         * (the first measurement until then) */
-        dl.y_m[k % (sc.sensor_delay_ticks + 1)] = y_meas;
-        y_ctl = dl.y_m[(k >= sc.sensor_delay_ticks ? k - sc.sensor_delay_ticks : 0) % (sc.sensor_delay_ticks + 1)];
-        cs = ctl_step(&ctl, dtor(r * 1e3), dtor(y_ctl * 1e3), &u, &tr);
-        if (cs != ASSG_OK) {
-            n_err++;
-        }
-        if (ctl.kind == SIL_CTL_ASSG) {
-            bound_time_step(&bt, &tr, dt);
-        }
-        /* [actuator] delay_s: the motor receives the command of actuator_delay_ticks steps ago (0 rpm until then) */
-        dl.u_rpm[k % (sc.actuator_delay_ticks + 1)] = rtod(u);
-        u_app = (k >= sc.actuator_delay_ticks) ? dl.u_rpm[(k - sc.actuator_delay_ticks) % (sc.actuator_delay_ticks + 1)]
-                                               : 0.0;
-        {
-            const double ud = rtod(u);
-            double h;
-            if (k == 0) {
-                hp2_init(&hp, fc_hz, dt, ud);
-            } else {
-                tv += fabs(ud - u_prev);
-            }
-            h = hp2_step(&hp, ud);
-            hf_sq += h * h;
-            u_prev = ud;
-        }
-        e = r - st->y_m;
-        sq += e * e;
-        if (fabs(r) >= 1e-3) {
-            rel += fabs(e) / fabs(r);
-            n_rel++;
-        }
-        if (fabs(e) > maxe) {
-            maxe = fabs(e);
-        }
-        if (csv != NULL) {
-            fprintf(csv, "%.6f,%.9g,%.9g,%.9g,%.6g,%.6g,%.6g,%.6g,%.9g,%.9g,%.6g,%.6g,%.6g,%.4g,%.9g,%.9g,%.9g,%.9g\n",
-                    t, r, st->y_m, e, rtod(u), st->p_head_pa * 1e-5, st->p_rod_pa * 1e-5, f_load, tr.pred_m,
-                    tr.pred_err_m, tr.kp, tr.ki, tr.kd, tr.delta, y_ctl, u_app, pp_now.bulk_modulus_pa,
-                    pp_now.mass_kg);
-        }
-        ps = eha_plant_step(&plant, u_app * SIL_RPM_TO_RAD_S, f_load, sil_dist_eval(&sc, t), dt);
-        if (ps != EHA_OK) {
-            fprintf(stderr, "assg_sil: plant step at t = %.4f s failed: %s\n", t, eha_status_str(ps));
-            if (csv != NULL) {
-                fclose(csv);
-            }
-            return 1;
+            run->pp_now = run->pp_next;
         }
     }
-    if (csv != NULL && fclose(csv) != 0) {
-        fprintf(stderr, "assg_sil: error writing %s\n", csv_path);
+    st = eha_plant_state(&run->plant);
+    (void)eha_sensor_measure(&run->sensor, st->y_m, t, &y_meas);
+    /* [sensor] delay_s: the controller sees the measurement of sensor_delay_ticks steps ago
+     * (the first measurement until then) */
+    dl->y_m[k % (sc->sensor_delay_ticks + 1)] = y_meas;
+    y_ctl = dl->y_m[(k >= sc->sensor_delay_ticks ? k - sc->sensor_delay_ticks : 0) % (sc->sensor_delay_ticks + 1)];
+    cs = ctl_step(&run->ctl, dtor(r * 1e3), dtor(y_ctl * 1e3), &u, &tr);
+    if (cs != ASSG_OK) {
+        run->n_err++;
+    }
+    if (run->ctl.kind == SIL_CTL_ASSG) {
+        bound_time_step(&run->bt, &tr, dt);
+    }
+    /* [actuator] delay_s: the motor receives the command of actuator_delay_ticks steps ago (0 rpm until then) */
+    dl->u_rpm[k % (sc->actuator_delay_ticks + 1)] = rtod(u);
+    u_app = (k >= sc->actuator_delay_ticks)
+                ? dl->u_rpm[(k - sc->actuator_delay_ticks) % (sc->actuator_delay_ticks + 1)]
+                : 0.0;
+    chatter_step(run, k, rtod(u));
+    e = r - st->y_m;
+    run->sq += e * e;
+    if (fabs(r) >= 1e-3) {
+        run->rel += fabs(e) / fabs(r);
+        run->n_rel++;
+    }
+    if (fabs(e) > run->maxe) {
+        run->maxe = fabs(e);
+    }
+    if (run->csv != NULL) {
+        fprintf(run->csv,
+                "%.6f,%.9g,%.9g,%.9g,%.6g,%.6g,%.6g,%.6g,%.9g,%.9g,%.6g,%.6g,%.6g,%.4g,%.9g,%.9g,%.9g,%.9g\n",
+                t, r, st->y_m, e, rtod(u), st->p_head_pa * 1e-5, st->p_rod_pa * 1e-5, f_load, tr.pred_m,
+                tr.pred_err_m, tr.kp, tr.ki, tr.kd, tr.delta, y_ctl, u_app, run->pp_now.bulk_modulus_pa,
+                run->pp_now.mass_kg);
+    }
+    ps = eha_plant_step(&run->plant, u_app * SIL_RPM_TO_RAD_S, f_load, sil_dist_eval(sc, t), dt);
+    if (ps != EHA_OK) {
+        fprintf(stderr, "assg_sil: plant step at t = %.4f s failed: %s\n", t, eha_status_str(ps));
         return 1;
     }
-    st = eha_plant_state(&plant);
+    return 0;
+}
+
+/* the metrics as one JSON object on stdout */
+static void print_result(const sil_run_t *run, const char *ctl_name)
+{
+    const sil_scenario_t *sc = &run->sc;
+    const sil_bound_time_t *bt = &run->bt;
+    const eha_state_t *st = eha_plant_state(&run->plant);
+    const long n_steps = run->n_steps;
     printf("{\"scenario\": \"%s\", \"controller\": \"%s\", \"build\": \"%s\", \"rmse_m\": %.9g, "
            "\"are_pct\": %.9g, \"max_abs_err_m\": %.9g, \"energy_j\": %.9g, \"saturations\": %u, "
            "\"steps\": %ld, \"step_errors\": %ld, \"duration_s\": %.6g, \"u_hf_rms_rpm\": %.9g, "
            "\"u_tv_rpm_per_s\": %.9g, \"hf_corner_hz\": %.6g, \"sensor_delay_steps\": %ld, "
            "\"actuator_delay_steps\": %ld, \"drifting_params\": %d",
-           sc.name, ctl_name, ASSG_FIXED ? "fixed" : "float", sqrt(sq / (double)n_steps),
-           n_rel > 0 ? 100.0 * rel / (double)n_rel : 0.0, maxe, st->acc.energy_hyd_j,
-           (unsigned)ctl_saturations(&ctl), n_steps, n_err, sc.duration_s, sqrt(hf_sq / (double)n_steps),
-           tv / ((double)n_steps * dt), fc_hz, sc.sensor_delay_ticks, sc.actuator_delay_ticks, sc.n_drift);
-    if (ctl.kind == SIL_CTL_ASSG) {
+           sc->name, ctl_name, ASSG_FIXED ? "fixed" : "float", sqrt(run->sq / (double)n_steps),
+           run->n_rel > 0 ? 100.0 * run->rel / (double)run->n_rel : 0.0, run->maxe, st->acc.energy_hyd_j,
+           (unsigned)ctl_saturations(&run->ctl), n_steps, run->n_err, sc->duration_s,
+           sqrt(run->hf_sq / (double)n_steps), run->tv / ((double)n_steps * run->dt), run->fc_hz,
+           sc->sensor_delay_ticks, sc->actuator_delay_ticks, sc->n_drift);
+    if (run->ctl.kind == SIL_CTL_ASSG) {
         /* eq. 21 in practice: seconds each adaptive gain sat at its [adapt] bounds */
         printf(", \"kp_at_min_s\": %.6g, \"kp_at_max_s\": %.6g, \"ki_at_min_s\": %.6g, \"ki_at_max_s\": %.6g, "
                "\"kd_at_min_s\": %.6g, \"kd_at_max_s\": %.6g",
-               bt.at_lo_s[0], bt.at_hi_s[0], bt.at_lo_s[1], bt.at_hi_s[1], bt.at_lo_s[2], bt.at_hi_s[2]);
+               bt->at_lo_s[0], bt->at_hi_s[0], bt->at_lo_s[1], bt->at_hi_s[1], bt->at_lo_s[2], bt->at_hi_s[2]);
     } else {
         printf(", \"kp_at_min_s\": null, \"kp_at_max_s\": null, \"ki_at_min_s\": null, \"ki_at_max_s\": null, "
                "\"kd_at_min_s\": null, \"kd_at_max_s\": null");
     }
     printf("}\n");
+}
+
+int main(int argc, char **argv)
+{
+    static sil_args_t args;
+    static sil_run_t run; /* the scenario and the delay lines are large */
+    long k;
+    int rc = parse_args(argc, argv, &args);
+    if (rc != SIL_GO) {
+        return rc;
+    }
+    if (args.want_fixed && !ASSG_FIXED) {
+        return exec_fixed(argv);
+    }
+    rc = load_inputs(&args, &run);
+    if (rc == 0) {
+        rc = init_models(&args, &run);
+    }
+    if (rc != 0) {
+        return rc;
+    }
+    for (k = 0; k < run.n_steps; k++) {
+        if (run_step(&run, k) != 0) {
+            if (run.csv != NULL) {
+                fclose(run.csv);
+            }
+            return 1;
+        }
+    }
+    if (run.csv != NULL && fclose(run.csv) != 0) {
+        fprintf(stderr, "assg_sil: error writing %s\n", args.csv_path);
+        return 1;
+    }
+    print_result(&run, args.ctl_name);
     return 0;
 }
