@@ -46,6 +46,9 @@ static void usage(void)
 static int parse_double(const char *s, double *out)
 {
     char *end = NULL;
+    if (s == NULL) {
+        return 0;
+    }
     errno = 0;
     *out = strtod(s, &end);
     return end != s && *end == '\0' && errno == 0;
@@ -157,172 +160,236 @@ static void print_row(const eha_state_t *s, double f, double d)
            s->vol_rod_m3, s->pocv_opening[0], s->pocv_opening[1], s->endstop, s->flags);
 }
 
-int main(int argc, char **argv)
-{
-    eha_params_t p;
-    eha_plant_t plant;
-    profile_t pr = { NULL, 0, 0 };
-    double dt = 1e-3, y0 = 0.25, t_end = -1.0, eq_load = 0.0, const_load = 0.0;
-    double st[5] = { 0.0, 0.0, 0.0, 0.0, 0.0 };
-    int have_state = 0, have_eq = 0, have_const = 0, every = 1, repeat = 0;
-    char err[512];
-    const char *profile = NULL;
-    long nsteps, k;
-    int i, rep, status = 0;
+/* what the command line asks for */
+typedef struct {
+    double dt, y0, t_end, eq_load, const_load;
+    double st[5];
+    int have_state, have_eq, have_const, every, repeat;
+    const char *profile;
+} opts_t;
 
-    (void)eha_params_default(&p);
+/* the options that take one number (a NULL for any other) */
+static double *double_opt(opts_t *o, const char *a)
+{
+    if (strcmp(a, "--dt") == 0) return &o->dt;
+    if (strcmp(a, "--y0") == 0) return &o->y0;
+    if (strcmp(a, "--t-end") == 0) return &o->t_end;
+    if (strcmp(a, "--load") == 0) return &o->const_load;
+    if (strcmp(a, "--equilibrium-load") == 0) return &o->eq_load;
+    return NULL;
+}
+
+/* a whole decimal integer of int range */
+static int parse_int(const char *s, int *out)
+{
+    char *end = NULL;
+    long v;
+    if (s == NULL) {
+        return 0;
+    }
+    errno = 0;
+    v = strtol(s, &end, 10);
+    if (end == s || *end != '\0' || errno != 0 || v < -2147483647L || v > 2147483647L) {
+        return 0;
+    }
+    *out = (int)v;
+    return 1;
+}
+
+/* --state Y,V,PH,PR,OMEGA */
+static int parse_state(const char *s, double st[5])
+{
+    int j;
+    for (j = 0; j < 5; ++j) {
+        char *end = NULL;
+        errno = 0;
+        st[j] = strtod(s, &end);
+        if (end == s || errno != 0 || *end != (j < 4 ? ',' : '\0')) {
+            return 0;
+        }
+        s = end + 1;
+    }
+    return 1;
+}
+
+/* --set SECTION.KEY=VALUE */
+static int set_param(eha_params_t *p, const char *nx)
+{
+    char buf[256], err[512], *dot, *eq;
+    size_t len = strlen(nx);
+    if (len >= sizeof(buf)) {
+        fprintf(stderr, "--set: too long\n");
+        return 2;
+    }
+    memcpy(buf, nx, len + 1u);
+    dot = strchr(buf, '.');
+    eq = strchr(buf, '=');
+    if (dot == NULL || eq == NULL || eq < dot) {
+        fprintf(stderr, "--set: expected SECTION.KEY=VALUE, got '%s'\n", nx);
+        return 2;
+    }
+    *dot = '\0';
+    *eq = '\0';
+    if (eha_params_set(p, buf, dot + 1, eq + 1, err, sizeof(err)) != EHA_OK) {
+        fprintf(stderr, "--set: %s\n", err);
+        return 2;
+    }
+    return 0;
+}
+
+/* --const T_END OMEGA: two rows of the profile */
+static int const_profile(const char *t_end, const char *omega, profile_t *pr)
+{
+    double te, w;
+    row_t r;
+    if (!parse_double(t_end, &te) || !parse_double(omega, &w)) {
+        usage();
+        return 2;
+    }
+    r.t = 0.0;
+    r.w = w;
+    r.f = 0.0;
+    r.d = 0.0;
+    if (push_row(pr, r) != 0) {
+        return 2;
+    }
+    r.t = te;
+    if (push_row(pr, r) != 0) {
+        return 2;
+    }
+    return 0;
+}
+
+/* the command line into o, p and pr: 0, or the exit status */
+static int parse_args(int argc, char **argv, opts_t *o, eha_params_t *p, profile_t *pr)
+{
+    char err[512];
+    int i;
     for (i = 1; i < argc; ++i) {
         const char *a = argv[i];
         const char *nx = (i + 1 < argc) ? argv[i + 1] : NULL;
-        if (strcmp(a, "--params") == 0 && nx) {
-            if (eha_params_load_ini(nx, &p, err, sizeof(err)) != EHA_OK) {
+        double *num = double_opt(o, a);
+        int rc = 0;
+        if (num != NULL && parse_double(nx, num)) {
+            o->have_eq |= (num == &o->eq_load);
+            ++i;
+        } else if (strcmp(a, "--params") == 0 && nx) {
+            if (eha_params_load_ini(nx, p, err, sizeof(err)) != EHA_OK) {
                 fprintf(stderr, "%s\n", err);
                 return 2;
             }
             ++i;
         } else if (strcmp(a, "--set") == 0 && nx) {
-            char buf[256], *dot, *eq;
-            if (strlen(nx) >= sizeof(buf)) {
-                fprintf(stderr, "--set: too long\n");
-                return 2;
-            }
-            strcpy(buf, nx);
-            dot = strchr(buf, '.');
-            eq = strchr(buf, '=');
-            if (dot == NULL || eq == NULL || eq < dot) {
-                fprintf(stderr, "--set: expected SECTION.KEY=VALUE, got '%s'\n", nx);
-                return 2;
-            }
-            *dot = '\0';
-            *eq = '\0';
-            if (eha_params_set(&p, buf, dot + 1, eq + 1, err, sizeof(err)) != EHA_OK) {
-                fprintf(stderr, "--set: %s\n", err);
-                return 2;
-            }
-            ++i;
-        } else if (strcmp(a, "--dt") == 0 && nx && parse_double(nx, &dt)) {
-            ++i;
-        } else if (strcmp(a, "--y0") == 0 && nx && parse_double(nx, &y0)) {
-            ++i;
-        } else if (strcmp(a, "--t-end") == 0 && nx && parse_double(nx, &t_end)) {
-            ++i;
-        } else if (strcmp(a, "--load") == 0 && nx && parse_double(nx, &const_load)) {
-            ++i;
-        } else if (strcmp(a, "--equilibrium-load") == 0 && nx && parse_double(nx, &eq_load)) {
-            have_eq = 1;
+            rc = set_param(p, nx);
             ++i;
         } else if (strcmp(a, "--state") == 0 && nx) {
-            if (sscanf(nx, "%lf,%lf,%lf,%lf,%lf", &st[0], &st[1], &st[2], &st[3], &st[4]) != 5) {
+            double st[5];
+            if (!parse_state(nx, st)) {
                 fprintf(stderr, "--state: expected Y,V,PH,PR,OMEGA\n");
                 return 2;
             }
-            have_state = 1;
+            memcpy(o->st, st, sizeof st);
+            o->have_state = 1;
             ++i;
         } else if (strcmp(a, "--profile") == 0 && nx) {
-            profile = nx;
+            o->profile = nx;
             ++i;
         } else if (strcmp(a, "--const") == 0 && i + 2 < argc) {
-            double te, w;
-            row_t r;
-            if (!parse_double(argv[i + 1], &te) || !parse_double(argv[i + 2], &w)) {
-                usage();
-                return 2;
-            }
-            r.t = 0.0;
-            r.w = w;
-            r.f = 0.0;
-            r.d = 0.0;
-            if (push_row(&pr, r) != 0) {
-                return 2;
-            }
-            r.t = te;
-            if (push_row(&pr, r) != 0) {
-                return 2;
-            }
-            have_const = 1;
+            rc = const_profile(argv[i + 1], argv[i + 2], pr);
+            o->have_const = 1;
             i += 2;
-        } else if (strcmp(a, "--every") == 0 && nx) {
-            every = atoi(nx);
-            ++i;
-        } else if (strcmp(a, "--bench") == 0 && nx) {
-            repeat = atoi(nx);
+        } else if ((strcmp(a, "--every") == 0 && parse_int(nx, &o->every)) ||
+                   (strcmp(a, "--bench") == 0 && parse_int(nx, &o->repeat))) {
             ++i;
         } else {
             usage();
             return 2;
         }
+        if (rc != 0) {
+            return rc;
+        }
     }
-    if ((profile == NULL) == (have_const == 0) || every < 1 || !(dt > 0.0)) {
-        usage();
-        return 2;
-    }
-    if (profile != NULL && load_profile(profile, &pr) != 0) {
-        return 2;
-    }
-    if (have_const) {
-        pr.rows[0].f = const_load;
-        pr.rows[1].f = const_load;
-    }
-    if (t_end < 0.0) {
-        t_end = pr.rows[pr.n - 1].t;
-    }
-    nsteps = (long)(t_end / dt + 0.5);
+    return 0;
+}
 
-    for (rep = 0; rep < (repeat > 0 ? repeat : 1); ++rep) {
-        clock_t c0;
-        size_t r = 0;
-        int rc = eha_plant_init(&plant, &p, (y0 < 0.0) ? 0.0 : (y0 > p.stroke_m ? p.stroke_m : y0));
+/* the plant at its initial state: the position, then --equilibrium-load, then --state */
+static int init_plant(eha_plant_t *plant, const eha_params_t *p, const opts_t *o)
+{
+    int rc = eha_plant_init(plant, p, (o->y0 < 0.0) ? 0.0 : (o->y0 > p->stroke_m ? p->stroke_m : o->y0));
+    if (rc != EHA_OK) {
+        char m[256];
+        (void)eha_params_check_msg(p, m, sizeof(m));
+        fprintf(stderr, "eha_plant_init: %s (%s)\n", eha_status_str(rc), m);
+        return 1;
+    }
+    if (o->have_eq) {
+        double ph, prr;
+        rc = eha_plant_equilibrium(p, o->eq_load, &ph, &prr);
+        if (rc == EHA_OK) {
+            rc = eha_plant_set_state(plant, o->y0, 0.0, ph, prr, 0.0);
+        }
         if (rc != EHA_OK) {
-            char m[256];
-            (void)eha_params_check_msg(&p, m, sizeof(m));
-            fprintf(stderr, "eha_plant_init: %s (%s)\n", eha_status_str(rc), m);
+            fprintf(stderr, "equilibrium: %s\n", eha_status_str(rc));
             return 1;
         }
-        if (have_eq) {
-            double ph, prr;
-            rc = eha_plant_equilibrium(&p, eq_load, &ph, &prr);
-            if (rc == EHA_OK) {
-                rc = eha_plant_set_state(&plant, y0, 0.0, ph, prr, 0.0);
-            }
-            if (rc != EHA_OK) {
-                fprintf(stderr, "equilibrium: %s\n", eha_status_str(rc));
-                return 1;
-            }
+    }
+    if (o->have_state) {
+        rc = eha_plant_set_state(plant, o->st[0], o->st[1], o->st[2], o->st[3], o->st[4]);
+        if (rc != EHA_OK) {
+            fprintf(stderr, "--state: %s\n", eha_status_str(rc));
+            return 1;
         }
-        if (have_state) {
-            rc = eha_plant_set_state(&plant, st[0], st[1], st[2], st[3], st[4]);
-            if (rc != EHA_OK) {
-                fprintf(stderr, "--state: %s\n", eha_status_str(rc));
-                return 1;
-            }
+    }
+    return 0;
+}
+
+/* nsteps control steps along the profile (zero-order hold), a row every o->every steps */
+static int run_steps(eha_plant_t *plant, const profile_t *pr, const opts_t *o, long nsteps)
+{
+    size_t r = 0;
+    long k;
+    for (k = 0; k < nsteps; ++k) {
+        const double tk = (double)k * o->dt;
+        int rc;
+        while (r + 1 < pr->n && pr->rows[r + 1].t <= tk + 1e-9 * o->dt) {
+            ++r;
         }
-        if (repeat == 0) {
+        rc = eha_plant_step(plant, pr->rows[r].w, pr->rows[r].f, pr->rows[r].d, o->dt);
+        if (rc != EHA_OK) {
+            fprintf(stderr, "step %ld: %s\n", k, eha_status_str(rc));
+            return 1;
+        }
+        if (o->repeat == 0 && ((k + 1) % o->every == 0 || k + 1 == nsteps)) {
+            print_row(eha_plant_state(plant), pr->rows[r].f, pr->rows[r].d);
+        }
+    }
+    return 0;
+}
+
+/* the runs: once with the CSV, or o->repeat times for --bench */
+static int run(const eha_params_t *p, const profile_t *pr, const opts_t *o, double t_end)
+{
+    eha_plant_t plant;
+    const long nsteps = (long)(t_end / o->dt + 0.5);
+    int rep, status = 0;
+    for (rep = 0; rep < (o->repeat > 0 ? o->repeat : 1); ++rep) {
+        clock_t c0;
+        if (init_plant(&plant, p, o) != 0) {
+            return 1;
+        }
+        if (o->repeat == 0) {
             print_header();
-            print_row(eha_plant_state(&plant), pr.rows[0].f, pr.rows[0].d);
+            print_row(eha_plant_state(&plant), pr->rows[0].f, pr->rows[0].d);
         }
         c0 = clock();
-        for (k = 0; k < nsteps; ++k) {
-            const double tk = (double)k * dt;
-            while (r + 1 < pr.n && pr.rows[r + 1].t <= tk + 1e-9 * dt) {
-                ++r;
-            }
-            rc = eha_plant_step(&plant, pr.rows[r].w, pr.rows[r].f, pr.rows[r].d, dt);
-            if (rc != EHA_OK) {
-                fprintf(stderr, "step %ld: %s\n", k, eha_status_str(rc));
-                status = 1;
-                break;
-            }
-            if (repeat == 0 && ((k + 1) % every == 0 || k + 1 == nsteps)) {
-                print_row(eha_plant_state(&plant), pr.rows[r].f, pr.rows[r].d);
-            }
-        }
-        if (repeat > 0 && rep + 1 == repeat) {
+        status = run_steps(&plant, pr, o, nsteps);
+        if (o->repeat > 0 && rep + 1 == o->repeat) {
             const double cpu = (double)(clock() - c0) / (double)CLOCKS_PER_SEC;
             const eha_state_t *s = eha_plant_state(&plant);
             fprintf(stderr,
                     "bench: %.3f s simulated in %.3f ms CPU (last of %d runs): %.0fx real time; "
                     "%lu sub-steps, %lu redos, %.1f ns per sub-step\n",
-                    t_end, 1e3 * cpu, repeat, cpu > 0.0 ? t_end / cpu : 0.0,
+                    t_end, 1e3 * cpu, o->repeat, cpu > 0.0 ? t_end / cpu : 0.0,
                     (unsigned long)s->substeps, (unsigned long)s->redos,
                     s->substeps ? 1e9 * cpu / (double)s->substeps : 0.0);
         }
@@ -330,6 +397,41 @@ int main(int argc, char **argv)
             break;
         }
     }
+    return status;
+}
+
+static int openloop(int argc, char **argv, profile_t *pr)
+{
+    eha_params_t p;
+    opts_t o = { 1e-3, 0.25, -1.0, 0.0, 0.0, { 0.0, 0.0, 0.0, 0.0, 0.0 }, 0, 0, 0, 1, 0, NULL };
+    int rc;
+
+    (void)eha_params_default(&p);
+    rc = parse_args(argc, argv, &o, &p, pr);
+    if (rc != 0) {
+        return rc;
+    }
+    if ((o.profile == NULL) == (o.have_const == 0) || o.every < 1 || !(o.dt > 0.0)) {
+        usage();
+        return 2;
+    }
+    if (o.profile != NULL && load_profile(o.profile, pr) != 0) {
+        return 2;
+    }
+    if (o.have_const) {
+        pr->rows[0].f = o.const_load;
+        pr->rows[1].f = o.const_load;
+    }
+    if (o.t_end < 0.0) {
+        o.t_end = pr->rows[pr->n - 1].t;
+    }
+    return run(&p, pr, &o, o.t_end);
+}
+
+int main(int argc, char **argv)
+{
+    profile_t pr = { NULL, 0, 0 };
+    const int status = openloop(argc, argv, &pr);
     free(pr.rows);
     return status;
 }
