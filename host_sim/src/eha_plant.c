@@ -433,23 +433,12 @@ static int pilot_region(double u)
 /* ------------------------------------------------------------------------- */
 /* right-hand side                                                           */
 
-static void evaluate(const eha_plant_t *pl, const double x[NX], double omega, double f_ext,
-                     const regions_t *force, eval_t *e)
+/* chamber volumes, eq (2), with their floors */
+static void eval_volumes(const eha_plant_t *pl, double y, eval_t *e)
 {
     const eha_params_t *p = &pl->p;
     const double a_h = pl->a_head_m2, a_r = pl->a_rod_m2;
-    const double y = x[0], v = x[1];
-    double dph, qh, qr, fp, vh, vr, dq[3], f_lo, f_hi;
-    int i;
-
-    e->vfloor = 0u;
-    {
-        int lh, lr;
-        p_of_phi(pl, x[2], force ? force->liq[H] : -1, &e->p[H], &e->beta[H], &lh);
-        p_of_phi(pl, x[3], force ? force->liq[R] : -1, &e->p[R], &e->beta[R], &lr);
-        e->nat.liq[H] = (signed char)lh;
-        e->nat.liq[R] = (signed char)lr;
-    }
+    double vh, vr;
 
     /* chamber volumes, eq (2): V01 + A_H y and (paper V02 - A_R y) with y = 0
      * at full retraction -> rod dead volume + A_R (stroke - y) */
@@ -471,8 +460,14 @@ static void evaluate(const eha_plant_t *pl, const double x[NX], double omega, do
     e->vol[R] = vr;
     e->ivol[H] = 1.0 / vh;
     e->ivol[R] = 1.0 / vr;
+}
 
-    /* POCV pilot openings: first-order lag towards the clamped target */
+/* POCV pilot openings: first-order lag towards the clamped target */
+static void eval_pilots(const eha_plant_t *pl, const double x[NX], const regions_t *force, eval_t *e)
+{
+    const eha_params_t *p = &pl->p;
+    int i;
+
     for (i = 0; i < 2; ++i) {
         e->dxs[i][0] = e->dxs[i][1] = 0.0;
     }
@@ -500,6 +495,13 @@ static void evaluate(const eha_plant_t *pl, const double x[NX], double omega, do
         e->nat.pilot[0] = e->nat.pilot[1] = PIL_ZERO;
         e->used.pilot[0] = e->used.pilot[1] = PIL_ZERO;
     }
+}
+
+/* the valve network, eq (3): regions, flows and their partials */
+static void eval_valves(const eha_params_t *p, const regions_t *force, eval_t *e)
+{
+    double dq[3];
+    int i;
 
     /* valve network, eq (3) */
     e->nat.valve[0] = (signed char)check_region(p, e->p[H], e->x[H]);
@@ -525,21 +527,11 @@ static void evaluate(const eha_plant_t *pl, const double x[NX], double omega, do
     e->dq[3][2] = 0.0;
     e->used.liq[H] = force ? force->liq[H] : e->nat.liq[H];
     e->used.liq[R] = force ? force->liq[R] : e->nat.liq[R];
+}
 
-    /* pump, eq (4), and cylinder leakage */
-    dph = e->p[H] - e->p[R];
-    e->disp = p->pump_displacement_m3_per_rad * omega;
-    e->qpl = p->pump_leakage_m3_per_s_pa * dph;
-    e->qp = e->disp - e->qpl;
-    e->qcl = p->cyl_leakage_m3_per_s_pa * dph;
-
-    /* eq (3) with Q_PH = -Q_PR = Q_pump, and eq (2) in phi form */
-    qh = e->qp + e->q[0] - e->q[2] - e->qcl;
-    qr = -e->qp + e->q[1] - e->q[3] + e->qcl;
-    e->d[2] = (qh - a_h * v) * e->ivol[H];
-    e->d[3] = (qr + a_r * v) * e->ivol[R];
-
-    /* friction: viscous (Table 3) + optional Coulomb/Stribeck, tanh-regularised */
+/* friction: viscous (Table 3) + optional Coulomb/Stribeck, tanh-regularised */
+static void eval_friction(const eha_params_t *p, double v, eval_t *e)
+{
     e->ffr = p->viscous_n_s_per_m * v;
     e->dffr_dv = p->viscous_n_s_per_m;
     if (p->stribeck_n > 0.0) {
@@ -551,8 +543,13 @@ static void evaluate(const eha_plant_t *pl, const double x[NX], double omega, do
         e->dffr_dv += lvl * (1.0 - th * th) / p->friction_smooth_velocity_m_s +
                       th * (p->stribeck_n - p->coulomb_n) * ex * (-2.0 * r / p->stribeck_velocity_m_s);
     }
+}
 
-    /* penalty end stops at 0 and stroke; the natural force only pushes */
+/* penalty end stops at 0 and stroke; the natural force only pushes */
+static void eval_endstops(const eha_params_t *p, double y, double v, const regions_t *force, eval_t *e)
+{
+    double f_lo, f_hi;
+
     f_lo = -p->endstop_stiffness_n_per_m * y - p->endstop_damping_n_s_per_m * v;
     f_hi = -p->endstop_stiffness_n_per_m * (y - p->stroke_m) - p->endstop_damping_n_s_per_m * v;
     e->beyond = (y < 0.0) ? -1 : ((y > p->stroke_m) ? 1 : 0);
@@ -567,6 +564,44 @@ static void evaluate(const eha_plant_t *pl, const double x[NX], double omega, do
         e->dfes_dy = 0.0;
         e->dfes_dv = 0.0;
     }
+}
+
+static void evaluate(const eha_plant_t *pl, const double x[NX], double omega, double f_ext,
+                     const regions_t *force, eval_t *e)
+{
+    const eha_params_t *p = &pl->p;
+    const double a_h = pl->a_head_m2, a_r = pl->a_rod_m2;
+    const double y = x[0], v = x[1];
+    double dph, qh, qr, fp;
+
+    e->vfloor = 0u;
+    {
+        int lh, lr;
+        p_of_phi(pl, x[2], force ? force->liq[H] : -1, &e->p[H], &e->beta[H], &lh);
+        p_of_phi(pl, x[3], force ? force->liq[R] : -1, &e->p[R], &e->beta[R], &lr);
+        e->nat.liq[H] = (signed char)lh;
+        e->nat.liq[R] = (signed char)lr;
+    }
+
+    eval_volumes(pl, y, e);        /* chamber volumes, eq (2) */
+    eval_pilots(pl, x, force, e);  /* POCV pilot openings */
+    eval_valves(p, force, e);      /* valve network, eq (3) */
+
+    /* pump, eq (4), and cylinder leakage */
+    dph = e->p[H] - e->p[R];
+    e->disp = p->pump_displacement_m3_per_rad * omega;
+    e->qpl = p->pump_leakage_m3_per_s_pa * dph;
+    e->qp = e->disp - e->qpl;
+    e->qcl = p->cyl_leakage_m3_per_s_pa * dph;
+
+    /* eq (3) with Q_PH = -Q_PR = Q_pump, and eq (2) in phi form */
+    qh = e->qp + e->q[0] - e->q[2] - e->qcl;
+    qr = -e->qp + e->q[1] - e->q[3] + e->qcl;
+    e->d[2] = (qh - a_h * v) * e->ivol[H];
+    e->d[3] = (qr + a_r * v) * e->ivol[R];
+
+    eval_friction(p, v, e);          /* viscous + Coulomb/Stribeck */
+    eval_endstops(p, y, v, force, e); /* penalty end stops */
 
     /* eq (1): m y'' = pH A_H - pR A_R - F - friction + end stop (absolute
      * pressures: ambient acts on the rod cross-section A_H - A_R) */
