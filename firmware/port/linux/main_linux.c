@@ -420,83 +420,85 @@ static void timespec_add_ns(struct timespec *t, long ns)
     }
 }
 
-int main(int argc, char **argv)
-{
-    static lnx_board_t board; /* the port's state, owned here; board.sim is the virtual hardware */
-    static ecu_app_t app;
-    static sil_scenario_t sil;
-    static ecu_scn_t scn_file;
-    ecu_sim_t *const sim = &board.sim;
-    const char *scen_path = NULL, *record_path = NULL, *nv_path = NULL, *can_spec = NULL;
-    uint32_t can_node = 1u, can_rcvbuf = 0u;
-    uint32_t nv_saved_writes = 0u; /* sim->nv_writes already in the --nv file */
-    int node_given = 0;
+/* the command line */
+typedef struct {
+    const char *scen_path, *record_path, *nv_path, *can_spec;
+    uint32_t can_node, can_rcvbuf;
+    int node_given;
     const char *sets[64];
-    int n_sets = 0, want_metrics = 0, want_save = 0, freeze_idle = 0, i, kind = ECU_CTL_ASSG, rc = 0;
-    double accel = 1.0, duration = -1.0, status_every = 0.0, next_status = 0.0;
-    const ecu_scn_t *scn = &ecu_scn_builtin;
-    ecu_scn_t scn_copy;
-    eha_params_t pp;
-    ecu_hal_t hal;
-    recorder_t rec;
-    struct timespec next = { 0, 0 };
-    long period_ns = 0;
+    int n_sets, want_metrics, want_save, freeze_idle, kind;
+    double accel, duration, status_every;
+} lnx_opts_t;
 
-    memset(&rec, 0, sizeof rec);
+enum { LNX_GO = -1 };
+
+/* an integer lo..hi, the whole argument */
+static int parse_long(const char *s, long lo, long hi, long *out)
+{
+    char *end = NULL;
+    const long v = strtol(s, &end, 10);
+    if (end == s || *end != '\0' || v < lo || v > hi) {
+        return -1;
+    }
+    *out = v;
+    return 0;
+}
+
+/* the options into o: LNX_GO, or the exit status (0 after --list and --help) */
+static int parse_args(int argc, char **argv, lnx_opts_t *o)
+{
+    int i;
     for (i = 1; i < argc; i++) {
         const char *a = argv[i];
         const int has = (i + 1 < argc);
+        long v;
         if (strcmp(a, "--controller") == 0 && has) {
-            kind = kind_from_name(argv[++i]);
-            if (kind < 0) {
+            o->kind = kind_from_name(argv[++i]);
+            if (o->kind < 0) {
                 fprintf(stderr, "assg_ecu: unknown controller '%s'\n", argv[i]);
                 return 2;
             }
         } else if (strcmp(a, "--scenario") == 0 && has) {
-            scen_path = argv[++i];
+            o->scen_path = argv[++i];
         } else if (strcmp(a, "--duration") == 0 && has) {
-            duration = strtod(argv[++i], NULL);
+            o->duration = strtod(argv[++i], NULL);
         } else if (strcmp(a, "--accel") == 0 && has) {
-            accel = strtod(argv[++i], NULL);
+            o->accel = strtod(argv[++i], NULL);
         } else if (strcmp(a, "--status-every") == 0 && has) {
-            status_every = strtod(argv[++i], NULL);
+            o->status_every = strtod(argv[++i], NULL);
         } else if (strcmp(a, "--record") == 0 && has) {
-            record_path = argv[++i];
+            o->record_path = argv[++i];
         } else if (strcmp(a, "--nv") == 0 && has) {
-            nv_path = argv[++i];
+            o->nv_path = argv[++i];
         } else if (strcmp(a, "--can") == 0 && has) {
-            can_spec = argv[++i];
+            o->can_spec = argv[++i];
         } else if (strcmp(a, "--node") == 0 && has) {
-            char *end = NULL;
-            const long v = strtol(argv[++i], &end, 10);
-            if (end == argv[i] || *end != '\0' || v < (long)PORT_CAN_NODE_MIN || v > (long)PORT_CAN_NODE_MAX) {
+            if (parse_long(argv[++i], (long)PORT_CAN_NODE_MIN, (long)PORT_CAN_NODE_MAX, &v) != 0) {
                 fprintf(stderr, "assg_ecu: --node %s: expected an integer %u..%u\n", argv[i], PORT_CAN_NODE_MIN,
                         PORT_CAN_NODE_MAX);
                 return 2;
             }
-            can_node = (uint32_t)v;
-            node_given = 1;
+            o->can_node = (uint32_t)v;
+            o->node_given = 1;
         } else if (strcmp(a, "--can-rcvbuf") == 0 && has) {
-            char *end = NULL;
-            const long v = strtol(argv[++i], &end, 10);
-            if (end == argv[i] || *end != '\0' || v < 1 || v > 0x3FFFFFFFL) {
+            if (parse_long(argv[++i], 1, 0x3FFFFFFFL, &v) != 0) {
                 fprintf(stderr, "assg_ecu: --can-rcvbuf %s: expected bytes, 1..%ld\n", argv[i], 0x3FFFFFFFL);
                 return 2;
             }
-            can_rcvbuf = (uint32_t)v;
-            node_given = 1;
+            o->can_rcvbuf = (uint32_t)v;
+            o->node_given = 1;
         } else if (strcmp(a, "--set") == 0 && has) {
-            if (n_sets >= 64) {
+            if (o->n_sets >= 64) {
                 fprintf(stderr, "assg_ecu: at most 64 --set options\n");
                 return 2;
             }
-            sets[n_sets++] = argv[++i];
+            o->sets[o->n_sets++] = argv[++i];
         } else if (strcmp(a, "--metrics") == 0) {
-            want_metrics = 1;
+            o->want_metrics = 1;
         } else if (strcmp(a, "--save") == 0) {
-            want_save = 1;
+            o->want_save = 1;
         } else if (strcmp(a, "--freeze-idle") == 0) {
-            freeze_idle = 1;
+            o->freeze_idle = 1;
         } else if (strcmp(a, "--list") == 0) {
             list_params();
             return 0;
@@ -509,180 +511,257 @@ int main(int argc, char **argv)
             return 2;
         }
     }
-    if (!(accel >= 0.0) || !(status_every >= 0.0)) {
+    if (!(o->accel >= 0.0) || !(o->status_every >= 0.0)) {
         fprintf(stderr, "assg_ecu: --accel and --status-every must be >= 0\n");
         return 2;
     }
-    if (node_given && can_spec == NULL) {
+    if (o->node_given && o->can_spec == NULL) {
         fprintf(stderr, "assg_ecu: --node and --can-rcvbuf need --can\n");
         return 2;
     }
-    (void)eha_params_default(&pp);
-    if (scen_path != NULL) {
+    return LNX_GO;
+}
+
+/* --scenario: the SIL scenario file with its plant overrides, converted (else the built-in
+ * scenario), its duration as --duration or --can ask, into *out: 0 or the exit status */
+static int load_scenario(const lnx_opts_t *o, eha_params_t *pp, ecu_scn_t *out)
+{
+    static sil_scenario_t sil;
+    static ecu_scn_t scn_file;
+    const ecu_scn_t *scn = &ecu_scn_builtin;
+    (void)eha_params_default(pp);
+    if (o->scen_path != NULL) {
         static char scn_name[64];
         char err[512];
-        if (sil_scenario_load(scen_path, &sil, err, sizeof err) != 0) {
+        int i;
+        if (sil_scenario_load(o->scen_path, &sil, err, sizeof err) != 0) {
             fprintf(stderr, "assg_ecu: %s\n", err);
             return 1;
         }
         for (i = 0; i < sil.n_overrides; i++) {
             char msg[256];
-            if (eha_params_set(&pp, sil.ov_sec[i], sil.ov_key[i], sil.ov_val[i], msg, sizeof msg) != 0) {
+            if (eha_params_set(pp, sil.ov_sec[i], sil.ov_key[i], sil.ov_val[i], msg, sizeof msg) != 0) {
                 fprintf(stderr, "assg_ecu: %s:%d: [plant] %s\n", sil.path, sil.ov_line[i], msg);
                 return 1;
             }
         }
         if (convert_scenario(&sil, &scn_file, scn_name, sizeof scn_name) != 0) {
-            fprintf(stderr, "assg_ecu: %s: too many points\n", scen_path);
+            fprintf(stderr, "assg_ecu: %s: too many points\n", o->scen_path);
             return 1;
         }
         scn = &scn_file;
     }
-    scn_copy = *scn;
-    if (duration > 0.0) {
-        scn_copy.duration_s = duration;
-    } else if (can_spec != NULL) {
-        scn_copy.duration_s = 0.0; /* on the bus: until SIGINT/SIGTERM */
+    *out = *scn;
+    if (o->duration > 0.0) {
+        out->duration_s = o->duration;
+    } else if (o->can_spec != NULL) {
+        out->duration_s = 0.0; /* on the bus: until SIGINT/SIGTERM */
     }
-    scn = &scn_copy;
+    return 0;
+}
 
-    if (ecu_sim_init(sim, scn, (uint32_t)kind, &pp) != ECU_OK) {
+/* the virtual hardware, the --nv store, the bus, the real-time clock, the application with
+ * the --set options, the recorder: 0 or the exit status */
+static int start(const lnx_opts_t *o, lnx_board_t *board, ecu_app_t *app, const ecu_scn_t *scn,
+                 const eha_params_t *pp, recorder_t *rec)
+{
+    ecu_sim_t *const sim = &board->sim;
+    ecu_hal_t hal;
+    int i;
+    if (ecu_sim_init(sim, scn, (uint32_t)o->kind, pp) != ECU_OK) {
         fprintf(stderr, "assg_ecu: the plant or the sensor rejected the scenario\n");
         return 1;
     }
-    if (nv_path != NULL) {
+    if (o->nv_path != NULL) {
         char err[512];
-        if (nv_file_load(nv_path, &sim->nv[0][0], sim->nv_written, ECU_SIM_NV_PAGES, ECU_SIM_NV_PAGE_SIZE, err,
+        if (nv_file_load(o->nv_path, &sim->nv[0][0], sim->nv_written, ECU_SIM_NV_PAGES, ECU_SIM_NV_PAGE_SIZE, err,
                          sizeof err) < 0) {
             fprintf(stderr, "assg_ecu: --nv %s (the file is left as it is)\n", err);
             return 1;
         }
     }
     (void)ecu_sim_hal(sim, &hal);
-    hal.ctx = &board; /* == sim: the first member */
-    if (can_spec != NULL) {
-        if (can_attach(&board, &hal, can_spec, can_node, can_rcvbuf) != 0) {
+    hal.ctx = board; /* == sim: the first member */
+    if (o->can_spec != NULL) {
+        if (can_attach(board, &hal, o->can_spec, o->can_node, o->can_rcvbuf) != 0) {
             return 1;
         }
         (void)ecu_scn_driver_set_passive(&sim->drv, 1);
-        sim->freeze_idle = freeze_idle;
+        sim->freeze_idle = o->freeze_idle;
     }
-    if (accel > 0.0) {
-        board.rt.accel = accel;
-        (void)clock_gettime(CLOCK_MONOTONIC, &board.rt.t0);
+    if (o->accel > 0.0) {
+        board->rt.accel = o->accel;
+        (void)clock_gettime(CLOCK_MONOTONIC, &board->rt.t0);
         hal.time_us = rt_time_us;
     }
-    if (ecu_app_init(&app, &hal) != ECU_OK) {
+    if (ecu_app_init(app, &hal) != ECU_OK) {
         fprintf(stderr, "assg_ecu: the application did not start\n");
         return 1;
     }
-    for (i = 0; i < n_sets; i++) {
-        if (apply_set(&app, sets[i]) != 0) {
+    for (i = 0; i < o->n_sets; i++) {
+        if (apply_set(app, o->sets[i]) != 0) {
             return 1;
         }
     }
-    if (can_spec != NULL && ecu_app_can_node(&app, can_node) != ECU_OK) {
-        fprintf(stderr, "assg_ecu: --node %u: refused by the application\n", (unsigned)can_node);
+    if (o->can_spec != NULL && ecu_app_can_node(app, o->can_node) != ECU_OK) {
+        fprintf(stderr, "assg_ecu: --node %u: refused by the application\n", (unsigned)o->can_node);
         return 1;
     }
-    if (want_save) {
-        (void)ecu_app_request(&app, ECU_REQ_SAVE);
+    if (o->want_save) {
+        (void)ecu_app_request(app, ECU_REQ_SAVE);
     }
-    if (record_path != NULL) {
-        rec.f = fopen(record_path, "wb");
-        if (rec.f == NULL || write_header(rec.f, (uint32_t)kind, scn->dt_us, 0u, 0u) != 0) {
-            fprintf(stderr, "assg_ecu: cannot write %s: %s\n", record_path, strerror(errno));
+    if (o->record_path != NULL) {
+        rec->f = fopen(o->record_path, "wb");
+        if (rec->f == NULL || write_header(rec->f, (uint32_t)o->kind, scn->dt_us, 0u, 0u) != 0) {
+            fprintf(stderr, "assg_ecu: cannot write %s: %s\n", o->record_path, strerror(errno));
             return 1;
         }
         sim->record = record_sample;
-        sim->record_user = &rec;
+        sim->record_user = rec;
     }
-    signal(SIGINT, on_signal);
-    signal(SIGTERM, on_signal);
-    if (accel > 0.0) {
-        period_ns = (long)((double)scn->dt_us * 1e3 / accel);
-        next = board.rt.t0;
+    return 0;
+}
+
+/* the ticks until the scenario ends or a signal: 0, or 1 after a failure */
+static int run_ticks(const lnx_opts_t *o, lnx_board_t *board, ecu_app_t *app, const ecu_scn_t *scn,
+                     uint32_t *nv_saved_writes)
+{
+    ecu_sim_t *const sim = &board->sim;
+    struct timespec next = { 0, 0 };
+    long period_ns = 0;
+    double next_status = 0.0;
+    int rc = 0;
+    if (o->accel > 0.0) {
+        period_ns = (long)((double)scn->dt_us * 1e3 / o->accel);
+        next = board->rt.t0;
     }
     while (!stop_requested && !ecu_scn_done(&sim->drv)) {
         int st;
-        if (accel > 0.0) {
+        if (o->accel > 0.0) {
             timespec_add_ns(&next, period_ns);
             while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &next, NULL) == EINTR && !stop_requested) {
             }
         }
-        st = ecu_sim_run_tick(sim, &app);
-        if (nv_path != NULL && nv_save_if_written(sim, nv_path, &nv_saved_writes) != 0) {
+        st = ecu_sim_run_tick(sim, app);
+        if (o->nv_path != NULL && nv_save_if_written(sim, o->nv_path, nv_saved_writes) != 0) {
             rc = 1;
         }
         if (st < -100) {
             fprintf(stderr, "assg_ecu: plant step failed at tick %u: %s\n", (unsigned)sim->drv.tick,
                     eha_status_str(sim->plant_status));
-            rc = 1;
-            break;
+            return 1;
         }
         if (sim->drv.status != ECU_OK) {
             fprintf(stderr, "assg_ecu: the scenario driver's request was refused: %s\n",
                     ecu_status_str(sim->drv.status));
-            rc = 1;
-            break;
+            return 1;
         }
-        if (status_every > 0.0 && ecu_scn_time(&sim->drv) >= next_status) {
+        if (o->status_every > 0.0 && ecu_scn_time(&sim->drv) >= next_status) {
             ecu_app_status_t s;
-            (void)ecu_app_get_status(&app, &s);
+            (void)ecu_app_get_status(app, &s);
             printf("t=%8.3f  %-5s fault=%-18s r=%9.4f mm  y=%9.4f mm  u=%9.3f rpm\n", ecu_scn_time(&sim->drv),
                    ecu_mode_str(s.mode), ecu_fault_str(s.fault), ecu_scn_to_double(s.r_mm), ecu_scn_to_double(s.y_mm),
                    ecu_scn_to_double(s.u_rpm));
             fflush(stdout);
-            next_status += status_every;
+            next_status += o->status_every;
         }
     }
-    if (rec.f != NULL) {
-        if (fseek(rec.f, 0, SEEK_SET) != 0 || write_header(rec.f, (uint32_t)kind, scn->dt_us, rec.n, sim->drv.run_tick) != 0 ||
-            rec.failed || fclose(rec.f) != 0) {
-            fprintf(stderr, "assg_ecu: error writing %s\n", record_path);
+    return rc;
+}
+
+/* --metrics: the run as one JSON object on stdout */
+static void print_metrics(const lnx_opts_t *o, lnx_board_t *board, const ecu_app_t *app, const ecu_scn_t *scn)
+{
+    ecu_sim_metrics_t m;
+    ecu_diag_t d;
+    ecu_app_status_t s;
+    char can_json[512] = "";
+    if (board->have_can) {
+        char frag[320];
+        (void)can_port_counters_json(&board->can.cnt, frag, sizeof frag);
+        snprintf(can_json, sizeof can_json, ", \"can\": \"%s\", \"can_node\": %u, %s", board->can.name,
+                 (unsigned)board->can_node, frag);
+    }
+    (void)ecu_sim_metrics(&board->sim, &m);
+    (void)ecu_app_get_diag(app, &d);
+    (void)ecu_app_get_status(app, &s);
+    printf("{\"scenario\": \"%s\", \"controller\": \"%s\", \"build\": \"%s\", \"rmse_m\": %.9g, "
+           "\"are_pct\": %.9g, \"max_abs_err_m\": %.9g, \"energy_j\": %.9g, \"steps\": %ld, "
+           "\"mode\": \"%s\", \"fault\": \"%s\", \"ticks\": %u, \"overruns\": %u, \"late_starts\": %u, "
+           "\"exec_us_max\": %u, \"ctl_errors\": %u, \"saturations\": %u, \"wdg_withheld\": %u, "
+           "\"nv_pages_loaded\": %u, \"accel\": %g%s}\n",
+           scn->name, kind_name((uint32_t)o->kind), ASSG_FIXED ? "fixed" : "float", m.rmse_m, m.are_pct,
+           m.max_abs_err_m, m.energy_j, m.steps, ecu_mode_str(s.mode), ecu_fault_str(s.fault), (unsigned)d.ticks,
+           (unsigned)d.overruns, (unsigned)d.late_starts, (unsigned)d.exec_us_max, (unsigned)d.ctl_errors,
+           (unsigned)d.ctl_saturations, (unsigned)d.wdg_withheld, (unsigned)d.nv_load.loaded, o->accel, can_json);
+}
+
+/* after the run: the record's final header, a last store of the --nv file, the bus's counters,
+ * --metrics: rc, or 1 after a failure */
+static int finish(const lnx_opts_t *o, lnx_board_t *board, const ecu_app_t *app, const ecu_scn_t *scn,
+                  recorder_t *rec, uint32_t *nv_saved_writes, int rc)
+{
+    ecu_sim_t *const sim = &board->sim;
+    if (rec->f != NULL) {
+        if (fseek(rec->f, 0, SEEK_SET) != 0 ||
+            write_header(rec->f, (uint32_t)o->kind, scn->dt_us, rec->n, sim->drv.run_tick) != 0 || rec->failed ||
+            fclose(rec->f) != 0) {
+            fprintf(stderr, "assg_ecu: error writing %s\n", o->record_path);
             rc = 1;
         }
     }
-    if (nv_path != NULL && nv_save_if_written(sim, nv_path, &nv_saved_writes) != 0) {
+    if (o->nv_path != NULL && nv_save_if_written(sim, o->nv_path, nv_saved_writes) != 0) {
         rc = 1; /* a last try of a store that failed during the run */
     }
-    if (board.have_can) {
+    if (board->have_can) {
         ecu_can_stats_t cs;
-        (void)can_port_stats(&board.can, &cs); /* the kernel's final drop count (SO_MEMINFO) */
-        if (!want_metrics) {
-            const can_port_counters_t *c = &board.can.cnt;
+        (void)can_port_stats(&board->can, &cs); /* the kernel's final drop count (SO_MEMINFO) */
+        if (!o->want_metrics) {
+            const can_port_counters_t *c = &board->can.cnt;
             fprintf(stderr,
                     "assg_ecu: CAN %s node %u: tx %u, rx %u, tx_fail %u, malformed %u, filtered %u, own %u, "
                     "rx_err %u, rx_dropped %u\n",
-                    board.can.name, (unsigned)board.can_node, (unsigned)c->tx, (unsigned)c->rx,
+                    board->can.name, (unsigned)board->can_node, (unsigned)c->tx, (unsigned)c->rx,
                     (unsigned)c->tx_fail, (unsigned)c->malformed, (unsigned)c->filtered, (unsigned)c->own,
                     (unsigned)c->rx_err, (unsigned)c->rx_dropped);
         }
-        can_port_close(&board.can);
+        can_port_close(&board->can);
     }
-    if (want_metrics) {
-        ecu_sim_metrics_t m;
-        ecu_diag_t d;
-        ecu_app_status_t s;
-        char can_json[512] = "";
-        if (board.have_can) {
-            char frag[320];
-            (void)can_port_counters_json(&board.can.cnt, frag, sizeof frag);
-            snprintf(can_json, sizeof can_json, ", \"can\": \"%s\", \"can_node\": %u, %s", board.can.name,
-                     (unsigned)board.can_node, frag);
-        }
-        (void)ecu_sim_metrics(sim, &m);
-        (void)ecu_app_get_diag(&app, &d);
-        (void)ecu_app_get_status(&app, &s);
-        printf("{\"scenario\": \"%s\", \"controller\": \"%s\", \"build\": \"%s\", \"rmse_m\": %.9g, "
-               "\"are_pct\": %.9g, \"max_abs_err_m\": %.9g, \"energy_j\": %.9g, \"steps\": %ld, "
-               "\"mode\": \"%s\", \"fault\": \"%s\", \"ticks\": %u, \"overruns\": %u, \"late_starts\": %u, "
-               "\"exec_us_max\": %u, \"ctl_errors\": %u, \"saturations\": %u, \"wdg_withheld\": %u, "
-               "\"nv_pages_loaded\": %u, \"accel\": %g%s}\n",
-               scn->name, kind_name((uint32_t)kind), ASSG_FIXED ? "fixed" : "float", m.rmse_m, m.are_pct,
-               m.max_abs_err_m, m.energy_j, m.steps, ecu_mode_str(s.mode), ecu_fault_str(s.fault), (unsigned)d.ticks,
-               (unsigned)d.overruns, (unsigned)d.late_starts, (unsigned)d.exec_us_max, (unsigned)d.ctl_errors,
-               (unsigned)d.ctl_saturations, (unsigned)d.wdg_withheld, (unsigned)d.nv_load.loaded, accel, can_json);
+    if (o->want_metrics) {
+        print_metrics(o, board, app, scn);
     }
     return rc;
+}
+
+int main(int argc, char **argv)
+{
+    static lnx_board_t board; /* the port's state, owned here; board.sim is the virtual hardware */
+    static ecu_app_t app;
+    static lnx_opts_t opts;
+    uint32_t nv_saved_writes = 0u; /* sim->nv_writes already in the --nv file */
+    ecu_scn_t scn;
+    eha_params_t pp;
+    recorder_t rec;
+    int rc;
+
+    memset(&rec, 0, sizeof rec);
+    opts.can_node = 1u;
+    opts.kind = ECU_CTL_ASSG;
+    opts.accel = 1.0;
+    opts.duration = -1.0;
+    rc = parse_args(argc, argv, &opts);
+    if (rc != LNX_GO) {
+        return rc;
+    }
+    rc = load_scenario(&opts, &pp, &scn);
+    if (rc == 0) {
+        rc = start(&opts, &board, &app, &scn, &pp, &rec);
+    }
+    if (rc != 0) {
+        return rc;
+    }
+    signal(SIGINT, on_signal);
+    signal(SIGTERM, on_signal);
+    rc = run_ticks(&opts, &board, &app, &scn, &nv_saved_writes);
+    return finish(&opts, &board, &app, &scn, &rec, &nv_saved_writes, rc);
 }
