@@ -517,10 +517,83 @@ static void run_step(ecu_app_t *a)
     }
 }
 
+/* Step 5 of the tick: the mode logic (INIT, IDLE, RUN, FAULT) with this tick's requests. */
+static void mode_step(ecu_app_t *app, uint32_t req)
+{
+    const uint32_t mode_logic = app->mode;
+    switch (mode_logic) {
+    case ECU_MODE_INIT:
+        app->init_valid = app->y_valid ? app->init_valid + 1u : 0u;
+        app->u_out = ecu_real_approach(app->u_out, ASSG_R(0.0), app->idle_step);
+        app->r = app->y;
+        if ((req & ECU_REQ_ENABLE) != 0u) {
+            app->diag.req_rejected++;
+        }
+        if (app->init_valid >= app->params.task.init_samples) {
+            (void)ecu_ref_track(&app->ref, app->y);
+            set_mode(app, ECU_MODE_IDLE);
+        }
+        break;
+    case ECU_MODE_IDLE:
+        if ((req & ECU_REQ_ENABLE) != 0u && app->y_valid && app->ctl.ready == 1u) {
+            start_run(app); /* the first RUN command equals the present one (bumpless) */
+            run_step(app);
+            break;
+        }
+        if ((req & ECU_REQ_ENABLE) != 0u) {
+            app->diag.req_rejected++;
+        }
+        app->u_out = ecu_real_approach(app->u_out, ASSG_R(0.0), app->idle_step);
+        (void)ecu_ref_track(&app->ref, app->y);
+        app->r = app->y;
+        break;
+    case ECU_MODE_RUN:
+        if ((req & ECU_REQ_ENABLE) != 0u) {
+            app->diag.req_rejected++;
+        }
+        run_step(app);
+        break;
+    case ECU_MODE_FAULT:
+    default:
+        if ((req & ECU_REQ_ENABLE) != 0u) {
+            app->diag.req_rejected++;
+        }
+        app->u_out = ecu_real_approach(app->u_out, ASSG_R(0.0), app->fault_step);
+        app->r = app->y;
+        break;
+    }
+    if (app->mode == ECU_MODE_FAULT && mode_logic != ECU_MODE_FAULT) {
+        /* a fault raised by the mode logic of this tick stops the command at once */
+        app->u_out = ecu_real_approach(app->u_out, ASSG_R(0.0), app->fault_step);
+    }
+}
+
+/* Step 7 of the tick: its execution time from t0, the overruns and their fault. */
+static void exec_time_step(ecu_app_t *app, const ecu_hal_t *h, uint32_t t0)
+{
+    uint32_t t1 = 0u;
+    if (h->time_us(h->ctx, &t1) == ECU_HAL_OK) {
+        const uint32_t exec = t1 - t0;
+        app->diag.exec_us_last = exec;
+        if (exec > app->diag.exec_us_max) {
+            app->diag.exec_us_max = exec;
+        }
+        if (exec > app->period_us) {
+            app->diag.overruns++;
+            app->diag.overrun_run++;
+            if (app->params.mon.overrun_limit > 0u && app->diag.overrun_run >= app->params.mon.overrun_limit) {
+                enter_fault(app, ECU_FAULT_OVERRUN);
+            }
+        } else {
+            app->diag.overrun_run = 0u;
+        }
+    }
+}
+
 int ecu_app_tick(ecu_app_t *app)
 {
     const ecu_hal_t *h;
-    uint32_t t0 = 0u, t1 = 0u, req, mode_logic;
+    uint32_t t0 = 0u, req;
     uint16_t sensor_fault = ECU_FAULT_NONE;
     int hs, healthy, t0_ok;
     assg_real_t y = ASSG_R(0.0);
@@ -579,52 +652,7 @@ int ecu_app_tick(ecu_app_t *app)
     }
 
     /* 5. the mode logic */
-    mode_logic = app->mode;
-    switch (mode_logic) {
-    case ECU_MODE_INIT:
-        app->init_valid = app->y_valid ? app->init_valid + 1u : 0u;
-        app->u_out = ecu_real_approach(app->u_out, ASSG_R(0.0), app->idle_step);
-        app->r = app->y;
-        if ((req & ECU_REQ_ENABLE) != 0u) {
-            app->diag.req_rejected++;
-        }
-        if (app->init_valid >= app->params.task.init_samples) {
-            (void)ecu_ref_track(&app->ref, app->y);
-            set_mode(app, ECU_MODE_IDLE);
-        }
-        break;
-    case ECU_MODE_IDLE:
-        if ((req & ECU_REQ_ENABLE) != 0u && app->y_valid && app->ctl.ready == 1u) {
-            start_run(app); /* the first RUN command equals the present one (bumpless) */
-            run_step(app);
-            break;
-        }
-        if ((req & ECU_REQ_ENABLE) != 0u) {
-            app->diag.req_rejected++;
-        }
-        app->u_out = ecu_real_approach(app->u_out, ASSG_R(0.0), app->idle_step);
-        (void)ecu_ref_track(&app->ref, app->y);
-        app->r = app->y;
-        break;
-    case ECU_MODE_RUN:
-        if ((req & ECU_REQ_ENABLE) != 0u) {
-            app->diag.req_rejected++;
-        }
-        run_step(app);
-        break;
-    case ECU_MODE_FAULT:
-    default:
-        if ((req & ECU_REQ_ENABLE) != 0u) {
-            app->diag.req_rejected++;
-        }
-        app->u_out = ecu_real_approach(app->u_out, ASSG_R(0.0), app->fault_step);
-        app->r = app->y;
-        break;
-    }
-    if (app->mode == ECU_MODE_FAULT && mode_logic != ECU_MODE_FAULT) {
-        /* a fault raised by the mode logic of this tick stops the command at once */
-        app->u_out = ecu_real_approach(app->u_out, ASSG_R(0.0), app->fault_step);
-    }
+    mode_step(app, req);
 
     /* 6. actuator, status, telemetry */
     if (h->motor_set(h->ctx, app->u_out) != ECU_HAL_OK) {
@@ -638,21 +666,8 @@ int ecu_app_tick(ecu_app_t *app)
     (void)ecu_proto_send(app);
 
     /* 7. execution time and overruns */
-    if (t0_ok && h->time_us(h->ctx, &t1) == ECU_HAL_OK) {
-        const uint32_t exec = t1 - t0;
-        app->diag.exec_us_last = exec;
-        if (exec > app->diag.exec_us_max) {
-            app->diag.exec_us_max = exec;
-        }
-        if (exec > app->period_us) {
-            app->diag.overruns++;
-            app->diag.overrun_run++;
-            if (app->params.mon.overrun_limit > 0u && app->diag.overrun_run >= app->params.mon.overrun_limit) {
-                enter_fault(app, ECU_FAULT_OVERRUN);
-            }
-        } else {
-            app->diag.overrun_run = 0u;
-        }
+    if (t0_ok) {
+        exec_time_step(app, h, t0);
     }
 
     /* 8. watchdog: fed only while the loop itself is healthy */
