@@ -178,7 +178,7 @@ check: deps ## quick checks for the edit-test loop: unit, firmware and quick Pyt
 	$(Q)MAKE="$(MAKE)" SUITE_LOGS=$(BUILD)/check-logs scripts/run_suites.sh 2 test-gcc-float test-gcc-fixed \
 	  check-firmware check-python
 
-lint: ## cppcheck and clang-tidy, zero findings
+lint: ## cppcheck and clang-tidy on all C, ruff on the Python: zero findings
 	@scripts/lint.sh
 
 clean: ## removes build/
