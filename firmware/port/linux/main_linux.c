@@ -561,12 +561,12 @@ static int load_scenario(const lnx_opts_t *o, eha_params_t *pp, ecu_scn_t *out)
 }
 
 /* the virtual hardware, the --nv store, the bus, the real-time clock, the application with
- * the --set options, the recorder: 0 or the exit status */
-static int start(const lnx_opts_t *o, lnx_board_t *board, ecu_app_t *app, const ecu_scn_t *scn,
+ * the --set options, the recorder: 0 or the exit status.  The application keeps hal: it
+ * must live as long as app. */
+static int start(const lnx_opts_t *o, lnx_board_t *board, ecu_app_t *app, ecu_hal_t *hal, const ecu_scn_t *scn,
                  const eha_params_t *pp, recorder_t *rec)
 {
     ecu_sim_t *const sim = &board->sim;
-    ecu_hal_t hal;
     int i;
     if (ecu_sim_init(sim, scn, (uint32_t)o->kind, pp) != ECU_OK) {
         fprintf(stderr, "assg_ecu: the plant or the sensor rejected the scenario\n");
@@ -580,10 +580,10 @@ static int start(const lnx_opts_t *o, lnx_board_t *board, ecu_app_t *app, const 
             return 1;
         }
     }
-    (void)ecu_sim_hal(sim, &hal);
-    hal.ctx = board; /* == sim: the first member */
+    (void)ecu_sim_hal(sim, hal);
+    hal->ctx = board; /* == sim: the first member */
     if (o->can_spec != NULL) {
-        if (can_attach(board, &hal, o->can_spec, o->can_node, o->can_rcvbuf) != 0) {
+        if (can_attach(board, hal, o->can_spec, o->can_node, o->can_rcvbuf) != 0) {
             return 1;
         }
         (void)ecu_scn_driver_set_passive(&sim->drv, 1);
@@ -592,9 +592,9 @@ static int start(const lnx_opts_t *o, lnx_board_t *board, ecu_app_t *app, const 
     if (o->accel > 0.0) {
         board->rt.accel = o->accel;
         (void)clock_gettime(CLOCK_MONOTONIC, &board->rt.t0);
-        hal.time_us = rt_time_us;
+        hal->time_us = rt_time_us;
     }
-    if (ecu_app_init(app, &hal) != ECU_OK) {
+    if (ecu_app_init(app, hal) != ECU_OK) {
         fprintf(stderr, "assg_ecu: the application did not start\n");
         return 1;
     }
@@ -738,6 +738,7 @@ int main(int argc, char **argv)
     static lnx_board_t board; /* the port's state, owned here; board.sim is the virtual hardware */
     static ecu_app_t app;
     static lnx_opts_t opts;
+    ecu_hal_t hal; /* the application's HAL table, for the whole run */
     uint32_t nv_saved_writes = 0u; /* sim->nv_writes already in the --nv file */
     ecu_scn_t scn;
     eha_params_t pp;
@@ -755,7 +756,7 @@ int main(int argc, char **argv)
     }
     rc = load_scenario(&opts, &pp, &scn);
     if (rc == 0) {
-        rc = start(&opts, &board, &app, &scn, &pp, &rec);
+        rc = start(&opts, &board, &app, &hal, &scn, &pp, &rec);
     }
     if (rc != 0) {
         return rc;
