@@ -77,7 +77,7 @@ LIB_FLOAT=("lib||-Ilib/assg/include|$(lib_src fixed)")
 LIB_FIXED=("lib||-Ilib/assg/include|$(lib_src float)")
 COMPONENTS=(
     # the plant, the SIL, the plant tool and the drivers the Python tests run (mk/sim.mk, sil.mk, model.mk, bench.mk)
-    "host_sim||-D_POSIX_C_SOURCE=200809L $INC -Ihost_sim/sil|$(gitc 'host_sim/src/*.c' 'host_sim/sil/*.c' 'host_sim/tools/*.c' 'tests/tools/*.c' 'tests/bench/*.c')"
+    "host_sim||-D_POSIX_C_SOURCE=200809L $INC -Ihost_sim/sil -Itests/support|$(gitc 'host_sim/src/*.c' 'host_sim/sil/*.c' 'host_sim/tools/*.c' 'tests/tools/*.c' 'tests/bench/*.c')"
     # the application, the CAN codec, the common port code and the Linux port (mk/firmware.mk: FW_LNX_CFL)
     "firmware-linux||-D_POSIX_C_SOURCE=200809L $INC -Ihost_sim/sil $FW_INC -Ifirmware/port/common -Ifirmware/port/linux|$(gitc 'firmware/app/*.c' 'firmware/can/gen/*.c' 'firmware/port/common/*.c' 'firmware/port/linux/*.c')"
     # the MPS2-AN386 port for the Cortex-M4F (mk/firmware.mk: FW_CFL_m4-*, FW_ARM_INC)
