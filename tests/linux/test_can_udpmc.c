@@ -761,7 +761,15 @@ static unsigned send_n(can_port_t *tx, unsigned n)
     unsigned i, ok = 0;
     f.id = 0x105u; /* node 5's Command */
     for (i = 0; i < n; i++) {
-        ok += (can_port_send(tx, &f) == ECU_HAL_OK) ? 1u : 0u;
+        /* the sending socket is non-blocking: on a loaded machine loopback frees its buffer late
+         * (EAGAIN), so a refused send is retried, as a sender on a bus retries; at most 2 s */
+        unsigned tries = 0;
+        int rc;
+        while ((rc = can_port_send(tx, &f)) != ECU_HAL_OK && tries++ < 2000u) {
+            const struct timespec ts = { 0, 1000 * 1000 };
+            (void)nanosleep(&ts, NULL);
+        }
+        ok += (rc == ECU_HAL_OK) ? 1u : 0u;
     }
     return ok;
 }

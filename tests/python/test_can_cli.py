@@ -105,15 +105,17 @@ def test_ctl_modes(fake, capsys):
 
 
 def test_ctl_run(fake, capsys):
-    fake.master_timeout = 0.15
-    assert run_ctl(fake.chan, "run", "--shape", "sine", "--controller", "PID", "--duration", "0.5") == 0
+    # without keep-alives the fake faults 0.4 s into the 1.5 s run; with them (every 0.1 s) it
+    # does not, with 0.3 s of slack for a thread that a loaded machine schedules late
+    fake.master_timeout = 0.4
+    assert run_ctl(fake.chan, "run", "--shape", "sine", "--controller", "PID", "--duration", "1.5") == 0
     cap = capsys.readouterr()
     assert "mode Idle" in cap.out                     # disabled at the end
     assert "RUN with PID, reference Sine" in cap.err
     assert fake.ref_shape == 3 and fake.controller == 0 and fake.mode == "Idle"
     assert fake.rejects == []                         # a first session: nothing refused
     kinds = [n for n, _ in fake.accepted]
-    assert kinds.count("Command") >= 5                # keep-alives
+    assert kinds.count("Command") >= 10               # keep-alives
 
 
 def test_ctl_run_reports_fault(fake, capsys):
