@@ -385,8 +385,10 @@ def plot(path: Path, cfg: Config, rows) -> None:
                           and r["controller"] == c and r["build"] == "float"]) for cond in cfg.conditions]
             x = np.arange(len(cfg.conditions)) + i * w
             m = np.array([s[0] for s in st])
-            ax.bar(x, m, w, label=LABEL[c],
-                   yerr=[m - np.array([s[1] for s in st]), np.array([s[2] for s in st]) - m], capsize=2)
+            # the mean of equal values can differ from them in the last bit: clip the whiskers at 0
+            lo = np.maximum(m - np.array([s[1] for s in st]), 0.0)
+            hi = np.maximum(np.array([s[2] for s in st]) - m, 0.0)
+            ax.bar(x, m, w, label=LABEL[c], yerr=[lo, hi], capsize=2)
         ax.set_xticks(np.arange(len(cfg.conditions)) + 0.4 - w / 2, cfg.conditions, rotation=20)
         ax.set_yscale("log")
         ax.set_ylabel("RMSE [mm] (bars: seed mean, whiskers: min-max)")
