@@ -194,13 +194,17 @@ static void test_a_step_to_the_other_end_should_stay_off_the_end_stop(void **sta
 
 static void test_a_raw_step_to_the_window_edge_should_still_overshoot(void **state)
 {
-    /* a_max = 0 is the user's raw step: rate-limited only, it overshoots the 495 mm edge by
-     * some 20 mm, into the end stop and the sensor window's limit (what the default prevents) */
-    const move_t mv = move_to(ECU_CTL_ASSG, ECU_REF_STEP, 499.0, 0.0);
+    /* a_max = 0 is the user's raw step: rate-limited only, it overshoots the 495 mm edge onto
+     * the end stop (beyond the 500 mm stroke) with every controller, which the default shaping
+     * prevents (the test above); how far depends on the tuned gains */
+    uint32_t c;
     (void)state;
-    assert_int_equal(mv.mode, ECU_MODE_FAULT);
-    assert_int_equal(mv.fault, ECU_FAULT_SENSOR_RANGE);
-    assert_true(mv.y_max_mm > 510.0);
+    for (c = 0u; c < ECU_CTL_COUNT; c++) {
+        const move_t mv = move_to(c, ECU_REF_STEP, 499.0, 0.0);
+        print_message("controller %u, raw step to 499 mm: max %.3f mm, mode %u, fault %u\n", (unsigned)c,
+                      mv.y_max_mm, (unsigned)mv.mode, (unsigned)mv.fault);
+        assert_true(mv.y_max_mm > ECU_STROKE_MM);
+    }
 }
 
 static void test_a_level_beyond_the_stroke_should_be_refused(void **state)

@@ -61,6 +61,9 @@ CONFIGS = {
     # a tight actuator limit, a wide dead zone and a strong leakage: clipping, the frozen
     # integrator, no adaptation while clipped, the dead zone and the sigma modification
     "clipped": ["loop.u_max_rpm=40", "adapt.s_dead=2500", "adapt.leak=0.01"],
+    # the paper's prediction at full weight over 1-4 samples (the tuned file predicts only
+    # 0.03-0.05 samples ahead, at weight 0.48)
+    "full_prediction": ["sgp.pred_weight=1", "sgp.delta_min=1", "sgp.delta_max=4", "sgp.delta_init=2"],
 }
 
 FLAGS = ("adapted", "sat_dir")
@@ -338,7 +341,8 @@ PERTURBATIONS = {
     "eq41_k_sg_plus_1pct": ("compensation", _scale("k_sg", 1.01)),
     "eq9_c1_plus_1pct": ("tuned", _scale("c1", 1.01)),
     "eq30_exponent_off_by_one": ("tuned", _gm_exponent),
-    "aef_gamma_l_minus_1pct": ("tuned", _gamma_l),
+    # the AEF's gamma acts through the prediction: perturbed where the prediction has its full weight
+    "aef_gamma_l_minus_1pct": ("full_prediction", _gamma_l),
 }
 
 

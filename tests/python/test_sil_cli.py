@@ -266,8 +266,8 @@ def test_adaptive_gain_bound_times_are_reported(tmp_path):
             assert all(0.0 <= out[k] <= out["duration_s"] + 1e-9 for k in keys)
             for g in ("kp", "ki", "kd"):
                 assert out[f"{g}_at_min_s"] + out[f"{g}_at_max_s"] <= out["duration_s"] + 1e-9
-    # gains frozen at the bounds' midpoint never touch them; gains with a zero-width interval always do
+    # gains frozen inside their bounds never touch them; gains with a zero-width interval always do
     r = run(["--scenario", str(p), "--controller", "assg", "--set", "adapt.eta_p=0", "--set", "adapt.eta_i=0",
-             "--set", "adapt.eta_d=0"])
+             "--set", "adapt.eta_d=0", "--set", "adapt.kp_min=1", "--set", "adapt.kp_max=1000"])
     out = json.loads(r.stdout)
     assert out["kp_at_min_s"] == 0 and out["kp_at_max_s"] == 0, out
