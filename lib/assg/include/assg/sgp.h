@@ -25,6 +25,8 @@
  * yhat = y + w (yhat_GM1 - y).  w = 1 is the paper's scheme; w = 0 switches
  * the predictor off exactly (yhat = y), so that with preview = 0 and
  * k_SG = 0 the ASSG is its ASPID, which a tuner and an ablation need.
+ * Set it explicitly: a configuration cleared with memset or `= {0}` has w = 0,
+ * the predictor off.
  *
  * Ramp-in: the predictor does not switch on at once.  With j the number of
  * consecutive good GM1 predictions and w1 = min(j, R) / R, the controller
