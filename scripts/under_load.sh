@@ -27,11 +27,10 @@ trap 'kill "${hog_pids[@]}" 2>/dev/null; wait 2>/dev/null' EXIT
 echo "under_load: $what competing; $runs run(s) of: $*"
 # The QEMU suites' results are make targets (a log per image run): removed before every run,
 # so that each run runs the images again instead of finding them up to date.
-RUN_OUTPUTS=(build/arm/pil/*.log build/arm/pil/host_*.json build/stm32f405/test/*.log)
 fail=0
 for t in "$@"; do
     for r in $(seq "$runs"); do
-        rm -f "${RUN_OUTPUTS[@]}"
+        rm -f build/arm/pil/*.log build/arm/pil/host_*.json build/stm32f405/test/*.log
         t0=$(date +%s)
         if make --no-print-directory "$t" >"$logs/$t.$r.log" 2>&1 </dev/null; then res=passed; else res=FAILED; fail=1; fi
         echo "under_load: make $t run $r/$runs: $res in $(($(date +%s) - t0)) s (load $(cut -d' ' -f1 /proc/loadavg); log $logs/$t.$r.log)"
