@@ -262,6 +262,7 @@ int ecu_proto_init(ecu_proto_t *p, const ecu_page_can_t *cfg, uint32_t period_us
         return ECU_ERR_ARG;
     }
     memset(p, 0, sizeof *p);
+    p->diag.clock.source = (uint8_t)ECU_CLOCK_NOT_MEASURED;
     p->node = cfg->node_id;
     (void)ecu_e2e_rx_reset(&p->e2e);
     return ecu_proto_config(p, cfg, period_us);
@@ -405,10 +406,12 @@ static uint8_t link_state(const ecu_can_stats_t *l)
     return (l->error_passive != 0u) ? 1u : 0u;
 }
 
-/* the HAL's link statistics, once per Diagnostics period (not per frame: a syscall on Linux) */
+/* the HAL's link statistics and clock state, once per Diagnostics period (not per frame: a
+ * syscall on Linux); a failed call keeps the last values */
 static void read_link(ecu_app_t *a)
 {
     ecu_can_stats_t st;
+    ecu_clock_state_t ck;
     const ecu_hal_t *h = a->hal;
     if (h->can_stats != NULL && h->can_stats(h->ctx, &st) == ECU_HAL_OK) {
         a->proto.diag.link = st;
@@ -416,9 +419,30 @@ static void read_link(ecu_app_t *a)
             a->proto.diag.link_reads++;
         }
     }
+    if (h->clock_state != NULL && h->clock_state(h->ctx, &ck) == ECU_HAL_OK) {
+        a->proto.diag.clock = ck;
+    }
 }
 
-#define DIAG_PAGES 5u
+/* Diagnostics page 5: the controller's error counters, bus-off entries, transmit drops and the clock */
+static void diag_page5(const ecu_proto_diag_t *d, struct assg_can_diagnostics_t *m)
+{
+    const ecu_can_stats_t *l = &d->link;
+    const uint32_t src = d->clock.source;
+    if ((l->have & ECU_CAN_STATS_ERR_COUNT) != 0u) {
+        m->tec = l->tec;
+        m->rec = l->rec;
+        m->err_counts_valid = 1u;
+    }
+    if ((l->have & ECU_CAN_STATS_ERR_STATE) != 0u) {
+        m->bus_offs = sat16(l->bus_off_count);
+    }
+    m->tx_dropped = sat16(l->tx_dropped);
+    m->clock_source = (uint8_t)((src <= (uint32_t)ECU_CLOCK_NOT_MEASURED) ? src : (uint32_t)ECU_CLOCK_NOT_MEASURED);
+    m->clock_fail = (uint8_t)(d->clock.fail & (ECU_CLOCK_FAIL_OSC | ECU_CLOCK_FAIL_PLL | ECU_CLOCK_FAIL_SWITCH));
+}
+
+#define DIAG_PAGES 6u
 
 static void send_diag(ecu_app_t *a)
 {
@@ -449,10 +473,13 @@ static void send_diag(ecu_app_t *a)
             m.tx_frames = d->tx_frames;
             m.tx_failed = sat16(d->tx_failed);
             break;
-        default:
+        case 4u:
             m.rx_dropped = d->link.rx_dropped;
             m.rx_errors = sat16(d->link.rx_errors);
             m.link_state = link_state(&d->link);
+            break;
+        default:
+            diag_page5(d, &m);
             break;
         }
         (void)assg_can_diagnostics_pack(buf, &m, sizeof buf);

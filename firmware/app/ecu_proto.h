@@ -83,6 +83,8 @@ typedef struct {
     ecu_can_stats_t link;          /*!< the HAL's link statistics (can_stats), as of the last
                                         Diagnostics period; all 0 without can_stats */
     uint32_t link_reads;           /*!< can_stats calls that succeeded */
+    ecu_clock_state_t clock;       /*!< the HAL's clock_state as of the last Diagnostics period;
+                                        source ECU_CLOCK_NOT_MEASURED without clock_state */
 } ecu_proto_diag_t;
 
 /** \brief State of the protocol layer (part of ecu_app_t). */

@@ -101,6 +101,26 @@ typedef struct {
     uint32_t have;             /*!< ECU_CAN_STATS_* bits: which of the optional fields are measured */
 } ecu_can_stats_t;
 
+/** \brief Where the system clock comes from (ecu_clock_state_t.source; Diagnostics page 5 ClockSource). */
+typedef enum {
+    ECU_CLOCK_NOMINAL = 0,       /*!< the board's crystal and PLL: the clock it was designed for */
+    ECU_CLOCK_FALLBACK_FULL = 1, /*!< internal oscillator through the PLL: full speed, less accurate */
+    ECU_CLOCK_FALLBACK_SLOW = 2, /*!< internal oscillator without the PLL: reduced speed */
+    ECU_CLOCK_NOT_MEASURED = 3   /*!< the port has no clock tree to report (a host) */
+} ecu_clock_source_t;
+
+/** \brief Why the clock fell back (ecu_clock_state_t.fail bits; Diagnostics page 5 ClockFail). */
+#define ECU_CLOCK_FAIL_OSC 0x1u    /*!< the crystal oscillator did not become ready within its bound */
+#define ECU_CLOCK_FAIL_PLL 0x2u    /*!< the PLL did not lock within its bound */
+#define ECU_CLOCK_FAIL_SWITCH 0x4u /*!< the switch of the system clock to the PLL did not happen within its bound */
+
+/** \brief The clock the board runs on, as its start-up found it (clock_state). */
+typedef struct {
+    uint8_t source;            /*!< ecu_clock_source_t */
+    uint8_t fail;              /*!< ECU_CLOCK_FAIL_* bits (0 on the nominal clock) */
+    uint32_t sysclk_hz;        /*!< core clock [Hz] (0: unknown) */
+} ecu_clock_state_t;
+
 /** \brief Auxiliary measurements a board may have (telemetry only, no control use). */
 typedef struct {
     assg_real_t p_head_bar;    /*!< head-side chamber pressure [bar] */
@@ -108,7 +128,7 @@ typedef struct {
     assg_real_t load_n;        /*!< external load force [N] */
 } ecu_aux_t;
 
-/** \brief The HAL table.  Every pointer except the CAN ones and aux_read is required. */
+/** \brief The HAL table.  Every pointer except the CAN ones, clock_state and aux_read is required. */
 typedef struct ecu_hal {
     void *ctx;                 /*!< passed to every function */
 
@@ -156,6 +176,11 @@ typedef struct ecu_hal {
     /** The link's statistics (may be NULL: none).  Called once per Diagnostics
      *  period (can.diag_ms), not per frame. */
     int (*can_stats)(void *ctx, ecu_can_stats_t *stats);
+
+    /* ---- clock (optional, may be NULL: reported as not measured) ---------- */
+    /** The system clock's source and the reason for a fallback.  Called once per
+     *  Diagnostics period, like can_stats. */
+    int (*clock_state)(void *ctx, ecu_clock_state_t *clock);
 
     /* ---- auxiliary measurements (optional, may be NULL) ------------------- */
     /** Chamber pressures and load force, for the Pressures telemetry. */

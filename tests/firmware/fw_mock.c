@@ -123,6 +123,21 @@ static int mock_can_stats(void *ctx, ecu_can_stats_t *st)
     return ECU_HAL_OK;
 }
 
+static int mock_clock_state(void *ctx, ecu_clock_state_t *ck)
+{
+    (void)ctx;
+    if (fw_m.clock_status != 0) {
+        return fw_m.clock_status;
+    }
+    *ck = fw_m.clock;
+    return ECU_HAL_OK;
+}
+
+void fw_clock_attach(ecu_hal_t *hal)
+{
+    hal->clock_state = mock_clock_state;
+}
+
 static int mock_aux_read(void *ctx, ecu_aux_t *aux)
 {
     (void)ctx;

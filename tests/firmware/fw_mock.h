@@ -68,6 +68,8 @@ typedef struct {
     ecu_can_stats_t can_stats; /* what can_stats reports */
     int can_stats_status;     /* != 0: can_stats fails with it */
     unsigned can_stats_calls;
+    ecu_clock_state_t clock;  /* what clock_state reports (fw_clock_attach) */
+    int clock_status;         /* != 0: clock_state fails with it */
     ecu_aux_t aux;
 } fw_mock_t;
 
@@ -78,6 +80,8 @@ int mock_motor_set(void *ctx, assg_real_t speed);
 
 /* Give the HAL the mocked CAN functions (send, recv, stats) and aux_read (no CAN by default). */
 void fw_can_attach(ecu_hal_t *hal);
+/* Give the HAL the mocked clock_state (none by default: the clock is not measured). */
+void fw_clock_attach(ecu_hal_t *hal);
 /* Queue one frame for the application's next can_recv. */
 void fw_can_push(const ecu_can_frame_t *f);
 /* Frames sent with identifier id among the kept ones; the last one into *last (may be NULL). */

@@ -472,15 +472,15 @@ static void test_telemetry_should_follow_the_default_periods(void **state)
     assert_int_equal(fw_can_sent(ASSG_CAN_CONTROL_GAINS_FRAME_ID, NULL), 100u);
     assert_int_equal(fw_can_sent(ASSG_CAN_PRESSURES_FRAME_ID, NULL), 100u);
     assert_int_equal(fw_can_sent(ASSG_CAN_STATUS_FRAME_ID, NULL), 10u);
-    assert_int_equal(fw_can_sent(ASSG_CAN_DIAGNOSTICS_FRAME_ID, NULL), 5u); /* pages 0..4 */
+    assert_int_equal(fw_can_sent(ASSG_CAN_DIAGNOSTICS_FRAME_ID, NULL), 6u); /* pages 0..5 */
     assert_int_equal(fw_can_sent(ASSG_CAN_HEARTBEAT_FRAME_ID, &f), 1u);
     assert_int_equal(assg_can_heartbeat_unpack(&hb, f.data, f.len), 0);
     assert_int_equal(hb.state, 0x7F); /* IDLE: pre-operational */
     assert_int_equal(pdiag(&app).tx_frames, 1u + fw_m.n_tx);
 }
 
-/* the last Diagnostics page 4 sent */
-static struct assg_can_diagnostics_t last_diag_page4(void)
+/* the last Diagnostics page `page` sent */
+static struct assg_can_diagnostics_t last_diag_page(uint8_t page)
 {
     struct assg_can_diagnostics_t d;
     unsigned i;
@@ -490,11 +490,16 @@ static struct assg_can_diagnostics_t last_diag_page4(void)
         const ecu_can_frame_t *f = &fw_m.tx[i % FW_CAN_TX];
         struct assg_can_diagnostics_t x;
         if (f->id == ASSG_CAN_DIAGNOSTICS_FRAME_ID && assg_can_diagnostics_unpack(&x, f->data, f->len) == 0 &&
-            x.page == 4u) {
+            x.page == page) {
             d = x;
         }
     }
     return d;
+}
+
+static struct assg_can_diagnostics_t last_diag_page4(void)
+{
+    return last_diag_page(4u);
 }
 
 static void test_diagnostics_page_4_should_report_the_link_statistics(void **state)
@@ -550,6 +555,70 @@ static void test_diagnostics_page_4_without_can_stats_should_say_not_measured(vo
     assert_int_equal(d.rx_dropped, 0u);
     assert_int_equal(d.link_state, 3u);
     assert_int_equal(fw_m.can_stats_calls, 0u);
+}
+
+static void test_diagnostics_page_5_should_report_error_counters_bus_offs_tx_drops_and_clock(void **state)
+{
+    ecu_app_t app;
+    ecu_hal_t hal;
+    struct assg_can_diagnostics_t d;
+    (void)state;
+    fw_start(&app, &hal);
+    fw_can_attach(&hal);
+    fw_clock_attach(&hal);
+    fw_m.can_stats.tec = 130u;
+    fw_m.can_stats.rec = 7u;
+    fw_m.can_stats.bus_off_count = 70000u; /* saturates at 16 bits on the bus */
+    fw_m.can_stats.tx_dropped = 12u;
+    fw_m.can_stats.have = ECU_CAN_STATS_ERR_STATE | ECU_CAN_STATS_ERR_COUNT;
+    fw_m.clock.source = ECU_CLOCK_FALLBACK_SLOW;
+    fw_m.clock.fail = ECU_CLOCK_FAIL_OSC | ECU_CLOCK_FAIL_PLL;
+    fw_m.clock.sysclk_hz = 16000000u;
+    fw_run(&app, 1000);
+    d = last_diag_page(5u);
+    assert_int_equal(d.page, 5u);
+    assert_int_equal(d.tec, 130u);
+    assert_int_equal(d.rec, 7u);
+    assert_int_equal(d.err_counts_valid, 1u);
+    assert_int_equal(d.bus_offs, 65535u);
+    assert_int_equal(d.tx_dropped, 12u);
+    assert_int_equal(d.clock_source, 2u);
+    assert_int_equal(d.clock_fail, 3u);
+    /* the nominal clock; a failing clock_state keeps the last values */
+    fw_m.clock.source = ECU_CLOCK_NOMINAL;
+    fw_m.clock.fail = 0u;
+    fw_run(&app, 1000);
+    assert_int_equal(last_diag_page(5u).clock_source, 0u);
+    fw_m.clock_status = ECU_HAL_ERR;
+    fw_m.clock.source = ECU_CLOCK_FALLBACK_FULL;
+    fw_run(&app, 1000);
+    assert_int_equal(last_diag_page(5u).clock_source, 0u);
+    /* a driver without error counters: Tec/Rec 0 and flagged as not measured, bus-offs 0 without a state */
+    fw_m.can_stats.have = 0u;
+    fw_run(&app, 1000);
+    d = last_diag_page(5u);
+    assert_int_equal(d.err_counts_valid, 0u);
+    assert_int_equal(d.tec, 0u);
+    assert_int_equal(d.rec, 0u);
+    assert_int_equal(d.bus_offs, 0u);
+    assert_int_equal(d.tx_dropped, 12u);
+}
+
+static void test_diagnostics_page_5_without_hooks_should_say_not_measured(void **state)
+{
+    ecu_app_t app;
+    ecu_hal_t hal;
+    struct assg_can_diagnostics_t d;
+    (void)state;
+    fw_start(&app, &hal);
+    fw_can_attach(&hal);
+    hal.can_stats = NULL;
+    fw_run(&app, 1000);
+    d = last_diag_page(5u);
+    assert_int_equal(d.page, 5u);
+    assert_int_equal(d.err_counts_valid, 0u);
+    assert_int_equal(d.clock_source, 3u); /* ECU_CLOCK_NOT_MEASURED: no clock_state */
+    assert_int_equal(d.clock_fail, 0u);
 }
 
 static void test_fast_telemetry_should_carry_the_scaled_loop_signals(void **state)
@@ -720,6 +789,8 @@ int main(void)
         cmocka_unit_test(test_telemetry_should_follow_the_default_periods),
         cmocka_unit_test(test_diagnostics_page_4_should_report_the_link_statistics),
         cmocka_unit_test(test_diagnostics_page_4_without_can_stats_should_say_not_measured),
+        cmocka_unit_test(test_diagnostics_page_5_should_report_error_counters_bus_offs_tx_drops_and_clock),
+        cmocka_unit_test(test_diagnostics_page_5_without_hooks_should_say_not_measured),
         cmocka_unit_test(test_fast_telemetry_should_carry_the_scaled_loop_signals),
         cmocka_unit_test(test_a_refused_send_should_be_counted),
         cmocka_unit_test(test_binary32_conversions_should_match_the_compiler),

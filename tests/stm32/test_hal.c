@@ -4,7 +4,8 @@
  * rule through the HAL (the application's wdg_feed alone never reloads the
  * IWDG, the end of a completed task does), CAN start-up with the protocol's
  * filters for the node and frames through the HAL's can_send/can_recv, and a
- * CAN controller that does not answer (as in QEMU) making can_send fail.
+ * CAN controller that does not answer (as in QEMU) making can_send fail, and
+ * the clock's source and fallback reason through clock_state.
  */
 #include <setjmp.h>
 #include <stdarg.h>
@@ -172,6 +173,43 @@ static void test_can_stats_through_the_hal(void **state)
     assert_int_equal(hal.can_stats(hal.ctx, NULL), ECU_HAL_ERR_ARG);
 }
 
+/* Diagnostics page 5 on the STM32: the clock stm32_clock_init found, through the HAL's clock_state.
+ * Each case sets which oscillators the RCC model lets start (RM0090 6.3.1 HSERDY/PLLRDY, 6.3.3 SWS). */
+static void clock_case(int hse, int pll, int sw, uint8_t source, uint8_t fail, uint32_t sysclk_hz)
+{
+    ecu_clock_state_t ck;
+    model_reset();
+    mrcc.hse_works = hse;
+    mrcc.pll_works = pll;
+    mrcc.switch_works = sw;
+    assert_int_equal(stm32_board_init(&board, &hal, 1), 0);
+    assert_non_null(hal.clock_state);
+    memset(&ck, 0xA5, sizeof ck);
+    assert_int_equal(hal.clock_state(hal.ctx, &ck), ECU_HAL_OK);
+    assert_int_equal(ck.source, source);
+    assert_int_equal(ck.fail, fail);
+    assert_int_equal(ck.sysclk_hz, sysclk_hz);
+}
+
+static void test_clock_state_through_the_hal(void **state)
+{
+    ecu_clock_state_t ck;
+    stm32_clock_t bad;
+    (void)state;
+    clock_case(1, 1, 1, ECU_CLOCK_NOMINAL, 0u, 168000000u);
+    clock_case(0, 1, 1, ECU_CLOCK_FALLBACK_FULL, ECU_CLOCK_FAIL_OSC, 168000000u);
+    clock_case(1, 0, 1, ECU_CLOCK_FALLBACK_SLOW, ECU_CLOCK_FAIL_PLL, 16000000u);
+    clock_case(0, 0, 0, ECU_CLOCK_FALLBACK_SLOW, ECU_CLOCK_FAIL_OSC | ECU_CLOCK_FAIL_PLL, 16000000u);
+    clock_case(1, 1, 0, ECU_CLOCK_FALLBACK_SLOW, ECU_CLOCK_FAIL_SWITCH, 16000000u);
+    assert_int_equal(hal.clock_state(hal.ctx, NULL), ECU_HAL_ERR_ARG);
+    assert_int_equal(hal.clock_state(NULL, &ck), ECU_HAL_ERR_ARG);
+    /* a source the driver does not know is reported as not measured, not as nominal */
+    memset(&bad, 0, sizeof bad);
+    bad.source = 7u;
+    assert_int_equal(stm32_clock_state(&bad, &ck), ECU_HAL_OK);
+    assert_int_equal(ck.source, ECU_CLOCK_NOT_MEASURED);
+}
+
 static void test_can_absent(void **state)
 {
     ecu_can_frame_t f;
@@ -194,6 +232,7 @@ int main(void)
         cmocka_unit_test_setup(test_time_and_store_unmounted, setup),
         cmocka_unit_test_setup(test_can_through_the_hal, setup),
         cmocka_unit_test_setup(test_can_stats_through_the_hal, setup),
+        cmocka_unit_test_setup(test_clock_state_through_the_hal, setup),
         cmocka_unit_test_setup(test_can_absent, setup),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

@@ -179,6 +179,41 @@ static int stm32_can_stats(void *ctx, ecu_can_stats_t *s)
     return ECU_HAL_OK;
 }
 
+/* The clock that stm32_clock_init found, in the HAL's terms (hal.h, ecu_clock_state_t):
+ * Diagnostics page 5 ClockSource and ClockFail. */
+int stm32_clock_state(const stm32_clock_t *clk, ecu_clock_state_t *st)
+{
+    if (clk == 0 || st == 0) {
+        return ECU_HAL_ERR_ARG;
+    }
+    memset(st, 0, sizeof *st);
+    switch (clk->source) {
+    case STM32_CLK_SRC_HSE_PLL:
+        st->source = (uint8_t)ECU_CLOCK_NOMINAL;
+        break;
+    case STM32_CLK_SRC_HSI_PLL:
+        st->source = (uint8_t)ECU_CLOCK_FALLBACK_FULL;
+        break;
+    case STM32_CLK_SRC_HSI:
+        st->source = (uint8_t)ECU_CLOCK_FALLBACK_SLOW;
+        break;
+    default:
+        st->source = (uint8_t)ECU_CLOCK_NOT_MEASURED;
+        break;
+    }
+    st->fail = (uint8_t)((((clk->failed & STM32_CLK_FAIL_HSE) != 0u) ? ECU_CLOCK_FAIL_OSC : 0u) |
+                         (((clk->failed & STM32_CLK_FAIL_PLL) != 0u) ? ECU_CLOCK_FAIL_PLL : 0u) |
+                         (((clk->failed & STM32_CLK_FAIL_SWITCH) != 0u) ? ECU_CLOCK_FAIL_SWITCH : 0u));
+    st->sysclk_hz = clk->sysclk_hz;
+    return ECU_HAL_OK;
+}
+
+static int stm32_hal_clock_state(void *ctx, ecu_clock_state_t *st)
+{
+    const stm32_board_t *b = (const stm32_board_t *)ctx;
+    return (b == 0) ? ECU_HAL_ERR_ARG : stm32_clock_state(&b->clock, st);
+}
+
 int stm32_board_can_start(stm32_board_t *b, uint32_t node)
 {
     uint32_t ids[ECU_PROTO_RX_IDS];
@@ -249,5 +284,6 @@ int stm32_board_init(stm32_board_t *b, ecu_hal_t *hal, int use_flash_store)
     hal->can_send = stm32_can_send;
     hal->can_recv = stm32_can_recv;
     hal->can_stats = stm32_can_stats;
+    hal->clock_state = stm32_hal_clock_state;
     return 0;
 }

@@ -8,6 +8,7 @@
  *   NV store     flash sectors 1 and 2, two copies (stm32_nvstore.h)
  *   status       the console (USART2), on change
  *   CAN          bxCAN CAN1 (bxcan.h), filters from the protocol's master ids
+ *   clock state  stm32_clock_init's source and failures (clock_state: Diagnostics page 5)
  *   sensor/motor board_io.h: TIM3 encoder in, DAC speed out (board_io_stm32.c);
  *                the QEMU images link the loopback instead
  */
@@ -42,5 +43,9 @@ int stm32_board_init(stm32_board_t *b, ecu_hal_t *hal, int use_flash_store);
 /** CAN1: clocks, pins PB8/PB9, bxcan_init with the protocol's filters for node, interrupts.
  *  \return bxcan_init's status (the HAL's can_send fails until it is BXCAN_OK) */
 int stm32_board_can_start(stm32_board_t *b, uint32_t node);
+
+/** The clock stm32_clock_init found, as the HAL's clock_state reports it (Diagnostics page 5).
+ *  \return ECU_HAL_OK, ECU_HAL_ERR_ARG */
+int stm32_clock_state(const stm32_clock_t *clk, ecu_clock_state_t *st);
 
 #endif /* HAL_STM32_H */

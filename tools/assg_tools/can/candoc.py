@@ -28,7 +28,7 @@ PERIOD_PARAM = {
     "ControlPredictor": "can.telem_ctl_ms",
     "Pressures": "can.telem_ctl_ms",
     "Status": "can.status_ms",
-    "Diagnostics": "can.diag_ms (all 5 pages)",
+    "Diagnostics": "can.diag_ms (all pages)",
     "Heartbeat": "can.heartbeat_ms",
     "Command": "master (keep-alive; ECU timeout can.master_timeout_ms)",
 }
@@ -264,7 +264,8 @@ def render(db: Database, global_comment: str = "") -> str:
     w(f"At {br // 1000} kbit/s, with worst-case bit stuffing: a standard data frame of DLC bytes takes "
       "47 + 8·DLC bits (including the 3-bit intermission) plus floor((34 + 8·DLC − 1) / 4) stuff bits. "
       f"Periods are the DBC's GenMsgCycleTime (Diagnostics: {_diag_pages(db)} pages every 1000 ms, i.e. one "
-      f"frame per {1000 // _diag_pages(db)} ms on average); event messages (Reference, Setpoint, ParamRequest, ParamResponse) are not "
+      f"frame per {1000 / _diag_pages(db):.1f} ms on average, which the DBC's whole milliseconds round to "
+      f"{_dbc.cycle_ms(db.get_message_by_name('Diagnostics')):g} ms); event messages (Reference, Setpoint, ParamRequest, ParamResponse) are not "
       "in the periodic load.")
     w("")
     tab = busload.load_table(db, br)
@@ -341,6 +342,11 @@ def _frame_loss(w) -> None:
       "(master frames); on udp_multicast, datagrams of any sender on the group (the ECU filters "
       "afterwards). `assg-monitor` shows them on its line \"ECU rx\", the virtual ECU's `--metrics` as "
       "`can_rx_dropped`.")
+    w("* **Diagnostics page 5** gives the controller's side on a microcontroller: its error counters Tec "
+      "and Rec (ErrCountsValid 1), the bus-off entries (BusOffs; the controller recovers by itself) and the "
+      "frames the driver refused to queue (TxDropped), beside the clock the board started on (ClockSource, "
+      "ClockFail). `assg-monitor` shows them on its line \"ECU link\". The virtual ECU has no controller and "
+      "no clock tree: ErrCountsValid 0, ClockSource 3.")
     w("* The virtual ECU asks for a 2 MiB receive buffer with SO_RCVBUFFORCE (root), which the kernel "
       "doubles to 4 MiB: about 5,000 queued frames (about 830 bytes each), 0.55 s of a full 1 Mbit/s bus "
       "(about 9,000 frames/s) that the ECU may be late in reading before the kernel drops one. Without "

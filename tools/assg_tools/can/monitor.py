@@ -153,7 +153,7 @@ def render(state: MonitorState, bitrate: int, bus_desc: str = "", errors: int = 
                  f"  prediction {_f(pr, 'Prediction', '{:.2f}')} mm")
     lines.append(f"Pressures  head {_f(ps, 'HeadSide')} bar  rod {_f(ps, 'RodSide')} bar  load "
                  f"{_f(ps, 'LoadForce', '{:.1f}')} N")
-    d0, d1, d2, d3, d4 = (diag.get(i) for i in range(5))
+    d0, d1, d2, d3, d4, d5 = (diag.get(i) for i in range(6))
     lines.append(f"Rejected   length {_f(d0, 'RejectedLength', '{}')}  crc {_f(d0, 'RejectedCrc', '{}')}  "
                  f"counter {_f(d0, 'RejectedCounter', '{}')}  range {_f(d1, 'RejectedRange', '{}')}  "
                  f"state {_f(d1, 'RejectedState', '{}')}  format {_f(d1, 'RejectedFormat', '{}')}")
@@ -163,6 +163,7 @@ def render(state: MonitorState, bitrate: int, bus_desc: str = "", errors: int = 
     lines.append(f"ECU        overruns {_f(d2, 'Overruns', '{}')}  master timeouts {_f(d2, 'MasterTimeouts', '{}')}"
                  f"  tx frames {_f(d3, 'TxFrames', '{}')}  tx failed {_f(d3, 'TxFailed', '{}')}  loss {losss}")
     lines.append(render_rx(d4))
+    lines.append(render_link(d5))
     bps, fps = state.meter.rate(now)
     nbps, _ = state.node_meter.rate(now)
     lines.append(f"Bus load   {bps / 1000:.1f} kbit/s = {100 * bps / bitrate:.1f} % of {bitrate / 1000:g} kbit/s, "
@@ -185,6 +186,28 @@ def render_rx(d4: dict | None) -> str:
     state = LINK_STATES.get(int(d4["LinkState"]), str(d4["LinkState"]))
     warn = "  LOST FRAMES: the ECU's receive queue overflowed" if dropped else ""
     return f"ECU rx     dropped before read {dropped}  errors {int(d4['RxErrors'])}  link {state}{warn}"
+
+
+CLOCK_SOURCES = {0: "nominal", 1: "FALLBACK (internal oscillator, full speed)",
+                 2: "FALLBACK (internal oscillator, reduced speed)", 3: "not measured"}
+CLOCK_FAILS = ((1, "crystal did not start"), (2, "PLL did not lock"), (4, "switch to PLL failed"))
+
+
+def render_link(d5: dict | None) -> str:
+    """The CAN controller's error counters and the ECU's clock (Diagnostics page 5)."""
+    if not d5:
+        return "ECU link   - (no Diagnostics page 5 yet)"
+    if int(d5["ErrCountsValid"]):
+        counters = f"tec {int(d5['Tec'])}  rec {int(d5['Rec'])}"
+    else:
+        counters = "tec/rec not measured"
+    src = int(d5["ClockSource"])
+    clock = CLOCK_SOURCES.get(src, str(src))
+    why = [t for bit, t in CLOCK_FAILS if int(d5["ClockFail"]) & bit]
+    if why:
+        clock += ": " + ", ".join(why)
+    return (f"ECU link   {counters}  bus-offs {int(d5['BusOffs'])}  tx dropped {int(d5['TxDropped'])}"
+            f"  clock {clock}")
 
 
 def build_parser() -> argparse.ArgumentParser:
