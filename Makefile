@@ -181,7 +181,7 @@ test: deps ## every test suite of the project, TEST_JOBS at a time, with each on
 # builds with gcc, the firmware tests with gcc, and the Python tests not marked slow.
 check: deps ## quick checks for the edit-test loop: unit, firmware and quick Python tests
 	$(Q)$(MAKE) --no-print-directory -j2 build-gcc-float build-gcc-fixed fw-linux eha-tools \
-	  $(gcc-float_FWT) $(gcc-fixed_FWT)
+	  sil-bin can-echo model-trace $(gcc-float_FWT) $(gcc-fixed_FWT)
 	$(Q)MAKE="$(MAKE)" SUITE_LOGS=$(BUILD)/check-logs scripts/run_suites.sh 2 test-gcc-float test-gcc-fixed \
 	  check-firmware check-python
 

@@ -4,10 +4,16 @@
 builds (``make test-python`` builds them all first).  A missing file makes the test
 fail with a message naming the target, instead of skipping it: a suite that skips what
 it was meant to test would pass without testing anything.
+
+``mcast_addr``: a multicast group and UDP port of the test's own, for a virtual ECU on
+python-can's udp_multicast bus (random, so that runs on one host do not mix); the test is
+skipped on a host without an IPv4 multicast route.
 """
 
 from __future__ import annotations
 
+import random
+import socket
 from pathlib import Path
 
 import pytest
@@ -24,3 +30,21 @@ def pytest_runtest_setup(item):
         if not Path(path).exists():
             pytest.fail(f"{path} is missing: run `make {target}` (`make test-python` builds it first)",
                         pytrace=False)
+
+
+def multicast_ok() -> bool:
+    """True when this host can join an IPv4 multicast group (a route for 224.0.0.0/4)."""
+    try:
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+            s.setsockopt(socket.IPPROTO_IP, socket.IP_ADD_MEMBERSHIP,
+                         socket.inet_aton("239.74.163.2") + socket.inet_aton("0.0.0.0"))
+        return True
+    except OSError:
+        return False
+
+
+@pytest.fixture
+def mcast_addr() -> tuple[str, int]:
+    if not multicast_ok():
+        pytest.skip("IPv4 multicast is not available on this host (no route for 224.0.0.0/4)")
+    return f"239.75.{random.randint(2, 250)}.{random.randint(2, 250)}", random.randint(40000, 60000)

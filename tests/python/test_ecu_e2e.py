@@ -17,7 +17,6 @@ Each test uses its own multicast group, so runs on one host do not mix.
 import csv
 import json
 import os
-import random
 import signal
 import subprocess
 import sys
@@ -47,22 +46,9 @@ pytestmark = [pytest.mark.needs_build(ECU, "fw-linux"), pytest.mark.needs_build(
               pytest.mark.needs_build(BIN / "assg-ctl", "venv")]
 
 
-def _multicast_ok() -> bool:
-    import socket
-    try:
-        s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        s.setsockopt(socket.IPPROTO_IP, socket.IP_ADD_MEMBERSHIP, socket.inet_aton("239.74.163.2") + socket.inet_aton("0.0.0.0"))
-        s.close()
-        return True
-    except OSError:
-        return False
-
-
 @pytest.fixture
-def group():
-    if not _multicast_ok():
-        pytest.skip("IPv4 multicast is not available on this host (no route for 224.0.0.0/4)")
-    return f"239.74.{random.randint(164, 250)}.{random.randint(2, 250)}"
+def group(mcast_addr):
+    return mcast_addr[0]  # python-can's default port: assg-ctl -c GROUP
 
 
 @pytest.fixture

@@ -12,9 +12,7 @@ may be left next to it.  A file that is not a store of this build is refused
 with a clear message and left as it was.
 """
 import os
-import random
 import signal
-import socket
 import subprocess
 from pathlib import Path
 
@@ -31,21 +29,9 @@ PARAM = "pid.pid.kp"
 pytestmark = [pytest.mark.needs_build(str(ECU), "fw-linux"), pytest.mark.slow]
 
 
-def _multicast_ok() -> bool:
-    try:
-        s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        s.setsockopt(socket.IPPROTO_IP, socket.IP_ADD_MEMBERSHIP, socket.inet_aton("239.74.163.3") + socket.inet_aton("0.0.0.0"))
-        s.close()
-        return True
-    except OSError:
-        return False
-
-
 @pytest.fixture
-def bus_addr():
-    if not _multicast_ok():
-        pytest.skip("IPv4 multicast is not available on this host (no route for 224.0.0.0/4)")
-    return f"239.75.{random.randint(2, 250)}.{random.randint(2, 250)}", random.randint(40000, 60000)
+def bus_addr(mcast_addr):
+    return mcast_addr
 
 
 def _start(nv: Path, addr) -> subprocess.Popen:
