@@ -41,28 +41,13 @@ static assg_smcpid_cfg_t smc_cfg(void)
     return c;
 }
 
+/* the tests' ASSG (tests/support/assg_test_cfg.c) on the bench's loop and SMC-PID, whose gains lie
+ * inside its adaptation bounds; the predictor's derivative filter follows the loop's */
 static assg_ctrl_cfg_t assg_cfg(void)
 {
-    assg_ctrl_cfg_t c;
-    memset(&c, 0, sizeof c);
+    assg_ctrl_cfg_t c = assg_test_ctrl_cfg();
     c.aspid.smc = smc_cfg();
-    c.aspid.eta_p = ASSG_C(1e-4);
-    c.aspid.eta_i = ASSG_C(1e-4);
-    c.aspid.eta_d = ASSG_C(1e-6);
-    c.aspid.kp_min = ASSG_R(5.0);
-    c.aspid.kp_max = ASSG_R(14.0);
-    c.aspid.ki_min = ASSG_R(0.0);
-    c.aspid.ki_max = ASSG_R(10.0);
-    c.aspid.kd_min = ASSG_R(0.0);
-    c.aspid.kd_max = ASSG_R(0.1);
-    c.aspid.s_dead = ASSG_R(0.05);
-    c.aspid.leak = ASSG_C(1e-5);
-    /* the tests' predictor (tests/support/assg_test_cfg.c) with a GM2 as long as GM1, the loop's
-     * derivative filter and a wider compensation */
-    c.sgp = assg_test_sgp_cfg();
-    c.sgp.gm2.n = 8u;
     c.sgp.de_tau = c.aspid.smc.loop.d_tau;
-    c.sgp.comp_limit = ASSG_R(20.0);
     return c;
 }
 
