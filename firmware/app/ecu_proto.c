@@ -442,7 +442,21 @@ static void diag_page5(const ecu_proto_diag_t *d, struct assg_can_diagnostics_t 
     m->clock_fail = (uint8_t)(d->clock.fail & (ECU_CLOCK_FAIL_OSC | ECU_CLOCK_FAIL_PLL | ECU_CLOCK_FAIL_SWITCH));
 }
 
-#define DIAG_PAGES 6u
+/* Diagnostics page 6: the controller's error events, transmit errors */
+static void diag_page6(const ecu_proto_diag_t *d, struct assg_can_diagnostics_t *m)
+{
+    const ecu_can_stats_t *l = &d->link;
+    m->tx_errors = sat16(l->tx_errors);
+    if ((l->have & ECU_CAN_STATS_ERR_DETAIL) != 0u) {
+        m->bus_errors = sat16(l->bus_errors);
+        m->warning_entries = (uint8_t)((l->warning_entries > 255u) ? 255u : l->warning_entries);
+        m->passive_entries = (uint8_t)((l->passive_entries > 255u) ? 255u : l->passive_entries);
+        m->last_error_code = (uint8_t)(l->last_error_code & 7u);
+        m->err_detail_valid = 1u;
+    }
+}
+
+#define DIAG_PAGES 7u
 
 static void send_diag(ecu_app_t *a)
 {
@@ -478,8 +492,11 @@ static void send_diag(ecu_app_t *a)
             m.rx_errors = sat16(d->link.rx_errors);
             m.link_state = link_state(&d->link);
             break;
-        default:
+        case 5u:
             diag_page5(d, &m);
+            break;
+        default:
+            diag_page6(d, &m);
             break;
         }
         (void)assg_can_diagnostics_pack(buf, &m, sizeof buf);

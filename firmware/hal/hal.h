@@ -66,6 +66,7 @@ typedef struct {
 #define ECU_CAN_STATS_RX_DROPPED 0x01u /*!< rx_dropped: the driver/kernel counts what it dropped */
 #define ECU_CAN_STATS_ERR_STATE 0x02u  /*!< error_passive, bus_off, bus_off_count: the controller's state */
 #define ECU_CAN_STATS_ERR_COUNT 0x04u  /*!< tec, rec: the controller's error counters */
+#define ECU_CAN_STATS_ERR_DETAIL 0x08u /*!< bus_errors, warning_entries, passive_entries, last_error_code */
 
 /**
  * \brief Statistics of one CAN link, as its driver sees them (can_stats).
@@ -83,7 +84,8 @@ typedef struct {
  *  - a bxCAN/FDCAN driver: rx_dropped from the FIFO overrun flags (FOVR) and a
  *    full software ring, error_passive/bus_off from the error status register
  *    (ESR: EPVF, BOFF), tec/rec from ESR.TEC/REC, bus_off_count from its
- *    bus-off interrupts.
+ *    bus-off interrupts, bus_errors/warning_entries/passive_entries and
+ *    last_error_code (ESR.LEC) from its status-change interrupts.
  */
 typedef struct {
     uint32_t rx_frames;        /*!< frames the driver handed to the application (can_recv OK) */
@@ -98,6 +100,10 @@ typedef struct {
     uint8_t bus_off;           /*!< 1: the controller is bus-off now (ECU_CAN_STATS_ERR_STATE) */
     uint8_t tec;               /*!< transmit error counter (ECU_CAN_STATS_ERR_COUNT; 255 and up: 255) */
     uint8_t rec;               /*!< receive error counter (ECU_CAN_STATS_ERR_COUNT; 255 and up: 255) */
+    uint32_t bus_errors;       /*!< bus errors the controller reported (ECU_CAN_STATS_ERR_DETAIL) */
+    uint32_t warning_entries;  /*!< entries into error-warning (ECU_CAN_STATS_ERR_DETAIL) */
+    uint32_t passive_entries;  /*!< entries into error-passive (ECU_CAN_STATS_ERR_DETAIL) */
+    uint8_t last_error_code;   /*!< the controller's last error code, 0 none .. 7 (ECU_CAN_STATS_ERR_DETAIL) */
     uint32_t have;             /*!< ECU_CAN_STATS_* bits: which of the optional fields are measured */
 } ecu_can_stats_t;
 

@@ -472,7 +472,7 @@ static void test_telemetry_should_follow_the_default_periods(void **state)
     assert_int_equal(fw_can_sent(ASSG_CAN_CONTROL_GAINS_FRAME_ID, NULL), 100u);
     assert_int_equal(fw_can_sent(ASSG_CAN_PRESSURES_FRAME_ID, NULL), 100u);
     assert_int_equal(fw_can_sent(ASSG_CAN_STATUS_FRAME_ID, NULL), 10u);
-    assert_int_equal(fw_can_sent(ASSG_CAN_DIAGNOSTICS_FRAME_ID, NULL), 6u); /* pages 0..5 */
+    assert_int_equal(fw_can_sent(ASSG_CAN_DIAGNOSTICS_FRAME_ID, NULL), 7u); /* pages 0..6 */
     assert_int_equal(fw_can_sent(ASSG_CAN_HEARTBEAT_FRAME_ID, &f), 1u);
     assert_int_equal(assg_can_heartbeat_unpack(&hb, f.data, f.len), 0);
     assert_int_equal(hb.state, 0x7F); /* IDLE: pre-operational */
@@ -619,6 +619,41 @@ static void test_diagnostics_page_5_without_hooks_should_say_not_measured(void *
     assert_int_equal(d.err_counts_valid, 0u);
     assert_int_equal(d.clock_source, 3u); /* ECU_CLOCK_NOT_MEASURED: no clock_state */
     assert_int_equal(d.clock_fail, 0u);
+}
+
+static void test_diagnostics_page_6_should_report_the_controller_error_events(void **state)
+{
+    ecu_app_t app;
+    ecu_hal_t hal;
+    struct assg_can_diagnostics_t d;
+    (void)state;
+    fw_start(&app, &hal);
+    fw_can_attach(&hal);
+    fw_m.can_stats.tx_errors = 70000u;     /* saturates at 16 bits on the bus */
+    fw_m.can_stats.bus_errors = 9u;
+    fw_m.can_stats.warning_entries = 300u; /* saturates at 8 bits */
+    fw_m.can_stats.passive_entries = 2u;
+    fw_m.can_stats.last_error_code = 6u;   /* CRC */
+    fw_m.can_stats.have = ECU_CAN_STATS_ERR_DETAIL;
+    fw_run(&app, 1000);
+    d = last_diag_page(6u);
+    assert_int_equal(d.page, 6u);
+    assert_int_equal(d.tx_errors, 65535u);
+    assert_int_equal(d.bus_errors, 9u);
+    assert_int_equal(d.warning_entries, 255u);
+    assert_int_equal(d.passive_entries, 2u);
+    assert_int_equal(d.last_error_code, 6u);
+    assert_int_equal(d.err_detail_valid, 1u);
+    /* a driver that does not count them: zeros, flagged as not measured; TxErrors stays */
+    fw_m.can_stats.have = 0u;
+    fw_run(&app, 1000);
+    d = last_diag_page(6u);
+    assert_int_equal(d.err_detail_valid, 0u);
+    assert_int_equal(d.bus_errors, 0u);
+    assert_int_equal(d.warning_entries, 0u);
+    assert_int_equal(d.passive_entries, 0u);
+    assert_int_equal(d.last_error_code, 0u);
+    assert_int_equal(d.tx_errors, 65535u);
 }
 
 static void test_fast_telemetry_should_carry_the_scaled_loop_signals(void **state)
@@ -791,6 +826,7 @@ int main(void)
         cmocka_unit_test(test_diagnostics_page_4_without_can_stats_should_say_not_measured),
         cmocka_unit_test(test_diagnostics_page_5_should_report_error_counters_bus_offs_tx_drops_and_clock),
         cmocka_unit_test(test_diagnostics_page_5_without_hooks_should_say_not_measured),
+        cmocka_unit_test(test_diagnostics_page_6_should_report_the_controller_error_events),
         cmocka_unit_test(test_fast_telemetry_should_carry_the_scaled_loop_signals),
         cmocka_unit_test(test_a_refused_send_should_be_counted),
         cmocka_unit_test(test_binary32_conversions_should_match_the_compiler),

@@ -307,16 +307,20 @@ def test_monitor_shows_the_frames_the_ecu_lost_before_reading_them(fake, capsys)
     assert "ECU rx     dropped before read 518  errors 0  link not measured  LOST FRAMES" in out
 
 
-def test_monitor_and_diag_show_the_controller_counters_and_the_clock_fallback(fake, capsys):
+def test_monitor_and_diag_show_the_controller_counters_errors_and_the_clock_fallback(fake, capsys):
     # Diagnostics page 5: an error-passive controller that went bus-off twice, on the fallback clock
     fake.link5 = dict(Tec=130, Rec=7, BusOffs=2, TxDropped=12, ErrCountsValid=1, ClockSource=1, ClockFail=1)
+    # page 6: the error events behind it
+    fake.link6 = dict(TxErrors=40, BusErrors=9, WarningEntries=3, PassiveEntries=2, LastErrorCode=6, ErrDetailValid=1)
     assert monitor.main(bus_args(fake.chan) + ["--once", "--window", "0.5"]) == 0
     out = capsys.readouterr().out
     assert ("ECU link   tec 130  rec 7  bus-offs 2  tx dropped 12  clock FALLBACK (internal oscillator, "
             "full speed): crystal did not start") in out
+    assert "ECU errors tx errors 40  bus errors 9 (last CRC)  warning entries 3  passive entries 2" in out
     assert run_ctl(fake.chan, "diag", "--json", timeout="2") == 0
     d = json.loads(capsys.readouterr().out)
     assert {k: d[k] for k in fake.link5} == fake.link5
+    assert {k: d[k] for k in fake.link6} == fake.link6
 
 
 def test_monitor_once_nothing_exit_1(capsys):

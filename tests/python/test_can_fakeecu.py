@@ -95,8 +95,10 @@ class FakeEcu:
         self.saves = 0
         self.tx_frames = 0
         self.rx_dropped = 0  # Diagnostics page 4 RxDropped (a test may set it)
-        # Diagnostics page 5 (a test may set it): a virtual bus, no clock tree
+        # Diagnostics pages 5 and 6 (a test may set them): a virtual bus, no clock tree
         self.link5 = dict(Tec=0, Rec=0, BusOffs=0, TxDropped=0, ErrCountsValid=0, ClockSource=3, ClockFail=0)
+        self.link6 = dict(TxErrors=0, BusErrors=0, WarningEntries=0, PassiveEntries=0, LastErrorCode=0,
+                          ErrDetailValid=0)
         self.lock = threading.RLock()
         self.status_period, self.telem_period, self.diag_period = status_period, telem_period, diag_period
         self._stop = threading.Event()
@@ -303,6 +305,7 @@ class FakeEcu:
                     self.tx("Diagnostics", Page=3, TxFrames=self.tx_frames, TxFailed=0)
                     self.tx("Diagnostics", Page=4, RxDropped=self.rx_dropped, RxErrors=0, LinkState=3)
                     self.tx("Diagnostics", Page=5, **self.link5)
+                    self.tx("Diagnostics", Page=6, **self.link6)
                 if now >= t_hb:
                     t_hb = now + 0.2
                     self.tx("Heartbeat", State=HB[self.mode])

@@ -128,7 +128,7 @@ static void test_can_through_the_hal(void **state)
     assert_int_equal(g.data[0], 0x5A);
 }
 
-/* Diagnostics page 4 on the STM32: the driver's counters through the HAL's can_stats */
+/* Diagnostics pages 4-6 on the STM32: the driver's counters through the HAL's can_stats */
 static void test_can_stats_through_the_hal(void **state)
 {
     uint32_t ids[ECU_PROTO_RX_IDS];
@@ -150,9 +150,16 @@ static void test_can_stats_through_the_hal(void **state)
     bxcan_rx0_isr(&board.can);
     f.id = 0x185u;
     assert_int_equal(hal.can_send(hal.ctx, &f), ECU_HAL_OK);
+    /* error-warning with a form error (LEC 2), seen by the status-change interrupt */
+    mcan.esr = CAN_ESR_EWGF | (100u << CAN_ESR_TEC_SHIFT) | (2u << CAN_ESR_LEC_SHIFT);
+    bxcan_sce_isr(&board.can);
     /* error-passive with TEC 130 and REC 7, read from CAN_ESR without an interrupt */
     mcan.esr = CAN_ESR_EWGF | CAN_ESR_EPVF | (130u << CAN_ESR_TEC_SHIFT) | (7u << CAN_ESR_REC_SHIFT);
     assert_int_equal(hal.can_stats(hal.ctx, &st), ECU_HAL_OK);
+    assert_int_equal(st.bus_errors, 1u);
+    assert_int_equal(st.warning_entries, 1u);
+    assert_int_equal(st.passive_entries, 1u); /* the call reads the state from CAN_ESR and counts the entry */
+    assert_int_equal(st.last_error_code, 2u);
     assert_int_equal(st.rx_frames, 3u);
     assert_int_equal(st.rx_dropped, 1u);
     assert_int_equal(st.tx_frames, 1u);
@@ -162,7 +169,8 @@ static void test_can_stats_through_the_hal(void **state)
     assert_int_equal(st.tec, 130u);
     assert_int_equal(st.rec, 7u);
     assert_int_equal(st.bus_off_count, 0u);
-    assert_int_equal(st.have, ECU_CAN_STATS_RX_DROPPED | ECU_CAN_STATS_ERR_STATE | ECU_CAN_STATS_ERR_COUNT);
+    assert_int_equal(st.have, ECU_CAN_STATS_RX_DROPPED | ECU_CAN_STATS_ERR_STATE | ECU_CAN_STATS_ERR_COUNT |
+                                  ECU_CAN_STATS_ERR_DETAIL);
     /* bus-off: counted, the state reported, TEC saturates at 255 */
     mcan.esr = CAN_ESR_EWGF | CAN_ESR_EPVF | CAN_ESR_BOFF | (255u << CAN_ESR_TEC_SHIFT);
     assert_int_equal(hal.can_stats(hal.ctx, &st), ECU_HAL_OK);

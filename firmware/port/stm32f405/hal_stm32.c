@@ -145,11 +145,12 @@ static uint8_t sat_u8(uint32_t v)
     return (uint8_t)((v > 255u) ? 255u : v);
 }
 
-/* The bxCAN driver's counters in the HAL's terms (hal.h, ecu_can_stats_t): Diagnostics page 4.
+/* The bxCAN driver's counters in the HAL's terms (hal.h, ecu_can_stats_t): Diagnostics pages 4-6.
  * rx_dropped: frames the hardware FIFO overwrote (FOVR) and frames the software ring refused;
  * tx_errors: transmissions that ended with an error (TERR) or without TXOK; tx_dropped: frames
  * refused because the queue was full or the controller bus-off; the state and TEC/REC from
- * CAN_ESR; rcvbuf_bytes: the software receive ring. */
+ * CAN_ESR; the error events (bus errors, warning and passive entries, the last error code) from
+ * the status-change interrupt; rcvbuf_bytes: the software receive ring. */
 static int stm32_can_stats(void *ctx, ecu_can_stats_t *s)
 {
     stm32_board_t *b = (stm32_board_t *)ctx;
@@ -175,7 +176,11 @@ static int stm32_can_stats(void *ctx, ecu_can_stats_t *s)
     s->bus_off = (uint8_t)((c.state == (uint32_t)BXCAN_BUS_OFF) ? 1u : 0u);
     s->tec = sat_u8(c.tec);
     s->rec = sat_u8(c.rec);
-    s->have = ECU_CAN_STATS_RX_DROPPED | ECU_CAN_STATS_ERR_STATE | ECU_CAN_STATS_ERR_COUNT;
+    s->bus_errors = c.bus_errors;
+    s->warning_entries = c.warning_entries;
+    s->passive_entries = c.passive_entries;
+    s->last_error_code = (uint8_t)(c.last_lec & 7u);
+    s->have = ECU_CAN_STATS_RX_DROPPED | ECU_CAN_STATS_ERR_STATE | ECU_CAN_STATS_ERR_COUNT | ECU_CAN_STATS_ERR_DETAIL;
     return ECU_HAL_OK;
 }
 

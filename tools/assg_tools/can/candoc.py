@@ -347,6 +347,9 @@ def _frame_loss(w) -> None:
       "frames the driver refused to queue (TxDropped), beside the clock the board started on (ClockSource, "
       "ClockFail). `assg-monitor` shows them on its line \"ECU link\". The virtual ECU has no controller and "
       "no clock tree: ErrCountsValid 0, ClockSource 3.")
+    w("* **Diagnostics page 6** counts the controller's error events: failed transmissions (TxErrors), bus "
+      "errors with the last error code, and the entries into error-warning and error-passive "
+      "(ErrDetailValid 1 where the driver counts them). `assg-monitor` shows them on its line \"ECU errors\".")
     w("* The virtual ECU asks for a 2 MiB receive buffer with SO_RCVBUFFORCE (root), which the kernel "
       "doubles to 4 MiB: about 5,000 queued frames (about 830 bytes each), 0.55 s of a full 1 Mbit/s bus "
       "(about 9,000 frames/s) that the ECU may be late in reading before the kernel drops one. Without "

@@ -49,7 +49,7 @@ DEFAULT_TIMEOUT = 1.0
 PRIMING_FRAMES = 2
 MODES = ("Init", "Idle", "Run", "Fault")
 #: The pages of Diagnostics (the DBC's multiplexer Page): all are sent every can.diag_ms.
-DIAG_PAGES = (0, 1, 2, 3, 4, 5)
+DIAG_PAGES = (0, 1, 2, 3, 4, 5, 6)
 #: Diagnostics LinkState values.
 LINK_STATES = ("ErrorActive", "ErrorPassive", "BusOff", "NotMeasured")
 #: Reference shapes that take a Level.
@@ -716,7 +716,7 @@ class Ecu:
         return self.wait_status(lambda s: s.mode == want, timeout, f"mode {want.upper()}", fresh=True)
 
     def diagnostics(self, timeout: float | None = None, fresh: bool = False) -> dict[str, int]:
-        """The Diagnostics counters (all six pages merged; ``fresh``: pages
+        """The Diagnostics counters (all seven pages merged; ``fresh``: pages
         received after the call).  The ECU sends them every can.diag_ms (1 s).
         Page 4 has RxDropped: frames the ECU's driver or kernel dropped before
         the ECU could read them (docs/can.md, "Frame loss")."""

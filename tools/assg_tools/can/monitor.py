@@ -153,7 +153,7 @@ def render(state: MonitorState, bitrate: int, bus_desc: str = "", errors: int = 
                  f"  prediction {_f(pr, 'Prediction', '{:.2f}')} mm")
     lines.append(f"Pressures  head {_f(ps, 'HeadSide')} bar  rod {_f(ps, 'RodSide')} bar  load "
                  f"{_f(ps, 'LoadForce', '{:.1f}')} N")
-    d0, d1, d2, d3, d4, d5 = (diag.get(i) for i in range(6))
+    d0, d1, d2, d3, d4, d5, d6 = (diag.get(i) for i in range(7))
     lines.append(f"Rejected   length {_f(d0, 'RejectedLength', '{}')}  crc {_f(d0, 'RejectedCrc', '{}')}  "
                  f"counter {_f(d0, 'RejectedCounter', '{}')}  range {_f(d1, 'RejectedRange', '{}')}  "
                  f"state {_f(d1, 'RejectedState', '{}')}  format {_f(d1, 'RejectedFormat', '{}')}")
@@ -164,6 +164,7 @@ def render(state: MonitorState, bitrate: int, bus_desc: str = "", errors: int = 
                  f"  tx frames {_f(d3, 'TxFrames', '{}')}  tx failed {_f(d3, 'TxFailed', '{}')}  loss {losss}")
     lines.append(render_rx(d4))
     lines.append(render_link(d5))
+    lines.append(render_errors(d6))
     bps, fps = state.meter.rate(now)
     nbps, _ = state.node_meter.rate(now)
     lines.append(f"Bus load   {bps / 1000:.1f} kbit/s = {100 * bps / bitrate:.1f} % of {bitrate / 1000:g} kbit/s, "
@@ -208,6 +209,21 @@ def render_link(d5: dict | None) -> str:
         clock += ": " + ", ".join(why)
     return (f"ECU link   {counters}  bus-offs {int(d5['BusOffs'])}  tx dropped {int(d5['TxDropped'])}"
             f"  clock {clock}")
+
+
+LAST_ERRORS = ("none", "stuff", "form", "ack", "bit recessive", "bit dominant", "CRC", "set by software")
+
+
+def render_errors(d6: dict | None) -> str:
+    """The CAN controller's error events (Diagnostics page 6)."""
+    if not d6:
+        return "ECU errors - (no Diagnostics page 6 yet)"
+    tx = f"ECU errors tx errors {int(d6['TxErrors'])}"
+    if not int(d6["ErrDetailValid"]):
+        return tx + "  bus errors not measured"
+    lec = int(d6["LastErrorCode"])
+    return (f"{tx}  bus errors {int(d6['BusErrors'])} (last {LAST_ERRORS[lec & 7]})  "
+            f"warning entries {int(d6['WarningEntries'])}  passive entries {int(d6['PassiveEntries'])}")
 
 
 def build_parser() -> argparse.ArgumentParser:
