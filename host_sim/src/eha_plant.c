@@ -328,7 +328,7 @@ static inline void p_of_phi(const eha_plant_t *pl, double phi, int force_liq, do
         *p = pv + s;
         return;
     }
-    s = pl->p.ambient_pressure_pa - pv + b0 * phi;
+    s = pl->s_amb_pa + b0 * phi;
     *liq = (s > 0.0);
     if (force_liq < 0) {
         force_liq = *liq;
@@ -375,45 +375,32 @@ static double motor_advance(double w0, double wc, double tau, double amax, doubl
  *     x_s = clamp((k_p (p_pilot - p_t) - (p_ch - p_t) - dp_c) / range, 0, 1),
  *     p_pilot = the other chamber.  With x = 0 it is the plain check law.
  */
-static int check_region(const eha_params_t *p, double pch, double x)
+/* Region and flow of a check valve (v1, v2) on chamber pressure pch with
+ * pilot opening x: q, dq/dpch (*dq) and dq/dx (*dqx) of the region reg.
+ * chk = dp - dp_c with dp = p_t - p_ch. */
+static int check_region(double dp, double chk, double x)
 {
-    const double dp = p->charge_pressure_pa - pch;
-    const double chk = dp - p->check_crack_pa;
     if (chk > 0.0 && chk >= x * dp) {
         return REG_CHECK;           /* seat lifted by the flow itself */
     }
     return (x > 0.0) ? REG_PILOT : REG_CLOSED; /* pilot-lifted: orifice, both ways */
 }
 
-static void check_flow(const eha_params_t *p, int reg, double pch, double x, double *q,
-                       double dq[3])
+static void check_flow(double g, int reg, double dp, double chk, double x, double *q,
+                       double *dq, double *dqx)
 {
-    const double g = p->check_gradient_m3_per_s_pa;
-    const double dp = p->charge_pressure_pa - pch;
-    dq[1] = 0.0;
     if (reg == REG_CHECK) {
-        *q = g * (dp - p->check_crack_pa);
-        dq[0] = -g;
-        dq[2] = 0.0;
+        *q = g * chk;               /* g (dp - dp_c) */
+        *dq = -g;
+        *dqx = 0.0;
     } else if (reg == REG_PILOT) {
         *q = g * x * dp;
-        dq[0] = -g * x;
-        dq[2] = g * dp;
-    } else {
-        *q = 0.0;
-        dq[0] = 0.0;
-        dq[2] = 0.0;
-    }
-}
-
-static void relief_flow(const eha_params_t *p, int reg, double pch, double *q, double *dq)
-{
-    if (reg != REG_CLOSED) {
-        *q = p->relief_gradient_m3_per_s_pa * (pch - p->charge_pressure_pa - p->relief_crack_pa);
-        *dq = p->relief_gradient_m3_per_s_pa;
+        *dq = -g * x;
+        *dqx = g * dp;
     } else {
         *q = 0.0;
         *dq = 0.0;
+        *dqx = 0.0;
     }
 }
 
@@ -468,16 +455,16 @@ static void eval_pilots(const eha_plant_t *pl, const double x[NX], const regions
     const eha_params_t *p = &pl->p;
     int i;
 
-    for (i = 0; i < 2; ++i) {
-        e->dxs[i][0] = e->dxs[i][1] = 0.0;
-    }
+    e->dxs[0][0] = e->dxs[0][1] = e->dxs[1][0] = e->dxs[1][1] = 0.0;
     if (p->valve_set == EHA_VALVES_POCV) {
+#pragma GCC unroll 8
         for (i = 0; i < 2; ++i) {
             const int ch = i, pil = 1 - i;
             const double u = pilot_u(pl, e->p[ch], e->p[pil]);
-            const int r = force ? force->pilot[i] : pilot_region(u);
+            const int nat = pilot_region(u);
+            const int r = force ? force->pilot[i] : nat;
             double xs = 0.0;
-            e->nat.pilot[i] = (signed char)pilot_region(u);
+            e->nat.pilot[i] = (signed char)nat;
             e->used.pilot[i] = (signed char)r;
             if (r == PIL_ONE) {
                 xs = 1.0;
@@ -497,36 +484,49 @@ static void eval_pilots(const eha_plant_t *pl, const double x[NX], const regions
     }
 }
 
-/* the valve network, eq (3): regions, flows and their partials */
+/* the valve network, eq (3): regions, flows and their partials (each valve's
+ * flow depends on its own chamber's pressure and, for v1/v2, its pilot) */
 static void eval_valves(const eha_params_t *p, const regions_t *force, eval_t *e)
 {
-    double dq[3];
-    int i;
+    const double pt = p->charge_pressure_pa;
+    const double g_c = p->check_gradient_m3_per_s_pa, g_r = p->relief_gradient_m3_per_s_pa;
+    /* check valves v1, v2: dp = p_t - p_ch, chk = dp - dp_c */
+    const double dph = pt - e->p[H], dpr = pt - e->p[R];
+    const double chh = dph - p->check_crack_pa, chr = dpr - p->check_crack_pa;
+    /* relief valves v3, v4: p_ch - p_t - dp_r */
+    const double exh = e->p[H] - pt - p->relief_crack_pa;
+    const double exr = e->p[R] - pt - p->relief_crack_pa;
+    regions_t *u = &e->used;
 
-    /* valve network, eq (3) */
-    e->nat.valve[0] = (signed char)check_region(p, e->p[H], e->x[H]);
-    e->nat.valve[1] = (signed char)check_region(p, e->p[R], e->x[R]);
-    e->nat.valve[2] = (signed char)(e->p[H] - p->charge_pressure_pa - p->relief_crack_pa > 0.0);
-    e->nat.valve[3] = (signed char)(e->p[R] - p->charge_pressure_pa - p->relief_crack_pa > 0.0);
-    for (i = 0; i < 4; ++i) {
-        e->used.valve[i] = force ? force->valve[i] : e->nat.valve[i];
+    e->nat.valve[0] = (signed char)check_region(dph, chh, e->x[H]);
+    e->nat.valve[1] = (signed char)check_region(dpr, chr, e->x[R]);
+    e->nat.valve[2] = (signed char)(exh > 0.0);
+    e->nat.valve[3] = (signed char)(exr > 0.0);
+    if (force) {
+        memcpy(u->valve, force->valve, sizeof(u->valve));
+        u->liq[H] = force->liq[H];
+        u->liq[R] = force->liq[R];
+    } else {
+        memcpy(u->valve, e->nat.valve, sizeof(u->valve));
+        u->liq[H] = e->nat.liq[H];
+        u->liq[R] = e->nat.liq[R];
     }
-    check_flow(p, e->used.valve[0], e->p[H], e->x[H], &e->q[0], dq);
-    e->dq[0][H] = dq[0];
-    e->dq[0][R] = dq[1];
-    e->dq[0][2] = dq[2];
-    check_flow(p, e->used.valve[1], e->p[R], e->x[R], &e->q[1], dq);
-    e->dq[1][R] = dq[0];
-    e->dq[1][H] = dq[1];
-    e->dq[1][2] = dq[2];
-    relief_flow(p, e->used.valve[2], e->p[H], &e->q[2], &e->dq[2][H]);
-    e->dq[2][R] = 0.0;
-    e->dq[2][2] = 0.0;
-    relief_flow(p, e->used.valve[3], e->p[R], &e->q[3], &e->dq[3][R]);
-    e->dq[3][H] = 0.0;
-    e->dq[3][2] = 0.0;
-    e->used.liq[H] = force ? force->liq[H] : e->nat.liq[H];
-    e->used.liq[R] = force ? force->liq[R] : e->nat.liq[R];
+    check_flow(g_c, u->valve[0], dph, chh, e->x[H], &e->q[0], &e->dq[0], &e->dqx[0]);
+    check_flow(g_c, u->valve[1], dpr, chr, e->x[R], &e->q[1], &e->dq[1], &e->dqx[1]);
+    if (u->valve[2] != REG_CLOSED) {
+        e->q[2] = g_r * exh;
+        e->dq[2] = g_r;
+    } else {
+        e->q[2] = 0.0;
+        e->dq[2] = 0.0;
+    }
+    if (u->valve[3] != REG_CLOSED) {
+        e->q[3] = g_r * exr;
+        e->dq[3] = g_r;
+    } else {
+        e->q[3] = 0.0;
+        e->dq[3] = 0.0;
+    }
 }
 
 /* friction: viscous (Table 3) + optional Coulomb/Stribeck, tanh-regularised */
@@ -626,10 +626,11 @@ static void jacobian(const eha_plant_t *pl, const eval_t *e, jac_t *j)
     const double a_h = pl->a_head_m2, a_r = pl->a_rod_m2;
     const double kl = p->pump_leakage_m3_per_s_pa + p->cyl_leakage_m3_per_s_pa;
     const double im = pl->inv_mass;
-    const double dqh_dh = -kl + e->dq[0][H] - e->dq[2][H];
-    const double dqh_dr = kl + e->dq[0][R] - e->dq[2][R];
-    const double dqr_dh = kl + e->dq[1][H] - e->dq[3][H];
-    const double dqr_dr = -kl + e->dq[1][R] - e->dq[3][R];
+    /* a valve's flow depends on its own chamber only: the cross terms are the leakages */
+    const double dqh_dh = -kl + e->dq[0] - e->dq[2];
+    const double dqh_dr = kl;
+    const double dqr_dh = kl;
+    const double dqr_dr = -kl + e->dq[1] - e->dq[3];
     const double bh = e->beta[H], br = e->beta[R];
     const double ivh = e->ivol[H], ivr = e->ivol[R];
     j->j10 = e->dfes_dy * im;
@@ -640,12 +641,12 @@ static void jacobian(const eha_plant_t *pl, const eval_t *e, jac_t *j)
     j->j21 = -a_h * ivh;
     j->j22 = dqh_dh * bh * ivh;
     j->j23 = dqh_dr * br * ivh;
-    j->j24 = e->dq[0][2] * ivh;
+    j->j24 = e->dqx[0] * ivh;
     j->j30 = -e->d[3] * e->dvol_dy[R] * ivr;
     j->j31 = a_r * ivr;
     j->j32 = dqr_dh * bh * ivr;
     j->j33 = dqr_dr * br * ivr;
-    j->j35 = e->dq[1][2] * ivr;
+    j->j35 = e->dqx[1] * ivr;
     if (p->valve_set == EHA_VALVES_POCV) {
         const double it = pl->inv_tau_pilot;
         j->j42 = e->dxs[H][H] * bh * it;
@@ -729,28 +730,28 @@ static void lu_solve(double a[NX][NX], const int piv[NX], double b[NX])
  */
 typedef struct {
     int reduced;
-    double c, j10, j20, j30, j24, j35, j42, j43, j52, j53, d4i, d5i;
+    double c;
+    jac_t j;                    /* J, filled by jacobian() */
+    double d4i, d5i;            /* 1 / (1 - c j44), 1 / (1 - c j55) */
+    double c10, c20, c30, c24, c35; /* c j10, c j20, c j30, c j24 d4i, c j35 d5i */
     double mi[3][3];
     double lu[NX][NX];
     int piv[NX];
 } wsolve_t;
 
-static int w_prepare(const jac_t *j, double c, wsolve_t *w)
+static int w_prepare(wsolve_t *w, double c)
 {
+    const jac_t *j = &w->j;
     double m[3][3], det, scale;
     int i, k;
     w->c = c;
-    w->j10 = j->j10;
-    w->j20 = j->j20;
-    w->j30 = j->j30;
-    w->j24 = j->j24;
-    w->j35 = j->j35;
-    w->j42 = j->j42;
-    w->j43 = j->j43;
-    w->j52 = j->j52;
-    w->j53 = j->j53;
     w->d4i = 1.0 / (1.0 - c * j->j44);
     w->d5i = 1.0 / (1.0 - c * j->j55);
+    w->c10 = c * j->j10;
+    w->c20 = c * j->j20;
+    w->c30 = c * j->j30;
+    w->c24 = c * j->j24 * w->d4i;
+    w->c35 = c * j->j35 * w->d5i;
     m[0][0] = 1.0 - c * j->j11 - c * c * j->j10;
     m[0][1] = -c * j->j12;
     m[0][2] = -c * j->j13;
@@ -771,15 +772,13 @@ static int w_prepare(const jac_t *j, double c, wsolve_t *w)
     w->mi[2][2] = m[0][0] * m[1][1] - m[0][1] * m[1][0];
     det = m[0][0] * w->mi[0][0] + m[0][1] * w->mi[1][0] + m[0][2] * w->mi[2][0];
     scale = 1.0;
+#pragma GCC unroll 8
     for (i = 0; i < 3; ++i) {
-        double rn = 0.0;
-        for (k = 0; k < 3; ++k) {
-            rn += fabs(m[i][k]);
-        }
-        scale *= rn;
+        scale *= fabs(m[i][0]) + fabs(m[i][1]) + fabs(m[i][2]);
     }
     if (isfinite(det) && fabs(det) > 1e-9 * scale) {
         const double di = 1.0 / det;
+#pragma GCC unroll 8
         for (i = 0; i < 3; ++i) {
             for (k = 0; k < 3; ++k) {
                 w->mi[i][k] *= di;
@@ -823,23 +822,23 @@ static int w_prepare(const jac_t *j, double c, wsolve_t *w)
     return lu_factor(w->lu, w->piv);
 }
 
-static void w_solve(wsolve_t *w, double r[NX])
+static void w_solve(const wsolve_t *w, double r[NX])
 {
     double s0, s1, s2, k1, k2, k3;
     const double c = w->c;
     if (!w->reduced) {
-        lu_solve(w->lu, w->piv, r);
+        lu_solve((double (*)[NX])w->lu, w->piv, r);
         return;
     }
-    s0 = r[1] + c * w->j10 * r[0];
-    s1 = r[2] + c * w->j20 * r[0] + c * w->j24 * w->d4i * r[4];
-    s2 = r[3] + c * w->j30 * r[0] + c * w->j35 * w->d5i * r[5];
+    s0 = r[1] + w->c10 * r[0];
+    s1 = r[2] + w->c20 * r[0] + w->c24 * r[4];
+    s2 = r[3] + w->c30 * r[0] + w->c35 * r[5];
     k1 = w->mi[0][0] * s0 + w->mi[0][1] * s1 + w->mi[0][2] * s2;
     k2 = w->mi[1][0] * s0 + w->mi[1][1] * s1 + w->mi[1][2] * s2;
     k3 = w->mi[2][0] * s0 + w->mi[2][1] * s1 + w->mi[2][2] * s2;
     r[0] = r[0] + c * k1;
-    r[4] = (r[4] + c * (w->j42 * k2 + w->j43 * k3)) * w->d4i;
-    r[5] = (r[5] + c * (w->j52 * k2 + w->j53 * k3)) * w->d5i;
+    r[4] = (r[4] + c * (w->j.j42 * k2 + w->j.j43 * k3)) * w->d4i;
+    r[5] = (r[5] + c * (w->j.j52 * k2 + w->j.j53 * k3)) * w->d5i;
     r[1] = k1;
     r[2] = k2;
     r[3] = k3;
@@ -856,6 +855,7 @@ static void publish(eha_plant_t *pl, const eval_t *e)
     s->p_rod_pa = e->p[R];
     s->vol_head_m3 = e->vol[H];
     s->vol_rod_m3 = e->vol[R];
+#pragma GCC unroll 8
     for (i = 0; i < 4; ++i) {
         s->q_valve_m3_s[i] = e->q[i];
     }
@@ -894,6 +894,7 @@ static void accumulate_energy(eha_plant_t *pl, const eval_t *a, const eval_t *b,
     c->energy_valve_j[1] += hh * (fabs((pt - a->p[R]) * a->q[1]) + fabs((pt - b->p[R]) * b->q[1]));
     c->energy_valve_j[2] += hh * (fabs((a->p[H] - pt) * a->q[2]) + fabs((b->p[H] - pt) * b->q[2]));
     c->energy_valve_j[3] += hh * (fabs((a->p[R] - pt) * a->q[3]) + fabs((b->p[R] - pt) * b->q[3]));
+#pragma GCC unroll 8
     for (i = 0; i < 4; ++i) {
         if (b->q[i] != 0.0) {
             c->time_valve_open_s[i] += h;
@@ -918,6 +919,7 @@ static void accumulate_energy(eha_plant_t *pl, const eval_t *a, const eval_t *b,
 static void flow_vector(const eval_t *e, double f[NF])
 {
     int i;
+#pragma GCC unroll 8
     for (i = 0; i < 4; ++i) {
         f[i] = e->q[i];
     }
@@ -929,10 +931,10 @@ static void flow_vector(const eval_t *e, double f[NF])
 static void flow_times(const eha_plant_t *pl, const eval_t *e, const double k[NX], double out[NF])
 {
     const double dph = e->beta[H] * k[2], dpr = e->beta[R] * k[3];
-    out[0] = e->dq[0][H] * dph + e->dq[0][R] * dpr + e->dq[0][2] * k[4];
-    out[1] = e->dq[1][H] * dph + e->dq[1][R] * dpr + e->dq[1][2] * k[5];
-    out[2] = e->dq[2][H] * dph;
-    out[3] = e->dq[3][R] * dpr;
+    out[0] = e->dq[0] * dph + e->dqx[0] * k[4];
+    out[1] = e->dq[1] * dpr + e->dqx[1] * k[5];
+    out[2] = e->dq[2] * dph;
+    out[3] = e->dq[3] * dpr;
     out[4] = 0.0;
     out[5] = pl->p.pump_leakage_m3_per_s_pa * (dph - dpr);
     out[6] = pl->p.cyl_leakage_m3_per_s_pa * (dph - dpr);
@@ -946,15 +948,18 @@ static void accumulate_volumes(eha_plant_t *pl, const eval_t *e0, const eval_t *
     const double gh = ROS2_GAMMA * h, hh = 0.5 * h;
     double f0[NF], fs[NF], jk[NF], ks[NX], d[NF];
     int i;
+#pragma GCC unroll 8
     for (i = 0; i < NX; ++i) {
         ks[i] = k1[i] + k2[i];
     }
     flow_vector(e0, f0);
     flow_vector(es, fs);
     flow_times(pl, e0, ks, jk);
+#pragma GCC unroll 8
     for (i = 0; i < NF; ++i) {
         d[i] = hh * (f0[i] + fs[i] + gh * jk[i]);
     }
+#pragma GCC unroll 8
     for (i = 0; i < 4; ++i) {
         c->vol_valve_m3[i] += d[i];
     }
@@ -991,24 +996,27 @@ static int substep(eha_plant_t *pl, double h, double wcmd, double f_ext, double 
 
     for (attempt = 0; attempt < MAX_ATTEMPTS; ++attempt) {
         double xs[NX];
-        jac_t j;
         wsolve_t w;
-        jacobian(pl, start, &j);
-        if (w_prepare(&j, gh, &w) != EHA_OK) {
+        jacobian(pl, start, &w.j);
+        if (w_prepare(&w, gh) != EHA_OK) {
             return EHA_ERR_NUMERIC;
         }
+#pragma GCC unroll 8
         for (i = 0; i < NX; ++i) {
             k1[i] = start->d[i];
         }
         w_solve(&w, k1);
+#pragma GCC unroll 8
         for (i = 0; i < NX; ++i) {
             xs[i] = x0[i] + h * k1[i];
         }
         evaluate(pl, xs, w1, f_ext, &force, &es);
+#pragma GCC unroll 8
         for (i = 0; i < NX; ++i) {
             k2[i] = es.d[i] - 2.0 * k1[i];
         }
         w_solve(&w, k2);
+#pragma GCC unroll 8
         for (i = 0; i < NX; ++i) {
             x1[i] = x0[i] + h * (1.5 * k1[i] + 0.5 * k2[i]);
         }
@@ -1040,12 +1048,14 @@ static int substep(eha_plant_t *pl, double h, double wcmd, double f_ext, double 
         }
         /* local error estimate: ROS2 against its embedded first-order
          * solution x0 + h k1, i.e. h (k1 + k2) / 2, in units of the tolerance */
+#pragma GCC unroll 8
         for (i = 0; i < NX; ++i) {
             if (fabs(h * 0.5 * (k1[i] + k2[i])) > pl->tol[i]) {
                 return SUBSTEP_SPLIT;
             }
         }
     }
+#pragma GCC unroll 8
     for (i = 0; i < NX; ++i) {
         if (!isfinite(x1[i])) {
             return EHA_ERR_NUMERIC;
@@ -1057,6 +1067,7 @@ static int substep(eha_plant_t *pl, double h, double wcmd, double f_ext, double 
     /* The pilot openings are bounded by construction (targets in [0, 1]); keep
      * them there exactly, and flush decays below 1e-12 to 0 so that they never
      * reach subnormal numbers (slow arithmetic). */
+#pragma GCC unroll 8
     for (i = 4; i < NX; ++i) {
         const double c = (x1[i] < 1e-12) ? 0.0 : ((x1[i] > 1.0) ? 1.0 : x1[i]);
         if (c != x1[i]) {
@@ -1101,13 +1112,14 @@ static int advance(eha_plant_t *pl, double hn, double wcmd, double f_ext, eval_t
     if (hn != pl->dec_h) {
         int l;
         for (l = 0; l <= EHA_SPLIT_LEVELS; ++l) {
-            pl->dec[l] = exp(-ldexp(hn, -l) / pl->p.motor_time_constant_s);
+            pl->hlev[l] = ldexp(hn, -l); /* exact: a power-of-two scaling */
+            pl->dec[l] = exp(-pl->hlev[l] / pl->p.motor_time_constant_s);
         }
         pl->dec_h = hn;
     }
     while (pos < whole) {
         const uint32_t len = whole >> lvl;
-        const double hl = (lvl == 0u) ? hn : ldexp(hn, -(int)lvl);
+        const double hl = pl->hlev[lvl];
         const int st = substep(pl, hl, wcmd, f_ext, pl->dec[lvl], lvl < SPLIT_LEVELS, *cur, *nxt);
         if (st == SUBSTEP_SPLIT && lvl < SPLIT_LEVELS) {
             ++lvl;
@@ -1146,6 +1158,7 @@ static void derive(eha_plant_t *pl)
     pl->v_floor_head_m3 = VOLUME_FLOOR_FRACTION * p->dead_volume_head_m3;
     pl->v_floor_rod_m3 = VOLUME_FLOOR_FRACTION * p->dead_volume_rod_m3;
     pl->air_c_pa = p->free_air_fraction * (p->ambient_pressure_pa - p->vapour_pressure_pa);
+    pl->s_amb_pa = p->ambient_pressure_pa - p->vapour_pressure_pa;
     pl->inv_mass = 1.0 / p->mass_kg;
     pl->inv_tau_pilot = 1.0 / p->pocv_pilot_time_constant_s;
     pl->inv_range = 1.0 / p->pocv_opening_range_pa;

@@ -205,7 +205,8 @@ typedef struct {
     double x[2];          /*!< POCV pilot openings (states) */
     double dxs[2][2];     /*!< d(pilot target of valve c)/d(p_H, p_R) */
     double q[4];          /*!< valve flows, nominal direction positive */
-    double dq[4][3];      /*!< d q_i / d(p_H, p_R, own pilot opening) */
+    double dq[4];         /*!< d q_i / d(pressure of its own chamber) */
+    double dqx[2];        /*!< d q_i / d(own pilot opening), v1 and v2 */
     double qp, qpl, qcl;  /*!< Q_pump, pump leakage, cylinder leakage */
     double disp;          /*!< D * omega */
     double fes, dfes_dy, dfes_dv; /*!< end-stop force (+ extends) and partials */
@@ -225,11 +226,13 @@ typedef struct {
     double a_head_m2, a_rod_m2;   /*!< derived areas */
     double v_floor_head_m3, v_floor_rod_m3; /*!< numerical volume floors */
     double air_c_pa;              /*!< free_air_fraction*(ambient - vapour) */
+    double s_amb_pa;              /*!< ambient - vapour pressure */
     double inv_mass, inv_tau_pilot, inv_range; /*!< derived reciprocals */
     double phi_head, phi_rod;     /*!< integrated states: log-density ln(rho/rho_ambient) */
     double pilot[2];              /*!< integrated states: POCV pilot openings */
     double tol[6];                /*!< local error tolerance per integrated state */
     double dec_h;                 /*!< nominal sub-step of the decay table (0: stale) */
+    double hlev[EHA_SPLIT_LEVELS + 1]; /*!< sub-step length per halving level */
     double dec[EHA_SPLIT_LEVELS + 1]; /*!< motor decay exp(-h/tau) per halving level */
     int lvl_hint;                 /*!< halving level the next nominal sub-step starts at */
     eha_eval_t ev[2];             /*!< evaluation buffers; ev[ev_cur] is the natural one at the state */
