@@ -574,6 +574,28 @@ void sil_traj_range(const sil_traj_t *t, double duration_s, double *lo, double *
     }
 }
 
+int sil_traj_envelope(const sil_traj_t *t, double *lo, double *hi)
+{
+    int i;
+    /* |sin| <= 1 in floating point too, and rounding is monotonic: with the terms
+     * summed in sil_traj_eval()'s order, every sample lies within [lo, hi] */
+    *lo = *hi = t->offset_m;
+    switch (t->shape) {
+    case SIL_TRAJ_SINE:
+        *lo -= fabs(t->amplitude_m);
+        *hi += fabs(t->amplitude_m);
+        return 0;
+    case SIL_TRAJ_MULTISINE:
+        for (i = 0; i < t->n_sines; i++) {
+            *lo -= fabs(t->sine_amp_m[i]);
+            *hi += fabs(t->sine_amp_m[i]);
+        }
+        return 0;
+    default:
+        return -1; /* no sine: sil_traj_range() is cheap */
+    }
+}
+
 double sil_load_eval(const sil_scenario_t *s, double time_s)
 {
     int i;

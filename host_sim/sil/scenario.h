@@ -87,6 +87,9 @@ int sil_scenario_load(const char *path, sil_scenario_t *s, char *err, size_t err
 double sil_traj_eval(const sil_traj_t *t, double time_s);
 /* Lowest and highest reference over [0, duration] (sampled at 1 ms). */
 void sil_traj_range(const sil_traj_t *t, double duration_s, double *lo, double *hi);
+/* An envelope of every sample of a sine or multisine reference (offset -+ the sum of
+ * |amplitudes|) without evaluating one: 0, or -1 for the other shapes. */
+int sil_traj_envelope(const sil_traj_t *t, double *lo, double *hi);
 /* Load force [N] at time t (piecewise linear, held beyond the points). */
 double sil_load_eval(const sil_scenario_t *s, double time_s);
 /* Sum of the disturbance pulses active at time t [N]. */

@@ -392,7 +392,11 @@ static int load_inputs(sil_args_t *a, sil_run_t *run)
     }
     sil_drift_apply(sc, &run->pp_base, 0.0, &run->pp);
     run->pp_now = run->pp;
-    sil_traj_range(&sc->traj, sc->duration_s, &lo, &hi);
+    /* the sampled range (a sin() per millisecond, as much as the run's reference) only
+     * where the envelope of a sine does not already lie within the stroke */
+    if (sil_traj_envelope(&sc->traj, &lo, &hi) != 0 || lo < 0.0 || hi > run->pp.stroke_m) {
+        sil_traj_range(&sc->traj, sc->duration_s, &lo, &hi);
+    }
     if (lo < 0.0 || hi > run->pp.stroke_m) {
         fprintf(stderr, "assg_sil: %s: [trajectory] the reference spans [%g, %g] m, outside the %g m stroke\n",
                 sc->path, lo, hi, run->pp.stroke_m);
