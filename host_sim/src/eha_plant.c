@@ -453,10 +453,10 @@ static void eval_volumes(const eha_plant_t *pl, double y, eval_t *e)
 static void eval_pilots(const eha_plant_t *pl, const double x[NX], const regions_t *force, eval_t *e)
 {
     const eha_params_t *p = &pl->p;
-    int i;
 
     e->dxs[0][0] = e->dxs[0][1] = e->dxs[1][0] = e->dxs[1][1] = 0.0;
     if (p->valve_set == EHA_VALVES_POCV) {
+        int i;
 #pragma GCC unroll 8
         for (i = 0; i < 2; ++i) {
             const int ch = i, pil = 1 - i;
