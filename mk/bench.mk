@@ -1,6 +1,7 @@
 # make bench: instruction counts per controller step (callgrind), instance
-# sizes, both builds, and the SIL real-time factor, written to
-# results/bench.md and results/bench.json.
+# sizes, both builds, whole SIL runs counted, written to results/bench.md and
+# results/bench.json; the wall-clock figures (SIL real-time factor, CAN
+# latencies) to build/bench/wallclock.md, which is not committed.
 BENCH_BIN_float := $(BUILD)/gcc-float/bench_step
 BENCH_BIN_fixed := $(BUILD)/gcc-fixed/bench_step
 
@@ -12,6 +13,7 @@ $(BUILD)/gcc-fixed/bench_step: $(BENCH_SRC) tests/support/assg_test_cfg.h $(gcc-
 	$(Q)$(CC) $(WARN) -O2 -DASSG_FIXED=1 $(INC) -Itests/support $(BENCH_SRC) $(gcc-fixed_LIB) -lm -o $@
 
 .PHONY: bench
-bench: deps $(BENCH_BIN_float) $(BENCH_BIN_fixed) sil-bin ## instruction counts per step (callgrind), sizes, SIL speed: results/bench.*
+bench: deps $(BENCH_BIN_float) $(BENCH_BIN_fixed) sil-bin ## instruction counts per step and SIL run (callgrind), sizes: results/bench.*; wall clock: build/bench/
 	$(Q)mkdir -p results
-	$(Q)$(PYTHON) scripts/bench.py --float $(BENCH_BIN_float) --fixed $(BENCH_BIN_fixed) --sil $(SIL_BIN) --out results
+	$(Q)$(PYTHON) scripts/bench.py --float $(BENCH_BIN_float) --fixed $(BENCH_BIN_fixed) --sil $(SIL_BIN) --out results \
+	  --wallclock-out $(BUILD)/bench --vcan $(BUILD)/vcan/bench_vcan.md

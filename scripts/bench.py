@@ -12,8 +12,11 @@ scenarios/sine.ini, 20 s simulated): instructions per simulated second of the
 whole process, the share inside eha_plant_step (--toggle-collect) per control
 step and per nominal plant sub-step, and the fixed cost of a run (process
 start, dynamic linking, reading the parameter and scenario files, init),
-extrapolated to 0 s from 0.01 s and 0.02 s runs of the same scenario.  Beside them, the wall-clock
-real-time factor (best of 5), which depends on the machine and its load.
+extrapolated to 0 s from 0.01 s and 0.02 s runs of the same scenario.
+
+Wall-clock figures (the SIL real-time factor, best of 5, and the CAN load test's
+latencies from make test-vcan) depend on the machine and its load: they go to
+--wallclock-out (build/bench/wallclock.md and .json), which is not committed.
 """
 import argparse
 import configparser
@@ -115,7 +118,11 @@ def main() -> None:
     ap.add_argument("--float", dest="flt", required=True)
     ap.add_argument("--fixed", required=True)
     ap.add_argument("--out", required=True)
-    ap.add_argument("--sil", help="build/host/assg_sil: also measure the SIL real-time factor")
+    ap.add_argument("--sil", help="build/host/assg_sil: also count whole SIL runs and time them")
+    ap.add_argument("--wallclock-out", default="build/bench",
+                    help="folder for the wall-clock figures (not committed; default build/bench)")
+    ap.add_argument("--vcan", default="build/vcan/bench_vcan.md",
+                    help="make test-vcan's load-test figures, copied into the wall-clock report")
     args = ap.parse_args()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -150,7 +157,7 @@ def main() -> None:
                 print(f"bench: SIL {ctl} {build}: {sim:.0f} s simulated in {best * 1e3:.1f} ms wall "
                       f"(best of 5) = {sim / best:.0f}x real time")
     doc = {"method": f"valgrind --tool=callgrind --toggle-collect=<step function>, {N} steps, x86-64 gcc -O2",
-           "rows": rows, "assg_over_pid": ratios, "sil_realtime_factor": rtf,
+           "rows": rows, "assg_over_pid": ratios,
            "sil_instructions": sil_ir,
            "goals": {"assg_over_pid_max": 20, "assg_sizeof_max": 512,
                      "sil_pid_float_instructions_per_sim_s_max": 2.0e6,
@@ -188,13 +195,8 @@ def main() -> None:
                          f"{r['fixed_cost_instructions'] / 1e6:.3f} | "
                          f"{r['fixed_cost_instructions_in_main'] / 1e6:.3f} |")
         lines.append("")
-    if rtf:
-        lines += ["## SIL real-time factor", "",
-                  "Simulated seconds per wall second for one `assg_sil` run of `scenarios/sine.ini` (20 s, 1 kHz "
-                  "control, plant sub-steps included, process start included), best of 5, one core. Goal: >= 500x.",
-                  "", "| run | real-time factor |", "|---|---:|"]
-        lines += [f"| {k.replace('_', ' ')} | {v:.0f}x |" for k, v in rtf.items()]
-        lines.append("")
+    lines += ["Wall-clock figures (the SIL real-time factor, the CAN load test's latencies) depend on the machine "
+              "and its load: `make bench` writes them to `build/bench/wallclock.md`, not here.", ""]
     target = out / "bench_target.md"
     if target.exists():
         lines += ["## On the target (Cortex-M4 / M0+ in QEMU)", "",
@@ -202,14 +204,34 @@ def main() -> None:
         body = target.read_text().splitlines()
         lines += [("#" + ln) if ln.startswith("#") else ln for ln in body]
         lines.append("")
-    vcan = out / "bench_vcan.md"
-    if vcan.exists():
-        lines += ["## CAN load and latency (SocketCAN, vcan0 in a VM)", "",
-                  f"From `make test-vcan` ({vcan.name}, copied here as it was when `make bench` ran):", ""]
-        lines += [ln for ln in vcan.read_text().splitlines() if not ln.startswith("#")]
-        lines.append("")
     (out / "bench.md").write_text("\n".join(lines))
     print(f"bench: wrote {out / 'bench.md'} and {out / 'bench.json'}")
+    write_wallclock(Path(args.wallclock_out), rtf, Path(args.vcan))
+
+
+def write_wallclock(wdir: Path, rtf: dict, vcan: Path) -> None:
+    """The figures that change from run to run and machine to machine (not committed)."""
+    wdir.mkdir(parents=True, exist_ok=True)
+    lines = ["# Wall-clock figures of this machine", "",
+             "Written by `make bench` at run time; they depend on the machine and its load, so they are not "
+             "committed (the repeatable counts are in results/bench.md).", ""]
+    if rtf:
+        lines += ["## SIL real-time factor", "",
+                  "Simulated seconds per wall second for one `assg_sil` run of `scenarios/sine.ini` (20 s, 1 kHz "
+                  "control, plant sub-steps included, process start included), best of 5, one core. Goal: >= 500x.",
+                  "", "| run | real-time factor |", "|---|---:|"]
+        lines += [f"| {k.replace('_', ' ')} | {v:.0f}x |" for k, v in rtf.items()]
+        lines.append("")
+    if vcan.exists():
+        lines += ["## CAN load and latency (SocketCAN, vcan0 in a VM)", "",
+                  f"From `make test-vcan` ({vcan}, as it was when `make bench` ran):", ""]
+        lines += [ln for ln in vcan.read_text().splitlines() if not ln.startswith("#")]
+        lines.append("")
+    else:
+        lines += [f"No CAN load-test figures: {vcan} is written by `make test-vcan`.", ""]
+    (wdir / "wallclock.md").write_text("\n".join(lines))
+    (wdir / "wallclock.json").write_text(json.dumps({"sil_realtime_factor": rtf}, indent=2) + "\n")
+    print(f"bench: wrote {wdir / 'wallclock.md'} (wall-clock, not committed)")
 
 
 if __name__ == "__main__":

@@ -175,9 +175,8 @@ def main() -> int:
     log(f"tests/vcan: {summary[-1].strip('= ') if summary else 'no summary'}; exit code {rc}; "
         f"logs in {OUT.relative_to(ROOT)}/")
     bench = OUT / "bench_vcan.md"
-    if rc == 0 and bench.exists():  # the load test's figures (tests/vcan/test_ecu_vcan.py)
-        shutil.copyfile(bench, ROOT / "results" / "bench_vcan.md")
-        log("results/bench_vcan.md: " + " ".join(bench.read_text().split())[:400])
+    if rc == 0 and bench.exists():  # the load test's figures (tests/vcan/test_ecu_vcan.py): wall-clock, not committed
+        log(f"{bench.relative_to(ROOT)}: " + " ".join(bench.read_text().split())[:400])
     return rc
 
 
