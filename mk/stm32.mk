@@ -137,7 +137,7 @@ $(1)_STT := $$(patsubst tests/stm32/%.c,$(ST_OUT)/tests/$(1)/%,$(ST_TEST_SRC))
 $(ST_OUT)/tests/$(1)/%: tests/stm32/%.c $(ST_TEST_SUP) $(ST_TEST_HDR) $(ST_HDR) $(wildcard $(ST_DIR)/*.c) $(FW_HDR) $$($(1)_LIB)
 	@mkdir -p $$(@D)
 	@echo "  LD [stm32-$(1)] $$@"
-	$$(Q)$$(VCC_$(1)) $(WARN) $$(VFL_$(1)) -DSTM32_REG_MODEL=1 -D_POSIX_C_SOURCE=200809L $(INC) $(FW_INC) -I$(ST_DIR) \
+	$$(Q)$$(VCC_$(1)) $(WARN) $$(VFL_$(1)) -DSTM32_REG_MODEL=1 -D_POSIX_C_SOURCE=200809L $(INC) $(FW_INC) -Ifirmware/port/common -I$(ST_DIR) \
 	  -Itests/stm32 $$< $(ST_TEST_SUP) $$(ST_TDRV_$$*) $$($(1)_LIB) $$(VLD_$(1)) -lcmocka -lm -o $$@
 endef
 $(foreach v,$(ST_TVARIANTS),$(eval $(call ST_TEST_VARIANT,$(v))))

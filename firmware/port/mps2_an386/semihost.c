@@ -4,6 +4,8 @@
  */
 #include "semihost.h"
 
+#include "ecu_fmt.h"
+
 #define SH_SYS_WRITE0        0x04
 #define SH_SYS_GET_CMDLINE   0x15
 #define SH_SYS_EXIT_EXTENDED 0x20
@@ -26,50 +28,25 @@ void sh_puts(const char *s)
 
 void sh_put_u64(uint64_t v)
 {
-    char buf[21];
-    int i = 20;
-    buf[i] = '\0';
-    do {
-        buf[--i] = (char)('0' + (int)(v % 10u));
-        v /= 10u;
-    } while (v != 0u && i > 0);
-    sh_puts(&buf[i]);
+    char buf[ECU_FMT_BUF];
+    sh_puts(ecu_fmt_u64(buf, v));
 }
 
 void sh_put_u32(uint32_t v)
 {
-    char buf[11];
-    int i = 10;
-    buf[i] = '\0';
-    do {
-        buf[--i] = (char)('0' + (int)(v % 10u));
-        v /= 10u;
-    } while (v != 0u && i > 0);
-    sh_puts(&buf[i]);
+    sh_put_u64(v);
 }
 
 void sh_put_i32(int32_t v)
 {
-    if (v < 0) {
-        sh_puts("-");
-        sh_put_u32((uint32_t)0 - (uint32_t)v);
-    } else {
-        sh_put_u32((uint32_t)v);
-    }
+    char buf[ECU_FMT_BUF];
+    sh_puts(ecu_fmt_i32(buf, v));
 }
 
 void sh_put_hex32(uint32_t v)
 {
-    char buf[11];
-    int i;
-    buf[0] = '0';
-    buf[1] = 'x';
-    for (i = 0; i < 8; i++) {
-        const unsigned d = (unsigned)(v >> (28 - 4 * i)) & 0xFu;
-        buf[2 + i] = (char)((d < 10u) ? ('0' + (int)d) : ('a' + (int)d - 10));
-    }
-    buf[10] = '\0';
-    sh_puts(buf);
+    char buf[ECU_FMT_BUF];
+    sh_puts(ecu_fmt_hex32(buf, v));
 }
 
 int sh_cmdline(char *buf, uint32_t size)

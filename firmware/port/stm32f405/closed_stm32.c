@@ -15,6 +15,7 @@
 #include <string.h>
 
 #include "board.h"
+#include "ecu_closed.h"
 #include "ecu_sim.h"
 #include "semihost.h"
 #include "stm32_clock.h"
@@ -55,27 +56,10 @@ static void trace_sample(void *user, const ecu_sim_sample_t *smp)
     t->n++;
 }
 
-/* x >= 0 with 9 decimals */
-static void put_fixed9(double x)
-{
-    const uint64_t v = (uint64_t)(x * 1e9 + 0.5);
-    char frac[10];
-    uint64_t f = v % 1000000000u;
-    int i;
-    con_put_u64(v / 1000000000u);
-    for (i = 8; i >= 0; i--) {
-        frac[i] = (char)('0' + (int)(f % 10u));
-        f /= 10u;
-    }
-    frac[9] = '\0';
-    con_puts(".");
-    con_puts(frac);
-}
-
 int main(void)
 {
-    static const char *const names[4] = { "pid", "fpid", "smcpid", "assg" };
     char cmdline[64];
+    char b[ECU_FMT_BUF];
     uint32_t kind = ECU_CTL_ASSG;
     ecu_sim_metrics_t m;
     ecu_diag_t d;
@@ -86,14 +70,7 @@ int main(void)
     con_puts("\n");
     con_flush();
     if (sh_cmdline(cmdline, (uint32_t)sizeof cmdline) >= 0) {
-        uint32_t i;
-        for (i = 0; i < 4u; i++) {
-            char key[16] = "ctl="; /* + the longest name, "smcpid", and its NUL */
-            memcpy(key + 4, names[i], strlen(names[i]) + 1u);
-            if (strstr(cmdline, key) != 0) {
-                kind = i;
-            }
-        }
+        kind = ecu_closed_kind(cmdline);
     }
     if (ecu_sim_init(&sim, &ecu_scn_builtin, kind, 0) != ECU_OK || ecu_sim_hal(&sim, &hal) != ECU_OK ||
         ecu_app_init(&app, &hal) != ECU_OK) {
@@ -110,34 +87,14 @@ int main(void)
     }
     (void)ecu_sim_metrics(&sim, &m);
     (void)ecu_app_get_diag(&app, &d);
-    con_puts("{\"scenario\": \"");
-    con_puts(ecu_scn_builtin.name);
-    con_puts("\", \"controller\": \"");
-    con_puts(names[kind]);
-    con_puts("\", \"build\": \"");
-    con_puts(ASSG_FIXED ? "fixed" : "float");
-    con_puts("\", \"target\": \"stm32f405\", \"clock_failed\": ");
-    con_put_u32(clk.failed);
-    con_puts(", \"rmse_m\": ");
-    put_fixed9(m.rmse_m);
-    con_puts(", \"are_pct\": ");
-    put_fixed9(m.are_pct);
-    con_puts(", \"max_abs_err_m\": ");
-    put_fixed9(m.max_abs_err_m);
-    con_puts(", \"energy_j\": ");
-    put_fixed9(m.energy_j);
-    con_puts(", \"steps\": ");
-    con_put_u32((uint32_t)m.steps);
-    con_puts(", \"trace_ticks\": ");
-    con_put_u32(trace.n);
+    ecu_closed_put_head(con_puts, kind, "stm32f405");
+    ecu_closed_put_field(con_puts, "clock_failed", ecu_fmt_u64(b, clk.failed));
+    ecu_closed_put_metrics(con_puts, &m);
+    ecu_closed_put_field(con_puts, "trace_ticks", ecu_fmt_u64(b, trace.n));
     con_puts(", \"trace_crc\": \"");
-    con_put_hex32(trace.crc);
+    con_puts(ecu_fmt_hex32(b, trace.crc));
     con_puts("\"");
-    con_puts(", \"faults\": ");
-    con_put_u32(d.faults);
-    con_puts(", \"ctl_errors\": ");
-    con_put_u32(d.ctl_errors);
-    con_puts("}\n");
+    ecu_closed_put_tail(con_puts, &d);
     con_flush();
     return (d.faults == 0u) ? 0 : 1;
 }

@@ -4,6 +4,7 @@
 #include "stm32_console.h"
 
 #include "board.h"
+#include "ecu_fmt.h"
 #include "stm32_gpio.h"
 #include "stm32_reg.h"
 #include "stm32f405.h"
@@ -82,14 +83,8 @@ void con_puts(const char *s)
 
 void con_put_u64(uint64_t v)
 {
-    char buf[21];
-    int i = 20;
-    buf[i] = '\0';
-    do {
-        buf[--i] = (char)('0' + (int)(v % 10u));
-        v /= 10u;
-    } while (v != 0u && i > 0);
-    con_puts(&buf[i]);
+    char buf[ECU_FMT_BUF];
+    con_puts(ecu_fmt_u64(buf, v));
 }
 
 void con_put_u32(uint32_t v)
@@ -99,14 +94,6 @@ void con_put_u32(uint32_t v)
 
 void con_put_hex32(uint32_t v)
 {
-    static const char hex[] = "0123456789abcdef";
-    char buf[11];
-    int i;
-    buf[0] = '0';
-    buf[1] = 'x';
-    for (i = 0; i < 8; i++) {
-        buf[2 + i] = hex[(v >> (28u - 4u * (uint32_t)i)) & 0xFu];
-    }
-    buf[10] = '\0';
-    con_puts(buf);
+    char buf[ECU_FMT_BUF];
+    con_puts(ecu_fmt_hex32(buf, v));
 }
