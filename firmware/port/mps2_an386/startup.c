@@ -13,6 +13,7 @@
  * is left out.
  */
 #include <stdint.h>
+#include "ecu_crt.h"
 #include "mps2_an386.h"
 #include "semihost.h"
 
@@ -77,24 +78,9 @@ void _fini(void) {}
 
 void Reset_Handler(void)
 {
-    uint32_t *src = &__data_load__;
-    uint32_t *dst = &__data_start__;
-    const uint32_t *sp_now;
     int rc;
-    /* the linker symbols bound one region each: comparing them is what they are for */
-    /* cppcheck-suppress comparePointers */
-    while (dst < &__data_end__) {
-        *dst++ = *src++;
-    }
-    /* cppcheck-suppress comparePointers */
-    for (dst = &__bss_start__; dst < &__bss_end__; dst++) {
-        *dst = 0u;
-    }
-    /* Paint the unused stack below the current frame (high-water mark). */
-    __asm__ volatile("mov %0, sp" : "=r"(sp_now));
-    for (dst = &__stack_limit__; dst < sp_now - 16; dst++) {
-        *dst = STACK_FILL;
-    }
+    ecu_crt_init(&__data_load__, &__data_start__, &__data_end__, &__bss_start__, &__bss_end__, &__stack_limit__,
+                 STACK_FILL);
 #if defined(__ARM_FP)
     /* CP10 and CP11 full access, then make the FPU visible to the pipeline. */
     MPS2_REG(MPS2_SCB_CPACR) |= (0xFu << 20);
@@ -106,12 +92,7 @@ void Reset_Handler(void)
 
 uint32_t mps2_stack_unused_bytes(void)
 {
-    const uintptr_t lo = (uintptr_t)&__stack_limit__, hi = (uintptr_t)&__stack_top__;
-    uintptr_t a = lo;
-    while (a < hi && *(const volatile uint32_t *)a == STACK_FILL) {
-        a += 4u;
-    }
-    return (uint32_t)(a - lo);
+    return ecu_crt_stack_unused(&__stack_limit__, &__stack_top__, STACK_FILL);
 }
 
 uint32_t mps2_stack_size_bytes(void)

@@ -14,6 +14,7 @@
  */
 #include <stdint.h>
 
+#include "ecu_crt.h"
 #include "stm32_reg.h"
 #include "stm32_startup.h"
 #include "stm32f405.h"
@@ -93,21 +94,8 @@ void _fini(void) {}
 
 void Reset_Handler(void)
 {
-    uint32_t *src = &__data_load__;
-    uint32_t *dst = &__data_start__;
-    const uint32_t *sp_now;
-    /* cppcheck-suppress comparePointers */
-    while (dst < &__data_end__) {
-        *dst++ = *src++;
-    }
-    /* cppcheck-suppress comparePointers */
-    for (dst = &__bss_start__; dst < &__bss_end__; dst++) {
-        *dst = 0u;
-    }
-    __asm__ volatile("mov %0, sp" : "=r"(sp_now));
-    for (dst = &__stack_limit__; dst < sp_now - 16; dst++) {
-        *dst = STACK_FILL;
-    }
+    ecu_crt_init(&__data_load__, &__data_start__, &__data_end__, &__bss_start__, &__bss_end__, &__stack_limit__,
+                 STACK_FILL);
 #if defined(__ARM_FP)
     STM32_WR(SCB_CPACR, STM32_RD(SCB_CPACR) | (0xFu << 20));
     __asm__ volatile("dsb\n\tisb" ::: "memory");
@@ -117,12 +105,7 @@ void Reset_Handler(void)
 
 uint32_t stm32_stack_unused_bytes(void)
 {
-    const uintptr_t lo = (uintptr_t)&__stack_limit__, hi = (uintptr_t)&__stack_top__;
-    uintptr_t a = lo;
-    while (a < hi && *(const volatile uint32_t *)a == STACK_FILL) {
-        a += 4u;
-    }
-    return (uint32_t)(a - lo);
+    return ecu_crt_stack_unused(&__stack_limit__, &__stack_top__, STACK_FILL);
 }
 
 uint32_t stm32_stack_size_bytes(void)
