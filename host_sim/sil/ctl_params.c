@@ -4,7 +4,6 @@
 #include "ctl_params.h"
 
 #include <errno.h>
-#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -179,41 +178,30 @@ typedef struct {
     const char *what;
 } conv_t;
 
+/* x as assg_real_t; a value the build cannot hold (out of range, NaN) is refused */
 static assg_real_t to_real(conv_t *cv, double x, const char *what)
 {
-#if ASSG_FIXED
-    if (!(x > -32768.0 && x < 32767.99998)) {
+    assg_sat_t sat = 0;
+    const assg_real_t r = assg_from_double(x, &sat);
+    if (sat != 0u) {
         cv->bad = 1;
         cv->what = what;
-        return 0;
+        return ASSG_R(0.0);
     }
-    return (assg_real_t)llround(x * 65536.0);
-#else
-    (void)cv;
-    (void)what;
-    return (assg_real_t)x;
-#endif
+    return r;
 }
 
+/* x as assg_coef_t; refused also when a non-zero value would round to 0 (the fixed build cannot represent it) */
 static assg_coef_t to_coef(conv_t *cv, double x, const char *what)
 {
-#if ASSG_FIXED
-    if (!(x > -16.0 && x < 15.9999999)) {
+    assg_sat_t sat = 0;
+    const assg_coef_t c = assg_c_from_double(x, &sat);
+    if (sat != 0u || (x != 0.0 && c == ASSG_C(0.0))) {
         cv->bad = 1;
         cv->what = what;
-        return 0;
+        return ASSG_C(0.0);
     }
-    if (x != 0.0 && fabs(x) < 0.5 / 134217728.0) {
-        cv->bad = 1; /* would round to 0: the fixed build cannot represent it */
-        cv->what = what;
-        return 0;
-    }
-    return (assg_coef_t)llround(x * 134217728.0);
-#else
-    (void)cv;
-    (void)what;
-    return (assg_coef_t)x;
-#endif
+    return c;
 }
 
 #define V(id) (p->v[SIL_P_##id])

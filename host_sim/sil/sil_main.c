@@ -100,7 +100,7 @@ static void bound_time_init(sil_bound_time_t *b, const sil_ctl_params_t *cp)
         b->lo[i] = cp->v[id_lo[i]];
         b->hi[i] = cp->v[id_hi[i]];
         /* "at a bound": within 1e-4 of the bound interval, and (fixed build) within 2 LSB of Q16.16 */
-        b->tol[i] = 1e-4 * (b->hi[i] - b->lo[i]) + (ASSG_FIXED ? 2.0 / 65536.0 : 0.0);
+        b->tol[i] = 1e-4 * (b->hi[i] - b->lo[i]) + (ASSG_FIXED ? 2.0 * ASSG_REAL_LSB : 0.0);
         b->at_lo_s[i] = b->at_hi_s[i] = 0.0;
     }
 }
@@ -143,26 +143,14 @@ static void usage(const char *argv0)
 
 static double rtod(assg_real_t x)
 {
-#if ASSG_FIXED
-    return (double)x / 65536.0;
-#else
-    return (double)x;
-#endif
+    return assg_to_double(x);
 }
 
+/* saturating, round to nearest (NaN: 0) */
 static assg_real_t dtor(double x)
 {
-#if ASSG_FIXED
-    if (!(x > -32768.0)) {
-        return INT32_MIN;
-    }
-    if (!(x < 32767.99998)) {
-        return INT32_MAX;
-    }
-    return (assg_real_t)llround(x * 65536.0);
-#else
-    return (assg_real_t)x;
-#endif
+    assg_sat_t sat = 0;
+    return assg_from_double(x, &sat);
 }
 
 static int ctl_init(sil_ctl_t *ctl, const sil_ctl_params_t *p, uint32_t dt_us, char *err, size_t errlen)

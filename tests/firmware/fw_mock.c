@@ -196,20 +196,13 @@ void fw_start(ecu_app_t *app, ecu_hal_t *hal)
 
 assg_real_t fw_r(double x)
 {
-#if ASSG_FIXED
-    return (assg_real_t)llround(x * 65536.0);
-#else
-    return (assg_real_t)x;
-#endif
+    assg_sat_t sat = 0;
+    return assg_from_double(x, &sat);
 }
 
 double fw_d(assg_real_t x)
 {
-#if ASSG_FIXED
-    return (double)x / 65536.0;
-#else
-    return (double)x;
-#endif
+    return assg_to_double(x);
 }
 
 void fw_run(ecu_app_t *app, unsigned n)

@@ -445,11 +445,7 @@ static void test_an_adaptation_rate_should_round_trip_through_binary32(void **st
     assert_int_equal(rx(&app, preq(0u, 1u, 0u, (uint16_t)id, f32(3.0e-6f))), ECU_PROTO_ACCEPTED);
     assert_int_equal(last_response().result, ASSG_CAN_PARAM_RESPONSE_RESULT_OK_CHOICE);
     assert_int_equal(ecu_app_param_read(&app, id, &v), ECU_OK);
-#if ASSG_FIXED
-    assert_near((double)v.c / 134217728.0, 3.0e-6, 1.0 / 134217728.0);
-#else
-    assert_near((double)v.c, 3.0e-6, 1e-12);
-#endif
+    assert_near(assg_c_to_double(v.c), 3.0e-6, ASSG_FIXED ? ASSG_COEF_LSB : 1e-12);
 }
 
 /* ---- telemetry -------------------------------------------------------------------------------- */

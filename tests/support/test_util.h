@@ -13,21 +13,25 @@
 #include <stdint.h>
 #include "assg/scalar.h"
 
+/* conversions through the scalar layer's checked API (saturating, round to nearest) */
+static inline double tr(assg_real_t x) { return assg_to_double(x); }
+static inline double tc(assg_coef_t x) { return assg_c_to_double(x); }
+static inline double ta(assg_acc_t x) { return assg_acc_to_double(x); }
+static inline assg_real_t R(double x)
+{
+    assg_sat_t sat = 0;
+    return assg_from_double(x, &sat);
+}
+static inline assg_coef_t C(double x)
+{
+    assg_sat_t sat = 0;
+    return assg_c_from_double(x, &sat);
+}
 #if ASSG_FIXED
-static inline double tr(assg_real_t x) { return (double)x / 65536.0; }
-static inline double tc(assg_coef_t x) { return (double)x / 134217728.0; }
-static inline double ta(assg_acc_t x) { return (double)x / 4294967296.0; }
-static inline assg_real_t R(double x) { return (assg_real_t)llround(x * 65536.0); }
-static inline assg_coef_t C(double x) { return (assg_coef_t)llround(x * 134217728.0); }
 /* one LSB of the real format */
-#define REAL_LSB (1.0 / 65536.0)
+#define REAL_LSB ASSG_REAL_LSB
 #define BUILD_NAME "fixed"
 #else
-static inline double tr(assg_real_t x) { return (double)x; }
-static inline double tc(assg_coef_t x) { return (double)x; }
-static inline double ta(assg_acc_t x) { return (double)x; }
-static inline assg_real_t R(double x) { return (assg_real_t)x; }
-static inline assg_coef_t C(double x) { return (assg_coef_t)x; }
 /* a few ulp of binary32 at magnitude 1 */
 #define REAL_LSB 4e-6
 #define BUILD_NAME "float"

@@ -28,34 +28,20 @@
 
 static double real_d(assg_real_t x)
 {
-#if ASSG_FIXED
-    return (double)x / 65536.0;
-#else
-    return (double)x;
-#endif
+    return assg_to_double(x);
 }
 
 static double coef_d(assg_coef_t x)
 {
-#if ASSG_FIXED
-    return (double)x / 134217728.0;
-#else
-    return (double)x;
-#endif
+    return assg_c_to_double(x);
 }
 
-/* A sample into this build's format: round to nearest (fixed: Q16.16, exactly from the double). */
+/* A sample into this build's format: round to nearest; a value the format cannot hold is refused. */
 static int to_real(double x, assg_real_t *out)
 {
-    if (!(x > -32768.0 && x < 32767.99998)) {
-        return -1;
-    }
-#if ASSG_FIXED
-    *out = (assg_real_t)((x >= 0.0) ? (long long)(x * 65536.0 + 0.5) : -(long long)(-x * 65536.0 + 0.5));
-#else
-    *out = (assg_real_t)x;
-#endif
-    return 0;
+    assg_sat_t sat = 0;
+    *out = assg_from_double(x, &sat);
+    return (sat == 0u) ? 0 : -1;
 }
 
 static void print_cfg(const assg_ctrl_cfg_t *c)

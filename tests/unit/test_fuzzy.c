@@ -36,25 +36,18 @@
 
 #define TOL_FLOAT_REL 1e-6
 #define TOL_FIXED_LSB 1.0
-#define LSB           (1.0 / 65536.0)
+#define LSB           ASSG_REAL_LSB
 
-/* ---- number-type helpers ------------------------------------------------ */
+/* ---- number-type helpers: the scalar layer's checked conversions -------- */
 static assg_real_t from_d(double x)
 {
-#if ASSG_FIXED
-    return (assg_real_t)lround(x * 65536.0);
-#else
-    return (assg_real_t)x;
-#endif
+    assg_sat_t sat = 0;
+    return assg_from_double(x, &sat);
 }
 
 static double to_d(assg_real_t q)
 {
-#if ASSG_FIXED
-    return (double)q / 65536.0;
-#else
-    return (double)q;
-#endif
+    return assg_to_double(q);
 }
 
 /* ---- the tables again, as printed (rows = input 1, columns = input 2) --- */

@@ -29,28 +29,18 @@ static const assg_real_t *window_of(const assg_gm11_t *g)
     return w;
 }
 
-/* ---- number conversion (the tests think in double) ---------------------- */
+/* ---- number conversion (the tests think in double): the scalar layer's checked API */
+static assg_real_t to_real(double v)
+{
+    assg_sat_t sat = 0;
+    return assg_from_double(v, &sat);
+}
+static double to_dbl(assg_real_t x)
+{
+    return assg_to_double(x);
+}
 #if ASSG_FIXED
-
-
-static assg_real_t to_real(double v)
-{
-    return (assg_real_t)floor(v * 65536.0 + 0.5);
-}
-static double to_dbl(assg_real_t x)
-{
-    return (double)x / 65536.0;
-}
-#define LSB (1.0 / 65536.0)
-#else
-static assg_real_t to_real(double v)
-{
-    return (assg_real_t)v;
-}
-static double to_dbl(assg_real_t x)
-{
-    return (double)x;
-}
+#define LSB ASSG_REAL_LSB
 #endif
 
 /* ---- tolerances (measured values in docs/gm11.md) ------------------------ */
@@ -562,11 +552,11 @@ static void exact_fit(const int32_t *x, unsigned n, int shift, int32_t level, in
     q = sz - 2 * N * xs[0];                          /* 2N (zbar' - x'(1)) */
     {
         const i128_t t = floor_div(q * a + ((i128_t)1 << 10), (i128_t)1 << 11);
-        const i128_t v = sd * ((i128_t)2 << 16) + t;
+        const i128_t v = sd * ((i128_t)2 << ASSG_REAL_FRAC) + t;
         const i128_t mag = ((v < 0 ? -v : v) + N) / (2 * N);     /* round half away from zero */
         const i128_t cml = (v < 0) ? -mag : mag;
         *a_out = (int32_t)a;
-        *c_out = (int64_t)(L * 65536 + cml);
+        *c_out = (int64_t)(L * ((i128_t)1 << ASSG_REAL_FRAC) + cml);
     }
 }
 

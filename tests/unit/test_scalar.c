@@ -243,6 +243,121 @@ static void test_q_ratio_divisions_should_keep_full_precision(void **state)
     (void)assg_c_div_acc((int64_t)1 << 60, 1, &sat);
     assert_int_equal(sat, 2u);
 }
+/* double <-> Q16.16 / Q4.27: exact values at the edges, +-1/2 LSB, saturation and NaN */
+static void test_q_from_double_should_round_to_nearest_and_saturate(void **state)
+{
+    const double l16 = ldexp(1.0, -16), l27 = ldexp(1.0, -27);
+    assg_sat_t sat = 0;
+    (void)state;
+    assert_true(assg_from_double(1.0, &sat) == 65536);
+    assert_true(assg_from_double(-1.5, &sat) == -98304);
+    assert_true(assg_from_double(0.0, &sat) == 0);
+    assert_true(assg_from_double(-0.0, &sat) == 0);
+    assert_true(assg_from_double(l16, &sat) == 1);
+    assert_true(assg_from_double(0.5 * l16, &sat) == 1);          /* tie: away from zero */
+    assert_true(assg_from_double(-0.5 * l16, &sat) == -1);
+    assert_true(assg_from_double(1.5 * l16, &sat) == 2);
+    assert_true(assg_from_double(2.5 * l16, &sat) == 3);
+    assert_true(assg_from_double(-2.5 * l16, &sat) == -3);
+    assert_true(assg_from_double(nextafter(0.5, 0.0) * l16, &sat) == 0); /* just below 1/2 LSB: no double rounding */
+    assert_true(assg_from_double(-nextafter(0.5, 0.0) * l16, &sat) == 0);
+    assert_true(assg_from_double(nextafter(0.5, 1.0) * l16, &sat) == 1);
+    assert_true(assg_from_double(0.1, &sat) == 6554);              /* 6553.6 */
+    assert_true(assg_from_double(-0.1, &sat) == -6554);
+    assert_true(assg_from_double(2147483647.0 * l16, &sat) == INT32_MAX); /* the largest value: exact */
+    assert_true(assg_from_double(2147483647.49 * l16, &sat) == INT32_MAX);
+    assert_true(assg_from_double(-32768.0, &sat) == INT32_MIN);          /* the minimum: exact */
+    assert_true(assg_from_double(-2147483648.49 * l16, &sat) == INT32_MIN);
+    assert_int_equal(sat, 0u);
+    assert_true(assg_from_double(2147483647.5 * l16, &sat) == INT32_MAX); /* rounds to 2^31: saturates */
+    assert_true(assg_from_double(-2147483648.5 * l16, &sat) == INT32_MIN);
+    assert_true(assg_from_double(1e300, &sat) == INT32_MAX);
+    assert_true(assg_from_double(-INFINITY, &sat) == INT32_MIN);
+    assert_true(assg_from_double(NAN, &sat) == 0);                     /* refused: 0, counted */
+    assert_int_equal(sat, 5u);
+    /* back to double: exact */
+    assert_true(assg_to_double(1) == l16);
+    assert_true(assg_to_double(INT32_MIN) == -32768.0);
+    assert_true(assg_to_double(INT32_MAX) == 32768.0 - l16);
+    assert_true(assg_to_double(-98304) == -1.5);
+    assert_true(ASSG_REAL_LSB == l16 && ASSG_COEF_LSB == l27);
+
+    sat = 0;
+    assert_true(assg_c_from_double(1.0, &sat) == 134217728);
+    assert_true(assg_c_from_double(0.5 * l27, &sat) == 1);
+    assert_true(assg_c_from_double(-0.5 * l27, &sat) == -1);
+    assert_true(assg_c_from_double(nextafter(0.5, 0.0) * l27, &sat) == 0);
+    assert_true(assg_c_from_double(-16.0, &sat) == INT32_MIN);
+    assert_true(assg_c_from_double(2147483647.0 * l27, &sat) == INT32_MAX);
+    assert_int_equal(sat, 0u);
+    assert_true(assg_c_from_double(16.0, &sat) == INT32_MAX);
+    assert_true(assg_c_from_double(-16.0 - l27, &sat) == INT32_MIN);
+    assert_true(assg_c_from_double(NAN, &sat) == 0);
+    assert_int_equal(sat, 3u);
+    assert_true(assg_c_to_double(INT32_MIN) == -16.0);
+    assert_true(assg_c_to_double(-1) == -l27);
+    assert_true(assg_acc_to_double(-((int64_t)3 << 31)) == -1.5);
+}
+
+/* the integer scalings of the application (ticks, CAN raw values, Q30 factors) */
+static void test_q_integer_scalings_should_round_to_nearest_and_saturate(void **state)
+{
+    assg_sat_t sat = 0;
+    (void)state;
+    /* round(x * 10000): x = -1/32 mm is -312.5 raw, a tie: away from zero as the float build */
+    assert_true(assg_to_int_scaled(-2048, 10000u, 1u, &sat) == -313);
+    assert_true(assg_to_int_scaled(2048, 10000u, 1u, &sat) == 313);
+    assert_true(assg_to_int_scaled(-2047, 10000u, 1u, &sat) == -312); /* -312.35 */
+    assert_true(assg_to_int_scaled(-1, 1u, 1u, &sat) == 0);           /* -1/65536 */
+    assert_true(assg_to_int_scaled(-32768, 1u, 1u, &sat) == -1);      /* -0.5 */
+    assert_true(assg_to_int_scaled(INT32_MIN, 10000u, 1u, &sat) == -327680000);
+    /* round(t * 1e6 / period): 1.5 s at 1000 us is 1500 ticks; 1 LSB of a second at 3 us rounds to 5 */
+    assert_true(assg_to_int_scaled(98304, 1000000u, 1000u, &sat) == 1500);
+    assert_true(assg_to_int_scaled(1, 1000000u, 3u, &sat) == 5);      /* 5.086 */
+    assert_true(assg_to_int_scaled(INT32_MAX, 1000000u, 1u, &sat) == 32767999985LL); /* 32767999984.74 */
+    assert_int_equal(sat, 0u);
+    assert_true(assg_to_int_scaled(5, 1u, 0u, &sat) == 0);
+    assert_int_equal(sat, 1u);
+
+    sat = 0;
+    assert_true(assg_scale(65536, 1000000u, 1000u, &sat) == 1000 * 65536); /* den | num: the exact product */
+    assert_true(assg_scale(3, 1u, 2u, &sat) == 2);                   /* 1.5 LSB */
+    assert_true(assg_scale(-3, 1u, 2u, &sat) == -2);
+    assert_true(assg_scale(-5, 2u, 3u, &sat) == -3);                 /* -3.33 */
+    assert_int_equal(sat, 0u);
+    assert_true(assg_scale(INT32_MAX, 3u, 2u, &sat) == INT32_MAX);
+    assert_true(assg_scale(INT32_MIN, 2u, 1u, &sat) == INT32_MIN);
+    assert_true(assg_scale(7, 1u, 0u, &sat) == 0);
+    assert_int_equal(sat, 3u);
+
+    sat = 0;
+    assert_true(assg_from_ratio(-1, 10000, &sat) == -7);             /* -6.5536 LSB */
+    assert_true(assg_from_ratio(10000000, 10000, &sat) == 1000 * 65536);
+    assert_true(assg_from_ratio(1, 131072, &sat) == 1);              /* 1/2 LSB: away from zero */
+    assert_true(assg_from_ratio(-1, 131072, &sat) == -1);
+    assert_int_equal(sat, 0u);
+    assert_true(assg_from_ratio(40000, 1, &sat) == INT32_MAX);
+    assert_int_equal(sat, 1u);
+
+    sat = 0;
+    assert_true(assg_mul_q(65536, 1 << 29, 30u, &sat) == 32768);     /* 1 * 0.5 */
+    assert_true(assg_mul_q(-3, 1 << 29, 30u, &sat) == -2);           /* -1.5 LSB */
+    assert_true(assg_mul_q(INT32_MIN, -(1 << 30), 30u, &sat) == INT32_MAX); /* -(-32768): saturates */
+    assert_int_equal(sat, 1u);
+
+    sat = 0;
+    assert_true(assg_to_q(98304, 16u, &sat) == 98304);
+    assert_true(assg_to_q(3, 15u, &sat) == 2);                       /* 1.5: away from zero */
+    assert_true(assg_to_q(-3, 15u, &sat) == -2);
+    assert_true(assg_to_q(-3, 17u, &sat) == -6);
+    assert_true(assg_from_q(-6, 17u, &sat) == -3);
+    assert_true(assg_from_q(-3, 17u, &sat) == -2);                   /* -1.5 LSB */
+    assert_true(assg_from_q(5, 15u, &sat) == 10);
+    assert_int_equal(sat, 0u);
+    assert_true(assg_to_q(INT32_MAX, 17u, &sat) == INT32_MAX);
+    assert_true(assg_from_q(INT32_MIN, 15u, &sat) == INT32_MIN);
+    assert_int_equal(sat, 2u);
+}
 #else
 static void test_float_division_by_zero_should_saturate_and_count(void **state)
 {
@@ -269,7 +384,85 @@ static void test_float_from_float_should_clip_non_finite_values(void **state)
     assert_int_equal(assg_is_finite(NAN), 0);
     assert_int_equal(assg_is_finite(1.0f), 1);
 }
+/* double -> binary32: IEEE rounding (ties to even); NaN refused (0, counted); beyond FLT_MAX saturates */
+static void test_float_from_double_should_round_and_refuse_nan(void **state)
+{
+    assg_sat_t sat = 0;
+    (void)state;
+    assert_true(assg_from_double(0.1, &sat) == 0.1f);
+    assert_true(assg_from_double(-1.5, &sat) == -1.5f);
+    assert_true(assg_from_double(1.0 + ldexp(1.0, -24), &sat) == 1.0f);                  /* tie: to even */
+    assert_true(assg_from_double(1.0 + 3.0 * ldexp(1.0, -24), &sat) == 1.0f + ldexpf(1.0f, -22)); /* tie: to even */
+    assert_true(assg_from_double(1.0 + ldexp(1.0, -24) + ldexp(1.0, -40), &sat) == 1.0f + ldexpf(1.0f, -23));
+    assert_true(assg_from_double((double)FLT_MAX, &sat) == FLT_MAX);
+    assert_true(assg_from_double(-(double)FLT_MAX, &sat) == -FLT_MAX);
+    assert_int_equal(sat, 0u);
+    assert_true(assg_from_double(1e39, &sat) == FLT_MAX);
+    assert_true(assg_from_double(-INFINITY, &sat) == -FLT_MAX);
+    assert_true(assg_from_double(NAN, &sat) == 0.0f);
+    assert_int_equal(sat, 3u);
+    assert_true(assg_c_from_double(NAN, &sat) == 0.0f);
+    assert_int_equal(sat, 4u);
+    assert_true(assg_to_double(0.1f) == (double)0.1f);
+    assert_true(assg_c_to_double(-0.25f) == -0.25);
+    assert_true(ASSG_REAL_LSB == (double)FLT_EPSILON);
+}
+
+/* the integer scalings, float build: the same integers as the fixed build where both are exact */
+static void test_float_integer_scalings_should_round_to_nearest_and_saturate(void **state)
+{
+    assg_sat_t sat = 0;
+    (void)state;
+    assert_true(assg_to_int_scaled(-0.03125f, 10000u, 1u, &sat) == -313); /* -312.5: away from zero */
+    assert_true(assg_to_int_scaled(0.03125f, 10000u, 1u, &sat) == 313);
+    assert_true(assg_to_int_scaled(8388609.0f, 1u, 1u, &sat) == 8388609);  /* odd, above 2^23: no +0.5 rounding */
+    assert_true(assg_to_int_scaled(nextafterf(0.5f, 0.0f), 1u, 1u, &sat) == 0);
+    assert_true(assg_to_int_scaled(1.5f, 1000000u, 1000u, &sat) == 1500);
+    assert_true(assg_to_int_scaled(3e9f, 1u, 1u, &sat) == 3000000000LL);
+    assert_int_equal(sat, 0u);
+    assert_true(assg_to_int_scaled(NAN, 1u, 1u, &sat) == 0);
+    assert_true(assg_to_int_scaled(1e30f, 1u, 1u, &sat) == INT64_MAX);
+    assert_true(assg_to_int_scaled(1.0f, 1u, 0u, &sat) == 0);
+    assert_int_equal(sat, 3u);
+
+    sat = 0;
+    assert_true(assg_scale(2.0f, 3u, 4u, &sat) == 1.5f);
+    assert_true(assg_from_ratio(-1, 4, &sat) == -0.25f);
+    assert_true(assg_mul_q(3.0f, 1 << 29, 30u, &sat) == 1.5f);
+    assert_true(assg_to_q(1.5f, 16u, &sat) == 98304);
+    assert_true(assg_to_q(-1.5f / 32768.0f, 15u, &sat) == -2);           /* -1.5: away from zero */
+    assert_true(assg_from_q(-98304, 16u, &sat) == -1.5f);
+    assert_int_equal(sat, 0u);
+    assert_true(assg_to_q(1e6f, 16u, &sat) == INT32_MAX);
+    assert_true(assg_to_q(NAN, 16u, &sat) == 0);
+    assert_true(assg_scale(1.0f, 1u, 0u, &sat) == 0.0f);
+    assert_int_equal(sat, 3u);
+}
 #endif
+
+/* integer helpers of both builds */
+static void test_i64_div_and_mul_round_should_round_ties_away_from_zero(void **state)
+{
+    assg_sat_t sat = 0;
+    (void)state;
+    assert_true(assg_i64_div_round(7, 2, &sat) == 4);
+    assert_true(assg_i64_div_round(-7, 2, &sat) == -4);
+    assert_true(assg_i64_div_round(5, 3, &sat) == 2);
+    assert_true(assg_i64_div_round(-5, 3, &sat) == -2);
+    assert_true(assg_i64_div_round(((int64_t)1 << 31) - 1, 2, &sat) == ((int64_t)1 << 30)); /* 32-bit path */
+    assert_true(assg_i64_div_round((int64_t)1 << 40, 3, &sat) == 366503875925LL);           /* 64-bit path */
+    assert_true(assg_i64_div_round(INT64_MAX / 2, (int64_t)1 << 40, &sat) == 4194304);
+    assert_int_equal(sat, 0u);
+    assert_true(assg_i64_div_round(1, 0, &sat) == 0);
+    assert_true(assg_i64_div_round(1, -3, &sat) == 0);
+    assert_int_equal(sat, 2u);
+    assert_true(assg_i64_mul_round(3, 1, 1u) == 2);
+    assert_true(assg_i64_mul_round(-3, 1, 1u) == -2);
+    assert_true(assg_i64_mul_round((int64_t)1 << 30, 1686629713, 30u) == 1686629713);
+    assert_true(assg_i64_mul_round(-((int64_t)1 << 29) - 1, 1, 30u) == -1); /* -0.50000000093 */
+    assert_true(assg_i64_mul_round(-((int64_t)1 << 29), 1, 30u) == -1);     /* -1/2: away from zero */
+    assert_true(assg_i64_mul_round(-((int64_t)1 << 29) + 1, 1, 30u) == 0);
+}
 
 int main(void)
 {
@@ -285,10 +478,15 @@ int main(void)
         cmocka_unit_test(test_q_accumulator_ops_should_be_exact_or_within_one_lsb),
         cmocka_unit_test(test_q_sqrt_should_be_the_exact_floor),
         cmocka_unit_test(test_q_ratio_divisions_should_keep_full_precision),
+        cmocka_unit_test(test_q_from_double_should_round_to_nearest_and_saturate),
+        cmocka_unit_test(test_q_integer_scalings_should_round_to_nearest_and_saturate),
 #else
         cmocka_unit_test(test_float_division_by_zero_should_saturate_and_count),
         cmocka_unit_test(test_float_from_float_should_clip_non_finite_values),
+        cmocka_unit_test(test_float_from_double_should_round_and_refuse_nan),
+        cmocka_unit_test(test_float_integer_scalings_should_round_to_nearest_and_saturate),
 #endif
+        cmocka_unit_test(test_i64_div_and_mul_round_should_round_ties_away_from_zero),
     };
     return cmocka_run_group_tests_name("scalar (" BUILD_NAME ")", tests, NULL, NULL);
 }

@@ -91,26 +91,13 @@ int ecu_scn_streamed(const ecu_scn_t *s)
 
 assg_real_t ecu_scn_mm(double mm)
 {
-#if ASSG_FIXED
-    if (!(mm > -32768.0)) {
-        return INT32_MIN;
-    }
-    if (!(mm < 32767.99998)) {
-        return INT32_MAX;
-    }
-    return (assg_real_t)llround(mm * 65536.0);
-#else
-    return (assg_real_t)mm;
-#endif
+    assg_sat_t sat = 0;
+    return assg_from_double(mm, &sat); /* saturating, round to nearest */
 }
 
 double ecu_scn_to_double(assg_real_t x)
 {
-#if ASSG_FIXED
-    return (double)x / 65536.0;
-#else
-    return (double)x;
-#endif
+    return assg_to_double(x);
 }
 
 int ecu_scn_driver_init(ecu_scn_driver_t *d, const ecu_scn_t *scn, uint32_t controller)

@@ -78,6 +78,32 @@ static inline void assg__sat_hit(assg_sat_t *sat)
     }
 }
 
+/* ---- integer helpers (the same in both builds) ---------------------------- */
+/**
+ * round(a / b), ties away from zero, for b > 0 (b <= 0 gives 0, counted); |a| < 2^63 - b.
+ * For 0 <= a < 2^31 and b < 2^31 one 32-bit division (no call to the run-time
+ * library's 64-bit division on a 32-bit core): the same quotient.
+ */
+static inline int64_t assg_i64_div_round(int64_t a, int64_t b, assg_sat_t *sat)
+{
+    if (b <= 0) {
+        assg__sat_hit(sat);
+        return 0;
+    }
+    if (a >= 0 && a < ((int64_t)1 << 31) && b < ((int64_t)1 << 31)) {
+        return (int64_t)(((uint32_t)a + (uint32_t)b / 2u) / (uint32_t)b);
+    }
+    return (a >= 0) ? (a + b / 2) / b : -((-a + b / 2) / b);
+}
+
+/** round(a * b / 2^n), ties away from zero, 1 <= n <= 62, |a * b| < 2^63 - 2^(n-1) (integer Q arithmetic of callers). */
+static inline int64_t assg_i64_mul_round(int64_t a, int64_t b, unsigned n)
+{
+    const int64_t p = a * b;
+    const int64_t half = (int64_t)1 << (n - 1u);
+    return (p >= 0) ? (p + half) / ((int64_t)1 << n) : -((-p + half) / ((int64_t)1 << n));
+}
+
 #if ASSG_FIXED
 /* ========================================================================= */
 /*                          fixed-point build                                */
@@ -94,6 +120,9 @@ typedef int64_t assg_acc_t;  /*!< Q32.32 */
 #define ASSG_REAL_EPS  ((assg_real_t)1)
 #define ASSG_COEF_MAX  INT32_MAX
 #define ASSG_COEF_MIN  INT32_MIN
+/** One LSB of assg_real_t / assg_coef_t as a double (for tolerances stated in LSB). */
+#define ASSG_REAL_LSB  (1.0 / 65536.0)
+#define ASSG_COEF_LSB  (1.0 / 134217728.0)
 
 /** Compile-time constant: a double literal to Q16.16 (round to nearest). */
 #define ASSG_R(x) ((assg_real_t)((x) * 65536.0 + (((x) >= 0) ? 0.5 : -0.5)))
@@ -526,6 +555,126 @@ static inline int assg_acc_lt(assg_acc_t a, assg_acc_t b)
     return a < b;
 }
 
+/* ---- conversions and integer scalings (fixed build) ---------------------- */
+/* round(x * 2^frac) in int32, ties away from zero; NaN gives 0, a result outside int32
+ * saturates; both count.  x * 2^frac is exact (a power of two), and so is the remainder
+ * s - trunc(s) for |s| < 2^53, so no double rounding. */
+static inline int32_t assg__q_from_double(double x, unsigned frac, assg_sat_t *sat)
+{
+    double s;
+    int64_t t;
+    if (!(x == x)) {
+        assg__sat_hit(sat);
+        return 0;
+    }
+    s = x * (double)((int64_t)1 << frac);
+    if (s >= 2147483647.5) {
+        assg__sat_hit(sat);
+        return INT32_MAX;
+    }
+    if (s <= -2147483648.5) {
+        assg__sat_hit(sat);
+        return INT32_MIN;
+    }
+    t = (int64_t)s; /* towards zero */
+    if (s - (double)t >= 0.5) {
+        t++;
+    } else if (s - (double)t <= -0.5) {
+        t--;
+    }
+    return (int32_t)t;
+}
+
+/** double to Q16.16, round to nearest (ties away from zero); NaN gives 0, out of range saturates; both count. */
+static inline assg_real_t assg_from_double(double x, assg_sat_t *sat)
+{
+    return assg__q_from_double(x, (unsigned)ASSG_REAL_FRAC, sat);
+}
+/** Q16.16 to double (exact). */
+static inline double assg_to_double(assg_real_t a)
+{
+    return (double)a * ASSG_REAL_LSB;
+}
+/** double to Q4.27, round to nearest (ties away from zero); NaN gives 0, out of range saturates; both count. */
+static inline assg_coef_t assg_c_from_double(double x, assg_sat_t *sat)
+{
+    return assg__q_from_double(x, (unsigned)ASSG_COEF_FRAC, sat);
+}
+/** Q4.27 to double (exact). */
+static inline double assg_c_to_double(assg_coef_t c)
+{
+    return (double)c * ASSG_COEF_LSB;
+}
+/** Q32.32 to double (rounded to 53 bits). */
+static inline double assg_acc_to_double(assg_acc_t a)
+{
+    return (double)a * (1.0 / 4294967296.0);
+}
+
+/**
+ * round(x * num / den) as assg_real_t, ties away from zero, saturated (counted); den == 0 gives 0 (counted).
+ * Range and scaling: x * num is exact in int64 (|x| <= 2^31, num < 2^32); when den divides num
+ * the result is the exact product x * (num / den), without a 64-bit division.
+ */
+static inline assg_real_t assg_scale(assg_real_t x, uint32_t num, uint32_t den, assg_sat_t *sat)
+{
+    if (den == 0u) {
+        assg__sat_hit(sat);
+        return 0;
+    }
+    if ((num % den) == 0u) {
+        return assg__sat32((int64_t)x * (int64_t)(num / den), sat);
+    }
+    return assg__sat32(assg_i64_div_round((int64_t)x * (int64_t)num, (int64_t)den, sat), sat);
+}
+
+/** num / den as assg_real_t, round to nearest (ties away from zero), saturated; den == 0 saturates towards the sign of num (counted). */
+static inline assg_real_t assg_from_ratio(int32_t num, int32_t den, assg_sat_t *sat)
+{
+    return assg__div_q((int64_t)num, (int64_t)den, (unsigned)ASSG_REAL_FRAC, sat);
+}
+
+/**
+ * round(x * num / den) as an integer (int64), ties away from zero; den == 0 gives 0 (counted).
+ * |x * num| < 2^63, den * 2^16 < 2^48: exact in int64, one rounded division; den == 1
+ * is a rounded shift (no division).
+ */
+static inline int64_t assg_to_int_scaled(assg_real_t x, uint32_t num, uint32_t den, assg_sat_t *sat)
+{
+    if (den == 0u) {
+        assg__sat_hit(sat);
+        return 0;
+    }
+    if (den == 1u) {
+        return assg__rshift_round((int64_t)x * (int64_t)num, (unsigned)ASSG_REAL_FRAC);
+    }
+    return assg__div_q64((int64_t)x * (int64_t)num, (int64_t)den * ((int64_t)1 << ASSG_REAL_FRAC), 0u, sat);
+}
+
+/** x * q / 2^frac for an integer fixed-point factor q (Q(31-frac).frac), round to nearest, saturated; 1 <= frac <= 31. */
+static inline assg_real_t assg_mul_q(assg_real_t x, int32_t q, unsigned frac, assg_sat_t *sat)
+{
+    return assg__sat32(assg__rshift_round((int64_t)x * (int64_t)q, frac), sat);
+}
+
+/** round(x * 2^frac) as int32 (an integer Q format of the caller), ties away from zero, saturated; frac <= 30. */
+static inline int32_t assg_to_q(assg_real_t x, unsigned frac, assg_sat_t *sat)
+{
+    if (frac >= (unsigned)ASSG_REAL_FRAC) {
+        return assg__sat32(assg__lshift_sat64((int64_t)x, frac - (unsigned)ASSG_REAL_FRAC, sat), sat);
+    }
+    return assg__sat32(assg__rshift_round((int64_t)x, (unsigned)ASSG_REAL_FRAC - frac), sat);
+}
+
+/** q / 2^frac (an integer Q format of the caller) as assg_real_t, round to nearest, saturated; frac <= 30. */
+static inline assg_real_t assg_from_q(int32_t q, unsigned frac, assg_sat_t *sat)
+{
+    if (frac > (unsigned)ASSG_REAL_FRAC) {
+        return assg__sat32(assg__rshift_round((int64_t)q, frac - (unsigned)ASSG_REAL_FRAC), sat);
+    }
+    return assg__sat32(assg__lshift_sat64((int64_t)q, (unsigned)ASSG_REAL_FRAC - frac, sat), sat);
+}
+
 #else
 /* ========================================================================= */
 /*                              float build                                  */
@@ -540,6 +689,9 @@ typedef float assg_acc_t;
 #define ASSG_REAL_EPS  FLT_EPSILON
 #define ASSG_COEF_MAX  FLT_MAX
 #define ASSG_COEF_MIN  (-FLT_MAX)
+/** The resolution of binary32 at magnitude 1 (FLT_EPSILON) as a double: relative, not absolute. */
+#define ASSG_REAL_LSB  ((double)FLT_EPSILON)
+#define ASSG_COEF_LSB  ((double)FLT_EPSILON)
 #define ASSG_R(x) ((assg_real_t)(x))
 #define ASSG_C(x) ((assg_coef_t)(x))
 #define ASSG_ACC_ZERO 0.0f
@@ -636,6 +788,112 @@ static inline assg_acc_t assg_acc_ratio(assg_real_t num, assg_real_t den, assg_s
 static inline assg_real_t assg_acc_sqrt(assg_acc_t a, assg_sat_t *sat) { (void)sat; return (a > 0.0f) ? sqrtf(a) : 0.0f; }
 static inline float assg_acc_to_float(assg_acc_t a) { return a; }
 static inline int assg_acc_lt(assg_acc_t a, assg_acc_t b) { return a < b; }
+
+/* ---- conversions and integer scalings (float build) ---------------------- */
+/* round(f) to int64, ties away from zero; NaN gives 0, beyond +-2^62 saturates; both count.
+ * f - trunc(f) is exact in binary32, so no double rounding. */
+static inline int64_t assg__f_round_i64(float f, assg_sat_t *sat)
+{
+    int64_t t;
+    if (!(f == f)) {
+        assg__sat_hit(sat);
+        return 0;
+    }
+    if (f >= 4611686018427387904.0f) {
+        assg__sat_hit(sat);
+        return INT64_MAX;
+    }
+    if (f <= -4611686018427387904.0f) {
+        assg__sat_hit(sat);
+        return INT64_MIN;
+    }
+    if (f < 2147483648.0f && f > -2147483648.0f) {
+        t = (int64_t)(int32_t)f; /* inside int32: a 32-bit conversion */
+    } else {
+        t = (int64_t)f;
+    }
+    if (f - (float)t >= 0.5f) {
+        t++;
+    } else if (f - (float)t <= -0.5f) {
+        t--;
+    }
+    return t;
+}
+
+/**
+ * double to binary32, round to nearest (ties to even, the conversion of IEEE 754);
+ * NaN gives 0 (refused), beyond +-FLT_MAX (and the infinities) saturates to +-FLT_MAX; both count.
+ */
+static inline assg_real_t assg_from_double(double x, assg_sat_t *sat)
+{
+    if (!(x == x)) {
+        assg__sat_hit(sat);
+        return 0.0f;
+    }
+    if (x > (double)FLT_MAX) {
+        assg__sat_hit(sat);
+        return FLT_MAX;
+    }
+    if (x < -(double)FLT_MAX) {
+        assg__sat_hit(sat);
+        return -FLT_MAX;
+    }
+    return (float)x;
+}
+static inline double assg_to_double(assg_real_t a) { return (double)a; }
+static inline assg_coef_t assg_c_from_double(double x, assg_sat_t *sat) { return assg_from_double(x, sat); }
+static inline double assg_c_to_double(assg_coef_t c) { return (double)c; }
+static inline double assg_acc_to_double(assg_acc_t a) { return (double)a; }
+
+/** x * (num / den); den == 0 gives 0 (counted). */
+static inline assg_real_t assg_scale(assg_real_t x, uint32_t num, uint32_t den, assg_sat_t *sat)
+{
+    if (den == 0u) {
+        assg__sat_hit(sat);
+        return 0.0f;
+    }
+    return x * ((float)num / (float)den);
+}
+/** num / den; den == 0 saturates towards the sign of num (counted). */
+static inline assg_real_t assg_from_ratio(int32_t num, int32_t den, assg_sat_t *sat)
+{
+    return assg__fdiv((float)num, (float)den, sat);
+}
+/** round(x * (num / den)) as an integer (int64), ties away from zero; NaN gives 0; den == 0 gives 0; counted. */
+static inline int64_t assg_to_int_scaled(assg_real_t x, uint32_t num, uint32_t den, assg_sat_t *sat)
+{
+    if (den == 0u) {
+        assg__sat_hit(sat);
+        return 0;
+    }
+    return assg__f_round_i64((den == 1u) ? x * (float)num : x * ((float)num / (float)den), sat);
+}
+/** x * q / 2^frac for an integer fixed-point factor q. */
+static inline assg_real_t assg_mul_q(assg_real_t x, int32_t q, unsigned frac, assg_sat_t *sat)
+{
+    (void)sat;
+    return x * ((float)q * (1.0f / (float)((int64_t)1 << frac)));
+}
+/** round(x * 2^frac) as int32 (an integer Q format of the caller), ties away from zero, saturated (NaN: 0, counted). */
+static inline int32_t assg_to_q(assg_real_t x, unsigned frac, assg_sat_t *sat)
+{
+    const int64_t q = assg__f_round_i64(x * (float)((int64_t)1 << frac), sat);
+    if (q > INT32_MAX) {
+        assg__sat_hit(sat);
+        return INT32_MAX;
+    }
+    if (q < INT32_MIN) {
+        assg__sat_hit(sat);
+        return INT32_MIN;
+    }
+    return (int32_t)q;
+}
+/** q / 2^frac (an integer Q format of the caller), rounded to binary32. */
+static inline assg_real_t assg_from_q(int32_t q, unsigned frac, assg_sat_t *sat)
+{
+    (void)sat;
+    return (float)q * (1.0f / (float)((int64_t)1 << frac));
+}
 #endif
 
 /* ---- build-independent helpers ------------------------------------------ */
