@@ -1,22 +1,24 @@
 /**
  * \file ecu_num.h
- * \brief Number helpers of the application that lib/assg's scalar.h does not
- *        have: exact ratios, time conversions and a fixed-point sine.
+ * \brief The application's number helpers, built on lib/assg's scalar layer
+ *        (assg/scalar.h): time conversions, a fixed-point sine, and the
+ *        counter-less forms of the saturating operations the application
+ *        uses for limits and configuration.
  *
- * Both number builds use the same integer algorithms wherever the result
- * feeds a decision (ticks, phases), so the two builds take the same branches;
- * only the final scaling to assg_real_t differs.
+ * The arithmetic itself (rounded divisions, scaling by a ratio, products with
+ * an integer Q factor, conversions) is the scalar layer's; nothing here knows
+ * the Q format of assg_real_t.  Both number builds use the same integer
+ * algorithms wherever the result feeds a decision (ticks, phases), so the two
+ * builds take the same branches.
  *
- * Range and scaling (fixed build, assg_real_t = Q16.16):
- *  - ecu_real_scale(x, num, den) = round(x * num / den) in int64, saturated
- *    to Q16.16 (|x| < 2^31 LSB, num, den < 2^32: the product fits in int64
- *    because |x * num| < 2^63);
+ * Range and scaling:
+ *  - ecu_real_scale(x, num, den) = assg_scale: round(x * num / den), saturated;
  *  - ecu_sin_q30(phase) takes a phase in turns (2^32 = one turn) and returns
  *    sin(2 pi phase) in Q2.30, absolute error below 4e-9 (Taylor polynomials
  *    of degree 9 and 10 on an octant, Horner form in int64, each product
- *    rounded to nearest);
- *  - ecu_real_mul_q30(a, s) = round(a * s / 2^30), exact rounding in int64.
- * Float build: the same formulas in binary32 after the integer parts.
+ *    rounded to nearest: assg_i64_mul_round, assg_i64_div_round);
+ *  - ecu_real_mul_q30(a, s) = assg_mul_q(a, s, 30): round(a * s / 2^30), saturated.
+ * The saturations of these helpers are limits, not signals: not counted.
  * All helpers are pure functions: no state, reentrant.
  */
 #ifndef ECU_NUM_H
@@ -30,62 +32,11 @@
 extern "C" {
 #endif
 
-/* round(a / b) for b > 0, ties away from zero */
-static inline int64_t ecu__div_round(int64_t a, int64_t b)
-{
-    return (a >= 0) ? (a + b / 2) / b : -((-a + b / 2) / b);
-}
-
-/* ecu__div_round(a, b) for 0 < b < 2^16; a 32-bit UDIV when 0 <= a < 2^31 (the
- * Horner terms of ecu_sin_q30 are in [0, 2^30]): the same quotient, and no
- * call to the 64-bit division of the run-time library on a 32-bit core */
-static inline int64_t ecu__div_round_u16(int64_t a, uint32_t b)
-{
-    if (a >= 0 && a < ((int64_t)1 << 31)) {
-        return (int64_t)(((uint32_t)a + b / 2u) / b);
-    }
-    return ecu__div_round(a, (int64_t)b);
-}
-
-/** round(x * num / den) (den > 0; den == 0 gives 0). */
+/** round(x * num / den), saturated (den == 0 gives 0). */
 static inline assg_real_t ecu_real_scale(assg_real_t x, uint32_t num, uint32_t den)
 {
-    if (den == 0u) {
-        return ASSG_R(0.0);
-    }
-#if ASSG_FIXED
-    {
-        /* den | num (a rate at 1 kHz: 1e6 / 1000 us): the exact product, without the
-         * 64-bit division of the run-time library; the same value either way */
-        int64_t q = ((num % den) == 0u) ? (int64_t)x * (int64_t)(num / den)
-                                        : ecu__div_round((int64_t)x * (int64_t)num, (int64_t)den);
-        if (q > INT32_MAX) {
-            q = INT32_MAX;
-        }
-        if (q < INT32_MIN) {
-            q = INT32_MIN;
-        }
-        return (assg_real_t)q;
-    }
-#else
-    return x * ((float)num / (float)den);
-#endif
-}
-
-/** The integer k as assg_real_t (saturates in the fixed build). */
-static inline assg_real_t ecu_real_from_int(int32_t k)
-{
-#if ASSG_FIXED
-    if (k > 32767) {
-        return INT32_MAX;
-    }
-    if (k < -32768) {
-        return INT32_MIN;
-    }
-    return (assg_real_t)(k * 65536);
-#else
-    return (float)k;
-#endif
+    assg_sat_t limit = 0; /* a limit, not counted */
+    return assg_scale(x, num, den, &limit);
 }
 
 /**
@@ -94,23 +45,13 @@ static inline assg_real_t ecu_real_from_int(int32_t k)
  */
 static inline uint32_t ecu_seconds_to_ticks(assg_real_t t_s, uint32_t period_us)
 {
+    assg_sat_t limit = 0;
+    int64_t q;
     if (period_us == 0u || !(t_s > ASSG_R(0.0))) {
         return 0u;
     }
-#if ASSG_FIXED
-    {
-        /* t_s * 1e6 / 65536 / period_us, as one rounded division */
-        const uint64_t num = (uint64_t)(uint32_t)t_s * 1000000u;
-        const uint64_t den = (uint64_t)period_us * 65536u;
-        const uint64_t q = (num + den / 2u) / den;
-        return (q > UINT32_MAX) ? UINT32_MAX : (uint32_t)q;
-    }
-#else
-    {
-        const float q = t_s * (1.0e6f / (float)period_us) + 0.5f;
-        return (q >= 4294967040.0f) ? UINT32_MAX : (uint32_t)q;
-    }
-#endif
+    q = assg_to_int_scaled(t_s, 1000000u, period_us, &limit);
+    return (q > (int64_t)UINT32_MAX) ? UINT32_MAX : (uint32_t)q;
 }
 
 /** round(ms * 1000 / period_us) ticks, at least 1 for ms > 0. */
@@ -127,12 +68,17 @@ static inline uint32_t ecu_ms_to_ticks(uint32_t ms, uint32_t period_us)
     return (q > UINT32_MAX) ? UINT32_MAX : (uint32_t)q;
 }
 
-/* round(a * b / 2^30) for int64 a, b with |a * b| < 2^63 */
+/* round(a * b / 2^30) for int64 a, b with |a * b| < 2^62 */
 static inline int64_t ecu__mul_q30(int64_t a, int64_t b)
 {
-    const int64_t p = a * b;
-    const int64_t half = (int64_t)1 << 29;
-    return (p >= 0) ? (p + half) / ((int64_t)1 << 30) : -((-p + half) / ((int64_t)1 << 30));
+    return assg_i64_mul_round(a, b, 30u);
+}
+
+/* round(a / b) for 0 < b < 2^16 (a 32-bit UDIV for the Horner terms in [0, 2^30]) */
+static inline int64_t ecu__div_round_u16(int64_t a, uint32_t b)
+{
+    assg_sat_t unused = 0; /* b > 0: never counts */
+    return assg_i64_div_round(a, (int64_t)b, &unused);
 }
 
 /**
@@ -181,34 +127,25 @@ static inline int32_t ecu_sin_q30(uint32_t phase)
     return (int32_t)(neg ? -p : p);
 }
 
-/** a * s / 2^30 for a Q2.30 factor s in [-1, 1]. */
+/** a * s / 2^30 for a Q2.30 factor s in [-1, 1], saturated. */
 static inline assg_real_t ecu_real_mul_q30(assg_real_t a, int32_t s)
 {
-#if ASSG_FIXED
-    return (assg_real_t)ecu__mul_q30((int64_t)a, (int64_t)s);
-#else
-    return a * ((float)s * (1.0f / 1073741824.0f));
-#endif
+    assg_sat_t limit = 0;
+    return assg_mul_q(a, s, 30u, &limit);
 }
 
-/** |a| without the saturation counter (|INT32_MIN| saturates). */
+/** |a| (|INT32_MIN| saturates in the fixed build), not counted. */
 static inline assg_real_t ecu_real_abs(assg_real_t a)
 {
-#if ASSG_FIXED
-    return (a < 0) ? ((a == INT32_MIN) ? INT32_MAX : -a) : a;
-#else
-    return (a < 0.0f) ? -a : a;
-#endif
+    assg_sat_t limit = 0;
+    return assg_abs(a, &limit);
 }
 
-/** -a (saturates INT32_MIN in the fixed build). */
+/** -a (saturates INT32_MIN in the fixed build), not counted. */
 static inline assg_real_t ecu_neg(assg_real_t a)
 {
-#if ASSG_FIXED
-    return (a == INT32_MIN) ? INT32_MAX : -a;
-#else
-    return -a;
-#endif
+    assg_sat_t limit = 0;
+    return assg_neg(a, &limit);
 }
 
 /** Saturating a + b and a - b without a counter (limits, not signals). */

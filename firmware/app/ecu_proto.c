@@ -160,11 +160,11 @@ int ecu_proto_f32_to_coef(uint32_t bits, assg_coef_t *x)
 #endif
 }
 
-/* round(x * mul), saturated to [lo, hi] (the signal's raw range) */
+/* round(x * mul) (ties away from zero in both builds; NaN: 0), saturated to [lo, hi] (the signal's raw range) */
 static int32_t to_raw(assg_real_t x, int32_t mul, int32_t lo, int32_t hi)
 {
-#if ASSG_FIXED
-    const int64_t v = ((int64_t)x * mul + (1 << (ASSG_REAL_FRAC - 1))) >> ASSG_REAL_FRAC;
+    assg_sat_t limit = 0; /* the raw range is a limit: not counted */
+    const int64_t v = assg_to_int_scaled(x, (uint32_t)mul, 1u, &limit);
     if (v > hi) {
         return hi;
     }
@@ -172,29 +172,13 @@ static int32_t to_raw(assg_real_t x, int32_t mul, int32_t lo, int32_t hi)
         return lo;
     }
     return (int32_t)v;
-#else
-    const float f = x * (float)mul;
-    if (!(f == f)) {
-        return 0; /* NaN */
-    }
-    if (f >= (float)hi) {
-        return hi;
-    }
-    if (f <= (float)lo) {
-        return lo;
-    }
-    return (int32_t)(f + ((f >= 0.0f) ? 0.5f : -0.5f)); /* inside int32: a 32-bit conversion */
-#endif
 }
 
-/* raw * 0.0001 mm (|raw| <= POS_RAW_LIMIT) */
+/* raw * 0.0001 mm (|raw| <= POS_RAW_LIMIT), round to nearest */
 static assg_real_t pos_from_raw(int32_t raw)
 {
-#if ASSG_FIXED
-    return (assg_real_t)ecu__div_round((int64_t)raw * 65536, 10000);
-#else
-    return (float)raw / 10000.0f;
-#endif
+    assg_sat_t limit = 0;
+    return assg_from_ratio(raw, 10000, &limit);
 }
 
 /* ---- set-up --------------------------------------------------------------------- */

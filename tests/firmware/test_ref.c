@@ -12,7 +12,7 @@
 #define PI 3.14159265358979323846
 #define DT 1e-3
 #if ASSG_FIXED
-#define LSB (1.0 / 65536.0)
+#define LSB ASSG_REAL_LSB
 #else
 #define LSB 1e-4 /* binary32 near 500 mm: 3e-5 */
 #endif
@@ -77,11 +77,19 @@ static int64_t scale_ref(int32_t x, uint32_t num, uint32_t den)
 }
 #endif
 
-/* the integer helpers take their short ways (a 32-bit UDIV, an exact product when den | num)
- * only where those give the same value as the 64-bit division */
+/* round(a / b), ties away from zero, by the plain 64-bit division */
+static int64_t div_ref(int64_t a, int64_t b)
+{
+    return (a >= 0) ? (a + b / 2) / b : -((-a + b / 2) / b);
+}
+
+/* the scalar layer's integer helpers the application uses take their short ways (a 32-bit
+ * UDIV, an exact product when den | num) only where those give the same value as the
+ * 64-bit division */
 static void test_the_scaling_helpers_should_round_as_the_64_bit_division(void **state)
 {
     uint32_t seed = 5u, i;
+    assg_sat_t sat = 0;
     (void)state;
     for (i = 0; i < 100000u; i++) {
         static const uint32_t dens[6] = { 1000u, 250u, 1000000u, 999u, 7u, 1u };
@@ -90,10 +98,10 @@ static void test_the_scaling_helpers_should_round_as_the_64_bit_division(void **
         const uint32_t num = (i % 2u) ? den * (1u + (i % 1000u)) : (seed >> 12) + 1u;
         const int64_t a = (int64_t)x * (int64_t)(int32_t)(seed >> 3) / ((int64_t)1 << (i % 40u));
         const uint32_t b = 1u + (seed >> 17) % 90u;
-        assert_true(ecu__div_round_u16(a, b) == ecu__div_round(a, (int64_t)b));
-        assert_true(ecu__div_round_u16(a & 0x7FFFFFFF, b) == ecu__div_round(a & 0x7FFFFFFF, (int64_t)b));
+        assert_true(assg_i64_div_round(a, (int64_t)b, &sat) == div_ref(a, (int64_t)b));
+        assert_true(assg_i64_div_round(a & 0x7FFFFFFF, (int64_t)b, &sat) == div_ref(a & 0x7FFFFFFF, (int64_t)b));
 #if ASSG_FIXED
-        assert_true((int64_t)ecu_real_scale(x, num, den) == scale_ref(x, num, den));
+        assert_true((int64_t)assg_scale(x, num, den, &sat) == scale_ref(x, num, den));
 #else
         (void)num;
 #endif
