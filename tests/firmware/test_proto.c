@@ -602,6 +602,29 @@ static void test_fast_telemetry_should_carry_the_scaled_loop_signals(void **stat
     assert_int_equal(p.load_force, -2000);
 }
 
+/* the raw telemetry values round to nearest with ties away from zero in both builds (to_raw):
+ * -200.25 N is -2002.5 raw and goes out as -2003, as binary32 rounds it, not -2002 */
+static void test_raw_telemetry_should_round_ties_away_from_zero(void **state)
+{
+    static const double load_n[4] = { -200.25, 200.25, -200.75, -0.05 };
+    static const int16_t raw[4] = { -2003, 2003, -2008, -1 };
+    unsigned i;
+    (void)state;
+    for (i = 0; i < 4u; i++) {
+        ecu_app_t app;
+        ecu_hal_t hal;
+        ecu_can_frame_t f;
+        struct assg_can_pressures_t p;
+        start_idle(&app, &hal);
+        fw_m.aux.load_n = fw_r(load_n[i]);
+        assert_int_equal(rx(&app, cmd(1u, ASSG_CAN_COMMAND_REQUEST_ENABLE_CHOICE, 15u)), ECU_PROTO_ACCEPTED);
+        fw_run(&app, 200);
+        assert_true(fw_can_sent(ASSG_CAN_PRESSURES_FRAME_ID, &f) > 0u);
+        assert_int_equal(assg_can_pressures_unpack(&p, f.data, f.len), 0);
+        assert_int_equal(p.load_force, raw[i]);
+    }
+}
+
 static void test_a_refused_send_should_be_counted(void **state)
 {
     ecu_app_t app;
@@ -717,6 +740,7 @@ int main(void)
         cmocka_unit_test(test_diagnostics_page_4_should_report_the_link_statistics),
         cmocka_unit_test(test_diagnostics_page_4_without_can_stats_should_say_not_measured),
         cmocka_unit_test(test_fast_telemetry_should_carry_the_scaled_loop_signals),
+        cmocka_unit_test(test_raw_telemetry_should_round_ties_away_from_zero),
         cmocka_unit_test(test_a_refused_send_should_be_counted),
         cmocka_unit_test(test_binary32_conversions_should_match_the_compiler),
         cmocka_unit_test(test_the_node_id_should_move_every_identifier),
