@@ -29,6 +29,19 @@
  * cannot overflow binary32); division by zero and the conversions saturate
  * and count, exactly as in the fixed build.
  *
+ * Conversions (the one API for every user of the number types outside lib/,
+ * after libfixmath's fix16_from_dbl / fix16_to_dbl; nobody else knows the scale):
+ *  - assg_from_double / assg_c_from_double: round to nearest (fixed: ties away
+ *    from zero, exact: no double rounding; float: the IEEE conversion, ties to
+ *    even), out of range saturates and counts, NaN is refused: 0, counted;
+ *    assg_to_double / assg_c_to_double / assg_acc_to_double: exact (acc: 53 bits);
+ *  - ASSG_REAL_LSB, ASSG_COEF_LSB: one LSB as a double (float build: FLT_EPSILON),
+ *    for tolerances stated in LSB;
+ *  - integer scalings for integer formats of the caller (ticks, CAN raw values,
+ *    Q30 factors): assg_scale, assg_from_ratio, assg_to_int_scaled, assg_mul_q,
+ *    assg_to_q, assg_from_q, assg_i64_div_round, assg_i64_mul_round; all round
+ *    to nearest, ties away from zero, and saturate (counted).
+ *
  * `sat` pointers must not be NULL.  These inline helpers are internal
  * building blocks; public functions check their own arguments.
  */
@@ -278,9 +291,13 @@ static inline assg_real_t assg_div(assg_real_t a, assg_real_t b, assg_sat_t *sat
 {
     return assg__div_q((int64_t)a, (int64_t)b, 16u, sat);
 }
+/** -a; only -INT32_MIN (2^31) saturates (counted): a 32-bit compare, no 64-bit negation. */
 ASSG__HOT assg_real_t assg_neg(assg_real_t a, assg_sat_t *sat)
 {
-    return assg__sat32(-(int64_t)a, sat);
+    if (a == INT32_MIN) {
+        return assg__sat32_hit(1, sat);
+    }
+    return -a;
 }
 ASSG__HOT assg_real_t assg_abs(assg_real_t a, assg_sat_t *sat)
 {
