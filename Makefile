@@ -21,7 +21,13 @@ endif
 
 WARN := -std=c99 -Wall -Wextra -Wpedantic -Wshadow -Wstrict-prototypes \
         -Wundef -Wdouble-promotion -Werror
-INC  := -Ilib/assg/include -Ihost_sim/include
+# Include paths by layer: each component sees what it may use and no more
+# (docs/architecture.md; `make check-layers` proves a file that includes across a layer
+# does not compile).  lib sees only its own headers; the plant sees lib and its own.
+# INC (both) is for the host programs and tests that use the library and the plant.
+LIB_INC := -Ilib/assg/include
+SIM_INC := $(LIB_INC) -Ihost_sim/include
+INC     := $(SIM_INC)
 
 # The library's sources of one number build: every lib/assg/src/*.c but the other
 # build's *_fixed.c / *_float.c (gm11_fixed.c, gm11_float.c: src/gm11_internal.h).
@@ -73,11 +79,11 @@ $(1)_SIMT := $$(patsubst tests/sim/%.c,$$($(1)_DIR)/simtests/%,$(SIMT_SRC))
 
 $$($(1)_DIR)/lib/%.o: lib/assg/src/%.c $(LIB_HDR) | $$($(1)_DIR)/lib
 	@echo "  CC [$(1)] $$<"
-	$$(Q)$$(VCC_$(1)) $$(WARN) $$(VFL_$(1)) $$(INC) -c $$< -o $$@
+	$$(Q)$$(VCC_$(1)) $$(WARN) $$(VFL_$(1)) $$(LIB_INC) -c $$< -o $$@
 
 $$($(1)_DIR)/sim/%.o: host_sim/src/%.c $$(wildcard host_sim/include/*/*.h) $$(wildcard lib/assg/include/assg/*.h) | $$($(1)_DIR)/sim
 	@echo "  CC [$(1)] $$<"
-	$$(Q)$$(VCC_$(1)) $$(WARN) $$(VFL_$(1)) $$(INC) -c $$< -o $$@
+	$$(Q)$$(VCC_$(1)) $$(WARN) $$(VFL_$(1)) $$(SIM_INC) -c $$< -o $$@
 
 $$($(1)_DIR)/tsup/%.o: tests/support/%.c $$(wildcard tests/support/*.h) $$(wildcard lib/assg/include/assg/*.h) | $$($(1)_DIR)/tsup
 	$$(Q)$$(VCC_$(1)) $$(WARN) $$(VFL_$(1)) $$(INC) -Itests/support -c $$< -o $$@
@@ -132,7 +138,7 @@ $(1)_LOBJ := $$(patsubst lib/assg/src/%.c,$$($(1)_DIR)/lib/%.o,$$(call lib_src,$
 $$($(1)_DIR)/lib/%.o: lib/assg/src/%.c $(LIB_HDR)
 	@mkdir -p $$(@D)
 	@echo "  CC [$(1)] $$<"
-	$$(Q)$(ARM_CC) $$(WARN) $(2) $$(INC) -c $$< -o $$@
+	$$(Q)$(ARM_CC) $$(WARN) $(2) $$(LIB_INC) -c $$< -o $$@
 $$($(1)_DIR)/libassg.a: $$($(1)_LOBJ)
 	$$(Q)rm -f $$@ && $(CROSS)ar rcs $$@ $$^
 endef
@@ -140,7 +146,7 @@ $(eval $(call ARM_RULES,arm-m4-float,$(ARM_FLAGS)))
 $(eval $(call ARM_RULES,arm-m4-fixed,$(ARM_FLAGS) -DASSG_FIXED=1))
 $(eval $(call ARM_RULES,arm-m0-fixed,$(ARM_M0) -DASSG_FIXED=1))
 
-.PHONY: all lib lib-arm test test-build check check-python check-firmware help test-unit \
+.PHONY: all lib lib-arm test test-build check check-python check-firmware help test-unit check-layers \
         test-python check-heap lint bench sil clean venv deps
 all: $(gcc-float_LIB) $(gcc-fixed_LIB) $(if $(SIM_SRC),$(gcc-float_SIM)) ## host library (float and fixed), the plant, the SIL runners and tools
 lib: $($(DEFAULT_VARIANT)_LIB) ## the host library in one build (FIXED=1 for the Q format)
@@ -185,8 +191,13 @@ check: deps ## quick checks for the edit-test loop: unit, firmware and quick Pyt
 	$(Q)MAKE="$(MAKE)" SUITE_LOGS=$(BUILD)/check-logs scripts/run_suites.sh 2 test-gcc-float test-gcc-fixed \
 	  check-firmware check-python
 
-lint: ## cppcheck and clang-tidy on all C, ruff on the Python: zero findings
+lint: check-layers ## cppcheck and clang-tidy on all C, ruff on the Python: zero findings; the layers
 	@scripts/lint.sh
+
+# The layers of the include paths (LIB_INC, SIM_INC, FW_APP_INC): a probe that includes
+# across a layer must not compile.
+check-layers: $(BUILD)/fw-gen/ecu_param_defaults.h ## a file that includes across a layer does not compile
+	@CC="$(CC)" LIB_INC="$(LIB_INC)" SIM_INC="$(SIM_INC)" FW_APP_INC="$(FW_APP_INC)" scripts/check_layers.sh
 
 clean: ## removes build/
 	rm -rf $(BUILD)

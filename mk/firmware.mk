@@ -68,7 +68,10 @@ FW_XFRAME_m4-fixed := 104
 FW_XFRAME_m4-float := 104
 FW_XFRAME_m0-fixed := 32
 
-FW_ARM_INC  := -Ilib/assg/include $(FW_INC) -Ifirmware/port/common -Ihost_sim/include
+# By layer: the application sees the library, hal.h, its own headers and the generated
+# codec and defaults (FW_APP_INC); the ports see the rest (FW_ARM_INC).
+FW_APP_INC  := $(LIB_INC) $(FW_INC)
+FW_ARM_INC  := $(FW_APP_INC) -Ifirmware/port/common -Ihost_sim/include
 FW_PORT_PRODUCT := startup semihost hal_mps2 board_io_loopback main_mps2
 FW_SIM_SRC      := host_sim/src/eha_plant.c host_sim/src/eha_sensor.c
 # Functions reached through the HAL table (indirect calls of the application).
@@ -87,14 +90,14 @@ $$($(1)_FWD)/can/%.o: firmware/can/gen/%.c firmware/can/gen/%.h
 $$($(1)_FWD)/lib/%.o: lib/assg/src/%.c $(LIB_HDR)
 	@mkdir -p $$(@D)
 	@echo "  CC [arm-$(1)] $$<"
-	$$(Q)$(FW_ARM_CC) $(WARN) $$(FW_CFL_$(1)) $(FW_ARM_XTRA) -Ilib/assg/include -c $$< -o $$@
+	$$(Q)$(FW_ARM_CC) $(WARN) $$(FW_CFL_$(1)) $(FW_ARM_XTRA) $(LIB_INC) -c $$< -o $$@
 
 # The application runs once per tick around the controller: size before speed
 # (the library's inner loops keep their forced inlining: lib/assg/include/assg/scalar.h).
 $$($(1)_FWD)/app/%.o: firmware/app/%.c $(FW_HDR)
 	@mkdir -p $$(@D)
 	@echo "  CC [arm-$(1)] $$<"
-	$$(Q)$(FW_ARM_CC) $(WARN) $$(FW_CFL_$(1)) $(FW_ARM_XTRA) -DASSG_NO_FORCE_INLINE $(FW_ARM_INC) -c $$< -o $$@
+	$$(Q)$(FW_ARM_CC) $(WARN) $$(FW_CFL_$(1)) $(FW_ARM_XTRA) -DASSG_NO_FORCE_INLINE $(FW_APP_INC) -c $$< -o $$@
 
 $$($(1)_FWD)/port/%.o: $(FW_PORT)/%.c $(FW_HDR) $(FW_PORT_HDR)
 	@mkdir -p $$(@D)
@@ -113,7 +116,7 @@ $$($(1)_FWD)/gen/ecu_scn_builtin.o: $(FW_GEN)/ecu_scn_builtin.c $(FW_HDR)
 $$($(1)_FWD)/sim/%.o: host_sim/src/%.c $$(wildcard host_sim/include/sim/*.h)
 	@mkdir -p $$(@D)
 	@echo "  CC [arm-$(1)] $$<"
-	$$(Q)$(FW_ARM_CC) $(WARN) $$(FW_CFL_$(1)) $(FW_ARM_XTRA) -Ihost_sim/include -c $$< -o $$@
+	$$(Q)$(FW_ARM_CC) $(WARN) $$(FW_CFL_$(1)) $(FW_ARM_XTRA) $(SIM_INC) -c $$< -o $$@
 
 $$($(1)_FWD)/pil/records.o: $(FW_PIL)/records.S
 	@mkdir -p $$(@D)

@@ -59,9 +59,12 @@ make --no-print-directory -s BUILD="$BUILD" "$BUILD/fw-gen/ecu_param_defaults.h"
 # ---- components: label|target|flags|files ---------------------------------------
 # flags: the include paths and defines of the component's Makefile rule; target: the
 # compiler's target options, for clang-tidy only (cppcheck needs no target).
-INC="-Ilib/assg/include -Ihost_sim/include"
+# by layer, as the Makefile's LIB_INC, SIM_INC (INC) and mk/firmware.mk's FW_APP_INC, FW_ARM_INC
+LIB_INC="-Ilib/assg/include"
+INC="$LIB_INC -Ihost_sim/include"
 FW_INC="-Ifirmware/hal -Ifirmware/app -Ifirmware/can/gen -I$BUILD/fw-gen"
-FW_ARM_INC="-Ilib/assg/include $FW_INC -Ifirmware/port/common -Ihost_sim/include"
+FW_APP_INC="$LIB_INC $FW_INC"
+FW_ARM_INC="$FW_APP_INC -Ifirmware/port/common -Ihost_sim/include"
 ARM_SYS="--target=arm-none-eabi --sysroot=/usr/lib/arm-none-eabi -mthumb"
 ARM_M4="$ARM_SYS -mcpu=cortex-m4 -mfloat-abi=hard -mfpu=fpv4-sp-d16"
 ARM_M0="$ARM_SYS -mcpu=cortex-m0plus"
@@ -73,13 +76,17 @@ gitc() { git ls-files "$@" | tr '\n' ' '; }
 lib_src() { git ls-files 'lib/assg/src/*.c' | grep -v -- "_$1\.c\$" | tr '\n' ' '; }
 
 # the library (Makefile: VARIANT_RULES), each build with its own files
-LIB_FLOAT=("lib||-Ilib/assg/include|$(lib_src fixed)")
-LIB_FIXED=("lib||-Ilib/assg/include|$(lib_src float)")
+LIB_FLOAT=("lib||$LIB_INC|$(lib_src fixed)")
+LIB_FIXED=("lib||$LIB_INC|$(lib_src float)")
 COMPONENTS=(
-    # the plant, the SIL, the plant tool and the drivers the Python tests run (mk/sim.mk, sil.mk, model.mk, bench.mk)
-    "host_sim||-D_POSIX_C_SOURCE=200809L $INC -Ihost_sim/sil -Itests/support|$(gitc 'host_sim/src/*.c' 'host_sim/sil/*.c' 'host_sim/tools/*.c' 'tests/tools/*.c' 'tests/bench/*.c')"
-    # the application, the CAN codec, the common port code and the Linux port (mk/firmware.mk: FW_LNX_CFL)
-    "firmware-linux||-D_POSIX_C_SOURCE=200809L $INC -Ihost_sim/sil $FW_INC -Ifirmware/port/common -Ifirmware/port/linux|$(gitc 'firmware/app/*.c' 'firmware/can/gen/*.c' 'firmware/port/common/*.c' 'firmware/port/linux/*.c')"
+    # the plant (Makefile: SIM_INC)
+    "plant||$INC|$(gitc 'host_sim/src/*.c')"
+    # the SIL, the plant tool and the drivers the Python tests run (mk/sim.mk, sil.mk, model.mk, bench.mk)
+    "host_sim||-D_POSIX_C_SOURCE=200809L $INC -Ihost_sim/sil -Itests/support|$(gitc 'host_sim/sil/*.c' 'host_sim/tools/*.c' 'tests/tools/*.c' 'tests/bench/*.c')"
+    # the application and the CAN codec (mk/firmware.mk: FW_APP_INC)
+    "app||$FW_APP_INC|$(gitc 'firmware/app/*.c' 'firmware/can/gen/*.c')"
+    # the common port code and the Linux port (mk/firmware.mk: FW_LNX_CFL)
+    "firmware-linux||-D_POSIX_C_SOURCE=200809L $INC -Ihost_sim/sil $FW_INC -Ifirmware/port/common -Ifirmware/port/linux|$(gitc 'firmware/port/common/*.c' 'firmware/port/linux/*.c')"
     # the MPS2-AN386 port for the Cortex-M4F (mk/firmware.mk: FW_CFL_m4-*, FW_ARM_INC)
     "mps2-m4|$ARM_M4|-DECU_PARAM_NAMES=0 $FW_ARM_INC -I$MPS2|$(gitc "$MPS2/*.c")"
     # the STM32F405 port (mk/stm32.mk: ST_INC); main_stm32.c once more as the boot image
