@@ -272,8 +272,8 @@ static void test_q_from_double_should_round_to_nearest_and_saturate(void **state
     assert_true(assg_from_double(2147483647.5 * l16, &sat) == INT32_MAX); /* rounds to 2^31: saturates */
     assert_true(assg_from_double(-2147483648.5 * l16, &sat) == INT32_MIN);
     assert_true(assg_from_double(1e300, &sat) == INT32_MAX);
-    assert_true(assg_from_double(-INFINITY, &sat) == INT32_MIN);
-    assert_true(assg_from_double(NAN, &sat) == 0);                     /* refused: 0, counted */
+    assert_true(assg_from_double(-(double)INFINITY, &sat) == INT32_MIN);
+    assert_true(assg_from_double((double)NAN, &sat) == 0);                     /* refused: 0, counted */
     assert_int_equal(sat, 5u);
     /* back to double: exact */
     assert_true(assg_to_double(1) == l16);
@@ -292,7 +292,7 @@ static void test_q_from_double_should_round_to_nearest_and_saturate(void **state
     assert_int_equal(sat, 0u);
     assert_true(assg_c_from_double(16.0, &sat) == INT32_MAX);
     assert_true(assg_c_from_double(-16.0 - l27, &sat) == INT32_MIN);
-    assert_true(assg_c_from_double(NAN, &sat) == 0);
+    assert_true(assg_c_from_double((double)NAN, &sat) == 0);
     assert_int_equal(sat, 3u);
     assert_true(assg_c_to_double(INT32_MIN) == -16.0);
     assert_true(assg_c_to_double(-1) == -l27);
@@ -398,10 +398,10 @@ static void test_float_from_double_should_round_and_refuse_nan(void **state)
     assert_true(assg_from_double(-(double)FLT_MAX, &sat) == -FLT_MAX);
     assert_int_equal(sat, 0u);
     assert_true(assg_from_double(1e39, &sat) == FLT_MAX);
-    assert_true(assg_from_double(-INFINITY, &sat) == -FLT_MAX);
-    assert_true(assg_from_double(NAN, &sat) == 0.0f);
+    assert_true(assg_from_double(-(double)INFINITY, &sat) == -FLT_MAX);
+    assert_true(assg_from_double((double)NAN, &sat) == 0.0f);
     assert_int_equal(sat, 3u);
-    assert_true(assg_c_from_double(NAN, &sat) == 0.0f);
+    assert_true(assg_c_from_double((double)NAN, &sat) == 0.0f);
     assert_int_equal(sat, 4u);
     assert_true(assg_to_double(0.1f) == (double)0.1f);
     assert_true(assg_c_to_double(-0.25f) == -0.25);
