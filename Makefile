@@ -195,9 +195,10 @@ lint: check-layers ## cppcheck and clang-tidy on all C, ruff on the Python: zero
 	@scripts/lint.sh
 
 # The layers of the include paths (LIB_INC, SIM_INC, FW_APP_INC): a probe that includes
-# across a layer must not compile.
-check-layers: $(BUILD)/fw-gen/ecu_param_defaults.h ## a file that includes across a layer does not compile
+# across a layer must not compile, and no firmware/app files include each other in a cycle.
+check-layers: $(BUILD)/fw-gen/ecu_param_defaults.h ## a file that includes across a layer does not compile; no include cycles in firmware/app
 	@CC="$(CC)" LIB_INC="$(LIB_INC)" SIM_INC="$(SIM_INC)" FW_APP_INC="$(FW_APP_INC)" scripts/check_layers.sh
+	@$(FW_PYTHON) scripts/include_cycles.py firmware/app
 
 clean: ## removes build/
 	rm -rf $(BUILD)

@@ -162,9 +162,19 @@ static int hal_complete(const ecu_hal_t *h)
                : 0;
 }
 
+/* the controller pages' check of the parameter module: the library's init on the scratch instance */
+static ecu_params_check_t ctl_check(ecu_app_t *app)
+{
+    ecu_params_check_t c;
+    c.check = ecu_ctl_check;
+    c.work = &app->scratch;
+    return c;
+}
+
 int ecu_app_init(ecu_app_t *app, const ecu_hal_t *hal)
 {
     ecu_reset_cause_t cause = ECU_RESET_POWER_ON;
+    ecu_params_check_t chk;
     if (app == NULL || hal == NULL) {
         return ECU_ERR_NULL;
     }
@@ -173,10 +183,10 @@ int ecu_app_init(ecu_app_t *app, const ecu_hal_t *hal)
         return ECU_ERR_NULL;
     }
     app->hal = hal;
+    chk = ctl_check(app);
     /* a store that is too small gives the defaults everywhere: still a valid set */
-    (void)ecu_params_load(&app->params, hal, &app->scratch, app->nv_buf, (uint32_t)sizeof app->nv_buf,
-                          &app->diag.nv_load);
-    if (ecu_params_validate(&app->params, &app->scratch, NULL) != ECU_OK) {
+    (void)ecu_params_load(&app->params, hal, &chk, app->nv_buf, (uint32_t)sizeof app->nv_buf, &app->diag.nv_load);
+    if (ecu_params_validate(&app->params, &chk, NULL) != ECU_OK) {
         return ECU_ERR_REJECTED; /* not reachable with valid compiled-in defaults */
     }
     app->period_us = app->params.task.period_us;
@@ -276,7 +286,10 @@ int ecu_app_param_write(ecu_app_t *app, uint32_t id, ecu_pval_t v)
         return ECU_ERR_STATE;
     }
     old_kind = app->params.task.controller;
-    st = ecu_params_write(&app->params, &app->shadow, &app->scratch, id, v);
+    {
+        const ecu_params_check_t chk = ctl_check(app);
+        st = ecu_params_write(&app->params, &app->shadow, &chk, id, v);
+    }
     if (st != ECU_OK) {
         app->diag.param_rejects++;
         return st;
@@ -421,6 +434,43 @@ int ecu_app_period_us(const ecu_app_t *app, uint32_t *period_us)
     return ECU_OK;
 }
 
+/* ---- the protocol layer's view of the application (ecu_proto.h) ------------------- */
+/* The state of this tick and the functions the master's frames may call: the protocol
+ * does not include this module's header, so the two do not depend on each other. */
+static const ecu_proto_actions_t proto_actions = {
+    ecu_app_request,       ecu_app_select_controller, ecu_app_set_reference,
+    ecu_app_stream_setpoint, ecu_app_param_write,     ecu_app_param_read,
+};
+
+static void proto_view(ecu_app_t *app, ecu_proto_app_t *v)
+{
+    v->app = app;
+    v->hal = app->hal;
+    v->proto = &app->proto;
+    v->params = &app->params;
+    v->ctl_info = &app->ctl_info;
+    v->mode = app->mode;
+    v->fault = app->fault;
+    v->ref_mode = app->ref.mode;
+    v->y_valid = app->y_valid;
+    v->ticks = app->diag.ticks;
+    v->overruns = app->diag.overruns;
+    v->r = app->r;
+    v->y = app->y;
+    v->u_out = app->u_out;
+    v->act = &proto_actions;
+}
+
+int ecu_app_can_rx(ecu_app_t *app, const ecu_can_frame_t *f, uint32_t *verdict)
+{
+    ecu_proto_app_t v;
+    if (app == NULL || f == NULL) {
+        return ECU_ERR_NULL;
+    }
+    proto_view(app, &v);
+    return ecu_proto_rx(&v, f, verdict);
+}
+
 /* ---- the control task ------------------------------------------------------------ */
 
 /* Requests that do not need this tick's sample: RESET, DISABLE, SAVE. */
@@ -496,7 +546,8 @@ static void run_step(ecu_app_t *a)
     }
     (void)ecu_ref_step(&a->ref, &a->inbox.stream, &a->r);
     /* the internals only when this tick sends them (every can.telem_ctl_ms), not every step */
-    if (ecu_ctl_step_info(&a->ctl, a->r, a->y, &u, ecu_proto_internals_due(a) ? &a->ctl_info : NULL) != ECU_OK) {
+    if (ecu_ctl_step_info(&a->ctl, a->r, a->y, &u, ecu_proto_internals_due(&a->proto, a->hal) ? &a->ctl_info : NULL) !=
+        ECU_OK) {
         a->diag.ctl_errors++;
         enter_fault(a, ECU_FAULT_CONTROLLER);
         return;
@@ -623,10 +674,12 @@ int ecu_app_tick(ecu_app_t *app)
     }
 
     /* 2. the master's frames (they leave requests for this tick), its supervision */
-    (void)ecu_proto_poll(app);
     {
         uint32_t expired = 0u;
-        (void)ecu_proto_supervise(app, &expired);
+        ecu_proto_app_t v;
+        proto_view(app, &v);
+        (void)ecu_proto_poll(&v);
+        (void)ecu_proto_supervise(&v, &expired);
         if (expired) {
             enter_fault(app, ECU_FAULT_MASTER_TIMEOUT);
         }
@@ -663,7 +716,11 @@ int ecu_app_tick(ecu_app_t *app)
     }
     app->diag.ref_limited = app->ref.limited_ticks;
     app->diag.stream_stale = app->ref.stale_events;
-    (void)ecu_proto_send(app);
+    {
+        ecu_proto_app_t v;
+        proto_view(app, &v);
+        (void)ecu_proto_send(&v);
+    }
 
     /* 7. execution time and overruns */
     if (t0_ok) {

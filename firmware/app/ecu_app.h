@@ -50,20 +50,8 @@
 extern "C" {
 #endif
 
-/** \brief Modes of the state machine. */
-typedef enum {
-    ECU_MODE_INIT = 0,
-    ECU_MODE_IDLE = 1,
-    ECU_MODE_RUN = 2,
-    ECU_MODE_FAULT = 3
-} ecu_mode_t;
-
-/** \brief Requests (bits of ecu_app_request). */
-#define ECU_REQ_ENABLE  0x01u  /*!< IDLE -> RUN */
-#define ECU_REQ_DISABLE 0x02u  /*!< RUN -> IDLE */
-#define ECU_REQ_RESET   0x04u  /*!< FAULT -> INIT */
-#define ECU_REQ_SAVE    0x08u  /*!< write the parameter set to the store (not in RUN) */
-#define ECU_REQ_ALL     0x0Fu
+/* The modes (ecu_mode_t) and the requests (ECU_REQ_*) are in ecu_status.h, with the
+ * status and fault codes: the protocol layer uses them without including this header. */
 
 /** \brief What the protocol layer (CAN) leaves for the next tick. */
 typedef struct {
@@ -214,6 +202,14 @@ int ecu_app_get_diag(const ecu_app_t *app, ecu_diag_t *d);
  * \return ECU_OK; ECU_ERR_NULL; ECU_ERR_RANGE (not 1..31); ECU_ERR_STATE (after the first tick)
  */
 int ecu_app_can_node(ecu_app_t *app, uint32_t node);
+/**
+ * \brief Hand one received CAN frame to the protocol layer (ecu_proto_rx with the
+ *        application's view): what ecu_app_tick does for every frame it takes from the
+ *        HAL, and the entry point of the fuzzer.
+ * \param verdict ecu_proto_verdict_t (may be NULL)
+ * \return ECU_OK (whatever the verdict); ECU_ERR_NULL
+ */
+int ecu_app_can_rx(ecu_app_t *app, const ecu_can_frame_t *f, uint32_t *verdict);
 /** \brief A copy of the protocol layer's counters. */
 int ecu_app_get_proto_diag(const ecu_app_t *app, ecu_proto_diag_t *d);
 /** \brief The control period in effect [us] (the port programs its timer with it). */

@@ -112,6 +112,11 @@ int ecu_ctl_assg_cfg(const ecu_page_assg_t *pg, uint32_t period_us, assg_ctrl_cf
     return ECU_OK;
 }
 
+int ecu_ctl_check(void *work, uint32_t kind, const ecu_params_t *p)
+{
+    return ecu_ctl_init((ecu_ctl_t *)work, kind, p); /* checks work == NULL */
+}
+
 int ecu_ctl_init(ecu_ctl_t *c, uint32_t kind, const ecu_params_t *p)
 {
     int st;

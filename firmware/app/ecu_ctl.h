@@ -51,6 +51,9 @@ int ecu_ctl_assg_cfg(const ecu_page_assg_t *pg, uint32_t period_us, assg_ctrl_cf
  *         refused the configuration: \p c is then not ready)
  */
 int ecu_ctl_init(ecu_ctl_t *c, uint32_t kind, const ecu_params_t *p);
+/** \brief ecu_ctl_init on \p work (an ecu_ctl_t), the check of ecu_params_check_t: the
+ *         parameter module validates the controller pages through it. */
+int ecu_ctl_check(void *work, uint32_t kind, const ecu_params_t *p);
 /** \brief Clear the controller's dynamic state (integrators, filters, windows, adapted gains). */
 int ecu_ctl_reset(ecu_ctl_t *c);
 /**

@@ -7,9 +7,7 @@
 #include <stddef.h>
 #include <string.h>
 
-#include "ecu_ctl.h"
 #include "ecu_num.h"
-#include "ecu_ref.h"
 #include "ecu_param_defaults.h" /* generated from params/ctl_<kind>.ini and scenarios/<name>.ini */
 
 /* ---- defaults that are firmware choices (docs/firmware.md, "Parameters") -- */
@@ -466,7 +464,7 @@ static int page_ranges_ok(const ecu_params_t *p, uint32_t page)
 }
 
 /* Cross-checks of one page (ranges already hold) */
-static int page_checks_ok(const ecu_params_t *p, uint32_t page, ecu_ctl_t *scratch)
+static int page_checks_ok(const ecu_params_t *p, uint32_t page, const ecu_params_check_t *scratch)
 {
     const ecu_page_mon_t *m = &p->mon;
     const ecu_page_ref_t *r = &p->ref;
@@ -488,13 +486,13 @@ static int page_checks_ok(const ecu_params_t *p, uint32_t page, ecu_ctl_t *scrat
                    : 0;
     }
     case ECU_PAGE_PID:
-        return (ecu_ctl_init(scratch, ECU_CTL_PID, p) == ECU_OK) ? 1 : 0;
+        return (scratch->check(scratch->work, ECU_CTL_PID, p) == ECU_OK) ? 1 : 0;
     case ECU_PAGE_FPID:
-        return (ecu_ctl_init(scratch, ECU_CTL_FPID, p) == ECU_OK) ? 1 : 0;
+        return (scratch->check(scratch->work, ECU_CTL_FPID, p) == ECU_OK) ? 1 : 0;
     case ECU_PAGE_SMCPID:
-        return (ecu_ctl_init(scratch, ECU_CTL_SMCPID, p) == ECU_OK) ? 1 : 0;
+        return (scratch->check(scratch->work, ECU_CTL_SMCPID, p) == ECU_OK) ? 1 : 0;
     case ECU_PAGE_ASSG:
-        return (ecu_ctl_init(scratch, ECU_CTL_ASSG, p) == ECU_OK) ? 1 : 0;
+        return (scratch->check(scratch->work, ECU_CTL_ASSG, p) == ECU_OK) ? 1 : 0;
     case ECU_PAGE_CAN:
         return 1; /* the ranges are the whole check */
     default:
@@ -502,10 +500,10 @@ static int page_checks_ok(const ecu_params_t *p, uint32_t page, ecu_ctl_t *scrat
     }
 }
 
-int ecu_params_validate(const ecu_params_t *p, struct ecu_ctl *scratch, uint32_t *bad_page)
+int ecu_params_validate(const ecu_params_t *p, const ecu_params_check_t *scratch, uint32_t *bad_page)
 {
     uint32_t page;
-    if (p == NULL || scratch == NULL) {
+    if (p == NULL || scratch == NULL || scratch->check == NULL) {
         return ECU_ERR_NULL;
     }
     for (page = 0; page < ECU_PAGE_COUNT; page++) {
@@ -527,11 +525,11 @@ int ecu_params_validate(const ecu_params_t *p, struct ecu_ctl *scratch, uint32_t
     return ECU_OK;
 }
 
-int ecu_params_write(ecu_params_t *live, ecu_params_t *shadow, struct ecu_ctl *scratch, uint32_t id,
+int ecu_params_write(ecu_params_t *live, ecu_params_t *shadow, const ecu_params_check_t *scratch, uint32_t id,
                      ecu_pval_t v)
 {
     int st;
-    if (live == NULL || shadow == NULL || scratch == NULL) {
+    if (live == NULL || shadow == NULL || scratch == NULL || scratch->check == NULL) {
         return ECU_ERR_NULL;
     }
     if (id >= N_DESCS) {
@@ -643,11 +641,11 @@ static int all_erased(const uint8_t *b, uint32_t n)
     return 1;
 }
 
-int ecu_params_load(ecu_params_t *p, const ecu_hal_t *hal, struct ecu_ctl *scratch, uint8_t *buf,
+int ecu_params_load(ecu_params_t *p, const ecu_hal_t *hal, const ecu_params_check_t *scratch, uint8_t *buf,
                     uint32_t buflen, ecu_nv_report_t *rep)
 {
     uint32_t page, bad, guard, from_store = 0u;
-    if (p == NULL || hal == NULL || scratch == NULL || buf == NULL || rep == NULL) {
+    if (p == NULL || hal == NULL || scratch == NULL || scratch->check == NULL || buf == NULL || rep == NULL) {
         return ECU_ERR_NULL;
     }
     memset(rep, 0, sizeof *rep);

@@ -42,6 +42,14 @@ typedef enum {
     ECU_CTL_COUNT = 4
 } ecu_ctl_kind_t;
 
+/**
+ * Stroke of the actuator [mm]: Table 3, HJ020, length of stroke 0.5 m
+ * (params/eha_default.ini [cylinder] stroke_m; tests/firmware/test_params_sil.c checks
+ * that the two agree).  The reference page's shapes must stay inside it (ecu_params_validate),
+ * and the reference generator refuses levels outside [0, ECU_STROKE_MM] (ecu_ref.h).
+ */
+#define ECU_STROKE_MM 500.0
+
 /** \brief Reference generator modes (values of ref.mode). */
 typedef enum {
     ECU_REF_HOLD = 0,          /*!< hold the position where RUN started (or the commanded level) */
@@ -240,15 +248,24 @@ int ecu_params_page_defaults(ecu_params_t *p, uint32_t page);
 /** \brief Read a value. */
 int ecu_params_get(const ecu_params_t *p, uint32_t id, ecu_pval_t *v);
 
-struct ecu_ctl;
+/**
+ * \brief The controller module's check of a parameter set (ecu_ctl.h: ecu_ctl_check runs the
+ *        library's init of controller \p kind on the work instance \p work).  The caller
+ *        passes it: this module does not include ecu_ctl.h, which includes this header.
+ */
+typedef struct {
+    int (*check)(void *work, uint32_t kind, const ecu_params_t *p); /*!< ECU_OK if kind's pages of p initialise */
+    void *work;                                                    /*!< its work instance (an ecu_ctl_t) */
+} ecu_params_check_t;
+
 /**
  * \brief Check the whole set: every value inside its range, the cross-checks
  *        of every page, and every controller page accepted by the library's
- *        init at task.period_us (run on \p scratch).
+ *        init at task.period_us (\p scratch: the controller module's check).
  * \param bad_page optional: the first page that failed
  * \return ECU_OK, ECU_ERR_NULL, ECU_ERR_RANGE or ECU_ERR_REJECTED
  */
-int ecu_params_validate(const ecu_params_t *p, struct ecu_ctl *scratch, uint32_t *bad_page);
+int ecu_params_validate(const ecu_params_t *p, const ecu_params_check_t *scratch, uint32_t *bad_page);
 
 /**
  * \brief Validated write with rollback: range check, then the new value is
@@ -258,7 +275,7 @@ int ecu_params_validate(const ecu_params_t *p, struct ecu_ctl *scratch, uint32_t
  * \return ECU_OK; ECU_ERR_NULL, ECU_ERR_ARG (unknown id), ECU_ERR_RANGE,
  *         ECU_ERR_REJECTED: in every error case \p live is unchanged.
  */
-int ecu_params_write(ecu_params_t *live, ecu_params_t *shadow, struct ecu_ctl *scratch, uint32_t id,
+int ecu_params_write(ecu_params_t *live, ecu_params_t *shadow, const ecu_params_check_t *scratch, uint32_t id,
                      ecu_pval_t v);
 
 /** \brief Bytes and address of one page inside \p p (for the store and for block transfers). */
@@ -278,7 +295,7 @@ uint32_t ecu_params_schema_crc(uint32_t page);
  * \return ECU_OK (the set is valid, maybe all defaults), ECU_ERR_NULL,
  *         ECU_ERR_NV (the store's pages are too small or too few: defaults everywhere)
  */
-int ecu_params_load(ecu_params_t *p, const ecu_hal_t *hal, struct ecu_ctl *scratch, uint8_t *buf,
+int ecu_params_load(ecu_params_t *p, const ecu_hal_t *hal, const ecu_params_check_t *scratch, uint8_t *buf,
                     uint32_t buflen, ecu_nv_report_t *rep);
 
 /** \brief Write every page to the store. \return ECU_OK, ECU_ERR_NULL, ECU_ERR_NV */

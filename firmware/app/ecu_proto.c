@@ -9,7 +9,6 @@
 #include <string.h>
 
 #include "assg_can.h"
-#include "ecu_app.h"
 #include "ecu_num.h"
 
 /* Message bases: the DBC's identifiers are those of node 1. */
@@ -252,18 +251,18 @@ int ecu_proto_init(ecu_proto_t *p, const ecu_page_can_t *cfg, uint32_t period_us
 }
 
 /* ---- transmit ----------------------------------------------------------------- */
-static void send_frame(ecu_app_t *a, uint32_t dbc_id, const uint8_t *data, uint32_t len)
+static void send_frame(const ecu_proto_app_t *a, uint32_t dbc_id, const uint8_t *data, uint32_t len)
 {
     ecu_can_frame_t f;
     const ecu_hal_t *h = a->hal;
     memset(&f, 0, sizeof f);
-    f.id = BASE(dbc_id) + a->proto.node;
+    f.id = BASE(dbc_id) + a->proto->node;
     f.len = (uint8_t)len;
     memcpy(f.data, data, len);
     if (h->can_send != NULL && h->can_send(h->ctx, &f) == ECU_HAL_OK) {
-        a->proto.diag.tx_frames++;
+        a->proto->diag.tx_frames++;
     } else {
-        a->proto.diag.tx_failed++;
+        a->proto->diag.tx_failed++;
     }
 }
 
@@ -272,7 +271,7 @@ static uint16_t sat16(uint32_t v)
     return (v > 0xFFFFu) ? (uint16_t)0xFFFFu : (uint16_t)v;
 }
 
-static void send_param_response(ecu_app_t *a, const struct assg_can_param_request_t *rq, uint32_t result)
+static void send_param_response(const ecu_proto_app_t *a, const struct assg_can_param_request_t *rq, uint32_t result)
 {
     struct assg_can_param_response_t rs;
     uint8_t buf[8];
@@ -284,7 +283,7 @@ static void send_param_response(ecu_app_t *a, const struct assg_can_param_reques
     rs.op = rq->op;
     rs.kind = rq->kind;
     rs.param_id = rq->param_id;
-    if (ecu_param_desc(rq->param_id, &d) == ECU_OK && ecu_app_param_read(a, rq->param_id, &v) == ECU_OK) {
+    if (ecu_param_desc(rq->param_id, &d) == ECU_OK && a->act->param_read(a->app, rq->param_id, &v) == ECU_OK) {
         if (d->type == ECU_PT_U32) {
             rs.kind = ASSG_CAN_PARAM_RESPONSE_KIND_U32_CHOICE;
             rs.value_u32 = v.u;
@@ -299,7 +298,7 @@ static void send_param_response(ecu_app_t *a, const struct assg_can_param_reques
     }
 }
 
-static void send_fast(ecu_app_t *a)
+static void send_fast(const ecu_proto_app_t *a)
 {
     struct assg_can_telemetry_fast_t m;
     uint8_t buf[8];
@@ -319,10 +318,10 @@ static float f32_of(assg_real_t x)
     return f;
 }
 
-static void send_ctl(ecu_app_t *a)
+static void send_ctl(const ecu_proto_app_t *a)
 {
     uint8_t buf[8];
-    const ecu_ctl_info_t *ci = &a->ctl_info;
+    const ecu_ctl_info_t *ci = a->ctl_info;
     {
         struct assg_can_control_gains_t m;
         m.kp = f32_of(ci->kp);
@@ -362,17 +361,17 @@ static uint32_t master_alive(const ecu_proto_t *p)
     return (p->master_seen && p->silent_us < p->resync_us) ? 1u : 0u;
 }
 
-static void send_status(ecu_app_t *a)
+static void send_status(const ecu_proto_app_t *a)
 {
     struct assg_can_status_t m;
     uint8_t buf[8];
     m.mode = (uint8_t)a->mode;
-    m.controller = (uint8_t)a->params.task.controller;
-    m.ref_shape = (uint8_t)a->ref.mode;
+    m.controller = (uint8_t)a->params->task.controller;
+    m.ref_shape = (uint8_t)a->ref_mode;
     m.sensor_valid = (uint8_t)a->y_valid;
-    m.master_alive = (uint8_t)master_alive(&a->proto);
+    m.master_alive = (uint8_t)master_alive(a->proto);
     m.fault = (uint16_t)a->fault;
-    m.tick = a->diag.ticks;
+    m.tick = a->ticks;
     (void)assg_can_status_pack(buf, &m, sizeof buf);
     send_frame(a, ASSG_CAN_STATUS_FRAME_ID, buf, ASSG_CAN_STATUS_LENGTH);
 }
@@ -390,25 +389,25 @@ static uint8_t link_state(const ecu_can_stats_t *l)
 }
 
 /* the HAL's link statistics, once per Diagnostics period (not per frame: a syscall on Linux) */
-static void read_link(ecu_app_t *a)
+static void read_link(const ecu_proto_app_t *a)
 {
     ecu_can_stats_t st;
     const ecu_hal_t *h = a->hal;
     if (h->can_stats != NULL && h->can_stats(h->ctx, &st) == ECU_HAL_OK) {
-        a->proto.diag.link = st;
-        if (a->proto.diag.link_reads < 0xFFFFFFFFu) {
-            a->proto.diag.link_reads++;
+        a->proto->diag.link = st;
+        if (a->proto->diag.link_reads < 0xFFFFFFFFu) {
+            a->proto->diag.link_reads++;
         }
     }
 }
 
 #define DIAG_PAGES 5u
 
-static void send_diag(ecu_app_t *a)
+static void send_diag(const ecu_proto_app_t *a)
 {
     struct assg_can_diagnostics_t m;
     uint8_t buf[8];
-    const ecu_proto_diag_t *d = &a->proto.diag;
+    const ecu_proto_diag_t *d = &a->proto->diag;
     uint8_t page;
     read_link(a);
     for (page = 0u; page < DIAG_PAGES; page++) {
@@ -426,7 +425,7 @@ static void send_diag(ecu_app_t *a)
             m.rejected_format = sat16(d->rx[ECU_PROTO_REJ_FORMAT]);
             break;
         case 2u:
-            m.overruns = a->diag.overruns;
+            m.overruns = a->overruns;
             m.master_timeouts = sat16(d->master_timeouts);
             break;
         case 3u:
@@ -444,7 +443,7 @@ static void send_diag(ecu_app_t *a)
     }
 }
 
-static void send_heartbeat(ecu_app_t *a, uint8_t state)
+static void send_heartbeat(const ecu_proto_app_t *a, uint8_t state)
 {
     struct assg_can_heartbeat_t m;
     uint8_t buf[8];
@@ -472,26 +471,31 @@ static int due(uint32_t n, uint32_t *c)
     return 0;
 }
 
-uint32_t ecu_proto_internals_due(const ecu_app_t *app)
+/* the application's view is complete (ecu_proto_app_t: every pointer set; the actions are the
+ * application's constant table) */
+static int view_ok(const ecu_proto_app_t *a)
 {
-    const ecu_proto_t *p;
-    if (app == NULL || app->hal == NULL || app->hal->can_send == NULL) {
+    return (a != NULL && a->proto != NULL && a->params != NULL && a->ctl_info != NULL && a->act != NULL) ? 1 : 0;
+}
+
+uint32_t ecu_proto_internals_due(const ecu_proto_t *p, const ecu_hal_t *hal)
+{
+    if (p == NULL || hal == NULL || hal->can_send == NULL) {
         return 0u;
     }
-    p = &app->proto;
     return (p->n_ctl != 0u && p->c_ctl + 1u >= p->n_ctl) ? 1u : 0u; /* what due() decides next */
 }
 
-int ecu_proto_send(ecu_app_t *app)
+int ecu_proto_send(const ecu_proto_app_t *app)
 {
     ecu_proto_t *p;
-    if (app == NULL) {
+    if (!view_ok(app)) {
         return ECU_ERR_NULL;
     }
     if (app->hal == NULL || app->hal->can_send == NULL) {
         return ECU_OK;
     }
-    p = &app->proto;
+    p = app->proto;
     if (!p->boot_sent) {
         send_heartbeat(app, HB_BOOTUP); /* CiA 301: once, when the node starts */
         p->boot_sent = 1u;
@@ -544,7 +548,7 @@ static int request_allowed(uint32_t mode, uint32_t request)
     return (mode <= ECU_MODE_FAULT && (request_modes[request] & MB(mode)) != 0u) ? 1 : 0;
 }
 
-static uint32_t do_command(ecu_app_t *a, const ecu_can_frame_t *f)
+static uint32_t do_command(const ecu_proto_app_t *a, const ecu_can_frame_t *f)
 {
     struct assg_can_command_t m;
     uint32_t req = 0u;
@@ -556,8 +560,8 @@ static uint32_t do_command(ecu_app_t *a, const ecu_can_frame_t *f)
     if (!request_allowed(a->mode, m.request)) {
         return ECU_PROTO_REJ_STATE;
     }
-    if (m.controller != ASSG_CAN_COMMAND_CONTROLLER_KEEP_CHOICE && m.controller != a->params.task.controller) {
-        if (ecu_app_select_controller(a, m.controller) != ECU_OK) {
+    if (m.controller != ASSG_CAN_COMMAND_CONTROLLER_KEEP_CHOICE && m.controller != a->params->task.controller) {
+        if (a->act->select_controller(a->app, m.controller) != ECU_OK) {
             return ECU_PROTO_REJ_STATE;
         }
     }
@@ -578,21 +582,21 @@ static uint32_t do_command(ecu_app_t *a, const ecu_can_frame_t *f)
         break;
     }
     if (req != 0u) {
-        (void)ecu_app_request(a, req);
+        (void)a->act->request(a->app, req);
     }
     return ECU_PROTO_ACCEPTED;
 }
 
-static int pos_ok(const ecu_app_t *a, int32_t raw, assg_real_t *mm)
+static int pos_ok(const ecu_proto_app_t *a, int32_t raw, assg_real_t *mm)
 {
     if (raw > POS_RAW_LIMIT || raw < -POS_RAW_LIMIT) {
         return 0;
     }
     *mm = pos_from_raw(raw);
-    return (*mm >= a->params.mon.pos_min_mm && *mm <= a->params.mon.pos_max_mm) ? 1 : 0;
+    return (*mm >= a->params->mon.pos_min_mm && *mm <= a->params->mon.pos_max_mm) ? 1 : 0;
 }
 
-static uint32_t do_reference(ecu_app_t *a, const ecu_can_frame_t *f)
+static uint32_t do_reference(const ecu_proto_app_t *a, const ecu_can_frame_t *f)
 {
     struct assg_can_reference_t m;
     assg_real_t level = ASSG_R(0.0);
@@ -600,25 +604,25 @@ static uint32_t do_reference(ecu_app_t *a, const ecu_can_frame_t *f)
     if (m.shape >= ECU_REF_MODE_COUNT || (m.has_level && !pos_ok(a, m.level, &level))) {
         return ECU_PROTO_REJ_RANGE;
     }
-    if (ecu_app_set_reference(a, m.shape, m.has_level ? &level : NULL) != ECU_OK) {
+    if (a->act->set_reference(a->app, m.shape, m.has_level ? &level : NULL) != ECU_OK) {
         return ECU_PROTO_REJ_RANGE;
     }
     return ECU_PROTO_ACCEPTED;
 }
 
-static uint32_t do_setpoint(ecu_app_t *a, const ecu_can_frame_t *f)
+static uint32_t do_setpoint(const ecu_proto_app_t *a, const ecu_can_frame_t *f)
 {
     struct assg_can_setpoint_t m;
     assg_real_t mm = ASSG_R(0.0);
     (void)assg_can_setpoint_unpack(&m, f->data, f->len);
-    if (!pos_ok(a, m.position, &mm) || ecu_app_stream_setpoint(a, mm) != ECU_OK) {
+    if (!pos_ok(a, m.position, &mm) || a->act->stream_setpoint(a->app, mm) != ECU_OK) {
         return ECU_PROTO_REJ_RANGE;
     }
     return ECU_PROTO_ACCEPTED;
 }
 
 /* ParamRequest: the verdict, and the Result of the response */
-static uint32_t do_param(ecu_app_t *a, const ecu_can_frame_t *f)
+static uint32_t do_param(const ecu_proto_app_t *a, const ecu_can_frame_t *f)
 {
     struct assg_can_param_request_t m;
     const ecu_param_desc_t *d = NULL;
@@ -650,7 +654,7 @@ static uint32_t do_param(ecu_app_t *a, const ecu_can_frame_t *f)
                 st = ecu_proto_f32_to_real(bits, &v.r);
             }
             if (st == ECU_OK) {
-                st = ecu_app_param_write(a, m.param_id, v);
+                st = a->act->param_write(a->app, m.param_id, v);
             }
             switch (st) {
             case ECU_OK:
@@ -668,18 +672,16 @@ static uint32_t do_param(ecu_app_t *a, const ecu_can_frame_t *f)
                 result = ASSG_CAN_PARAM_RESPONSE_RESULT_RANGE_CHOICE;
                 break;
             }
-            if (st == ECU_OK && d->page == ECU_PAGE_CAN) {
-                (void)ecu_proto_config(&a->proto, &a->params.can, a->period_us);
-            }
+            /* a write of the CAN page re-configures this layer: ecu_app_param_write calls ecu_proto_config */
         }
     }
     send_param_response(a, &m, result);
     return verdict;
 }
 
-static uint32_t judge(ecu_app_t *a, const ecu_can_frame_t *f)
+static uint32_t judge(const ecu_proto_app_t *a, const ecu_can_frame_t *f)
 {
-    ecu_proto_t *p = &a->proto;
+    ecu_proto_t *p = a->proto;
     uint32_t len = 0u, msg, e2e = ECU_E2E_OK, verdict;
     uint8_t counter;
     msg = msg_of(p, f->id & 0x7FFu, &len);
@@ -720,10 +722,10 @@ static uint32_t judge(ecu_app_t *a, const ecu_can_frame_t *f)
     return verdict;
 }
 
-int ecu_proto_rx(ecu_app_t *app, const ecu_can_frame_t *f, uint32_t *verdict)
+int ecu_proto_rx(const ecu_proto_app_t *app, const ecu_can_frame_t *f, uint32_t *verdict)
 {
     uint32_t v;
-    if (app == NULL || f == NULL) {
+    if (!view_ok(app) || f == NULL) {
         return ECU_ERR_NULL;
     }
     if (f->len > 8u) {
@@ -731,18 +733,18 @@ int ecu_proto_rx(ecu_app_t *app, const ecu_can_frame_t *f, uint32_t *verdict)
     } else {
         v = judge(app, f);
     }
-    app->proto.diag.rx[v]++;
+    app->proto->diag.rx[v]++;
     if (verdict != NULL) {
         *verdict = v;
     }
     return ECU_OK;
 }
 
-int ecu_proto_poll(ecu_app_t *app)
+int ecu_proto_poll(const ecu_proto_app_t *app)
 {
     uint32_t i;
     const ecu_hal_t *h;
-    if (app == NULL) {
+    if (!view_ok(app)) {
         return ECU_ERR_NULL;
     }
     h = app->hal;
@@ -757,17 +759,17 @@ int ecu_proto_poll(ecu_app_t *app)
         }
         (void)ecu_proto_rx(app, &f, NULL);
     }
-    app->proto.diag.rx_overflow++;
+    app->proto->diag.rx_overflow++;
     return ECU_OK;
 }
 
-int ecu_proto_supervise(ecu_app_t *app, uint32_t *expired)
+int ecu_proto_supervise(const ecu_proto_app_t *app, uint32_t *expired)
 {
     ecu_proto_t *p;
-    if (app == NULL || expired == NULL) {
+    if (!view_ok(app) || expired == NULL) {
         return ECU_ERR_NULL;
     }
-    p = &app->proto;
+    p = app->proto;
     *expired = 0u;
     if (app->hal == NULL || app->hal->can_recv == NULL) {
         return ECU_OK;

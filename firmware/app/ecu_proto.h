@@ -36,6 +36,11 @@
  * multiple of 15 frames not at all (docs/can.md, "Frame loss").
  *
  * All functions run in the control task (ecu_app_tick calls them).
+ *
+ * The protocol does not include ecu_app.h: the application calls it with an
+ * ecu_proto_app_t, its view of the application (the state of this tick and the
+ * requests the protocol may make), so the two modules do not depend on each
+ * other (scripts/include_cycles.py).
  */
 #ifndef ECU_PROTO_H
 #define ECU_PROTO_H
@@ -43,8 +48,10 @@
 #include <stdint.h>
 
 #include "assg/scalar.h"
+#include "ecu_ctl.h"
 #include "ecu_e2e.h"
 #include "ecu_params.h"
+#include "ecu_status.h"
 #include "hal.h"
 
 #ifdef __cplusplus
@@ -100,7 +107,35 @@ typedef struct {
     ecu_proto_diag_t diag;
 } ecu_proto_t;
 
-struct ecu_app;
+struct ecu_app; /* the application: opaque here, passed back to the actions */
+
+/** \brief The application functions the master's frames may call (ecu_app.h: ecu_app_request, ...). */
+typedef struct {
+    int (*request)(struct ecu_app *app, uint32_t req);
+    int (*select_controller)(struct ecu_app *app, uint32_t kind);
+    int (*set_reference)(struct ecu_app *app, uint32_t mode, const assg_real_t *level);
+    int (*stream_setpoint)(struct ecu_app *app, assg_real_t setpoint_mm);
+    int (*param_write)(struct ecu_app *app, uint32_t id, ecu_pval_t v);
+    int (*param_read)(const struct ecu_app *app, uint32_t id, ecu_pval_t *v);
+} ecu_proto_actions_t;
+
+/** \brief What the protocol layer sees of the application (filled by ecu_app.c before each
+ *         call): the state of this tick, and the actions the master's frames may take. */
+typedef struct {
+    struct ecu_app *app;           /*!< the first argument of the actions */
+    const ecu_hal_t *hal;          /*!< the port's HAL */
+    ecu_proto_t *proto;            /*!< the protocol's own state (a member of the application) */
+    const ecu_params_t *params;    /*!< the live parameter set */
+    const ecu_ctl_info_t *ctl_info; /*!< controller internals of the last step that filled them */
+    uint32_t mode;                 /*!< ecu_mode_t */
+    uint32_t fault;                /*!< latched ecu_fault_t */
+    uint32_t ref_mode;             /*!< ecu_ref_mode_t of the running shape */
+    uint32_t y_valid;              /*!< this tick's sample passed the checks */
+    uint32_t ticks;                /*!< control task executions */
+    uint32_t overruns;             /*!< ticks that took longer than the period */
+    assg_real_t r, y, u_out;       /*!< reference, position and motor command of this tick */
+    const ecu_proto_actions_t *act; /*!< the actions (every member set) */
+} ecu_proto_app_t;
 
 /** \brief Base identifiers of the master-to-ECU messages plus \p node, for the port's
  *         receive filters (exact 11-bit matches). \return ECU_OK, ECU_ERR_NULL, ECU_ERR_ARG */
@@ -116,23 +151,23 @@ int ecu_proto_config(ecu_proto_t *p, const ecu_page_can_t *cfg, uint32_t period_
  * \param verdict ecu_proto_verdict_t (may be NULL)
  * \return ECU_OK (whatever the verdict); ECU_ERR_NULL
  */
-int ecu_proto_rx(struct ecu_app *app, const ecu_can_frame_t *f, uint32_t *verdict);
+int ecu_proto_rx(const ecu_proto_app_t *app, const ecu_can_frame_t *f, uint32_t *verdict);
 
 /** \brief Take up to ECU_PROTO_RX_PER_TICK frames from the HAL and handle them. */
-int ecu_proto_poll(struct ecu_app *app);
+int ecu_proto_poll(const ecu_proto_app_t *app);
 
 /**
  * \brief Advance the master supervision by one tick.
  * \param expired set to 1 when the application is in RUN and the master timeout expired
  */
-int ecu_proto_supervise(struct ecu_app *app, uint32_t *expired);
+int ecu_proto_supervise(const ecu_proto_app_t *app, uint32_t *expired);
 
 /** \brief 1 if this tick's ecu_proto_send will send the controller internals (ControlGains ...):
- *         the control step fills them only then.  0 for a NULL \p app or a HAL without CAN. */
-uint32_t ecu_proto_internals_due(const struct ecu_app *app);
+ *         the control step fills them only then.  0 for a NULL argument or a HAL without CAN. */
+uint32_t ecu_proto_internals_due(const ecu_proto_t *p, const ecu_hal_t *hal);
 
 /** \brief Send what is due this tick: telemetry, status, diagnostics, heartbeat. */
-int ecu_proto_send(struct ecu_app *app);
+int ecu_proto_send(const ecu_proto_app_t *app);
 
 /** \brief Encode a real value as IEEE-754 binary32 bits (exact rounding in the fixed build). */
 uint32_t ecu_proto_real_to_f32(assg_real_t x);

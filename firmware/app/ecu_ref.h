@@ -50,12 +50,8 @@
 extern "C" {
 #endif
 
-/**
- * Stroke of the actuator [mm]: Table 3, HJ020, length of stroke 0.5 m
- * (params/eha_default.ini [cylinder] stroke_m; tests/firmware/test_params_sil.c checks
- * that the two agree).  Levels outside [0, ECU_STROKE_MM] are refused (ecu_ref_level_ok).
- */
-#define ECU_STROKE_MM 500.0
+/* ECU_STROKE_MM, the stroke of the actuator, is in ecu_params.h (the parameter checks use
+ * it); levels outside [0, ECU_STROKE_MM] are refused (ecu_ref_level_ok). */
 /**
  * Distance [mm] the reference keeps from each end of the stroke.  With the default
  * limits (ref.v_max_mm_s 1000, ref.a_max_mm_s2 1000) a step to the window's edge

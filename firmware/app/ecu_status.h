@@ -52,6 +52,21 @@ typedef enum {
 /** First fault code that stops the watchdog feed (a fault of the loop itself). */
 #define ECU_FAULT_LOOP_FIRST 0x100
 
+/** \brief Modes of the application's state machine (ecu_app.h). */
+typedef enum {
+    ECU_MODE_INIT = 0,
+    ECU_MODE_IDLE = 1,
+    ECU_MODE_RUN = 2,
+    ECU_MODE_FAULT = 3
+} ecu_mode_t;
+
+/** \brief Requests (bits of ecu_app_request). */
+#define ECU_REQ_ENABLE  0x01u  /*!< IDLE -> RUN */
+#define ECU_REQ_DISABLE 0x02u  /*!< RUN -> IDLE */
+#define ECU_REQ_RESET   0x04u  /*!< FAULT -> INIT */
+#define ECU_REQ_SAVE    0x08u  /*!< write the parameter set to the store (not in RUN) */
+#define ECU_REQ_ALL     0x0Fu
+
 /** \brief Short constant name of a status code. */
 const char *ecu_status_str(int status);
 /** \brief Short constant name of a fault code. */

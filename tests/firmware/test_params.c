@@ -14,7 +14,9 @@
 static ecu_app_t app;
 static ecu_hal_t hal;
 static ecu_params_t pset, shadow;
-static ecu_ctl_t scratch;
+static ecu_ctl_t scratch_ctl;
+/* the controller pages' check: the library's init on a scratch instance (ecu_ctl_check) */
+static const ecu_params_check_t scratch = { ecu_ctl_check, &scratch_ctl };
 
 static uint32_t id_of(const char *name)
 {

@@ -93,7 +93,7 @@ static ecu_can_frame_t setp(uint8_t counter, double mm)
 static uint32_t rx(ecu_app_t *app, ecu_can_frame_t f)
 {
     uint32_t v = 99u;
-    assert_int_equal(ecu_proto_rx(app, &f, &v), ECU_OK);
+    assert_int_equal(ecu_app_can_rx(app, &f, &v), ECU_OK);
     return v;
 }
 
@@ -720,6 +720,20 @@ static void test_filters_should_list_the_master_ids_of_the_node(void **state)
     assert_int_equal(ecu_proto_filters(32u, ids), ECU_ERR_ARG);
     assert_int_equal(ecu_proto_filters(1u, NULL), ECU_ERR_NULL);
     assert_int_equal(ecu_proto_rx(NULL, NULL, NULL), ECU_ERR_NULL);
+    assert_int_equal(ecu_app_can_rx(NULL, NULL, NULL), ECU_ERR_NULL);
+    {
+        /* an incomplete view of the application is refused, not followed */
+        ecu_proto_app_t v;
+        ecu_can_frame_t f;
+        uint32_t expired = 0u;
+        memset(&v, 0, sizeof v);
+        memset(&f, 0, sizeof f);
+        assert_int_equal(ecu_proto_rx(&v, &f, NULL), ECU_ERR_NULL);
+        assert_int_equal(ecu_proto_poll(&v), ECU_ERR_NULL);
+        assert_int_equal(ecu_proto_supervise(&v, &expired), ECU_ERR_NULL);
+        assert_int_equal(ecu_proto_send(&v), ECU_ERR_NULL);
+        assert_int_equal(ecu_proto_internals_due(NULL, NULL), 0u);
+    }
 }
 
 int main(void)

@@ -201,7 +201,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
             f.data[0] = ecu_e2e_crc(f.id, f.data, len);
         }
         snap(&app, &before);
-        if (ecu_proto_rx(&app, &f, &verdict) != ECU_OK || verdict >= ECU_PROTO_VERDICTS) {
+        if (ecu_app_can_rx(&app, &f, &verdict) != ECU_OK || verdict >= ECU_PROTO_VERDICTS) {
             abort();
         }
         snap(&app, &after);

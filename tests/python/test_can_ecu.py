@@ -356,7 +356,7 @@ def test_the_client_knows_the_firmware_stroke_and_refuses_a_level_outside_it():
     from pathlib import Path
 
     from assg_tools.can import ecu as ecu_mod
-    hdr = (Path(__file__).resolve().parents[2] / "firmware" / "app" / "ecu_ref.h").read_text()
+    hdr = (Path(__file__).resolve().parents[2] / "firmware" / "app" / "ecu_params.h").read_text()
     stroke = float(re.search(r"#define ECU_STROKE_MM ([0-9.]+)", hdr).group(1))
     assert ecu_mod.STROKE_MM == stroke
     for mm in (-0.5, stroke + 0.5):

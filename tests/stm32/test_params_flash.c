@@ -23,7 +23,9 @@
 #include "stm32_nvstore.h"
 
 static nvstore_t st;
-static ecu_ctl_t scratch;
+static ecu_ctl_t scratch_ctl;
+/* the controller pages' check: the library's init on a scratch instance (ecu_ctl_check) */
+static const ecu_params_check_t scratch = { ecu_ctl_check, &scratch_ctl };
 
 static int nv_read(void *ctx, uint32_t page, void *buf, uint32_t len)
 {

@@ -58,7 +58,7 @@ SHAPE_ALIASES = {"trap": "Trapezoid", "sin": "Sine"}
 #: The parameters that bound Reference.Level and Setpoint.Position.
 LIMIT_PARAMS = ("mon.pos_min_mm", "mon.pos_max_mm")
 #: the cylinder's stroke [mm]: the ECU refuses a level or set-point outside 0..STROKE_MM
-#: (firmware/app/ecu_ref.h ECU_STROKE_MM; the DBC's Level and Position comments)
+#: (firmware/app/ecu_params.h ECU_STROKE_MM; the DBC's Level and Position comments)
 STROKE_MM = 500.0
 
 
