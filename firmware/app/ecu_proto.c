@@ -30,133 +30,45 @@
 /* Limits of the raw Level and Setpoint signals (0.0001 mm, DBC range +-1000 mm) */
 #define POS_RAW_LIMIT 10000000
 
-/* ---- binary32 <-> number formats ------------------------------------------------ */
-#if ASSG_FIXED
-/* q / 2^frac as binary32, rounded to nearest, ties to even (|q| < 2^31). */
-static uint32_t q_to_f32(int32_t q, int frac)
-{
-    uint32_t sign = 0u, mag, m;
-    int msb = 31, e;
-    if (q == 0) {
-        return 0u;
-    }
-    if (q < 0) {
-        sign = 0x80000000u;
-        mag = (uint32_t)(-(int64_t)q);
-    } else {
-        mag = (uint32_t)q;
-    }
-    while ((mag & (1u << msb)) == 0u) {
-        msb--;
-    }
-    if (msb > 23) {
-        const int sh = msb - 23;
-        const uint32_t rem = mag & ((1u << sh) - 1u), half = 1u << (sh - 1);
-        m = mag >> sh;
-        if (rem > half || (rem == half && (m & 1u) != 0u)) {
-            m++;
-            if (m == (1u << 24)) {
-                m >>= 1;
-                msb++;
-            }
-        }
-    } else {
-        m = mag << (23 - msb);
-    }
-    e = msb - frac + 127; /* 100..157 for frac 16..27: always a normal number */
-    return sign | ((uint32_t)e << 23) | (m & 0x7FFFFFu);
-}
-
-/* binary32 -> round(v * 2^frac) in int32; -1 for NaN, inf or out of range. */
-static int f32_to_q(uint32_t b, int frac, int32_t *q)
-{
-    const uint32_t ex = (b >> 23) & 0xFFu;
-    const uint32_t m = (b & 0x7FFFFFu) | 0x800000u;
-    const int neg = (b & 0x80000000u) != 0u;
-    int sh;
-    uint64_t mag;
-    if (ex == 0xFFu) {
-        return -1;
-    }
-    if (ex == 0u) {
-        *q = 0; /* zero or subnormal: below every format's resolution */
-        return 0;
-    }
-    sh = (int)ex - 150 + frac; /* v * 2^frac = m * 2^sh */
-    if (sh > 8) {
-        return -1; /* >= 2^32 */
-    }
-    if (sh >= 0) {
-        mag = (uint64_t)m << sh;
-    } else if (sh < -25) {
-        mag = 0u;
-    } else {
-        mag = ((uint64_t)m + (1u << (-sh - 1))) >> (-sh); /* round half away from zero */
-    }
-    if (mag > (neg ? 0x80000000u : 0x7FFFFFFFu)) {
-        return -1;
-    }
-    *q = neg ? (int32_t)(-(int64_t)mag) : (int32_t)mag;
-    return 0;
-}
-#else
-static uint32_t float_bits(float x)
-{
-    uint32_t b;
-    memcpy(&b, &x, sizeof b);
-    return b;
-}
-
-static int bits_float(uint32_t b, float *x)
-{
-    if (((b >> 23) & 0xFFu) == 0xFFu) {
-        return -1; /* NaN or inf */
-    }
-    memcpy(x, &b, sizeof *x);
-    return 0;
-}
-#endif
-
+/* ---- binary32 <-> number formats (the scalar layer's conversions) --------------- */
 uint32_t ecu_proto_real_to_f32(assg_real_t x)
 {
-#if ASSG_FIXED
-    return q_to_f32(x, ASSG_REAL_FRAC);
-#else
-    return float_bits(x);
-#endif
+    return assg_to_f32_bits(x);
 }
 
 int ecu_proto_f32_to_real(uint32_t bits, assg_real_t *x)
 {
+    assg_sat_t sat = 0;
+    assg_real_t v;
     if (x == NULL) {
         return ECU_ERR_NULL;
     }
-#if ASSG_FIXED
-    return (f32_to_q(bits, ASSG_REAL_FRAC, x) == 0) ? ECU_OK : ECU_ERR_RANGE;
-#else
-    return (bits_float(bits, x) == 0) ? ECU_OK : ECU_ERR_RANGE;
-#endif
+    v = assg_from_f32_bits(bits, &sat);
+    if (sat != 0u) {
+        return ECU_ERR_RANGE; /* NaN, inf, not representable: refused */
+    }
+    *x = v;
+    return ECU_OK;
 }
 
 uint32_t ecu_proto_coef_to_f32(assg_coef_t x)
 {
-#if ASSG_FIXED
-    return q_to_f32(x, ASSG_COEF_FRAC);
-#else
-    return float_bits(x);
-#endif
+    return assg_c_to_f32_bits(x);
 }
 
 int ecu_proto_f32_to_coef(uint32_t bits, assg_coef_t *x)
 {
+    assg_sat_t sat = 0;
+    assg_coef_t v;
     if (x == NULL) {
         return ECU_ERR_NULL;
     }
-#if ASSG_FIXED
-    return (f32_to_q(bits, ASSG_COEF_FRAC, x) == 0) ? ECU_OK : ECU_ERR_RANGE;
-#else
-    return (bits_float(bits, x) == 0) ? ECU_OK : ECU_ERR_RANGE;
-#endif
+    v = assg_c_from_f32_bits(bits, &sat);
+    if (sat != 0u) {
+        return ECU_ERR_RANGE;
+    }
+    *x = v;
+    return ECU_OK;
 }
 
 /* round(x * mul) (ties away from zero in both builds; NaN: 0), saturated to [lo, hi] (the signal's raw range) */

@@ -10,24 +10,18 @@
 
 #define ECU_REF_MAGIC_READY 1u
 
-/* f [Hz] as Q16.16 integer (both builds: the phase arithmetic is integer) */
+/* f [Hz] as a Q16.16 integer (both builds: the phase arithmetic is integer), round to nearest */
 static uint32_t freq_q16(assg_real_t f)
 {
-#if ASSG_FIXED
-    return (f > 0) ? (uint32_t)f : 0u;
-#else
-    return (f > 0.0f) ? (uint32_t)(f * 65536.0f + 0.5f) : 0u;
-#endif
+    assg_sat_t limit = 0;
+    return (f > ASSG_R(0.0)) ? (uint32_t)assg_to_q(f, 16u, &limit) : 0u;
 }
 
-/* phi [rad] as Q16.16 integer */
+/* phi [rad] as a Q16.16 integer, round to nearest */
 static int32_t rad_q16(assg_real_t phi)
 {
-#if ASSG_FIXED
-    return phi;
-#else
-    return (int32_t)((phi >= 0.0f) ? (phi * 65536.0f + 0.5f) : (phi * 65536.0f - 0.5f));
-#endif
+    assg_sat_t limit = 0;
+    return assg_to_q(phi, 16u, &limit);
 }
 
 /* phase increment per tick: f dt 2^48 = f_q16 period_us 2^32 / 1e6, rounded */

@@ -638,52 +638,34 @@ static void test_a_refused_send_should_be_counted(void **state)
 }
 
 /* ---- number conversions ------------------------------------------------------------------------ */
-static void test_binary32_conversions_should_match_the_compiler(void **state)
+/* the protocol's binary32 conversions are the scalar layer's (test_scalar: exact rounding); a value
+ * the build cannot hold is refused with ECU_ERR_RANGE and not stored */
+static void test_binary32_conversions_should_refuse_what_the_build_cannot_hold(void **state)
 {
-    /* fixed build: q / 2^16 rounded to binary32 must equal the compiler's
-       (float)q / 65536 (an exact power-of-two scaling of a correctly rounded
-       int -> float conversion); float build: the identity */
-    uint32_t i, x = 12345u;
+    assg_real_t r = fw_r(1.0);
+    assg_coef_t c;
     (void)state;
-    for (i = 0; i < 200000u; i++) {
-        int32_t q;
-        assg_real_t r, back;
-        uint32_t bits;
-        float ref;
-        x = x * 1664525u + 1013904223u;
-        q = (int32_t)x >> (int32_t)(i % 24u);
-        if (i == 0u) {
-            q = INT32_MIN + 1;
-        }
-#if ASSG_FIXED
-        r = q;
-        ref = (float)q / 65536.0f;
-#else
-        r = (float)q / 65536.0f;
-        ref = r;
-#endif
-        bits = ecu_proto_real_to_f32(r);
-        assert_int_equal(bits, f32(ref));
-        assert_int_equal(ecu_proto_f32_to_real(bits, &back), ECU_OK);
-#if ASSG_FIXED
-        /* back to Q16.16: the nearest, within the binary32 rounding of the way out */
-        assert_true(fabs((double)back - (double)ref * 65536.0) <= 0.5);
-#else
-        assert_true(back == r);
-#endif
-    }
+    assert_int_equal(ecu_proto_f32_to_real(0x7F800000u, &r), ECU_ERR_RANGE); /* inf */
+    assert_int_equal(ecu_proto_f32_to_real(0x7FC00000u, &r), ECU_ERR_RANGE); /* NaN */
+    assert_true(r == fw_r(1.0));
+    assert_int_equal(ecu_proto_f32_to_real(f32(-0.75f), &r), ECU_OK);
+    assert_true(r == fw_r(-0.75));
+    assert_int_equal(ecu_proto_real_to_f32(fw_r(-0.75)), f32(-0.75f));
+    assert_int_equal(ecu_proto_f32_to_coef(f32(3.0e-6f), &c), ECU_OK);
     {
-        assg_real_t r;
-        assert_int_equal(ecu_proto_f32_to_real(0x7F800000u, &r), ECU_ERR_RANGE); /* inf */
-        assert_int_equal(ecu_proto_f32_to_real(0x7FC00000u, &r), ECU_ERR_RANGE); /* NaN */
-#if ASSG_FIXED
-        assert_int_equal(ecu_proto_f32_to_real(f32(40000.0f), &r), ECU_ERR_RANGE);
-        assert_int_equal(ecu_proto_f32_to_real(f32(-0.75f), &r), ECU_OK);
-        assert_int_equal(r, -49152);
-        assert_int_equal(ecu_proto_f32_to_real(f32(1e-30f), &r), ECU_OK);
-        assert_int_equal(r, 0);
-#endif
+        const uint32_t back = ecu_proto_coef_to_f32(c);
+        float f;
+        memcpy(&f, &back, sizeof f);
+        assert_near(f, 3.0e-6f, ASSG_FIXED ? ASSG_COEF_LSB : 0.0);
     }
+    assert_int_equal(ecu_proto_f32_to_coef(0xFF800000u, &c), ECU_ERR_RANGE); /* -inf */
+#if ASSG_FIXED
+    assert_int_equal(ecu_proto_f32_to_real(f32(40000.0f), &r), ECU_ERR_RANGE);
+    assert_int_equal(ecu_proto_f32_to_coef(f32(16.0f), &c), ECU_ERR_RANGE);
+    assert_int_equal(ecu_proto_f32_to_real(f32(1e-30f), &r), ECU_OK);
+    assert_true(r == fw_r(0.0));
+#endif
+    assert_int_equal(ecu_proto_f32_to_real(0u, NULL), ECU_ERR_NULL);
 }
 
 static void test_the_node_id_should_move_every_identifier(void **state)
@@ -756,7 +738,7 @@ int main(void)
         cmocka_unit_test(test_fast_telemetry_should_carry_the_scaled_loop_signals),
         cmocka_unit_test(test_raw_telemetry_should_round_ties_away_from_zero),
         cmocka_unit_test(test_a_refused_send_should_be_counted),
-        cmocka_unit_test(test_binary32_conversions_should_match_the_compiler),
+        cmocka_unit_test(test_binary32_conversions_should_refuse_what_the_build_cannot_hold),
         cmocka_unit_test(test_the_node_id_should_move_every_identifier),
         cmocka_unit_test(test_filters_should_list_the_master_ids_of_the_node),
     };

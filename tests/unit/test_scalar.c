@@ -11,6 +11,7 @@
 #include <cmocka.h>
 #include <float.h>
 #include <stdlib.h>
+#include <string.h>
 #include "assg/scalar.h"
 #include "test_util.h"
 #if ASSG_FIXED
@@ -440,6 +441,70 @@ static void test_float_integer_scalings_should_round_to_nearest_and_saturate(voi
 }
 #endif
 
+/* binary32 bits <-> the number types: exact rounding (fixed: q / 2^16 rounded to binary32 must
+ * equal the compiler's (float)q / 65536, an exact power-of-two scaling of a correctly rounded
+ * int -> float conversion; float build: the identity); NaN, infinities and out of range counted */
+static void test_f32_bits_should_round_exactly_and_count_what_the_build_cannot_hold(void **state)
+{
+    uint32_t i, x = 12345u;
+    assg_sat_t sat = 0;
+    (void)state;
+    for (i = 0; i < 200000u; i++) {
+        int32_t q;
+        assg_real_t r, back;
+        uint32_t bits, ref_bits;
+        float ref;
+        x = x * 1664525u + 1013904223u;
+        q = (int32_t)(((int64_t)x - 2147483648LL) / ((int64_t)1 << (i % 24u))); /* every magnitude, both signs */
+        if (i == 0u) {
+            q = INT32_MIN + 1;
+        }
+        ref = (float)q / 65536.0f;
+#if ASSG_FIXED
+        r = q;
+#else
+        r = ref;
+#endif
+        memcpy(&ref_bits, &ref, sizeof ref_bits);
+        bits = assg_to_f32_bits(r);
+        assert_int_equal(bits, ref_bits);
+        back = assg_from_f32_bits(bits, &sat);
+#if ASSG_FIXED
+        /* back to Q16.16: the nearest, within the binary32 rounding of the way out */
+        assert_true(fabs((double)back - (double)ref * 65536.0) <= 0.5);
+#else
+        assert_true(back == r);
+#endif
+    }
+    assert_int_equal(sat, 0u);
+    {
+        const float m075 = -0.75f, tiny = 1e-30f, big = 40000.0f, sixteen = 16.0f;
+        uint32_t b;
+        memcpy(&b, &m075, sizeof b);
+        assert_true(assg_from_f32_bits(b, &sat) == (ASSG_FIXED ? -49152 : m075));
+        memcpy(&b, &tiny, sizeof b);
+        assert_true(assg_from_f32_bits(b, &sat) == (ASSG_FIXED ? 0 : tiny));
+        assert_int_equal(sat, 0u);
+        assert_true(assg_from_f32_bits(0x7FC00000u, &sat) == 0);               /* NaN: refused, 0 */
+        assert_true(assg_from_f32_bits(0x7F800000u, &sat) == ASSG_REAL_MAX);   /* inf */
+        assert_true(assg_from_f32_bits(0xFF800000u, &sat) == ASSG_REAL_MIN);   /* -inf */
+        assert_true(assg_c_from_f32_bits(0x7FC00000u, &sat) == 0);
+        assert_int_equal(sat, 4u);
+#if ASSG_FIXED
+        memcpy(&b, &big, sizeof b);
+        assert_true(assg_from_f32_bits(b, &sat) == INT32_MAX);
+        memcpy(&b, &sixteen, sizeof b);
+        assert_true(assg_c_from_f32_bits(b, &sat) == INT32_MAX);
+        assert_true(assg_c_from_f32_bits(b ^ 0x80000000u, &sat) == INT32_MIN); /* -16 is the minimum: exact */
+        assert_int_equal(sat, 6u);
+        assert_int_equal(assg_c_to_f32_bits(INT32_MIN), b ^ 0x80000000u);
+#else
+        (void)big;
+        (void)sixteen;
+#endif
+    }
+}
+
 /* integer helpers of both builds */
 static void test_i64_div_and_mul_round_should_round_ties_away_from_zero(void **state)
 {
@@ -487,6 +552,7 @@ int main(void)
         cmocka_unit_test(test_float_integer_scalings_should_round_to_nearest_and_saturate),
 #endif
         cmocka_unit_test(test_i64_div_and_mul_round_should_round_ties_away_from_zero),
+        cmocka_unit_test(test_f32_bits_should_round_exactly_and_count_what_the_build_cannot_hold),
     };
     return cmocka_run_group_tests_name("scalar (" BUILD_NAME ")", tests, NULL, NULL);
 }

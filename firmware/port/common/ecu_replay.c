@@ -28,7 +28,12 @@ static assg_real_t get_real(const uint8_t *b, uint32_t rec_fixed)
         return assg_from_float(f, &sat);
     }
 #else
-    return (float)(int32_t)bits * (1.0f / 65536.0f);
+    {
+        int32_t q;
+        assg_sat_t sat = 0;
+        memcpy(&q, &bits, sizeof q); /* the fixed build's Q16.16, without an out-of-range conversion */
+        return assg_from_q(q, ASSG_FIXED_REAL_FRAC, &sat);
+    }
 #endif
 }
 

@@ -308,17 +308,15 @@ static int apply_set(ecu_app_t *app, const char *arg)
     case ECU_PT_REAL:
         v.r = ecu_scn_mm(x);
         break;
-    case ECU_PT_COEF:
-#if ASSG_FIXED
-        if (!(fabs(x) < 16.0)) {
+    case ECU_PT_COEF: {
+        assg_sat_t sat = 0;
+        v.c = assg_c_from_double(x, &sat);
+        if (sat != 0u) {
             fprintf(stderr, "assg_ecu: --set %s: out of range\n", arg);
             return -1;
         }
-        v.c = (assg_coef_t)llround(x * 134217728.0);
-#else
-        v.c = (assg_coef_t)x;
-#endif
         break;
+    }
     default:
         if (x < 0.0 || x > 4294967295.0 || x != floor(x)) {
             fprintf(stderr, "assg_ecu: --set %s: expected a non-negative integer\n", arg);

@@ -20,15 +20,13 @@ static loopback_t lb = { (int64_t)250 << 48, 0u };
 
 int board_pos_read(void *ctx, assg_real_t *pos_mm)
 {
+    assg_sat_t sat = 0;
     (void)ctx;
     if (pos_mm == 0) {
         return ECU_HAL_ERR_ARG;
     }
-#if ASSG_FIXED
-    *pos_mm = (assg_real_t)(lb.pos >> 32);
-#else
-    *pos_mm = (float)(lb.pos >> 32) * (1.0f / 65536.0f);
-#endif
+    /* mm * 2^48 -> mm * 2^16 (a floor shift, defined for negative positions), then the build's number */
+    *pos_mm = assg_from_q((int32_t)assg_i64_floor_shift(lb.pos, 32u), 16u, &sat);
     return ECU_HAL_OK;
 }
 
@@ -36,11 +34,8 @@ int board_motor_set(void *ctx, assg_real_t speed_rpm)
 {
     /* dx per 1 ms tick = rpm * 3.395 mm/s / 1000 = rpm * 0.003395 mm */
     const int64_t gain_q32 = 14581677; /* 0.003395 * 2^32 */
-#if ASSG_FIXED
-    const int64_t rpm_q16 = speed_rpm;
-#else
-    const int64_t rpm_q16 = (int64_t)(speed_rpm * 65536.0f);
-#endif
+    assg_sat_t sat = 0;
+    const int64_t rpm_q16 = assg_to_q(speed_rpm, 16u, &sat); /* rpm * 2^16, round to nearest */
     (void)ctx;
     lb.pos += rpm_q16 * gain_q32;
     lb.calls++;

@@ -49,6 +49,7 @@
 #define ASSG_SCALAR_H
 
 #include <stdint.h>
+#include <string.h>
 #include <math.h>
 
 #ifdef __cplusplus
@@ -58,6 +59,10 @@ extern "C" {
 #ifndef ASSG_FIXED
 #define ASSG_FIXED 0
 #endif
+
+/** Fraction bits of the fixed build's assg_real_t (Q16.16), in both builds: for data that
+ *  one build writes and the other reads (recorded runs), with assg_from_q / assg_to_q. */
+#define ASSG_FIXED_REAL_FRAC 16
 
 /** Saturation counter: incremented by every operation that had to clip. */
 typedef uint32_t assg_sat_t;
@@ -109,6 +114,12 @@ static inline int64_t assg_i64_div_round(int64_t a, int64_t b, assg_sat_t *sat)
     return (a >= 0) ? (a + b / 2) / b : -((-a + b / 2) / b);
 }
 
+/** floor(x / 2^n), 0 <= n <= 63, without shifting a negative value (~x >= 0 for x < 0). */
+static inline int64_t assg_i64_floor_shift(int64_t x, unsigned n)
+{
+    return (x >= 0) ? (x >> n) : ~(~x >> n);
+}
+
 /** round(a * b / 2^n), ties away from zero, 1 <= n <= 62, |a * b| < 2^63 - 2^(n-1) (integer Q arithmetic of callers). */
 static inline int64_t assg_i64_mul_round(int64_t a, int64_t b, unsigned n)
 {
@@ -125,7 +136,7 @@ typedef int32_t assg_real_t; /*!< Q16.16 */
 typedef int32_t assg_coef_t; /*!< Q4.27 */
 typedef int64_t assg_acc_t;  /*!< Q32.32 */
 
-#define ASSG_REAL_FRAC 16
+#define ASSG_REAL_FRAC ASSG_FIXED_REAL_FRAC
 #define ASSG_COEF_FRAC 27
 #define ASSG_ACC_FRAC  32
 #define ASSG_REAL_MAX  INT32_MAX
@@ -691,6 +702,108 @@ static inline assg_real_t assg_from_q(int32_t q, unsigned frac, assg_sat_t *sat)
     }
     return assg__sat32(assg__lshift_sat64((int64_t)q, (unsigned)ASSG_REAL_FRAC - frac, sat), sat);
 }
+/* q / 2^frac as binary32, rounded to nearest, ties to even (|q| < 2^31). */
+static inline uint32_t assg__q_to_f32(int32_t q, int frac)
+{
+    uint32_t sign = 0u, mag, m;
+    int msb = 31, e;
+    if (q == 0) {
+        return 0u;
+    }
+    if (q < 0) {
+        sign = 0x80000000u;
+        mag = (uint32_t)(-(int64_t)q);
+    } else {
+        mag = (uint32_t)q;
+    }
+    while ((mag & (1u << msb)) == 0u) {
+        msb--;
+    }
+    if (msb > 23) {
+        const int sh = msb - 23;
+        const uint32_t rem = mag & ((1u << sh) - 1u), half = 1u << (sh - 1);
+        m = mag >> sh;
+        if (rem > half || (rem == half && (m & 1u) != 0u)) {
+            m++;
+            if (m == (1u << 24)) {
+                m >>= 1;
+                msb++;
+            }
+        }
+    } else {
+        m = mag << (23 - msb);
+    }
+    e = msb - frac + 127; /* 100..157 for frac 16..27: always a normal number */
+    return sign | ((uint32_t)e << 23) | (m & 0x7FFFFFu);
+}
+
+/* binary32 -> round(v * 2^frac) in int32; -1 for NaN, inf or out of range. */
+static inline int assg__f32_to_q(uint32_t b, int frac, int32_t *q)
+{
+    const uint32_t ex = (b >> 23) & 0xFFu;
+    const uint32_t m = (b & 0x7FFFFFu) | 0x800000u;
+    const int neg = (b & 0x80000000u) != 0u;
+    int sh;
+    uint64_t mag;
+    if (ex == 0xFFu) {
+        return -1;
+    }
+    if (ex == 0u) {
+        *q = 0; /* zero or subnormal: below every format's resolution */
+        return 0;
+    }
+    sh = (int)ex - 150 + frac; /* v * 2^frac = m * 2^sh */
+    if (sh > 8) {
+        return -1; /* >= 2^32 */
+    }
+    if (sh >= 0) {
+        mag = (uint64_t)m << sh;
+    } else if (sh < -25) {
+        mag = 0u;
+    } else {
+        mag = ((uint64_t)m + (1u << (-sh - 1))) >> (-sh); /* round half away from zero */
+    }
+    if (mag > (neg ? 0x80000000u : 0x7FFFFFFFu)) {
+        return -1;
+    }
+    *q = neg ? (int32_t)(-(int64_t)mag) : (int32_t)mag;
+    return 0;
+}
+
+/* binary32 bits -> round(v * 2^frac); NaN gives 0, infinities and values out of range saturate; counted */
+static inline int32_t assg__q_from_f32_bits(uint32_t b, int frac, assg_sat_t *sat)
+{
+    int32_t q = 0;
+    if (assg__f32_to_q(b, frac, &q) != 0) {
+        assg__sat_hit(sat);
+        if (((b >> 23) & 0xFFu) == 0xFFu && (b & 0x7FFFFFu) != 0u) {
+            return 0; /* NaN */
+        }
+        return ((b & 0x80000000u) != 0u) ? INT32_MIN : INT32_MAX;
+    }
+    return q;
+}
+
+/** The IEEE-754 binary32 bits of x (a CAN signal, a file), rounded to nearest, ties to even: exact integer arithmetic, no FPU. */
+static inline uint32_t assg_to_f32_bits(assg_real_t x)
+{
+    return assg__q_to_f32(x, (int)ASSG_REAL_FRAC);
+}
+/** binary32 bits to Q16.16, round to nearest; NaN gives 0, infinities and out of range saturate; counted. */
+static inline assg_real_t assg_from_f32_bits(uint32_t bits, assg_sat_t *sat)
+{
+    return assg__q_from_f32_bits(bits, (int)ASSG_REAL_FRAC, sat);
+}
+/** The binary32 bits of a Q4.27 value (as assg_to_f32_bits). */
+static inline uint32_t assg_c_to_f32_bits(assg_coef_t c)
+{
+    return assg__q_to_f32(c, (int)ASSG_COEF_FRAC);
+}
+/** binary32 bits to Q4.27 (as assg_from_f32_bits). */
+static inline assg_coef_t assg_c_from_f32_bits(uint32_t bits, assg_sat_t *sat)
+{
+    return assg__q_from_f32_bits(bits, (int)ASSG_COEF_FRAC, sat);
+}
 
 #else
 /* ========================================================================= */
@@ -911,6 +1024,30 @@ static inline assg_real_t assg_from_q(int32_t q, unsigned frac, assg_sat_t *sat)
     (void)sat;
     return (float)q * (1.0f / (float)((int64_t)1 << frac));
 }
+
+/** The IEEE-754 binary32 bits of x. */
+static inline uint32_t assg_to_f32_bits(assg_real_t x)
+{
+    uint32_t b;
+    memcpy(&b, &x, sizeof b);
+    return b;
+}
+/** binary32 bits as a float; NaN gives 0, the infinities +-FLT_MAX; both count. */
+static inline assg_real_t assg_from_f32_bits(uint32_t bits, assg_sat_t *sat)
+{
+    float x;
+    if (((bits >> 23) & 0xFFu) == 0xFFu) {
+        assg__sat_hit(sat);
+        if ((bits & 0x7FFFFFu) != 0u) {
+            return 0.0f; /* NaN */
+        }
+        return ((bits & 0x80000000u) != 0u) ? -FLT_MAX : FLT_MAX;
+    }
+    memcpy(&x, &bits, sizeof x);
+    return x;
+}
+static inline uint32_t assg_c_to_f32_bits(assg_coef_t c) { return assg_to_f32_bits(c); }
+static inline assg_coef_t assg_c_from_f32_bits(uint32_t bits, assg_sat_t *sat) { return assg_from_f32_bits(bits, sat); }
 #endif
 
 /* ---- build-independent helpers ------------------------------------------ */
