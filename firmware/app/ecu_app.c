@@ -673,8 +673,9 @@ int ecu_app_tick(ecu_app_t *app)
         app->have_t_last = 1u;
     }
 
-    /* 2. the master's frames (they leave requests for this tick), its supervision */
-    {
+    /* 2. the master's frames (they leave requests for this tick), its supervision (a HAL
+     *    without CAN: the layer is idle, and its view is not built) */
+    if (h->can_recv != NULL) {
         uint32_t expired = 0u;
         ecu_proto_app_t v;
         proto_view(app, &v);
@@ -716,7 +717,7 @@ int ecu_app_tick(ecu_app_t *app)
     }
     app->diag.ref_limited = app->ref.limited_ticks;
     app->diag.stream_stale = app->ref.stale_events;
-    {
+    if (h->can_send != NULL) {
         ecu_proto_app_t v;
         proto_view(app, &v);
         (void)ecu_proto_send(&v);
