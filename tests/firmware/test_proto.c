@@ -93,7 +93,7 @@ static ecu_can_frame_t setp(uint8_t counter, double mm)
 static uint32_t rx(ecu_app_t *app, ecu_can_frame_t f)
 {
     uint32_t v = 99u;
-    assert_int_equal(ecu_proto_rx(app, &f, &v), ECU_OK);
+    assert_int_equal(ecu_app_can_rx(app, &f, &v), ECU_OK);
     return v;
 }
 
@@ -445,11 +445,7 @@ static void test_an_adaptation_rate_should_round_trip_through_binary32(void **st
     assert_int_equal(rx(&app, preq(0u, 1u, 0u, (uint16_t)id, f32(3.0e-6f))), ECU_PROTO_ACCEPTED);
     assert_int_equal(last_response().result, ASSG_CAN_PARAM_RESPONSE_RESULT_OK_CHOICE);
     assert_int_equal(ecu_app_param_read(&app, id, &v), ECU_OK);
-#if ASSG_FIXED
-    assert_near((double)v.c / 134217728.0, 3.0e-6, 1.0 / 134217728.0);
-#else
-    assert_near((double)v.c, 3.0e-6, 1e-12);
-#endif
+    assert_near(assg_c_to_double(v.c), 3.0e-6, ASSG_FIXED ? ASSG_COEF_LSB : 1e-12);
 }
 
 /* ---- telemetry -------------------------------------------------------------------------------- */
@@ -710,6 +706,29 @@ static void test_fast_telemetry_should_carry_the_scaled_loop_signals(void **stat
     assert_int_equal(p.load_force, -2000);
 }
 
+/* the raw telemetry values round to nearest with ties away from zero in both builds (to_raw):
+ * -200.25 N is -2002.5 raw and goes out as -2003, as binary32 rounds it, not -2002 */
+static void test_raw_telemetry_should_round_ties_away_from_zero(void **state)
+{
+    static const double load_n[4] = { -200.25, 200.25, -200.75, -0.05 };
+    static const int16_t raw[4] = { -2003, 2003, -2008, -1 };
+    unsigned i;
+    (void)state;
+    for (i = 0; i < 4u; i++) {
+        ecu_app_t app;
+        ecu_hal_t hal;
+        ecu_can_frame_t f;
+        struct assg_can_pressures_t p;
+        start_idle(&app, &hal);
+        fw_m.aux.load_n = fw_r(load_n[i]);
+        assert_int_equal(rx(&app, cmd(1u, ASSG_CAN_COMMAND_REQUEST_ENABLE_CHOICE, 15u)), ECU_PROTO_ACCEPTED);
+        fw_run(&app, 200);
+        assert_true(fw_can_sent(ASSG_CAN_PRESSURES_FRAME_ID, &f) > 0u);
+        assert_int_equal(assg_can_pressures_unpack(&p, f.data, f.len), 0);
+        assert_int_equal(p.load_force, raw[i]);
+    }
+}
+
 static void test_a_refused_send_should_be_counted(void **state)
 {
     ecu_app_t app;
@@ -723,52 +742,34 @@ static void test_a_refused_send_should_be_counted(void **state)
 }
 
 /* ---- number conversions ------------------------------------------------------------------------ */
-static void test_binary32_conversions_should_match_the_compiler(void **state)
+/* the protocol's binary32 conversions are the scalar layer's (test_scalar: exact rounding); a value
+ * the build cannot hold is refused with ECU_ERR_RANGE and not stored */
+static void test_binary32_conversions_should_refuse_what_the_build_cannot_hold(void **state)
 {
-    /* fixed build: q / 2^16 rounded to binary32 must equal the compiler's
-       (float)q / 65536 (an exact power-of-two scaling of a correctly rounded
-       int -> float conversion); float build: the identity */
-    uint32_t i, x = 12345u;
+    assg_real_t r = fw_r(1.0);
+    assg_coef_t c;
     (void)state;
-    for (i = 0; i < 200000u; i++) {
-        int32_t q;
-        assg_real_t r, back;
-        uint32_t bits;
-        float ref;
-        x = x * 1664525u + 1013904223u;
-        q = (int32_t)x >> (int32_t)(i % 24u);
-        if (i == 0u) {
-            q = INT32_MIN + 1;
-        }
-#if ASSG_FIXED
-        r = q;
-        ref = (float)q / 65536.0f;
-#else
-        r = (float)q / 65536.0f;
-        ref = r;
-#endif
-        bits = ecu_proto_real_to_f32(r);
-        assert_int_equal(bits, f32(ref));
-        assert_int_equal(ecu_proto_f32_to_real(bits, &back), ECU_OK);
-#if ASSG_FIXED
-        /* back to Q16.16: the nearest, within the binary32 rounding of the way out */
-        assert_true(fabs((double)back - (double)ref * 65536.0) <= 0.5);
-#else
-        assert_true(back == r);
-#endif
-    }
+    assert_int_equal(ecu_proto_f32_to_real(0x7F800000u, &r), ECU_ERR_RANGE); /* inf */
+    assert_int_equal(ecu_proto_f32_to_real(0x7FC00000u, &r), ECU_ERR_RANGE); /* NaN */
+    assert_true(r == fw_r(1.0));
+    assert_int_equal(ecu_proto_f32_to_real(f32(-0.75f), &r), ECU_OK);
+    assert_true(r == fw_r(-0.75));
+    assert_int_equal(ecu_proto_real_to_f32(fw_r(-0.75)), f32(-0.75f));
+    assert_int_equal(ecu_proto_f32_to_coef(f32(3.0e-6f), &c), ECU_OK);
     {
-        assg_real_t r;
-        assert_int_equal(ecu_proto_f32_to_real(0x7F800000u, &r), ECU_ERR_RANGE); /* inf */
-        assert_int_equal(ecu_proto_f32_to_real(0x7FC00000u, &r), ECU_ERR_RANGE); /* NaN */
-#if ASSG_FIXED
-        assert_int_equal(ecu_proto_f32_to_real(f32(40000.0f), &r), ECU_ERR_RANGE);
-        assert_int_equal(ecu_proto_f32_to_real(f32(-0.75f), &r), ECU_OK);
-        assert_int_equal(r, -49152);
-        assert_int_equal(ecu_proto_f32_to_real(f32(1e-30f), &r), ECU_OK);
-        assert_int_equal(r, 0);
-#endif
+        const uint32_t back = ecu_proto_coef_to_f32(c);
+        float f;
+        memcpy(&f, &back, sizeof f);
+        assert_near(f, 3.0e-6f, ASSG_FIXED ? ASSG_COEF_LSB : 0.0);
     }
+    assert_int_equal(ecu_proto_f32_to_coef(0xFF800000u, &c), ECU_ERR_RANGE); /* -inf */
+#if ASSG_FIXED
+    assert_int_equal(ecu_proto_f32_to_real(f32(40000.0f), &r), ECU_ERR_RANGE);
+    assert_int_equal(ecu_proto_f32_to_coef(f32(16.0f), &c), ECU_ERR_RANGE);
+    assert_int_equal(ecu_proto_f32_to_real(f32(1e-30f), &r), ECU_OK);
+    assert_true(r == fw_r(0.0));
+#endif
+    assert_int_equal(ecu_proto_f32_to_real(0u, NULL), ECU_ERR_NULL);
 }
 
 static void test_the_node_id_should_move_every_identifier(void **state)
@@ -805,6 +806,20 @@ static void test_filters_should_list_the_master_ids_of_the_node(void **state)
     assert_int_equal(ecu_proto_filters(32u, ids), ECU_ERR_ARG);
     assert_int_equal(ecu_proto_filters(1u, NULL), ECU_ERR_NULL);
     assert_int_equal(ecu_proto_rx(NULL, NULL, NULL), ECU_ERR_NULL);
+    assert_int_equal(ecu_app_can_rx(NULL, NULL, NULL), ECU_ERR_NULL);
+    {
+        /* an incomplete view of the application is refused, not followed */
+        ecu_proto_app_t v;
+        ecu_can_frame_t f;
+        uint32_t expired = 0u;
+        memset(&v, 0, sizeof v);
+        memset(&f, 0, sizeof f);
+        assert_int_equal(ecu_proto_rx(&v, &f, NULL), ECU_ERR_NULL);
+        assert_int_equal(ecu_proto_poll(&v), ECU_ERR_NULL);
+        assert_int_equal(ecu_proto_supervise(&v, &expired), ECU_ERR_NULL);
+        assert_int_equal(ecu_proto_send(&v), ECU_ERR_NULL);
+        assert_int_equal(ecu_proto_internals_due(NULL, NULL), 0u);
+    }
 }
 
 int main(void)
@@ -828,8 +843,9 @@ int main(void)
         cmocka_unit_test(test_diagnostics_page_5_without_hooks_should_say_not_measured),
         cmocka_unit_test(test_diagnostics_page_6_should_report_the_controller_error_events),
         cmocka_unit_test(test_fast_telemetry_should_carry_the_scaled_loop_signals),
+        cmocka_unit_test(test_raw_telemetry_should_round_ties_away_from_zero),
         cmocka_unit_test(test_a_refused_send_should_be_counted),
-        cmocka_unit_test(test_binary32_conversions_should_match_the_compiler),
+        cmocka_unit_test(test_binary32_conversions_should_refuse_what_the_build_cannot_hold),
         cmocka_unit_test(test_the_node_id_should_move_every_identifier),
         cmocka_unit_test(test_filters_should_list_the_master_ids_of_the_node),
     };

@@ -29,6 +29,19 @@
  * cannot overflow binary32); division by zero and the conversions saturate
  * and count, exactly as in the fixed build.
  *
+ * Conversions (the one API for every user of the number types outside lib/,
+ * after libfixmath's fix16_from_dbl / fix16_to_dbl; nobody else knows the scale):
+ *  - assg_from_double / assg_c_from_double: round to nearest (fixed: ties away
+ *    from zero, exact: no double rounding; float: the IEEE conversion, ties to
+ *    even), out of range saturates and counts, NaN is refused: 0, counted;
+ *    assg_to_double / assg_c_to_double / assg_acc_to_double: exact (acc: 53 bits);
+ *  - ASSG_REAL_LSB, ASSG_COEF_LSB: one LSB as a double (float build: FLT_EPSILON),
+ *    for tolerances stated in LSB;
+ *  - integer scalings for integer formats of the caller (ticks, CAN raw values,
+ *    Q30 factors): assg_scale, assg_from_ratio, assg_to_int_scaled, assg_mul_q,
+ *    assg_to_q, assg_from_q, assg_i64_div_round, assg_i64_mul_round; all round
+ *    to nearest, ties away from zero, and saturate (counted).
+ *
  * `sat` pointers must not be NULL.  These inline helpers are internal
  * building blocks; public functions check their own arguments.
  */
@@ -36,6 +49,7 @@
 #define ASSG_SCALAR_H
 
 #include <stdint.h>
+#include <string.h>
 #include <math.h>
 
 #ifdef __cplusplus
@@ -45,6 +59,10 @@ extern "C" {
 #ifndef ASSG_FIXED
 #define ASSG_FIXED 0
 #endif
+
+/** Fraction bits of the fixed build's assg_real_t (Q16.16), in both builds: for data that
+ *  one build writes and the other reads (recorded runs), with assg_from_q / assg_to_q. */
+#define ASSG_FIXED_REAL_FRAC 16
 
 /** Saturation counter: incremented by every operation that had to clip. */
 typedef uint32_t assg_sat_t;
@@ -78,6 +96,38 @@ static inline void assg__sat_hit(assg_sat_t *sat)
     }
 }
 
+/* ---- integer helpers (the same in both builds) ---------------------------- */
+/**
+ * round(a / b), ties away from zero, for b > 0 (b <= 0 gives 0, counted); |a| < 2^63 - b.
+ * For 0 <= a < 2^31 and b < 2^31 one 32-bit division (no call to the run-time
+ * library's 64-bit division on a 32-bit core): the same quotient.
+ */
+static inline int64_t assg_i64_div_round(int64_t a, int64_t b, assg_sat_t *sat)
+{
+    if (b <= 0) {
+        assg__sat_hit(sat);
+        return 0;
+    }
+    if (a >= 0 && a < ((int64_t)1 << 31) && b < ((int64_t)1 << 31)) {
+        return (int64_t)(((uint32_t)a + (uint32_t)b / 2u) / (uint32_t)b);
+    }
+    return (a >= 0) ? (a + b / 2) / b : -((-a + b / 2) / b);
+}
+
+/** floor(x / 2^n), 0 <= n <= 63, without shifting a negative value (~x >= 0 for x < 0). */
+static inline int64_t assg_i64_floor_shift(int64_t x, unsigned n)
+{
+    return (x >= 0) ? (x >> n) : ~(~x >> n);
+}
+
+/** round(a * b / 2^n), ties away from zero, 1 <= n <= 62, |a * b| < 2^63 - 2^(n-1) (integer Q arithmetic of callers). */
+static inline int64_t assg_i64_mul_round(int64_t a, int64_t b, unsigned n)
+{
+    const int64_t p = a * b;
+    const int64_t half = (int64_t)1 << (n - 1u);
+    return (p >= 0) ? (p + half) / ((int64_t)1 << n) : -((-p + half) / ((int64_t)1 << n));
+}
+
 #if ASSG_FIXED
 /* ========================================================================= */
 /*                          fixed-point build                                */
@@ -86,7 +136,7 @@ typedef int32_t assg_real_t; /*!< Q16.16 */
 typedef int32_t assg_coef_t; /*!< Q4.27 */
 typedef int64_t assg_acc_t;  /*!< Q32.32 */
 
-#define ASSG_REAL_FRAC 16
+#define ASSG_REAL_FRAC ASSG_FIXED_REAL_FRAC
 #define ASSG_COEF_FRAC 27
 #define ASSG_ACC_FRAC  32
 #define ASSG_REAL_MAX  INT32_MAX
@@ -94,6 +144,9 @@ typedef int64_t assg_acc_t;  /*!< Q32.32 */
 #define ASSG_REAL_EPS  ((assg_real_t)1)
 #define ASSG_COEF_MAX  INT32_MAX
 #define ASSG_COEF_MIN  INT32_MIN
+/** One LSB of assg_real_t / assg_coef_t as a double (for tolerances stated in LSB). */
+#define ASSG_REAL_LSB  (1.0 / 65536.0)
+#define ASSG_COEF_LSB  (1.0 / 134217728.0)
 
 /** Compile-time constant: a double literal to Q16.16 (round to nearest). */
 #define ASSG_R(x) ((assg_real_t)((x) * 65536.0 + (((x) >= 0) ? 0.5 : -0.5)))
@@ -249,9 +302,13 @@ static inline assg_real_t assg_div(assg_real_t a, assg_real_t b, assg_sat_t *sat
 {
     return assg__div_q((int64_t)a, (int64_t)b, 16u, sat);
 }
+/** -a; only -INT32_MIN (2^31) saturates (counted): a 32-bit compare, no 64-bit negation. */
 ASSG__HOT assg_real_t assg_neg(assg_real_t a, assg_sat_t *sat)
 {
-    return assg__sat32(-(int64_t)a, sat);
+    if (a == INT32_MIN) {
+        return assg__sat32_hit(1, sat);
+    }
+    return -a;
 }
 ASSG__HOT assg_real_t assg_abs(assg_real_t a, assg_sat_t *sat)
 {
@@ -526,6 +583,228 @@ static inline int assg_acc_lt(assg_acc_t a, assg_acc_t b)
     return a < b;
 }
 
+/* ---- conversions and integer scalings (fixed build) ---------------------- */
+/* round(x * 2^frac) in int32, ties away from zero; NaN gives 0, a result outside int32
+ * saturates; both count.  x * 2^frac is exact (a power of two), and so is the remainder
+ * s - trunc(s) for |s| < 2^53, so no double rounding. */
+static inline int32_t assg__q_from_double(double x, unsigned frac, assg_sat_t *sat)
+{
+    double s;
+    int64_t t;
+    if (!(x == x)) {
+        assg__sat_hit(sat);
+        return 0;
+    }
+    s = x * (double)((int64_t)1 << frac);
+    if (s >= 2147483647.5) {
+        assg__sat_hit(sat);
+        return INT32_MAX;
+    }
+    if (s <= -2147483648.5) {
+        assg__sat_hit(sat);
+        return INT32_MIN;
+    }
+    t = (int64_t)s; /* towards zero */
+    if (s - (double)t >= 0.5) {
+        t++;
+    } else if (s - (double)t <= -0.5) {
+        t--;
+    }
+    return (int32_t)t;
+}
+
+/** double to Q16.16, round to nearest (ties away from zero); NaN gives 0, out of range saturates; both count. */
+static inline assg_real_t assg_from_double(double x, assg_sat_t *sat)
+{
+    return assg__q_from_double(x, (unsigned)ASSG_REAL_FRAC, sat);
+}
+/** Q16.16 to double (exact). */
+static inline double assg_to_double(assg_real_t a)
+{
+    return (double)a * ASSG_REAL_LSB;
+}
+/** double to Q4.27, round to nearest (ties away from zero); NaN gives 0, out of range saturates; both count. */
+static inline assg_coef_t assg_c_from_double(double x, assg_sat_t *sat)
+{
+    return assg__q_from_double(x, (unsigned)ASSG_COEF_FRAC, sat);
+}
+/** Q4.27 to double (exact). */
+static inline double assg_c_to_double(assg_coef_t c)
+{
+    return (double)c * ASSG_COEF_LSB;
+}
+/** Q32.32 to double (rounded to 53 bits). */
+static inline double assg_acc_to_double(assg_acc_t a)
+{
+    return (double)a * (1.0 / 4294967296.0);
+}
+
+/**
+ * round(x * num / den) as assg_real_t, ties away from zero, saturated (counted); den == 0 gives 0 (counted).
+ * Range and scaling: x * num is exact in int64 (|x| <= 2^31, num < 2^32); when den divides num
+ * the result is the exact product x * (num / den), without a 64-bit division.
+ */
+static inline assg_real_t assg_scale(assg_real_t x, uint32_t num, uint32_t den, assg_sat_t *sat)
+{
+    if (den == 0u) {
+        assg__sat_hit(sat);
+        return 0;
+    }
+    if ((num % den) == 0u) {
+        return assg__sat32((int64_t)x * (int64_t)(num / den), sat);
+    }
+    return assg__sat32(assg_i64_div_round((int64_t)x * (int64_t)num, (int64_t)den, sat), sat);
+}
+
+/** num / den as assg_real_t, round to nearest (ties away from zero), saturated; den == 0 saturates towards the sign of num (counted). */
+static inline assg_real_t assg_from_ratio(int32_t num, int32_t den, assg_sat_t *sat)
+{
+    return assg__div_q((int64_t)num, (int64_t)den, (unsigned)ASSG_REAL_FRAC, sat);
+}
+
+/**
+ * round(x * num / den) as an integer (int64), ties away from zero; den == 0 gives 0 (counted).
+ * |x * num| < 2^63, den * 2^16 < 2^48: exact in int64, one rounded division; den == 1
+ * is a rounded shift (no division).
+ */
+static inline int64_t assg_to_int_scaled(assg_real_t x, uint32_t num, uint32_t den, assg_sat_t *sat)
+{
+    if (den == 0u) {
+        assg__sat_hit(sat);
+        return 0;
+    }
+    if (den == 1u) {
+        return assg__rshift_round((int64_t)x * (int64_t)num, (unsigned)ASSG_REAL_FRAC);
+    }
+    return assg__div_q64((int64_t)x * (int64_t)num, (int64_t)den * ((int64_t)1 << ASSG_REAL_FRAC), 0u, sat);
+}
+
+/** x * q / 2^frac for an integer fixed-point factor q (Q(31-frac).frac), round to nearest, saturated; 1 <= frac <= 31. */
+static inline assg_real_t assg_mul_q(assg_real_t x, int32_t q, unsigned frac, assg_sat_t *sat)
+{
+    return assg__sat32(assg__rshift_round((int64_t)x * (int64_t)q, frac), sat);
+}
+
+/** round(x * 2^frac) as int32 (an integer Q format of the caller), ties away from zero, saturated; frac <= 30. */
+static inline int32_t assg_to_q(assg_real_t x, unsigned frac, assg_sat_t *sat)
+{
+    if (frac >= (unsigned)ASSG_REAL_FRAC) {
+        return assg__sat32(assg__lshift_sat64((int64_t)x, frac - (unsigned)ASSG_REAL_FRAC, sat), sat);
+    }
+    return assg__sat32(assg__rshift_round((int64_t)x, (unsigned)ASSG_REAL_FRAC - frac), sat);
+}
+
+/** q / 2^frac (an integer Q format of the caller) as assg_real_t, round to nearest, saturated; frac <= 30. */
+static inline assg_real_t assg_from_q(int32_t q, unsigned frac, assg_sat_t *sat)
+{
+    if (frac > (unsigned)ASSG_REAL_FRAC) {
+        return assg__sat32(assg__rshift_round((int64_t)q, frac - (unsigned)ASSG_REAL_FRAC), sat);
+    }
+    return assg__sat32(assg__lshift_sat64((int64_t)q, (unsigned)ASSG_REAL_FRAC - frac, sat), sat);
+}
+/* q / 2^frac as binary32, rounded to nearest, ties to even (|q| < 2^31). */
+static inline uint32_t assg__q_to_f32(int32_t q, int frac)
+{
+    uint32_t sign = 0u, mag, m;
+    int msb = 31, e;
+    if (q == 0) {
+        return 0u;
+    }
+    if (q < 0) {
+        sign = 0x80000000u;
+        mag = (uint32_t)(-(int64_t)q);
+    } else {
+        mag = (uint32_t)q;
+    }
+    while ((mag & (1u << msb)) == 0u) {
+        msb--;
+    }
+    if (msb > 23) {
+        const int sh = msb - 23;
+        const uint32_t rem = mag & ((1u << sh) - 1u), half = 1u << (sh - 1);
+        m = mag >> sh;
+        if (rem > half || (rem == half && (m & 1u) != 0u)) {
+            m++;
+            if (m == (1u << 24)) {
+                m >>= 1;
+                msb++;
+            }
+        }
+    } else {
+        m = mag << (23 - msb);
+    }
+    e = msb - frac + 127; /* 100..157 for frac 16..27: always a normal number */
+    return sign | ((uint32_t)e << 23) | (m & 0x7FFFFFu);
+}
+
+/* binary32 -> round(v * 2^frac) in int32; -1 for NaN, inf or out of range. */
+static inline int assg__f32_to_q(uint32_t b, int frac, int32_t *q)
+{
+    const uint32_t ex = (b >> 23) & 0xFFu;
+    const uint32_t m = (b & 0x7FFFFFu) | 0x800000u;
+    const int neg = (b & 0x80000000u) != 0u;
+    int sh;
+    uint64_t mag;
+    if (ex == 0xFFu) {
+        return -1;
+    }
+    if (ex == 0u) {
+        *q = 0; /* zero or subnormal: below every format's resolution */
+        return 0;
+    }
+    sh = (int)ex - 150 + frac; /* v * 2^frac = m * 2^sh */
+    if (sh > 8) {
+        return -1; /* >= 2^32 */
+    }
+    if (sh >= 0) {
+        mag = (uint64_t)m << sh;
+    } else if (sh < -25) {
+        mag = 0u;
+    } else {
+        mag = ((uint64_t)m + (1u << (-sh - 1))) >> (-sh); /* round half away from zero */
+    }
+    if (mag > (neg ? 0x80000000u : 0x7FFFFFFFu)) {
+        return -1;
+    }
+    *q = neg ? (int32_t)(-(int64_t)mag) : (int32_t)mag;
+    return 0;
+}
+
+/* binary32 bits -> round(v * 2^frac); NaN gives 0, infinities and values out of range saturate; counted */
+static inline int32_t assg__q_from_f32_bits(uint32_t b, int frac, assg_sat_t *sat)
+{
+    int32_t q = 0;
+    if (assg__f32_to_q(b, frac, &q) != 0) {
+        assg__sat_hit(sat);
+        if (((b >> 23) & 0xFFu) == 0xFFu && (b & 0x7FFFFFu) != 0u) {
+            return 0; /* NaN */
+        }
+        return ((b & 0x80000000u) != 0u) ? INT32_MIN : INT32_MAX;
+    }
+    return q;
+}
+
+/** The IEEE-754 binary32 bits of x (a CAN signal, a file), rounded to nearest, ties to even: exact integer arithmetic, no FPU. */
+static inline uint32_t assg_to_f32_bits(assg_real_t x)
+{
+    return assg__q_to_f32(x, (int)ASSG_REAL_FRAC);
+}
+/** binary32 bits to Q16.16, round to nearest; NaN gives 0, infinities and out of range saturate; counted. */
+static inline assg_real_t assg_from_f32_bits(uint32_t bits, assg_sat_t *sat)
+{
+    return assg__q_from_f32_bits(bits, (int)ASSG_REAL_FRAC, sat);
+}
+/** The binary32 bits of a Q4.27 value (as assg_to_f32_bits). */
+static inline uint32_t assg_c_to_f32_bits(assg_coef_t c)
+{
+    return assg__q_to_f32(c, (int)ASSG_COEF_FRAC);
+}
+/** binary32 bits to Q4.27 (as assg_from_f32_bits). */
+static inline assg_coef_t assg_c_from_f32_bits(uint32_t bits, assg_sat_t *sat)
+{
+    return assg__q_from_f32_bits(bits, (int)ASSG_COEF_FRAC, sat);
+}
+
 #else
 /* ========================================================================= */
 /*                              float build                                  */
@@ -540,6 +819,9 @@ typedef float assg_acc_t;
 #define ASSG_REAL_EPS  FLT_EPSILON
 #define ASSG_COEF_MAX  FLT_MAX
 #define ASSG_COEF_MIN  (-FLT_MAX)
+/** The resolution of binary32 at magnitude 1 (FLT_EPSILON) as a double: relative, not absolute. */
+#define ASSG_REAL_LSB  ((double)FLT_EPSILON)
+#define ASSG_COEF_LSB  ((double)FLT_EPSILON)
 #define ASSG_R(x) ((assg_real_t)(x))
 #define ASSG_C(x) ((assg_coef_t)(x))
 #define ASSG_ACC_ZERO 0.0f
@@ -636,6 +918,136 @@ static inline assg_acc_t assg_acc_ratio(assg_real_t num, assg_real_t den, assg_s
 static inline assg_real_t assg_acc_sqrt(assg_acc_t a, assg_sat_t *sat) { (void)sat; return (a > 0.0f) ? sqrtf(a) : 0.0f; }
 static inline float assg_acc_to_float(assg_acc_t a) { return a; }
 static inline int assg_acc_lt(assg_acc_t a, assg_acc_t b) { return a < b; }
+
+/* ---- conversions and integer scalings (float build) ---------------------- */
+/* round(f) to int64, ties away from zero; NaN gives 0, beyond +-2^62 saturates; both count.
+ * f - trunc(f) is exact in binary32, so no double rounding. */
+static inline int64_t assg__f_round_i64(float f, assg_sat_t *sat)
+{
+    int64_t t;
+    if (!(f == f)) {
+        assg__sat_hit(sat);
+        return 0;
+    }
+    if (f >= 4611686018427387904.0f) {
+        assg__sat_hit(sat);
+        return INT64_MAX;
+    }
+    if (f <= -4611686018427387904.0f) {
+        assg__sat_hit(sat);
+        return INT64_MIN;
+    }
+    if (f < 2147483648.0f && f > -2147483648.0f) {
+        t = (int64_t)(int32_t)f; /* inside int32: a 32-bit conversion */
+    } else {
+        t = (int64_t)f;
+    }
+    if (f - (float)t >= 0.5f) {
+        t++;
+    } else if (f - (float)t <= -0.5f) {
+        t--;
+    }
+    return t;
+}
+
+/**
+ * double to binary32, round to nearest (ties to even, the conversion of IEEE 754);
+ * NaN gives 0 (refused), beyond +-FLT_MAX (and the infinities) saturates to +-FLT_MAX; both count.
+ */
+static inline assg_real_t assg_from_double(double x, assg_sat_t *sat)
+{
+    if (!(x == x)) {
+        assg__sat_hit(sat);
+        return 0.0f;
+    }
+    if (x > (double)FLT_MAX) {
+        assg__sat_hit(sat);
+        return FLT_MAX;
+    }
+    if (x < -(double)FLT_MAX) {
+        assg__sat_hit(sat);
+        return -FLT_MAX;
+    }
+    return (float)x;
+}
+static inline double assg_to_double(assg_real_t a) { return (double)a; }
+static inline assg_coef_t assg_c_from_double(double x, assg_sat_t *sat) { return assg_from_double(x, sat); }
+static inline double assg_c_to_double(assg_coef_t c) { return (double)c; }
+static inline double assg_acc_to_double(assg_acc_t a) { return (double)a; }
+
+/** x * (num / den); den == 0 gives 0 (counted). */
+static inline assg_real_t assg_scale(assg_real_t x, uint32_t num, uint32_t den, assg_sat_t *sat)
+{
+    if (den == 0u) {
+        assg__sat_hit(sat);
+        return 0.0f;
+    }
+    return x * ((float)num / (float)den);
+}
+/** num / den; den == 0 saturates towards the sign of num (counted). */
+static inline assg_real_t assg_from_ratio(int32_t num, int32_t den, assg_sat_t *sat)
+{
+    return assg__fdiv((float)num, (float)den, sat);
+}
+/** round(x * (num / den)) as an integer (int64), ties away from zero; NaN gives 0; den == 0 gives 0; counted. */
+static inline int64_t assg_to_int_scaled(assg_real_t x, uint32_t num, uint32_t den, assg_sat_t *sat)
+{
+    if (den == 0u) {
+        assg__sat_hit(sat);
+        return 0;
+    }
+    return assg__f_round_i64((den == 1u) ? x * (float)num : x * ((float)num / (float)den), sat);
+}
+/** x * q / 2^frac for an integer fixed-point factor q. */
+static inline assg_real_t assg_mul_q(assg_real_t x, int32_t q, unsigned frac, assg_sat_t *sat)
+{
+    (void)sat;
+    return x * ((float)q * (1.0f / (float)((int64_t)1 << frac)));
+}
+/** round(x * 2^frac) as int32 (an integer Q format of the caller), ties away from zero, saturated (NaN: 0, counted). */
+static inline int32_t assg_to_q(assg_real_t x, unsigned frac, assg_sat_t *sat)
+{
+    const int64_t q = assg__f_round_i64(x * (float)((int64_t)1 << frac), sat);
+    if (q > INT32_MAX) {
+        assg__sat_hit(sat);
+        return INT32_MAX;
+    }
+    if (q < INT32_MIN) {
+        assg__sat_hit(sat);
+        return INT32_MIN;
+    }
+    return (int32_t)q;
+}
+/** q / 2^frac (an integer Q format of the caller), rounded to binary32. */
+static inline assg_real_t assg_from_q(int32_t q, unsigned frac, assg_sat_t *sat)
+{
+    (void)sat;
+    return (float)q * (1.0f / (float)((int64_t)1 << frac));
+}
+
+/** The IEEE-754 binary32 bits of x. */
+static inline uint32_t assg_to_f32_bits(assg_real_t x)
+{
+    uint32_t b;
+    memcpy(&b, &x, sizeof b);
+    return b;
+}
+/** binary32 bits as a float; NaN gives 0, the infinities +-FLT_MAX; both count. */
+static inline assg_real_t assg_from_f32_bits(uint32_t bits, assg_sat_t *sat)
+{
+    float x;
+    if (((bits >> 23) & 0xFFu) == 0xFFu) {
+        assg__sat_hit(sat);
+        if ((bits & 0x7FFFFFu) != 0u) {
+            return 0.0f; /* NaN */
+        }
+        return ((bits & 0x80000000u) != 0u) ? -FLT_MAX : FLT_MAX;
+    }
+    memcpy(&x, &bits, sizeof x);
+    return x;
+}
+static inline uint32_t assg_c_to_f32_bits(assg_coef_t c) { return assg_to_f32_bits(c); }
+static inline assg_coef_t assg_c_from_f32_bits(uint32_t bits, assg_sat_t *sat) { return assg_from_f32_bits(bits, sat); }
 #endif
 
 /* ---- build-independent helpers ------------------------------------------ */
