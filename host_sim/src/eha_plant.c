@@ -969,6 +969,18 @@ static void accumulate_volumes(eha_plant_t *pl, const eval_t *e0, const eval_t *
     c->vol_pump_m3 += d[4] - d[5]; /* eq (4) */
 }
 
+/* local error estimate: ROS2 against its embedded first-order solution
+ * x0 + h k1, i.e. h (k1 + k2) / 2, within the tolerance of every state */
+static int error_ok(const eha_plant_t *pl, double h, const double k1[NX], const double k2[NX])
+{
+    int i, ok = 1;
+#pragma GCC unroll 8
+    for (i = 0; i < NX; ++i) {
+        ok &= (fabs(h * 0.5 * (k1[i] + k2[i])) <= pl->tol[i]);
+    }
+    return ok;
+}
+
 /* ------------------------------------------------------------------------- */
 /* one ROS2 sub-step                                                         */
 /*
@@ -1020,6 +1032,9 @@ static int substep(eha_plant_t *pl, double h, double wcmd, double f_ext, double 
         for (i = 0; i < NX; ++i) {
             x1[i] = x0[i] + h * (1.5 * k1[i] + 0.5 * k2[i]);
         }
+        if (may_split && !error_ok(pl, h, k1, k2)) {
+            return SUBSTEP_SPLIT;
+        }
         evaluate(pl, x1, w1, f_ext, &force, e1);
         if (regions_equal(&e1->nat, &force)) {
             consistent = 1;
@@ -1045,14 +1060,6 @@ static int substep(eha_plant_t *pl, double h, double wcmd, double f_ext, double 
          * committed, the caller halves the step. */
         if (!consistent) {
             return SUBSTEP_SPLIT;
-        }
-        /* local error estimate: ROS2 against its embedded first-order
-         * solution x0 + h k1, i.e. h (k1 + k2) / 2, in units of the tolerance */
-#pragma GCC unroll 8
-        for (i = 0; i < NX; ++i) {
-            if (fabs(h * 0.5 * (k1[i] + k2[i])) > pl->tol[i]) {
-                return SUBSTEP_SPLIT;
-            }
         }
     }
 #pragma GCC unroll 8
