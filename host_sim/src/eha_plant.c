@@ -1056,8 +1056,9 @@ static int substep(eha_plant_t *pl, double h, double wcmd, double f_ext, double 
     }
     if (may_split) {
         /* Several elements switch within this sub-step and the active set
-         * did not settle, or the local error is too large: nothing is
-         * committed, the caller halves the step. */
+         * did not settle: nothing is committed, the caller halves the step
+         * (as it does for an attempt whose error estimate is too large,
+         * tested above before the end evaluation). */
         if (!consistent) {
             return SUBSTEP_SPLIT;
         }
