@@ -140,6 +140,7 @@ def run_driver(binary: Path, sets: list[str], samples) -> tuple[dict, list[dict]
 SIGNALS = ("u", "u_raw", "u_pid", "u_sw", "u_add", "du", "e", "de", "ie", "s", "kp", "ki", "kd", "kp_next",
            "ki_next", "kd_next", "delta", "delta_as", "gamma", "y_hat", "r_hat", "resid", "resid_hat")
 K_PROBE = 10.0
+U_VIA_S = ("u_sw", "u_raw", "u")   # the signals downstream of S through the switching term
 _SPREAD_CACHE: dict[tuple, dict[str, float]] = {}
 
 
@@ -243,10 +244,15 @@ class Comparison:
                     self.flips.append((i, f))
                 else:
                     self.bad.append(f"step {i}: {f} C {row[f]:g} model {o[f]:g} (not near its threshold)")
+            # eqs. 22-23: u_sw = k_max sat(S / beta) is Lipschitz with k_max / beta, so a difference
+            # of S (checked on its own, above its tolerance it fails there) moves u_sw, u_raw and u
+            # by up to k_max / beta |dS|; near the knee of sat that exceeds u_sw's own probe spread
+            # (one step of 4,000 reached 1.6 x the tolerance with an S 0.07 x its tolerance apart)
+            via_s = self.cfg["k_max"] * m.inv["beta"] * abs(o["s"] - row["s"])
             for k, t in self.tol.items():
                 if flipped and k in ("kp_next", "ki_next", "kd_next"):
                     continue
-                err = abs(o[k] - row[k]) / t
+                err = abs(o[k] - row[k]) / (t + via_s if k in U_VIA_S else t)
                 if err > self.worst[k][0]:
                     self.worst[k] = (err, i)
             if flipped:
