@@ -970,7 +970,9 @@ static void accumulate_volumes(eha_plant_t *pl, const eval_t *e0, const eval_t *
 }
 
 /* local error estimate: ROS2 against its embedded first-order solution
- * x0 + h k1, i.e. h (k1 + k2) / 2, within the tolerance of every state */
+ * x0 + h k1, i.e. h (k1 + k2) / 2, within the tolerance of every state (a
+ * NaN estimate fails: the step is halved, and at the deepest level, where
+ * the estimate is not tested, the finiteness check refuses it) */
 static int error_ok(const eha_plant_t *pl, double h, const double k1[NX], const double k2[NX])
 {
     int i, ok = 1;
