@@ -2,7 +2,7 @@
  * Encoder in, DAC out (board_io_stm32.c) on the register model: TIM3 set up
  * in encoder mode 3 (RM0090 18.3.16: SMS = 011, CC1S = CC2S = 01), the
  * 16-bit counter extended across wraps in both directions, counts converted
- * with the project's scaling (1 um per count, 1 um = 65.536 Q16.16 LSB), and
+ * with the project's scaling (1 um per count; in the fixed build 65.536 LSB of Q16.16), and
  * the speed command on the 12-bit DAC (0 rpm = 2048, +/-600 rpm = the ends,
  * saturated beyond).  The references are the numbers worked out by hand.
  */
@@ -18,13 +18,15 @@
 #include "reg_model.h"
 #include "stm32f405.h"
 
-#if ASSG_FIXED
-#define MM(x) ((assg_real_t)((x) * 65536.0 + ((x) >= 0 ? 0.5 : -0.5)))
-#define TO_D(x) ((double)(x) / 65536.0)
-#else
-#define MM(x) ((assg_real_t)(x))
-#define TO_D(x) ((double)(x))
-#endif
+/* the scalar layer's checked conversions: round to nearest, in either build */
+static assg_real_t MM(double x)
+{
+    assg_sat_t sat = 0;
+    const assg_real_t r = assg_from_double(x, &sat);
+    assert_int_equal(sat, 0);
+    return r;
+}
+#define TO_D(x) assg_to_double(x)
 
 static board_io_t io;
 

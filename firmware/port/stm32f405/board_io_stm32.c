@@ -13,40 +13,25 @@
 
 static board_io_t board_io; /* the board's one encoder and DAC */
 
+#if (1000000 % BOARD_ENC_NM_PER_COUNT) != 0
+#error "BOARD_ENC_NM_PER_COUNT must divide 1000000: a whole number of counts per mm"
+#endif
+
 assg_real_t board_io_counts_to_mm(int32_t counts)
 {
-#if ASSG_FIXED
-    /* mm in Q16.16 = counts * nm_per_count * 65536 / 1e6, rounded half away from zero */
-    const int64_t num = (int64_t)counts * BOARD_ENC_NM_PER_COUNT * 65536;
-    const int64_t q = (num >= 0 ? num + 500000 : num - 500000) / 1000000;
-    return (assg_real_t)(q + (int64_t)BOARD_ENC_ZERO_MM * 65536);
-#else
-    /* one division, correctly rounded: a whole number of mm comes out exact */
-    return (float)counts / (1e6f / (float)BOARD_ENC_NM_PER_COUNT) + (float)BOARD_ENC_ZERO_MM;
-#endif
+    /* mm = counts / (counts per mm) + zero, rounded to nearest (ties away from zero) and saturated
+     * by the scalar layer: one division in either build, a whole number of mm comes out exact */
+    assg_sat_t sat = 0;
+    return assg_add(assg_from_ratio(counts, (int32_t)(1000000 / BOARD_ENC_NM_PER_COUNT), &sat),
+                    ASSG_R(BOARD_ENC_ZERO_MM), &sat);
 }
 
 uint32_t board_io_rpm_to_code(assg_real_t rpm)
 {
-    /* code = 2048 + rpm * 2047 / FS, saturated to 0..4095 */
-#if ASSG_FIXED
-    const int64_t num = (int64_t)rpm * 2047; /* rpm in Q16.16 */
-    const int64_t den = (int64_t)BOARD_DAC_RPM_FS * 65536;
-    int64_t c = (num >= 0 ? num + den / 2 : num - den / 2) / den + (int64_t)BOARD_DAC_MID;
-#else
-    float cf;
-    int64_t c;
-    if (!(rpm == rpm)) {
-        return BOARD_DAC_MID; /* NaN: stop */
-    }
-    cf = rpm * (2047.0f / (float)BOARD_DAC_RPM_FS);
-    if (cf > 4096.0f) {
-        cf = 4096.0f;
-    } else if (cf < -4096.0f) {
-        cf = -4096.0f;
-    }
-    c = (int64_t)(cf >= 0.0f ? cf + 0.5f : cf - 0.5f) + (int64_t)BOARD_DAC_MID;
-#endif
+    /* code = 2048 + rpm * 2047 / FS, rounded to nearest (ties away from zero), saturated to 0..4095;
+     * NaN (float build) gives the mid code: stop */
+    assg_sat_t sat = 0;
+    int64_t c = assg_to_int_scaled(rpm, 2047u, (uint32_t)BOARD_DAC_RPM_FS, &sat) + (int64_t)BOARD_DAC_MID;
     if (c < 0) {
         c = 0;
     } else if (c > (int64_t)BOARD_DAC_MAX) {
