@@ -65,7 +65,7 @@ def main():
     ctls = a.ctls.split()
     failures = []
     md = ["# Cost and size on the target (Cortex-M, QEMU mps2-an386)", "",
-          "Written by `make test-target` (firmware/tools/pil_check.py). Method and images: docs/firmware.md.", ""]
+          "Written by `make test-target` (firmware/tools/pil_check.py). Method and images: docs/firmware_reference.md.", ""]
 
     # ---- sizes ------------------------------------------------------------
     if a.sizes:

@@ -34,7 +34,7 @@ BIN = Path(sys.executable).parent
 # differs from the SIL run: the sensor noise sequence is shifted by the ticks the
 # ECU idled before the master started the run (about a second), and the Error
 # signal is against the measured position, rounded to 1 um.  Measured: ratio
-# 1.0007 for ASSG, 1.012 PID, 1.008 SMCPID (docs/protocol.md).
+# 1.0007 for ASSG, 1.012 PID, 1.008 SMCPID (docs/notes/can_runs.md).
 # ASSG_E2E_CONTROLLER=pid|fpid|smcpid runs another controller.
 RMSE_TOL = 0.02
 E2E_CTL = os.environ.get("ASSG_E2E_CONTROLLER", "assg")

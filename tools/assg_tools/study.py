@@ -403,7 +403,7 @@ def measure_cost(binary: Path, root: Path, out: Path, conditions: Sequence[str],
                  log: Callable[[str], None] = print) -> dict:
     """CPU seconds per evaluation of J (runner processes, and this process's Python side),
     per condition and controller, on the full-length tuning scenarios: the base of the
-    study's cost estimate (docs/sil.md, "What the full study costs")."""
+    study's cost estimate (docs/notes/study_cost.md)."""
     import os
 
     cfg = Config()

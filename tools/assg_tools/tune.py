@@ -308,7 +308,7 @@ def to_space(space: Sequence[Dim], values: Mapping[str, float]) -> np.ndarray:
 
 
 # ------------------------------------------------------------- nested controllers
-#: which simpler controllers each controller contains (docs/sil.md, "Nested points")
+#: which simpler controllers each controller contains (docs/sil_reference.md, "Tuning: the nested points and CMA-ES")
 NESTS: dict[str, tuple[str, ...]] = {"pid": (), "fpid": ("pid",), "smcpid": ("pid",), "assg": ("smcpid", "pid")}
 #: the order in which a study tunes them: a controller after those it contains
 TUNE_ORDER = ("pid", "fpid", "smcpid", "assg")

@@ -4,7 +4,7 @@
  *        with a fuzzy-adapted step; GM2 predicts the residual of GM1 and
  *        gives the compensation term.
  *
- * Each sample k (docs/controller.md, "SGP data flow"):
+ * Each sample k (the order of eqs. 33-41; docs/controller.md, "The use of the prediction"):
  *  1. residual eps(k) = y(k) - yhat(k | k-1), the one-step GM1 prediction made
  *     at k-1 (eq. 34); it enters the GM2 window (eq. 33);
  *  2. y(k) enters the GM1 window (eq. 24);
