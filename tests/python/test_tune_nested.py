@@ -96,3 +96,52 @@ def test_cma_search_stops_on_a_plateau_and_keeps_the_start_if_nothing_beats_it()
     r1 = tune.cma_search(bowl, np.full(4, 0.8), 1.0, 600, seed=7)
     r2 = tune.cma_search(bowl, np.full(4, 0.8), 1.0, 600, seed=7)
     assert r1["best_j"] < 1e-3 and r1["best_j"] == r2["best_j"]  # converges, and a seed repeats exactly
+
+
+def test_derived_scenarios_are_never_read_half_written(tmp_path):
+    """The study's parallel tuning runs derive the same scenario file in one folder while SIL runners
+    read it; a reader must always find it whole.  (Written in place, a runner read a truncated copy
+    under load and failed: "missing [scenario] duration_s", a run that cost 10 m in J.)  The writers
+    alternate two versions of the file (the plant's comment differs), so that every call replaces it."""
+    import threading
+
+    src = tmp_path / "sc" / "base.ini"
+    src.parent.mkdir()
+    src.write_text("[scenario]\nduration_s = 12\n" + "; padding\n" * 2000, encoding="utf-8")
+    over = {"bulk_modulus_pa": 1.0e9, "mass_kg": 50.0}
+    plants = [tune.TunePlant("slow", over, "version a"), tune.TunePlant("slow", over, "version b")]
+    derived = tmp_path / "derived"
+    paths = {tune.scenario_on_plant(src, p, derived) for p in plants}
+    assert len(paths) == 1
+    path = paths.pop()
+    wholes = set()
+    for p in plants:
+        tune.scenario_on_plant(src, p, derived)
+        wholes.add(path.read_text(encoding="utf-8"))
+    assert len(wholes) == 2
+    bad: list[int] = []
+    reads = [0]
+    stop = threading.Event()
+
+    def write(k: int) -> None:
+        for i in range(200):
+            tune.scenario_on_plant(src, plants[(i + k) % 2], derived)
+
+    def read() -> None:
+        while not stop.is_set():
+            reads[0] += 1
+            if path.read_text(encoding="utf-8") not in wholes:
+                bad.append(1)
+
+    readers = [threading.Thread(target=read) for _ in range(2)]
+    writers = [threading.Thread(target=write, args=(k,)) for k in range(4)]
+    for t in readers + writers:
+        t.start()
+    for t in writers:
+        t.join()
+    stop.set()
+    for t in readers:
+        t.join()
+    assert reads[0] > 0
+    assert not bad, f"{len(bad)} of {reads[0]} reads found the derived scenario half written"
+    assert sorted(q.name for q in derived.iterdir()) == [path.name], "a temporary file was left behind"

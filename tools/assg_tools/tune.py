@@ -55,9 +55,11 @@ from __future__ import annotations
 import argparse
 import atexit
 import configparser
+import contextlib
 import datetime as _dt
 import json
 import math
+import os
 import re
 import shutil
 import sys
@@ -501,8 +503,21 @@ def scenario_on_plant(scenario: Path, plant: TunePlant, derived_dir: Path | None
     d = derived_dir if derived_dir is not None else _derived_dir()
     d.mkdir(parents=True, exist_ok=True)
     out = d / f"{scenario.parent.name}_{scenario.stem}@{plant.name}.ini"
-    out.write_text(text.rstrip("\n") + f"\n\n; tuning plant '{plant.name}': {plant.why}\n[plant]\n"
-                   + "\n".join(lines) + "\n", encoding="utf-8")
+    body = (text.rstrip("\n") + f"\n\n; tuning plant '{plant.name}': {plant.why}\n[plant]\n"
+            + "\n".join(lines) + "\n")
+    # Tuning runs in parallel (the study's workers) derive the same file in one folder while runners
+    # read it: write a complete copy next to it and rename it into place, so that a reader never sees
+    # a file half written (a truncated scenario fails the run: "missing [scenario] duration_s").
+    if not out.exists() or out.read_text(encoding="utf-8") != body:
+        fd, tmp = tempfile.mkstemp(dir=d, prefix=f".{out.name}.", suffix=".tmp")
+        try:
+            with os.fdopen(fd, "w", encoding="utf-8") as f:
+                f.write(body)
+            os.replace(tmp, out)
+        except BaseException:
+            with contextlib.suppress(OSError):
+                os.unlink(tmp)
+            raise
     return out
 
 
