@@ -164,6 +164,12 @@ static void test_q16_from_float_should_round_and_count_saturation(void **state)
     assert_true(assg_from_float(0.6f / 65536.0f, &sat) == 1);   /* rounds up */
     assert_true(assg_from_float(-0.6f / 65536.0f, &sat) == -1);
     assert_true(assg_from_float(-32768.0f, &sat) == INT32_MIN); /* exact minimum: no saturation */
+    /* no double rounding: an exact odd Q value above 2^23 LSB stays itself (s + 0.5f in binary32 rounded
+     * it to the even neighbour), and the float just below one half LSB rounds down, not up */
+    assert_true(assg_from_float(128.0f + 3.0f / 65536.0f, &sat) == 8388611);
+    assert_true(assg_from_float(-(128.0f + 3.0f / 65536.0f), &sat) == -8388611);
+    assert_true(assg_from_float(nextafterf(0.5f, 0.0f) / 65536.0f, &sat) == 0);
+    assert_true(assg_c_from_float(nextafterf(0.5f, 0.0f) / 134217728.0f, &sat) == 0);
     assert_int_equal(sat, 0u);
     assert_true(assg_from_float(40000.0f, &sat) == INT32_MAX);
     assert_true(assg_from_float(-40000.0f, &sat) == INT32_MIN);

@@ -326,27 +326,40 @@ static inline assg_real_t assg_from_int(int32_t k, assg_sat_t *sat)
 {
     return assg__sat32((int64_t)k * 65536, sat);
 }
-/** Float to Q16.16, round to nearest; NaN gives 0, out of range saturates; both count. */
-static inline assg_real_t assg_from_float(float f, assg_sat_t *sat)
+/* round(x * 2^frac) in int32, ties away from zero; NaN gives 0, a result outside int32
+ * saturates; both count.  x * 2^frac is exact (a power of two), and so is the remainder
+ * s - trunc(s) for |s| < 2^53, so no double rounding. */
+static inline int32_t assg__q_from_double(double x, unsigned frac, assg_sat_t *sat)
 {
-    if (!(f == f)) {
+    double s;
+    int64_t t;
+    if (!(x == x)) {
         assg__sat_hit(sat);
         return 0;
     }
-    if (f >= 32768.0f) {
+    s = x * (double)((int64_t)1 << frac);
+    if (s >= 2147483647.5) {
         assg__sat_hit(sat);
         return INT32_MAX;
     }
-    if (f <= -32768.0f) {
-        if (f < -32768.0f) {
-            assg__sat_hit(sat);
-        }
+    if (s <= -2147483648.5) {
+        assg__sat_hit(sat);
         return INT32_MIN;
     }
-    {
-        float s = f * 65536.0f;
-        return (assg_real_t)((s >= 0.0f) ? (int64_t)(s + 0.5f) : -(int64_t)(-s + 0.5f));
+    t = (int64_t)s; /* towards zero */
+    if (s - (double)t >= 0.5) {
+        t++;
+    } else if (s - (double)t <= -0.5) {
+        t--;
     }
+    return (int32_t)t;
+}
+
+/** Float to Q16.16, round to nearest (ties away from zero); NaN gives 0, out of range saturates; both count.
+ *  (float to double is exact, so this is assg_from_double's exact rounding.) */
+static inline assg_real_t assg_from_float(float f, assg_sat_t *sat)
+{
+    return assg__q_from_double((double)f, 16u, sat);
 }
 static inline float assg_to_float(assg_real_t a)
 {
@@ -415,26 +428,10 @@ static inline assg_coef_t assg_c_div_real(assg_real_t num, assg_real_t den, assg
 {
     return assg__div_q((int64_t)num, (int64_t)den, 27u, sat);
 }
+/** Float to Q4.27 (as assg_from_float). */
 static inline assg_coef_t assg_c_from_float(float f, assg_sat_t *sat)
 {
-    if (!(f == f)) {
-        assg__sat_hit(sat);
-        return 0;
-    }
-    if (f >= 16.0f) {
-        assg__sat_hit(sat);
-        return INT32_MAX;
-    }
-    if (f <= -16.0f) {
-        if (f < -16.0f) {
-            assg__sat_hit(sat);
-        }
-        return INT32_MIN;
-    }
-    {
-        float s = f * 134217728.0f;
-        return (assg_coef_t)((s >= 0.0f) ? (int64_t)(s + 0.5f) : -(int64_t)(-s + 0.5f));
-    }
+    return assg__q_from_double((double)f, 27u, sat);
 }
 static inline float assg_c_to_float(assg_coef_t c)
 {
@@ -584,35 +581,6 @@ static inline int assg_acc_lt(assg_acc_t a, assg_acc_t b)
 }
 
 /* ---- conversions and integer scalings (fixed build) ---------------------- */
-/* round(x * 2^frac) in int32, ties away from zero; NaN gives 0, a result outside int32
- * saturates; both count.  x * 2^frac is exact (a power of two), and so is the remainder
- * s - trunc(s) for |s| < 2^53, so no double rounding. */
-static inline int32_t assg__q_from_double(double x, unsigned frac, assg_sat_t *sat)
-{
-    double s;
-    int64_t t;
-    if (!(x == x)) {
-        assg__sat_hit(sat);
-        return 0;
-    }
-    s = x * (double)((int64_t)1 << frac);
-    if (s >= 2147483647.5) {
-        assg__sat_hit(sat);
-        return INT32_MAX;
-    }
-    if (s <= -2147483648.5) {
-        assg__sat_hit(sat);
-        return INT32_MIN;
-    }
-    t = (int64_t)s; /* towards zero */
-    if (s - (double)t >= 0.5) {
-        t++;
-    } else if (s - (double)t <= -0.5) {
-        t--;
-    }
-    return (int32_t)t;
-}
-
 /** double to Q16.16, round to nearest (ties away from zero); NaN gives 0, out of range saturates; both count. */
 static inline assg_real_t assg_from_double(double x, assg_sat_t *sat)
 {
