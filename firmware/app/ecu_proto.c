@@ -184,6 +184,11 @@ static uint16_t sat16(uint32_t v)
     return (v > 0xFFFFu) ? (uint16_t)0xFFFFu : (uint16_t)v;
 }
 
+static uint8_t sat8(uint32_t v)
+{
+    return (v > 0xFFu) ? (uint8_t)0xFFu : (uint8_t)v;
+}
+
 static void send_param_response(const ecu_proto_app_t *a, const struct assg_can_param_request_t *rq, uint32_t result)
 {
     struct assg_can_param_response_t rs;
@@ -344,8 +349,8 @@ static void diag_page6(const ecu_proto_diag_t *d, struct assg_can_diagnostics_t 
     m->tx_errors = sat16(l->tx_errors);
     if ((l->have & ECU_CAN_STATS_ERR_DETAIL) != 0u) {
         m->bus_errors = sat16(l->bus_errors);
-        m->warning_entries = (uint8_t)((l->warning_entries > 255u) ? 255u : l->warning_entries);
-        m->passive_entries = (uint8_t)((l->passive_entries > 255u) ? 255u : l->passive_entries);
+        m->warning_entries = sat8(l->warning_entries);
+        m->passive_entries = sat8(l->passive_entries);
         m->last_error_code = (uint8_t)(l->last_error_code & 7u);
         m->err_detail_valid = 1u;
     }
