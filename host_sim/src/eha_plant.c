@@ -375,9 +375,7 @@ static double motor_advance(double w0, double wc, double tau, double amax, doubl
  *     x_s = clamp((k_p (p_pilot - p_t) - (p_ch - p_t) - dp_c) / range, 0, 1),
  *     p_pilot = the other chamber.  With x = 0 it is the plain check law.
  */
-/* Region and flow of a check valve (v1, v2) on chamber pressure pch with
- * pilot opening x: q, dq/dpch (*dq) and dq/dx (*dqx) of the region reg.
- * chk = dp - dp_c with dp = p_t - p_ch. */
+/* The region of a check valve (v1, v2) with pilot opening x; dp = p_t - p_ch, chk = dp - dp_c. */
 static int check_region(double dp, double chk, double x)
 {
     if (chk > 0.0 && chk >= x * dp) {
@@ -386,6 +384,7 @@ static int check_region(double dp, double chk, double x)
     return (x > 0.0) ? REG_PILOT : REG_CLOSED; /* pilot-lifted: orifice, both ways */
 }
 
+/* The flow of a check valve in region reg: q, dq/dp_ch (*dq) and dq/dx (*dqx). */
 static void check_flow(double g, int reg, double dp, double chk, double x, double *q,
                        double *dq, double *dqx)
 {
@@ -484,6 +483,18 @@ static void eval_pilots(const eha_plant_t *pl, const double x[NX], const regions
     }
 }
 
+/* The flow of a relief valve (v3, v4) in region reg, and dq/dp_ch; ex = p_ch - p_t - dp_r. */
+static void relief_flow(double g, int reg, double ex, double *q, double *dq)
+{
+    if (reg != REG_CLOSED) {
+        *q = g * ex;
+        *dq = g;
+    } else {
+        *q = 0.0;
+        *dq = 0.0;
+    }
+}
+
 /* the valve network, eq (3): regions, flows and their partials (each valve's
  * flow depends on its own chamber's pressure and, for v1/v2, its pilot) */
 static void eval_valves(const eha_params_t *p, const regions_t *force, eval_t *e)
@@ -513,20 +524,8 @@ static void eval_valves(const eha_params_t *p, const regions_t *force, eval_t *e
     }
     check_flow(g_c, u->valve[0], dph, chh, e->x[H], &e->q[0], &e->dq[0], &e->dqx[0]);
     check_flow(g_c, u->valve[1], dpr, chr, e->x[R], &e->q[1], &e->dq[1], &e->dqx[1]);
-    if (u->valve[2] != REG_CLOSED) {
-        e->q[2] = g_r * exh;
-        e->dq[2] = g_r;
-    } else {
-        e->q[2] = 0.0;
-        e->dq[2] = 0.0;
-    }
-    if (u->valve[3] != REG_CLOSED) {
-        e->q[3] = g_r * exr;
-        e->dq[3] = g_r;
-    } else {
-        e->q[3] = 0.0;
-        e->dq[3] = 0.0;
-    }
+    relief_flow(g_r, u->valve[2], exh, &e->q[2], &e->dq[2]);
+    relief_flow(g_r, u->valve[3], exr, &e->q[3], &e->dq[3]);
 }
 
 /* friction: viscous (Table 3) + optional Coulomb/Stribeck, tanh-regularised */
