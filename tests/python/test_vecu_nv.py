@@ -19,7 +19,7 @@ from pathlib import Path
 import can
 import pytest
 
-from assg_tools.can import Ecu
+from assg_tools.can import Ecu, EcuTimeout
 
 ROOT = Path(__file__).resolve().parents[2]
 ECU = ROOT / "build" / "linux" / "assg_ecu"
@@ -100,3 +100,57 @@ def test_foreign_file_refused_and_kept(tmp_path, bus_addr):
     assert p.returncode != 0
     assert str(nv) in err and "not this build's store" in err
     assert nv.read_bytes() == junk
+
+
+def test_saved_node_id_takes_effect_at_the_next_start(tmp_path, bus_addr):
+    """docs/protocol.md: a node id written over CAN is stored by a Save and takes effect at the next
+    start.  The old vECU's --node default (1) overrode the stored can.node_id: it came back on node 1,
+    read 1, and the next Save lost the 5.  --node given still wins (and is not stored)."""
+    nv = tmp_path / "ecu.nv"
+    group, port = bus_addr
+    with can.Bus(interface="udp_multicast", channel=group, port=port) as bus:
+        notifier = can.Notifier(bus, [], timeout=0.1)   # a bus has one Notifier: the three Ecus share it
+        try:
+            with Ecu(bus, node=1, notifier=notifier) as n1, Ecu(bus, node=5, notifier=notifier) as n5, \
+                    Ecu(bus, node=7, notifier=notifier) as n7:
+                _node_id_restarts(nv, bus_addr, n1, n5, n7)
+        finally:
+            notifier.stop()
+
+
+def _node_id_restarts(nv: Path, bus_addr, n1: Ecu, n5: Ecu, n7: Ecu) -> None:
+    group, port = bus_addr
+    p = _start(nv, bus_addr)
+    try:
+        n1.status(timeout=10)
+        assert n1.write_param("can.node_id", 5, timeout=5) == 5
+        n1.save()
+        n1.status(fresh=True, timeout=5)          # the saving tick is over
+        n1.status(fresh=True, timeout=5)
+    finally:
+        p.send_signal(signal.SIGTERM)
+        p.wait(timeout=10)
+    p = _start(nv, bus_addr)                      # no --node: the stored node id
+    try:
+        assert n5.read_param("can.node_id", timeout=10) == 5
+        n5.save()                                 # a Save on node 5 keeps the 5
+        n5.status(fresh=True, timeout=5)
+        n5.status(fresh=True, timeout=5)
+    finally:
+        p.send_signal(signal.SIGTERM)
+        p.wait(timeout=10)
+    p = subprocess.Popen([str(ECU), "--can", f"udp_multicast:{group}:{port}", "--nv", str(nv), "--node", "7"],
+                         cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    try:
+        assert n7.read_param("can.node_id", timeout=10) == 7   # --node overrides the store
+    finally:
+        p.send_signal(signal.SIGTERM)
+        p.wait(timeout=10)
+    p = _start(nv, bus_addr)                      # the store still says 5
+    try:
+        assert n5.read_param("can.node_id", timeout=10) == 5
+        with pytest.raises(EcuTimeout):           # and nothing answers on node 1
+            n1.read_param("can.node_id", timeout=1.0, retries=0)
+    finally:
+        p.send_signal(signal.SIGTERM)
+        p.wait(timeout=10)

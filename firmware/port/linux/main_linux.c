@@ -26,8 +26,10 @@
  *               run lasts --duration S if given, else until SIGINT/SIGTERM.
  *               The transport counters are printed at the end (merged into the
  *               --metrics line as can_* keys, else one line on stderr).
- *   --node N    the node id on the bus (1..31, default 1): the receive filters
- *               are the master -> ECU ids of that node (ecu_proto_filters)
+ *   --node N    the node id on the bus (1..31; default the parameter
+ *               can.node_id: 1, or the value a Save stored in --nv FILE, or
+ *               --set's): the receive filters are the master -> ECU ids of
+ *               that node (ecu_proto_filters); --node overrides can.node_id
  *   --can-rcvbuf BYTES  the receive buffer to ask for (default
  *               CAN_PORT_RCVBUF_DEFAULT, 2 MiB, which the kernel doubles);
  *               what the kernel granted is printed at start (stderr) and in
@@ -194,7 +196,8 @@ static void usage(const char *argv0)
             "          [--set name=value ...] [--can SPEC [--node N] [--can-rcvbuf BYTES]]\n"
             "  --accel 1 real time (default), X > 1 accelerated, 0 as fast as possible (virtual clock)\n"
             "  --can socketcan:IFACE | udp_multicast:GROUP[:PORT] (default port 43113): the bus is the\n"
-            "        master; runs --duration S, or until SIGINT/SIGTERM.  --node 1..31 (default 1)\n"
+            "        master; runs --duration S, or until SIGINT/SIGTERM.  --node 1..31 (default: the\n"
+            "        parameter can.node_id, 1 unless a Save stored another in --nv FILE)\n"
             "  --freeze-idle  with --can: the plant does not move outside RUN (as if a lock valve held it),\n"
             "        so that a run starts from the same state however long the ECU idled before it\n"
             "  --can-rcvbuf BYTES: receive buffer to ask for (default 2 MiB; the kernel doubles it)\n"
@@ -422,7 +425,7 @@ static void timespec_add_ns(struct timespec *t, long ns)
 typedef struct {
     const char *scen_path, *record_path, *nv_path, *can_spec;
     uint32_t can_node, can_rcvbuf;
-    int node_given;
+    int node_given, rcvbuf_given; /* --node, --can-rcvbuf */
     const char *sets[64];
     int n_sets, want_metrics, want_save, freeze_idle, kind;
     double accel, duration, status_every;
@@ -484,7 +487,7 @@ static int parse_args(int argc, char **argv, lnx_opts_t *o)
                 return 2;
             }
             o->can_rcvbuf = (uint32_t)v;
-            o->node_given = 1;
+            o->rcvbuf_given = 1;
         } else if (strcmp(a, "--set") == 0 && has) {
             if (o->n_sets >= 64) {
                 fprintf(stderr, "assg_ecu: at most 64 --set options\n");
@@ -513,7 +516,7 @@ static int parse_args(int argc, char **argv, lnx_opts_t *o)
         fprintf(stderr, "assg_ecu: --accel and --status-every must be >= 0\n");
         return 2;
     }
-    if (o->node_given && o->can_spec == NULL) {
+    if ((o->node_given || o->rcvbuf_given) && o->can_spec == NULL) {
         fprintf(stderr, "assg_ecu: --node and --can-rcvbuf need --can\n");
         return 2;
     }
@@ -581,9 +584,6 @@ static int start(const lnx_opts_t *o, lnx_board_t *board, ecu_app_t *app, ecu_ha
     (void)ecu_sim_hal(sim, hal);
     hal->ctx = board; /* == sim: the first member */
     if (o->can_spec != NULL) {
-        if (can_attach(board, hal, o->can_spec, o->can_node, o->can_rcvbuf) != 0) {
-            return 1;
-        }
         (void)ecu_scn_driver_set_passive(&sim->drv, 1);
         sim->freeze_idle = o->freeze_idle;
     }
@@ -601,9 +601,26 @@ static int start(const lnx_opts_t *o, lnx_board_t *board, ecu_app_t *app, ecu_ha
             return 1;
         }
     }
-    if (o->can_spec != NULL && ecu_app_can_node(app, o->can_node) != ECU_OK) {
-        fprintf(stderr, "assg_ecu: --node %u: refused by the application\n", (unsigned)o->can_node);
-        return 1;
+    if (o->can_spec != NULL) {
+        /* the node: --node, else the application's can.node_id (the --nv store's, after --set), so
+         * that a node id written over CAN and saved takes effect at the next start */
+        uint32_t node = o->can_node;
+        ecu_pval_t v;
+        if (!o->node_given) {
+            if (ecu_app_param_read(app, ECU_PID_CAN_NODE_ID, &v) != ECU_OK) {
+                fprintf(stderr, "assg_ecu: can.node_id: not readable\n");
+                return 1;
+            }
+            node = v.u;
+        }
+        /* the application keeps hal (a pointer): the CAN pair filled in here is the one it uses */
+        if (can_attach(board, hal, o->can_spec, node, o->can_rcvbuf) != 0) {
+            return 1;
+        }
+        if (ecu_app_can_node(app, node) != ECU_OK) {
+            fprintf(stderr, "assg_ecu: --node %u: refused by the application\n", (unsigned)node);
+            return 1;
+        }
     }
     if (o->want_save) {
         (void)ecu_app_request(app, ECU_REQ_SAVE);
