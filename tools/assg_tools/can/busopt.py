@@ -12,6 +12,10 @@ from __future__ import annotations
 
 import argparse
 import os
+import select
+import socket
+import struct
+import time
 from typing import Any
 
 import can
@@ -23,11 +27,56 @@ DEFAULT_INTERFACE = "socketcan"
 DEFAULT_CHANNEL = "vcan0"
 
 
-def _node(text: str) -> int:
+class ArgumentParser(argparse.ArgumentParser):
+    """argparse with the tools' error format: one line on stderr, exit status 2."""
+
+    def error(self, message: str):  # type: ignore[override]
+        self.exit(2, f"{self.prog}: error: {' '.join(message.split())} (--help for the usage)\n")
+
+
+def node_arg(text: str) -> int:
+    """An argparse type: a node id 1..31 (the default comes from $ASSG_NODE)."""
     try:
         return _dbc.check_node(int(text, 0))
-    except ValueError as e:
-        raise argparse.ArgumentTypeError(str(e)) from None
+    except ValueError:
+        env = os.environ.get("ASSG_NODE")
+        src = " (from $ASSG_NODE)" if env is not None and env == text else ""
+        raise argparse.ArgumentTypeError(f"{text!r}{src} is not a node id {_dbc.NODE_MIN}..{_dbc.NODE_MAX}") from None
+
+
+def default_node() -> str:
+    """The default of --node, as text for argparse to check: $ASSG_NODE, else "1"."""
+    return os.environ.get("ASSG_NODE", "1")
+
+
+def positive(text: str) -> float:
+    """An argparse type: a finite number > 0 (seconds)."""
+    v = nonnegative(text)
+    if v <= 0:
+        raise argparse.ArgumentTypeError(f"{text!r}: must be > 0")
+    return v
+
+
+def count(text: str) -> int:
+    """An argparse type: a whole number >= 0."""
+    try:
+        v = int(text, 0)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if v < 0:
+        raise argparse.ArgumentTypeError(f"{text!r}: must be >= 0")
+    return v
+
+
+def nonnegative(text: str) -> float:
+    """An argparse type: a finite number >= 0 (seconds; 0 often means "until Ctrl-C")."""
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not (v >= 0 and v != float("inf")):
+        raise argparse.ArgumentTypeError(f"{text!r}: must be a finite number >= 0")
+    return v
 
 
 def add_bus_arguments(parser: argparse.ArgumentParser, *, node: bool = True, dbc: bool = True) -> None:
@@ -40,7 +89,7 @@ def add_bus_arguments(parser: argparse.ArgumentParser, *, node: bool = True, dbc
     g.add_argument("--bus-arg", action="append", default=[], metavar="KEY=VALUE",
                    help="extra keyword argument of can.Bus (repeatable), e.g. port=43114")
     if node:
-        g.add_argument("--node", type=_node, default=int(os.environ.get("ASSG_NODE", "1")),
+        g.add_argument("--node", type=node_arg, default=default_node(),
                        help="ECU node id 1..31 (default 1, or $ASSG_NODE)")
     if dbc:
         g.add_argument("--dbc", help=f"DBC file (default ${_dbc.DBC_ENV} or the package's copy of "
@@ -124,13 +173,70 @@ def socket_drops(bus: can.BusABC) -> int | None:
     return struct.unpack(f"{len(raw) // 4}I", raw[: len(raw) // 4 * 4])[_SK_MEMINFO_DROPS]
 
 
+#: Linux <linux/in.h>: Python's socket module has neither name
+_IP_PKTINFO, _IP_MULTICAST_ALL = 8, 49
+
+
+def own_group_only(bus: can.BusABC) -> can.BusABC:
+    """Make a python-can udp_multicast bus (IPv4) deliver only the datagrams sent to its own group.
+
+    python-can 4.6.1 binds its socket to ``("", port)``, and Linux delivers to such a socket the
+    datagrams of every group that any socket of the host joined on that port (``IP_MULTICAST_ALL``
+    is on by default): a tool on 239.74.164.32 heard a vECU on .31 as its own ECU.  Here the socket
+    gets ``IP_MULTICAST_ALL`` off (the kernel then delivers only the groups this socket joined) and
+    ``IP_PKTINFO``, and its receive reads each datagram's destination address and drops the ones
+    not sent to the bus's group (those queued before the option was set), counting them in
+    ``bus.assg_foreign_datagrams``.  Other buses are returned unchanged; calling it twice is
+    harmless.  ``Ecu`` and every CLI apply it."""
+    mc = getattr(bus, "_multicast", None)
+    sock = getattr(mc, "_socket", None)
+    if mc is None or sock is None or getattr(bus, "assg_own_group", False):
+        return bus
+    if sock.family != socket.AF_INET:
+        return bus  # IPv6: the ECU accepts IPv4 groups only (docs/linux_can.md)
+    group = socket.inet_aton(socket.gethostbyname(mc.group))
+    sock.setsockopt(socket.IPPROTO_IP, _IP_MULTICAST_ALL, 0)
+    sock.setsockopt(socket.IPPROTO_IP, _IP_PKTINFO, 1)
+    ts_size = struct.calcsize("@ll")
+    anc = socket.CMSG_SPACE(12) + (socket.CMSG_SPACE(ts_size) if mc.timestamp_nanosecond else 0)
+    bus.assg_foreign_datagrams = 0
+
+    def recv(timeout: float | None = None):
+        deadline = None if timeout is None else time.monotonic() + timeout
+        while True:
+            left = None if deadline is None else max(0.0, deadline - time.monotonic())
+            try:
+                ready, _, _ = select.select([sock], [], [], left)
+            except OSError as exc:
+                raise can.CanOperationError(f"Failed to wait for IP/UDP socket: {exc}") from exc
+            if not ready:
+                return None
+            data, ancdata, _flags, sender = sock.recvmsg(mc.max_buffer, anc)
+            dst, stamp = None, None
+            for level, kind, cdata in ancdata:
+                if level == socket.IPPROTO_IP and kind == _IP_PKTINFO and len(cdata) >= 12:
+                    dst = cdata[8:12]  # struct in_pktinfo: ifindex, spec_dst, addr (the header's destination)
+                elif level == socket.SOL_SOCKET and len(cdata) >= ts_size:
+                    sec, nsec = struct.unpack("@ll", cdata[:ts_size])
+                    stamp = sec + nsec * 1e-9
+            if dst is not None and dst != group:
+                bus.assg_foreign_datagrams += 1
+                continue
+            return data, sender, time.time() if stamp is None else stamp
+
+    mc.recv = recv
+    bus.assg_own_group = True
+    return bus
+
+
 def open_bus(interface: str | None = None, channel: str | None = None, bitrate: int | None = None,
              **kwargs: Any) -> can.BusABC:
-    """``can.Bus`` with the defaults above."""
+    """``can.Bus`` with the defaults above (a udp_multicast bus hears only its own group:
+    :func:`own_group_only`)."""
     interface, channel = resolve(interface, channel)
     if bitrate is not None:
         kwargs["bitrate"] = bitrate
-    return can.Bus(interface=interface, channel=channel, **kwargs)
+    return own_group_only(can.Bus(interface=interface, channel=channel, **kwargs))
 
 
 def bus_from_args(args: argparse.Namespace) -> can.BusABC:

@@ -11,8 +11,10 @@
   assg-ctl keepalive --duration 10      only the keep-alive (Command None at 10 Hz)
   assg-ctl run --shape sine --duration 10 [--controller ASSG] [--level MM]
 
-Exit status: 0 done; 1 the ECU refused (or is in FAULT); 2 usage; 3 timeout
-(no answer); 4 the bus could not be opened.  Errors are one line on stderr.
+Exit status: 0 done; 1 the ECU refused (or is in FAULT, or the request is not valid
+in its mode); 2 usage (a bad value, also one this tool refuses before sending it);
+3 timeout (no answer); 4 the bus could not be opened, failed, or two ECUs answer as
+the node.  Errors are one line on stderr.
 """
 
 from __future__ import annotations
@@ -29,24 +31,24 @@ import can
 
 from . import busopt
 from . import dbc as _dbc
-from .ecu import Ecu, EcuError, EcuRejected, EcuTimeout, format_value
+from .ecu import Ecu, EcuConflict, EcuError, EcuRejected, EcuTimeout, ValueRefused, format_value
 
 EXIT_OK, EXIT_REJECTED, EXIT_USAGE, EXIT_TIMEOUT, EXIT_BUS = 0, 1, 2, 3, 4
 PROG = "assg-ctl"
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog=PROG, description="Command an assg ECU over CAN.",
+    p = busopt.ArgumentParser(prog=PROG, description="Command an assg ECU over CAN.",
                                 epilog="Exit status: 0 ok, 1 refused/fault, 2 usage, 3 timeout, 4 bus error.")
     busopt.add_bus_arguments(p)
-    p.add_argument("-t", "--timeout", type=float, default=1.0, help="answer timeout in s (default 1.0)")
-    p.add_argument("--keepalive-period", type=float, default=0.1, help="keep-alive period in s (default 0.1)")
+    p.add_argument("-t", "--timeout", type=busopt.positive, default=1.0, help="answer timeout in s (default 1.0)")
+    p.add_argument("--keepalive-period", type=busopt.positive, default=0.1, help="keep-alive period in s (default 0.1)")
     sub = p.add_subparsers(dest="cmd", required=True, metavar="COMMAND")
 
     sub.add_parser("status", help="print the latest Status").add_argument(
         "--json", action="store_true", help="as one JSON object")
     e = sub.add_parser("enable", help="IDLE -> RUN")
-    e.add_argument("--hold", type=float, metavar="S",
+    e.add_argument("--hold", type=busopt.nonnegative, metavar="S",
                    help="keep the ECU alive for S s (0: until Ctrl-C), then disable")
     sub.add_parser("disable", help="RUN -> IDLE")
     sub.add_parser("reset", help="FAULT -> INIT")
@@ -73,12 +75,12 @@ def build_parser() -> argparse.ArgumentParser:
     sub.add_parser("diag", help="Diagnostics counters (pages 0-6)").add_argument(
         "--json", action="store_true")
     k = sub.add_parser("keepalive", help="send only keep-alives")
-    k.add_argument("--duration", type=float, default=0.0, help="s (default 0: until Ctrl-C)")
+    k.add_argument("--duration", type=busopt.nonnegative, default=0.0, help="s (default 0: until Ctrl-C)")
     ru = sub.add_parser("run", help="select, set the reference, enable, keep alive, disable")
     ru.add_argument("--shape", default="sine", help="reference shape (default sine)")
     ru.add_argument("--level", type=float, help="target in mm (hold, step, ramp)")
     ru.add_argument("--controller", help="select this controller first")
-    ru.add_argument("--duration", type=float, default=10.0, help="s in RUN (default 10)")
+    ru.add_argument("--duration", type=busopt.nonnegative, default=10.0, help="s in RUN (default 10)")
     ru.add_argument("--quiet", action="store_true", help="no progress lines")
     return p
 
@@ -198,6 +200,12 @@ def _cmd(ecu: Ecu, args: argparse.Namespace) -> int:
 
 
 def _safe_disable(ecu: Ecu) -> None:
+    if ecu.conflict is not None:  # two ECUs answer as this node: both obey a Disable, no wait
+        try:
+            ecu.command("Disable", force=True)
+        except (EcuError, can.CanError):
+            pass
+        return
     try:
         st = ecu.status()
         if st.mode in ("Run", "Idle"):
@@ -278,9 +286,15 @@ def _main(argv: Sequence[str] | None) -> int:
     try:
         with Ecu(bus, node=args.node, dbc=args.dbc, timeout=args.timeout) as ecu:
             return _cmd(ecu, args)
+    except EcuConflict as e:
+        print(f"{PROG}: error: {_one_line(e)}", file=sys.stderr)
+        return EXIT_BUS
     except EcuTimeout as e:
         print(f"{PROG}: error: {_one_line(e)}", file=sys.stderr)
         return EXIT_TIMEOUT
+    except ValueRefused as e:
+        print(f"{PROG}: error: {_one_line(e)}", file=sys.stderr)
+        return EXIT_USAGE
     except EcuRejected as e:
         print(f"{PROG}: error: {_one_line(e)}", file=sys.stderr)
         return EXIT_REJECTED

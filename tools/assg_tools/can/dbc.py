@@ -55,7 +55,10 @@ def load_db(path: str | os.PathLike | Database | None = None) -> Database:
     key = (str(p.resolve()), p.stat().st_mtime)
     db = _cache.get(key)
     if db is None:
-        db = cantools.database.load_file(str(p), database_format="dbc", strict=True)
+        try:
+            db = cantools.database.load_file(str(p), database_format="dbc", strict=True)
+        except (cantools.database.UnsupportedDatabaseFormatError, UnicodeDecodeError, ValueError) as e:
+            raise DbcError(f"{p}: not a readable DBC: {' '.join(str(e).split())}") from None
         _check_db(db, p)
         _cache[key] = db
     return db

@@ -40,9 +40,11 @@ from typing import Any, Callable, Iterator
 
 import can
 from cantools.database.can import Database
+from cantools.database.errors import EncodeError
 
 from . import dbc as _dbc
-from . import e2e
+from . import e2e, nodecheck
+from .busopt import own_group_only
 
 DEFAULT_TIMEOUT = 1.0
 #: Command None frames sent before the first real frame of a session (see Ecu.send).
@@ -71,6 +73,12 @@ class EcuTimeout(EcuError, TimeoutError):
     """The ECU did not answer (or did not reach a state) in time."""
 
 
+class EcuConflict(EcuError):
+    """Two ECUs answer as this node (their Status Ticks interleave, :mod:`.nodecheck`): nothing
+    received from the node can be told apart, so the Ecu sends nothing more and every wait raises
+    this (``Ecu.command(..., force=True)`` still sends, e.g. a final Disable, which both obey)."""
+
+
 class EcuRejected(EcuError):
     """The ECU refused a request (or would: the request is not valid in its mode).
 
@@ -80,6 +88,15 @@ class EcuRejected(EcuError):
     def __init__(self, message: str, result: str = "Rejected") -> None:
         super().__init__(message)
         self.result = result
+
+
+class ValueRefused(EcuRejected, ValueError):
+    """A level or set-point that this Ecu refuses before sending it, because the ECU would refuse
+    it (outside the stroke or the position window): a bad value (result "Range"), not an answer
+    of the ECU.  It is an :class:`EcuRejected` and a ``ValueError``."""
+
+    def __init__(self, message: str) -> None:
+        super().__init__(message, "Range")
 
 
 class ParamError(EcuRejected):
@@ -156,8 +173,9 @@ class Telemetry:
     """The latest frame of every ECU message (``ecu.telemetry["TelemetryFast"]["Error"]``)
     and frame counts; :meth:`wait` blocks for a (fresh) frame."""
 
-    def __init__(self, cond: threading.Condition) -> None:
+    def __init__(self, cond: threading.Condition, conflict: Callable[[], str | None] = lambda: None) -> None:
         self._cond = cond
+        self._conflict = conflict
         self._latest: dict[str, Sample] = {}
         self.counts: dict[str, int] = {}
 
@@ -194,7 +212,10 @@ class Telemetry:
         """The next ``name`` frame (``fresh``) or the latest one, waiting up to ``timeout``."""
         with self._cond:
             start = self.counts.get(name, 0) if fresh else 0
-            ok = self._cond.wait_for(lambda: self.counts.get(name, 0) > start, timeout)
+            ok = self._cond.wait_for(lambda: self._conflict() is not None or self.counts.get(name, 0) > start,
+                                     timeout)
+            if self._conflict() is not None:
+                raise EcuConflict(self._conflict())
             if not ok:
                 raise EcuTimeout(f"no {name} frame within {timeout:g} s")
             return self._latest[name]
@@ -235,7 +256,7 @@ class Ecu:
     def __init__(self, bus: can.BusABC, node: int = 1, dbc: str | Database | None = None, *,
                  notifier: can.Notifier | None = None, timeout: float = DEFAULT_TIMEOUT,
                  prime: bool = True) -> None:
-        self.bus = bus
+        self.bus = own_group_only(bus)  # udp_multicast: only the datagrams sent to its own group
         self.node = _dbc.check_node(node)
         self.db = _dbc.load_db(dbc)
         self.timeout = float(timeout)
@@ -246,7 +267,10 @@ class Ecu:
         self._primed = False
         self._tx_lock = threading.RLock()
         self._cond = threading.Condition(threading.RLock())
-        self.telemetry = Telemetry(self._cond)
+        #: set (a one-line message) when two ECUs answer as this node: see :class:`EcuConflict`
+        self.conflict: str | None = None
+        self._ticks = nodecheck.TickWatch()
+        self.telemetry = Telemetry(self._cond, lambda: self.conflict)
         self._status: Status | None = None
         self._status_seq = 0
         self._diag: dict[int, tuple[int, dict[str, Any]]] = {}
@@ -328,12 +352,16 @@ class Ecu:
         if m is None:
             raise ValueError(f"{name} is not an E2E-protected master message "
                              f"({', '.join(self._e2e)})")
-        data = m.encode({**signals, "CRC": 0, "Counter": counter}, scaling=True, padding=False, strict=True)
+        try:
+            data = m.encode({**signals, "CRC": 0, "Counter": counter}, scaling=True, padding=False, strict=True)
+        except EncodeError as e:  # a value outside a signal's range: a bad value, not a bug
+            raise ValueError(f"{name}: {' '.join(str(e).split())}") from None
         fid = self.frame_id(name)
         return can.Message(arbitration_id=fid, data=e2e.protect(fid, data, counter), is_extended_id=False)
 
     def send(self, name: str, _prime_with: dict[str, Any] | None = None,
-             _on_counter: Callable[[int], None] | None = None, **signals: Any) -> can.Message:
+             _on_counter: Callable[[int], None] | None = None, *, force: bool = False,
+             **signals: Any) -> can.Message:
         """Send master message ``name`` with the next counter of the sequence.
 
         The ECU checks one alive-counter sequence across all master messages
@@ -344,9 +372,12 @@ class Ecu:
         stale and becomes the resync candidate that the next one resolves.  The
         ECU counts rejected priming frames in Diagnostics RejectedCounter (at
         most 2 per session).  ``_prime_with`` is accepted for compatibility and
-        ignored.
+        ignored.  Raises :class:`EcuConflict` (and sends nothing) once two ECUs answer as
+        this node, unless ``force``.
         """
         del _prime_with
+        if not force:
+            self._check_conflict()
         with self._tx_lock:
             if self.prime and not self._primed:
                 for _ in range(PRIMING_FRAMES):
@@ -376,12 +407,18 @@ class Ecu:
         del name
         return self._counter.peek()
 
-    def command(self, request: str | int = "None", controller: str | int = "Keep") -> can.Message:
-        """Send one Command (no checks, no wait).  Request None is the keep-alive."""
+    def command(self, request: str | int = "None", controller: str | int = "Keep", *,
+                force: bool = False) -> can.Message:
+        """Send one Command (no checks, no wait).  Request None is the keep-alive.
+        ``force`` sends it even when two ECUs answer as this node (:class:`EcuConflict`)."""
         req = _dbc.choice_value(self.db, "Command", "Request", request, "request")
         ctl = _dbc.choice_value(self.db, "Command", "Controller", controller, "controller")
         return self.send("Command", _prime_with={"Request": 0, "Controller": 15},
-                         Request=req, Controller=ctl)
+                         Request=req, Controller=ctl, force=force)
+
+    def _check_conflict(self) -> None:
+        if self.conflict is not None:
+            raise EcuConflict(self.conflict)
 
     # ---------------------------------------------------------- mode requests
     def _mode_check(self, what: str, allowed: tuple[str, ...], timeout: float | None) -> Status:
@@ -504,12 +541,11 @@ class Ecu:
 
     def _check_limits(self, mm: float, what: str, timeout: float | None) -> None:
         if not 0.0 <= mm <= STROKE_MM:
-            raise EcuRejected(f"{what} {mm:g} mm outside the stroke 0..{STROKE_MM:g} mm: the ECU would refuse it",
-                              "Range")
+            raise ValueRefused(f"{what} {mm:g} mm outside the stroke 0..{STROKE_MM:g} mm: the ECU would refuse it")
         lo, hi = self.position_limits(timeout)
         if not lo <= mm <= hi:
-            raise EcuRejected(f"{what} {mm:g} mm outside [mon.pos_min_mm, mon.pos_max_mm] = "
-                              f"[{lo:g}, {hi:g}] mm: the ECU would refuse it", "Range")
+            raise ValueRefused(f"{what} {mm:g} mm outside [mon.pos_min_mm, mon.pos_max_mm] = "
+                               f"[{lo:g}, {hi:g}] mm: the ECU would refuse it")
 
     def stream_setpoint(self, mm: float, check_limits: bool = True) -> can.Message:
         """Send one streamed set-point [mm] (for the Stream shape); ``check_limits``
@@ -598,7 +634,9 @@ class Ecu:
             self.send("ParamRequest", _prime_with=prime, _on_counter=register, **sig)
             p = slot[0]
             try:
-                if p.event.wait(timeout):
+                answered = p.event.wait(timeout)
+                self._check_conflict()
+                if answered:
                     resp = p.response or {}
                     result = _dbc.choice_name(self.db, "ParamResponse", "Result", resp["Result"])
                     rkind = "U32" if resp["Kind"] == 1 else "Real"
@@ -642,6 +680,11 @@ class Ecu:
             if name == "Status":
                 self._status = self._make_status(sig, ts)
                 self._status_seq += 1
+                twins = self._ticks.add(self.node, int(sig["Tick"]))
+                if twins is not None and self.conflict is None:
+                    self.conflict = twins
+                    for pend in self._pending.values():
+                        pend.event.set()
             elif name == "Diagnostics":
                 self._diag_seq += 1
                 self._diag[int(sig["Page"])] = (self._diag_seq, sig)
@@ -674,7 +717,10 @@ class Ecu:
         timeout = self.timeout if timeout is None else timeout
         with self._cond:
             start = self._status_seq if fresh else 0
-            if not self._cond.wait_for(lambda: self._status_seq > start and self._status is not None, timeout):
+            ok = self._cond.wait_for(lambda: self.conflict is not None or (
+                self._status_seq > start and self._status is not None), timeout)
+            self._check_conflict()
+            if not ok:
                 raise EcuTimeout(f"no Status from node {self.node} (id 0x{self.frame_id('Status'):03X}) "
                                  f"within {timeout:g} s: is the ECU on the bus?")
             assert self._status is not None
@@ -691,6 +737,7 @@ class Ecu:
             seen = self._status_seq if fresh else 0
             before = self._status.mode if self._status is not None else None
             while True:
+                self._check_conflict()
                 st = self._status
                 if self._status_seq > seen and st is not None:
                     seen = self._status_seq
@@ -728,7 +775,9 @@ class Ecu:
             def have() -> bool:
                 return all(p in self._diag and self._diag[p][0] > start for p in need)
 
-            if not self._cond.wait_for(have, timeout):
+            ok = self._cond.wait_for(lambda: self.conflict is not None or have(), timeout)
+            self._check_conflict()
+            if not ok:
                 got = sorted(p for p in need if p in self._diag and self._diag[p][0] > start)
                 raise EcuTimeout(f"no complete Diagnostics (pages 0-{max(DIAG_PAGES)}) from node {self.node} within "
                                  f"{timeout:g} s (got pages {got})")
@@ -834,8 +883,8 @@ def _check_value(kind: str, value: Any, name: str) -> float | int:
         struct.pack("<f", v)
     except OverflowError:
         raise ValueError(f"{name}: {value} does not fit a float32") from None
-    if math.isnan(v):
-        raise ValueError(f"{name}: NaN is not a parameter value")
+    if not math.isfinite(v):
+        raise ValueError(f"{name}: {value} is not a parameter value (a Real parameter is a finite float32)")
     return v
 
 

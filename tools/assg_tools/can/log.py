@@ -11,7 +11,9 @@ signal (assg_tools.can.decode).  Progress and frame rates go to stderr.  A
 receive error (a malformed udp_multicast datagram, for instance) is counted and
 reported instead of ending the recording.
 
-Exit status: 0 done; 2 usage; 4 the bus could not be opened or failed.
+Exit status: 0 done; 2 usage; 4 the bus could not be opened or failed, or two ECUs
+answer as one node (their Status Ticks interleave: nodecheck), which ends the
+recording (the logs keep what came before).  Errors are one line on stderr.
 """
 
 from __future__ import annotations
@@ -29,7 +31,7 @@ from typing import Sequence
 import can
 from can.util import channel2int
 
-from . import busopt
+from . import busopt, nodecheck
 from . import dbc as _dbc
 from .decode import DecodedCsvWriter, ErrorCounter
 
@@ -58,13 +60,16 @@ class ChannelGuard(can.Listener):
 
 
 class RateCounter(can.Listener):
-    """Frame counts by message name (unknown ids by hex id) and in total."""
+    """Frame counts by message name (unknown ids by hex id) and in total; it also watches the
+    Status Ticks of every node (nodecheck): ``conflict`` tells two ECUs answering as one node."""
 
     def __init__(self, ids: _dbc.IdMap | None) -> None:
         self.ids = ids
         self.total = 0
         self.by_name: Counter[str] = Counter()
         self._lock = threading.Lock()
+        self.ticks = nodecheck.TickWatch()
+        self.conflict: str | None = None
 
     def on_message_received(self, msg: can.Message) -> None:
         f = self.ids.lookup(msg.arbitration_id, msg.is_extended_id) if self.ids else None
@@ -72,6 +77,13 @@ class RateCounter(can.Listener):
             key = f"0x{msg.arbitration_id:X}"
         else:
             key = f.name if f.node == 1 else f"{f.name}@{f.node}"
+            if f.name == "Status" and not msg.is_error_frame and not msg.is_remote_frame:
+                try:
+                    tick = int(f.message.decode(bytes(msg.data), decode_choices=False)["Tick"])
+                except Exception:  # a malformed Status: the decoded CSV shows it
+                    tick = None
+                if tick is not None:
+                    self.conflict = self.conflict or self.ticks.add(f.node, tick)
         with self._lock:
             self.total += 1
             self.by_name[key] += 1
@@ -85,16 +97,16 @@ class RateCounter(can.Listener):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog=PROG, description="Record the CAN bus to log files.")
+    p = busopt.ArgumentParser(prog=PROG, description="Record the CAN bus to log files.")
     p.add_argument("outputs", nargs="*", metavar="FILE",
                    help="log file(s); the suffix picks the format: .blf .asc .log .csv .trc (.gz)")
     p.add_argument("--decoded", metavar="CSV", help="also write the cantools-decoded signals, one row per frame")
-    p.add_argument("--duration", type=float, default=0.0, help="stop after S seconds (default: Ctrl-C)")
-    p.add_argument("--frames", type=int, default=0, help="stop after N frames")
-    p.add_argument("--progress", type=float, default=1.0, help="progress line every S seconds (0: none)")
+    p.add_argument("--duration", type=busopt.nonnegative, default=0.0, help="stop after S seconds (default: Ctrl-C)")
+    p.add_argument("--frames", type=busopt.count, default=0, help="stop after N frames")
+    p.add_argument("--progress", type=busopt.nonnegative, default=1.0, help="progress line every S seconds (0: none)")
     p.add_argument("-q", "--quiet", action="store_true", help="only the final summary")
     busopt.add_bus_arguments(p, node=False)
-    p.add_argument("--node", type=int, action="append",
+    p.add_argument("--node", type=busopt.node_arg, action="append",
                    help="decoded CSV: only this node (repeatable; default every node 1..31; the log files "
                         "always get every frame)")
     return p
@@ -149,7 +161,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     tty = sys.stderr.isatty()
     t0 = time.monotonic()
     notifier = can.Notifier(bus, [rates, errors, *writers], timeout=0.1)
-    rc = 0
+    err = None
     try:
         last_t, last_total, last_by = t0, 0, Counter()
         while not stop.is_set():
@@ -159,8 +171,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             if args.frames and rates.total >= args.frames:
                 break
             if errors.fatal is not None:
-                print(f"{PROG}: error: the bus keeps failing: {errors.fatal}", file=sys.stderr)
-                rc = 4
+                err = f"the bus keeps failing: {errors.fatal}"
+                break
+            if rates.conflict is not None:
+                err = rates.conflict
                 break
             wait = 0.05
             if args.duration:
@@ -186,11 +200,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     if tty and not args.quiet:
         sys.stderr.write("\n")
     outs = ", ".join(list(args.outputs) + ([f"{args.decoded} (decoded)"] if args.decoded else []))
+    if err is not None:  # one line: the error, then what the logs hold
+        print(f"{PROG}: error: {err}; recording stopped: {rates.total} frames in {dt:.1f} s to {outs}",
+              file=sys.stderr)
+        return 4
     print(f"{PROG}: {rates.total} frames in {dt:.1f} s to {outs}; {errors.errors} receive errors"
           + (f" (last: {errors.last})" if errors.last else "")
           + (f"; {dropped} frames dropped by the kernel (this tool's socket queue was full): the log is "
              f"incomplete" if dropped else ""), file=sys.stderr)
-    return rc
+    return 0
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -13,7 +13,9 @@ kernel dropped before the ECU could read them (Diagnostics page 4 RxDropped;
 master frames can be among them), its receive errors and the CAN
 controller's state.
 
-Exit status: 0; 1 with --once when nothing came from the node; 4 bus error.
+Exit status: 0; 1 with --once when nothing came from the node; 2 usage; 4 the bus
+could not be opened, or two ECUs answer as the node (their Status Ticks
+interleave: nodecheck), which ends the view.  Errors are one line on stderr.
 """
 
 from __future__ import annotations
@@ -28,7 +30,7 @@ from typing import Any, Sequence
 
 import can
 
-from . import busload, busopt
+from . import busload, busopt, nodecheck
 from . import dbc as _dbc
 from .decode import ErrorCounter
 
@@ -57,6 +59,8 @@ class MonitorState(can.Listener):
         self.loss: tuple[int, int] | None = None       # (sent, received) between two page-3 frames
         self.tick_rate: float | None = None
         self._tick_mark: tuple[float, int] | None = None
+        self.ticks = nodecheck.TickWatch()
+        self.conflict: str | None = None   # two ECUs answer as this node
         self.t0 = time.monotonic()
 
     def on_message_received(self, msg: can.Message) -> None:
@@ -91,6 +95,7 @@ class MonitorState(can.Listener):
                     self._tx_mark = (tx, self.rx_from_ecu)
             elif name == "Status":
                 tick = int(sig["Tick"])
+                self.conflict = self.conflict or self.ticks.add(self.node, tick)
                 if self._tick_mark is not None and now > self._tick_mark[0] + 0.5:
                     self.tick_rate = (tick - self._tick_mark[1]) / (now - self._tick_mark[0])
                     self._tick_mark = (now, tick)
@@ -227,12 +232,12 @@ def render_errors(d6: dict | None) -> str:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog=PROG, description="Live decoded view of an assg ECU and the bus load.")
+    p = busopt.ArgumentParser(prog=PROG, description="Live decoded view of an assg ECU and the bus load.")
     busopt.add_bus_arguments(p)
     p.add_argument("--once", action="store_true", help="listen --window s, print one view and exit")
-    p.add_argument("--window", type=float, default=1.5, help="listening time of --once in s (default 1.5)")
-    p.add_argument("--duration", type=float, default=0.0, help="run S s, then exit (default: until Ctrl-C)")
-    p.add_argument("--refresh", type=float, default=0.25, help="refresh period in s (default 0.25)")
+    p.add_argument("--window", type=busopt.positive, default=1.5, help="listening time of --once in s (default 1.5)")
+    p.add_argument("--duration", type=busopt.nonnegative, default=0.0, help="run S s, then exit (default: until Ctrl-C)")
+    p.add_argument("--refresh", type=busopt.positive, default=0.25, help="refresh period in s (default 0.25)")
     p.add_argument("--plain", action="store_true", help="no screen control (default when stdout is no terminal)")
     return p
 
@@ -268,13 +273,21 @@ def _main(argv: Sequence[str] | None) -> int:
     rc = 0
     try:
         if args.once:
-            stop.wait(args.window)
+            deadline = time.monotonic() + args.window
+            while not stop.is_set() and state.conflict is None and time.monotonic() < deadline:
+                stop.wait(min(0.05, max(0.0, deadline - time.monotonic())))
+            if state.conflict is not None:
+                print(f"{PROG}: error: {state.conflict}", file=sys.stderr)
+                return 4
             print(render(state, bitrate, desc, errors.errors))
             if state.from_node == 0:
                 print(f"{PROG}: nothing from node {args.node} in {args.window:g} s", file=sys.stderr)
                 rc = 1
         else:
             while not stop.is_set():
+                if state.conflict is not None:
+                    print(f"{PROG}: error: {state.conflict}", file=sys.stderr)
+                    return 4
                 text = render(state, bitrate, desc, errors.errors)
                 if live:
                     sys.stdout.write("\x1b[H\x1b[2J" + text + "\n")

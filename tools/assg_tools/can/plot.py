@@ -14,6 +14,13 @@ phase of the log: a phase is a run of Status frames with Mode Run, widened to
 the Status frames around it (Status comes at 10 Hz) less the samples there
 whose Error is exactly 0 (outside RUN the reference follows the measurement).
 A log without Status frames in Run gets the RMSE over the whole log, and says so.
+The node is --node, else $ASSG_NODE, else 1; when the log holds other nodes too,
+a note on stderr names them (and which have RUN phases).
+
+Exit status: 0 done; 1 the log has no run of the node to plot (no TelemetryFast
+frames of it; the error names the nodes the log has), or two ECUs answer as the
+node in it (their Status Ticks interleave: nodecheck); 2 usage (no such file, an
+unreadable log).  Errors are one line on stderr.
 """
 
 from __future__ import annotations
@@ -25,6 +32,7 @@ from typing import Sequence
 
 import numpy as np
 
+from . import busopt, nodecheck
 from . import dbc as _dbc
 from .decode import is_decoded_csv, read_decoded_csv
 
@@ -60,6 +68,20 @@ class Run:
     def __init__(self) -> None:
         self._t: dict[str, list[float]] = {}
         self._v: dict[tuple[str, str], list[float]] = {}
+        #: every node in the log: TelemetryFast frames and Status frames in Run, by node
+        self.telemetry_by_node: dict[int, int] = {}
+        self.run_status_by_node: dict[int, int] = {}
+        self.ticks = nodecheck.TickWatch()
+
+    def saw(self, node: int, msg: str, sig: dict) -> None:
+        """Count a frame of any node (for the note on the other nodes and the Tick check)."""
+        if msg == "TelemetryFast":
+            self.telemetry_by_node[node] = self.telemetry_by_node.get(node, 0) + 1
+        elif msg == "Status":
+            if "Mode" in sig and _number(sig["Mode"]) == MODE_RUN:
+                self.run_status_by_node[node] = self.run_status_by_node.get(node, 0) + 1
+            if "Tick" in sig:
+                self.ticks.add(node, int(_number(sig["Tick"])))
 
     def add(self, msg: str, t: float, sig: dict) -> None:
         self._t.setdefault(msg, []).append(t)
@@ -83,19 +105,21 @@ def load_run(path: str, node: int = 1, dbc: str | None = None) -> Run:
     if is_decoded_csv(path):
         for row in read_decoded_csv(path):
             msg = row.get("message", "")
-            if msg not in wanted or row.get("node") != str(node):
+            if msg not in wanted or not row.get("node", "").isdigit():
                 continue
             sig = {}
-            for _m, s in SERIES.values():
+            for s in [s for _m, s in SERIES.values()] + ["Tick"]:
                 cell = row.get(f"{msg}.{s}", "")
                 if cell != "":
                     sig[s] = _number(cell)
-            run.add(msg, float(row["time"]), sig)
+            run.saw(int(row["node"]), msg, sig)
+            if row["node"] == str(node):
+                run.add(msg, float(row["time"]), sig)
         return run
     import can
 
     db = _dbc.load_db(dbc)
-    ids = _dbc.IdMap(db, [node])
+    ids = _dbc.IdMap(db)
     with can.LogReader(path) as reader:
         for m in reader:
             if m.is_error_frame or m.is_remote_frame:
@@ -107,8 +131,17 @@ def load_run(path: str, node: int = 1, dbc: str | None = None) -> Run:
                 sig = f.message.decode(bytes(m.data), decode_choices=False)
             except Exception:
                 continue
-            run.add(f.name, float(m.timestamp), sig)
+            run.saw(f.node, f.name, sig)
+            if f.node == node:
+                run.add(f.name, float(m.timestamp), sig)
     return run
+
+
+def other_nodes(run: Run, node: int) -> str:
+    """The nodes of the log other than ``node``: "3 (1020 TelemetryFast frames, RUN phases)", or ""."""
+    nodes = sorted((set(run.telemetry_by_node) | set(run.run_status_by_node)) - {node})
+    return ", ".join(f"{n} ({run.telemetry_by_node.get(n, 0)} TelemetryFast frames"
+                     + (", with Status in Run" if run.run_status_by_node.get(n) else "") + ")" for n in nodes)
 
 
 def rmse(error: np.ndarray) -> float:
@@ -223,12 +256,13 @@ def make_plots(run: Run, outdir: Path, prefix: str, skip: float = 0.0) -> tuple[
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog=PROG, description="Plot a recorded assg run.")
+    p = busopt.ArgumentParser(prog=PROG, description="Plot a recorded assg run.")
     p.add_argument("input", help="log (.blf .asc .log .csv ...) or decoded CSV (assg-log --decoded)")
     p.add_argument("-o", "--outdir", help="output folder (default: the input's folder)")
     p.add_argument("--prefix", help="file name prefix (default: the input's name without suffix)")
-    p.add_argument("--node", type=int, default=1, help="ECU node id (default 1)")
-    p.add_argument("--skip", type=float, default=0.0, help="leave out the first S seconds")
+    p.add_argument("--node", type=busopt.node_arg, default=busopt.default_node(),
+                   help="ECU node id 1..31 (default $ASSG_NODE, else 1)")
+    p.add_argument("--skip", type=busopt.nonnegative, default=0.0, help="leave out the first S seconds")
     p.add_argument("--dbc", help="DBC (default $ASSG_DBC or the package's copy)")
     return p
 
@@ -244,9 +278,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     except Exception as e:
         print(f"{PROG}: error: cannot read {src}: {type(e).__name__}: {e}", file=sys.stderr)
         return 2
+    others = other_nodes(run, args.node)
     if run.series("error")[0].size == 0:
-        print(f"{PROG}: error: no TelemetryFast frames of node {args.node} in {src}", file=sys.stderr)
+        has = f"; the log has node {others}: pick one with --node" if others else ""
+        print(f"{PROG}: error: no TelemetryFast frames of node {args.node} in {src}{has}", file=sys.stderr)
         return 1
+    twins = run.ticks.conflicts.get(args.node)
+    if twins is not None:
+        print(f"{PROG}: error: {src}: {twins}", file=sys.stderr)
+        return 1
+    if others:
+        print(f"{PROG}: note: this is node {args.node}; the log also has node {others} "
+              f"(--node or $ASSG_NODE picks one)", file=sys.stderr)
     outdir = Path(args.outdir) if args.outdir else src.parent
     prefix = args.prefix or src.name.split(".")[0]
     paths, st = make_plots(run, outdir, prefix, args.skip)
