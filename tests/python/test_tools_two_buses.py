@@ -79,6 +79,7 @@ def two_groups(mcast_addr):
         _stop(procs)
 
 
+@pytest.mark.slow  # the vECU fixtures take ~3 s each: make test runs these, make check does not
 def test_ctl_talks_only_to_the_ecu_of_its_group(two_groups):
     (ga, gb, gc), port = two_groups
     for g, ctl in ((ga, "PID"), (gb, "ASSG")):
@@ -95,6 +96,7 @@ def test_ctl_talks_only_to_the_ecu_of_its_group(two_groups):
     assert "Run" in r.stdout and "ASSG" in r.stdout
 
 
+@pytest.mark.slow
 def test_log_records_only_its_group(two_groups, tmp_path):
     (ga, gb, gc), port = two_groups
     out = tmp_path / "b.csv"
@@ -111,6 +113,7 @@ def test_log_records_only_its_group(two_groups, tmp_path):
     assert "0 frames" in r.stderr, r.stderr
 
 
+@pytest.mark.slow
 def test_monitor_shows_only_its_group(two_groups):
     (ga, gb, gc), port = two_groups
     r = _tool("assg-monitor", ga, port, "--once", "--window", "1.5")
@@ -145,6 +148,7 @@ def _one_error_line(r: subprocess.CompletedProcess, prog: str) -> str:
     return lines[0]
 
 
+@pytest.mark.slow
 def test_two_ecus_as_one_node_stop_every_tool(twins, tmp_path):
     group, port = twins
     r = _tool("assg-ctl", group, port, "enable", "--hold", "5")
