@@ -16,7 +16,7 @@ $(SIL_BIN_FIXED): $(SIL_SRC) $(SIL_HDR) $(gcc-fixed_LIB) $(gcc-float_SIM)
 	$(Q)$(CC) $(WARN) -O2 -D_POSIX_C_SOURCE=200809L -DASSG_FIXED=1 $(INC) -Ihost_sim/sil $(SIL_SRC) $(gcc-float_SIM) $(gcc-fixed_LIB) -linih -lm -o $@
 
 .PHONY: sil-bin
-sil-bin: $(SIL_BIN) $(SIL_BIN_FIXED)
+sil-bin: $(SIL_BIN) $(SIL_BIN_FIXED) ## the SIL runners build/host/assg_sil and build/host/assg_sil-fixed
 all: sil-bin
 
 # The paper's comparison (Table 4, Figs. 6-16) on our plant, and the tools

@@ -94,7 +94,7 @@ $(ST_OUT)/stack_report.txt: $(ST_PRODUCT) scripts/stack_report.py
 	  --extra ecu_app_tick --exception-frame $(FW_XFRAME_m4-fixed) --check-stack > $@
 
 .PHONY: firmware-stm32 test-stm32 test-stm32-unit test-stm32-qemu flash
-firmware-stm32: $(ST_PRODUCT) $(ST_OUT)/assg_ecu.bin $(ST_OUT)/assg_ecu.hex $(ST_OUT)/stack_report.txt
+firmware-stm32: $(ST_PRODUCT) $(ST_OUT)/assg_ecu.bin $(ST_OUT)/assg_ecu.hex $(ST_OUT)/stack_report.txt ## the STM32F405 image (ELF, .bin, .hex) in build/, size, budgets, stack
 	@$(CROSS)size $(ST_PRODUCT)
 	@$(FW_PYTHON) tests/stm32/st_budget.py --elf $(ST_PRODUCT) --size $(CROSS)size \
 	  --flash-budget 65536 --ram-budget 16384
@@ -145,7 +145,7 @@ $(foreach v,$(ST_TVARIANTS),$(eval $(call ST_TEST_VARIANT,$(v))))
 test-stm32-unit: $(foreach v,$(ST_TVARIANTS),$($(v)_STT))
 	@fail=0; for t in $^; do echo "=== $$t"; $$t || { echo "*** FAILED: $$t"; fail=1; }; done; exit $$fail
 
-test-stm32: test-stm32-unit firmware-stm32 test-stm32-qemu flash-check
+test-stm32: test-stm32-unit firmware-stm32 test-stm32-qemu flash-check ## the STM32F405 port: unit tests, the image in QEMU, the flash command lines
 
 # ---- make flash --------------------------------------------------------------------------
 # OpenOCD writes the ELF's sections only (sectors 0, 3, 4: the parameter store in sectors 1-2
@@ -160,7 +160,7 @@ ST_FLASH_CMD = $(ST_FLASH) --reset --format ihex write $(ST_OUT)/assg_ecu.hex
 else
 ST_FLASH_CMD = $(OPENOCD) $(foreach f,$(ST_OPENOCD_CFG),-f $(f)) -c "program $(ST_PRODUCT) verify reset exit"
 endif
-flash: firmware-stm32
+flash: firmware-stm32 ## programs a board over ST-Link (FLASH_TOOL=openocd|stlink, FLASH_DRY_RUN=1 prints the command)
 ifeq ($(FLASH_DRY_RUN),1)
 	@echo '$(ST_FLASH_CMD)'
 else

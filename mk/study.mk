@@ -12,5 +12,5 @@ STUDY_ARGS := --bin $(SIL_BIN) --out $(STUDY_OUT) --workers $(STUDY_WORKERS) \
 	$(if $(SCHEDULER),--scheduler $(SCHEDULER)) $(if $(STUDY_SMALL),--small)
 
 .PHONY: study
-study: deps sil-bin
+study: deps sil-bin ## the controller study (tuned on every condition, 3 seeds) on Dask: results/study.*
 	$(Q)$(TOOLS_PY) -m assg_tools.study $(STUDY_ARGS)

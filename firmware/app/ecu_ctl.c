@@ -107,7 +107,8 @@ int ecu_ctl_assg_cfg(const ecu_page_assg_t *pg, uint32_t period_us, assg_ctrl_cf
     cfg->sgp.k_sg = pg->k_sg;
     cfg->sgp.comp_limit = pg->comp_limit_rpm;
     cfg->sgp.preview = pg->preview;
-    /* not a CAN parameter: the value of params/ctl_assg.ini at build time (1, the paper's predictor) */
+    /* not a CAN parameter: the tuned value of params/ctl_assg.ini at build time (1 would be the paper's
+     * predictor at full weight) */
     cfg->sgp.pred_weight = ASSG_R(ECU_DEF_ASSG_SGP_PRED_WEIGHT);
     return ECU_OK;
 }

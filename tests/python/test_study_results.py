@@ -47,3 +47,14 @@ def test_every_tuned_file_is_evaluated_in_both_builds():
         n[(r["condition"], r["controller"], r["seed"])] += 1
         assert float(r["rmse_m"]) > 0
     assert set(n.values()) == {4}  # sine and trapezoid, float and fixed
+
+
+def test_fixed_and_float_builds_agree_within_the_guides_bound():
+    """docs/results.md: "the fixed-point build's RMSE is within 0.3 % of the float build's in every run of the
+    study" (it said "the same RMSE to three digits", which 7 of the 144 pairs did not keep: up to 0.22 %)."""
+    runs = defaultdict(dict)
+    for r in rows("study.csv"):
+        runs[(r["condition"], r["trajectory"], r["controller"], r["seed"])][r["build"]] = float(r["rmse_m"])
+    assert len(runs) >= 144
+    worst = max(abs(v["fixed"] / v["float"] - 1.0) for v in runs.values())
+    assert worst < 0.003, worst

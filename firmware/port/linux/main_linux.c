@@ -336,14 +336,35 @@ static int apply_set(ecu_app_t *app, const char *arg)
     return 0;
 }
 
+/* one value of a descriptor as --list prints it */
+static void print_pval(uint8_t type, ecu_pval_t v)
+{
+    if (type == (uint8_t)ECU_PT_U32) {
+        printf("%u", (unsigned)v.u);
+    } else if (type == (uint8_t)ECU_PT_COEF) {
+        printf("%.9g", assg_c_to_double(v.c));
+    } else {
+        printf("%.9g", assg_to_double(v.r));
+    }
+}
+
+/* --list: one line per parameter, in id order: name, type, range [lo, hi] and default */
 static void list_params(void)
 {
     uint32_t i;
     static const char *const types[] = { "real", "coef", "u32" };
     for (i = 0; i < ecu_param_count(); i++) {
         const ecu_param_desc_t *d;
-        (void)ecu_param_desc(i, &d);
-        printf("%-32s %s\n", d->name, types[d->type]);
+        if (ecu_param_desc(i, &d) != ECU_OK || d->type > (uint8_t)ECU_PT_U32) {
+            continue;
+        }
+        printf("%-32s %-4s [", d->name, types[d->type]);
+        print_pval(d->type, d->lo);
+        printf(", ");
+        print_pval(d->type, d->hi);
+        printf("], default ");
+        print_pval(d->type, d->def);
+        printf("\n");
     }
 }
 
