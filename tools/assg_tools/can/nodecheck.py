@@ -2,11 +2,15 @@
 
 Status.Tick counts the ECU's control ticks since its start, and one ECU sends Status every
 can.status_ms, so from one ECU each Status carries a larger Tick than the one before; an ECU
-that restarts goes back once.  Two ECUs with the same node id on one bus (two vECUs on one group,
-or two boards with the same can.node_id) interleave two Tick sequences: with the same Status
-period their Ticks are in one residue class, so at least every other Status goes back or repeats.
-:class:`TickWatch` reports a node whose Tick went back twice within :data:`WINDOW` Status frames:
-a tool then says so and stops instead of mixing the two ECUs' frames as one's.
+that restarts goes back once and counts up from there.  Two ECUs with the same node id on one
+bus (two vECUs on one group, or two boards with the same can.node_id) interleave two Tick
+sequences: with the same Status period their Ticks are in one residue class, so a Status goes
+back (or repeats) and one of the next two is above the Tick before that step again, the other
+ECU's sequence going on.  :class:`TickWatch` reports a node where this happens twice within
+:data:`WINDOW` Status frames (four frames of two interleaved ECUs, 0.2 s at can.status_ms 100):
+a tool then says so and stops instead of mixing two ECUs' frames as one's.  Restarts do not
+count, however often: after one the Ticks stay below the Tick before it (until the new run's
+count passes the old one, far outside the window).
 """
 
 from __future__ import annotations
@@ -29,19 +33,27 @@ class TickWatch:
     def __init__(self, window: int = WINDOW) -> None:
         self.window = window
         self._last: dict[int, int] = {}
-        self._back: dict[int, deque] = {}
+        self._high: dict[int, tuple[int | None, int]] = {}  # (the Tick before the latest backward step, frame no.)
+        self._events: dict[int, deque] = {}
+        self._n: dict[int, int] = {}
         self.conflicts: dict[int, str] = {}
 
     def add(self, node: int, tick: int) -> str | None:
-        last = self._last.get(node)
+        n = self._n[node] = self._n.get(node, 0) + 1
+        last, (high, since) = self._last.get(node), self._high.get(node, (None, 0))
         self._last[node] = tick
-        h = self._back.setdefault(node, deque(maxlen=self.window))
-        h.append(None if last is None or tick > last else (last, tick))
-        steps = [x for x in h if x is not None]
-        if len(steps) < 2:
-            return None
-        if node not in self.conflicts:
-            (a, b), (c, d) = steps[-2], steps[-1]
-            self.conflicts[node] = conflict_message(
-                node, f"its Status Tick went back twice within {len(h)} Status frames: {a} -> {b}, {c} -> {d}")
-        return self.conflicts[node]
+        if last is not None and tick <= last:      # back (or repeated): remember where from, for 2 frames
+            self._high[node] = (last if high is None or n - since > 2 else max(high, last), n)
+        elif high is not None and n - since > 2:
+            self._high[node] = (None, 0)
+        if high is not None and n - since <= 2 and tick > high:   # and above it again: two sequences
+            self._high[node] = (None, 0)
+            ev = self._events.setdefault(node, deque())
+            ev.append((n, high, last, tick))
+            while ev and ev[0][0] <= n - self.window:
+                ev.popleft()
+            if len(ev) >= 2 and node not in self.conflicts:
+                (_, a, b, c), (_, d, e, f) = ev[-2], ev[-1]
+                self.conflicts[node] = conflict_message(
+                    node, f"its Status Tick interleaves two sequences: {a} -> {b} -> {c}, {d} -> {e} -> {f}")
+        return self.conflicts.get(node)
