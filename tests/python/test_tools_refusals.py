@@ -60,7 +60,8 @@ def _exit(fn, argv) -> int:
 CTL_VALUES = [
     # item 3 of issue 28: inf ended in cantools' EncodeError traceback
     (["param", "set", "ref.ramp_rate_mm_s", "inf"], 2, ["ref.ramp_rate_mm_s", "inf", "finite"]),
-    (["param", "set", "ref.ramp_rate_mm_s", "--", "-inf"], 2, ["finite"]),
+    (["param", "set", "ref.ramp_rate_mm_s", "-inf"], 2, ["finite"]),        # not taken for an option
+    (["param", "set", "ref.ramp_rate_mm_s", "-1e39"], 2, ["float32"]),
     (["param", "set", "ref.ramp_rate_mm_s", "nan"], 2, ["finite"]),
     (["param", "set", "ref.ramp_rate_mm_s", "1e39"], 2, ["float32"]),
     (["param", "set", "ref.ramp_rate_mm_s", "3.401e38"], 2, ["ValueReal"]),   # in float32, not in the DBC range

@@ -265,9 +265,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     return busopt.run_cli(_main, argv)
 
 
+def _value_after_dashes(argv: list[str]) -> list[str]:
+    """``param set NAME -inf`` / ``-1e39``: argparse takes a value that starts with '-' and is not a
+    plain negative number for an option; a ``--`` before it makes it the VALUE."""
+    for i in range(len(argv) - 3):
+        if argv[i] == "param" and argv[i + 1] == "set" and argv[i + 3].startswith("-") and "--" not in argv[i:]:
+            return argv[:i + 3] + ["--"] + argv[i + 3:]
+    return argv
+
+
 def _main(argv: Sequence[str] | None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args = parser.parse_args(_value_after_dashes(list(sys.argv[1:] if argv is None else argv)))
     # param list without --values needs no bus
     if args.cmd == "param" and args.pcmd == "list" and not args.values:
         try:
