@@ -151,9 +151,21 @@ def _one_error_line(r: subprocess.CompletedProcess, prog: str) -> str:
 @pytest.mark.slow
 def test_two_ecus_as_one_node_stop_every_tool(twins, tmp_path):
     group, port = twins
-    r = _tool("assg-ctl", group, port, "enable", "--hold", "5")
-    assert r.returncode == 4, (r.returncode, r.stdout, r.stderr)
-    _one_error_line(r, "assg-ctl")
+    for cmd in (["enable", "--hold", "5"], ["enable"]):
+        r = _tool("assg-ctl", group, port, *cmd)
+        assert r.returncode == 4, (cmd, r.returncode, r.stdout, r.stderr)
+        _one_error_line(r, "assg-ctl")
+    # and both were left disabled: neither is in RUN (a Disable to both, not a MasterTimeout FAULT)
+    from assg_tools.can.dbc import load_db
+    status = load_db().get_message_by_name("Status")
+    modes = []
+    with can.Bus(interface="udp_multicast", channel=group, port=port) as bus:
+        while len(modes) < 6:  # three periods of both ECUs' Status
+            m = bus.recv(5.0)
+            assert m is not None, "no Status from the two vECUs"
+            if m.arbitration_id == status.frame_id:
+                modes.append(str(status.decode(m.data)["Mode"]))
+    assert set(modes) == {"Idle"}, modes
     r = _tool("assg-monitor", group, port, "--once", "--window", "5")
     assert r.returncode == 4, (r.returncode, r.stdout, r.stderr)
     _one_error_line(r, "assg-monitor")

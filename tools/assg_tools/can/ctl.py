@@ -34,6 +34,11 @@ from . import dbc as _dbc
 from .ecu import Ecu, EcuConflict, EcuError, EcuRejected, EcuTimeout, ValueRefused, format_value
 
 EXIT_OK, EXIT_REJECTED, EXIT_USAGE, EXIT_TIMEOUT, EXIT_BUS = 0, 1, 2, 3, 4
+#: Status frames a plain `enable` still watches after RUN (0.3 s at can.status_ms 100): two ECUs
+#: answering as the node show in them (nodecheck), and it then disables both and exits 4
+CONFIRM_STATUS = 3
+#: the commands that may leave an ECU in RUN or moving: on two ECUs as the node they end with a Disable
+MOVING = ("enable", "run", "ref", "setpoint", "select", "keepalive", "reset")
 PROG = "assg-ctl"
 
 
@@ -153,6 +158,8 @@ def _cmd(ecu: Ecu, args: argparse.Namespace) -> int:
     elif c == "enable":
         if args.hold is None:
             st = ecu.enable()
+            for _ in range(CONFIRM_STATUS):  # watch a little longer: two ECUs as the node show by then
+                ecu.status(fresh=True)
             print(st)
             print(f"{PROG}: note: nothing keeps the ECU alive after this command: it faults after "
                   "can.master_timeout_ms (use --hold, 'keepalive' or 'run')", file=sys.stderr)
@@ -294,7 +301,12 @@ def _main(argv: Sequence[str] | None) -> int:
         return EXIT_BUS
     try:
         with Ecu(bus, node=args.node, dbc=args.dbc, timeout=args.timeout) as ecu:
-            return _cmd(ecu, args)
+            try:
+                return _cmd(ecu, args)
+            except EcuConflict:
+                if args.cmd in MOVING:  # two ECUs may have taken it: both obey a Disable
+                    _safe_disable(ecu)
+                raise
     except EcuConflict as e:
         print(f"{PROG}: error: {_one_line(e)}", file=sys.stderr)
         return EXIT_BUS
