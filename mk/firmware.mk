@@ -183,7 +183,7 @@ FW_LNX_SRC := $(FW_APP_ALL) firmware/port/common/ecu_scn.c firmware/port/common/
               $(FW_LNX_CAN) host_sim/sil/scenario.c host_sim/src/ini_lines.c
 FW_LNX_CFL := $(WARN) -O2 -g -D_POSIX_C_SOURCE=200809L $(INC) -Ihost_sim/sil $(FW_INC) -Ifirmware/port/common \
               -Ifirmware/port/linux
-FW_LNX_LIBS := -linih -lmsgpackc -lm
+FW_LNX_LIBS := -lmsgpackc -lm
 
 $(FW_LNX)/assg_ecu: $(FW_LNX_SRC) $(FW_GEN)/ecu_scn_builtin.c $(FW_HDR) $(FW_LNX_HDR) $(gcc-fixed_LIB) $(gcc-float_SIM)
 	@mkdir -p $(@D)
@@ -296,7 +296,7 @@ FW_TEST_HDR  := $(wildcard tests/firmware/*.h)
 FW_TVARIANTS := gcc-float gcc-fixed clang-float clang-fixed asan-float asan-fixed
 # test programs that need more than the app: the SIL's parameter loader, the virtual hardware
 FW_TEXTRA_test_params_sil := host_sim/sil/ctl_params.c host_sim/src/ini_lines.c
-FW_TLIBS_test_params_sil  := -linih
+
 FW_TEXTRA_test_sim_replay := firmware/port/common/ecu_scn.c firmware/port/common/ecu_sim.c \
                              firmware/port/common/ecu_replay.c $(FW_GEN)/ecu_scn_builtin.c
 FW_TSIM_test_sim_replay   := 1

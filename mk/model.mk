@@ -15,12 +15,12 @@ ASSG_TRACE_HDR := host_sim/sil/ctl_params.h $(wildcard lib/assg/include/assg/*.h
 $(ASSG_TRACE): $(ASSG_TRACE_SRC) $(ASSG_TRACE_HDR) $(gcc-float_LIB) $(gcc-float_SIM)
 	@mkdir -p $(@D)
 	@echo "  LD $@"
-	$(Q)$(CC) $(WARN) -O2 $(INC) -Ihost_sim/sil $(ASSG_TRACE_SRC) $(gcc-float_SIM) $(gcc-float_LIB) -linih -lm -o $@
+	$(Q)$(CC) $(WARN) -O2 $(INC) -Ihost_sim/sil $(ASSG_TRACE_SRC) $(gcc-float_SIM) $(gcc-float_LIB) -lm -o $@
 
 $(ASSG_TRACE_FIXED): $(ASSG_TRACE_SRC) $(ASSG_TRACE_HDR) $(gcc-fixed_LIB) $(gcc-float_SIM)
 	@mkdir -p $(@D)
 	@echo "  LD $@"
-	$(Q)$(CC) $(WARN) -O2 -DASSG_FIXED=1 $(INC) -Ihost_sim/sil $(ASSG_TRACE_SRC) $(gcc-float_SIM) $(gcc-fixed_LIB) -linih -lm -o $@
+	$(Q)$(CC) $(WARN) -O2 -DASSG_FIXED=1 $(INC) -Ihost_sim/sil $(ASSG_TRACE_SRC) $(gcc-float_SIM) $(gcc-fixed_LIB) -lm -o $@
 
 .PHONY: model-trace
 model-trace: $(ASSG_TRACE) $(ASSG_TRACE_FIXED)

@@ -8,12 +8,12 @@ SIL_BIN_FIXED := $(BUILD)/host/assg_sil-fixed
 $(SIL_BIN): $(SIL_SRC) $(SIL_HDR) $(gcc-float_LIB) $(gcc-float_SIM)
 	@mkdir -p $(@D)
 	@echo "  LD $@"
-	$(Q)$(CC) $(WARN) -O2 -D_POSIX_C_SOURCE=200809L $(INC) -Ihost_sim/sil $(SIL_SRC) $(gcc-float_SIM) $(gcc-float_LIB) -linih -lm -o $@
+	$(Q)$(CC) $(WARN) -O2 -D_POSIX_C_SOURCE=200809L $(INC) -Ihost_sim/sil $(SIL_SRC) $(gcc-float_SIM) $(gcc-float_LIB) -lm -o $@
 
 $(SIL_BIN_FIXED): $(SIL_SRC) $(SIL_HDR) $(gcc-fixed_LIB) $(gcc-float_SIM)
 	@mkdir -p $(@D)
 	@echo "  LD $@"
-	$(Q)$(CC) $(WARN) -O2 -D_POSIX_C_SOURCE=200809L -DASSG_FIXED=1 $(INC) -Ihost_sim/sil $(SIL_SRC) $(gcc-float_SIM) $(gcc-fixed_LIB) -linih -lm -o $@
+	$(Q)$(CC) $(WARN) -O2 -D_POSIX_C_SOURCE=200809L -DASSG_FIXED=1 $(INC) -Ihost_sim/sil $(SIL_SRC) $(gcc-float_SIM) $(gcc-fixed_LIB) -lm -o $@
 
 .PHONY: sil-bin
 sil-bin: $(SIL_BIN) $(SIL_BIN_FIXED)

@@ -12,7 +12,7 @@ EHA_OPENLOOP := $(BUILD)/gcc-float/eha_openloop
 $(EHA_OPENLOOP): host_sim/tools/eha_openloop.c $(gcc-float_SIM) $(wildcard host_sim/include/sim/*.h)
 	@mkdir -p $(@D)
 	@echo "  LD [gcc-float] $@"
-	$(Q)$(CC) $(WARN) $(VFL_gcc-float) $(INC) $< $(gcc-float_SIM) -linih -lm -o $@
+	$(Q)$(CC) $(WARN) $(VFL_gcc-float) $(INC) $< $(gcc-float_SIM) -lm -o $@
 
 .PHONY: eha-tools eha-bench
 eha-tools: $(EHA_OPENLOOP) ## the open-loop plant tool build/gcc-float/eha_openloop

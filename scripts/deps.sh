@@ -46,7 +46,6 @@ probe_lib() {          # probe_lib 'includes' 'body' -lNAME: compile, link and r
 }
 probe_cmocka()  { probe_lib '#include <stdarg.h>\n#include <stddef.h>\n#include <setjmp.h>\n#include <stdint.h>\n#include <cmocka.h>' \
                             '(void)_cmocka_run_group_tests;' -lcmocka; }
-probe_inih()    { probe_lib '#include <ini.h>' '(void)ini_parse_string;' -linih; }
 probe_msgpack() { probe_lib '#include <msgpack.h>' 'msgpack_sbuffer b; msgpack_sbuffer_init(&b); msgpack_sbuffer_destroy(&b);' -lmsgpackc; }
 probe_fixmath() { probe_lib '#include <libfixmath/fix16.h>' '(void)fix16_mul(fix16_one, fix16_one);' -llibfixmath; }
 probe_arm() {          # make lib-arm / firmware: newlib for the M4F (hard float) and the M0+
@@ -89,7 +88,6 @@ PROBES=(
     "probe_clang|clang|the clang variants of the unit tests"
     "probe_fuzzer|clang libclang-rt-$CLANG_MAJOR-dev|make fuzz (libFuzzer, ASan and UBSan runtimes)"
     "probe_cmocka|libcmocka-dev|the cmocka test suites"
-    "probe_inih|libinih-dev|the plant and SIL parameter files"
     "probe_msgpack|libmsgpack-dev|the udp_multicast transport"
     "probe_fixmath|libfixmath-dev|test_scalar's reference"
     "probe_arm|gcc-arm-none-eabi libnewlib-arm-none-eabi|make lib-arm, make firmware"

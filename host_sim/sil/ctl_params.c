@@ -45,7 +45,7 @@ static unsigned user_bit(sil_ctl_kind_t kind)
     return 1u << (unsigned)kind;
 }
 
-/* Parse, range-check and store one value; 0 or -1 with a message (without location) in err. */
+/* Parse, range-check and store one value: its index, or -1 with a message (without location) in err. */
 static int set_value(sil_ctl_params_t *p, const char *sec, const char *key, const char *val,
                      char *err, size_t errlen)
 {
@@ -56,35 +56,29 @@ static int set_value(sil_ctl_params_t *p, const char *sec, const char *key, cons
         }
         sec_known = 1;
         if (strcmp(defs[i].key, key) == 0) {
-            char *end = NULL;
-            double x;
+            double x = 0.0;
             if ((defs[i].users & user_bit(p->kind)) == 0u) {
-                snprintf(err, errlen, "[%s] %s is not a parameter of controller %s", sec, key,
+                snprintf(err, errlen, "[%s] %s: not a parameter of controller %s", sec, key,
                          sil_ctl_kind_name(p->kind));
                 return -1;
             }
-            errno = 0;
-            x = strtod(val, &end);
-            while (end != NULL && (*end == ' ' || *end == '\t')) {
-                end++;
-            }
-            if (end == val || end == NULL || *end != '\0' || errno != 0 || !isfinite(x)) {
-                snprintf(err, errlen, "[%s] %s: '%s' is not a finite number", sec, key, val);
+            if (!eha_ini_number(val, &x) || !isfinite(x)) {
+                snprintf(err, errlen, "[%s] %s: '%s' is not a finite decimal number", sec, key, val);
                 return -1;
             }
             if (x < defs[i].lo || x > defs[i].hi) {
-                snprintf(err, errlen, "[%s] %s = %g is outside [%g, %g]", sec, key, x, defs[i].lo, defs[i].hi);
+                snprintf(err, errlen, "[%s] %s: %g is outside [%g, %g]", sec, key, x, defs[i].lo, defs[i].hi);
                 return -1;
             }
             p->v[i] = x;
             p->seen[i] = 1;
-            return 0;
+            return i;
         }
     }
     if (!sec_known) {
-        snprintf(err, errlen, "unknown section [%s]", sec);
+        snprintf(err, errlen, "[%s] %s: unknown section", sec, key);
     } else {
-        snprintf(err, errlen, "unknown key '%s' in [%s]", key, sec);
+        snprintf(err, errlen, "[%s] %s: unknown key", sec, key);
     }
     return -1;
 }
@@ -101,14 +95,17 @@ static int on_entry(void *user, const char *sec, const char *key, const char *va
 {
     load_ctx_t *c = (load_ctx_t *)user;
     char msg[256];
+    int id;
     if (c->failed) {
         return 0;
     }
-    if (set_value(c->p, sec, key, val, msg, sizeof msg) != 0) {
+    id = set_value(c->p, sec, key, val, msg, sizeof msg);
+    if (id < 0) {
         snprintf(c->err, c->errlen, "%s:%d: %s", c->path, line, msg);
         c->failed = 1;
         return 0;
     }
+    c->p->line[id] = line;
     return 1;
 }
 
@@ -116,28 +113,26 @@ int sil_ctl_params_load(const char *path, sil_ctl_kind_t kind, sil_ctl_params_t 
 {
     load_ctx_t c;
     int rc, i;
+    int last = 0;
     memset(out, 0, sizeof *out);
     out->kind = kind;
+    (void)snprintf(out->path, sizeof out->path, "%s", path);
     c.p = out;
     c.path = path;
     c.err = err;
     c.errlen = errlen;
     c.failed = 0;
-    rc = eha_ini_parse(path, on_entry, &c, NULL);
-    if (rc == -1) {
+    rc = eha_ini_parse(path, on_entry, &c, &last, err, errlen);
+    if (rc == EHA_INI_ERR_OPEN) {
         snprintf(err, errlen, "%s: cannot open: %s", path, strerror(errno));
         return -1;
     }
-    if (c.failed) {
-        return -1;
-    }
-    if (rc > 0) {
-        snprintf(err, errlen, "%s:%d: syntax error", path, rc);
-        return -1;
+    if (rc != EHA_INI_OK) {
+        return -1; /* the reader's or on_entry's message is in err */
     }
     for (i = 0; i < (int)SIL_P_COUNT; i++) {
         if ((defs[i].users & user_bit(kind)) != 0u && !out->seen[i]) {
-            snprintf(err, errlen, "%s: missing [%s] %s (required by controller %s)", path, defs[i].sec,
+            snprintf(err, errlen, "%s:%d: [%s] %s: missing (required by controller %s)", path, last, defs[i].sec,
                      defs[i].key, sil_ctl_kind_name(kind));
             return -1;
         }
@@ -149,6 +144,7 @@ int sil_ctl_params_set(sil_ctl_params_t *p, const char *assignment, char *err, s
 {
     char buf[256];
     char *dot, *eq;
+    int id;
     size_t len = strlen(assignment);
     if (len >= sizeof buf) {
         snprintf(err, errlen, "--set %s: too long", assignment);
@@ -163,12 +159,14 @@ int sil_ctl_params_set(sil_ctl_params_t *p, const char *assignment, char *err, s
     }
     *dot = '\0';
     *eq = '\0';
-    if (set_value(p, buf, dot + 1, eq + 1, err, errlen) != 0) {
+    id = set_value(p, buf, dot + 1, eq + 1, err, errlen);
+    if (id < 0) {
         char msg[256];
         snprintf(msg, sizeof msg, "--set %s: %s", assignment, err);
         snprintf(err, errlen, "%s", msg);
         return -1;
     }
+    p->set_arg[id] = assignment;
     return 0;
 }
 
@@ -207,23 +205,47 @@ static assg_coef_t to_coef(conv_t *cv, double x, const char *what)
 #define V(id) (p->v[SIL_P_##id])
 #define RR(id) to_real(&cv, V(id), defs[SIL_P_##id].key)
 
-static int finish(const conv_t *cv, char *err, size_t errlen)
+static int finish(const sil_ctl_params_t *p, const conv_t *cv, char *err, size_t errlen)
 {
     if (cv->bad) {
-        snprintf(err, errlen, "parameter %s cannot be represented in the %s build", cv->what,
+        snprintf(err, errlen, "%s: %s: cannot be represented in the %s build", p->path, cv->what,
                  ASSG_FIXED ? "fixed-point" : "float");
         return -1;
     }
     return 0;
 }
 
+/* A cross-field rule is broken by the values ids[0..n-1]: "where: [section] key: why" for the
+ * first of them an option --set gave (the option), else for ids[0] (its line of the file). */
+static int xfail(const sil_ctl_params_t *p, const int *ids, int n, const char *why, char *err, size_t errlen)
+{
+    int i, id = ids[0];
+    for (i = 0; i < n; i++) {
+        if (p->set_arg[ids[i]] != NULL) {
+            id = ids[i];
+            break;
+        }
+    }
+    if (p->set_arg[id] != NULL) {
+        snprintf(err, errlen, "--set %s: [%s] %s: %s", p->set_arg[id], defs[id].sec, defs[id].key, why);
+    } else {
+        snprintf(err, errlen, "%s:%d: [%s] %s: %s", p->path, p->line[id], defs[id].sec, defs[id].key, why);
+    }
+    return -1;
+}
+
+#define XFAIL(why, ...)                                                                  \
+    do {                                                                                 \
+        const int ids_[] = { __VA_ARGS__ };                                              \
+        return xfail(p, ids_, (int)(sizeof ids_ / sizeof ids_[0]), (why), err, errlen);  \
+    } while (0)
+
 static int loop_cfg(const sil_ctl_params_t *p, uint32_t dt_us, assg_loop_cfg_t *l, conv_t *cv_out,
                     char *err, size_t errlen)
 {
     conv_t cv = { 0, NULL };
     if (!(V(Y_MIN) < V(Y_MAX))) {
-        snprintf(err, errlen, "[loop] y_min_mm must be below y_max_mm");
-        return -1;
+        XFAIL("must be below y_max_mm", SIL_P_Y_MIN, SIL_P_Y_MAX);
     }
     memset(l, 0, sizeof *l);
     l->dt_us = dt_us;
@@ -249,7 +271,7 @@ int sil_ctl_params_to_pid(const sil_ctl_params_t *p, uint32_t dt_us, assg_pid_cf
     c->kd = RR(KD);
     c->i_max = RR(I_MAX);
     c->i_min = to_real(&cv, -V(I_MAX), "i_max_rpm");
-    return finish(&cv, err, errlen);
+    return finish(p, &cv, err, errlen);
 }
 
 int sil_ctl_params_to_fpid(const sil_ctl_params_t *p, uint32_t dt_us, assg_fpid_cfg_t *c, char *err, size_t errlen)
@@ -264,7 +286,7 @@ int sil_ctl_params_to_fpid(const sil_ctl_params_t *p, uint32_t dt_us, assg_fpid_
     c->dkp_max = RR(F_DKP);
     c->dki_max = RR(F_DKI);
     c->dkd_max = RR(F_DKD);
-    return finish(&cv, err, errlen);
+    return finish(p, &cv, err, errlen);
 }
 
 int sil_ctl_params_to_smcpid(const sil_ctl_params_t *p, uint32_t dt_us, assg_smcpid_cfg_t *c, char *err,
@@ -283,7 +305,7 @@ int sil_ctl_params_to_smcpid(const sil_ctl_params_t *p, uint32_t dt_us, assg_smc
     c->k_max = RR(KMAX);
     c->beta = RR(BETA);
     c->integ_limit = RR(ILIM);
-    return finish(&cv, err, errlen);
+    return finish(p, &cv, err, errlen);
 }
 
 int sil_ctl_params_to_assg(const sil_ctl_params_t *p, uint32_t dt_us, assg_ctrl_cfg_t *c, char *err, size_t errlen)
@@ -293,22 +315,28 @@ int sil_ctl_params_to_assg(const sil_ctl_params_t *p, uint32_t dt_us, assg_ctrl_
     if (sil_ctl_params_to_smcpid(p, dt_us, &c->aspid.smc, err, errlen) != 0) {
         return -1;
     }
-    if (!(V(KP_MIN) <= V(KP) && V(KP) <= V(KP_MAX) && V(KI_MIN) <= V(KI) && V(KI) <= V(KI_MAX) &&
-          V(KD_MIN) <= V(KD) && V(KD) <= V(KD_MAX))) {
-        snprintf(err, errlen, "[adapt] the bounds must contain the nominal gains of [pid]");
-        return -1;
+    if (!(V(KP_MIN) <= V(KP) && V(KP) <= V(KP_MAX))) {
+        XFAIL("the [adapt] bounds kp_min..kp_max must contain it", SIL_P_KP, SIL_P_KP_MIN, SIL_P_KP_MAX);
+    }
+    if (!(V(KI_MIN) <= V(KI) && V(KI) <= V(KI_MAX))) {
+        XFAIL("the [adapt] bounds ki_min..ki_max must contain it", SIL_P_KI, SIL_P_KI_MIN, SIL_P_KI_MAX);
+    }
+    if (!(V(KD_MIN) <= V(KD) && V(KD) <= V(KD_MAX))) {
+        XFAIL("the [adapt] bounds kd_min..kd_max must contain it", SIL_P_KD, SIL_P_KD_MIN, SIL_P_KD_MAX);
     }
     if (!(V(DELTA_MIN) < V(DELTA_MAX)) || V(DELTA_INIT) < V(DELTA_MIN) || V(DELTA_INIT) > V(DELTA_MAX)) {
-        snprintf(err, errlen, "[sgp] need delta_min < delta_max and delta_init between them");
-        return -1;
+        XFAIL("need delta_min < delta_max and delta_init between them", SIL_P_DELTA_INIT, SIL_P_DELTA_MIN,
+              SIL_P_DELTA_MAX);
     }
     if (!(V(GAMMA_ES) < V(GAMMA_S) && V(GAMMA_S) < V(GAMMA_M) && V(GAMMA_M) < V(GAMMA_L))) {
-        snprintf(err, errlen, "[sgp] gamma_es < gamma_s < gamma_m < gamma_l is required");
-        return -1;
+        XFAIL("gamma_es < gamma_s < gamma_m < gamma_l is required", SIL_P_GAMMA_ES, SIL_P_GAMMA_S, SIL_P_GAMMA_M,
+              SIL_P_GAMMA_L);
     }
-    if (V(G1_N) != floor(V(G1_N)) || V(G2_N) != floor(V(G2_N))) {
-        snprintf(err, errlen, "[sgp] gm1_n and gm2_n must be integers");
-        return -1;
+    if (V(G1_N) != floor(V(G1_N))) {
+        XFAIL("must be an integer", SIL_P_G1_N);
+    }
+    if (V(G2_N) != floor(V(G2_N))) {
+        XFAIL("must be an integer", SIL_P_G2_N);
     }
     c->aspid.eta_p = to_coef(&cv, V(ETA_P), "eta_p");
     c->aspid.eta_i = to_coef(&cv, V(ETA_I), "eta_i");
@@ -344,5 +372,5 @@ int sil_ctl_params_to_assg(const sil_ctl_params_t *p, uint32_t dt_us, assg_ctrl_
     c->sgp.comp_limit = RR(COMP_LIM);
     c->sgp.preview = RR(PREVIEW);
     c->sgp.pred_weight = RR(PRED_W);
-    return finish(&cv, err, errlen);
+    return finish(p, &cv, err, errlen);
 }

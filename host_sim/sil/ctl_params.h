@@ -82,6 +82,9 @@ typedef struct {
     sil_ctl_kind_t kind;
     double v[SIL_P_COUNT];         /* values in file units */
     unsigned char seen[SIL_P_COUNT];
+    int line[SIL_P_COUNT];         /* the value's line in the file (0: not from the file) */
+    const char *set_arg[SIL_P_COUNT]; /* the --set option that gave it last (NULL: the file) */
+    char path[256];                /* the file */
 } sil_ctl_params_t;
 
 /* "pid" | "fpid" | "smcpid" | "assg" -> kind; -1 if unknown */
@@ -90,9 +93,11 @@ const char *sil_ctl_kind_name(sil_ctl_kind_t kind);
 
 /* Load FILE for the controller KIND. 0 on success, else -1 with a message "file:line: ..." in err. */
 int sil_ctl_params_load(const char *path, sil_ctl_kind_t kind, sil_ctl_params_t *out, char *err, size_t errlen);
-/* Apply "section.key=value" (for --set); same checks as the file. */
+/* Apply "section.key=value" (for --set); same checks as the file.  assignment must
+ * outlive p (errors about the value name it). */
 int sil_ctl_params_set(sil_ctl_params_t *p, const char *assignment, char *err, size_t errlen);
-/* Cross-field checks and conversion into the library's configuration (float or fixed build). */
+/* Cross-field checks and conversion into the library's configuration (float or fixed build);
+ * errors name where the value came from: "file:line: [section] key: ..." or "--set ...: [section] key: ...". */
 int sil_ctl_params_to_pid(const sil_ctl_params_t *p, uint32_t dt_us, assg_pid_cfg_t *c, char *err, size_t errlen);
 int sil_ctl_params_to_fpid(const sil_ctl_params_t *p, uint32_t dt_us, assg_fpid_cfg_t *c, char *err, size_t errlen);
 int sil_ctl_params_to_smcpid(const sil_ctl_params_t *p, uint32_t dt_us, assg_smcpid_cfg_t *c, char *err, size_t errlen);

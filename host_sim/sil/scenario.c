@@ -7,6 +7,7 @@
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
+#include <stddef.h>
 #include <string.h>
 #include "sim/ini_lines.h"
 
@@ -19,6 +20,8 @@ typedef struct {
     int failed;
     unsigned seen; /* bit per required field */
     int sensor_delay_line, actuator_delay_line;
+    int shape_line, duration_line, noise_sine_line;
+    int traj_line[16]; /* line of each key of traj_keys (0: not given) */
 } ctx_t;
 
 static const char *const drift_keys[SIL_DRIFT_COUNT] = {
@@ -30,23 +33,25 @@ enum { REQ_DURATION = 1u, REQ_DT = 2u, REQ_SHAPE = 4u, REQ_SEED = 8u };
 
 static int fail(ctx_t *c, int line, const char *sec, const char *key, const char *fmt, const char *val)
 {
-    char msg[200];
-    snprintf(msg, sizeof msg, fmt, val);
+    char msg[256], shown[64];
+    /* a long value (64 load groups) shown by its start, so that the reason fits */
+    if (strlen(val) >= sizeof shown) {
+        memcpy(shown, val, sizeof shown - 4u);
+        memcpy(shown + sizeof shown - 4u, "...", 4u);
+    } else {
+        memcpy(shown, val, strlen(val) + 1u);
+    }
+    snprintf(msg, sizeof msg, fmt, shown);
     snprintf(c->err, c->errlen, "%s:%d: [%s] %s: %s", c->s->path, line, sec, key, msg);
     c->failed = 1;
     return 0;
 }
 
+/* a decimal number (sim/ini_lines.h: no hex, no inf or nan), finite */
 static int parse_num(const char *val, double *out)
 {
-    char *end = NULL;
-    double x;
-    errno = 0;
-    x = strtod(val, &end);
-    while (end != NULL && (*end == ' ' || *end == '\t')) {
-        end++;
-    }
-    if (end == val || end == NULL || *end != '\0' || errno != 0 || !isfinite(x)) {
+    double x = 0.0;
+    if (!eha_ini_number(val, &x) || !isfinite(x)) {
         return -1;
     }
     *out = x;
@@ -70,11 +75,9 @@ static int parse_groups(const char *val, int n, int max, double *out, int *count
             return -1;
         }
         for (i = 0; i < n; i++) {
-            char *end = NULL;
-            double x;
-            errno = 0;
-            x = strtod(p, &end);
-            if (end == p || errno != 0 || !isfinite(x)) {
+            double x = 0.0;
+            const char *end = eha_ini_scan_number(p, &x);
+            if (end == NULL || !isfinite(x)) {
                 return -1;
             }
             out[g * n + i] = x;
@@ -103,7 +106,7 @@ static int num_in(ctx_t *c, int line, const char *sec, const char *key, const ch
 {
     double x;
     if (parse_num(val, &x) != 0) {
-        return fail(c, line, sec, key, "'%s' is not a finite number", val);
+        return fail(c, line, sec, key, "'%s' is not a finite decimal number", val);
     }
     if (x < lo || x > hi) {
         char msg[96];
@@ -123,14 +126,21 @@ static int on_scenario(ctx_t *c, const char *sec, const char *key, const char *v
     sil_scenario_t *s = c->s;
     double x;
     if (KEY("scenario", "name")) {
+        const char *ch;
         if (strlen(val) >= sizeof s->name || strlen(val) == 0) {
             return fail(c, line, sec, key, "'%s' must be 1..63 characters", val);
+        }
+        for (ch = val; *ch != '\0'; ch++) {
+            if ((unsigned char)*ch < 0x20u || (unsigned char)*ch >= 0x7fu) {
+                return fail(c, line, sec, key, "'%s': printable ASCII characters only", val);
+            }
         }
         memcpy(s->name, val, strlen(val) + 1u);
         return 1;
     }
     if (KEY("scenario", "duration_s")) {
         c->seen |= REQ_DURATION;
+        c->duration_line = line;
         return num_in(c, line, sec, key, val, 0.01, 3600.0, &s->duration_s);
     }
     if (KEY("scenario", "control_period_us")) {
@@ -158,34 +168,63 @@ static int on_scenario(ctx_t *c, const char *sec, const char *key, const char *v
     return NO_KEY;
 }
 
+/* [trajectory] keys: which shapes use them (bits 1 << sil_traj_shape_t), which need them */
+#define SH(x) (1u << (unsigned)(SIL_TRAJ_##x))
+typedef struct {
+    const char *key;
+    unsigned used, required;
+    double lo, hi;
+    size_t offset; /* of the double in sil_traj_t; unused for sines */
+} traj_key_t;
+
+static const traj_key_t traj_keys[] = {
+    { "offset_m", SH(SINE) | SH(MULTISINE) | SH(HOLD) | SH(STEP), SH(SINE) | SH(MULTISINE) | SH(HOLD) | SH(STEP),
+      0.0, 1.0, offsetof(sil_traj_t, offset_m) },
+    { "amplitude_m", SH(SINE), SH(SINE), 0.0, 0.5, offsetof(sil_traj_t, amplitude_m) },
+    { "frequency_hz", SH(SINE), SH(SINE), 1e-3, 50.0, offsetof(sil_traj_t, frequency_hz) },
+    { "phase_rad", SH(SINE), 0u, -10.0, 10.0, offsetof(sil_traj_t, phase_rad) },
+    { "low_m", SH(TRAPEZOID), SH(TRAPEZOID), 0.0, 1.0, offsetof(sil_traj_t, low_m) },
+    { "high_m", SH(TRAPEZOID), SH(TRAPEZOID), 0.0, 1.0, offsetof(sil_traj_t, high_m) },
+    { "start_s", SH(TRAPEZOID) | SH(STEP), 0u, 0.0, 3600.0, offsetof(sil_traj_t, start_s) },
+    { "rise_s", SH(TRAPEZOID), SH(TRAPEZOID), 1e-3, 3600.0, offsetof(sil_traj_t, rise_s) },
+    { "fall_s", SH(TRAPEZOID), SH(TRAPEZOID), 1e-3, 3600.0, offsetof(sil_traj_t, fall_s) },
+    { "hold_high_s", SH(TRAPEZOID), 0u, 0.0, 3600.0, offsetof(sil_traj_t, hold_high_s) },
+    { "hold_low_s", SH(TRAPEZOID), 0u, 0.0, 3600.0, offsetof(sil_traj_t, hold_low_s) },
+    { "step_to_m", SH(STEP), SH(STEP), 0.0, 1.0, offsetof(sil_traj_t, step_to_m) },
+    { "sines", SH(MULTISINE), SH(MULTISINE), 0.0, 0.0, 0u },
+};
+#undef SH
+#define N_TRAJ_KEYS (sizeof traj_keys / sizeof traj_keys[0])
+/* ctx_t.traj_line holds one line per key */
+typedef char traj_line_fits_t[(N_TRAJ_KEYS <= sizeof(((ctx_t *)0)->traj_line) / sizeof(int)) ? 1 : -1];
+static const char *const shape_names[] = { "sine", "trapezoid", "step", "hold", "multisine" };
+
 /* [trajectory]: the reference */
 static int on_trajectory(ctx_t *c, const char *sec, const char *key, const char *val, int line)
 {
     sil_scenario_t *s = c->s;
     sil_traj_t *t = &s->traj;
+    size_t k;
     if (KEY("trajectory", "shape")) {
+        int i;
         c->seen |= REQ_SHAPE;
-        if (strcmp(val, "sine") == 0) t->shape = SIL_TRAJ_SINE;
-        else if (strcmp(val, "trapezoid") == 0) t->shape = SIL_TRAJ_TRAPEZOID;
-        else if (strcmp(val, "step") == 0) t->shape = SIL_TRAJ_STEP;
-        else if (strcmp(val, "hold") == 0) t->shape = SIL_TRAJ_HOLD;
-        else if (strcmp(val, "multisine") == 0) t->shape = SIL_TRAJ_MULTISINE;
-        else return fail(c, line, sec, key, "'%s' is not one of sine, trapezoid, step, hold, multisine", val);
-        return 1;
+        c->shape_line = line;
+        s->traj_line = line;
+        for (i = 0; i < (int)(sizeof shape_names / sizeof shape_names[0]); i++) {
+            if (strcmp(val, shape_names[i]) == 0) {
+                t->shape = (sil_traj_shape_t)i;
+                return 1;
+            }
+        }
+        return fail(c, line, sec, key, "'%s' is not one of sine, trapezoid, step, hold, multisine", val);
     }
-    if (KEY("trajectory", "offset_m")) return num_in(c, line, sec, key, val, 0.0, 1.0, &t->offset_m);
-    if (KEY("trajectory", "amplitude_m")) return num_in(c, line, sec, key, val, 0.0, 0.5, &t->amplitude_m);
-    if (KEY("trajectory", "frequency_hz")) return num_in(c, line, sec, key, val, 1e-3, 50.0, &t->frequency_hz);
-    if (KEY("trajectory", "phase_rad")) return num_in(c, line, sec, key, val, -10.0, 10.0, &t->phase_rad);
-    if (KEY("trajectory", "low_m")) return num_in(c, line, sec, key, val, 0.0, 1.0, &t->low_m);
-    if (KEY("trajectory", "high_m")) return num_in(c, line, sec, key, val, 0.0, 1.0, &t->high_m);
-    if (KEY("trajectory", "start_s")) return num_in(c, line, sec, key, val, 0.0, 3600.0, &t->start_s);
-    if (KEY("trajectory", "rise_s")) return num_in(c, line, sec, key, val, 1e-3, 3600.0, &t->rise_s);
-    if (KEY("trajectory", "fall_s")) return num_in(c, line, sec, key, val, 1e-3, 3600.0, &t->fall_s);
-    if (KEY("trajectory", "hold_high_s")) return num_in(c, line, sec, key, val, 0.0, 3600.0, &t->hold_high_s);
-    if (KEY("trajectory", "hold_low_s")) return num_in(c, line, sec, key, val, 0.0, 3600.0, &t->hold_low_s);
-    if (KEY("trajectory", "step_to_m")) return num_in(c, line, sec, key, val, 0.0, 1.0, &t->step_to_m);
-    if (KEY("trajectory", "sines")) {
+    for (k = 0; k < N_TRAJ_KEYS && strcmp(key, traj_keys[k].key) != 0; k++) {
+    }
+    if (k == N_TRAJ_KEYS) {
+        return NO_KEY;
+    }
+    c->traj_line[k] = line;
+    if (strcmp(key, "sines") == 0) {
         double g[2 * SIL_MAX_SINES];
         int n = 0;
         size_t i;
@@ -202,7 +241,31 @@ static int on_trajectory(ctx_t *c, const char *sec, const char *key, const char 
         t->n_sines = n;
         return 1;
     }
-    return NO_KEY;
+    return num_in(c, line, sec, key, val, traj_keys[k].lo, traj_keys[k].hi,
+                  (double *)(void *)((char *)t + traj_keys[k].offset));
+}
+
+/* every key the shape needs is given, and no key it does not use: 0, or -1 with the message */
+static int check_traj_keys(const ctx_t *c, int last_line, char *err, size_t errlen)
+{
+    const sil_traj_t *t = &c->s->traj;
+    const unsigned bit = 1u << (unsigned)t->shape;
+    size_t k;
+    for (k = 0; k < N_TRAJ_KEYS; k++) {
+        if (c->traj_line[k] != 0 && (traj_keys[k].used & bit) == 0u) {
+            snprintf(err, errlen, "%s:%d: [trajectory] %s: not a key of shape = %s (line %d): remove it",
+                     c->s->path, c->traj_line[k], traj_keys[k].key, shape_names[t->shape], c->shape_line);
+            return -1;
+        }
+    }
+    for (k = 0; k < N_TRAJ_KEYS; k++) {
+        if (c->traj_line[k] == 0 && (traj_keys[k].required & bit) != 0u) {
+            snprintf(err, errlen, "%s:%d: [trajectory] %s: missing (shape = %s needs it)", c->s->path,
+                     c->shape_line > 0 ? c->shape_line : last_line, traj_keys[k].key, shape_names[t->shape]);
+            return -1;
+        }
+    }
+    return 0;
 }
 
 /* [load]: the external load profile */
@@ -239,6 +302,9 @@ static int on_noise(ctx_t *c, const char *sec, const char *key, const char *val,
     sil_scenario_t *s = c->s;
     if (KEY("noise", "quantisation_m")) return num_in(c, line, sec, key, val, 0.0, 1e-3, &s->noise_quant_m);
     if (KEY("noise", "white_std_m")) return num_in(c, line, sec, key, val, 0.0, 1e-2, &s->noise_white_m);
+    if (KEY("noise", "sine_amp_m") || KEY("noise", "sine_freq_hz")) {
+        c->noise_sine_line = line;
+    }
     if (KEY("noise", "sine_amp_m")) return num_in(c, line, sec, key, val, 0.0, 1e-2, &s->noise_sine_m);
     if (KEY("noise", "sine_freq_hz")) return num_in(c, line, sec, key, val, 0.0, 10000.0, &s->noise_sine_hz);
     return NO_KEY;
@@ -301,9 +367,6 @@ static int on_drift(ctx_t *c, const char *sec, const char *key, const char *val,
         double g[2 * SIL_MAX_DRIFT_POINTS];
         int n = 0;
         size_t i;
-        if (d->n > 0) {
-            return fail(c, line, sec, key, "%s is given twice", key);
-        }
         if (parse_groups(val, 2, SIL_MAX_DRIFT_POINTS, g, &n) != 0 || n == 0) {
             return fail(c, line, sec, key, "'%s' must be 1..16 groups t_s:factor", val);
         }
@@ -387,59 +450,55 @@ static int on_entry(void *user, const char *sec, const char *key, const char *va
 int sil_scenario_load(const char *path, sil_scenario_t *s, char *err, size_t errlen)
 {
     ctx_t c;
-    int rc;
+    int rc, last = 0;
     memset(s, 0, sizeof *s);
     snprintf(s->path, sizeof s->path, "%s", path);
     strcpy(s->name, "unnamed");
+    memset(&c, 0, sizeof c);
     c.s = s;
     c.err = err;
     c.errlen = errlen;
-    c.failed = 0;
-    c.seen = 0;
-    c.sensor_delay_line = c.actuator_delay_line = 0;
-    rc = eha_ini_parse(path, on_entry, &c, NULL);
-    if (rc == -1) {
+    rc = eha_ini_parse(path, on_entry, &c, &last, err, errlen);
+    if (rc == EHA_INI_ERR_OPEN) {
         snprintf(err, errlen, "%s: cannot open: %s", path, strerror(errno));
         return -1;
     }
-    if (c.failed) {
-        return -1;
-    }
-    if (rc > 0) {
-        snprintf(err, errlen, "%s:%d: syntax error", path, rc);
-        return -1;
+    if (rc != EHA_INI_OK) {
+        return -1; /* the reader's or the handler's message is in err */
     }
     if (!(c.seen & REQ_DURATION)) {
-        snprintf(err, errlen, "%s: missing [scenario] duration_s", path);
+        snprintf(err, errlen, "%s:%d: [scenario] duration_s: missing (required)", path, last);
         return -1;
     }
     if (!(c.seen & REQ_DT)) {
-        snprintf(err, errlen, "%s: missing [scenario] control_period_us", path);
+        snprintf(err, errlen, "%s:%d: [scenario] control_period_us: missing (required)", path, last);
         return -1;
     }
     if (!(c.seen & REQ_SEED)) {
-        snprintf(err, errlen, "%s: missing [scenario] seed", path);
+        snprintf(err, errlen, "%s:%d: [scenario] seed: missing (required)", path, last);
         return -1;
     }
     if (!(c.seen & REQ_SHAPE)) {
-        snprintf(err, errlen, "%s: missing [trajectory] shape", path);
+        snprintf(err, errlen, "%s:%d: [trajectory] shape: missing (required)", path, last);
         return -1;
     }
-    if (s->traj.shape == SIL_TRAJ_TRAPEZOID && !(s->traj.rise_s > 0.0 && s->traj.fall_s > 0.0)) {
-        snprintf(err, errlen, "%s: [trajectory] a trapezoid needs rise_s and fall_s > 0", path);
-        return -1;
-    }
-    if (s->traj.shape == SIL_TRAJ_SINE && !(s->traj.frequency_hz > 0.0)) {
-        snprintf(err, errlen, "%s: [trajectory] a sine needs frequency_hz > 0", path);
-        return -1;
-    }
-    if (s->traj.shape == SIL_TRAJ_MULTISINE && s->traj.n_sines == 0) {
-        snprintf(err, errlen, "%s: [trajectory] a multisine needs sines", path);
+    if (check_traj_keys(&c, last, err, errlen) != 0) {
         return -1;
     }
     if (s->noise_sine_m > 0.0 && !(s->noise_sine_hz > 0.0)) {
-        snprintf(err, errlen, "%s: [noise] sine_amp_m > 0 needs sine_freq_hz > 0", path);
+        snprintf(err, errlen, "%s:%d: [noise] sine_freq_hz: sine_amp_m > 0 needs sine_freq_hz > 0", path,
+                 c.noise_sine_line);
         return -1;
+    }
+    {
+        /* the run is a whole number of control periods, the nearest to the duration (the runner
+         * reports the duration it ran) */
+        const double n = floor(s->duration_s / ((double)s->dt_us * 1e-6) + 0.5);
+        if (n < 1.0) {
+            snprintf(err, errlen, "%s:%d: [scenario] duration_s: %g s is less than half a control period of %u us: "
+                     "a run needs at least one", path, c.duration_line, s->duration_s, (unsigned)s->dt_us);
+            return -1;
+        }
     }
     {
         /* delays rounded to whole control periods (the period is known only now) */

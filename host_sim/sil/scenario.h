@@ -1,5 +1,5 @@
 /*
- * SIL scenario files (host only, INI via libinih).  A scenario gives the
+ * SIL scenario files (host only, read by the project's INI reader, sim/ini_lines.h).  A scenario gives the
  * trajectory, the load profile, sensor noise, disturbance forces, plant
  * parameter overrides, the duration, the control period and the seed.
  * Errors name file:line and the field; physically impossible values are
@@ -66,6 +66,7 @@ typedef struct {
     uint32_t dt_us;
     uint32_t seed;
     sil_traj_t traj;
+    int traj_line;                                /* the line of [trajectory] shape */
     int n_load;                                   /* piecewise-linear load force, held at the ends */
     double load_t_s[SIL_MAX_POINTS], load_n[SIL_MAX_POINTS];
     int n_pulses;                                 /* rectangular disturbance force pulses */

@@ -185,8 +185,8 @@ static int ctl_init(sil_ctl_t *ctl, const sil_ctl_params_t *p, uint32_t dt_us, c
     }
     }
     if (st != ASSG_OK) {
-        snprintf(err, errlen, "the library rejected the %s configuration: %s", sil_ctl_kind_name(p->kind),
-                 assg_status_str(st));
+        snprintf(err, errlen, "%s: the library rejected the %s configuration: %s", p->path,
+                 sil_ctl_kind_name(p->kind), assg_status_str(st));
         return -1;
     }
     return 0;
@@ -369,9 +369,23 @@ static int load_inputs(sil_args_t *a, sil_run_t *run)
             return 1;
         }
     }
-    if (eha_params_check_msg(&run->pp, err, sizeof err) != 0) {
-        fprintf(stderr, "assg_sil: %s: plant parameters after the overrides: %s\n", sc->path, err);
-        return 1;
+    {
+        /* the cross-parameter rules after the overrides: at the override of the key they name, else at the
+         * first override (the plant file alone passed them) */
+        eha_param_id_t which = EHA_P_NONE;
+        const char *why = NULL, *psec = "?", *pkey = "?";
+        if (eha_params_check(&run->pp, &which, &why) != EHA_OK) {
+            int line = (sc->n_overrides > 0) ? sc->ov_line[0] : 0;
+            (void)eha_params_key_of(which, &psec, &pkey);
+            for (i = 0; i < sc->n_overrides; i++) {
+                if (strcmp(sc->ov_sec[i], psec) == 0 && strcmp(sc->ov_key[i], pkey) == 0) {
+                    line = sc->ov_line[i];
+                }
+            }
+            fprintf(stderr, "assg_sil: %s:%d: [plant] %s.%s: %s (the plant of %s with this section's overrides)\n",
+                    sc->path, line, psec, pkey, why != NULL ? why : "rejected", a->plant_path);
+            return 1;
+        }
     }
     run->pp_base = run->pp;
     if (sil_drift_check(sc, &run->pp_base, err, sizeof err) != 0) {
@@ -386,8 +400,9 @@ static int load_inputs(sil_args_t *a, sil_run_t *run)
         sil_traj_range(&sc->traj, sc->duration_s, &lo, &hi);
     }
     if (lo < 0.0 || hi > run->pp.stroke_m) {
-        fprintf(stderr, "assg_sil: %s: [trajectory] the reference spans [%g, %g] m, outside the %g m stroke\n",
-                sc->path, lo, hi, run->pp.stroke_m);
+        fprintf(stderr, "assg_sil: %s:%d: [trajectory] shape: the reference spans [%g, %g] m, outside the %g m "
+                "stroke ([cylinder] stroke_m of %s)\n", sc->path, sc->traj_line, lo, hi, run->pp.stroke_m,
+                a->plant_path);
         return 1;
     }
     return 0;
@@ -401,7 +416,7 @@ static int init_models(const sil_args_t *a, sil_run_t *run)
     eha_sensor_params_t scfg;
     char err[512];
     if (ctl_init(&run->ctl, &run->cp, sc->dt_us, err, sizeof err) != 0) {
-        fprintf(stderr, "assg_sil: %s: %s\n", a->params_path, err);
+        fprintf(stderr, "assg_sil: %s\n", err); /* err names the file and line or the --set option */
         return 1;
     }
     (void)eha_sensor_params_default(&scfg);
@@ -523,28 +538,64 @@ static int run_step(sil_run_t *run, long k)
     return 0;
 }
 
-/* the metrics as one JSON object on stdout */
+/* a JSON string: '"' and '\\' escaped (the scenario reader admits printable ASCII only) */
+static void json_str(const char *key, const char *v)
+{
+    printf("\"%s\": \"", key);
+    for (; *v != '\0'; v++) {
+        const unsigned char c = (unsigned char)*v;
+        if (c == '"' || c == '\\') {
+            printf("\\%c", c);
+        } else if (c < 0x20u || c >= 0x7fu) {
+            printf("\\u%04x", (unsigned)c);
+        } else {
+            putchar(c);
+        }
+    }
+    printf("\"");
+}
+
+/* a JSON number with %.<digits>g, or null where it is undefined (not finite) */
+static void json_num(const char *key, double x, int digits)
+{
+    if (isfinite(x)) {
+        printf(", \"%s\": %.*g", key, digits, x);
+    } else {
+        printf(", \"%s\": null", key);
+    }
+}
+
+/* the metrics as one JSON object on stdout; a metric the run does not define is null */
 static void print_result(const sil_run_t *run, const char *ctl_name)
 {
     const sil_scenario_t *sc = &run->sc;
     const sil_bound_time_t *bt = &run->bt;
     const eha_state_t *st = eha_plant_state(&run->plant);
-    const long n_steps = run->n_steps;
-    printf("{\"scenario\": \"%s\", \"controller\": \"%s\", \"build\": \"%s\", \"rmse_m\": %.9g, "
-           "\"are_pct\": %.9g, \"max_abs_err_m\": %.9g, \"energy_j\": %.9g, \"saturations\": %u, "
-           "\"steps\": %ld, \"step_errors\": %ld, \"duration_s\": %.6g, \"u_hf_rms_rpm\": %.9g, "
-           "\"u_tv_rpm_per_s\": %.9g, \"hf_corner_hz\": %.6g, \"sensor_delay_steps\": %ld, "
-           "\"actuator_delay_steps\": %ld, \"drifting_params\": %d",
-           sc->name, ctl_name, ASSG_FIXED ? "fixed" : "float", sqrt(run->sq / (double)n_steps),
-           run->n_rel > 0 ? 100.0 * run->rel / (double)run->n_rel : 0.0, run->maxe, st->acc.energy_hyd_j,
-           (unsigned)ctl_saturations(&run->ctl), n_steps, run->n_err, sc->duration_s,
-           sqrt(run->hf_sq / (double)n_steps), run->tv / ((double)n_steps * run->dt), run->fc_hz,
+    const double n = (double)run->n_steps; /* >= 1: the scenario reader refuses shorter runs */
+    printf("{");
+    json_str("scenario", sc->name);
+    printf(", \"controller\": \"%s\", \"build\": \"%s\"", ctl_name, ASSG_FIXED ? "fixed" : "float");
+    json_num("rmse_m", sqrt(run->sq / n), 9);
+    /* the ARE averages |e| / |r| over the samples with |r| >= 1 mm: undefined without one */
+    json_num("are_pct", run->n_rel > 0 ? 100.0 * run->rel / (double)run->n_rel : (double)NAN, 9);
+    json_num("max_abs_err_m", run->maxe, 9);
+    json_num("energy_j", st->acc.energy_hyd_j, 9);
+    printf(", \"saturations\": %u, \"steps\": %ld, \"step_errors\": %ld", (unsigned)ctl_saturations(&run->ctl),
+           run->n_steps, run->n_err);
+    json_num("duration_s", n * run->dt, 6); /* the duration run: a whole number of control periods */
+    json_num("u_hf_rms_rpm", sqrt(run->hf_sq / n), 9);
+    json_num("u_tv_rpm_per_s", run->tv / (n * run->dt), 9);
+    json_num("hf_corner_hz", run->fc_hz, 6);
+    printf(", \"sensor_delay_steps\": %ld, \"actuator_delay_steps\": %ld, \"drifting_params\": %d",
            sc->sensor_delay_ticks, sc->actuator_delay_ticks, sc->n_drift);
     if (run->ctl.kind == SIL_CTL_ASSG) {
         /* eq. 21 in practice: seconds each adaptive gain sat at its [adapt] bounds */
-        printf(", \"kp_at_min_s\": %.6g, \"kp_at_max_s\": %.6g, \"ki_at_min_s\": %.6g, \"ki_at_max_s\": %.6g, "
-               "\"kd_at_min_s\": %.6g, \"kd_at_max_s\": %.6g",
-               bt->at_lo_s[0], bt->at_hi_s[0], bt->at_lo_s[1], bt->at_hi_s[1], bt->at_lo_s[2], bt->at_hi_s[2]);
+        json_num("kp_at_min_s", bt->at_lo_s[0], 6);
+        json_num("kp_at_max_s", bt->at_hi_s[0], 6);
+        json_num("ki_at_min_s", bt->at_lo_s[1], 6);
+        json_num("ki_at_max_s", bt->at_hi_s[1], 6);
+        json_num("kd_at_min_s", bt->at_lo_s[2], 6);
+        json_num("kd_at_max_s", bt->at_hi_s[2], 6);
     } else {
         printf(", \"kp_at_min_s\": null, \"kp_at_max_s\": null, \"ki_at_min_s\": null, \"ki_at_max_s\": null, "
                "\"kd_at_min_s\": null, \"kd_at_max_s\": null");

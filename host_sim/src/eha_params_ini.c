@@ -1,8 +1,9 @@
 /*
- * Plant parameter INI files (eha_params_ini.h).  Host only: stdio + libinih.
+ * Plant parameter INI files (eha_params_ini.h).  Host only: stdio.
  *
- * Files are read with eha_ini_parse() (sim/ini_lines.h), which gives the
- * handler the line number that Debian's libinih r55 does not pass.
+ * Files are read with eha_ini_parse() (sim/ini_lines.h), the reader of every
+ * INI file of the project: it refuses repeated sections and keys, keys before
+ * the first section, continuation lines and lines it cannot hold.
  */
 #include "sim/eha_params_ini.h"
 
@@ -102,56 +103,6 @@ static int known_section(const char *section)
     return 0;
 }
 
-/* strict decimal number: [+-]digits[.digits][(e|E)[+-]digits], nothing else */
-static int parse_number(const char *s, double *out)
-{
-    const char *c = s;
-    char *end = NULL;
-    int digits = 0;
-    double v;
-    if (*c == '+' || *c == '-') {
-        ++c;
-    }
-    while (*c >= '0' && *c <= '9') {
-        ++c;
-        ++digits;
-    }
-    if (*c == '.') {
-        ++c;
-        while (*c >= '0' && *c <= '9') {
-            ++c;
-            ++digits;
-        }
-    }
-    if (digits == 0) {
-        return 0;
-    }
-    if (*c == 'e' || *c == 'E') {
-        int ed = 0;
-        ++c;
-        if (*c == '+' || *c == '-') {
-            ++c;
-        }
-        while (*c >= '0' && *c <= '9') {
-            ++c;
-            ++ed;
-        }
-        if (ed == 0) {
-            return 0;
-        }
-    }
-    if (*c != '\0') {
-        return 0;
-    }
-    errno = 0;
-    v = strtod(s, &end);
-    if (end == NULL || *end != '\0') {
-        return 0;
-    }
-    *out = v; /* overflow gives +-HUGE_VAL: rejected as non-finite by the caller */
-    return 1;
-}
-
 int eha_params_set(eha_params_t *p, const char *section, const char *key, const char *value,
                    char *err, size_t errlen)
 {
@@ -162,12 +113,12 @@ int eha_params_set(eha_params_t *p, const char *section, const char *key, const 
         return EHA_ERR_NULL;
     }
     if (!known_section(section)) {
-        msg(err, errlen, "unknown section [%s]", section);
+        msg(err, errlen, "[%s] %s: unknown section", section, key);
         return EHA_ERR_ARG;
     }
     k = find_key(section, key);
     if (k == NULL) {
-        msg(err, errlen, "unknown key [%s] %s", section, key);
+        msg(err, errlen, "[%s] %s: unknown key", section, key);
         return EHA_ERR_ARG;
     }
     if (k->dom == DOM_ENUM) {
@@ -181,8 +132,8 @@ int eha_params_set(eha_params_t *p, const char *section, const char *key, const 
         }
         return EHA_OK;
     }
-    if (!parse_number(value, &v)) {
-        msg(err, errlen, "[%s] %s: '%s' is not a number", section, key, value);
+    if (!eha_ini_number(value, &v)) {
+        msg(err, errlen, "[%s] %s: '%s' is not a decimal number", section, key, value);
         return EHA_ERR_NONFINITE;
     }
     v *= k->scale;
@@ -270,44 +221,16 @@ static int handler(void *user, const char *section, const char *name, const char
     const param_key_t *k;
     char why[256];
     int st;
-    size_t idx;
     ld->line = line;
-    if (ld->status != EHA_OK) {
-        return 0; /* report only the first error */
-    }
-    if (section[0] == '\0') {
-        ld->status = EHA_ERR_ARG;
-        msg(ld->err, ld->errlen, "%s:%d: key '%s' before any [section] (missing section header)",
-            ld->path, ld->line, name);
-        return 0;
-    }
-    if (!known_section(section)) {
-        ld->status = EHA_ERR_ARG;
-        msg(ld->err, ld->errlen, "%s:%d: unknown section [%s] (key %s)", ld->path, ld->line,
-            section, name);
-        return 0;
-    }
-    k = find_key(section, name);
-    if (k == NULL) {
-        ld->status = EHA_ERR_ARG;
-        msg(ld->err, ld->errlen, "%s:%d: unknown key [%s] %s", ld->path, ld->line, section,
-            name);
-        return 0;
-    }
-    idx = (size_t)(k - KEYS);
-    if (ld->line_of[idx] != 0) {
-        ld->status = EHA_ERR_ARG;
-        msg(ld->err, ld->errlen, "%s:%d: duplicate key [%s] %s (first at line %d)", ld->path,
-            ld->line, section, name, ld->line_of[idx]);
-        return 0;
-    }
+    /* the reader refuses repeated keys and keys before the first section */
     st = eha_params_set(&ld->p, section, name, value, why, sizeof(why));
     if (st != EHA_OK) {
         ld->status = st;
         msg(ld->err, ld->errlen, "%s:%d: %s", ld->path, ld->line, why);
         return 0;
     }
-    ld->line_of[idx] = ld->line;
+    k = find_key(section, name);
+    ld->line_of[k - KEYS] = ld->line;
     return 1;
 }
 
@@ -326,17 +249,15 @@ int eha_params_load_ini(const char *path, eha_params_t *out, char *err, size_t e
     ld.errlen = errlen;
     ld.status = EHA_OK;
     (void)eha_params_default(&ld.p);
-    rc = eha_ini_parse(path, handler, &ld, &ld.line);
-    if (rc == -1) {
+    rc = eha_ini_parse(path, handler, &ld, &ld.line, err, errlen);
+    if (rc == EHA_INI_ERR_OPEN) {
         msg(err, errlen, "%s: cannot open: %s", path, strerror(errno));
         return EHA_ERR_ARG;
     }
-    if (ld.status != EHA_OK) {
+    if (rc == EHA_INI_ERR_HANDLER) {
         return ld.status;
     }
-    if (rc != 0) {
-        msg(err, errlen, "%s:%d: syntax error (expected 'key = value', '[section]' or a comment)",
-            path, rc > 0 ? rc : ld.line);
+    if (rc != EHA_INI_OK) {
         return EHA_ERR_ARG;
     }
     /* completeness: every section, every key */
@@ -350,11 +271,11 @@ int eha_params_load_ini(const char *path, eha_params_t *out, char *err, size_t e
                 }
             }
             if (last == 0) {
-                msg(err, errlen, "%s:%d: missing section [%s] (first key: %s)", path,
-                    ld.line, KEYS[i].section, KEYS[i].key);
+                msg(err, errlen, "%s:%d: [%s] %s: missing (no section [%s])", path, ld.line,
+                    KEYS[i].section, KEYS[i].key, KEYS[i].section);
             } else {
-                msg(err, errlen, "%s:%d: [%s] missing key %s", path, last, KEYS[i].section,
-                    KEYS[i].key);
+                msg(err, errlen, "%s:%d: [%s] %s: missing (every key is required)", path, last,
+                    KEYS[i].section, KEYS[i].key);
             }
             return EHA_ERR_ARG;
         }

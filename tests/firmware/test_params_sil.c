@@ -10,9 +10,8 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include <ini.h>
-
 #include "ctl_params.h"
+#include "sim/ini_lines.h"
 
 static ecu_params_t pset;
 
@@ -78,9 +77,10 @@ static void test_the_assg_defaults_should_equal_params_ctl_assg_ini(void **state
     assert_memory_equal(&sil, &fw, sizeof sil);
 }
 
-/* [cylinder] stroke_m of the plant's parameter file, read with inih */
-static int stroke_handler(void *user, const char *section, const char *name, const char *value)
+/* [cylinder] stroke_m of the plant's parameter file, read with the project's INI reader */
+static int stroke_handler(void *user, const char *section, const char *name, const char *value, int line)
 {
+    (void)line;
     if (strcmp(section, "cylinder") == 0 && strcmp(name, "stroke_m") == 0) {
         *(double *)user = strtod(value, NULL);
     }
@@ -91,7 +91,7 @@ static void test_the_reference_stroke_should_be_the_plants(void **state)
 {
     double stroke_m = -1.0;
     (void)state;
-    assert_int_equal(ini_parse("params/eha_default.ini", stroke_handler, &stroke_m), 0);
+    assert_int_equal(eha_ini_parse("params/eha_default.ini", stroke_handler, &stroke_m, NULL, NULL, 0), EHA_INI_OK);
     assert_true(stroke_m == 0.5);                         /* Table 3, HJ020: length of stroke 0.5 m */
     assert_true(ECU_STROKE_MM == stroke_m * 1000.0);
     assert_true(ECU_REF_MARGIN_MM > 0.0 && 2.0 * ECU_REF_MARGIN_MM < ECU_STROKE_MM);

@@ -247,7 +247,7 @@ static void test_load_should_reject_bad_files_with_file_line_and_key(void **stat
     (void)state;
 
     t = patched("mass_kg", "masss_kg = 10");
-    expect_error(t, EHA_ERR_ARG, line_of("mass_kg"), "unknown key [mechanics] masss_kg");
+    expect_error(t, EHA_ERR_ARG, line_of("mass_kg"), "[mechanics] masss_kg: unknown key");
     free(t);
 
     t = patched("mass_kg", "mass_kg = ten");
@@ -286,7 +286,7 @@ static void test_load_should_reject_bad_files_with_file_line_and_key(void **stat
 
     /* missing key: named with the line of its section's last key */
     t = patched("stribeck_velocity_m_per_s", NULL);
-    expect_error(t, EHA_ERR_ARG, 0, "[mechanics] missing key stribeck_velocity_m_per_s");
+    expect_error(t, EHA_ERR_ARG, 0, "[mechanics] stribeck_velocity_m_per_s: missing");
     free(t);
 
     /* missing section */
@@ -296,15 +296,28 @@ static void test_load_should_reject_bad_files_with_file_line_and_key(void **stat
         t = patch_text(u, "substep_max_s", NULL);
         free(u);
     }
-    expect_error(t, EHA_ERR_ARG, 0, "missing section [solver]");
+    expect_error(t, EHA_ERR_ARG, 0, "[solver] substep_max_s: missing (no section [solver])");
     free(t);
 
     t = patched("[motor]", "[motors]");
-    expect_error(t, EHA_ERR_ARG, line_of("time_constant_s"), "unknown section [motors]");
+    expect_error(t, EHA_ERR_ARG, line_of("time_constant_s"), "[motors] time_constant_s: unknown section");
     free(t);
 
     t = patched("mass_kg", "mass_kg = 10\nmass_kg = 11");
-    expect_error(t, EHA_ERR_ARG, line_of("mass_kg") + 1, "duplicate key [mechanics] mass_kg");
+    expect_error(t, EHA_ERR_ARG, line_of("mass_kg") + 1, "[mechanics] mass_kg: repeated key (first at line");
+    free(t);
+
+    /* a section given twice (docs/plant_reference.md: refused; libinih took it) */
+    t = patched("[motor]", "[motor]\ntime_constant_s = 0.01\n[cylinder]");
+    expect_error(t, EHA_ERR_ARG, line_of("[motor]") + 2, "[cylinder]: repeated section header (first at line");
+    free(t);
+
+    /* hex and 'key: value' (libinih took both) */
+    t = patched("mass_kg", "mass_kg = 0x14");
+    expect_error(t, EHA_ERR_NONFINITE, line_of("mass_kg"), "[mechanics] mass_kg: '0x14' is not a decimal number");
+    free(t);
+    t = patched("mass_kg", "mass_kg: 20");
+    expect_error(t, EHA_ERR_ARG, line_of("mass_kg"), "'mass_kg: 20': expected 'key = value'");
     free(t);
 
     t = patched("valve_set", "valve_set = shuttle");
@@ -312,7 +325,7 @@ static void test_load_should_reject_bad_files_with_file_line_and_key(void **stat
     free(t);
 
     t = patched("mass_kg", "this line has no equals sign");
-    expect_error(t, EHA_ERR_ARG, line_of("mass_kg"), "syntax error");
+    expect_error(t, EHA_ERR_ARG, line_of("mass_kg"), "expected 'key = value'");
     free(t);
 
     /* a key before any section header */
@@ -322,7 +335,7 @@ static void test_load_should_reject_bad_files_with_file_line_and_key(void **stat
         assert_non_null(u);
         strcpy(u, "mass_kg = 10\n");
         strcat(u, src);
-        expect_error(u, EHA_ERR_ARG, 1, "before any [section]");
+        expect_error(u, EHA_ERR_ARG, 1, "a key before the first [section]");
         free(u);
         free(src);
     }

@@ -61,12 +61,11 @@ from the closed-loop poles with a 4th-order Pade approximant of the delay.
 
 from __future__ import annotations
 
-import configparser
 import functools
 import math
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Callable
+from typing import Callable, Mapping
 
 import numpy as np
 
@@ -173,21 +172,24 @@ class PlantPhysics:
         return PlantLin(self.kv_mm_s_per_rpm(), self.tau_m_s, wh, zeta, delay_s)
 
 
-def _num(cp: configparser.ConfigParser, sec: str, key: str) -> float:
+def _num(cp: Mapping[str, Mapping[str, str]], sec: str, key: str) -> float:
     try:
-        return float(cp.get(sec, key))
-    except (configparser.Error, ValueError) as exc:
+        return float(cp[sec][key])
+    except KeyError:
+        raise ValueError(f"plant file: [{sec}] {key}: missing") from None
+    except ValueError as exc:
         raise ValueError(f"plant file: [{sec}] {key}: {exc}") from None
 
 
 def read_plant_physics(path: str | Path, overrides: dict[str, str] | None = None) -> PlantPhysics:
-    """Read params/eha_default.ini (units as named by the keys; 'section.key' overrides)."""
-    cp = configparser.ConfigParser(inline_comment_prefixes=None, comment_prefixes=("#", ";"))
-    with open(path, encoding="utf-8") as f:
-        cp.read_file(f)
+    """Read params/eha_default.ini (units as named by the keys; 'section.key' overrides); the
+    file by the runner's rules (ini_text.read_ini)."""
+    from .ini_text import read_ini
+
+    cp = read_ini(path)
     for k, v in (overrides or {}).items():
         sec, key = k.split(".", 1)
-        cp.set(sec, key, str(v))
+        cp.setdefault(sec, {})[key] = str(v)
     return PlantPhysics(
         piston_d_m=_num(cp, "cylinder", "piston_diameter_m"),
         rod_d_m=_num(cp, "cylinder", "rod_diameter_m"),

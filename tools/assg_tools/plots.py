@@ -15,12 +15,13 @@ Per trajectory T (results/csv/<T>_<controller>_<build>.csv):
 
 from __future__ import annotations
 
-import configparser
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Sequence
 
 import numpy as np
+
+from .ini_text import read_ini
 
 CONTROLLERS = ("pid", "fpid", "smcpid", "assg")
 LABEL = {"pid": "PID", "fpid": "FPID", "smcpid": "SMCPID", "assg": "ASSG"}
@@ -73,11 +74,10 @@ def zoom_window(t: np.ndarray, ref: np.ndarray, width_s: float = 1.0) -> tuple[f
 
 
 def read_adapt_bounds(params_file: Path) -> dict[str, tuple[float, float]]:
-    cp = configparser.ConfigParser(comment_prefixes=(";", "#"))
     try:
-        cp.read(params_file, encoding="utf-8")
-        return {g: (cp.getfloat("adapt", f"{g}_min"), cp.getfloat("adapt", f"{g}_max")) for g in ("kp", "ki", "kd")}
-    except (configparser.Error, ValueError):
+        cp = read_ini(params_file)
+        return {g: (float(cp["adapt"][f"{g}_min"]), float(cp["adapt"][f"{g}_max"])) for g in ("kp", "ki", "kd")}
+    except (OSError, KeyError, ValueError):
         return {}
 
 

@@ -72,12 +72,23 @@ class SilError(RuntimeError):
         self.cmd = list(cmd)
         self.returncode = returncode
         self.stderr = stderr
+        self.message = message
         text = message
         if stderr.strip():
             text += "\n--- runner stderr ---\n" + stderr.strip()
         if cmd:
             text += "\n--- command ---\n" + " ".join(_quote(c) for c in cmd)
         super().__init__(text)
+
+
+    @property
+    def reason(self) -> str:
+        """Why the run failed, in one line: the runner's first line on stderr (its error
+        message), else the message of this error."""
+        for line in self.stderr.splitlines():
+            if line.strip():
+                return line.strip()
+        return self.message.splitlines()[0] if self.message else "failed"
 
 
 def _quote(s: str) -> str:

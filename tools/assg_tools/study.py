@@ -34,7 +34,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Mapping, Sequence
 
-from . import linear, silrun, tune
+from . import ini_text, linear, silrun, tune
 
 STUDY_DIR = "scenarios/study"
 CONDITIONS = ("nominal", "delay_5ms", "delay_10ms", "mismatch", "drift", "paper_like")
@@ -69,7 +69,8 @@ def compose(base: Path, condition: Path, out: Path, duration_s: float | None = N
     text += f"\n\n; ---- study condition {condition.stem} ({condition.name})\n"
     text += condition.read_text(encoding="utf-8")
     if duration_s is not None:
-        text += f"\n[scenario]\nduration_s = {duration_s:g}\n"
+        # in the base's [scenario] section: a section and a key may be given once
+        text = ini_text.set_keys(text, {"scenario": {"duration_s": f"{duration_s:g}"}})
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(text, encoding="utf-8")
     return out
@@ -130,7 +131,7 @@ def run_one(binary: str, root: str, scenario: str, controller: str, params: str,
         return silrun.run(binary, scenario, controller, fixed=fixed, params=params, sets=sets, root=root,
                           csv=csv_path)
     except silrun.SilError as exc:
-        return {"failed": str(exc).splitlines()[0]}
+        return {"failed": exc.reason}
 
 
 # ------------------------------------------------------------------------ study
@@ -353,12 +354,8 @@ def report(cfg, rows, trows, abl_rows, brows, tuning, wall, where) -> str:
 
 def plant_desc(plant_file: Path | None = None) -> str:
     """The plant file and its valve set, for the report."""
-    import configparser
-
     pf = plant_file or silrun.repo_root() / tune.DEFAULT_PLANT
-    cp = configparser.ConfigParser(comment_prefixes=("#", ";"), inline_comment_prefixes=None)
-    cp.read(pf, encoding="utf-8")
-    vs = cp.get("valves", "valve_set", fallback="?")
+    vs = ini_text.read_ini(pf).get("valves", {}).get("valve_set", "?")
     return f"{Path(pf).name}, valve set `{vs}` (docs/plant.md)"
 
 
