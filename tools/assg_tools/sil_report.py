@@ -18,12 +18,13 @@ import csv
 import datetime as _dt
 import json
 import math
+import re
 import sys
 import time
 from pathlib import Path
 from typing import Iterable, Mapping, Sequence
 
-from . import silrun
+from . import silrun, tune
 from .silrun import CONTROLLERS, SilJob
 
 #: trajectory name -> evaluation scenario file (never used for tuning)
@@ -113,6 +114,7 @@ def render_markdown(
     header_lines: Sequence[str] = (),
     trajectories: Sequence[str] = tuple(EVAL_SCENARIOS),
     tuning: Mapping[str, Mapping] | None = None,
+    tuning_source: str = "results/tuning.json",
 ) -> str:
     """The table4.md text from the run results (pure: no I/O).
 
@@ -239,7 +241,7 @@ def render_markdown(
                     )
 
     if tuning:
-        out.append("## Tuning (results/tuning.json)")
+        out.append(f"## Tuning ({tuning_source})")
         out.append("")
         out.append(
             "Every controller tuned by the same procedure (docs/sil.md, Tuning) on the tuning scenarios "
@@ -258,15 +260,18 @@ def render_markdown(
             if not t:
                 out.append(f"| {LABEL[c]} | not tuned | | | | | | | | |")
                 continue
+            if t.get("not_this_file"):
+                out.append(f"| {LABEL[c]} | another file: {t['not_this_file']} | | | | | | | | |")
+                continue
             parts = t.get("J_tuned_parts") or {}
             nom, slow = parts.get("nominal", {}), parts.get("slow", {})
             out.append(
-                f"| {LABEL[c]} | {len(t.get('tuned', {}))} | {t.get('budget')} | {t.get('seed')} | {t.get('evaluations')} "
+                f"| {LABEL[c]} | {len(t.get('space') or t.get('tuned', {}))} | {t.get('budget')} | {t.get('seed')} | {t.get('evaluations')} "
                 f"| {_mm(t.get('J_initial_file_m'), 4)} | {_mm(t.get('J_tuned_m'), 4)} | {_mm(t.get('J_fixed_m'), 4)} "
                 f"| {_mm(nom.get('rmse_m'))} / {_mm(slow.get('rmse_m'))} "
                 f"| {_num(nom.get('u_hf_rms_rpm'), '.2f')} / {_num(slow.get('u_hf_rms_rpm'), '.2f')} |"
             )
-        gm = (tuning.get("assg") or {}).get("gain_margin_db")
+        gm = None if (tuning.get("assg") or {}).get("not_this_file") else (tuning.get("assg") or {}).get("gain_margin_db")
         if gm is not None:
             out.append("")
             out.append(
@@ -383,12 +388,57 @@ def command_roughness(csv_path) -> float | None:
     return float(np.sqrt(np.mean(np.diff(u) ** 2))) if len(u) > 1 else None
 
 
+def _written_on(params_file: Path) -> str | None:
+    """The date of the tuner's "written by the tuner ... on DATE" header line of a parameter file."""
+    try:
+        text = params_file.read_text(encoding="utf-8")
+    except OSError:
+        return None
+    m = re.search(r"^; tune: written by the tuner .* on (\d{4}-\d\d-\d\d \d\d:\d\d UTC)\s*$", text, re.M)
+    return m.group(1) if m else None
+
+
+def read_tuning(path: Path, params_dir: Path) -> dict[str, dict] | None:
+    """The controllers of a tuning.json, each checked against its file in ``params_dir``: an
+    entry whose written or tuned values are not the file's says so (``not_this_file``) instead
+    of describing another tuning.  None if there is no readable record."""
+    if not path.is_file():
+        return None
+    try:
+        ctl = json.loads(path.read_text(encoding="utf-8")).get("controllers")
+    except (ValueError, AttributeError):
+        return None
+    if not isinstance(ctl, dict):
+        return None
+    out: dict[str, dict] = {}
+    for c, t in ctl.items():
+        pf = params_dir / f"ctl_{c}.ini"
+        try:
+            have = tune.read_ini_flat(pf)
+        except (OSError, ValueError) as exc:
+            out[c] = {"not_this_file": f"cannot read {pf.name}: {exc}"}
+            continue
+        when = _written_on(pf)
+        if when and t.get("written_at") and when != t["written_at"]:
+            out[c] = {"not_this_file": f"{pf.name} was written on {when}, this record on {t['written_at']}"}
+            continue
+        want = dict(t.get("written") or {})
+        want.update({k: v for k, v in (t.get("tuned") or {}).items() if k != tune.DELTA_RATIO})
+        diff = sorted(k for k, v in want.items() if k not in have or have[k] != float(v))
+        out[c] = dict(t) if not diff else {
+            "not_this_file": f"{pf.name} has other values ({', '.join(diff[:3])}{', ...' if len(diff) > 3 else ''})"}
+    return out
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="assg-sil-report", description=__doc__.split("\n\n")[0])
     ap.add_argument("--bin", default="build/host/assg_sil", help="the float runner (the fixed one sits next to it)")
     ap.add_argument("--out", default="results", help="output directory")
     ap.add_argument("--root", default=None, help="repository root (default: the one of this package)")
     ap.add_argument("--params-dir", default="params", help="directory of ctl_<controller>.ini")
+    ap.add_argument("--tuning", default="results/tuning.json",
+                    help="the tuner's record (tuning.json) of the parameter files; a controller whose file it "
+                         "does not describe is shown as such (default: where `make tune` writes it)")
     ap.add_argument("--workers", type=int, default=None, help="runner processes at once (default 2)")
     ap.add_argument("--no-plots", action="store_true", help="skip the figures")
     args = ap.parse_args(argv)
@@ -417,14 +467,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     header.append("")
     for c in CONTROLLERS:
         header.append(f"- `{_rel(params_dir / f'ctl_{c}.ini', root)}`: {params_header(params_dir / f'ctl_{c}.ini')}")
-    tuning = None
-    tj = out / "tuning.json"
-    if tj.is_file():
-        try:
-            tuning = json.loads(tj.read_text(encoding="utf-8")).get("controllers")
-        except (ValueError, AttributeError):
-            tuning = None
-    (out / "table4.md").write_text(render_markdown(rows, header_lines=header, tuning=tuning), encoding="utf-8")
+    tj = Path(args.tuning)
+    tj = tj if tj.is_absolute() else root / tj
+    tuning = read_tuning(tj, params_dir)
+    (out / "table4.md").write_text(
+        render_markdown(rows, header_lines=header, tuning=tuning, tuning_source=_rel(tj, root)), encoding="utf-8"
+    )
     print(f"wrote {out / 'table4.csv'}, {out / 'table4.md'} ({t_runs:.1f} s of runs)")
     if not args.no_plots:
         from . import plots

@@ -250,14 +250,19 @@ def plot(rows: Sequence[dict], path: Path) -> None:
         ok = np.isfinite(r) & (r > 0)
         if ok.any():
             axs[1, 1].hist(np.log10(r[ok]), bins=30, histtype="step", color=col[b], label=f"ASSG / {LABEL[b]}")
+    some = any(np.isfinite(row[f"ratio_assg_{b}"]) and row[f"ratio_assg_{b}"] > 0 for row in rows for b in BASELINES)
     for ax, xl in ((axs[0, 0], "reference frequency [Hz]"), (axs[0, 1], "moving mass [kg]")):
         ax.axhline(1.0, color="k", lw=0.8)
         ax.set_yscale("log")
+        if not some:
+            ax.set_ylim(0.5, 2.0)  # no ratio (every run lost): an empty log axis around 1
         ax.set_xlabel(xl)
         ax.set_ylabel("RMSE ratio ASSG / baseline (both kept)")
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=8)
     axs[0, 0].set_xscale("log")
+    if not some:
+        axs[0, 0].set_xlim(0.5 * float(np.min(f)), 2.0 * float(np.max(f)))  # no point sets the log x range
     ax = axs[1, 0]
     ax.scatter(m, be, s=6, color="0.8", label="all scenarios")
     marks = {"pid": "o", "fpid": "s", "smcpid": "^", "assg": "x"}
@@ -282,6 +287,14 @@ def plot(rows: Sequence[dict], path: Path) -> None:
     plt.close(fig)
 
 
+def _shown(p: Path, root: Path) -> str:
+    """A path as the report shows it: relative to the repository root where it is inside it."""
+    try:
+        return str(Path(p).resolve().relative_to(root))
+    except ValueError:
+        return str(p)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="assg-sweep", description=__doc__.split("\n\n")[0])
     ap.add_argument("--bin", default="build/host/assg_sil")
@@ -303,8 +316,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     binary, out = absp(args.bin), absp(args.out)
     params_dir = absp(args.params_dir, root)
     plant_file = absp(args.plant, root)
-    phys = linear.read_plant_physics(plant_file)
-    u_max = min(read_ini_flat(params_dir / f"ctl_{c}.ini")["loop.u_max_rpm"] for c in CONTROLLERS)
+    try:
+        phys = linear.read_plant_physics(plant_file)
+        u_max = min(read_ini_flat(params_dir / f"ctl_{c}.ini")["loop.u_max_rpm"] for c in CONTROLLERS)
+    except (OSError, ValueError, KeyError) as exc:
+        print(f"assg-sweep: {exc}", file=sys.stderr)
+        return 1
     scen = draw_scenarios(args.n, args.seed, phys.beta_pa, phys.kv_mm_s_per_rpm() * 1e-3, u_max, args.duration_max)
     sdir = out / "sweep"
     sdir.mkdir(parents=True, exist_ok=True)
@@ -314,7 +331,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         s["file"] = str(p.relative_to(out.parent)) if out.parent in p.parents else str(p)
         s["path"] = p
     jobs = [
-        SilJob(scenario=s["path"], controller=c, params=params_dir / f"ctl_{c}.ini", tag=(s["id"], c))
+        SilJob(scenario=s["path"], controller=c, params=params_dir / f"ctl_{c}.ini", plant=plant_file,
+               tag=(s["id"], c))
         for s in scen
         for c in CONTROLLERS
     ]
@@ -354,8 +372,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     summ = summarise(rows)
     header = [
         f"{args.n} scenarios, seed {args.seed}, drawn as described in `tools/assg_tools/sweep.py` and docs/sil.md; "
-        f"files in `results/sweep/`, per-scenario numbers in `results/sweep.csv`, figure `results/sweep.png`. "
-        f"Float build, parameter files `{args.params_dir}/ctl_<controller>.ini`. {time.perf_counter() - t0:.0f} s of runs."
+        f"files in `{_shown(sdir, root)}/`, per-scenario numbers in `{_shown(out / 'sweep.csv', root)}`, figure "
+        f"`{_shown(out / 'sweep.png', root)}`. Float build, parameter files `{args.params_dir}/ctl_<controller>.ini`, "
+        f"plant `{_shown(plant_file, root)}`. {time.perf_counter() - t0:.0f} s of runs."
     ]
     md = render_md(rows, summ, header)
     (out / "sweep.md").write_text(md, encoding="utf-8")

@@ -54,7 +54,6 @@ from __future__ import annotations
 
 import argparse
 import atexit
-import configparser
 import contextlib
 import datetime as _dt
 import json
@@ -72,7 +71,7 @@ from typing import Callable, Mapping, Sequence
 
 import numpy as np
 
-from . import linear, silrun
+from . import ini_text, linear, silrun
 from .silrun import CONTROLLERS, SilError, SilJob
 
 TUNE_SCENARIOS = ("scenarios/tune_multisine.ini", "scenarios/tune_trapezoid.ini")
@@ -365,16 +364,12 @@ def nested_point(small: str, big: str, p: Mapping[str, float]) -> dict[str, floa
 
 # ------------------------------------------------------------------- INI helpers
 def read_ini_flat(path: str | Path) -> dict[str, float]:
-    """A ctl_*.ini file as {'section.key': value}."""
-    cp = configparser.ConfigParser(comment_prefixes=(";", "#"), inline_comment_prefixes=None)
-    cp.optionxform = str
-    with open(path, encoding="utf-8") as f:
-        cp.read_file(f)
-    return {f"{s}.{k}": float(v) for s in cp.sections() for k, v in cp.items(s)}
+    """A ctl_*.ini file as {'section.key': value} (read by the runner's rules: ini_text.read_ini)."""
+    return {f"{s}.{k}": float(v) for s, kv in ini_text.read_ini(path).items() for k, v in kv.items()}
 
 
 _TUNER_MARK = "; tune:"
-INI_LINE_MAX = 100  # libinih reads lines of up to 200 characters: keep well below
+INI_LINE_MAX = 100  # header comment lines are wrapped to this width (readability; the reader takes 4095)
 
 
 def _wrap_header(header: Sequence[str]) -> list[str]:
@@ -490,8 +485,8 @@ def _plant_keys(text: str) -> set[str]:
 
 
 def scenario_on_plant(scenario: Path, plant: TunePlant, derived_dir: Path | None = None) -> Path:
-    """The scenario file itself for the nominal plant, else a copy with a [plant] section
-    appended (a key the scenario's own [plant] section sets may not be overridden)."""
+    """The scenario file itself for the nominal plant, else a copy with the plant's overrides
+    in its [plant] section (a key the scenario's own [plant] section sets may not be overridden)."""
     if not plant.overrides:
         return scenario
     text = scenario.read_text(encoding="utf-8")
@@ -499,12 +494,12 @@ def scenario_on_plant(scenario: Path, plant: TunePlant, derived_dir: Path | None
     if both:
         raise ValueError(f"{scenario}: its [plant] section sets {', '.join(sorted(both))}, which the tuning plant "
                          f"'{plant.name}' overrides")
-    lines = [f"{k} = {silrun.format_value(v)}" for k, v in plant.overrides.items()]
     d = derived_dir if derived_dir is not None else _derived_dir()
     d.mkdir(parents=True, exist_ok=True)
     out = d / f"{scenario.parent.name}_{scenario.stem}@{plant.name}.ini"
-    body = (text.rstrip("\n") + f"\n\n; tuning plant '{plant.name}': {plant.why}\n[plant]\n"
-            + "\n".join(lines) + "\n")
+    # into the scenario's own [plant] section if it has one (a section may be given once)
+    body = ini_text.set_keys(text, {"plant": {k: silrun.format_value(v) for k, v in plant.overrides.items()}},
+                             comment=f"tuning plant '{plant.name}': {plant.why}")
     # Tuning runs in parallel (the study's workers) derive the same file in one folder while runners
     # read it: write a complete copy next to it and rename it into place, so that a reader never sees
     # a file half written (a truncated scenario fails the run: "missing [scenario] duration_s").
@@ -536,10 +531,10 @@ class RunSpec:
 
 def plant_substep_s(plant_file: Path) -> float:
     """[solver] substep_max_s of a plant file."""
-    cp = configparser.ConfigParser(inline_comment_prefixes=None, comment_prefixes=("#", ";"))
-    with open(plant_file, encoding="utf-8") as f:
-        cp.read_file(f)
-    return float(cp.get("solver", "substep_max_s"))
+    try:
+        return float(ini_text.read_ini(plant_file)["solver"]["substep_max_s"])
+    except KeyError:
+        raise ValueError(f"{plant_file}: [solver] substep_max_s: missing") from None
 
 
 class Objective:
@@ -639,7 +634,7 @@ class Objective:
         for i, (r, spec) in enumerate(zip(results, runs)):
             if isinstance(r, SilError) or r is None:
                 info.append({"plant": spec.plant, "failed": True,
-                             "error": str(r).splitlines()[0] if r is not None else "no result"})
+                             "error": r.reason if isinstance(r, SilError) else "no result"})
                 if spec.check_of < 0:
                     cost[i] = FAIL_RMSE_M
                 continue
@@ -887,13 +882,26 @@ def tune_controller(
     def evaluate(us: list[np.ndarray]) -> list[float]:
         return [float(r[0]) for r in mapper(eval_candidate, [(obj, decode(u)) for u in us])]
 
+    if all(_all_failed(r[1]) for r in res0):
+        # no candidate ran: there is nothing to search from and nothing to write
+        raise TuneError(f"{name}: every run of every candidate failed; the runner says: "
+                        f"{_first_error(res0[0][1])}")
     res = cma_search(evaluate, u0, cand_j[best_name], budget, seed, prog)
     if res["best_j"] < cand_j[best_name]:
         best, origin = decode(res["best_u"]), "cma-es"
     else:
         best, origin = cands[best_name], best_name
-    sets = obj.sets_for(best) if best else {}
+    # exactly what J was computed with (for ASSG with the gain-margin bounds, also for the
+    # initial file's point {}): the file written gets these keys, so it gives the same J
+    sets = obj.sets_for(best)
     j_best, info_best = obj.evaluate(best, workers=workers)  # what went into the best J, per run
+    failed = [r for r in info_best if r.get("failed")]
+    if failed:
+        raise TuneError(f"{name}: {len(failed)} of the {len(info_best)} runs of the best point failed, so its J "
+                        f"({j_best * 1e3:.6g} mm) counts {FAIL_RMSE_M:g} m for each; the runner says: "
+                        f"{failed[0]['error']}")
+    full = dict(obj.base)
+    full.update(sets)
     wall = time.perf_counter() - t0
     prog.tick([], f"done ({res['stop']})", force=True)
     out = {
@@ -915,7 +923,9 @@ def tune_controller(
         "J_tuned_runs": info_best,
         "J_tuned_parts": summarise_runs(info_best),
         "objective": obj.describe(),
-        "tuned": {k: best[k] for k in best},
+        # the value of every parameter of the search space at the point written (whichever candidate won)
+        "tuned": {dm.key: (full["sgp.delta_max"] / full["sgp.delta_min"] if dm.key == DELTA_RATIO else full[dm.key])
+                  for dm in space},
         "written": sets,
         "space": [
             {"key": dm.key, "lo": dm.lo, "hi": dm.hi, "start": dm.x0, "scale": "log10" if dm.log else "linear",
@@ -930,6 +940,22 @@ def tune_controller(
         out["gain_margin_db"] = b.gm0_db
         out["bound_factors"] = list(b.factors)
     return out
+
+
+class TuneError(RuntimeError):
+    """The tuning cannot give a file: no candidate ran, or the best point's runs failed."""
+
+
+def _all_failed(info: Sequence[dict]) -> bool:
+    """Whether every run of J (checks included) of one evaluation failed."""
+    return bool(info) and all(r.get("failed") for r in info)
+
+
+def _first_error(info: Sequence[dict]) -> str:
+    for r in info:
+        if r.get("failed"):
+            return str(r.get("error", "no result"))
+    return "no error"
 
 
 def full_params(init_file: Path, result: dict) -> dict[str, float]:
@@ -1029,17 +1055,32 @@ def main(argv: Sequence[str] | None = None) -> int:
                 c, binary=binary, root=root, init_file=init_file, plant_file=plant, budget=args.budget,
                 seed=args.seed, workers=workers, candidates=nested, budget_per_param=args.budget_per_param,
             )
+        except TuneError as exc:
+            print(f"assg-tune: {exc}", file=sys.stderr)  # it names the controller
+            return 1
         except (SilError, OSError, ValueError) as exc:
             print(f"assg-tune: {c}: {exc}", file=sys.stderr)
             return 1
         when = _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
         out_file = out_dir / f"ctl_{c}.ini"
-        write_params(c, res, init_file, out_file, when)
+        # written beside the output, checked, and only then renamed into place: a file that does
+        # not give the search's J never replaces the output
+        tmp_file = out_dir / f".ctl_{c}.ini.{os.getpid()}.tmp"
+        try:
+            write_params(c, res, init_file, tmp_file, when)
+            # check the written file: same J in the float build, and the fixed build's J
+            obj = Objective(binary, c, tmp_file, root, plant_file=plant)
+            j_file, _ = obj.evaluate_file(tmp_file, workers=workers)
+            j_fixed, fixed_runs = obj.evaluate_file(tmp_file, fixed=True, workers=workers)
+            if abs(j_file - res["J_tuned_m"]) > 1e-12 + 1e-9 * abs(j_file):
+                print(f"assg-tune: {c}: the file the search would write gives J = {j_file} m, the search "
+                      f"{res['J_tuned_m']} m; {out_file} is left as it was", file=sys.stderr)
+                return 1
+            os.replace(tmp_file, out_file)
+        finally:
+            with contextlib.suppress(OSError):
+                tmp_file.unlink()
         best_full[c] = read_ini_flat(out_file)
-        # check the written file: same J in the float build, and the fixed build's J
-        obj = Objective(binary, c, out_file, root, plant_file=plant)
-        j_file, _ = obj.evaluate_file(out_file, workers=workers)
-        j_fixed, fixed_runs = obj.evaluate_file(out_file, fixed=True, workers=workers)
         res["J_written_file_m"] = j_file
         res["J_fixed_m"] = j_fixed
         res["fixed_runs"] = fixed_runs
@@ -1050,17 +1091,12 @@ def main(argv: Sequence[str] | None = None) -> int:
             f"(file check {j_file * 1e3:.4f} mm, fixed build {j_fixed * 1e3:.4f} mm), "
             f"{res['evaluations']} evaluations, {res['wall_s']:.0f} s; wrote {out_file}"
         )
-        mismatch = abs(j_file - res["J_tuned_m"]) > 1e-12 + 1e-9 * abs(j_file)
         summary[c] = res
         tj.write_text(
             json.dumps({"procedure": "docs/sil.md#tuning", "objective": obj.describe(), "controllers": summary},
                        indent=2, default=float) + "\n",
             encoding="utf-8",
         )
-        if mismatch:
-            print(f"assg-tune: {c}: the written file gives J = {j_file} m, the search {res['J_tuned_m']} m",
-                  file=sys.stderr)
-            return 1
     print(f"tuning: done in {time.perf_counter() - t0:.0f} s; wrote {tj}")
     return 0
 
