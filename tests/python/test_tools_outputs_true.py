@@ -161,3 +161,30 @@ def test_the_sweep_names_its_output_and_runs_on_its_plant(tmp_path):
     assert r.returncode == 0, r.stderr
     rows = (out / "sweep.csv").read_text().splitlines()
     assert rows[1].count("failed") == 4, rows
+
+
+def test_every_committed_ini_file_follows_the_readers_rules():
+    # the scenario copies of the study (results/scenarios/*/derived) had a second [plant] section
+    files = subprocess.run(["git", "ls-files", "scenarios/*.ini", "params/*.ini", "results/*.ini",
+                            "tests/fuzz/corpus-ini/*.ini"], cwd=ROOT, capture_output=True, text=True,
+                           check=True).stdout.split()
+    assert len(files) > 50
+    for f in files:
+        ini_text.read_ini(ROOT / f)
+
+
+def test_tuning_plant_overrides_go_into_the_scenarios_own_plant_section(tmp_path):
+    scen = ROOT / "scenarios" / "tune_multisine.ini"
+    own = tmp_path / "own.ini"
+    own.write_text(scen.read_text() + "[plant]\nmechanics.viscous_friction_n_per_m_per_s = 100\n")
+    half = tune.TunePlant("half", {"solver.substep_max_s": 0.0005}, "why")
+    out = tune.scenario_on_plant(own, half, tmp_path / "d")
+    cp = ini_text.read_ini(out)
+    assert cp["plant"] == {"mechanics.viscous_friction_n_per_m_per_s": "100", "solver.substep_max_s": "0.0005"}
+    r = subprocess.run([str(SIL), "--scenario", str(out), "--controller", "pid"], cwd=ROOT, capture_output=True,
+                       text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    # a key both set is an error, not a silent choice
+    with pytest.raises(ValueError, match="viscous_friction"):
+        tune.scenario_on_plant(own, tune.TunePlant("x", {"mechanics.viscous_friction_n_per_m_per_s": 1.0}),
+                               tmp_path / "d")
