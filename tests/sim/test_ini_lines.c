@@ -132,7 +132,8 @@ static void test_ini_parse_should_refuse_a_nul_and_count_the_keys(void **state)
     assert_non_null(strstr(err, "f.ini:2: a NUL character"));
     strcpy(text, "[a]\n");
     for (i = 0; i < EHA_INI_MAX_KEYS; i++) {
-        (void)snprintf(text + strlen(text), 16, "k%d = 1\n", i);
+        const size_t len = strlen(text);
+        (void)snprintf(text + len, sizeof text - len, "k%d = 1\n", i);
     }
     assert_int_equal(parse(text, &s, err, sizeof err), EHA_INI_OK);
     strcat(text, "one_more = 1\n");
