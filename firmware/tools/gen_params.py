@@ -24,9 +24,11 @@ import sys
 
 
 def parse_ini(path):
-    """Return [(section, key, value, line)] of an INI file (; and # comments)."""
+    """Return [(section, key, value, line)] of an INI file (; and # comments).  A repeated
+    section or key is an error naming both lines, as in the SIL's reader (host_sim/src/ini_lines.c)."""
     out = []
     section = None
+    first = {}
     with open(path, encoding="utf-8") as f:
         for n, raw in enumerate(f, 1):
             line = raw.split(";", 1)[0].split("#", 1)[0].strip()
@@ -35,10 +37,18 @@ def parse_ini(path):
             m = re.fullmatch(r"\[([A-Za-z0-9_]+)\]", line)
             if m:
                 section = m.group(1)
+                if (section,) in first:
+                    raise SystemExit(f"{path}:{n}: [{section}]: repeated section header (first at line "
+                                     f"{first[(section,)]})")
+                first[(section,)] = n
                 continue
             m = re.fullmatch(r"([A-Za-z0-9_.]+)\s*=\s*(.+)", line)
             if not m or section is None:
                 raise SystemExit(f"{path}:{n}: cannot parse: {raw.rstrip()}")
+            if (section, m.group(1)) in first:
+                raise SystemExit(f"{path}:{n}: [{section}] {m.group(1)}: repeated key (first at line "
+                                 f"{first[(section, m.group(1))]})")
+            first[(section, m.group(1))] = n
             out.append((section, m.group(1), m.group(2).strip(), n))
     return out
 

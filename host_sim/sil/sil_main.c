@@ -488,8 +488,12 @@ static int run_step(sil_run_t *run, long k)
         if (drift_changed(&run->pp_next, &run->pp_now)) {
             ps = eha_plant_set_params(&run->plant, &run->pp_next);
             if (ps != EHA_OK) {
-                fprintf(stderr, "assg_sil: %s: [drift] at t = %.4f s the plant refused the parameters: %s\n",
-                        sc->path, t, eha_status_str(ps));
+                int d = 0;
+                while (d < SIL_DRIFT_COUNT - 1 && sc->drift[d].n == 0) {
+                    d++; /* the first drifting parameter names the [drift] line */
+                }
+                fprintf(stderr, "assg_sil: %s:%d: [drift] %s: at t = %.4f s the plant refused the parameters: %s\n",
+                        sc->path, sc->drift[d].line, sil_drift_key((sil_drift_kind_t)d), t, eha_status_str(ps));
                 return 1;
             }
             run->pp_now = run->pp_next;
