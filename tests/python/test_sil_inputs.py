@@ -229,3 +229,17 @@ def test_errors_name_file_line_section_and_key(tmp_path):
         p = write(tmp_path, text, f"e{i}.ini")
         err = refused(["--scenario", p, "--controller", "pid"])
         assert re.match(rf"^assg_sil: {re.escape(str(p))}:\d+: \[\w+\] [\w.]+: \S", err), err
+
+
+def test_the_firmware_parameter_generator_refuses_repeats_like_the_reader(tmp_path):
+    # firmware/tools/gen_params.py reads the same files for the images' compiled-in defaults
+    import sys
+
+    gen = ROOT / "firmware" / "tools" / "gen_params.py"
+    for text, needle in (("[a]\nk = 1\nk = 2\n", ":3: [a] k: repeated key (first at line 2)"),
+                         ("[a]\nk = 1\n[a]\nm = 2\n", ":3: [a]: repeated section header (first at line 1)")):
+        p = write(tmp_path, text, "d.ini")
+        r = subprocess.run([sys.executable, str(gen), str(tmp_path / "o.h"), str(p)], capture_output=True, text=True,
+                           timeout=60)
+        assert r.returncode != 0 and f"{p}{needle}" in r.stderr, r.stderr
+
