@@ -9,6 +9,18 @@
 #include "ecu_num.h"
 
 #define ECU_REF_MAGIC_READY 1u
+/* The braking curves use 15/16 of the acceleration they may use: riding a discrete curve
+ * at its full acceleration ends up to a dt^2 / 8 beyond its end (the last tick's fraction),
+ * the spare 1/16 absorbs that and the rounding, so the output lands without overshoot. */
+#define ECU_REF_CURVE_NUM 15u
+
+static assg_real_t shape_at(const ecu_ref_t *g, uint32_t n);
+
+/* sign(x) * mag */
+static assg_real_t with_sign(assg_real_t x, assg_real_t mag)
+{
+    return (x < ASSG_R(0.0)) ? ecu_neg(mag) : mag;
+}
 
 /* f [Hz] as a Q16.16 integer (both builds: the phase arithmetic is integer), round to nearest */
 static uint32_t freq_q16(assg_real_t f)
@@ -109,6 +121,10 @@ int ecu_ref_init(ecu_ref_t *g, uint32_t period_us, assg_real_t r0)
     g->v = ASSG_R(0.0);
     g->lo = ASSG_R(ECU_REF_MARGIN_MM);
     g->hi = ASSG_R(ECU_STROKE_MM - ECU_REF_MARGIN_MM);
+    g->env_lo = r0;
+    g->env_hi = r0;
+    g->shape_lo = r0;
+    g->shape_hi = r0;
     g->ready = ECU_REF_MAGIC_READY;
     return ECU_OK;
 }
@@ -132,10 +148,116 @@ int ecu_ref_track(ecu_ref_t *g, assg_real_t r0)
     g->level = r0;
     g->r = r0;
     g->s_prev = r0;
-    g->s_prev_valid = 0u;
+    g->vs_prev = ASSG_R(0.0);
     g->v = ASSG_R(0.0);
     g->limited = 0u;
+    g->env_lo = r0;
+    g->env_hi = r0;
+    g->shape_lo = r0;
+    g->shape_hi = r0;
     return ECU_OK;
+}
+
+static int is_trajectory(uint32_t mode)
+{
+    return (mode == ECU_REF_SINE || mode == ECU_REF_TRAPEZOID || mode == ECU_REF_STREAM) ? 1 : 0;
+}
+
+/* the range of the shape's values over the motion, inside the stroke window */
+static void shape_range(const ecu_ref_t *g, assg_real_t *lo, assg_real_t *hi)
+{
+    assg_real_t a, b;
+    switch (g->mode) {
+    case ECU_REF_RAMP:
+        a = g->start;
+        b = g->level;
+        break;
+    case ECU_REF_SINE:
+        a = ecu_real_sub(g->sine_offset, ecu_real_abs(g->sine_amp));
+        b = ecu_real_add(g->sine_offset, ecu_real_abs(g->sine_amp));
+        break;
+    case ECU_REF_TRAPEZOID:
+        a = g->trap_low;
+        b = g->trap_high;
+        break;
+    default: /* HOLD, STEP, STREAM (widened by every set-point) */
+        a = g->level;
+        b = g->level;
+        break;
+    }
+    *lo = assg_clamp(assg_min(a, b), g->lo, g->hi);
+    *hi = assg_clamp(assg_max(a, b), g->lo, g->hi);
+}
+
+/* where the output stops from its present speed at a_max: r + sgn(v) (v^2 / (2 a_max) +
+ * |v| dt), the discrete stopping distance rounded up (the output itself if a_max is off) */
+static assg_real_t stop_point(const ecu_ref_t *g)
+{
+    assg_real_t stop = ASSG_R(0.0);
+    if (g->a_max > ASSG_R(0.0)) {
+        assg_sat_t sat = 0;
+        const assg_acc_t vv = assg_acc_mac(ASSG_ACC_ZERO, g->v, g->v, &sat);
+        const assg_acc_t aa = assg_acc_from_real(ecu_real_add(g->a_max, g->a_max));
+        stop = ecu_real_add(assg_div_acc(vv, aa, &sat), ecu_real_scale(ecu_real_abs(g->v), g->period_us, 1000000u));
+    }
+    return ecu_real_add(g->r, with_sign(g->v, stop));
+}
+
+/* widen the envelope by the output and the point where it stops */
+static void envelope_widen(ecu_ref_t *g)
+{
+    const assg_real_t p = stop_point(g);
+    g->env_lo = assg_min(g->env_lo, assg_min(g->r, p));
+    g->env_hi = assg_max(g->env_hi, assg_max(g->r, p));
+}
+
+/* the envelope shrinks to the shape's range as the output enters it and can stop inside
+ * it: once it has, the output never leaves the range again */
+static void envelope_tighten(ecu_ref_t *g)
+{
+    const assg_real_t p = stop_point(g);
+    g->env_lo = assg_max(g->env_lo, assg_min(g->shape_lo, assg_min(g->r, p)));
+    g->env_hi = assg_min(g->env_hi, assg_max(g->shape_hi, assg_max(g->r, p)));
+}
+
+/* The limiter's state at the start of a shape: the envelope (the shape's range, the
+ * start point and the distance the output needs to stop from its present speed), the
+ * shape's value and speed one tick before its start (a trajectory's own start speed,
+ * a level shape at rest), and the acceleration left over by the shape's own. */
+static void limiter_start(ecu_ref_t *g)
+{
+    const uint32_t us = g->period_us;
+    const assg_real_t s0 = assg_clamp(shape_at(g, 0u), g->lo, g->hi);
+    const assg_real_t s1 = assg_clamp(shape_at(g, 1u), g->lo, g->hi);
+    assg_real_t a_own = ASSG_R(0.0);
+    shape_range(g, &g->shape_lo, &g->shape_hi);
+    g->env_lo = g->shape_lo;
+    g->env_hi = g->shape_hi;
+    envelope_widen(g);
+    if (is_trajectory(g->mode) && g->mode != ECU_REF_STREAM) {
+        g->vs_prev = ecu_real_scale(ecu_real_sub(s1, s0), 1000000u, us);
+        g->s_prev = ecu_real_sub(s0, ecu_real_sub(s1, s0));
+    } else {
+        g->vs_prev = ASSG_R(0.0);
+        g->s_prev = s0;
+    }
+    if (g->mode == ECU_REF_SINE) {
+        ecu_page_ref_t c;
+        assg_real_t vp;
+        memset(&c, 0, sizeof c);
+        c.sine_amplitude_mm = g->sine_amp;
+        c.sine_freq_hz = g->sine_freq;
+        (void)ecu_ref_sine_peaks(&c, &vp, &a_own);
+    }
+    /* the tracker's authority: what the shape leaves of a_max, at least a tenth of it
+     * (ecu_ref_shape_ok refuses a sinusoid that needs more than ECU_REF_SHARE_PCT) */
+    g->r_acc = ecu_real_scale(assg_max(ecu_real_sub(g->a_max, a_own), ecu_real_scale(g->a_max, 100u - ECU_REF_SHARE_PCT, 100u)),
+                              ECU_REF_CURVE_NUM, 16u);
+    g->r_dt = ecu_real_scale(g->r_acc, us, 1000000u);
+    g->r_half = assg_half(g->r_dt);
+    g->shape_limited_ticks = 0u;
+    g->shape_worst = ASSG_R(0.0);
+    g->limited = 0u;
 }
 
 int ecu_ref_start(ecu_ref_t *g, const ecu_page_ref_t *cfg, uint32_t mode, const assg_real_t *level,
@@ -153,10 +275,14 @@ int ecu_ref_start(ecu_ref_t *g, const ecu_page_ref_t *cfg, uint32_t mode, const 
     g->mode = mode;
     g->n = 0u;
     g->start = g->r;
-    g->s_prev_valid = 0u;
     g->v_max = cfg->v_max_mm_s;
     g->a_max = cfg->a_max_mm_s2;
     g->a_dt = ecu_real_scale(cfg->a_max_mm_s2, g->period_us, 1000000u);
+    g->a_half = assg_half(g->a_dt);
+    g->a_wall = ecu_real_scale(cfg->a_max_mm_s2, ECU_REF_CURVE_NUM, 16u);
+    g->wall_half = assg_half(ecu_real_scale(g->a_wall, g->period_us, 1000000u));
+    g->env_tol = assg_min(assg_half(assg_half(ecu_real_scale(g->a_dt, g->period_us, 1000000u))),
+                          ASSG_R(ECU_REF_ENV_TOL_MM));
     switch (mode) {
     case ECU_REF_STEP:
         g->level = (level != NULL) ? *level : cfg->step_mm;
@@ -170,6 +296,7 @@ int ecu_ref_start(ecu_ref_t *g, const ecu_page_ref_t *cfg, uint32_t mode, const 
         g->sine_amp = cfg->sine_amplitude_mm;
         g->phase = phase_offset(cfg->sine_phase_rad);
         g->phase_inc = phase_increment(cfg->sine_freq_hz, g->period_us);
+        g->sine_freq = cfg->sine_freq_hz;
         break;
     case ECU_REF_TRAPEZOID:
         g->trap_low = cfg->trap_low_mm;
@@ -188,10 +315,11 @@ int ecu_ref_start(ecu_ref_t *g, const ecu_page_ref_t *cfg, uint32_t mode, const 
                         ecu_seconds_to_ticks(cfg->trap_hold_low_s, g->period_us);
         break;
     case ECU_REF_STREAM:
-        /* the latest set-point, if any arrived, else hold until the first one */
+        /* hold the present output until a set-point arrives in this run: one stored
+         * before the start, however recent, never moves the output */
         g->stream_seq = (stream != NULL) ? stream->seq : 0u;
-        g->stream_have = (stream != NULL && stream->seq != 0u) ? 1u : 0u;
-        g->level = g->stream_have ? stream->setpoint_mm : g->r;
+        g->stream_have = 0u;
+        g->level = g->r;
         g->stream_age = 0u;
         g->stream_stale = 0u;
         g->stream_timeout = ecu_ms_to_ticks(cfg->stream_timeout_ms, g->period_us);
@@ -201,6 +329,7 @@ int ecu_ref_start(ecu_ref_t *g, const ecu_page_ref_t *cfg, uint32_t mode, const 
         g->level = (level != NULL) ? *level : g->r;
         break;
     }
+    limiter_start(g);
     return ECU_OK;
 }
 
@@ -234,8 +363,15 @@ int ecu_ref_shape_at(const ecu_ref_t *g, uint32_t n, assg_real_t *s)
 static void stream_update(ecu_ref_t *g, const ecu_ref_stream_t *in)
 {
     if (in != NULL && in->seq != g->stream_seq) {
+        const assg_real_t sp = assg_clamp(in->setpoint_mm, g->lo, g->hi);
         g->stream_seq = in->seq;
         g->level = in->setpoint_mm;
+        /* the range of the stream: every set-point of this run */
+        g->shape_lo = assg_min(g->shape_lo, sp);
+        g->shape_hi = assg_max(g->shape_hi, sp);
+        g->env_lo = assg_min(g->env_lo, sp);
+        g->env_hi = assg_max(g->env_hi, sp);
+        envelope_widen(g); /* a set-point may find the output too fast to stop before it */
         g->stream_have = 1u;
         g->stream_age = 0u;
         g->stream_stale = 0u;
@@ -248,12 +384,6 @@ static void stream_update(ecu_ref_t *g, const ecu_ref_stream_t *in)
         g->stream_stale = 1u; /* hold the last set-point; counted once per timeout */
         g->stale_events++;
     }
-}
-
-/* sign(x) * mag */
-static assg_real_t with_sign(assg_real_t x, assg_real_t mag)
-{
-    return (x < ASSG_R(0.0)) ? ecu_neg(mag) : mag;
 }
 
 static assg_real_t clamp_sym(assg_real_t x, assg_real_t lim)
@@ -278,13 +408,101 @@ static assg_real_t advance(ecu_ref_t *g, assg_real_t v)
 #endif
 }
 
+/* The discrete braking speed of an acceleration a over a distance e >= 0 (Han's switching
+ * curve, the (a0 - d) / 2 of fhan): the largest speed v such that decelerating by a dt a
+ * tick from v stops within e, v = sqrt(2 a e + (a dt / 2)^2) - a dt / 2; `half` is
+ * a dt / 2.  Range: a e <= 1e7 mm^2/s^2 in the accumulator (Q32.32: < 2^31). */
+static assg_real_t brake_speed(assg_real_t a, assg_real_t e, assg_real_t half)
+{
+    assg_sat_t sat = 0;
+    assg_acc_t q = assg_acc_mac(ASSG_ACC_ZERO, a, assg_max(e, ASSG_R(0.0)), &sat);
+    q = assg_acc_add(q, q, &sat);
+    q = assg_acc_mac(q, half, half, &sat);
+    return assg_max(ecu_real_sub(assg_acc_sqrt(q, &sat), half), ASSG_R(0.0));
+}
+
 /* a_max shapes this tick's feasibility test: always for the level shapes, for the
  * trajectories (sinusoid, trapezoid, stream) only while catching up after a jump */
 static int accel_limited(const ecu_ref_t *g)
 {
-    const int trajectory =
-        (g->mode == ECU_REF_SINE || g->mode == ECU_REF_TRAPEZOID || g->mode == ECU_REF_STREAM);
-    return (g->a_max > ASSG_R(0.0) && (!trajectory || g->limited)) ? 1 : 0;
+    return (g->a_max > ASSG_R(0.0) && (!is_trajectory(g->mode) || g->limited)) ? 1 : 0;
+}
+
+/* the exact value would also let a level move stop inside the envelope (level shapes
+ * only: a trajectory's own speed steps pass, as the paper defines them) */
+static int stoppable(const ecu_ref_t *g, assg_real_t vc)
+{
+    if (is_trajectory(g->mode) || g->a_max <= ASSG_R(0.0)) {
+        return 1;
+    }
+    if (vc > ASSG_R(0.0)) {
+        return (vc <= brake_speed(g->a_wall, ecu_real_sub(g->env_hi, g->r), g->wall_half)) ? 1 : 0;
+    }
+    return (ecu_neg(vc) <= brake_speed(g->a_wall, ecu_real_sub(g->r, g->env_lo), g->wall_half)) ? 1 : 0;
+}
+
+/* statistics of a tick in which the output differs from the shape */
+static void note_limited(ecu_ref_t *g, assg_real_t s_shape)
+{
+    const assg_real_t dist = ecu_real_abs(ecu_real_sub(g->r, s_shape));
+    g->limited_ticks++;
+    if (g->shape_limited_ticks < UINT32_MAX) {
+        g->shape_limited_ticks++;
+    }
+    g->shape_worst = assg_max(g->shape_worst, dist);
+}
+
+/*
+ * The limited step: a discrete time-optimal tracker of the moving target s.
+ *
+ * Han's tracking differentiator fhan (J. Han, "From PID to Active Disturbance Rejection
+ * Control", IEEE Trans. Ind. Electron. 56(3), 900-906, 2009, eq. (16)), applied to the
+ * error between the output and the shape: e = r - s, de = v - v_s, driven to the origin
+ * by the acceleration authority R = a_max - a_s left over by the shape's own peak
+ * acceleration a_s (ecu_ref_start), so that the shape's own speed and acceleration are
+ * accounted for, not treated as a standing target.  fhan's rule with h0 = dt:
+ *   y = e + dt de;  if |y| > R dt^2:  w = -sgn(y) (sqrt(R^2 dt^2 + 8 R |y|) - R dt) / 2
+ *                   else:             w = -y / dt
+ *   de(k) = de(k-1) + clamp(w - de(k-1), R dt)
+ * which joins the origin in finite time without overshoot.  The output's velocity
+ * v = v_s + de is then clamped to a_max dt of change and to v_max, and to the braking
+ * speeds of the envelope [env_lo, env_hi] (the range of the shape, widened by the
+ * start point and the stopping distance at the start), and the position to the envelope:
+ * the output never leaves the envelope, by construction.
+ */
+static assg_real_t track(ecu_ref_t *g, assg_real_t s, assg_real_t vs)
+{
+    const uint32_t us = g->period_us;
+    assg_real_t vn;
+    if (g->a_max > ASSG_R(0.0)) {
+        const assg_real_t e = ecu_real_sub(g->r, g->s_prev);   /* e(k-1) */
+        /* the output integrates the new speed (r(k) = r(k-1) + v(k) dt), so fhan's
+         * predicted error y = x1 + h x2 is e(k-1) itself (x1 = e(k-2), x2 = de(k-1)) */
+        const assg_real_t y = e;
+        const assg_real_t ay = ecu_real_abs(y);
+        const assg_real_t d0 = ecu_real_scale(g->r_dt, us, 1000000u); /* R dt^2 */
+        const assg_real_t w = (ay > d0) ? ecu_neg(with_sign(y, brake_speed(g->r_acc, ay, g->r_half)))
+                                        : ecu_neg(ecu_real_scale(y, 1000000u, us));
+        /* fhan clamps the change of de to R dt; here the change of the output's own speed is
+         * clamped to a_max dt instead, which is R dt plus what the shape's own acceleration
+         * gives in this tick in the direction of w (more than R dt while speeding up;
+         * at least R dt while braking along w, which uses R only: no overshoot) */
+        vn = ecu_real_add(g->v, clamp_sym(ecu_real_sub(ecu_real_add(vs, w), g->v), g->a_dt));
+    } else {
+        vn = ecu_real_scale(ecu_real_sub(s, g->r), 1000000u, us); /* a_max off: reach s in one tick */
+    }
+    if (g->v_max > ASSG_R(0.0)) {
+        vn = clamp_sym(vn, g->v_max);
+    }
+    if (g->a_max > ASSG_R(0.0)) {
+        /* the envelope's walls: stop in front of them at a_max (the discrete braking
+         * curve; where it asks for more than a_max dt in one tick, a_max wins and the
+         * position clamp of ecu_ref_step takes the rest, below a_max dt^2 / 4) */
+        vn = assg_min(vn, brake_speed(g->a_wall, ecu_real_sub(g->env_hi, g->r), g->wall_half));
+        vn = assg_max(vn, ecu_neg(brake_speed(g->a_wall, ecu_real_sub(g->r, g->env_lo), g->wall_half)));
+        vn = ecu_real_add(g->v, clamp_sym(ecu_real_sub(vn, g->v), g->a_dt));
+    }
+    return vn;
 }
 
 int ecu_ref_step(ecu_ref_t *g, const ecu_ref_stream_t *stream, assg_real_t *r)
@@ -312,54 +530,76 @@ int ecu_ref_step(ecu_ref_t *g, const ecu_ref_stream_t *stream, assg_real_t *r)
      * in the next tick: take it exactly */
     d = ecu_real_sub(s, g->r);
     vc = ecu_real_scale(d, 1000000u, us);
-    vs = g->s_prev_valid ? ecu_real_scale(ecu_real_sub(s, g->s_prev), 1000000u, us) : vc;
+    vs = ecu_real_scale(ecu_real_sub(s, g->s_prev), 1000000u, us);
     if ((g->v_max <= ASSG_R(0.0) || ecu_real_abs(vc) <= g->v_max) &&
         (!accel_limited(g) || (ecu_real_abs(ecu_real_sub(vc, g->v)) <= g->a_dt &&
-                               ecu_real_abs(ecu_real_sub(vc, vs)) <= g->a_dt))) {
+                               ecu_real_abs(ecu_real_sub(vc, vs)) <= g->a_dt && stoppable(g, vc)))) {
         g->r = s;
         g->v = vc;
         g->rem = 0;
         g->s_prev = s;
-        g->s_prev_valid = 1u;
+        g->vs_prev = vs;
         g->limited = 0u;
+        envelope_tighten(g);
         if (clamped) {
-            g->limited_ticks++; /* the window changed the shape */
+            note_limited(g, s_shape); /* the window changed the shape */
         }
         *r = s;
         return ECU_OK;
     }
-    /* limited: braking law towards s */
-    if (!g->s_prev_valid) {
-        vs = ASSG_R(0.0);
-    }
-    if (g->a_max > ASSG_R(0.0)) {
-        /* e0: the gap left if the output moved at the shape's speed this tick
-         * (= the previous tracking error); the braking law of a_max on it,
-         * linear (closing it in one tick) where that is the smaller speed */
-        assg_sat_t sat = 0;
-        const assg_real_t e0 = g->s_prev_valid ? ecu_real_sub(g->s_prev, g->r) : d;
-        const assg_real_t ae = ecu_real_abs(e0);
-        const assg_real_t half = assg_half(g->a_dt);
-        const assg_real_t lin = ecu_real_scale(ae, 1000000u, us);
-        assg_acc_t q = assg_acc_mac(ASSG_ACC_ZERO, g->a_max, ae, &sat);
-        assg_real_t brake;
-        q = assg_acc_add(q, q, &sat);
-        q = assg_acc_mac(q, half, half, &sat);
-        brake = ecu_real_sub(assg_acc_sqrt(q, &sat), half);
-        vn = ecu_real_add(vs, with_sign(e0, assg_min(brake, lin)));
-        vn = ecu_real_add(g->v, clamp_sym(ecu_real_sub(vn, g->v), g->a_dt));
-    } else {
-        vn = vc; /* a_max off: reach s in one tick if v_max allows */
-    }
-    if (g->v_max > ASSG_R(0.0)) {
-        vn = clamp_sym(vn, g->v_max);
-    }
+    vn = track(g, s, vs);
     g->v = vn;
-    g->r = ecu_real_add(g->r, advance(g, vn));
+    g->r = assg_clamp(ecu_real_add(g->r, advance(g, vn)), ecu_real_sub(g->env_lo, g->env_tol),
+                      ecu_real_add(g->env_hi, g->env_tol));
     g->s_prev = s;
-    g->s_prev_valid = 1u;
+    g->vs_prev = vs;
     g->limited = 1u;
-    g->limited_ticks++;
+    envelope_tighten(g);
+    note_limited(g, s_shape);
     *r = g->r;
+    return ECU_OK;
+}
+
+int ecu_ref_sine_peaks(const ecu_page_ref_t *cfg, assg_real_t *v_peak, assg_real_t *a_peak)
+{
+    assg_sat_t sat = 0;
+    assg_real_t w;
+    if (cfg == NULL || v_peak == NULL || a_peak == NULL) {
+        return ECU_ERR_NULL;
+    }
+    /* w = 2 pi f; A w and A w^2, saturated (a limit far above any a_max) */
+    w = assg_mul(ASSG_R(6.28318530717958647692), assg_max(cfg->sine_freq_hz, ASSG_R(0.0)), &sat);
+    *v_peak = assg_mul(ecu_real_abs(cfg->sine_amplitude_mm), w, &sat);
+    *a_peak = assg_mul(*v_peak, w, &sat);
+    return ECU_OK;
+}
+
+int ecu_ref_shape_ok(const ecu_page_ref_t *cfg)
+{
+    assg_real_t vp, ap;
+    if (cfg == NULL || ecu_ref_sine_peaks(cfg, &vp, &ap) != ECU_OK) {
+        return 0;
+    }
+    if (cfg->v_max_mm_s > ASSG_R(0.0) && vp > ecu_real_scale(cfg->v_max_mm_s, ECU_REF_SHARE_PCT, 100u)) {
+        return 0;
+    }
+    if (cfg->a_max_mm_s2 > ASSG_R(0.0) && ap > ecu_real_scale(cfg->a_max_mm_s2, ECU_REF_SHARE_PCT, 100u)) {
+        return 0;
+    }
+    return 1;
+}
+
+int ecu_ref_info(const ecu_ref_t *g, ecu_ref_info_t *info)
+{
+    if (g == NULL || info == NULL) {
+        return ECU_ERR_NULL;
+    }
+    if (g->ready != ECU_REF_MAGIC_READY) {
+        return ECU_ERR_STATE;
+    }
+    info->limited = g->limited;
+    info->limited_ticks = g->limited_ticks;
+    info->shape_limited_ticks = g->shape_limited_ticks;
+    info->shape_worst_mm = g->shape_worst;
     return ECU_OK;
 }

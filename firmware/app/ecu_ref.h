@@ -9,16 +9,32 @@
  *  - if s(k) is reachable from the limiter's state within the limits,
  *    i.e. |s(k) - r(k-1)| / dt <= v_max and |(s(k) - r(k-1)) / dt - v(k-1)| <= a_max dt,
  *    then r(k) = s(k) exactly (a feasible shape passes unchanged, bit for bit);
- *  - else the limiter moves towards s with the braking law of a_max,
- *    v_des = v_s + sgn(e) min(sqrt(2 a_max |e| + (a_max dt / 2)^2) - a_max dt / 2, |e| / dt),
- *    where v_s is the shape's own speed and e = s(k-1) - r(k-1) the gap left if the
- *    output moved at the shape's speed (the square root is the discrete stopping
- *    distance of a_max, the linear term closes a small gap in one tick);
- *    the change of v is clamped to a_max dt and v to v_max, then r += v dt.
- * So |r(k) - r(k-1)| <= v_max dt and, in a shaped move, the change of the velocity
- * per tick is at most a_max dt, by construction; a step target is approached with an
- * overshoot below a_max dt^2 / 4 (tests/firmware/test_ref.c).  A limit of 0 turns
- * that limit off (a_max = 0 and v_max = 0: a raw step).
+ *  - else a discrete time-optimal tracker of the moving target (Han's tracking
+ *    differentiator fhan, ecu_ref.c) drives the error e = r - s and its rate to zero with
+ *    the authority R = a_max - a_s that the shape's own peak acceleration a_s leaves
+ *    (a_s = A (2 pi f)^2 for the sinusoid, 0 for the other shapes), braking along 15/16 of
+ *    it; the change of v per tick is clamped to a_max dt and v to v_max.
+ * So |r(k) - r(k-1)| <= v_max dt and, while the output differs from the shape, the change
+ * of the velocity per tick is at most a_max dt.  A limit of 0 turns that limit off
+ * (a_max = 0 and v_max = 0: a raw step).
+ *
+ * The envelope: at the start of a shape the limiter takes the range of the shape's values
+ * ([offset - A, offset + A], [low, high], the start and the target of a ramp, the level of
+ * a step, every set-point of a stream), widened by the output and the point where it stops
+ * from its present speed at a_max.  The output never leaves that envelope (to
+ * min(a_max dt^2 / 4, ECU_REF_ENV_TOL_MM): 0.0005 mm at 2000 mm/s^2 and 1 ms), and once it
+ * can stop inside the shape's range it never leaves the range again; it stops in front
+ * of the envelope's bounds along a braking curve of 15/16 a_max.  A level move (HOLD,
+ * STEP, RAMP) therefore never overshoots its target; a ramp brakes before its end.
+ *
+ * Joining: a feasible shape (ecu_ref_shape_ok) is joined, and from then on followed
+ * exactly, within T = |D0| / R' + T_move(|E0| + D0^2 / (2 R'), V, R') + 10 ms, where E0 and
+ * D0 are the distance and the speed difference between the output and the shape at the
+ * start, R' = 15/16 R, V = v_max - the shape's own peak speed, and T_move(d, V, a) the
+ * rest-to-rest time, 2 sqrt(d / a) or d / V + V / a; a step takes T_move(d, v_max,
+ * 15/16 a_max) + 3 ms (tests/firmware/test_ref.c checks both over random shapes).  The
+ * default sinusoid (250 +- 100 mm, 0.5 Hz, a_s = 987 mm/s^2 of the default 2000) started
+ * at 253.5 mm joins in 0.375 s and stays within 150-350 mm.
  *
  * Which moves a_max shapes: every move of HOLD, STEP and RAMP, whose targets are
  * levels; for the shapes that are trajectories already (the sinusoid, the trapezoid
@@ -27,6 +43,10 @@
  * until the output has caught up.  Their own speed steps (the sinusoid starts at
  * 314 mm/s, the trapezoid turns at 200 mm/s) pass unchanged, as the paper and the SIL
  * define them, so the virtual ECU reproduces the SIL with the default limits.
+ *
+ * A stream starts at the present output and follows only set-points that arrive after
+ * its start (the sequence number changes): a set-point stored before, however recent,
+ * never moves the output.
  *
  * The stroke window: the shape's value is clamped to
  * [ECU_REF_MARGIN_MM, ECU_STROKE_MM - ECU_REF_MARGIN_MM] before the limiter, so the
@@ -65,6 +85,27 @@ extern "C" {
  */
 #define ECU_REF_MARGIN_MM 5.0
 
+/**
+ * Share [%] of ref.v_max_mm_s and ref.a_max_mm_s2 a sinusoid may need for itself
+ * (ecu_ref_shape_ok): the rest is the authority with which the limiter joins it.
+ */
+#define ECU_REF_SHARE_PCT 90u
+
+/**
+ * The envelope's tolerance [mm]: the output stays within the shape's range (widened by
+ * the start point) to min(a_max dt^2 / 4, ECU_REF_ENV_TOL_MM): 0.0005 mm at the default
+ * 2000 mm/s^2 and 1 ms.
+ */
+#define ECU_REF_ENV_TOL_MM 0.5
+
+/** \brief What the limiter did (Status and Diagnostics). */
+typedef struct {
+    uint8_t limited;              /*!< the last step differed from the shape */
+    uint32_t limited_ticks;       /*!< steps that differed, since init */
+    uint32_t shape_limited_ticks; /*!< steps that differed, since the running shape started */
+    assg_real_t shape_worst_mm;   /*!< largest distance from the shape in those steps */
+} ecu_ref_info_t;
+
 /** \brief Streamed set-point, as the protocol layer leaves it in the inbox. */
 typedef struct {
     assg_real_t setpoint_mm;   /*!< latest set-point */
@@ -84,6 +125,7 @@ typedef struct {
     uint64_t phase;            /*!< sine phase at tick 0, 2^48 = one turn */
     uint64_t phase_inc;        /*!< phase increment per tick */
     assg_real_t sine_offset, sine_amp;
+    assg_real_t sine_freq;     /*!< [Hz] */
     assg_real_t trap_low, trap_high;
     uint32_t trap_start, trap_rise, trap_hold_high, trap_fall, trap_cycle; /*!< in ticks */
     uint32_t stream_seq;       /*!< last set-point sequence number seen */
@@ -99,11 +141,20 @@ typedef struct {
     assg_real_t r;             /*!< output r(k-1) */
     assg_real_t v;             /*!< output velocity [mm/s] */
     int64_t rem;               /*!< remainder of v dt (fixed build: exact integration) */
-    assg_real_t s_prev;        /*!< s(k-1) */
-    uint8_t s_prev_valid;      /*!< s_prev belongs to the running shape */
+    assg_real_t a_half;        /*!< a_max dt / 2 */
+    assg_real_t a_wall, wall_half; /*!< the envelope's braking curve: 15/16 a_max, and its dt / 2 */
+    assg_real_t r_acc;         /*!< the tracker's braking curve: 15/16 R, R = a_max - the shape's own peak acceleration */
+    assg_real_t r_dt, r_half;  /*!< R dt, R dt / 2 */
+    assg_real_t s_prev;        /*!< s(k-1) (at the start: extrapolated from the shape's own start speed) */
+    assg_real_t vs_prev;       /*!< the shape's speed (s(k-1) - s(k-2)) / dt */
+    assg_real_t shape_lo, shape_hi; /*!< range of the running shape's values, in the stroke window */
+    assg_real_t env_lo, env_hi;/*!< envelope: env_lo - env_tol <= r <= env_hi + env_tol; shrinks to the shape's range */
+    assg_real_t env_tol;       /*!< a_max dt^2 / 4: the discrete braking curve's last step */
     uint8_t limited;           /*!< the limiter changed the shape in the last step (a catch-up is under way) */
     uint8_t ready;             /*!< set by ecu_ref_init */
     uint32_t limited_ticks;    /*!< steps in which the limiter acted (diagnostics) */
+    uint32_t shape_limited_ticks; /*!< the same, since the running shape started */
+    assg_real_t shape_worst;   /*!< largest |r - s| in those steps [mm] */
     uint32_t stale_events;     /*!< streamed set-point timeouts (diagnostics) */
 } ecu_ref_t;
 
@@ -119,8 +170,8 @@ int ecu_ref_init(ecu_ref_t *g, uint32_t period_us, assg_real_t r0);
  * \param cfg   the reference page (shape parameters and limits)
  * \param level optional level for HOLD, STEP and RAMP (NULL: HOLD holds the
  *              present output, STEP and RAMP use the page's targets)
- * \param stream the present inbox state; STREAM starts at its set-point if one was ever
- *               received (seq != 0), else it holds the present output; may be NULL
+ * \param stream the present inbox state; STREAM holds the present output until a set-point
+ *               arrives after the start (its seq differs from this one); may be NULL
  * \return ECU_OK, ECU_ERR_NULL, ECU_ERR_STATE (not initialised), ECU_ERR_ARG (mode)
  */
 int ecu_ref_start(ecu_ref_t *g, const ecu_page_ref_t *cfg, uint32_t mode, const assg_real_t *level,
@@ -148,6 +199,22 @@ int ecu_ref_shape_at(const ecu_ref_t *g, uint32_t n, assg_real_t *s);
  * \return 1 if it does, else 0 (the inbox refuses it with ECU_ERR_RANGE)
  */
 int ecu_ref_level_ok(assg_real_t level);
+
+/**
+ * \brief The sinusoid's own peak speed A 2 pi f and acceleration A (2 pi f)^2 (saturated).
+ * \return ECU_OK, ECU_ERR_NULL
+ */
+int ecu_ref_sine_peaks(const ecu_page_ref_t *cfg, assg_real_t *v_peak, assg_real_t *a_peak);
+
+/**
+ * \brief Whether the page's sinusoid is feasible: its own peak speed and acceleration are
+ *        at most ECU_REF_SHARE_PCT of v_max and a_max (a limit of 0 is off).
+ * \return 1 if it is, else 0 (the parameter set is refused)
+ */
+int ecu_ref_shape_ok(const ecu_page_ref_t *cfg);
+
+/** \brief The limiter's counters. \return ECU_OK, ECU_ERR_NULL, ECU_ERR_STATE */
+int ecu_ref_info(const ecu_ref_t *g, ecu_ref_info_t *info);
 
 #ifdef __cplusplus
 }

@@ -402,6 +402,216 @@ static void test_a_streamed_jump_should_be_shaped_and_a_smooth_stream_pass(void 
     assert_true(g.limited_ticks > 300u);
 }
 
+/* ---- issue 25: the limiter joins a moving shape inside its range --------------------- */
+
+/* one sinusoid started at r0 (at rest): the reference's range over 10 s, and the first
+ * tick from which it equals the shape bit for bit to the end (0: never) */
+static unsigned sine_run(double r0, double off, double amp, double f, double a_max, double *lo, double *hi)
+{
+    unsigned k, joined = 0;
+    setup_cfg(1000.0, a_max);
+    cfg.sine_offset_mm = fw_r(off);
+    cfg.sine_amplitude_mm = fw_r(amp);
+    cfg.sine_freq_hz = fw_r(f);
+    cfg.sine_phase_rad = fw_r(0.0);
+    assert_int_equal(ecu_ref_init(&g, 1000u, fw_r(r0)), ECU_OK);
+    assert_int_equal(ecu_ref_start(&g, &cfg, ECU_REF_SINE, NULL, NULL), ECU_OK);
+    run(r_buf, 10000, NULL);
+    *lo = 1e9;
+    *hi = -1e9;
+    for (k = 0; k < 10000; k++) {
+        assg_real_t sh;
+        assert_int_equal(ecu_ref_shape_at(&g, k, &sh), ECU_OK);
+        *lo = fmin(*lo, r_buf[k]);
+        *hi = fmax(*hi, r_buf[k]);
+        if (r_buf[k] != fw_d(sh)) {
+            joined = 0;
+        } else if (joined == 0) {
+            joined = k;
+        }
+    }
+    return joined;
+}
+
+/* The table of issue 25: the vECU idles at 253.5 mm, the sinusoids start at their offset.
+ * The old limiter's reference ran 83.4-406.0 mm for the defaults (and hunted to the end);
+ * the reference must stay inside the commanded range (0.5 mm, the issue's tolerance) and
+ * join the shape.  Fails on the old code (its braking law ignored the shape's own motion). */
+static void test_a_sinusoid_started_off_its_start_should_stay_inside_its_range(void **state)
+{
+    static const double rows[5][4] = {
+        /* offset, amplitude, frequency, a_max (the issue's rows, then at the new default) */
+        { 250.0, 100.0, 0.5, 1000.0 }, { 240.0, 120.0, 0.45, 1000.0 }, { 250.0, 60.0, 0.5, 1000.0 },
+        { 250.0, 100.0, 0.5, 5000.0 }, { 250.0, 100.0, 0.5, 2000.0 },
+    };
+    unsigned i;
+    (void)state;
+    for (i = 0; i < 5u; i++) {
+        double lo, hi;
+        const unsigned joined = sine_run(253.5, rows[i][0], rows[i][1], rows[i][2], rows[i][3], &lo, &hi);
+        print_message("sine %.0f+-%.0f mm %.2f Hz, a_max %.0f: reference %.2f..%.2f mm, joined at %u ms\n",
+                      rows[i][0], rows[i][1], rows[i][2], rows[i][3], lo, hi, joined);
+        assert_true(lo >= rows[i][0] - rows[i][1] - 0.5 && hi <= rows[i][0] + rows[i][1] + 0.5);
+        assert_true(joined > 0u && joined < 2000u);
+    }
+}
+
+/* a small deterministic generator (the property test's draws) */
+static uint32_t rng_state;
+static double rnd(double lo, double hi)
+{
+    rng_state = rng_state * 1664525u + 1013904223u;
+    return lo + (hi - lo) * (double)(rng_state >> 8) / 16777216.0;
+}
+
+/* the braking curves' share of the acceleration (ecu_ref.h: 15/16) */
+#define CURVE (15.0 / 16.0)
+
+/* time-optimal rest-to-rest move over d at v, a (ticks of 1 ms) */
+static double move_ticks(double d, double v, double a)
+{
+    const double t = (v <= 0.0 || d * a < v * v) ? 2.0 * sqrt(d / a) : d / v + v / a;
+    return t / DT;
+}
+
+/*
+ * Property: over random shapes (sinusoid, trapezoid, ramp, step, stream), start points and
+ * limits, the reference (1) stays inside the envelope: the range of the commanded shape
+ * widened by the start point, and once inside the range it never leaves it again (to
+ * a_max dt^2 / 4 + 4 LSB); (2) keeps v_max and a_max while it differs from the shape;
+ * (3) joins the shape within the documented time (ecu_ref.h) and (4) then equals it bit for
+ * bit.  The range is computed here from the parameters, not from the generator.
+ */
+static void test_the_limiter_should_keep_the_envelope_join_in_time_and_then_follow_exactly(void **state)
+{
+    unsigned trial;
+    (void)state;
+    rng_state = 25u;
+    for (trial = 0; trial < 400u; trial++) {
+        const unsigned kind = trial % 5u, n = 8000u;
+        const double v_max = rnd(200.0, 3000.0), a_max = rnd(500.0, 20000.0);
+        const double r0 = rnd(20.0, 480.0);
+        double lo, hi, join_bound, tol = 0.25 * a_max * DT * DT + 4.0 * LSB;
+        unsigned k, joined = 0, inside_lo = 0, inside_hi = 0, last_off = 0;
+        double last_e = 0.0;
+        ecu_ref_stream_t in;
+        memset(&in, 0, sizeof in);
+        setup_cfg(v_max, a_max);
+        assert_int_equal(ecu_ref_init(&g, 1000u, fw_r(r0)), ECU_OK);
+        if (kind == 0u) { /* sinusoid within 90 % of both limits */
+            const double f = rnd(0.05, 2.0);
+            const double w = 2.0 * PI * f, amax_amp = fmin(0.9 * v_max / w, 0.9 * a_max / (w * w));
+            const double amp = rnd(1.0, fmin(150.0, amax_amp)), off = rnd(20.0 + amp, 480.0 - amp);
+            const double ph = rnd(-3.0, 3.0);
+            const double R = CURVE * (a_max - amp * w * w), V = v_max - amp * w;
+            const double e0 = fabs(r0 - (off + amp * sin(ph))), d0 = amp * w;
+            const double dist = e0 + d0 * d0 / (2.0 * R);
+            cfg.sine_offset_mm = fw_r(off);
+            cfg.sine_amplitude_mm = fw_r(amp);
+            cfg.sine_freq_hz = fw_r(f);
+            cfg.sine_phase_rad = fw_r(ph);
+            lo = off - amp;
+            hi = off + amp;
+            join_bound = d0 / R / DT + move_ticks(dist, V, R) + 10.0;
+            assert_int_equal(ecu_ref_start(&g, &cfg, ECU_REF_SINE, NULL, NULL), ECU_OK);
+        } else if (kind == 1u) { /* trapezoid with edges below v_max */
+            const double a = rnd(20.0, 480.0), b = rnd(20.0, 480.0), span = fabs(a - b);
+            const double rise = fmax(span / v_max, 0.001) * rnd(1.0, 3.0), fall = fmax(span / v_max, 0.001) * rnd(1.0, 3.0);
+            cfg.trap_low_mm = fw_r(a);
+            cfg.trap_high_mm = fw_r(b);
+            cfg.trap_start_s = fw_r(rnd(0.0, 1.0));
+            cfg.trap_rise_s = fw_r(rise);
+            cfg.trap_fall_s = fw_r(fall);
+            cfg.trap_hold_high_s = fw_r(rnd(0.0, 2.0));
+            cfg.trap_hold_low_s = fw_r(rnd(0.0, 2.0));
+            lo = fmin(a, b);
+            hi = fmax(a, b);
+            /* a start away from a corner-free shape: as a standing target, plus its motion */
+            join_bound = move_ticks(fabs(r0 - a) + span, v_max - span / rise, CURVE * a_max) +
+                         (span / rise) / (CURVE * a_max) / DT * 2.0 + 10.0;
+            assert_int_equal(ecu_ref_start(&g, &cfg, ECU_REF_TRAPEZOID, NULL, NULL), ECU_OK);
+        } else if (kind == 2u) { /* ramp */
+            const double target = rnd(20.0, 480.0), rate = rnd(1.0, 500.0);
+            const double d = fabs(target - r0), vr = fmin(rate, v_max);
+            cfg.ramp_rate_mm_s = fw_r(rate);
+            lo = fmin(r0, target);
+            hi = fmax(r0, target);
+            join_bound = d / vr / DT + 2.0 * vr / (CURVE * a_max) / DT + 10.0; /* reaches the target for good */
+            assert_int_equal(ecu_ref_start(&g, &cfg, ECU_REF_RAMP, &(assg_real_t){ fw_r(target) }, NULL), ECU_OK);
+        } else if (kind == 3u) { /* step: time-optimal rest to rest */
+            const double target = rnd(20.0, 480.0);
+            lo = fmin(r0, target);
+            hi = fmax(r0, target);
+            join_bound = move_ticks(fabs(target - r0), v_max, CURVE * a_max) + 3.0;
+            assert_int_equal(ecu_ref_start(&g, &cfg, ECU_REF_STEP, &(assg_real_t){ fw_r(target) }, NULL), ECU_OK);
+        } else { /* stream: set-points at random times, then the last one held */
+            lo = hi = r0;
+            join_bound = 0.0;
+            assert_int_equal(ecu_ref_start(&g, &cfg, ECU_REF_STREAM, NULL, &in), ECU_OK);
+        }
+        {
+            double prev = r0, v_prev = 0.0, last_sp_tick = 0.0;
+            for (k = 0; k < n; k++) {
+                assg_real_t x, sh;
+                double rk, v;
+                if (kind == 4u && k < 3000u && rnd(0.0, 1.0) < 0.004) {
+                    const double sp = rnd(20.0, 480.0);
+                    in.setpoint_mm = fw_r(sp);
+                    in.seq++;
+                    /* the set-point, and where the output stops from its present speed at a_max */
+                    const double stop = v_prev * fabs(v_prev) / (2.0 * a_max) + v_prev * DT;
+                    lo = fmin(fmin(lo, sp), prev + fmin(stop, 0.0));
+                    hi = fmax(fmax(hi, sp), prev + fmax(stop, 0.0));
+                    last_sp_tick = (double)k;
+                    /* from wherever the output is, at any speed: stop, then a rest-to-rest move */
+                    join_bound = (double)k + v_max / a_max / DT +
+                                 move_ticks(hi - lo + 0.5 * v_max * v_max / a_max, v_max, CURVE * a_max) + 3.0;
+                    inside_lo = inside_hi = 0u;
+                }
+                assert_int_equal(ecu_ref_step(&g, &in, &x), ECU_OK);
+                assert_int_equal(ecu_ref_shape_at(&g, k, &sh), ECU_OK);
+                rk = fw_d(x);
+                /* (1) the envelope */
+                if (kind != 4u || last_sp_tick == 0.0 || rk >= lo) {
+                    inside_lo |= (rk >= lo) ? 1u : 0u;
+                }
+                inside_hi |= (rk <= hi) ? 1u : 0u;
+                assert_true(rk >= fmin(lo, r0) - tol && rk <= fmax(hi, r0) + tol);
+                if (kind != 4u) {
+                    assert_true(!inside_lo || rk >= lo - tol);
+                    assert_true(!inside_hi || rk <= hi + tol);
+                }
+                /* (4) exact once joined (ramp, step, stream: the final level) */
+                if (rk == fw_d(sh)) {
+                    if (joined == 0u) {
+                        joined = k + 1u;
+                    }
+                } else {
+                    joined = 0u;
+                    last_off = k;
+                    last_e = rk - fw_d(sh);
+                    /* (2) the limits while joining */
+                    v = (rk - prev) / DT;
+                    assert_true(fabs(v) <= v_max * (1.0 + 1e-6) + 2.0 * LSB / DT);
+                    if (!(fabs(v - v_prev) <= a_max * DT * (1.0 + 1e-5) + 4.0 * LSB / DT)) {
+                        print_message("trial %u kind %u k %u: r %.5f s %.5f v %.4f v_prev %.4f a_dt %.4f\n", trial, kind, k, rk, fw_d(sh), v, v_prev, a_max * DT);
+                    }
+                    assert_true(fabs(v - v_prev) <= a_max * DT * (1.0 + 1e-5) + 4.0 * LSB / DT);
+                }
+                v_prev = (rk - prev) / DT;
+                prev = rk;
+            }
+        }
+        /* (3) joined in time, and (4) exact from then to the end */
+        if (!(joined > 0u && (double)joined <= join_bound)) {
+            print_message("trial %u kind %u: r0 %.2f v_max %.0f a_max %.0f: joined at %u, bound %.0f; last off at %u by %g "
+                          "(sine %g+-%g %g Hz %g)\n", trial, kind, r0, v_max, a_max, joined, join_bound, last_off, last_e,
+                          fw_d(cfg.sine_offset_mm), fw_d(cfg.sine_amplitude_mm), fw_d(cfg.sine_freq_hz), fw_d(cfg.sine_phase_rad));
+        }
+        assert_true(joined > 0u && (double)joined <= join_bound);
+    }
+}
+
 static void test_ecu_ref_functions_should_check_their_arguments(void **state)
 {
     assg_real_t x;
@@ -436,6 +646,8 @@ int main(void)
         cmocka_unit_test(test_the_reference_should_stay_inside_the_stroke_window),
         cmocka_unit_test(test_levels_outside_the_stroke_should_be_refused),
         cmocka_unit_test(test_a_streamed_jump_should_be_shaped_and_a_smooth_stream_pass),
+        cmocka_unit_test(test_a_sinusoid_started_off_its_start_should_stay_inside_its_range),
+        cmocka_unit_test(test_the_limiter_should_keep_the_envelope_join_in_time_and_then_follow_exactly),
         cmocka_unit_test(test_ecu_ref_functions_should_check_their_arguments),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
