@@ -209,6 +209,36 @@ int ecu_app_init(ecu_app_t *app, const ecu_hal_t *hal)
     return ECU_OK;
 }
 
+/* Record why a frame or call was refused (Diagnostics page 8) and return st. */
+static int refuse(ecu_app_t *a, int st, uint32_t reason)
+{
+    a->diag.rej_reason = reason;
+    if (a->diag.rejections < UINT32_MAX) {
+        a->diag.rejections++;
+    }
+    return st;
+}
+
+/* A commanded level (HOLD, STEP, RAMP level, set-point): finite, inside the stroke and
+ * inside the reference window (the sensor window and the running controller's range). */
+static int level_ok(const ecu_app_t *a, assg_real_t level)
+{
+    assg_real_t lo = ASSG_R(0.0), hi = ASSG_R(0.0);
+    (void)ecu_params_ref_window(&a->params, &lo, &hi);
+    return (ecu_ref_level_ok(level) && level >= lo && level <= hi) ? 1 : 0;
+}
+
+/* In RUN: the piston, the reference and the running shape's envelope stay inside the
+ * reference window of the parameter set in effect (a write that moves the running
+ * controller's range over them would fault the loop at once). */
+static int run_fits(const ecu_app_t *a)
+{
+    assg_real_t lo = ASSG_R(0.0), hi = ASSG_R(0.0);
+    (void)ecu_params_ref_window(&a->params, &lo, &hi);
+    return (a->y >= lo && a->y <= hi && a->r >= lo && a->r <= hi && a->ref.env_lo >= lo && a->ref.env_hi <= hi) ? 1
+                                                                                                                   : 0;
+}
+
 /* ---- inbox ------------------------------------------------------------------- */
 int ecu_app_request(ecu_app_t *app, uint32_t req)
 {
@@ -236,9 +266,8 @@ int ecu_app_set_reference(ecu_app_t *app, uint32_t mode, const assg_real_t *leve
     if (mode >= (uint32_t)ECU_REF_MODE_COUNT) {
         return ECU_ERR_ARG;
     }
-    if (level != NULL && !(ecu_ref_level_ok(*level) && *level >= app->params.mon.pos_min_mm &&
-                           *level <= app->params.mon.pos_max_mm)) {
-        return ECU_ERR_RANGE;
+    if (level != NULL && !level_ok(app, *level)) {
+        return refuse(app, ECU_ERR_RANGE, ECU_REJ_WINDOW);
     }
     app->inbox.ref_pending = 1u;
     app->inbox.ref_mode = mode;
@@ -255,9 +284,14 @@ int ecu_app_stream_setpoint(ecu_app_t *app, assg_real_t setpoint_mm)
     if (!app_ok(app)) {
         return ECU_ERR_STATE;
     }
-    if (!(ecu_ref_level_ok(setpoint_mm) && setpoint_mm >= app->params.mon.pos_min_mm &&
-          setpoint_mm <= app->params.mon.pos_max_mm)) {
-        return ECU_ERR_RANGE;
+    if (!level_ok(app, setpoint_mm)) {
+        return refuse(app, ECU_ERR_RANGE, ECU_REJ_WINDOW);
+    }
+    /* only a running stream takes set-points (one kept for later would move the actuator
+     * when nobody expects it): in RUN with STREAM running or about to start */
+    if (!(app->mode == ECU_MODE_RUN &&
+          (app->inbox.ref_pending ? app->inbox.ref_mode : app->ref.mode) == (uint32_t)ECU_REF_STREAM)) {
+        return refuse(app, ECU_ERR_STATE, ECU_REJ_STATE);
     }
     app->inbox.stream.setpoint_mm = setpoint_mm;
     app->inbox.stream.seq++;
@@ -283,16 +317,23 @@ int ecu_app_param_write(ecu_app_t *app, uint32_t id, ecu_pval_t v)
     if (d->page == ECU_PAGE_TASK && d->offset == (uint16_t)offsetof(ecu_page_task_t, period_us) &&
         app->mode == ECU_MODE_RUN) {
         app->diag.param_rejects++;
-        return ECU_ERR_STATE;
+        return refuse(app, ECU_ERR_STATE, ECU_REJ_STATE);
     }
     old_kind = app->params.task.controller;
     {
         const ecu_params_check_t chk = ctl_check(app);
+        ecu_pval_t was;
+        (void)ecu_params_get(&app->params, id, &was);
         st = ecu_params_write(&app->params, &app->shadow, &chk, id, v);
-    }
-    if (st != ECU_OK) {
-        app->diag.param_rejects++;
-        return st;
+        if (st != ECU_OK) {
+            app->diag.param_rejects++;
+            return refuse(app, st, (st == ECU_ERR_REJECTED) ? ecu_params_reason(&app->shadow, &chk) : ECU_REJ_RANGE);
+        }
+        if (app->mode == ECU_MODE_RUN && !run_fits(app)) {
+            (void)ecu_params_write(&app->params, &app->shadow, &chk, id, was); /* the old set: valid */
+            app->diag.param_rejects++;
+            return refuse(app, ECU_ERR_REJECTED, ECU_REJ_POSITION);
+        }
     }
     app->diag.param_writes++;
     if (app->params.task.period_us != app->period_us) {
@@ -437,9 +478,14 @@ int ecu_app_period_us(const ecu_app_t *app, uint32_t *period_us)
 /* ---- the protocol layer's view of the application (ecu_proto.h) ------------------- */
 /* The state of this tick and the functions the master's frames may call: the protocol
  * does not include this module's header, so the two do not depend on each other. */
+static uint32_t reject_reason(const ecu_app_t *app)
+{
+    return app->diag.rej_reason;
+}
+
 static const ecu_proto_actions_t proto_actions = {
-    ecu_app_request,       ecu_app_select_controller, ecu_app_set_reference,
-    ecu_app_stream_setpoint, ecu_app_param_write,     ecu_app_param_read,
+    ecu_app_request,         ecu_app_select_controller, ecu_app_set_reference, ecu_app_stream_setpoint,
+    ecu_app_param_write,     ecu_app_param_read,        reject_reason,
 };
 
 static void proto_view(ecu_app_t *app, ecu_proto_app_t *v)
@@ -458,6 +504,10 @@ static void proto_view(ecu_app_t *app, ecu_proto_app_t *v)
     v->r = app->r;
     v->y = app->y;
     v->u_out = app->u_out;
+    v->ref_limited = (app->mode == ECU_MODE_RUN) ? app->ref.limited : 0u;
+    v->ref_limited_ticks = app->ref.limited_ticks;
+    v->ref_shape_limited = app->ref.shape_limited_ticks;
+    v->ref_worst = app->ref.shape_worst;
     v->act = &proto_actions;
 }
 

@@ -88,6 +88,8 @@ typedef struct {
     uint32_t setpoints;        /*!< streamed set-points received */
     uint32_t stream_stale;     /*!< streamed set-point timeouts */
     uint32_t ref_limited;      /*!< ticks in which the reference limiter acted */
+    uint32_t rejections;       /*!< refused references, set-points and parameter writes */
+    uint32_t rej_reason;       /*!< ecu_reject_t of the last of them */
     uint32_t hal_errors;       /*!< failed status outputs and other non-fatal HAL errors */
     uint32_t nv_saves;         /*!< parameter saves */
     ecu_nv_report_t nv_load;   /*!< what the load at start-up found */

@@ -8,6 +8,7 @@
 #include <string.h>
 
 #include "ecu_num.h"
+#include "ecu_ref.h"
 #include "ecu_param_defaults.h" /* generated from params/ctl_<kind>.ini and scenarios/<name>.ini */
 
 /* ---- defaults that are firmware choices (docs/firmware.md, "Parameters") -- */
@@ -28,10 +29,10 @@
 #define ECU_DEF_V_MAX 1000.0            /* mm/s; the paper's sinusoid peaks at 314 mm/s, the trapezoid at 200 */
 /* Shapes every level move (HOLD to a level, STEP, RAMP) and the catch-up of a trajectory
  * after a jump; the paper's own speed steps pass unchanged (ecu_ref.h), so the ECU still
- * reproduces the SIL.  A 250 mm move takes 1 s (peak 500 mm/s); a step to the edge of the
- * stroke window overshoots it by at most 0.84 mm on the virtual ECU's plant (a raw
- * 50 mm step at 1000 mm/s: 22 mm), inside ECU_REF_MARGIN_MM.  0 gives the raw step. */
-#define ECU_DEF_A_MAX 1000.0            /* mm/s^2 */
+ * reproduces the SIL.  The paper's sinusoid (250 +- 100 mm, 0.5 Hz) needs 987 mm/s^2 of
+ * its own: 2000 leaves it 49 %, and a sinusoid may need at most ECU_REF_SHARE_PCT (90 %)
+ * of a_max (issue 25: 1000 left it 1.3 %).  0 gives the raw step. */
+#define ECU_DEF_A_MAX 2000.0            /* mm/s^2 */
 #define ECU_DEF_STEP_MM 250.0           /* mid-stroke */
 #define ECU_DEF_RAMP_TARGET_MM 250.0
 #define ECU_DEF_RAMP_RATE 50.0          /* mm/s */
@@ -463,6 +464,60 @@ static int page_ranges_ok(const ecu_params_t *p, uint32_t page)
     return 1;
 }
 
+static const ecu_p_loop_t *ctl_loop(const ecu_params_t *p)
+{
+    switch (p->task.controller) {
+    case ECU_CTL_PID:
+        return &p->pid.loop;
+    case ECU_CTL_FPID:
+        return &p->fpid.pid.loop;
+    case ECU_CTL_SMCPID:
+        return &p->smcpid.loop;
+    default:
+        return &p->assg.smc.loop;
+    }
+}
+
+int ecu_params_ctl_range(const ecu_params_t *p, assg_real_t *y_min, assg_real_t *y_max)
+{
+    const ecu_p_loop_t *l;
+    if (p == NULL || y_min == NULL || y_max == NULL) {
+        return ECU_ERR_NULL;
+    }
+    l = ctl_loop(p);
+    *y_min = l->y_min_mm;
+    *y_max = l->y_max_mm;
+    return ECU_OK;
+}
+
+int ecu_params_ref_window(const ecu_params_t *p, assg_real_t *lo, assg_real_t *hi)
+{
+    const ecu_p_loop_t *l;
+    if (p == NULL || lo == NULL || hi == NULL) {
+        return ECU_ERR_NULL;
+    }
+    l = ctl_loop(p);
+    *lo = assg_max(assg_max(p->mon.pos_min_mm, ASSG_R(0.0)), ecu_real_add(l->y_min_mm, ASSG_R(ECU_REF_MARGIN_MM)));
+    *hi = assg_min(assg_min(p->mon.pos_max_mm, ASSG_R(ECU_STROKE_MM)),
+                   ecu_real_sub(l->y_max_mm, ASSG_R(ECU_REF_MARGIN_MM)));
+    return ECU_OK;
+}
+
+/* every shape of the reference page inside the window (the generator then keeps it
+ * ECU_REF_MARGIN_MM off the stroke's ends too) */
+static int ref_window_ok(const ecu_params_t *p)
+{
+    const ecu_page_ref_t *r = &p->ref;
+    assg_real_t lo = ASSG_R(0.0), hi = ASSG_R(0.0);
+    (void)ecu_params_ref_window(p, &lo, &hi);
+    return (within(ecu_real_sub(r->sine_offset_mm, r->sine_amplitude_mm), lo, hi) &&
+            within(ecu_real_add(r->sine_offset_mm, r->sine_amplitude_mm), lo, hi) &&
+            within(r->trap_low_mm, lo, hi) && within(r->trap_high_mm, lo, hi) &&
+            within(r->step_mm, lo, hi) && within(r->ramp_target_mm, lo, hi))
+               ? 1
+               : 0;
+}
+
 /* Cross-checks of one page (ranges already hold) */
 static int page_checks_ok(const ecu_params_t *p, uint32_t page, const ecu_params_check_t *scratch)
 {
@@ -473,18 +528,8 @@ static int page_checks_ok(const ecu_params_t *p, uint32_t page, const ecu_params
         return 1;
     case ECU_PAGE_MON:
         return (m->pos_min_mm < m->pos_max_mm) ? 1 : 0;
-    case ECU_PAGE_REF: {
-        /* every shape must stay inside the valid sensor range and the stroke (the
-         * generator then keeps it ECU_REF_MARGIN_MM off the stroke's ends) */
-        const assg_real_t lo = assg_max(m->pos_min_mm, ASSG_R(0.0));
-        const assg_real_t hi = assg_min(m->pos_max_mm, ASSG_R(ECU_STROKE_MM));
-        return (within(ecu_real_sub(r->sine_offset_mm, r->sine_amplitude_mm), lo, hi) &&
-                within(ecu_real_add(r->sine_offset_mm, r->sine_amplitude_mm), lo, hi) &&
-                within(r->trap_low_mm, lo, hi) && within(r->trap_high_mm, lo, hi) &&
-                within(r->step_mm, lo, hi) && within(r->ramp_target_mm, lo, hi))
-                   ? 1
-                   : 0;
-    }
+    case ECU_PAGE_REF:
+        return (ref_window_ok(p) && ecu_ref_shape_ok(r)) ? 1 : 0;
     case ECU_PAGE_PID:
         return (scratch->check(scratch->work, ECU_CTL_PID, p) == ECU_OK) ? 1 : 0;
     case ECU_PAGE_FPID:
@@ -523,6 +568,26 @@ int ecu_params_validate(const ecu_params_t *p, const ecu_params_check_t *scratch
         }
     }
     return ECU_OK;
+}
+
+uint32_t ecu_params_reason(const ecu_params_t *p, const ecu_params_check_t *scratch)
+{
+    uint32_t page;
+    if (p == NULL || scratch == NULL || scratch->check == NULL) {
+        return ECU_REJ_NONE;
+    }
+    for (page = 0; page < ECU_PAGE_COUNT; page++) {
+        if (!page_ranges_ok(p, page)) {
+            return ECU_REJ_RANGE;
+        }
+    }
+    if (!ref_window_ok(p)) {
+        return ECU_REJ_WINDOW;
+    }
+    if (!ecu_ref_shape_ok(&p->ref)) {
+        return ECU_REJ_INFEASIBLE;
+    }
+    return (ecu_params_validate(p, scratch, NULL) == ECU_OK) ? ECU_REJ_NONE : ECU_REJ_CONFIG;
 }
 
 int ecu_params_write(ecu_params_t *live, ecu_params_t *shadow, const ecu_params_check_t *scratch, uint32_t id,

@@ -241,6 +241,31 @@ int ecu_param_desc(uint32_t id, const ecu_param_desc_t **desc);
  *         build leaves the names out: ECU_PARAM_NAMES=0). */
 int ecu_param_find(const char *name, uint32_t *id);
 
+/** \brief Why the ECU refused a command, a reference, a set-point or a parameter write
+ *         (Diagnostics page 8; ParamResponse Result Envelope and Infeasible). */
+typedef enum {
+    ECU_REJ_NONE = 0,
+    ECU_REJ_RANGE = 1,      /*!< the value is outside its own range (parameter or signal) */
+    ECU_REJ_WINDOW = 2,     /*!< a level or shape outside the reference window (ecu_params_ref_window) */
+    ECU_REJ_INFEASIBLE = 3, /*!< the sinusoid needs more than ECU_REF_SHARE_PCT of v_max or a_max */
+    ECU_REJ_STATE = 4,      /*!< not accepted in this mode or shape (a set-point while not streaming) */
+    ECU_REJ_CONFIG = 5,     /*!< the controller or the monitors refuse the configuration */
+    ECU_REJ_POSITION = 6,   /*!< in RUN: the present position or reference would leave the controller's range */
+    ECU_REJ_COUNT = 7
+} ecu_reject_t;
+
+/**
+ * \brief The window every commanded level and every shape must stay in:
+ *        [max(0, mon.pos_min_mm, y_min + ECU_REF_MARGIN_MM), min(ECU_STROKE_MM, mon.pos_max_mm,
+ *        y_max - ECU_REF_MARGIN_MM)], y_min and y_max of the controller task.controller selects
+ *        (that controller faults outside its range; the margin is the overshoot's, ecu_ref.h).
+ * \return ECU_OK, ECU_ERR_NULL
+ */
+int ecu_params_ref_window(const ecu_params_t *p, assg_real_t *lo, assg_real_t *hi);
+
+/** \brief The measurement range [y_min, y_max] of the controller task.controller selects. */
+int ecu_params_ctl_range(const ecu_params_t *p, assg_real_t *y_min, assg_real_t *y_max);
+
 /** \brief Fill every page with its defaults. */
 int ecu_params_defaults(ecu_params_t *p);
 /** \brief Fill one page with its defaults. */
@@ -266,6 +291,13 @@ typedef struct {
  * \return ECU_OK, ECU_ERR_NULL, ECU_ERR_RANGE or ECU_ERR_REJECTED
  */
 int ecu_params_validate(const ecu_params_t *p, const ecu_params_check_t *scratch, uint32_t *bad_page);
+
+/**
+ * \brief Why \p p does not validate (call after ecu_params_validate failed).
+ * \return an ecu_reject_t: ECU_REJ_RANGE, ECU_REJ_WINDOW, ECU_REJ_INFEASIBLE or ECU_REJ_CONFIG
+ *         (ECU_REJ_NONE if it validates, or for NULL arguments)
+ */
+uint32_t ecu_params_reason(const ecu_params_t *p, const ecu_params_check_t *scratch);
 
 /**
  * \brief Validated write with rollback: range check, then the new value is

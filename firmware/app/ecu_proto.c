@@ -288,6 +288,7 @@ static void send_status(const ecu_proto_app_t *a)
     m.ref_shape = (uint8_t)a->ref_mode;
     m.sensor_valid = (uint8_t)a->y_valid;
     m.master_alive = (uint8_t)master_alive(a->proto);
+    m.ref_limited = (uint8_t)(a->ref_limited != 0u);
     m.fault = (uint16_t)a->fault;
     m.tick = a->ticks;
     (void)assg_can_status_pack(buf, &m, sizeof buf);
@@ -356,7 +357,30 @@ static void diag_page6(const ecu_proto_diag_t *d, struct assg_can_diagnostics_t 
     }
 }
 
-#define DIAG_PAGES 7u
+/* Diagnostics page 7: the reference limiter; page 8: the last refusal with its reason and
+ * the reference window in effect */
+static void diag_page7(const ecu_proto_app_t *a, struct assg_can_diagnostics_t *m)
+{
+    const uint32_t per10 = (a->proto->period_us > 0u) ? (10000u / a->proto->period_us) : 1u;
+    const uint32_t t10 = a->ref_shape_limited / ((per10 > 0u) ? per10 : 1u);
+    m->ref_limited_ticks = a->ref_limited_ticks;
+    m->ref_worst = (uint16_t)to_raw(a->ref_worst, 100, 0, 65535);
+    m->ref_shape_limited = sat8(t10);
+}
+
+static void diag_page8(const ecu_proto_app_t *a, struct assg_can_diagnostics_t *m)
+{
+    const ecu_proto_diag_t *d = &a->proto->diag;
+    assg_real_t lo = ASSG_R(0.0), hi = ASSG_R(0.0);
+    (void)ecu_params_ref_window(a->params, &lo, &hi);
+    m->reject_source = (uint8_t)d->rej_source;
+    m->reject_reason = (uint8_t)d->rej_reason;
+    m->reject_param = (uint16_t)((d->rej_param <= 0xFFFFu) ? d->rej_param : 0xFFFFu);
+    m->window_lo = (int16_t)to_raw(lo, 10, -32768, 32767);
+    m->window_hi = (int16_t)to_raw(hi, 10, -32768, 32767);
+}
+
+#define DIAG_PAGES 9u
 
 static void send_diag(const ecu_proto_app_t *a)
 {
@@ -395,8 +419,14 @@ static void send_diag(const ecu_proto_app_t *a)
         case 5u:
             diag_page5(d, &m);
             break;
-        default:
+        case 6u:
             diag_page6(d, &m);
+            break;
+        case 7u:
+            diag_page7(a, &m);
+            break;
+        default:
+            diag_page8(a, &m);
             break;
         }
         (void)assg_can_diagnostics_pack(buf, &m, sizeof buf);
@@ -509,6 +539,16 @@ static int request_allowed(uint32_t mode, uint32_t request)
     return (mode <= ECU_MODE_FAULT && (request_modes[request] & MB(mode)) != 0u) ? 1 : 0;
 }
 
+/* record the reason of a refusal (Diagnostics page 8) and return the verdict */
+static uint32_t refused(const ecu_proto_app_t *a, uint32_t source, uint32_t reason, uint32_t param, uint32_t verdict)
+{
+    ecu_proto_diag_t *d = &a->proto->diag;
+    d->rej_source = source;
+    d->rej_reason = reason;
+    d->rej_param = param;
+    return verdict;
+}
+
 static uint32_t do_command(const ecu_proto_app_t *a, const ecu_can_frame_t *f)
 {
     struct assg_can_command_t m;
@@ -519,11 +559,13 @@ static uint32_t do_command(const ecu_proto_app_t *a, const ecu_can_frame_t *f)
         return ECU_PROTO_REJ_RANGE;
     }
     if (!request_allowed(a->mode, m.request)) {
-        return ECU_PROTO_REJ_STATE;
+        return refused(a, ASSG_CAN_DIAGNOSTICS_REJECT_SOURCE_COMMAND_CHOICE, ECU_REJ_STATE, 0xFFFFu,
+                       ECU_PROTO_REJ_STATE);
     }
     if (m.controller != ASSG_CAN_COMMAND_CONTROLLER_KEEP_CHOICE && m.controller != a->params->task.controller) {
         if (a->act->select_controller(a->app, m.controller) != ECU_OK) {
-            return ECU_PROTO_REJ_STATE;
+            return refused(a, ASSG_CAN_DIAGNOSTICS_REJECT_SOURCE_COMMAND_CHOICE, a->act->reject_reason(a->app),
+                           0xFFFFu, ECU_PROTO_REJ_STATE);
         }
     }
     switch (m.request) {
@@ -562,11 +604,17 @@ static uint32_t do_reference(const ecu_proto_app_t *a, const ecu_can_frame_t *f)
     struct assg_can_reference_t m;
     assg_real_t level = ASSG_R(0.0);
     (void)assg_can_reference_unpack(&m, f->data, f->len);
-    if (m.shape >= ECU_REF_MODE_COUNT || (m.has_level && !pos_ok(a, m.level, &level))) {
-        return ECU_PROTO_REJ_RANGE;
+    if (m.shape >= ECU_REF_MODE_COUNT) {
+        return refused(a, ASSG_CAN_DIAGNOSTICS_REJECT_SOURCE_REFERENCE_CHOICE, ECU_REJ_RANGE, 0xFFFFu,
+                       ECU_PROTO_REJ_RANGE);
+    }
+    if (m.has_level && !pos_ok(a, m.level, &level)) {
+        return refused(a, ASSG_CAN_DIAGNOSTICS_REJECT_SOURCE_REFERENCE_CHOICE, ECU_REJ_WINDOW, 0xFFFFu,
+                       ECU_PROTO_REJ_RANGE);
     }
     if (a->act->set_reference(a->app, m.shape, m.has_level ? &level : NULL) != ECU_OK) {
-        return ECU_PROTO_REJ_RANGE;
+        return refused(a, ASSG_CAN_DIAGNOSTICS_REJECT_SOURCE_REFERENCE_CHOICE, a->act->reject_reason(a->app),
+                       0xFFFFu, ECU_PROTO_REJ_RANGE);
     }
     return ECU_PROTO_ACCEPTED;
 }
@@ -575,9 +623,16 @@ static uint32_t do_setpoint(const ecu_proto_app_t *a, const ecu_can_frame_t *f)
 {
     struct assg_can_setpoint_t m;
     assg_real_t mm = ASSG_R(0.0);
+    int st;
     (void)assg_can_setpoint_unpack(&m, f->data, f->len);
-    if (!pos_ok(a, m.position, &mm) || a->act->stream_setpoint(a->app, mm) != ECU_OK) {
-        return ECU_PROTO_REJ_RANGE;
+    if (!pos_ok(a, m.position, &mm)) {
+        return refused(a, ASSG_CAN_DIAGNOSTICS_REJECT_SOURCE_SETPOINT_CHOICE, ECU_REJ_WINDOW, 0xFFFFu,
+                       ECU_PROTO_REJ_RANGE);
+    }
+    st = a->act->stream_setpoint(a->app, mm);
+    if (st != ECU_OK) {
+        return refused(a, ASSG_CAN_DIAGNOSTICS_REJECT_SOURCE_SETPOINT_CHOICE, a->act->reject_reason(a->app), 0xFFFFu,
+                       (st == ECU_ERR_STATE) ? ECU_PROTO_REJ_STATE : ECU_PROTO_REJ_RANGE);
     }
     return ECU_PROTO_ACCEPTED;
 }
@@ -624,10 +679,14 @@ static uint32_t do_param(const ecu_proto_app_t *a, const ecu_can_frame_t *f)
                 verdict = ECU_PROTO_REJ_STATE;
                 result = ASSG_CAN_PARAM_RESPONSE_RESULT_STATE_CHOICE;
                 break;
-            case ECU_ERR_REJECTED:
+            case ECU_ERR_REJECTED: {
+                const uint32_t why = a->act->reject_reason(a->app);
                 verdict = ECU_PROTO_REJ_RANGE;
-                result = ASSG_CAN_PARAM_RESPONSE_RESULT_REJECTED_CHOICE;
+                result = (why == ECU_REJ_WINDOW || why == ECU_REJ_POSITION) ? ASSG_CAN_PARAM_RESPONSE_RESULT_ENVELOPE_CHOICE
+                         : (why == ECU_REJ_INFEASIBLE) ? ASSG_CAN_PARAM_RESPONSE_RESULT_INFEASIBLE_CHOICE
+                                                       : ASSG_CAN_PARAM_RESPONSE_RESULT_REJECTED_CHOICE;
                 break;
+            }
             default:
                 verdict = ECU_PROTO_REJ_RANGE;
                 result = ASSG_CAN_PARAM_RESPONSE_RESULT_RANGE_CHOICE;
@@ -635,6 +694,15 @@ static uint32_t do_param(const ecu_proto_app_t *a, const ecu_can_frame_t *f)
             }
             /* a write of the CAN page re-configures this layer: ecu_app_param_write calls ecu_proto_config */
         }
+    }
+    if (m.op == ASSG_CAN_PARAM_REQUEST_OP_WRITE_CHOICE && result != ASSG_CAN_PARAM_RESPONSE_RESULT_OK_CHOICE) {
+        const uint32_t why = (result == ASSG_CAN_PARAM_RESPONSE_RESULT_STATE_CHOICE) ? ECU_REJ_STATE
+                             : (result == ASSG_CAN_PARAM_RESPONSE_RESULT_ENVELOPE_CHOICE ||
+                                result == ASSG_CAN_PARAM_RESPONSE_RESULT_INFEASIBLE_CHOICE ||
+                                result == ASSG_CAN_PARAM_RESPONSE_RESULT_REJECTED_CHOICE)
+                                 ? a->act->reject_reason(a->app)
+                                 : ECU_REJ_RANGE;
+        (void)refused(a, ASSG_CAN_DIAGNOSTICS_REJECT_SOURCE_PARAM_REQUEST_CHOICE, why, m.param_id, verdict);
     }
     send_param_response(a, &m, result);
     return verdict;

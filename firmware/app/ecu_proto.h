@@ -92,6 +92,10 @@ typedef struct {
     uint32_t link_reads;           /*!< can_stats calls that succeeded */
     ecu_clock_state_t clock;       /*!< the HAL's clock_state as of the last Diagnostics period;
                                         source ECU_CLOCK_NOT_MEASURED without clock_state */
+    uint32_t rej_source;           /*!< the message of the last refusal with a reason (Diagnostics page 8:
+                                        1 Command, 2 Reference, 3 Setpoint, 4 ParamRequest; 0 none) */
+    uint32_t rej_reason;           /*!< its ecu_reject_t */
+    uint32_t rej_param;            /*!< its parameter id (0xFFFF for the other messages) */
 } ecu_proto_diag_t;
 
 /** \brief State of the protocol layer (part of ecu_app_t). */
@@ -119,6 +123,7 @@ typedef struct {
     int (*stream_setpoint)(struct ecu_app *app, assg_real_t setpoint_mm);
     int (*param_write)(struct ecu_app *app, uint32_t id, ecu_pval_t v);
     int (*param_read)(const struct ecu_app *app, uint32_t id, ecu_pval_t *v);
+    uint32_t (*reject_reason)(const struct ecu_app *app); /*!< ecu_reject_t of the last refused call */
 } ecu_proto_actions_t;
 
 /** \brief What the protocol layer sees of the application (filled by ecu_app.c before each
@@ -136,6 +141,10 @@ typedef struct {
     uint32_t ticks;                /*!< control task executions */
     uint32_t overruns;             /*!< ticks that took longer than the period */
     assg_real_t r, y, u_out;       /*!< reference, position and motor command of this tick */
+    uint32_t ref_limited;          /*!< the reference differs from the commanded shape (Status RefLimited) */
+    uint32_t ref_limited_ticks;    /*!< ticks it did, since start-up */
+    uint32_t ref_shape_limited;    /*!< ticks it did, since the running shape started */
+    assg_real_t ref_worst;         /*!< the largest distance from the shape in those ticks [mm] */
     const ecu_proto_actions_t *act; /*!< the actions (every member set) */
 } ecu_proto_app_t;
 

@@ -588,18 +588,3 @@ int ecu_ref_shape_ok(const ecu_page_ref_t *cfg)
     }
     return 1;
 }
-
-int ecu_ref_info(const ecu_ref_t *g, ecu_ref_info_t *info)
-{
-    if (g == NULL || info == NULL) {
-        return ECU_ERR_NULL;
-    }
-    if (g->ready != ECU_REF_MAGIC_READY) {
-        return ECU_ERR_STATE;
-    }
-    info->limited = g->limited;
-    info->limited_ticks = g->limited_ticks;
-    info->shape_limited_ticks = g->shape_limited_ticks;
-    info->shape_worst_mm = g->shape_worst;
-    return ECU_OK;
-}

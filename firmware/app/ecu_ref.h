@@ -98,14 +98,6 @@ extern "C" {
  */
 #define ECU_REF_ENV_TOL_MM 0.5
 
-/** \brief What the limiter did (Status and Diagnostics). */
-typedef struct {
-    uint8_t limited;              /*!< the last step differed from the shape */
-    uint32_t limited_ticks;       /*!< steps that differed, since init */
-    uint32_t shape_limited_ticks; /*!< steps that differed, since the running shape started */
-    assg_real_t shape_worst_mm;   /*!< largest distance from the shape in those steps */
-} ecu_ref_info_t;
-
 /** \brief Streamed set-point, as the protocol layer leaves it in the inbox. */
 typedef struct {
     assg_real_t setpoint_mm;   /*!< latest set-point */
@@ -212,9 +204,6 @@ int ecu_ref_sine_peaks(const ecu_page_ref_t *cfg, assg_real_t *v_peak, assg_real
  * \return 1 if it is, else 0 (the parameter set is refused)
  */
 int ecu_ref_shape_ok(const ecu_page_ref_t *cfg);
-
-/** \brief The limiter's counters. \return ECU_OK, ECU_ERR_NULL, ECU_ERR_STATE */
-int ecu_ref_info(const ecu_ref_t *g, ecu_ref_info_t *info);
 
 #ifdef __cplusplus
 }

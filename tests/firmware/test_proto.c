@@ -332,14 +332,14 @@ static void test_reference_and_setpoint_frames_should_drive_the_reference(void *
     (void)state;
     start_idle(&app, &hal);
     assert_int_equal(rx(&app, refr(0u, ASSG_CAN_REFERENCE_SHAPE_STREAM_CHOICE, 0, 0.0)), ECU_PROTO_ACCEPTED);
-    assert_int_equal(rx(&app, setp(1u, 262.5)), ECU_PROTO_ACCEPTED);
+    assert_int_equal(rx(&app, setp(1u, 262.5)), ECU_PROTO_REJ_STATE); /* not streaming yet: refused */
     assert_int_equal(rx(&app, cmd(2u, ASSG_CAN_COMMAND_REQUEST_ENABLE_CHOICE, 15u)), ECU_PROTO_ACCEPTED);
     fw_run(&app, 1);
     assert_int_equal(ecu_app_get_status(&app, &st), ECU_OK);
     assert_int_equal(st.ref_mode, ECU_REF_STREAM);
     fw_can_push((ecu_can_frame_t[]){ setp(3u, 262.5) });
     fw_run(&app, 300); /* the limiter takes the reference there: a 12.5 mm catch-up at the default
-                        * ref.a_max_mm_s2 takes 2 sqrt(12.5 / 1000) s = 0.22 s */
+                        * ref.a_max_mm_s2 takes 2 sqrt(12.5 / (15/16 2000)) s = 0.16 s */
     assert_int_equal(ecu_app_get_status(&app, &st), ECU_OK);
     assert_near(fw_d(st.r_mm), 262.5, 1e-3);
     /* out of the sensor range, a shape that does not exist */
@@ -350,7 +350,7 @@ static void test_reference_and_setpoint_frames_should_drive_the_reference(void *
     assert_int_equal(rx(&app, refr(4u, ASSG_CAN_REFERENCE_SHAPE_STEP_CHOICE, 1, 505.0)), ECU_PROTO_REJ_RANGE);
     assert_int_equal(rx(&app, setp(4u, -5.0)), ECU_PROTO_REJ_RANGE);
     assert_int_equal(rx(&app, refr(4u, ASSG_CAN_REFERENCE_SHAPE_HOLD_CHOICE, 1, 240.0)), ECU_PROTO_ACCEPTED);
-    fw_run(&app, 400); /* 22.5 mm at the default limits: 2 sqrt(22.5 / 1000) s = 0.3 s */
+    fw_run(&app, 400); /* 22.5 mm at the default limits: 2 sqrt(22.5 / (15/16 2000)) s = 0.22 s */
     assert_int_equal(ecu_app_get_status(&app, &st), ECU_OK);
     assert_int_equal(st.ref_mode, ECU_REF_HOLD);
     assert_near(fw_d(st.r_mm), 240.0, 1e-3);
@@ -468,7 +468,7 @@ static void test_telemetry_should_follow_the_default_periods(void **state)
     assert_int_equal(fw_can_sent(ASSG_CAN_CONTROL_GAINS_FRAME_ID, NULL), 100u);
     assert_int_equal(fw_can_sent(ASSG_CAN_PRESSURES_FRAME_ID, NULL), 100u);
     assert_int_equal(fw_can_sent(ASSG_CAN_STATUS_FRAME_ID, NULL), 10u);
-    assert_int_equal(fw_can_sent(ASSG_CAN_DIAGNOSTICS_FRAME_ID, NULL), 7u); /* pages 0..6 */
+    assert_int_equal(fw_can_sent(ASSG_CAN_DIAGNOSTICS_FRAME_ID, NULL), 9u); /* pages 0..8 */
     assert_int_equal(fw_can_sent(ASSG_CAN_HEARTBEAT_FRAME_ID, &f), 1u);
     assert_int_equal(assg_can_heartbeat_unpack(&hb, f.data, f.len), 0);
     assert_int_equal(hb.state, 0x7F); /* IDLE: pre-operational */
@@ -650,6 +650,118 @@ static void test_diagnostics_page_6_should_report_the_controller_error_events(vo
     assert_int_equal(d.passive_entries, 0u);
     assert_int_equal(d.last_error_code, 0u);
     assert_int_equal(d.tx_errors, 65535u);
+}
+
+/* ---- issue 25: no uncommanded motion, no foreseeable fault, refusals with a reason ------- */
+
+/* the reason of the last refusal on Diagnostics page 8 (after the next Diagnostics period) */
+static struct assg_can_diagnostics_t page8_after(ecu_app_t *app)
+{
+    fw_run(app, 1000);
+    return last_diag_page(8u);
+}
+
+/* A set-point sent while no Stream runs (IDLE, or RUN under another shape) is refused with
+ * RejectedState and reason State; a Stream started later (at RUN, or switched to in RUN)
+ * holds the measured position until a set-point of its own arrives.  On the old code the
+ * IDLE set-point was stored silently and the Stream run moved the actuator to it (issue 25). */
+static void test_a_stale_setpoint_should_never_move_the_actuator(void **state)
+{
+    ecu_app_t app;
+    ecu_hal_t hal;
+    ecu_app_status_t st;
+    struct assg_can_diagnostics_t d;
+    (void)state;
+    start_idle(&app, &hal);
+    /* case 1: a set-point in IDLE, then a Stream run without one */
+    assert_int_equal(rx(&app, setp(0u, 450.0)), ECU_PROTO_REJ_STATE);
+    assert_int_equal(pdiag(&app).rx[ECU_PROTO_REJ_STATE], 1u);
+    d = page8_after(&app);
+    assert_int_equal(d.reject_source, ASSG_CAN_DIAGNOSTICS_REJECT_SOURCE_SETPOINT_CHOICE);
+    assert_int_equal(d.reject_reason, ECU_REJ_STATE);
+    assert_int_equal(rx(&app, refr(1u, ASSG_CAN_REFERENCE_SHAPE_STREAM_CHOICE, 0, 0.0)), ECU_PROTO_ACCEPTED);
+    assert_int_equal(rx(&app, cmd(2u, ASSG_CAN_COMMAND_REQUEST_ENABLE_CHOICE, 15u)), ECU_PROTO_ACCEPTED);
+    fw_can_push((ecu_can_frame_t[]){ cmd(3u, 0u, 15u) });
+    fw_run(&app, 400);
+    assert_int_equal(ecu_app_get_status(&app, &st), ECU_OK);
+    assert_int_equal(st.mode, ECU_MODE_RUN);
+    assert_int_equal(st.ref_mode, ECU_REF_STREAM);
+    assert_near(fw_d(st.r_mm), 250.0, 0.5); /* where the piston was: not 450 */
+    /* case 2: a set-point of an earlier Stream, then Hold elsewhere, then Stream again */
+    assert_int_equal(rx(&app, setp(4u, 300.0)), ECU_PROTO_ACCEPTED);
+    fw_can_push((ecu_can_frame_t[]){ cmd(5u, 0u, 15u) });
+    fw_run(&app, 400);
+    assert_int_equal(rx(&app, refr(6u, ASSG_CAN_REFERENCE_SHAPE_HOLD_CHOICE, 1, 200.0)), ECU_PROTO_ACCEPTED);
+    fw_can_push((ecu_can_frame_t[]){ cmd(7u, 0u, 15u) });
+    fw_run(&app, 400);
+    fw_can_push((ecu_can_frame_t[]){ cmd(8u, 0u, 15u) });
+    fw_run(&app, 400); /* 100 mm at the default limits: 2 sqrt(100 / (15/16 2000)) s = 0.46 s */
+    assert_int_equal(rx(&app, setp(9u, 450.0)), ECU_PROTO_REJ_STATE); /* RUN, but Hold: refused */
+    assert_int_equal(rx(&app, refr(10u, ASSG_CAN_REFERENCE_SHAPE_STREAM_CHOICE, 0, 0.0)), ECU_PROTO_ACCEPTED);
+    fw_can_push((ecu_can_frame_t[]){ cmd(11u, 0u, 15u) });
+    fw_run(&app, 400);
+    assert_int_equal(ecu_app_get_status(&app, &st), ECU_OK);
+    assert_int_equal(st.ref_mode, ECU_REF_STREAM);
+    assert_near(fw_d(st.r_mm), 200.0, 1e-3); /* holds: neither the old 300 nor the refused 450 */
+    assert_int_equal(pdiag(&app).rx[ECU_PROTO_REJ_STATE], 2u);
+}
+
+/* A level, a shape or a parameter write that would take the reference outside the running
+ * controller's range is refused with its reason; on the old code assg.loop.y_max_mm 480 and
+ * a Step to 490 were both acknowledged and the loop faulted at 480 mm (issue 25). */
+static void test_a_level_outside_the_controllers_range_should_be_refused_with_the_reason(void **state)
+{
+    ecu_app_t app;
+    ecu_hal_t hal;
+    struct assg_can_param_response_t r;
+    struct assg_can_diagnostics_t d;
+    uint32_t ymax_id, step_id, freq_id;
+    (void)state;
+    start_idle(&app, &hal);
+    assert_int_equal(app.params.task.controller, ECU_CTL_ASSG);
+    assert_int_equal(ecu_param_find("assg.loop.y_max_mm", &ymax_id), ECU_OK);
+    assert_int_equal(ecu_param_find("ref.step_mm", &step_id), ECU_OK);
+    assert_int_equal(ecu_param_find("ref.sine_freq_hz", &freq_id), ECU_OK);
+    assert_int_equal(rx(&app, preq(0u, 1u, 0u, (uint16_t)ymax_id, f32(480.0f))), ECU_PROTO_ACCEPTED);
+    assert_int_equal(last_response().result, ASSG_CAN_PARAM_RESPONSE_RESULT_OK_CHOICE);
+    /* the window is now 0 .. 475 mm (5 mm inside the controller's range) */
+    assert_int_equal(rx(&app, refr(1u, ASSG_CAN_REFERENCE_SHAPE_STEP_CHOICE, 1, 490.0)), ECU_PROTO_REJ_RANGE);
+    d = page8_after(&app);
+    assert_int_equal(d.reject_source, ASSG_CAN_DIAGNOSTICS_REJECT_SOURCE_REFERENCE_CHOICE);
+    assert_int_equal(d.reject_reason, ECU_REJ_WINDOW);
+    assert_int_equal(d.window_lo, 0);
+    assert_int_equal(d.window_hi, 4750);
+    /* the same level as the page's Step target: Result Envelope, the old value stays */
+    assert_int_equal(rx(&app, preq(2u, 1u, 0u, (uint16_t)step_id, f32(490.0f))), ECU_PROTO_REJ_RANGE);
+    r = last_response();
+    assert_int_equal(r.result, ASSG_CAN_PARAM_RESPONSE_RESULT_ENVELOPE_CHOICE);
+    assert_near((double)r.value_real, 250.0, 1e-6);
+    /* issue 28: 505 mm (beyond the stroke) says the same */
+    assert_int_equal(rx(&app, preq(3u, 1u, 0u, (uint16_t)step_id, f32(505.0f))), ECU_PROTO_REJ_RANGE);
+    assert_int_equal(last_response().result, ASSG_CAN_PARAM_RESPONSE_RESULT_ENVELOPE_CHOICE);
+    d = page8_after(&app);
+    assert_int_equal(d.reject_source, ASSG_CAN_DIAGNOSTICS_REJECT_SOURCE_PARAM_REQUEST_CHOICE);
+    assert_int_equal(d.reject_param, step_id);
+    /* a sinusoid faster than the limits allow: 100 mm at 1 Hz needs 3948 mm/s^2 > 90 % of 2000 */
+    assert_int_equal(rx(&app, preq(4u, 1u, 0u, (uint16_t)freq_id, f32(1.0f))), ECU_PROTO_REJ_RANGE);
+    assert_int_equal(last_response().result, ASSG_CAN_PARAM_RESPONSE_RESULT_INFEASIBLE_CHOICE);
+    /* a range that leaves the page's shapes outside: Window */
+    assert_int_equal(rx(&app, preq(5u, 1u, 0u, (uint16_t)ymax_id, f32(300.0f))), ECU_PROTO_REJ_RANGE);
+    assert_int_equal(last_response().result, ASSG_CAN_PARAM_RESPONSE_RESULT_ENVELOPE_CHOICE);
+    /* in RUN at 420 mm, a range that keeps the shapes (up to 350 mm) but not the piston: Position */
+    assert_int_equal(rx(&app, refr(6u, ASSG_CAN_REFERENCE_SHAPE_HOLD_CHOICE, 1, 420.0)), ECU_PROTO_ACCEPTED);
+    assert_int_equal(rx(&app, cmd(7u, ASSG_CAN_COMMAND_REQUEST_ENABLE_CHOICE, 15u)), ECU_PROTO_ACCEPTED);
+    fw_run(&app, 400);
+    fw_can_push((ecu_can_frame_t[]){ cmd(8u, 0u, 15u) });
+    fw_run(&app, 400);
+    assert_int_equal(fw_mode(&app), ECU_MODE_RUN);
+    assert_int_equal(rx(&app, preq(9u, 1u, 0u, (uint16_t)ymax_id, f32(400.0f))), ECU_PROTO_REJ_RANGE);
+    r = last_response();
+    assert_int_equal(r.result, ASSG_CAN_PARAM_RESPONSE_RESULT_ENVELOPE_CHOICE);
+    assert_near((double)r.value_real, 480.0, 1e-6);
+    assert_near(fw_get_real(&app, "assg.loop.y_max_mm"), 480.0, 1e-6);
+    d = page8_after(&app);
+    assert_int_equal(d.reject_reason, ECU_REJ_POSITION);
 }
 
 static void test_fast_telemetry_should_carry_the_scaled_loop_signals(void **state)
@@ -842,6 +954,8 @@ int main(void)
         cmocka_unit_test(test_diagnostics_page_5_should_report_error_counters_bus_offs_tx_drops_and_clock),
         cmocka_unit_test(test_diagnostics_page_5_without_hooks_should_say_not_measured),
         cmocka_unit_test(test_diagnostics_page_6_should_report_the_controller_error_events),
+        cmocka_unit_test(test_a_stale_setpoint_should_never_move_the_actuator),
+        cmocka_unit_test(test_a_level_outside_the_controllers_range_should_be_refused_with_the_reason),
         cmocka_unit_test(test_fast_telemetry_should_carry_the_scaled_loop_signals),
         cmocka_unit_test(test_raw_telemetry_should_round_ties_away_from_zero),
         cmocka_unit_test(test_a_refused_send_should_be_counted),
