@@ -120,13 +120,14 @@ def test_frames_pass_the_fake_ecu_checks(pair):
     fake, ecu = pair
     ecu.select("PID")
     ecu.set_reference("step", level=300.0)
-    ecu.stream_setpoint(250.0)
+    with pytest.raises(EcuRejected, match="only while it runs the Stream shape"):
+        ecu.stream_setpoint(250.0)  # IDLE: the ECU would refuse it (issue 25)
     ecu.read_param("assg.pid.kp")
-    for _ in range(20):
+    for _ in range(21):
         ecu.command()
     assert fake.wait_for(lambda: len(fake.accepted) >= 24)
     assert fake.rejects == []
-    assert fake.controller == 0 and fake.pending_shape == 1 and fake.reference == 250.0
+    assert fake.controller == 0 and fake.pending_shape == 1 and fake.reference == 300.0
 
 
 def test_counter_wrap_accepted_by_fake(pair):
@@ -339,8 +340,14 @@ def test_level_checked_against_position_limits(pair):
     assert ei.value.result == "Range"
     assert ecu.position_limits() == (0.0, 500.0)
     ecu.write_param("mon.pos_max_mm", 400.0)          # the cache follows our own write
-    with pytest.raises(EcuRejected, match=r"level 450 mm outside \[mon.pos_min_mm, mon.pos_max_mm\]"):
+    with pytest.raises(EcuRejected, match=r"level 450 mm: the ECU would refuse it: a level must stay within "
+                                          r"\[0, 400\] mm: the stroke 0..500 mm, mon.pos_min_mm..mon.pos_max_mm"):
         ecu.set_reference("step", level=450.0)
+    # the running controller's range counts too, 5 mm inside (issue 25: y_max 480, a step to 490 faulted)
+    ecu.write_param("assg.loop.y_max_mm", 360.0)
+    assert ecu.position_limits() == (0.0, 355.0)
+    with pytest.raises(EcuRejected, match=r"\[0, 355\] mm.*y_min_mm..y_max_mm, 5 mm inside"):
+        ecu.set_reference("step", level=358.0)
     ecu.set_reference("step", level=350.0)
     with pytest.raises(EcuRejected, match="set-point -5 mm"):
         ecu.stream_setpoint(-5.0)

@@ -35,7 +35,9 @@ U32_PARAMS = {"task.period_us", "task.controller", "task.init_samples", "mon.stu
 RANGES = {"assg.pid.kp": (0.0, 50.0), "mon.pos_min_mm": (-10.0, 500.0), "mon.pos_max_mm": (0.0, 600.0),
           "task.period_us": (100, 100000)}
 DEFAULTS = {"assg.pid.kp": 2.5, "mon.pos_min_mm": 0.0, "mon.pos_max_mm": 500.0, "task.period_us": 1000,
-            "can.master_timeout_ms": 500, "ref.sine_amplitude_mm": 100.0}
+            "can.master_timeout_ms": 500, "ref.sine_amplitude_mm": 100.0, "task.controller": 3,
+            **{f"{c}.loop.y_min_mm": -10.0 for c in ("pid", "fpid", "smcpid", "assg")},
+            **{f"{c}.loop.y_max_mm": 510.0 for c in ("pid", "fpid", "smcpid", "assg")}}
 
 
 def crc8_bitwise(data: bytes) -> int:
@@ -284,7 +286,8 @@ class FakeEcu:
                 if now >= t_status:
                     t_status = now + self.status_period
                     self.tx("Status", Mode=MODES[self.mode], Controller=self.controller, RefShape=self.ref_shape,
-                            SensorValid=1, MasterAlive=int(self.master_alive), Fault=self.fault, Tick=self.tick)
+                            SensorValid=1, MasterAlive=int(self.master_alive), RefLimited=0, Fault=self.fault,
+                            Tick=self.tick)
                 if self.telem_period and now >= t_tel:
                     t_tel = now + self.telem_period
                     pos = self.reference - 0.05
@@ -306,6 +309,9 @@ class FakeEcu:
                     self.tx("Diagnostics", Page=4, RxDropped=self.rx_dropped, RxErrors=0, LinkState=3)
                     self.tx("Diagnostics", Page=5, **self.link5)
                     self.tx("Diagnostics", Page=6, **self.link6)
+                    self.tx("Diagnostics", Page=7, RefLimitedTicks=0, RefWorst=0.0, RefShapeLimited=0)
+                    self.tx("Diagnostics", Page=8, RejectSource=0, RejectReason=0, RejectParam=0xFFFF,
+                            WindowLo=0.0, WindowHi=500.0)
                 if now >= t_hb:
                     t_hb = now + 0.2
                     self.tx("Heartbeat", State=HB[self.mode])

@@ -51,7 +51,7 @@ def _frames() -> tuple[list[can.Message], dict[int, np.ndarray]]:
                                 is_extended_id=False))
         if k % 100 == 50:  # Status at 10 Hz, 50 ms off the mode changes
             data = st.encode({"Mode": _mode_at(t), "Controller": 3, "RefShape": 3, "SensorValid": 1,
-                              "MasterAlive": 1, "Fault": 0, "Tick": k})
+                              "MasterAlive": 1, "RefLimited": 0, "Fault": 0, "Tick": k})
             msgs.append(can.Message(timestamp=t, arbitration_id=ids.frame_id("Status", 1), data=data,
                                     is_extended_id=False))
     return msgs, {i: np.asarray(v) for i, v in per_run.items()}

@@ -49,7 +49,7 @@ DEFAULT_TIMEOUT = 1.0
 PRIMING_FRAMES = 2
 MODES = ("Init", "Idle", "Run", "Fault")
 #: The pages of Diagnostics (the DBC's multiplexer Page): all are sent every can.diag_ms.
-DIAG_PAGES = (0, 1, 2, 3, 4, 5, 6)
+DIAG_PAGES = (0, 1, 2, 3, 4, 5, 6, 7, 8)
 #: Diagnostics LinkState values.
 LINK_STATES = ("ErrorActive", "ErrorPassive", "BusOff", "NotMeasured")
 #: Reference shapes that take a Level.
@@ -60,6 +60,13 @@ LIMIT_PARAMS = ("mon.pos_min_mm", "mon.pos_max_mm")
 #: the cylinder's stroke [mm]: the ECU refuses a level or set-point outside 0..STROKE_MM
 #: (firmware/app/ecu_params.h ECU_STROKE_MM; the DBC's Level and Position comments)
 STROKE_MM = 500.0
+#: how far inside the running controller's [y_min_mm, y_max_mm] every level and shape must stay
+#: (firmware/app/ecu_ref.h ECU_REF_MARGIN_MM; ecu_params.h ecu_params_ref_window)
+REF_MARGIN_MM = 5.0
+#: the share of ref.v_max_mm_s and ref.a_max_mm_s2 a sinusoid may need (ecu_ref.h ECU_REF_SHARE_PCT)
+REF_SHARE = 0.9
+#: task.controller values -> the prefix of that controller's parameters
+CONTROLLER_PREFIX = ("pid", "fpid", "smcpid", "assg")
 
 
 # ---------------------------------------------------------------- exceptions
@@ -113,10 +120,12 @@ class Status:
     fault_code: int
     tick: int
     timestamp: float
+    ref_limited: bool = False
 
     def __str__(self) -> str:
-        s = (f"mode {self.mode}, controller {self.controller}, reference {self.ref_shape}, "
-             f"fault {self.fault}, sensor {'valid' if self.sensor_valid else 'INVALID'}, "
+        s = (f"mode {self.mode}, controller {self.controller}, reference {self.ref_shape}"
+             + (" (limited: joining the shape)" if self.ref_limited else "")
+             + f", fault {self.fault}, sensor {'valid' if self.sensor_valid else 'INVALID'}, "
              f"master {'alive' if self.master_alive else 'not alive'}, tick {self.tick}")
         return s
 
@@ -254,7 +263,8 @@ class Ecu:
         self._pending: dict[tuple[int, int, int], _Pending] = {}
         self._kinds: dict[int, str] = {}
         self._limits: tuple[float, float] | None = None
-        self._limit_ids = {pid for pid, n in _dbc.param_table(self.db).items() if n in LIMIT_PARAMS}
+        self._limit_ids = {pid for pid, n in _dbc.param_table(self.db).items()
+                           if n in LIMIT_PARAMS or n == "task.controller" or n.endswith((".y_min_mm", ".y_max_mm"))}
         self._subscribers: list[tuple[queue.Queue, frozenset[str] | None]] = []
         self._callbacks: list[Callable[[Sample], None]] = []
         self.rx_frames = 0
@@ -494,13 +504,29 @@ class Ecu:
                 raise
 
     def position_limits(self, timeout: float | None = None, refresh: bool = False) -> tuple[float, float]:
-        """[mon.pos_min_mm, mon.pos_max_mm], read once from the ECU and cached
-        (refreshed after this Ecu writes one of them)."""
+        """The reference window [lo, hi] mm every level, set-point and shape must lie in, read
+        from the ECU once and cached (refreshed after this Ecu writes one of its parameters):
+        the stroke 0..STROKE_MM, [mon.pos_min_mm, mon.pos_max_mm] and the running controller's
+        [y_min_mm + REF_MARGIN_MM, y_max_mm - REF_MARGIN_MM] (the ECU's ecu_params_ref_window;
+        Diagnostics page 8 WindowLo, WindowHi)."""
         if self._limits is None or refresh:
             lo = float(self.read_param(LIMIT_PARAMS[0], timeout))
             hi = float(self.read_param(LIMIT_PARAMS[1], timeout))
-            self._limits = (lo, hi)
+            ctl = int(self.read_param("task.controller", timeout))
+            pfx = CONTROLLER_PREFIX[ctl] if 0 <= ctl < len(CONTROLLER_PREFIX) else "assg"
+            y_min = float(self.read_param(f"{pfx}.loop.y_min_mm", timeout))
+            y_max = float(self.read_param(f"{pfx}.loop.y_max_mm", timeout))
+            self._limits = (max(0.0, lo, y_min + REF_MARGIN_MM), min(STROKE_MM, hi, y_max - REF_MARGIN_MM))
         return self._limits
+
+    def _window_text(self, timeout: float | None = None) -> str:
+        try:
+            lo, hi = self.position_limits(timeout, refresh=True)
+            where = f"[{lo:g}, {hi:g}] mm"
+        except EcuError:
+            where = "the reference window"
+        return (f"{where}: the stroke 0..{STROKE_MM:g} mm, mon.pos_min_mm..mon.pos_max_mm and the running "
+                f"controller's y_min_mm..y_max_mm, {REF_MARGIN_MM:g} mm inside")
 
     def _check_limits(self, mm: float, what: str, timeout: float | None) -> None:
         if not 0.0 <= mm <= STROKE_MM:
@@ -508,8 +534,8 @@ class Ecu:
                               "Range")
         lo, hi = self.position_limits(timeout)
         if not lo <= mm <= hi:
-            raise EcuRejected(f"{what} {mm:g} mm outside [mon.pos_min_mm, mon.pos_max_mm] = "
-                              f"[{lo:g}, {hi:g}] mm: the ECU would refuse it", "Range")
+            raise EcuRejected(f"{what} {mm:g} mm: the ECU would refuse it: a level must stay within "
+                              + self._window_text(timeout), "Range")
 
     def stream_setpoint(self, mm: float, check_limits: bool = True) -> can.Message:
         """Send one streamed set-point [mm] (for the Stream shape); ``check_limits``
@@ -520,6 +546,12 @@ class Ecu:
             raise ValueError(f"set-point {mm} mm outside {sig.minimum:g}..{sig.maximum:g} mm")
         if check_limits:
             self._check_limits(mm, "set-point", None)
+        st = self.status()
+        if st.mode != "Run" or st.ref_shape != "Stream":
+            # the ECU refuses it (RejectedState): a set-point kept for later would move the actuator
+            raise EcuRejected(f"set-point {mm:g} mm: the ECU takes set-points only while it runs the Stream shape "
+                              f"(now {st.mode.upper()}, reference {st.ref_shape}): start one with "
+                              "'assg-ctl run --shape stream'", "State")
         return self.send("Setpoint", Position=mm)
 
     # -------------------------------------------------------------- parameters
@@ -573,7 +605,18 @@ class Ecu:
             return
         what = f"{op} {r.param}" + (f" = {value}" if value is not None else "")
         effect = "" if r.result == "UnknownId" else f" (value in effect {_fmt(r.value)})"
-        raise ParamError(f"{what}: rejected by the ECU: {r.result}{effect}", r.result, r.param, r.value)
+        why = self._reason(r.result)
+        raise ParamError(f"{what}: rejected by the ECU: {r.result}{why}{effect}", r.result, r.param, r.value)
+
+    def _reason(self, result: str) -> str:
+        """The rule a refused write broke, in words (ParamResponse Result Envelope, Infeasible)."""
+        if result == "Envelope":
+            return (": every shape (and, in RUN, the piston and the reference) must stay within "
+                    + self._window_text())
+        if result == "Infeasible":
+            return (f": the sinusoid may need at most {REF_SHARE * 100:g} % of ref.v_max_mm_s (amplitude x 2 pi f) "
+                    "and of ref.a_max_mm_s2 (amplitude x (2 pi f)^2)")
+        return ""
 
     def _param_request(self, op: int, pid: int, kind: str, value: float | int | None,
                        timeout: float | None, retries: int) -> ParamValue:
@@ -605,7 +648,8 @@ class Ecu:
                     val = resp.get("ValueU32" if rkind == "U32" else "ValueReal")
                     if rkind == "U32":
                         val = int(val)
-                    if result in ("Ok", "Range", "Rejected", "State") or (result == "Kind" and rkind != kind):
+                    if result in ("Ok", "Range", "Rejected", "State", "Envelope", "Infeasible") or \
+                            (result == "Kind" and rkind != kind):
                         self._kinds[pid] = rkind
                     if result != "Ok":
                         # a refused request does not move the ECU's counter reference: prime the next
@@ -667,7 +711,8 @@ class Ecu:
         cn = lambda s: _dbc.choice_name(self.db, "Status", s, sig[s])  # noqa: E731
         return Status(mode=cn("Mode"), controller=cn("Controller"), ref_shape=cn("RefShape"),
                       sensor_valid=bool(sig["SensorValid"]), master_alive=bool(sig["MasterAlive"]),
-                      fault=cn("Fault"), fault_code=int(sig["Fault"]), tick=int(sig["Tick"]), timestamp=ts)
+                      fault=cn("Fault"), fault_code=int(sig["Fault"]), tick=int(sig["Tick"]), timestamp=ts,
+                      ref_limited=bool(sig.get("RefLimited", 0)))
 
     def status(self, timeout: float | None = None, fresh: bool = False) -> Status:
         """The latest Status (``fresh``: the next one), waiting up to ``timeout`` for it."""
