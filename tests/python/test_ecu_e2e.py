@@ -179,3 +179,102 @@ def test_bad_frames_should_be_rejected_and_counted_and_change_nothing(group, ecu
         assert delta == {"RejectedCrc": 1, "RejectedCounter": 1, "RejectedLength": 1, "RejectedRange": 3}
         assert st1.mode == "Idle" and st1.controller == st0.controller and st1.fault == st0.fault
         assert m.read_param("pid.pid.kp") == pytest.approx(kp0)
+
+
+# ---- issue 25: the reference the ECU follows is the commanded shape ---------------------------
+# The paper's sinusoid (ref.sine_*: 250 + 100 sin(2 pi 0.5 t) mm) started 50 mm below its start
+# point, at the default limits (ref.v_max_mm_s 1000, ref.a_max_mm_s2 2000).  The documented joining
+# time (firmware/app/ecu_ref.h): E0 = 50 mm, D0 = 314.16 mm/s (the sine's start speed),
+# R' = 15/16 (2000 - 987) = 950 mm/s^2, V = 1000 - 314 = 686 mm/s:
+# D0 / R' + 2 sqrt((E0 + D0^2 / (2 R')) / R') + 10 ms = 0.331 + 0.655 + 0.010 = 1.00 s.
+SINE_OFF, SINE_AMP, SINE_F = 250.0, 100.0, 0.5
+JOIN_S = 1.0
+ENVELOPE_TOL = 0.5  # the issue's tolerance; TelemetryFast.Reference has 0.01 mm resolution
+
+
+def fast_run(path: Path, n_run: int) -> tuple[np.ndarray, np.ndarray]:
+    """Reference and Error of the n_run ticks of the (only) run of a log with telemetry every tick:
+    the run starts at the first non-zero Error (in IDLE the reference is the measurement)."""
+    rows = list(csv.DictReader(path.open()))
+    fast = [(float(r["TelemetryFast.Reference"]), float(r["TelemetryFast.Error"]))
+            for r in rows if r["message"] == "TelemetryFast"]
+    i0 = next(i for i, (_, e) in enumerate(fast) if e != 0.0)
+    seg = fast[i0:i0 + n_run]
+    assert len(seg) == n_run, f"{len(seg)} samples of the run in the log, {n_run} expected"
+    return np.array([x[0] for x in seg]), np.array([x[1] for x in seg])
+
+
+@pytest.mark.slow  # 1.5 s to move away, then a 4 s sine, in real time
+def test_a_sine_started_away_should_stay_in_its_range_and_join_it(group, ecu, tmp_path):
+    r = ctl(group, "run", "--shape", "hold", "--level", "200", "--duration", "1.5", "--quiet")
+    assert r.returncode == 0, r.stderr  # the frozen idle plant then stays at 200 mm
+    log = subprocess.Popen([str(BIN / "assg-log"), "-i", "udp_multicast", "-c", group, "--duration", "7",
+                            "--progress", "0", str(tmp_path / "run.blf"), "--decoded", str(tmp_path / "run.csv")],
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(0.5)
+    r = ctl(group, "run", "--shape", "sine", "--duration", "4", "--quiet")
+    assert r.returncode == 0, r.stderr
+    _, err = log.communicate(timeout=30)
+    assert log.returncode == 0, err
+    assert "dropped by the kernel" not in err, err
+    ref, _ = fast_run(tmp_path / "run.csv", 3500)
+    lo, hi = SINE_OFF - SINE_AMP, SINE_OFF + SINE_AMP
+    print(f"reference {ref.min():.2f}..{ref.max():.2f} mm (commanded {lo:g}..{hi:g}), starting at {ref[0]:.2f} mm")
+    assert abs(ref[0] - 200.0) < 1.0  # it started where the piston was, not at the shape
+    # (1) the envelope: from the start point into the commanded range, never out of it
+    assert ref.min() >= lo - ENVELOPE_TOL and ref.max() <= hi + ENVELOPE_TOL  # 200 mm is inside the range
+    # (2) joined within the documented time, then the commanded shape itself (tick k of the run)
+    k = np.arange(len(ref))
+    best = None
+    for k0 in range(-2, 3):  # the first logged sample is tick 0 or 1 of the run
+        shape = SINE_OFF + SINE_AMP * np.sin(2 * np.pi * SINE_F * (k + k0) * 1e-3)
+        dev = np.abs(ref - shape)
+        off = np.flatnonzero(dev > 0.011)  # 0.01 mm telemetry resolution
+        join = int(off[-1]) + 1 if off.size else 0
+        if best is None or join < best[0]:
+            best = (join, k0, dev)
+    join, k0, dev = best
+    rmse_shape = float(np.sqrt(np.mean(dev ** 2)))
+    print(f"joined the commanded sine after {join} ms (bound {JOIN_S * 1e3:.0f} ms); RMSE of the reference against "
+          f"the commanded shape {rmse_shape:.3f} mm over the run, {float(np.max(dev[join:])):.4f} mm max after joining")
+    assert join <= JOIN_S * 1e3
+    # (3) the ECU reports what it did: Diagnostics page 7
+    d = ctl(group, "diag", "--json", timeout=30)
+    assert d.returncode == 0, d.stderr
+    diag = json.loads(d.stdout)
+    assert 0 < diag["RefShapeLimited"] * 10 <= join + 10, diag
+    assert diag["RefWorst"] == pytest.approx(float(np.max(dev[:join])), abs=0.02), diag
+
+
+def test_refusals_should_say_why_and_never_move_the_actuator(group, ecu):
+    import can
+    from assg_tools.can import Ecu
+    # a set-point while nothing streams: the tool refuses it (exit 1) and says why
+    r = ctl(group, "setpoint", "450")
+    assert r.returncode == 1 and "only while it runs the Stream shape" in r.stderr, (r.returncode, r.stderr)
+    # sent anyway: the ECU refuses it, counts it (RejectedState) and says why (page 8)
+    with can.Bus(interface="udp_multicast", channel=group) as bus, Ecu(bus, node=1) as m, m.keepalive(0.1):
+        d0 = m.diagnostics(fresh=True, timeout=3)
+        m.send("Setpoint", Position=450.0)
+        d1 = m.diagnostics(fresh=True, timeout=3)
+        assert d1["RejectedState"] - d0["RejectedState"] == 1
+        assert (d1["RejectSource"], d1["RejectReason"]) == (3, 4)  # Setpoint, State
+    # then a Stream run without set-points holds where the piston is (issue 25: it went to 450 mm)
+    r = ctl(group, "run", "--shape", "stream", "--duration", "1", "--quiet")
+    assert r.returncode == 0, r.stderr
+    # shapes and levels outside the window: one line that names the rule (issue 28, item 4)
+    r = ctl(group, "param", "set", "ref.step_mm", "505")
+    assert r.returncode == 1, r.stderr
+    assert "Envelope: every shape (and, in RUN, the piston and the reference) must stay within [0, 500] mm" in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1, r.stderr
+    r = ctl(group, "param", "set", "ref.sine_offset_mm", "450")
+    assert r.returncode == 1 and "[0, 500] mm" in r.stderr, r.stderr
+    r = ctl(group, "param", "set", "ref.sine_freq_hz", "1")
+    assert r.returncode == 1 and "Infeasible" in r.stderr and "90 %" in r.stderr, r.stderr
+    # the running controller's range: y_max 480 leaves 0..475 mm, a Step to 490 is refused before it faults
+    r = ctl(group, "param", "set", "assg.loop.y_max_mm", "480")
+    assert r.returncode == 0, r.stderr
+    r = ctl(group, "run", "--shape", "step", "--level", "490", "--duration", "1")
+    assert r.returncode == 1 and "[0, 475] mm" in r.stderr, r.stderr
+    st = ctl(group, "status")
+    assert "mode Idle" in st.stdout and "fault None" in st.stdout, st.stdout

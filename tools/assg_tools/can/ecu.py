@@ -760,8 +760,8 @@ class Ecu:
             raise ValueError(f"unknown mode {mode!r}: one of {', '.join(MODES)}")
         return self.wait_status(lambda s: s.mode == want, timeout, f"mode {want.upper()}", fresh=True)
 
-    def diagnostics(self, timeout: float | None = None, fresh: bool = False) -> dict[str, int]:
-        """The Diagnostics counters (all seven pages merged; ``fresh``: pages
+    def diagnostics(self, timeout: float | None = None, fresh: bool = False) -> dict[str, int | float]:
+        """The Diagnostics counters (all nine pages merged; ``fresh``: pages
         received after the call).  The ECU sends them every can.diag_ms (1 s).
         Page 4 has RxDropped: frames the ECU's driver or kernel dropped before
         the ECU could read them (docs/can.md, "Frame loss")."""
@@ -777,9 +777,11 @@ class Ecu:
                 got = sorted(p for p in need if p in self._diag and self._diag[p][0] > start)
                 raise EcuTimeout(f"no complete Diagnostics (pages 0-{max(DIAG_PAGES)}) from node {self.node} within "
                                  f"{timeout:g} s (got pages {got})")
-            out: dict[str, int] = {}
+            out: dict[str, int | float] = {}
             for p in sorted(need):
-                out.update({k: int(v) for k, v in self._diag[p][1].items() if k != "Page"})
+                # counters as int; the scaled values (RefWorst, WindowLo, WindowHi [mm]) as they are
+                out.update({k: int(v) if float(v).is_integer() else float(v)
+                            for k, v in self._diag[p][1].items() if k != "Page"})
             return out
 
     def heartbeat(self) -> str | None:
