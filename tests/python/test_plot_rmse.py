@@ -110,3 +110,43 @@ def test_a_log_without_run_status_should_say_that_it_is_the_whole_log(tmp_path, 
     out = capsys.readouterr().out
     assert "whole log: no Status frame with Mode Run" in out
     assert "RUN phase" not in out
+
+
+def test_the_commanded_shape_should_be_drawn_and_measured_beside_the_limited_reference(tmp_path, capsys):
+    """Issue 25: the logged reference is the ECU's limited one.  A run whose reference joins the
+    commanded sine (250 +- 100 mm, 0.5 Hz) 0.5 s after starting 50 mm below it: assg-plot
+    --commanded prints the RMSE of the reference and of the position against the commanded
+    shape (numpy's over the same samples), beside the Error RMSE against the limited reference."""
+    db = load_db(str(DBC))
+    ids = IdMap(db, [1])
+    tf, st = db.get_message_by_name("TelemetryFast"), db.get_message_by_name("Status")
+    t_run = np.arange(2000) * 1e-3 + 0.0001
+    shape = 250.0 + 100.0 * np.sin(2 * np.pi * 0.5 * (t_run - t_run[0]))
+    ref = np.where(t_run - t_run[0] < 0.5, 200.0 + (shape - 200.0) * (t_run - t_run[0]) / 0.5, shape)
+    ref = np.round(ref, 2)
+    err = np.round(0.3 * np.sin(2 * np.pi * 3 * t_run), 3)
+    err[err == 0.0] = 0.001
+    pos = np.round(ref - err, 2)
+    msgs = []
+    for k, t in enumerate(t_run):
+        msgs.append(can.Message(timestamp=t, arbitration_id=ids.frame_id("TelemetryFast", 1), is_extended_id=False,
+                                data=tf.encode({"Reference": ref[k], "Position": pos[k], "Error": err[k],
+                                                "MotorCmd": 0.0})))
+        if k % 100 == 50:
+            msgs.append(can.Message(timestamp=t, arbitration_id=ids.frame_id("Status", 1), is_extended_id=False,
+                                    data=st.encode({"Mode": "Run", "Controller": 3, "RefShape": 3, "SensorValid": 1,
+                                                    "MasterAlive": 1, "RefLimited": int(k < 500), "Fault": 0,
+                                                    "Tick": k})))
+    path = tmp_path / "limited.blf"
+    with can.BLFWriter(str(path)) as w:
+        for m in msgs:
+            w.on_message_received(m)
+    assert plot.main([str(path), "-o", str(tmp_path), "--dbc", str(DBC), "--commanded", "sine:250:100:0.5"]) == 0
+    out = capsys.readouterr().out
+    m = re.search(r"against the commanded shape: position ([0-9.]+) mm, reference ([0-9.]+) mm", out)
+    assert m, out
+    assert float(m.group(2)) == pytest.approx(_rms(ref - shape), rel=1e-3, abs=2e-3)
+    assert float(m.group(1)) == pytest.approx(_rms(pos - shape), rel=1e-3, abs=2e-3)
+    assert float(m.group(2)) > 5.0  # the limiter's part is not hidden in the Error RMSE
+    assert (tmp_path / "limited_tracking.png").stat().st_size > 0
+    assert plot.main([str(path), "-o", str(tmp_path), "--dbc", str(DBC), "--commanded", "spiral:1"]) == 2

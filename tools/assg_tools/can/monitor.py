@@ -140,7 +140,9 @@ def render(state: MonitorState, bitrate: int, bus_desc: str = "", errors: int = 
     if st:
         lines.append(f"State      {str(st['Mode']).upper():6s} controller {st['Controller']}  reference "
                      f"{st['RefShape']}  fault {st['Fault']}  sensor {'valid' if st['SensorValid'] else 'INVALID'}"
-                     f"  master {'alive' if st['MasterAlive'] else 'NOT alive'}{_age(now, latest.get('Status'))}")
+                     f"  master {'alive' if st['MasterAlive'] else 'NOT alive'}"
+                     f"{'  REFERENCE LIMITED (joining the shape)' if st.get('RefLimited') else ''}"
+                     f"{_age(now, latest.get('Status'))}")
         rate = f" ({tick_rate:.0f} ticks/s)" if tick_rate else ""
         lines.append(f"Tick       {st['Tick']}{rate}   heartbeat {hb['State'] if hb else '-'}")
     else:
@@ -153,7 +155,14 @@ def render(state: MonitorState, bitrate: int, bus_desc: str = "", errors: int = 
                  f"  prediction {_f(pr, 'Prediction', '{:.2f}')} mm")
     lines.append(f"Pressures  head {_f(ps, 'HeadSide')} bar  rod {_f(ps, 'RodSide')} bar  load "
                  f"{_f(ps, 'LoadForce', '{:.1f}')} N")
-    d0, d1, d2, d3, d4, d5, d6 = (diag.get(i) for i in range(7))
+    d0, d1, d2, d3, d4, d5, d6, d7, d8 = (diag.get(i) for i in range(9))
+    lines.append(f"Limiter    ticks limited {_f(d7, 'RefLimitedTicks', '{}')}  this shape "
+                 f"{_f(d7, 'RefShapeLimited', '{}')}0 ms  worst distance from the shape {_f(d7, 'RefWorst', '{:.2f}')} mm"
+                 f"  window {_f(d8, 'WindowLo', '{:g}')}..{_f(d8, 'WindowHi', '{:g}')} mm")
+    if d8 and d8.get("RejectSource") not in (None, 0, "None"):
+        lines.append(f"Refused    last: {d8['RejectSource']} ({d8['RejectReason']}"
+                     + (f", param {d8['RejectParam']}" if d8.get("RejectSource") in (4, "ParamRequest") else "")
+                     + ")")
     lines.append(f"Rejected   length {_f(d0, 'RejectedLength', '{}')}  crc {_f(d0, 'RejectedCrc', '{}')}  "
                  f"counter {_f(d0, 'RejectedCounter', '{}')}  range {_f(d1, 'RejectedRange', '{}')}  "
                  f"state {_f(d1, 'RejectedState', '{}')}  format {_f(d1, 'RejectedFormat', '{}')}")

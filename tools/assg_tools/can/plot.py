@@ -14,6 +14,13 @@ phase of the log: a phase is a run of Status frames with Mode Run, widened to
 the Status frames around it (Status comes at 10 Hz) less the samples there
 whose Error is exactly 0 (outside RUN the reference follows the measurement).
 A log without Status frames in Run gets the RMSE over the whole log, and says so.
+
+The reference in the log is the ECU's limited one (ecu_ref.h): after a start away from the
+shape it joins the commanded shape within a documented time.  ``--commanded SHAPE`` (for
+example ``sine:250:100:0.5`` = offset, amplitude [mm], frequency [Hz][, phase rad], or
+``hold:LEVEL``) draws the commanded shape beside it, from the first sample of each RUN phase
+(the receive times: about 1 ms of jitter), and prints for each phase the RMSE of the position
+and of the reference against the commanded shape as well.
 """
 
 from __future__ import annotations
@@ -149,7 +156,37 @@ def run_phases(ts: np.ndarray, mode: np.ndarray, te: np.ndarray, e: np.ndarray) 
     return out
 
 
-def make_plots(run: Run, outdir: Path, prefix: str, skip: float = 0.0) -> tuple[list[Path], dict]:
+def parse_commanded(text: str):
+    """'sine:OFF:AMP:F[:PHASE]' or 'hold:LEVEL' (step and stream too) -> f(t) [mm], t from the start of RUN."""
+    parts = text.split(":")
+    kind = parts[0].lower()
+    try:
+        v = [float(x) for x in parts[1:]]
+    except ValueError:
+        raise ValueError(f"--commanded {text!r}: numbers after the shape's name") from None
+    if kind in ("sine", "sin") and len(v) in (3, 4):
+        off, amp, f = v[:3]
+        ph = v[3] if len(v) == 4 else 0.0
+        return lambda t: off + amp * np.sin(2 * np.pi * f * t + ph)
+    if kind in ("hold", "step") and len(v) == 1:
+        return lambda t: np.full_like(t, v[0], dtype=float)
+    raise ValueError(f"--commanded {text!r}: sine:OFFSET:AMPLITUDE:FREQ[:PHASE] or hold:LEVEL (mm, Hz, rad)")
+
+
+def commanded_stats(phases: list[dict], shape, t: np.ndarray, r: np.ndarray, y: np.ndarray) -> None:
+    """Add to each phase the RMSE of the reference and of the position against the commanded shape."""
+    for ph in phases:
+        start = ph["t_start_s"]
+        sel = (t >= start) & (t <= start + ph["span_s"])
+        if not np.any(sel):
+            continue
+        s = shape(t[sel] - start)
+        ph["rmse_ref_vs_commanded_mm"] = rmse(r[sel] - s)
+        ph["rmse_pos_vs_commanded_mm"] = rmse(y[sel] - s)
+
+
+def make_plots(run: Run, outdir: Path, prefix: str, skip: float = 0.0,
+               commanded=None) -> tuple[list[Path], dict]:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -175,17 +212,22 @@ def make_plots(run: Run, outdir: Path, prefix: str, skip: float = 0.0) -> tuple[
 
     t, r = ser("reference")
     _, y = ser("position")
+    te, e = ser("error")
+    tsm, mode = ser("mode")
+    phases = run_phases(tsm, mode, te, e)
     fig, ax = plt.subplots(figsize=(9, 4))
-    ax.plot(t, r, label="reference", lw=1.2)
+    if commanded is not None:
+        commanded_stats(phases, commanded, t, r, y)
+        for i, ph in enumerate(phases):
+            start = ph["t_start_s"]
+            tt = t[(t >= start) & (t <= start + ph["span_s"])]
+            ax.plot(tt, commanded(tt - start), "k--", lw=1.0, label="commanded shape" if i == 0 else None)
+    ax.plot(t, r, label="reference (the ECU's, limited)", lw=1.2)
     ax.plot(t, y, label="position", lw=1.0)
     ax.set(xlabel="time [s]", ylabel="mm", title="Tracking")
     ax.grid(True, alpha=0.3)
     ax.legend()
     save(fig, "tracking")
-
-    te, e = ser("error")
-    tsm, mode = ser("mode")
-    phases = run_phases(tsm, mode, te, e)
     fig, ax = plt.subplots(figsize=(9, 3.5))
     ax.plot(te, e, lw=0.9, color="tab:red")
     title = ", ".join(f"RUN {p['index']}: RMSE {p['rmse_mm']:.4g} mm" for p in phases) or \
@@ -230,6 +272,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--node", type=int, default=1, help="ECU node id (default 1)")
     p.add_argument("--skip", type=float, default=0.0, help="leave out the first S seconds")
     p.add_argument("--dbc", help="DBC (default $ASSG_DBC or the package's copy)")
+    p.add_argument("--commanded", metavar="SHAPE",
+                   help="the commanded shape, drawn beside the ECU's limited reference with the RMSE against it: "
+                        "sine:OFFSET:AMPLITUDE:FREQ[:PHASE] or hold:LEVEL (mm, Hz, rad; from the start of each RUN)")
     return p
 
 
@@ -247,9 +292,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     if run.series("error")[0].size == 0:
         print(f"{PROG}: error: no TelemetryFast frames of node {args.node} in {src}", file=sys.stderr)
         return 1
+    try:
+        commanded = parse_commanded(args.commanded) if args.commanded else None
+    except ValueError as e:
+        print(f"{PROG}: error: {e}", file=sys.stderr)
+        return 2
     outdir = Path(args.outdir) if args.outdir else src.parent
     prefix = args.prefix or src.name.split(".")[0]
-    paths, st = make_plots(run, outdir, prefix, args.skip)
+    paths, st = make_plots(run, outdir, prefix, args.skip, commanded)
     for p in paths:
         print(f"wrote {p}")
     sat = f"; {st['saturated']} samples at the signal's +-{ERROR_LIMIT_MM} mm limit" if st["saturated"] else ""
@@ -258,6 +308,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         which = f"RUN phase {ph['index']} of {len(runs)}, from {ph['t_start_s']:.2f} s"
         print(f"tracking RMSE (Error signal, {which}, {ph['samples']} samples over {ph['span_s']:.2f} s): "
               f"{ph['rmse_mm']:.6g} mm")
+        if "rmse_pos_vs_commanded_mm" in ph:
+            print(f"  against the commanded shape: position {ph['rmse_pos_vs_commanded_mm']:.6g} mm, "
+                  f"reference {ph['rmse_ref_vs_commanded_mm']:.6g} mm (the limiter's part)")
     if not runs:
         print(f"tracking RMSE (Error signal, whole log: no Status frame with Mode Run, "
               f"{st['samples']} samples over {st['span_s']:.2f} s): {st['rmse_mm']:.6g} mm")
