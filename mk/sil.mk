@@ -1,19 +1,23 @@
 # The SIL harness: build/host/assg_sil (float build of the library) and
 # build/host/assg_sil-fixed (Q-format build), from the same sources.
-SIL_SRC := $(sort $(wildcard host_sim/sil/*.c))
-SIL_HDR := $(wildcard host_sim/sil/*.h) $(wildcard host_sim/include/sim/*.h) $(wildcard lib/assg/include/assg/*.h)
+# [trajectory] limiter = ecu runs the ECU's reference generator and limiter (host_sim/sil/sil_limiter.c)
+SIL_FW_SRC := firmware/app/ecu_ref.c firmware/app/ecu_params.c
+SIL_FW_INC := -Ifirmware/app -Ifirmware/hal -I$(FW_GEN)
+SIL_SRC := $(sort $(wildcard host_sim/sil/*.c)) $(SIL_FW_SRC)
+SIL_HDR := $(wildcard host_sim/sil/*.h) $(wildcard host_sim/include/sim/*.h) $(wildcard lib/assg/include/assg/*.h) \
+           firmware/app/ecu_ref.h firmware/app/ecu_params.h firmware/app/ecu_num.h $(FW_GEN)/ecu_param_defaults.h
 SIL_BIN := $(BUILD)/host/assg_sil
 SIL_BIN_FIXED := $(BUILD)/host/assg_sil-fixed
 
 $(SIL_BIN): $(SIL_SRC) $(SIL_HDR) $(gcc-float_LIB) $(gcc-float_SIM)
 	@mkdir -p $(@D)
 	@echo "  LD $@"
-	$(Q)$(CC) $(WARN) -O2 -D_POSIX_C_SOURCE=200809L $(INC) -Ihost_sim/sil $(SIL_SRC) $(gcc-float_SIM) $(gcc-float_LIB) -linih -lm -o $@
+	$(Q)$(CC) $(WARN) -O2 -D_POSIX_C_SOURCE=200809L $(INC) -Ihost_sim/sil $(SIL_FW_INC) $(SIL_SRC) $(gcc-float_SIM) $(gcc-float_LIB) -linih -lm -o $@
 
 $(SIL_BIN_FIXED): $(SIL_SRC) $(SIL_HDR) $(gcc-fixed_LIB) $(gcc-float_SIM)
 	@mkdir -p $(@D)
 	@echo "  LD $@"
-	$(Q)$(CC) $(WARN) -O2 -D_POSIX_C_SOURCE=200809L -DASSG_FIXED=1 $(INC) -Ihost_sim/sil $(SIL_SRC) $(gcc-float_SIM) $(gcc-fixed_LIB) -linih -lm -o $@
+	$(Q)$(CC) $(WARN) -O2 -D_POSIX_C_SOURCE=200809L -DASSG_FIXED=1 $(INC) -Ihost_sim/sil $(SIL_FW_INC) $(SIL_SRC) $(gcc-float_SIM) $(gcc-fixed_LIB) -linih -lm -o $@
 
 .PHONY: sil-bin
 sil-bin: $(SIL_BIN) $(SIL_BIN_FIXED)

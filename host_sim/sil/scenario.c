@@ -185,6 +185,18 @@ static int on_trajectory(ctx_t *c, const char *sec, const char *key, const char 
     if (KEY("trajectory", "hold_high_s")) return num_in(c, line, sec, key, val, 0.0, 3600.0, &t->hold_high_s);
     if (KEY("trajectory", "hold_low_s")) return num_in(c, line, sec, key, val, 0.0, 3600.0, &t->hold_low_s);
     if (KEY("trajectory", "step_to_m")) return num_in(c, line, sec, key, val, 0.0, 1.0, &t->step_to_m);
+    if (KEY("trajectory", "limiter")) {
+        if (strcmp(val, "ecu") == 0) t->limiter = 1;
+        else if (strcmp(val, "none") == 0) t->limiter = 0;
+        else return fail(c, line, sec, key, "'%s' is not one of none, ecu", val);
+        return 1;
+    }
+    if (KEY("trajectory", "start_m")) {
+        t->has_start = 1;
+        return num_in(c, line, sec, key, val, 0.0, 1.0, &t->start_m);
+    }
+    if (KEY("trajectory", "v_max_mm_s")) return num_in(c, line, sec, key, val, 0.0, 30000.0, &t->v_max_mm_s);
+    if (KEY("trajectory", "a_max_mm_s2")) return num_in(c, line, sec, key, val, 0.0, 30000.0, &t->a_max_mm_s2);
     if (KEY("trajectory", "sines")) {
         double g[2 * SIL_MAX_SINES];
         int n = 0;
@@ -389,6 +401,8 @@ int sil_scenario_load(const char *path, sil_scenario_t *s, char *err, size_t err
     ctx_t c;
     int rc;
     memset(s, 0, sizeof *s);
+    s->traj.v_max_mm_s = 1000.0; /* the ECU's defaults (firmware/app/ecu_params.c) */
+    s->traj.a_max_mm_s2 = 2000.0;
     snprintf(s->path, sizeof s->path, "%s", path);
     strcpy(s->name, "unnamed");
     c.s = s;
@@ -431,6 +445,10 @@ int sil_scenario_load(const char *path, sil_scenario_t *s, char *err, size_t err
     }
     if (s->traj.shape == SIL_TRAJ_SINE && !(s->traj.frequency_hz > 0.0)) {
         snprintf(err, errlen, "%s: [trajectory] a sine needs frequency_hz > 0", path);
+        return -1;
+    }
+    if (s->traj.has_start && !s->traj.limiter) {
+        snprintf(err, errlen, "%s: [trajectory] start_m needs limiter = ecu (without it the run starts on the shape)", path);
         return -1;
     }
     if (s->traj.shape == SIL_TRAJ_MULTISINE && s->traj.n_sines == 0) {

@@ -58,6 +58,10 @@ typedef struct {
     double step_to_m;       /* step */
     int n_sines;            /* multisine */
     double sine_amp_m[SIL_MAX_SINES], sine_freq_hz[SIL_MAX_SINES];
+    int limiter;            /* 1: limiter = ecu, the reference goes through the ECU's limiter (sil_limiter.h) */
+    int has_start;          /* start_m was given */
+    double start_m;         /* limiter = ecu: where the piston and the reference start (default: the shape at 0) */
+    double v_max_mm_s, a_max_mm_s2; /* limiter = ecu: the ECU's ref.v_max_mm_s, ref.a_max_mm_s2 (defaults 1000, 2000) */
 } sil_traj_t;
 
 typedef struct {

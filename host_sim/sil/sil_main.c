@@ -25,6 +25,7 @@
 #include "sim/eha_plant.h"
 #include "sim/eha_params_ini.h"
 #include "sim/eha_sensor.h"
+#include "sil_limiter.h"
 #include "ctl_params.h"
 #include "scenario.h"
 
@@ -285,6 +286,7 @@ typedef struct {
     eha_plant_t plant;
     eha_sensor_t sensor;
     sil_ctl_t ctl;
+    sil_limiter_t lim;        /* [trajectory] limiter = ecu */
     FILE *csv;
     double dt, fc_hz;
     long n_steps;
@@ -415,9 +417,16 @@ static int init_models(const sil_args_t *a, sil_run_t *run)
         fprintf(stderr, "assg_sil: %s: [noise] rejected by the sensor model\n", sc->path);
         return 1;
     }
-    if (eha_plant_init(&run->plant, &run->pp, sil_traj_eval(&sc->traj, 0.0)) != EHA_OK) {
-        fprintf(stderr, "assg_sil: the plant rejected its initial state\n");
-        return 1;
+    {
+        const double y0 = sc->traj.has_start ? sc->traj.start_m : sil_traj_eval(&sc->traj, 0.0);
+        if (sc->traj.limiter && sil_limiter_init(&run->lim, &sc->traj, sc->dt_us, y0, err, sizeof err) != 0) {
+            fprintf(stderr, "assg_sil: %s: %s\n", sc->path, err);
+            return 1;
+        }
+        if (eha_plant_init(&run->plant, &run->pp, y0) != EHA_OK) {
+            fprintf(stderr, "assg_sil: the plant rejected its initial state\n");
+            return 1;
+        }
     }
     if (a->csv_path != NULL) {
         run->csv = fopen(a->csv_path, "w");
@@ -460,7 +469,7 @@ static int run_step(sil_run_t *run, long k)
     sil_delay_t *dl = &run->dl;
     const double dt = run->dt;
     const double t = (double)k * dt;
-    const double r = sil_traj_eval(&sc->traj, t);
+    const double r = sc->traj.limiter ? sil_limiter_step(&run->lim, &sc->traj, k, dt) : sil_traj_eval(&sc->traj, t);
     const double f_load = sil_load_eval(sc, t);
     const eha_state_t *st;
     double y_meas, e;

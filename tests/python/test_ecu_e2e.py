@@ -192,32 +192,71 @@ JOIN_S = 1.0
 ENVELOPE_TOL = 0.5  # the issue's tolerance; TelemetryFast.Reference has 0.01 mm resolution
 
 
-def fast_run(path: Path, n_run: int) -> tuple[np.ndarray, np.ndarray]:
-    """Reference and Error of the n_run ticks of the (only) run of a log with telemetry every tick:
-    the run starts at the first non-zero Error (in IDLE the reference is the measurement)."""
+@pytest.fixture
+def ecu_port(mcast_addr):
+    """A vECU on a group and a port of the test's own (other vECUs on the host, on other groups of
+    python-can's default port, are heard by a socket bound to that port: issue 28)."""
+    group, port = mcast_addr
+    p = subprocess.Popen([str(ECU), "--can", f"udp_multicast:{group}:{port}", "--scenario",
+                          str(ROOT / "scenarios" / "sine.ini"), "--set", "can.telem_fast_ms=1", "--freeze-idle"],
+                         cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(0.3)
+    yield group, port
+    if p.poll() is None:
+        p.send_signal(signal.SIGTERM)
+        p.communicate(timeout=10)
+
+
+def ctlp(gp, *args, timeout=60):
+    group, port = gp
+    return subprocess.run([str(BIN / "assg-ctl"), "-i", "udp_multicast", "-c", group, "--bus-arg", f"port={port}",
+                           *args], capture_output=True, text=True, timeout=timeout)
+
+
+def fast_run(path: Path, n_run: int) -> tuple[np.ndarray, float]:
+    """Reference of the n_run ticks of the (only) run of a log with telemetry every tick, and the
+    position just before it: the run starts at the first non-zero Error (in IDLE the reference is
+    the measurement)."""
     rows = list(csv.DictReader(path.open()))
-    fast = [(float(r["TelemetryFast.Reference"]), float(r["TelemetryFast.Error"]))
+    fast = [(float(r["TelemetryFast.Reference"]), float(r["TelemetryFast.Error"]), float(r["TelemetryFast.Position"]))
             for r in rows if r["message"] == "TelemetryFast"]
-    i0 = next(i for i, (_, e) in enumerate(fast) if e != 0.0)
+    i0 = next(i for i, x in enumerate(fast) if x[1] != 0.0)
     seg = fast[i0:i0 + n_run]
-    assert len(seg) == n_run, f"{len(seg)} samples of the run in the log, {n_run} expected"
-    return np.array([x[0] for x in seg]), np.array([x[1] for x in seg])
+    assert i0 > 0 and len(seg) == n_run, f"{len(seg)} samples of the run in the log, {n_run} expected"
+    return np.array([x[0] for x in seg]), fast[i0 - 1][2]
+
+
+def sil_limited_reference(tmp_path: Path, start_mm: float, n: int) -> np.ndarray:
+    """The SIL's reference for the same request: scenarios/sine.ini through the ECU's limiter
+    ([trajectory] limiter = ecu), started at start_mm."""
+    src = (ROOT / "scenarios" / "sine.ini").read_text()
+    assert "phase_rad = 0\n" in src and "duration_s = 20" in src
+    scn = tmp_path / "sine_limited.ini"
+    scn.write_text(src.replace("duration_s = 20", f"duration_s = {n / 1000:g}")
+                   .replace("phase_rad = 0\n", f"phase_rad = 0\nlimiter = ecu\nstart_m = {start_mm / 1000:.6f}\n"))
+    out = tmp_path / "sil.csv"
+    r = subprocess.run([str(SIL), "--scenario", str(scn), "--controller", E2E_CTL, "--fixed", "--csv", str(out)],
+                       cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    return np.array([float(row["ref_m"]) * 1e3 for row in csv.DictReader(out.open())])
 
 
 @pytest.mark.slow  # 1.5 s to move away, then a 4 s sine, in real time
-def test_a_sine_started_away_should_stay_in_its_range_and_join_it(group, ecu, tmp_path):
-    r = ctl(group, "run", "--shape", "hold", "--level", "200", "--duration", "1.5", "--quiet")
+def test_a_sine_started_away_should_stay_in_its_range_and_join_it(ecu_port, tmp_path):
+    group, port = ecu_port
+    r = ctlp(ecu_port, "run", "--shape", "hold", "--level", "200", "--duration", "1.5", "--quiet")
     assert r.returncode == 0, r.stderr  # the frozen idle plant then stays at 200 mm
-    log = subprocess.Popen([str(BIN / "assg-log"), "-i", "udp_multicast", "-c", group, "--duration", "7",
+    log = subprocess.Popen([str(BIN / "assg-log"), "-i", "udp_multicast", "-c", group, "--bus-arg", f"port={port}",
+                            "--duration", "7",
                             "--progress", "0", str(tmp_path / "run.blf"), "--decoded", str(tmp_path / "run.csv")],
                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     time.sleep(0.5)
-    r = ctl(group, "run", "--shape", "sine", "--duration", "4", "--quiet")
+    r = ctlp(ecu_port, "run", "--shape", "sine", "--duration", "4", "--quiet")
     assert r.returncode == 0, r.stderr
     _, err = log.communicate(timeout=30)
     assert log.returncode == 0, err
     assert "dropped by the kernel" not in err, err
-    ref, _ = fast_run(tmp_path / "run.csv", 3500)
+    ref, y0 = fast_run(tmp_path / "run.csv", 3500)
     lo, hi = SINE_OFF - SINE_AMP, SINE_OFF + SINE_AMP
     print(f"reference {ref.min():.2f}..{ref.max():.2f} mm (commanded {lo:g}..{hi:g}), starting at {ref[0]:.2f} mm")
     assert abs(ref[0] - 200.0) < 1.0  # it started where the piston was, not at the shape
@@ -239,42 +278,51 @@ def test_a_sine_started_away_should_stay_in_its_range_and_join_it(group, ecu, tm
           f"the commanded shape {rmse_shape:.3f} mm over the run, {float(np.max(dev[join:])):.4f} mm max after joining")
     assert join <= JOIN_S * 1e3
     # (3) the ECU reports what it did: Diagnostics page 7
-    d = ctl(group, "diag", "--json", timeout=30)
+    d = ctlp(ecu_port, "diag", "--json", timeout=30)
     assert d.returncode == 0, d.stderr
     diag = json.loads(d.stdout)
     assert 0 < diag["RefShapeLimited"] * 10 <= join + 10, diag
     assert diag["RefWorst"] == pytest.approx(float(np.max(dev[:join])), abs=0.02), diag
+    # (4) the SIL runs the same limiter ([trajectory] limiter = ecu): reference for reference, from the
+    # position the vECU started at (logged to 0.01 mm)
+    sil = sil_limited_reference(tmp_path, y0, 3500)
+    gap = np.abs(sil[max(0, k0):len(ref) + min(0, k0)] - ref[max(0, -k0):len(ref) - max(0, k0)])
+    print(f"SIL (limiter = ecu, start {y0:.2f} mm) against the vECU: {float(np.max(gap)):.4f} mm max, "
+          f"{float(np.max(gap[join:])):.4f} mm after joining")
+    assert float(np.max(gap)) < 0.1 and float(np.max(gap[join:])) < 0.011
 
 
-def test_refusals_should_say_why_and_never_move_the_actuator(group, ecu):
+def test_refusals_should_say_why_and_never_move_the_actuator(ecu_port):
+    group, port = ecu_port
     import can
     from assg_tools.can import Ecu
     # a set-point while nothing streams: the tool refuses it (exit 1) and says why
-    r = ctl(group, "setpoint", "450")
+    r = ctlp(ecu_port, "setpoint", "450")
     assert r.returncode == 1 and "only while it runs the Stream shape" in r.stderr, (r.returncode, r.stderr)
     # sent anyway: the ECU refuses it, counts it (RejectedState) and says why (page 8)
-    with can.Bus(interface="udp_multicast", channel=group) as bus, Ecu(bus, node=1) as m, m.keepalive(0.1):
+    with can.Bus(interface="udp_multicast", channel=group, port=port) as bus, Ecu(bus, node=1) as m, \
+            m.keepalive(0.1):
         d0 = m.diagnostics(fresh=True, timeout=3)
         m.send("Setpoint", Position=450.0)
         d1 = m.diagnostics(fresh=True, timeout=3)
         assert d1["RejectedState"] - d0["RejectedState"] == 1
         assert (d1["RejectSource"], d1["RejectReason"]) == (3, 4)  # Setpoint, State
     # then a Stream run without set-points holds where the piston is (issue 25: it went to 450 mm)
-    r = ctl(group, "run", "--shape", "stream", "--duration", "1", "--quiet")
+    r = ctlp(ecu_port, "run", "--shape", "stream", "--duration", "1", "--quiet")
     assert r.returncode == 0, r.stderr
     # shapes and levels outside the window: one line that names the rule (issue 28, item 4)
-    r = ctl(group, "param", "set", "ref.step_mm", "505")
+    r = ctlp(ecu_port, "param", "set", "ref.step_mm", "505")
     assert r.returncode == 1, r.stderr
     assert "Envelope: every shape (and, in RUN, the piston and the reference) must stay within [0, 500] mm" in r.stderr
     assert len(r.stderr.strip().splitlines()) == 1, r.stderr
-    r = ctl(group, "param", "set", "ref.sine_offset_mm", "450")
+    r = ctlp(ecu_port, "param", "set", "ref.sine_offset_mm", "450")
     assert r.returncode == 1 and "[0, 500] mm" in r.stderr, r.stderr
-    r = ctl(group, "param", "set", "ref.sine_freq_hz", "1")
+    r = ctlp(ecu_port, "param", "set", "ref.sine_freq_hz", "1")
     assert r.returncode == 1 and "Infeasible" in r.stderr and "90 %" in r.stderr, r.stderr
     # the running controller's range: y_max 480 leaves 0..475 mm, a Step to 490 is refused before it faults
-    r = ctl(group, "param", "set", "assg.loop.y_max_mm", "480")
+    r = ctlp(ecu_port, "param", "set", "assg.loop.y_max_mm", "480")
     assert r.returncode == 0, r.stderr
-    r = ctl(group, "run", "--shape", "step", "--level", "490", "--duration", "1")
+    r = ctlp(ecu_port, "run", "--shape", "step", "--level", "490", "--duration", "1")
     assert r.returncode == 1 and "[0, 475] mm" in r.stderr, r.stderr
-    st = ctl(group, "status")
+    st = ctlp(ecu_port, "status")
     assert "mode Idle" in st.stdout and "fault None" in st.stdout, st.stdout

@@ -271,3 +271,26 @@ def test_adaptive_gain_bound_times_are_reported(tmp_path):
              "--set", "adapt.eta_d=0", "--set", "adapt.kp_min=1", "--set", "adapt.kp_max=1000"])
     out = json.loads(r.stdout)
     assert out["kp_at_min_s"] == 0 and out["kp_at_max_s"] == 0, out
+
+
+def test_the_ecu_limiter_key_runs_the_ecus_reference_and_checks_its_inputs(tmp_path):
+    """[trajectory] limiter = ecu (issue 25): the reference goes through the ECU's generator and
+    limiter from start_m (40 mm at 1 Hz: 1579 mm/s^2 of its own, below 90 % of the default 2000),
+    inside the commanded range, joining the sine (checked here against the
+    sine itself); start_m alone, a multisine and a sine the ECU would refuse are errors."""
+    text = GOOD.replace("frequency_hz = 1\n", "frequency_hz = 1\nlimiter = ecu\nstart_m = 0.23\n")
+    text = text.replace("duration_s = 0.5", "duration_s = 2").replace("amplitude_m = 0.05", "amplitude_m = 0.04")
+    out = tmp_path / "lim.csv"
+    r = run(["--scenario", str(write(tmp_path, text)), "--controller", "pid", "--csv", str(out)])
+    assert r.returncode == 0, r.stderr
+    rows = read_csv(out)
+    ref = [float(x["ref_m"]) for x in rows]
+    assert abs(ref[0] - 0.23) < 1e-4 and min(ref) >= 0.21 - 1e-6 and max(ref) <= 0.29 + 1e-6
+    import math
+    off = [k for k, x in enumerate(ref) if abs(x - (0.25 + 0.04 * math.sin(2 * math.pi * k * 1e-3))) > 1e-6]
+    assert off and off[-1] < 1000  # joined within a second, exact from then on
+    for bad, msg in ((GOOD.replace("frequency_hz = 1\n", "frequency_hz = 1\nstart_m = 0.2\n"), "start_m needs limiter"),
+                     (GOOD.replace("frequency_hz = 1\n", "frequency_hz = 3\nlimiter = ecu\n"), "refuses this sine"),
+                     (GOOD.replace("shape = sine", "shape = multisine\nsines = 0.01:1\nlimiter = ecu"), "no multisine")):
+        r = run(["--scenario", str(write(tmp_path, bad, "bad.ini")), "--controller", "pid"])
+        assert r.returncode != 0 and msg in r.stderr, r.stderr
