@@ -8,7 +8,6 @@
 #include <string.h>
 
 #include "ecu_num.h"
-#include "ecu_ref.h"
 #include "ecu_param_defaults.h" /* generated from params/ctl_<kind>.ini and scenarios/<name>.ini */
 
 /* ---- defaults that are firmware choices (docs/firmware.md, "Parameters") -- */
@@ -464,6 +463,35 @@ static int page_ranges_ok(const ecu_params_t *p, uint32_t page)
     return 1;
 }
 
+int ecu_params_sine_peaks(const ecu_page_ref_t *cfg, assg_real_t *v_peak, assg_real_t *a_peak)
+{
+    assg_sat_t sat = 0;
+    assg_real_t w;
+    if (cfg == NULL || v_peak == NULL || a_peak == NULL) {
+        return ECU_ERR_NULL;
+    }
+    /* w = 2 pi f; A w and A w^2, saturated (a limit far above any a_max) */
+    w = assg_mul(ASSG_R(6.28318530717958647692), assg_max(cfg->sine_freq_hz, ASSG_R(0.0)), &sat);
+    *v_peak = assg_mul(ecu_real_abs(cfg->sine_amplitude_mm), w, &sat);
+    *a_peak = assg_mul(*v_peak, w, &sat);
+    return ECU_OK;
+}
+
+int ecu_params_sine_ok(const ecu_page_ref_t *cfg)
+{
+    assg_real_t vp, ap;
+    if (cfg == NULL || ecu_params_sine_peaks(cfg, &vp, &ap) != ECU_OK) {
+        return 0;
+    }
+    if (cfg->v_max_mm_s > ASSG_R(0.0) && vp > ecu_real_scale(cfg->v_max_mm_s, ECU_REF_SHARE_PCT, 100u)) {
+        return 0;
+    }
+    if (cfg->a_max_mm_s2 > ASSG_R(0.0) && ap > ecu_real_scale(cfg->a_max_mm_s2, ECU_REF_SHARE_PCT, 100u)) {
+        return 0;
+    }
+    return 1;
+}
+
 static const ecu_p_loop_t *ctl_loop(const ecu_params_t *p)
 {
     switch (p->task.controller) {
@@ -529,7 +557,7 @@ static int page_checks_ok(const ecu_params_t *p, uint32_t page, const ecu_params
     case ECU_PAGE_MON:
         return (m->pos_min_mm < m->pos_max_mm) ? 1 : 0;
     case ECU_PAGE_REF:
-        return (ref_window_ok(p) && ecu_ref_shape_ok(r)) ? 1 : 0;
+        return (ref_window_ok(p) && ecu_params_sine_ok(r)) ? 1 : 0;
     case ECU_PAGE_PID:
         return (scratch->check(scratch->work, ECU_CTL_PID, p) == ECU_OK) ? 1 : 0;
     case ECU_PAGE_FPID:
@@ -584,7 +612,7 @@ uint32_t ecu_params_reason(const ecu_params_t *p, const ecu_params_check_t *scra
     if (!ref_window_ok(p)) {
         return ECU_REJ_WINDOW;
     }
-    if (!ecu_ref_shape_ok(&p->ref)) {
+    if (!ecu_params_sine_ok(&p->ref)) {
         return ECU_REJ_INFEASIBLE;
     }
     return (ecu_params_validate(p, scratch, NULL) == ECU_OK) ? ECU_REJ_NONE : ECU_REJ_CONFIG;

@@ -241,6 +241,38 @@ int ecu_param_desc(uint32_t id, const ecu_param_desc_t **desc);
  *         build leaves the names out: ECU_PARAM_NAMES=0). */
 int ecu_param_find(const char *name, uint32_t *id);
 
+/**
+ * Distance [mm] the reference keeps from each end of the stroke.  With the default
+ * limits (ref.v_max_mm_s 1000, ref.a_max_mm_s2 1000) a step to the window's edge
+ * overshoots it by at most 0.84 mm on the plant of the virtual ECU (ASSG; PID,
+ * FPID, SMCPID 0.62-0.68 mm), and the scenario's 150 N load pulses move a held piston
+ * by at most 0.3 mm: 1.2 mm together.  5 mm is four times that, for a slower plant and
+ * for a_max up to 5000 mm/s^2 (3.6 mm overshoot); it keeps the piston off the
+ * penalty end stops at 0 and 500 mm and inside the sensor window of the monitors
+ * (mon.pos_min_mm, mon.pos_max_mm: -10 and 510 mm).  A raw step (a_max = 0) overshoots
+ * by up to 22 mm (a 50 mm step at 1000 mm/s) and can still reach them.
+ */
+#define ECU_REF_MARGIN_MM 5.0
+
+/**
+ * Share [%] of ref.v_max_mm_s and ref.a_max_mm_s2 a sinusoid may need for itself
+ * (ecu_params_sine_ok): the rest is the authority with which the limiter joins it.
+ */
+#define ECU_REF_SHARE_PCT 90u
+
+/**
+ * \brief The sinusoid's own peak speed A 2 pi f and acceleration A (2 pi f)^2 (saturated).
+ * \return ECU_OK, ECU_ERR_NULL
+ */
+int ecu_params_sine_peaks(const ecu_page_ref_t *cfg, assg_real_t *v_peak, assg_real_t *a_peak);
+
+/**
+ * \brief Whether the page's sinusoid is feasible: its own peak speed and acceleration are
+ *        at most ECU_REF_SHARE_PCT of v_max and a_max (a limit of 0 is off).
+ * \return 1 if it is, else 0 (the parameter set is refused)
+ */
+int ecu_params_sine_ok(const ecu_page_ref_t *cfg);
+
 /** \brief Why the ECU refused a command, a reference, a set-point or a parameter write
  *         (Diagnostics page 8; ParamResponse Result Envelope and Infeasible). */
 typedef enum {

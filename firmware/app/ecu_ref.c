@@ -247,10 +247,10 @@ static void limiter_start(ecu_ref_t *g)
         memset(&c, 0, sizeof c);
         c.sine_amplitude_mm = g->sine_amp;
         c.sine_freq_hz = g->sine_freq;
-        (void)ecu_ref_sine_peaks(&c, &vp, &a_own);
+        (void)ecu_params_sine_peaks(&c, &vp, &a_own);
     }
     /* the tracker's authority: what the shape leaves of a_max, at least a tenth of it
-     * (ecu_ref_shape_ok refuses a sinusoid that needs more than ECU_REF_SHARE_PCT) */
+     * (ecu_params_sine_ok refuses a sinusoid that needs more than ECU_REF_SHARE_PCT) */
     g->r_acc = ecu_real_scale(assg_max(ecu_real_sub(g->a_max, a_own), ecu_real_scale(g->a_max, 100u - ECU_REF_SHARE_PCT, 100u)),
                               ECU_REF_CURVE_NUM, 16u);
     g->r_dt = ecu_real_scale(g->r_acc, us, 1000000u);
@@ -558,33 +558,4 @@ int ecu_ref_step(ecu_ref_t *g, const ecu_ref_stream_t *stream, assg_real_t *r)
     note_limited(g, s_shape);
     *r = g->r;
     return ECU_OK;
-}
-
-int ecu_ref_sine_peaks(const ecu_page_ref_t *cfg, assg_real_t *v_peak, assg_real_t *a_peak)
-{
-    assg_sat_t sat = 0;
-    assg_real_t w;
-    if (cfg == NULL || v_peak == NULL || a_peak == NULL) {
-        return ECU_ERR_NULL;
-    }
-    /* w = 2 pi f; A w and A w^2, saturated (a limit far above any a_max) */
-    w = assg_mul(ASSG_R(6.28318530717958647692), assg_max(cfg->sine_freq_hz, ASSG_R(0.0)), &sat);
-    *v_peak = assg_mul(ecu_real_abs(cfg->sine_amplitude_mm), w, &sat);
-    *a_peak = assg_mul(*v_peak, w, &sat);
-    return ECU_OK;
-}
-
-int ecu_ref_shape_ok(const ecu_page_ref_t *cfg)
-{
-    assg_real_t vp, ap;
-    if (cfg == NULL || ecu_ref_sine_peaks(cfg, &vp, &ap) != ECU_OK) {
-        return 0;
-    }
-    if (cfg->v_max_mm_s > ASSG_R(0.0) && vp > ecu_real_scale(cfg->v_max_mm_s, ECU_REF_SHARE_PCT, 100u)) {
-        return 0;
-    }
-    if (cfg->a_max_mm_s2 > ASSG_R(0.0) && ap > ecu_real_scale(cfg->a_max_mm_s2, ECU_REF_SHARE_PCT, 100u)) {
-        return 0;
-    }
-    return 1;
 }

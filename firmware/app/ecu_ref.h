@@ -27,7 +27,7 @@
  * of the envelope's bounds along a braking curve of 15/16 a_max.  A level move (HOLD,
  * STEP, RAMP) therefore never overshoots its target; a ramp brakes before its end.
  *
- * Joining: a feasible shape (ecu_ref_shape_ok) is joined, and from then on followed
+ * Joining: a feasible shape (ecu_params_sine_ok) is joined, and from then on followed
  * exactly, within T = |D0| / R' + T_move(|E0| + D0^2 / (2 R'), V, R') + 10 ms, where E0 and
  * D0 are the distance and the speed difference between the output and the shape at the
  * start, R' = 15/16 R, V = v_max - the shape's own peak speed, and T_move(d, V, a) the
@@ -72,24 +72,8 @@ extern "C" {
 
 /* ECU_STROKE_MM, the stroke of the actuator, is in ecu_params.h (the parameter checks use
  * it); levels outside [0, ECU_STROKE_MM] are refused (ecu_ref_level_ok). */
-/**
- * Distance [mm] the reference keeps from each end of the stroke.  With the default
- * limits (ref.v_max_mm_s 1000, ref.a_max_mm_s2 1000) a step to the window's edge
- * overshoots it by at most 0.84 mm on the plant of the virtual ECU (ASSG; PID,
- * FPID, SMCPID 0.62-0.68 mm), and the scenario's 150 N load pulses move a held piston
- * by at most 0.3 mm: 1.2 mm together.  5 mm is four times that, for a slower plant and
- * for a_max up to 5000 mm/s^2 (3.6 mm overshoot); it keeps the piston off the
- * penalty end stops at 0 and 500 mm and inside the sensor window of the monitors
- * (mon.pos_min_mm, mon.pos_max_mm: -10 and 510 mm).  A raw step (a_max = 0) overshoots
- * by up to 22 mm (a 50 mm step at 1000 mm/s) and can still reach them.
- */
-#define ECU_REF_MARGIN_MM 5.0
+/* ECU_REF_MARGIN_MM and ECU_REF_SHARE_PCT are in ecu_params.h (the parameter checks use them). */
 
-/**
- * Share [%] of ref.v_max_mm_s and ref.a_max_mm_s2 a sinusoid may need for itself
- * (ecu_ref_shape_ok): the rest is the authority with which the limiter joins it.
- */
-#define ECU_REF_SHARE_PCT 90u
 
 /**
  * The envelope's tolerance [mm]: the output stays within the shape's range (widened by
@@ -191,19 +175,6 @@ int ecu_ref_shape_at(const ecu_ref_t *g, uint32_t n, assg_real_t *s);
  * \return 1 if it does, else 0 (the inbox refuses it with ECU_ERR_RANGE)
  */
 int ecu_ref_level_ok(assg_real_t level);
-
-/**
- * \brief The sinusoid's own peak speed A 2 pi f and acceleration A (2 pi f)^2 (saturated).
- * \return ECU_OK, ECU_ERR_NULL
- */
-int ecu_ref_sine_peaks(const ecu_page_ref_t *cfg, assg_real_t *v_peak, assg_real_t *a_peak);
-
-/**
- * \brief Whether the page's sinusoid is feasible: its own peak speed and acceleration are
- *        at most ECU_REF_SHARE_PCT of v_max and a_max (a limit of 0 is off).
- * \return 1 if it is, else 0 (the parameter set is refused)
- */
-int ecu_ref_shape_ok(const ecu_page_ref_t *cfg);
 
 #ifdef __cplusplus
 }

@@ -34,7 +34,7 @@ int sil_limiter_init(sil_limiter_t *l, const sil_traj_t *t, uint32_t dt_us, doub
         l->cfg.sine_amplitude_mm = mm(t->amplitude_m);
         l->cfg.sine_freq_hz = num(t->frequency_hz);
         l->cfg.sine_phase_rad = num(t->phase_rad);
-        if (!ecu_ref_shape_ok(&l->cfg)) {
+        if (!ecu_params_sine_ok(&l->cfg)) {
             snprintf(err, errlen, "[trajectory] limiter = ecu: the ECU refuses this sine: it needs more than %u %% of "
                      "v_max_mm_s or a_max_mm_s2", ECU_REF_SHARE_PCT);
             return -1;
