@@ -82,7 +82,7 @@ COMPONENTS=(
     # the plant (Makefile: SIM_INC)
     "plant||$INC|$(gitc 'host_sim/src/*.c')"
     # the SIL, the plant tool and the drivers the Python tests run (mk/sim.mk, sil.mk, model.mk, bench.mk)
-    "host_sim||-D_POSIX_C_SOURCE=200809L $INC -Ihost_sim/sil -Itests/support|$(gitc 'host_sim/sil/*.c' 'host_sim/tools/*.c' 'tests/tools/*.c' 'tests/bench/*.c')"
+    "host_sim||-D_POSIX_C_SOURCE=200809L $INC -Ihost_sim/sil $FW_INC -Itests/support|$(gitc 'host_sim/sil/*.c' 'host_sim/tools/*.c' 'tests/tools/*.c' 'tests/bench/*.c')"
     # the application and the CAN codec (mk/firmware.mk: FW_APP_INC)
     "app||$FW_APP_INC|$(gitc 'firmware/app/*.c' 'firmware/can/gen/*.c')"
     # the common port code and the Linux port (mk/firmware.mk: FW_LNX_CFL)

@@ -463,16 +463,16 @@ static int page_ranges_ok(const ecu_params_t *p, uint32_t page)
     return 1;
 }
 
-int ecu_params_sine_peaks(const ecu_page_ref_t *cfg, assg_real_t *v_peak, assg_real_t *a_peak)
+int ecu_params_sine_peaks(assg_real_t amplitude_mm, assg_real_t freq_hz, assg_real_t *v_peak, assg_real_t *a_peak)
 {
     assg_sat_t sat = 0;
     assg_real_t w;
-    if (cfg == NULL || v_peak == NULL || a_peak == NULL) {
+    if (v_peak == NULL || a_peak == NULL) {
         return ECU_ERR_NULL;
     }
     /* w = 2 pi f; A w and A w^2, saturated (a limit far above any a_max) */
-    w = assg_mul(ASSG_R(6.28318530717958647692), assg_max(cfg->sine_freq_hz, ASSG_R(0.0)), &sat);
-    *v_peak = assg_mul(ecu_real_abs(cfg->sine_amplitude_mm), w, &sat);
+    w = assg_mul(ASSG_R(6.28318530717958647692), assg_max(freq_hz, ASSG_R(0.0)), &sat);
+    *v_peak = assg_mul(ecu_real_abs(amplitude_mm), w, &sat);
     *a_peak = assg_mul(*v_peak, w, &sat);
     return ECU_OK;
 }
@@ -480,7 +480,7 @@ int ecu_params_sine_peaks(const ecu_page_ref_t *cfg, assg_real_t *v_peak, assg_r
 int ecu_params_sine_ok(const ecu_page_ref_t *cfg)
 {
     assg_real_t vp, ap;
-    if (cfg == NULL || ecu_params_sine_peaks(cfg, &vp, &ap) != ECU_OK) {
+    if (cfg == NULL || ecu_params_sine_peaks(cfg->sine_amplitude_mm, cfg->sine_freq_hz, &vp, &ap) != ECU_OK) {
         return 0;
     }
     if (cfg->v_max_mm_s > ASSG_R(0.0) && vp > ecu_real_scale(cfg->v_max_mm_s, ECU_REF_SHARE_PCT, 100u)) {

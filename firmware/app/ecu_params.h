@@ -264,7 +264,7 @@ int ecu_param_find(const char *name, uint32_t *id);
  * \brief The sinusoid's own peak speed A 2 pi f and acceleration A (2 pi f)^2 (saturated).
  * \return ECU_OK, ECU_ERR_NULL
  */
-int ecu_params_sine_peaks(const ecu_page_ref_t *cfg, assg_real_t *v_peak, assg_real_t *a_peak);
+int ecu_params_sine_peaks(assg_real_t amplitude_mm, assg_real_t freq_hz, assg_real_t *v_peak, assg_real_t *a_peak);
 
 /**
  * \brief Whether the page's sinusoid is feasible: its own peak speed and acceleration are

@@ -190,15 +190,16 @@ static void shape_range(const ecu_ref_t *g, assg_real_t *lo, assg_real_t *hi)
 }
 
 /* where the output stops from its present speed at a_max: r + sgn(v) (v^2 / (2 a_max) +
- * |v| dt), the discrete stopping distance rounded up (the output itself if a_max is off) */
+ * |v| dt), the discrete stopping distance rounded up, a_max taken in whole mm/s^2 rounded
+ * down (the output itself if a_max is off or below 1 mm/s^2) */
 static assg_real_t stop_point(const ecu_ref_t *g)
 {
     assg_real_t stop = ASSG_R(0.0);
-    if (g->a_max > ASSG_R(0.0)) {
+    if (g->a2 > 0) {
         assg_sat_t sat = 0;
         const assg_acc_t vv = assg_acc_mac(ASSG_ACC_ZERO, g->v, g->v, &sat);
-        const assg_acc_t aa = assg_acc_from_real(ecu_real_add(g->a_max, g->a_max));
-        stop = ecu_real_add(assg_div_acc(vv, aa, &sat), ecu_real_scale(ecu_real_abs(g->v), g->period_us, 1000000u));
+        stop = ecu_real_add(assg_acc_to_real(assg_acc_div_int(vv, g->a2), &sat),
+                            ecu_real_scale(ecu_real_abs(g->v), g->period_us, 1000000u));
     }
     return ecu_real_add(g->r, with_sign(g->v, stop));
 }
@@ -242,12 +243,8 @@ static void limiter_start(ecu_ref_t *g)
         g->s_prev = s0;
     }
     if (g->mode == ECU_REF_SINE) {
-        ecu_page_ref_t c;
         assg_real_t vp;
-        memset(&c, 0, sizeof c);
-        c.sine_amplitude_mm = g->sine_amp;
-        c.sine_freq_hz = g->sine_freq;
-        (void)ecu_params_sine_peaks(&c, &vp, &a_own);
+        (void)ecu_params_sine_peaks(g->sine_amp, g->sine_freq, &vp, &a_own);
     }
     /* the tracker's authority: what the shape leaves of a_max, at least a tenth of it
      * (ecu_params_sine_ok refuses a sinusoid that needs more than ECU_REF_SHARE_PCT) */
@@ -279,6 +276,11 @@ int ecu_ref_start(ecu_ref_t *g, const ecu_page_ref_t *cfg, uint32_t mode, const 
     g->a_max = cfg->a_max_mm_s2;
     g->a_dt = ecu_real_scale(cfg->a_max_mm_s2, g->period_us, 1000000u);
     g->a_half = assg_half(g->a_dt);
+    {
+        assg_sat_t sat = 0;
+        const int64_t a_int = assg_to_int_scaled(ecu_real_sub(g->a_max, ASSG_R(0.5)), 1u, 1u, &sat);
+        g->a2 = (a_int > 0 && a_int < 0x3FFFFFFF) ? (int32_t)(2 * a_int) : 0;
+    }
     g->a_wall = ecu_real_scale(cfg->a_max_mm_s2, ECU_REF_CURVE_NUM, 16u);
     g->wall_half = assg_half(ecu_real_scale(g->a_wall, g->period_us, 1000000u));
     g->env_tol = assg_min(assg_half(assg_half(ecu_real_scale(g->a_dt, g->period_us, 1000000u))),

@@ -118,6 +118,7 @@ typedef struct {
     assg_real_t v;             /*!< output velocity [mm/s] */
     int64_t rem;               /*!< remainder of v dt (fixed build: exact integration) */
     assg_real_t a_half;        /*!< a_max dt / 2 */
+    int32_t a2;                /*!< 2 a_max in whole mm/s^2, rounded down (0: off) */
     assg_real_t a_wall, wall_half; /*!< the envelope's braking curve: 15/16 a_max, and its dt / 2 */
     assg_real_t r_acc;         /*!< the tracker's braking curve: 15/16 R, R = a_max - the shape's own peak acceleration */
     assg_real_t r_dt, r_half;  /*!< R dt, R dt / 2 */
