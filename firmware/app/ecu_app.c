@@ -304,7 +304,6 @@ int ecu_app_param_write(ecu_app_t *app, uint32_t id, ecu_pval_t v)
 {
     const ecu_param_desc_t *d;
     uint32_t old_kind;
-    int st;
     if (app == NULL) {
         return ECU_ERR_NULL;
     }
@@ -323,6 +322,7 @@ int ecu_app_param_write(ecu_app_t *app, uint32_t id, ecu_pval_t v)
     {
         const ecu_params_check_t chk = ctl_check(app);
         ecu_pval_t was;
+        int st;
         (void)ecu_params_get(&app->params, id, &was);
         st = ecu_params_write(&app->params, &app->shadow, &chk, id, v);
         if (st != ECU_OK) {

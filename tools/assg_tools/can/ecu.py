@@ -61,9 +61,9 @@ LIMIT_PARAMS = ("mon.pos_min_mm", "mon.pos_max_mm")
 #: (firmware/app/ecu_params.h ECU_STROKE_MM; the DBC's Level and Position comments)
 STROKE_MM = 500.0
 #: how far inside the running controller's [y_min_mm, y_max_mm] every level and shape must stay
-#: (firmware/app/ecu_ref.h ECU_REF_MARGIN_MM; ecu_params.h ecu_params_ref_window)
+#: (firmware/app/ecu_params.h ECU_REF_MARGIN_MM, ecu_params_ref_window)
 REF_MARGIN_MM = 5.0
-#: the share of ref.v_max_mm_s and ref.a_max_mm_s2 a sinusoid may need (ecu_ref.h ECU_REF_SHARE_PCT)
+#: the share of ref.v_max_mm_s and ref.a_max_mm_s2 a sinusoid may need (ecu_params.h ECU_REF_SHARE_PCT)
 REF_SHARE = 0.9
 #: task.controller values -> the prefix of that controller's parameters
 CONTROLLER_PREFIX = ("pid", "fpid", "smcpid", "assg")
