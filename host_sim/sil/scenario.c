@@ -21,7 +21,7 @@ typedef struct {
     unsigned seen; /* bit per required field */
     int sensor_delay_line, actuator_delay_line;
     int shape_line, duration_line, noise_sine_line;
-    int traj_line[16]; /* line of each key of traj_keys (0: not given) */
+    int traj_line[24]; /* line of each key of traj_keys (0: not given) */
 } ctx_t;
 
 static const char *const drift_keys[SIL_DRIFT_COUNT] = {
@@ -192,6 +192,12 @@ static const traj_key_t traj_keys[] = {
     { "hold_low_s", SH(TRAPEZOID), 0u, 0.0, 3600.0, offsetof(sil_traj_t, hold_low_s) },
     { "step_to_m", SH(STEP), SH(STEP), 0.0, 1.0, offsetof(sil_traj_t, step_to_m) },
     { "sines", SH(MULTISINE), SH(MULTISINE), 0.0, 0.0, 0u },
+    /* limiter = ecu (the string key is handled before the table): the ECU's generator and limiter */
+    { "start_m", SH(SINE) | SH(TRAPEZOID) | SH(STEP) | SH(HOLD), 0u, 0.0, 1.0, offsetof(sil_traj_t, start_m) },
+    { "v_max_mm_s", SH(SINE) | SH(TRAPEZOID) | SH(STEP) | SH(HOLD), 0u, 0.0, 30000.0,
+      offsetof(sil_traj_t, v_max_mm_s) },
+    { "a_max_mm_s2", SH(SINE) | SH(TRAPEZOID) | SH(STEP) | SH(HOLD), 0u, 0.0, 30000.0,
+      offsetof(sil_traj_t, a_max_mm_s2) },
 };
 #undef SH
 #define N_TRAJ_KEYS (sizeof traj_keys / sizeof traj_keys[0])
@@ -218,12 +224,25 @@ static int on_trajectory(ctx_t *c, const char *sec, const char *key, const char 
         }
         return fail(c, line, sec, key, "'%s' is not one of sine, trapezoid, step, hold, multisine", val);
     }
+    if (KEY("trajectory", "limiter")) {
+        if (strcmp(val, "ecu") == 0) {
+            t->limiter = 1;
+        } else if (strcmp(val, "none") == 0) {
+            t->limiter = 0;
+        } else {
+            return fail(c, line, sec, key, "'%s' is not one of none, ecu", val);
+        }
+        return 1;
+    }
     for (k = 0; k < N_TRAJ_KEYS && strcmp(key, traj_keys[k].key) != 0; k++) {
     }
     if (k == N_TRAJ_KEYS) {
         return NO_KEY;
     }
     c->traj_line[k] = line;
+    if (strcmp(key, "start_m") == 0) {
+        t->has_start = 1;
+    }
     if (strcmp(key, "sines") == 0) {
         double g[2 * SIL_MAX_SINES];
         int n = 0;
@@ -243,6 +262,18 @@ static int on_trajectory(ctx_t *c, const char *sec, const char *key, const char 
     }
     return num_in(c, line, sec, key, val, traj_keys[k].lo, traj_keys[k].hi,
                   (double *)(void *)((char *)t + traj_keys[k].offset));
+}
+
+/* the line of a [trajectory] key of traj_keys, 0 when not given */
+static int traj_key_line(const ctx_t *c, const char *key)
+{
+    size_t k;
+    for (k = 0; k < N_TRAJ_KEYS; k++) {
+        if (strcmp(traj_keys[k].key, key) == 0) {
+            return c->traj_line[k];
+        }
+    }
+    return 0;
 }
 
 /* every key the shape needs is given, and no key it does not use: 0, or -1 with the message */
@@ -452,6 +483,8 @@ int sil_scenario_load(const char *path, sil_scenario_t *s, char *err, size_t err
     ctx_t c;
     int rc, last = 0;
     memset(s, 0, sizeof *s);
+    s->traj.v_max_mm_s = 1000.0; /* the ECU's defaults (firmware/app/ecu_params.c) */
+    s->traj.a_max_mm_s2 = 2000.0;
     snprintf(s->path, sizeof s->path, "%s", path);
     strcpy(s->name, "unnamed");
     memset(&c, 0, sizeof c);
@@ -483,6 +516,11 @@ int sil_scenario_load(const char *path, sil_scenario_t *s, char *err, size_t err
         return -1;
     }
     if (check_traj_keys(&c, last, err, errlen) != 0) {
+        return -1;
+    }
+    if (s->traj.has_start && !s->traj.limiter) {
+        snprintf(err, errlen, "%s:%d: [trajectory] start_m: needs limiter = ecu (without it the run starts on the shape)",
+                 path, traj_key_line(&c, "start_m"));
         return -1;
     }
     if (s->noise_sine_m > 0.0 && !(s->noise_sine_hz > 0.0)) {
