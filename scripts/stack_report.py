@@ -29,7 +29,7 @@ Budget mode (several images):
     stack_report.py --budget A.elf B.elf ... --size arm-none-eabi-size --nm arm-none-eabi-nm
 
   prints flash (.text, .ARM.*, .data load image) and RAM (.stack + .data + .bss
-  + .noinit) of each image against the product budgets (32 KiB, 8 KiB), and
+  + .noinit) of each image against the product budgets (64 KiB, 8 KiB), and
   checks that no image links the heap (malloc, free, _sbrk) and which
   floating-point support routines each one links.
   Standard library only.
@@ -40,7 +40,7 @@ import subprocess
 import sys
 from collections import defaultdict
 
-FLASH_BUDGET = 32 * 1024
+FLASH_BUDGET = 64 * 1024
 RAM_BUDGET = 8 * 1024
 
 

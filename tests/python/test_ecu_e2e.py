@@ -323,6 +323,7 @@ def test_refusals_should_say_why_and_never_move_the_actuator(ecu_port):
     r = ctlp(ecu_port, "param", "set", "assg.loop.y_max_mm", "480")
     assert r.returncode == 0, r.stderr
     r = ctlp(ecu_port, "run", "--shape", "step", "--level", "490", "--duration", "1")
-    assert r.returncode == 1 and "[0, 475] mm" in r.stderr, r.stderr
+    # refused by the tool before it is sent (the ECU would refuse it): a bad value, exit 2 (docs/tools.md)
+    assert r.returncode == 2 and "[0, 475] mm" in r.stderr, r.stderr
     st = ctlp(ecu_port, "status")
     assert "mode Idle" in st.stdout and "fault None" in st.stdout, st.stdout

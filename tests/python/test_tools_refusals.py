@@ -228,7 +228,7 @@ def _node3_log(path) -> None:
                 w.on_message_received(can.Message(
                     timestamp=t, arbitration_id=ids.frame_id("Status", 3), is_extended_id=False,
                     data=st.encode({"Mode": "Run", "Controller": 3, "RefShape": 3, "SensorValid": 1,
-                                    "MasterAlive": 1, "Fault": 0, "Tick": 1000 + k})))
+                                    "MasterAlive": 1, "RefLimited": 0, "Fault": 0, "Tick": 1000 + k})))
 
 
 def test_plot_refusals(capsys, tmp_path, monkeypatch):
