@@ -9,6 +9,14 @@
 #include "ctl_common.h"
 
 
+#if !ASSG_FIXED
+int assg__aspid_envelope(const assg_aspid_t *s, float rb, float yb, float u_add)
+{
+    const float k[3] = { s->kmax[0], s->kmax[1], s->kmax[2] };
+    return assg__smcpid_envelope(&s->smc, k, s->eta, rb, yb, u_add);
+}
+#endif
+
 int assg_aspid_init(assg_aspid_t *s, const assg_aspid_cfg_t *cfg)
 {
     int st, i;
@@ -50,6 +58,16 @@ int assg_aspid_init(assg_aspid_t *s, const assg_aspid_cfg_t *cfg)
     s->eta[2] = cfg->eta_d;
     s->leak = cfg->leak;
     s->s_dead = cfg->s_dead;
+#if !ASSG_FIXED
+    {
+        float rb, yb;
+        assg__loop_input_bounds(&s->smc.loop, &rb, &yb);
+        if (assg__aspid_envelope(s, rb, yb, 0.0f) != ASSG_OK) {
+            s->smc.magic = 0u;
+            return ASSG_ERR_OVERFLOW;
+        }
+    }
+#endif
     s->magic = ASSG_ASPID_MAGIC;
     return ASSG_OK;
 }
@@ -119,7 +137,8 @@ static assg_acc_t aspid_update(const assg_aspid_t *s, int i, assg_acc_t k, assg_
         k = assg_acc_add(k, assg_acc_mul_coef(grad, s->eta[i], sat), sat);      /* eq. 21 */
         k = assg_acc_sub(k, assg_acc_mul_coef(assg_acc_sub(k, assg_acc_from_real(s->k0[i]), sat), s->leak, sat),
                          sat);
-        if (k < lo) {
+        /* projection into [lo, hi]; written so that it also holds a value that compares false (NaN) */
+        if (!(k >= lo)) {
             k = lo;
         } else if (k > hi) {
             k = hi;

@@ -30,6 +30,21 @@ int assg_ctrl_init(assg_ctrl_t *s, const assg_ctrl_cfg_t *cfg)
     if (st != ASSG_OK) {
         return st;
     }
+#if !ASSG_FIXED
+    {
+        /* the envelope of the whole step (docs/controller.md): the ASPID sees |rhat| <= rb + 64 preview rb
+         * (sgp.h, step 6), |yhat| <= rb (the extended range, the forecast clamp), |du| <= comp_limit */
+        float rb, yb;
+        assg__loop_input_bounds(&s->aspid.smc.loop, &rb, &yb);
+        if (assg__sgp_envelope(&s->sgp, rb, yb) != ASSG_OK ||
+            assg__aspid_envelope(&s->aspid, rb + assg__env_mul(s->sgp.preview * (float)ASSG_GM11_DELTA_MAX, 2.0f * rb),
+                                 rb, s->sgp.comp_limit) != ASSG_OK) {
+            s->aspid.magic = 0u;
+            s->sgp.magic = 0u;
+            return ASSG_ERR_OVERFLOW;
+        }
+    }
+#endif
     return ASSG_OK;
 }
 
@@ -51,7 +66,7 @@ int assg_ctrl_reset(assg_ctrl_t *s)
 
 int assg_ctrl_step(assg_ctrl_t *s, assg_real_t r, assg_real_t y, assg_real_t *u, assg_ctrl_info_t *info)
 {
-    assg_real_t y_hat, r_hat, du;
+    assg_real_t y_hat, r_hat, du, lo, hi;
     int st;
     if (s == NULL || u == NULL) {
         if (u != NULL) {
@@ -68,11 +83,10 @@ int assg_ctrl_step(assg_ctrl_t *s, assg_real_t r, assg_real_t y, assg_real_t *u,
         *u = assg__loop_safe_output(&s->aspid.smc.loop);
         return st;
     }
-    st = assg_sgp_step(&s->sgp, r, y, &y_hat, &r_hat, &du, (info != NULL) ? &info->sgp : NULL);
-    if (st != ASSG_OK) {
-        *u = assg__loop_safe_output(&s->aspid.smc.loop);
-        return st;
-    }
+    /* validated: from here on nothing can fail.  The SGP's forecasts are clamped to the
+     * extended range of the loop, which also holds the reference (assg__loop_check_input) */
+    assg__loop_ext_range(&s->aspid.smc.loop, &lo, &hi);
+    assg__sgp_step_in(&s->sgp, r, y, lo, hi, &y_hat, &r_hat, &du, (info != NULL) ? &info->sgp : NULL);
     /* eq. 41: the SGP compensation adds to the ASPID command before the limits */
     return assg__aspid_step_ex(&s->aspid, r_hat, y_hat, du, 0, u, (info != NULL) ? &info->aspid : NULL);
 }

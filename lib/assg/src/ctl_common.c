@@ -53,16 +53,68 @@ void assg__loop_reset(assg_loop_t *l)
     l->primed = 0;
 }
 
+void assg__loop_ext_range(const assg_loop_t *l, assg_real_t *lo, assg_real_t *hi)
+{
+#if ASSG_FIXED
+    /* exact in int64, clamped to the format (a limit, not a saturation of the step: not counted) */
+    const int64_t span = (int64_t)l->y_max - (int64_t)l->y_min;
+    const int64_t a = (int64_t)l->y_min - span, b = (int64_t)l->y_max + span;
+    *lo = (a < INT32_MIN) ? INT32_MIN : (int32_t)a;
+    *hi = (b > INT32_MAX) ? INT32_MAX : (int32_t)b;
+#else
+    const float span = l->y_max - l->y_min; /* finite: the envelope of init */
+    *lo = l->y_min - span;
+    *hi = l->y_max + span;
+#endif
+}
+
 int assg__loop_check_input(const assg_loop_t *l, assg_real_t r, assg_real_t y)
 {
+    assg_real_t r_lo, r_hi;
     if (!assg__ok(r) || !assg__ok(y)) {
         return ASSG_ERR_NONFINITE;
     }
     if (y < l->y_min || y > l->y_max) {
         return ASSG_ERR_RANGE;
     }
+    assg__loop_ext_range(l, &r_lo, &r_hi);
+    if (r < r_lo || r > r_hi) {
+        return ASSG_ERR_RANGE;
+    }
     return ASSG_OK;
 }
+
+#if !ASSG_FIXED
+float assg__env_mul(float a, float b)
+{
+    return (a == 0.0f || b == 0.0f) ? 0.0f : a * b;
+}
+
+int assg__env_all(const float *ab, unsigned n)
+{
+    unsigned i;
+    for (i = 0; i < n; i++) {
+        if (!(assg__env_mul(ab[2u * i], ab[2u * i + 1u]) <= ASSG_ENVELOPE)) { /* false for +inf and NaN */
+            return ASSG_ERR_OVERFLOW;
+        }
+    }
+    return ASSG_OK;
+}
+
+void assg__loop_input_bounds(const assg_loop_t *l, float *rb, float *yb)
+{
+    const float lo = fabsf(l->y_min), hi = fabsf(l->y_max);
+    *yb = (lo > hi) ? lo : hi;
+    *rb = *yb + (l->y_max - l->y_min); /* |r| <= max(|y_min - span|, |y_max + span|) */
+}
+
+void assg__loop_bounds(const assg_loop_t *l, float rb, float yb, float *eb, float *deb)
+{
+    *eb = rb + yb;                                                        /* e = r - y */
+    /* w r - y, and the raw derivative (dsig(k) - dsig(k-1)) / dt */
+    *deb = assg__env_mul(2.0f * (assg__env_mul(l->d_ref_weight, rb) + yb), l->inv_dt);
+}
+#endif
 
 void assg__loop_errors(assg_loop_t *l, assg_real_t r, assg_real_t y,
                        assg_real_t *e, assg_real_t *de)

@@ -23,6 +23,45 @@ static inline int assg__ok(assg_real_t x)
     return assg_is_finite(x);
 }
 
+/*
+ * The extended range of a loop: the measurement range widened by its span
+ * on each side, [y_min - (y_max - y_min), y_max + (y_max - y_min)] (saturated
+ * to the format in the fixed build).  The reference must lie in it
+ * (assg__loop_check_input), and the ASSG clamps the grey predictions to it.
+ */
+void assg__loop_ext_range(const assg_loop_t *l, assg_real_t *lo, assg_real_t *hi);
+
+#if !ASSG_FIXED
+/*
+ * Float build: the envelope of a step (docs/controller.md, "Input bounds and the
+ * envelope").  The library's float arithmetic is plain binary32, so init only
+ * accepts a configuration for which, for every input the step accepts, every
+ * state and every term of a sum has a bound within ASSG_ENVELOPE; then no sum
+ * (fewer than 2^27 terms) can reach infinity and nothing can become NaN.  The
+ * only values left unbounded are the arguments of a clamp (a fuzzy input
+ * x / scale, clamped to [-1, 1]; S / beta in sat(); k_SG epshat before its
+ * clamp), which the clamp maps to its limit if they overflow to +-inf.
+ * Bounds are magnitudes (>= 0); a product that overflows is +inf, which fails.
+ */
+#define ASSG_ENVELOPE 1e30f
+
+/* a b for bounds a, b >= 0: +inf if it overflows, 0 if either is 0 */
+float assg__env_mul(float a, float b);
+
+/* ASSG_OK if every bound ab[2 i] ab[2 i + 1], i < n, lies inside the envelope, else ASSG_ERR_OVERFLOW */
+int assg__env_all(const float *ab, unsigned n);
+
+/* The input bounds of a standalone loop (initialised by assg__loop_init): |r| <= rb (the extended range), |y| <= yb. */
+void assg__loop_input_bounds(const assg_loop_t *l, float *rb, float *yb);
+
+/*
+ * The bounds of the error signals for |r| <= rb, |y| <= yb: |e| <= *eb and
+ * |de| <= *deb (the raw derivative; the filtered one is a convex combination
+ * of raw ones).  The caller checks them with the rest.
+ */
+void assg__loop_bounds(const assg_loop_t *l, float rb, float yb, float *eb, float *deb);
+#endif
+
 /* Validate the part of a configuration that every controller shares. */
 int assg__loop_cfg_check(const assg_loop_cfg_t *c);
 
@@ -34,7 +73,8 @@ void assg__loop_reset(assg_loop_t *l);
 
 /*
  * Check a (reference, measurement) pair: non-finite -> ASSG_ERR_NONFINITE,
- * measurement outside [y_min, y_max] -> ASSG_ERR_RANGE.
+ * measurement outside [y_min, y_max] or reference outside the extended range
+ * (assg__loop_ext_range) -> ASSG_ERR_RANGE.
  */
 int assg__loop_check_input(const assg_loop_t *l, assg_real_t r, assg_real_t y);
 

@@ -49,6 +49,17 @@ int assg_fpid_init(assg_fpid_t *s, const assg_fpid_cfg_t *cfg)
     if (sat != 0u) {
         return ASSG_ERR_CONFIG;
     }
+#if !ASSG_FIXED
+    {
+        /* the envelope (docs/controller.md) with the largest gains k0 + dk_max (the fuzzy inputs are clamped) */
+        float eb, deb;
+        if (assg__pid_envelope(&s->pid.loop, cfg->pid.kp + mx[0], cfg->pid.ki + mx[1], cfg->pid.kd + mx[2],
+                               s->pid.i_hi - s->pid.i_lo, &eb, &deb) != ASSG_OK) {
+            s->pid.magic = 0u;
+            return ASSG_ERR_OVERFLOW;
+        }
+    }
+#endif
     s->magic = ASSG_FPID_MAGIC;
     return ASSG_OK;
 }

@@ -9,6 +9,20 @@
 
 #define ASSG_PID_MAGIC 0x50494401u
 
+#if !ASSG_FIXED
+int assg__pid_envelope(const assg_loop_t *l, float kp, float ki, float kd, float ilim, float *eb, float *deb)
+{
+    float rb, yb;
+    assg__loop_input_bounds(l, &rb, &yb);
+    assg__loop_bounds(l, rb, yb, eb, deb);
+    {
+        /* e, de (the filter's state); kp e, ki e (the integrator's input), I, kd de: the terms of the sum */
+        const float ab[12] = { *eb, 1.0f, *deb, 1.0f, kp, *eb, ki, *eb, ilim, 1.0f, kd, *deb };
+        return assg__env_all(ab, 6u);
+    }
+}
+#endif
+
 int assg_pid_init(assg_pid_t *s, const assg_pid_cfg_t *cfg)
 {
     int st;
@@ -29,6 +43,14 @@ int assg_pid_init(assg_pid_t *s, const assg_pid_cfg_t *cfg)
         return ASSG_ERR_CONFIG;
     }
     assg__loop_init(&s->loop, &cfg->loop);
+#if !ASSG_FIXED
+    {
+        float eb, deb;
+        if (assg__pid_envelope(&s->loop, cfg->kp, cfg->ki, cfg->kd, cfg->i_max - cfg->i_min, &eb, &deb) != ASSG_OK) {
+            return ASSG_ERR_OVERFLOW;
+        }
+    }
+#endif
     s->kp = cfg->kp;
     s->ki = cfg->ki;
     s->kd = cfg->kd;
@@ -64,6 +86,14 @@ int assg_pid_set_gains(assg_pid_t *s, assg_real_t kp, assg_real_t ki, assg_real_
         kp < ASSG_R(0.0) || ki < ASSG_R(0.0) || kd < ASSG_R(0.0)) {
         return ASSG_ERR_ARG;
     }
+#if !ASSG_FIXED
+    {
+        float eb, deb; /* the envelope of init with the new gains */
+        if (assg__pid_envelope(&s->loop, kp, ki, kd, s->i_hi - s->i_lo, &eb, &deb) != ASSG_OK) {
+            return ASSG_ERR_OVERFLOW;
+        }
+    }
+#endif
     s->kp = kp;
     s->ki = ki;
     s->kd = kd;
@@ -103,10 +133,17 @@ int assg__pid_step_gains(assg_pid_t *s, assg_real_t r, assg_real_t y, assg_real_
         }
     }
     /* eq. 16: u_PID = kp e + ki int(e) + kd de/dt */
-    p = assg_mul(kp, e, sat);
-    i = assg_acc_to_real(s->integ, sat);
-    d = assg_mul(kd, de, sat);
-    u_raw = assg_add(assg_add(p, i, sat), d, sat);
+    /* the terms summed wide and saturated once (scalar.h: assg_wide_t), so that a
+     * saturated term cannot reverse the sign of the command */
+    {
+        assg_sat_t tsat = 0; /* the telemetry copies of the terms: not counted */
+        const assg_wide_t pw = assg_w_mul(kp, e);
+        const assg_wide_t dw = assg_w_mul(kd, de);
+        i = assg_acc_to_real(s->integ, sat);
+        u_raw = assg_w_to_real(assg_w_add(assg_w_add(pw, assg_w_from_real(i)), dw), sat);
+        p = assg_w_to_real(pw, &tsat);
+        d = assg_w_to_real(dw, &tsat);
+    }
     *u = assg__loop_output(&s->loop, u_raw);
     if (info != NULL) {
         info->e = e;

@@ -18,10 +18,32 @@ static assg_real_t sgp__ramp_weight(unsigned j)
 #endif
 }
 
+/*
+ * A prediction the SGP uses: OK, or RANGE (it left the number range or the
+ * growth limit; the output holds the saturated value), which the clamp to
+ * the forecast bound then takes in both builds alike.
+ */
+static int sgp__pred_ok(int st)
+{
+    return (st == ASSG_OK || st == ASSG_ERR_RANGE) ? 1 : 0;
+}
+
 static int pos(assg_real_t x)
 {
     return assg_is_finite(x) && x > ASSG_R(0.0);
 }
+
+#if !ASSG_FIXED
+int assg__sgp_envelope(const assg_sgp_t *s, float rb, float yb)
+{
+    /* e = r - y and its filtered derivative (a state); rhat (step 6); the residual is bounded by the
+     * forecast clamp, and the fuzzy inputs and k_SG epshat are arguments of clamps */
+    const float eb = rb + yb;
+    const float ab[6] = { eb, 1.0f, 2.0f * eb, s->inv_dt,
+                          rb + assg__env_mul(assg__env_mul(s->preview, (float)ASSG_GM11_DELTA_MAX), 2.0f * rb), 1.0f };
+    return assg__env_all(ab, 3u);
+}
+#endif
 
 int assg_sgp_init(assg_sgp_t *s, const assg_sgp_cfg_t *cfg)
 {
@@ -87,6 +109,11 @@ int assg_sgp_init(assg_sgp_t *s, const assg_sgp_cfg_t *cfg)
     if (sat != 0u) {
         return ASSG_ERR_CONFIG; /* a scale too small for the number format */
     }
+#if !ASSG_FIXED
+    if (assg__sgp_envelope(s, ASSG_SGP_IN_MAX, ASSG_SGP_IN_MAX) != ASSG_OK) {
+        return ASSG_ERR_OVERFLOW;
+    }
+#endif
     s->magic = ASSG_SGP_MAGIC;
     return assg_sgp_reset(s);
 }
@@ -121,9 +148,6 @@ int assg_sgp_reset(assg_sgp_t *s)
 int assg_sgp_step(assg_sgp_t *s, assg_real_t r, assg_real_t y, assg_real_t *y_hat,
                   assg_real_t *r_hat, assg_real_t *du, assg_sgp_info_t *info)
 {
-    assg_sat_t *sat;
-    assg_real_t e, resid, dresid, x1, x2, delta_as, gamma, yh, rh, eh, d;
-    int st1, st2;
     if (s == NULL || y_hat == NULL || r_hat == NULL || du == NULL) {
         return ASSG_ERR_NULL;
     }
@@ -136,7 +160,25 @@ int assg_sgp_step(assg_sgp_t *s, assg_real_t r, assg_real_t y, assg_real_t *y_ha
     if (!assg_is_finite(r) || !assg_is_finite(y)) {
         return ASSG_ERR_NONFINITE;
     }
+    if (r < ASSG_SGP_IN_MIN || r > ASSG_SGP_IN_MAX || y < ASSG_SGP_IN_MIN || y > ASSG_SGP_IN_MAX) {
+        return ASSG_ERR_RANGE;
+    }
+    assg__sgp_step_in(s, r, y, ASSG_SGP_IN_MIN, ASSG_SGP_IN_MAX, y_hat, r_hat, du, info);
+    return ASSG_OK;
+}
+
+void assg__sgp_step_in(assg_sgp_t *s, assg_real_t r, assg_real_t y, assg_real_t lo, assg_real_t hi,
+                       assg_real_t *y_hat, assg_real_t *r_hat, assg_real_t *du, assg_sgp_info_t *info)
+{
+    assg_sat_t *sat;
+    assg_real_t e, resid, dresid, x1, x2, delta_as, gamma, yh, rh, eh, d, eh_lim;
+    int st1, st2;
     sat = &s->sat;
+    *du = ASSG_R(0.0);
+    {
+        assg_sat_t lsat = 0; /* a limit (saturated to the format), not counted */
+        eh_lim = assg_sub(hi, lo, &lsat); /* |y - yhat(k | k-1)| <= hi - lo: the bound of the residual */
+    }
     /* 1. residual of the one-step prediction made at k-1 (eqs. 33-34) */
     if (s->have_y_hat1) {
         resid = assg_sub(y, s->y_hat1, sat);
@@ -181,7 +223,10 @@ int assg_sgp_step(assg_sgp_t *s, assg_real_t r, assg_real_t y, assg_real_t *y_ha
     s->delta = assg_clamp(d, s->delta_c[0], s->delta_c[4]);
     /* 4. GM1: yhat(k + delta) and yhat(k + 1) (eqs. 25-31) */
     st1 = assg_gm11_fit(&s->gm1);
-    if (st1 == ASSG_OK && assg_gm11_predict2(&s->gm1, s->delta, ASSG_R(1.0), &yh, &s->y_hat1) == ASSG_OK) {
+    if (st1 == ASSG_OK && sgp__pred_ok(assg_gm11_predict2(&s->gm1, s->delta, ASSG_R(1.0), &yh, &s->y_hat1))) {
+        /* both predictions clamped to [lo, hi] (sgp.h: the forecast bound) */
+        yh = assg_clamp(yh, lo, hi);
+        s->y_hat1 = assg_clamp(s->y_hat1, lo, hi);
         s->have_y_hat1 = 1;
         s->ramp1 = (uint8_t)((s->ramp1 < ASSG_SGP_RAMP) ? s->ramp1 + 1u : ASSG_SGP_RAMP);
     } else {
@@ -191,8 +236,10 @@ int assg_sgp_step(assg_sgp_t *s, assg_real_t r, assg_real_t y, assg_real_t *y_ha
     }
     /* 5. GM2: epshat(k + 1) (eqs. 35-40), compensation (eq. 41) */
     st2 = assg_gm11_fit(&s->gm2);
-    if (st2 == ASSG_OK && assg_gm11_predict(&s->gm2, ASSG_R(1.0), &eh) == ASSG_OK) {
-        assg_real_t c = assg_mul(s->k_sg, eh, sat);
+    if (st2 == ASSG_OK && sgp__pred_ok(assg_gm11_predict(&s->gm2, ASSG_R(1.0), &eh))) {
+        assg_real_t c;
+        eh = assg_clamp(eh, -eh_lim, eh_lim); /* eh_lim >= 0: -eh_lim is exact */
+        c = assg_mul(s->k_sg, eh, sat);
         s->ramp2 = (uint8_t)((s->ramp2 < ASSG_SGP_RAMP) ? s->ramp2 + 1u : ASSG_SGP_RAMP);
         if (s->ramp2 < ASSG_SGP_RAMP) {
             c = assg_mul(sgp__ramp_weight(s->ramp2), c, sat);             /* ramp-in, w2 = ramp2 / R */
@@ -231,5 +278,4 @@ int assg_sgp_step(assg_sgp_t *s, assg_real_t r, assg_real_t y, assg_real_t *y_ha
         info->gm1_status = (int8_t)st1;
         info->gm2_status = (int8_t)st2;
     }
-    return ASSG_OK;
 }

@@ -36,6 +36,31 @@ int assg__smcpid_cfg_check(const assg_smcpid_cfg_t *cfg)
     return ASSG_OK;
 }
 
+#if !ASSG_FIXED
+int assg__smcpid_envelope(const assg_smcpid_t *s, const float k[3], const assg_coef_t *eta, float rb, float yb,
+                          float u_add)
+{
+    float eb, deb, sb, xb, em = 0.0f;
+    const float il = s->ie_lim;
+    int i;
+    assg__loop_bounds(&s->loop, rb, yb, &eb, &deb);
+    sb = deb + assg__env_mul(s->c1, eb) + assg__env_mul(s->c0, il);      /* eq. 9 */
+    xb = (eb > il) ? eb : il;
+    xb = (xb > deb) ? xb : deb;                                            /* |e|, |int(e)|, |de| */
+    for (i = 0; eta != NULL && i < 3; i++) {
+        em = (eta[i] > em) ? eta[i] : em;
+    }
+    {
+        /* e, de; the terms of S; S (it enters sat() and eq. 21); kp e, ki int(e), kd de, u_sw, u_add (eqs. 15-16);
+         * S x and eta (S x) of eq. 21 (em = 0 without adaptation) */
+        const float ab[24] = { eb, 1.0f, deb, 1.0f, s->c1, eb, s->c0, il, sb, 1.0f,
+                               k[0], eb, k[1], il, k[2], deb, s->k_max, 1.0f, u_add, 1.0f,
+                               sb, (em > 0.0f) ? xb : 0.0f, em, assg__env_mul(sb, xb) };
+        return assg__env_all(ab, 12u);
+    }
+}
+#endif
+
 int assg_smcpid_init(assg_smcpid_t *s, const assg_smcpid_cfg_t *cfg)
 {
     int st;
@@ -58,6 +83,16 @@ int assg_smcpid_init(assg_smcpid_t *s, const assg_smcpid_cfg_t *cfg)
     s->inv_beta = assg_div(ASSG_R(1.0), cfg->beta, &sat);
     s->ie = ASSG_ACC_ZERO;
     s->ie_lim = cfg->integ_limit;
+#if !ASSG_FIXED
+    {
+        float rb, yb;
+        const float k[3] = { cfg->kp, cfg->ki, cfg->kd };
+        assg__loop_input_bounds(&s->loop, &rb, &yb);
+        if (assg__smcpid_envelope(s, k, NULL, rb, yb, 0.0f) != ASSG_OK) {
+            return ASSG_ERR_OVERFLOW;
+        }
+    }
+#endif
     s->magic = ASSG_SMCPID_MAGIC;
     return ASSG_OK;
 }
@@ -112,17 +147,22 @@ int assg__smcpid_step_ex(assg_smcpid_t *s, assg_real_t r, assg_real_t y, assg_re
         }
     }
     ie = assg_acc_to_real(s->ie, sat);
-    /* eq. 9: S = de + c1 e + c0 int(e) */
-    sv = assg_add(assg_add(de, assg_mul(s->c1, e, sat), sat),
-                  assg_acc_mul_real(s->ie, s->c0, sat), sat);
-    /* eq. 16: u_eq ~ u_PID = kp e + ki int(e) + kd de */
-    u_pid = assg_add(assg_add(assg_acc_mul_real(s->kp, e, sat),
-                              assg_acc_mul_real(s->ki, ie, sat), sat),
-                     assg_acc_mul_real(s->kd, de, sat), sat);
-    /* eqs. 22-23: u_sw = k_max sat(S / beta) */
-    u_sw = assg_mul(s->k_max, assg_sat_unit(assg_mul(sv, s->inv_beta, sat)), sat);
-    /* eq. 15: u = u_eq + u_sw (+ the additive SGP term of eq. 41 in ASSG) */
-    u_raw = assg_add(assg_add(u_pid, u_sw, sat), u_add, sat);
+    /* the sums are formed wide and saturated once (scalar.h: assg_wide_t), so that
+     * saturated terms cannot reverse their sign */
+    {
+        assg_sat_t tsat = 0; /* the telemetry copy of u_pid: not counted */
+        /* eq. 16: u_eq ~ u_PID = kp e + ki int(e) + kd de */
+        const assg_wide_t pid = assg_w_add(assg_w_add(assg_w_acc_mul_real(s->kp, e), assg_w_acc_mul_real(s->ki, ie)),
+                                           assg_w_acc_mul_real(s->kd, de));
+        /* eq. 9: S = de + c1 e + c0 int(e) */
+        sv = assg_w_to_real(assg_w_add(assg_w_add(assg_w_from_real(de), assg_w_mul(s->c1, e)),
+                                       assg_w_acc_mul_real(s->ie, s->c0)), sat);
+        /* eqs. 22-23: u_sw = k_max sat(S / beta) */
+        u_sw = assg_mul(s->k_max, assg_sat_unit(assg_mul(sv, s->inv_beta, sat)), sat);
+        /* eq. 15: u = u_eq + u_sw (+ the additive SGP term of eq. 41 in ASSG) */
+        u_raw = assg_w_to_real(assg_w_add(assg_w_add(pid, assg_w_from_real(u_sw)), assg_w_from_real(u_add)), sat);
+        u_pid = assg_w_to_real(pid, &tsat);
+    }
     *u = assg__loop_output(&s->loop, u_raw);
     if (info != NULL) {
         info->e = e;

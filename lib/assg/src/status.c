@@ -13,6 +13,7 @@ const char *assg_status_str(int status)
     case ASSG_ERR_SINGULAR:  return "singular normal matrix";
     case ASSG_ERR_NOT_READY: return "window not full";
     case ASSG_ERR_ARG:       return "argument out of domain";
+    case ASSG_ERR_OVERFLOW:  return "configuration can overflow the number format";
     default:                 return "unknown status";
     }
 }

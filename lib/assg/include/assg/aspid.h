@@ -69,6 +69,11 @@ int assg_aspid_step(assg_aspid_t *s, assg_real_t r, assg_real_t y, assg_real_t *
 /* Internal: the step with an additive term; check_y = 0 skips the measurement range check. */
 int assg__aspid_step_ex(assg_aspid_t *s, assg_real_t r, assg_real_t y, assg_real_t u_add,
                         int check_y, assg_real_t *u, assg_aspid_info_t *info);
+#if !ASSG_FIXED
+/* Internal, float build: the envelope (docs/controller.md) of the initialised instance for |r| <= rb,
+ * |y| <= yb, |u_add| <= u_add, with the gains at their upper bounds and the adaptation. */
+int assg__aspid_envelope(const assg_aspid_t *s, float rb, float yb, float u_add);
+#endif
 
 #ifdef __cplusplus
 }

@@ -72,6 +72,12 @@ int assg_pid_step(assg_pid_t *s, assg_real_t r, assg_real_t y, assg_real_t *u, a
 /* Internal: the step with explicit gains and an additive term (used by FPID). */
 int assg__pid_step_gains(assg_pid_t *s, assg_real_t r, assg_real_t y, assg_real_t kp,
                          assg_real_t ki, assg_real_t kd, assg_real_t *u, assg_pid_info_t *info);
+#if !ASSG_FIXED
+/* Internal, float build: the envelope of init (docs/controller.md) of the initialised loop l with the
+ * gains kp, ki, kd and |I| <= ilim; *eb, *deb receive the bounds of |e| and |de|.
+ * ASSG_OK or ASSG_ERR_OVERFLOW. */
+int assg__pid_envelope(const assg_loop_t *l, float kp, float ki, float kd, float ilim, float *eb, float *deb);
+#endif
 
 #ifdef __cplusplus
 }

@@ -83,6 +83,13 @@ typedef uint32_t assg_sat_t;
 #else
 #define ASSG__HOT  static inline
 #endif
+/* the 64 x 32-bit product of the wide sums (assg_w_acc_mul_real): one out-of-line copy where the
+ * compiler decides, since its inline copies cost flash the product image does not have */
+#if defined(__GNUC__) && (defined(__ARM_ARCH_6M__) || defined(ASSG_NO_FORCE_INLINE))
+#define ASSG__WIDE static __attribute__((noinline, unused))
+#else
+#define ASSG__WIDE ASSG__HOT
+#endif
 #if defined(__GNUC__)
 #define ASSG__COLD static __attribute__((noinline, cold, unused))
 #else
@@ -575,6 +582,49 @@ static inline float assg_acc_to_float(assg_acc_t a)
 {
     return (float)a * (1.0f / 4294967296.0f);
 }
+
+/* ---- assg_wide_t: sums saturated once ------------------------------------- */
+/*
+ * A sum of terms that may each leave the range of assg_real_t, formed without
+ * saturating the terms and saturated once at the end (assg_w_to_real): a term
+ * saturated on its own could cancel a smaller one of the other sign and
+ * reverse the sign of the sum (kp e at +32768 and kd de at -32768 summed to
+ * about 0 for a command that should clip at u_min).  Range and scaling:
+ * Q16.16 in int64_t; every term is the rounded product of two Q16.16 values
+ * (|.| <= 2^46) or of a Q32.32 accumulator of a Q16.16 value and a Q16.16
+ * value (|.| <= 2^46 + 1), so a sum of fewer than 2^16 terms is exact.
+ * The rounding of each term is that of assg_mul / assg_acc_mul_real, so a sum
+ * whose terms and partial sums stay in range gives the same bits as the chain
+ * of saturating assg_add.
+ */
+typedef int64_t assg_wide_t;
+/** a as a wide term. */
+ASSG__HOT assg_wide_t assg_w_from_real(assg_real_t a)
+{
+    return (assg_wide_t)a;
+}
+/** round(a b) as a wide term (the rounding of assg_mul, not saturated). */
+ASSG__WIDE assg_wide_t assg_w_mul(assg_real_t a, assg_real_t b)
+{
+    return assg__rshift_round((int64_t)a * (int64_t)b, 16u);
+}
+/** acc r as a wide term (the rounding of assg_acc_mul_real, not saturated); |acc| <= 2^47. */
+ASSG__WIDE assg_wide_t assg_w_acc_mul_real(assg_acc_t a, assg_real_t r)
+{
+    const int64_t hi = assg__asr64(a, 32u);
+    const int64_t lo = (int64_t)((uint64_t)a & 0xFFFFFFFFu);
+    return hi * (int64_t)r + assg__rshift_round(lo * (int64_t)r, 32u);
+}
+/** a + b (exact for the bounded terms above). */
+ASSG__HOT assg_wide_t assg_w_add(assg_wide_t a, assg_wide_t b)
+{
+    return a + b;
+}
+/** The sum saturated once to assg_real_t (counted). */
+ASSG__HOT assg_real_t assg_w_to_real(assg_wide_t w, assg_sat_t *sat)
+{
+    return assg__sat32(w, sat);
+}
 static inline int assg_acc_lt(assg_acc_t a, assg_acc_t b)
 {
     return a < b;
@@ -886,6 +936,15 @@ static inline assg_acc_t assg_acc_ratio(assg_real_t num, assg_real_t den, assg_s
 static inline assg_real_t assg_acc_sqrt(assg_acc_t a, assg_sat_t *sat) { (void)sat; return (a > 0.0f) ? sqrtf(a) : 0.0f; }
 static inline float assg_acc_to_float(assg_acc_t a) { return a; }
 static inline int assg_acc_lt(assg_acc_t a, assg_acc_t b) { return a < b; }
+
+/* assg_wide_t (see the fixed build): plain float; the envelope checks of the
+ * controllers' init keep every term and sum finite */
+typedef float assg_wide_t;
+static inline assg_wide_t assg_w_from_real(assg_real_t a) { return a; }
+static inline assg_wide_t assg_w_mul(assg_real_t a, assg_real_t b) { return a * b; }
+static inline assg_wide_t assg_w_acc_mul_real(assg_acc_t a, assg_real_t r) { return a * r; }
+static inline assg_wide_t assg_w_add(assg_wide_t a, assg_wide_t b) { return a + b; }
+static inline assg_real_t assg_w_to_real(assg_wide_t w, assg_sat_t *sat) { (void)sat; return w; }
 
 /* ---- conversions and integer scalings (float build) ---------------------- */
 /* round(f) to int64, ties away from zero; NaN gives 0, beyond +-2^62 saturates; both count.

@@ -21,6 +21,13 @@
  * Until a window is full, or when a fit fails, the SGP falls back to
  * yhat = y (delta has no effect) and du = 0, and reports it.
  *
+ * Forecast bound (not in the paper; docs/controller.md, "Input bounds"): both GM1
+ * predictions are clamped to [lo, hi] and the GM2 prediction to +-(hi - lo), the
+ * bound of the residual, in both builds alike; a prediction that left the number
+ * range or the growth limit (ASSG_ERR_RANGE from gm11) is clamped the same way.
+ * For assg_sgp_step [lo, hi] is [ASSG_SGP_IN_MIN, ASSG_SGP_IN_MAX], which r and y
+ * must lie in (ASSG_ERR_RANGE); the ASSG uses its extended measurement range.
+ *
  * Not in the paper: pred_weight w scales the prediction the controller sees,
  * yhat = y + w (yhat_GM1 - y).  w = 1 is the paper's scheme; w = 0 switches
  * the predictor off exactly (yhat = y), so that with preview = 0 and
@@ -52,6 +59,10 @@ extern "C" {
 #endif
 
 #define ASSG_SGP_RAMP 16u       /*!< samples over which the prediction and the compensation are blended in (a power of 2) */
+/** The input range of assg_sgp_step, and its forecast bound: the range of the fixed build's assg_real_t
+ *  (Q16.16), in both builds.  The ASSG uses the tighter bound of its measurement range (assg_ctrl.h). */
+#define ASSG_SGP_IN_MIN ASSG_R(-32768.0)
+#define ASSG_SGP_IN_MAX ASSG_R(32767.9999847412109375)
 
 /** \brief SGP configuration. */
 typedef struct {
@@ -123,10 +134,21 @@ int assg_sgp_reset(assg_sgp_t *s);
  * \param y_hat predicted output for the controller, \param r_hat reference at the same horizon,
  * \param du compensation to add to the command, \param info optional telemetry.
  * \return ASSG_OK (the fall-backs are normal operation, reported in info), or
- *         ASSG_ERR_NULL / ASSG_ERR_STATE / ASSG_ERR_NONFINITE with y_hat = y, r_hat = r, du = 0.
+ *         ASSG_ERR_NULL / ASSG_ERR_STATE / ASSG_ERR_NONFINITE / ASSG_ERR_RANGE (r or y outside
+ *         [ASSG_SGP_IN_MIN, ASSG_SGP_IN_MAX]) with y_hat = y, r_hat = r, du = 0 and the state unchanged.
  */
 int assg_sgp_step(assg_sgp_t *s, assg_real_t r, assg_real_t y, assg_real_t *y_hat,
                   assg_real_t *r_hat, assg_real_t *du, assg_sgp_info_t *info);
+
+/* Internal (the ASSG): the step for checked, finite r and y with the forecast bound [lo, hi]
+ * (lo <= y <= hi); it cannot fail. */
+void assg__sgp_step_in(assg_sgp_t *s, assg_real_t r, assg_real_t y, assg_real_t lo, assg_real_t hi,
+                       assg_real_t *y_hat, assg_real_t *r_hat, assg_real_t *du, assg_sgp_info_t *info);
+#if !ASSG_FIXED
+/* Internal, float build: the envelope (docs/controller.md) of the initialised instance for |r| <= rb,
+ * |y| <= yb.  ASSG_OK or ASSG_ERR_OVERFLOW. */
+int assg__sgp_envelope(const assg_sgp_t *s, float rb, float yb);
+#endif
 
 #ifdef __cplusplus
 }

@@ -76,6 +76,13 @@ int assg_smcpid_step(assg_smcpid_t *s, assg_real_t r, assg_real_t y, assg_real_t
 int assg__smcpid_cfg_check(const assg_smcpid_cfg_t *cfg);
 int assg__smcpid_step_ex(assg_smcpid_t *s, assg_real_t r, assg_real_t y, assg_real_t u_add,
                          int check_y, assg_real_t *u, assg_smcpid_info_t *info, int gains);
+#if !ASSG_FIXED
+/* Internal, float build: the envelope (docs/controller.md) of the initialised instance s with the
+ * gains k (kp, ki, kd; for ASPID their upper bounds), |r| <= rb, |y| <= yb, |u_add| <= u_add and,
+ * if eta is not NULL, the adaptation of eq. 21 with the rates eta[3].  ASSG_OK or ASSG_ERR_OVERFLOW. */
+int assg__smcpid_envelope(const assg_smcpid_t *s, const float k[3], const assg_coef_t *eta, float rb, float yb,
+                          float u_add);
+#endif
 
 #ifdef __cplusplus
 }

@@ -22,7 +22,9 @@ typedef enum {
     ASSG_ERR_STATE     = -5, /*!< the instance was not initialised */
     ASSG_ERR_SINGULAR  = -6, /*!< a least-squares problem had a singular normal matrix */
     ASSG_ERR_NOT_READY = -7, /*!< a rolling window is not full yet */
-    ASSG_ERR_ARG       = -8  /*!< a scalar argument was out of its domain */
+    ASSG_ERR_ARG       = -8, /*!< a scalar argument was out of its domain */
+    ASSG_ERR_OVERFLOW  = -9  /*!< the configuration was rejected: for some accepted input a step could
+                                  overflow the number format (float build: the envelope, docs/controller.md) */
 } assg_status_t;
 
 /** \brief Short, constant, human-readable name of a status code. */
