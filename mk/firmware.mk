@@ -297,6 +297,8 @@ FW_TVARIANTS := gcc-float gcc-fixed clang-float clang-fixed asan-float asan-fixe
 # test programs that need more than the app: the SIL's parameter loader, the virtual hardware
 FW_TEXTRA_test_params_sil := host_sim/sil/ctl_params.c host_sim/src/ini_lines.c
 FW_TLIBS_test_params_sil  := -linih
+# the output check's test replaces the controller's command (tests/firmware/test_output_check.c)
+FW_TLIBS_test_output_check := -Wl,--wrap=ecu_ctl_step_info
 FW_TEXTRA_test_sim_replay := firmware/port/common/ecu_scn.c firmware/port/common/ecu_sim.c \
                              firmware/port/common/ecu_replay.c $(FW_GEN)/ecu_scn_builtin.c
 FW_TSIM_test_sim_replay   := 1

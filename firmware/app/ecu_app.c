@@ -76,6 +76,8 @@ const char *ecu_fault_str(unsigned fault)
         return "watchdog reset";
     case ECU_FAULT_MASTER_TIMEOUT:
         return "master timeout";
+    case ECU_FAULT_COMMAND_INVALID:
+        return "command invalid";
     case ECU_FAULT_OVERRUN:
         return "task overrun";
     case ECU_FAULT_ACTUATOR:
@@ -107,6 +109,12 @@ static const ecu_p_loop_t *active_loop(const ecu_app_t *a)
     default:
         return &a->params.assg.smc.loop;
     }
+}
+
+/* the output check: x finite and within +-lim */
+static int command_within(assg_real_t x, assg_real_t lim)
+{
+    return (assg_is_finite(x) && x >= ecu_neg(lim) && x <= lim) ? 1 : 0;
 }
 
 /* per-tick steps of the ramps (rpm/ms * period/1000) */
@@ -552,6 +560,13 @@ static void run_step(ecu_app_t *a)
         enter_fault(a, ECU_FAULT_CONTROLLER);
         return;
     }
+    if (!command_within(u, loop->u_max_rpm)) {
+        /* the library's invariant broken (docs/controller.md): the command goes no further, the
+         * last valid one ramps down in FAULT */
+        a->diag.ctl_errors++;
+        enter_fault(a, ECU_FAULT_COMMAND_INVALID);
+        return;
+    }
     a->u_ctl = u;
     if (ecu_ctl_saturations(&a->ctl, &nsat) == ECU_OK) {
         a->diag.ctl_saturations = nsat;
@@ -708,7 +723,12 @@ int ecu_app_tick(ecu_app_t *app)
     /* 5. the mode logic */
     mode_step(app, req);
 
-    /* 6. actuator, status, telemetry */
+    /* 6. actuator (behind the output check: nothing non-finite or beyond the largest limit a
+     *    controller page accepts reaches the HAL), status, telemetry */
+    if (!command_within(app->u_out, ASSG_R(ECU_U_MAX_RPM_LIMIT))) {
+        app->u_out = ASSG_R(0.0);
+        enter_fault(app, ECU_FAULT_COMMAND_INVALID);
+    }
     if (h->motor_set(h->ctx, app->u_out) != ECU_HAL_OK) {
         enter_fault(app, ECU_FAULT_ACTUATOR);
     }

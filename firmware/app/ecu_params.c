@@ -69,7 +69,7 @@
 /* NOLINTBEGIN(bugprone-macro-parentheses) */
 /* [loop] of a controller page (ranges as host_sim/sil/ctl_params.h) */
 #define LOOP(pfx, page, type, m, D)                                                            \
-    DR(pfx ".loop.u_max_rpm", page, type, m.u_max_rpm, 1.0, 3000.0, D##_LOOP_U_MAX_RPM),       \
+    DR(pfx ".loop.u_max_rpm", page, type, m.u_max_rpm, 1.0, ECU_U_MAX_RPM_LIMIT, D##_LOOP_U_MAX_RPM), \
     DR(pfx ".loop.d_tau_s", page, type, m.d_tau_s, 0.0, 1.0, D##_LOOP_D_TAU_S),                \
     DR(pfx ".loop.d_ref_weight", page, type, m.d_ref_weight, 0.0, 1.0, D##_LOOP_D_REF_WEIGHT), \
     DR(pfx ".loop.y_min_mm", page, type, m.y_min_mm, -100.0, 600.0, D##_LOOP_Y_MIN_MM),        \

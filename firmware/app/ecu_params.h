@@ -50,6 +50,12 @@ typedef enum {
  */
 #define ECU_STROKE_MM 500.0
 
+/**
+ * The largest command limit a controller page accepts, loop.u_max_rpm in [1, ECU_U_MAX_RPM_LIMIT]
+ * [rpm]: also the bound of the output check before the HAL (ecu_app.c, FAULT CommandInvalid).
+ */
+#define ECU_U_MAX_RPM_LIMIT 3000.0
+
 /** \brief Reference generator modes (values of ref.mode). */
 typedef enum {
     ECU_REF_HOLD = 0,          /*!< hold the position where RUN started (or the commanded level) */

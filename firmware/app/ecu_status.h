@@ -43,6 +43,9 @@ typedef enum {
     ECU_FAULT_CONTROLLER = 0x007,       /*!< the controller's step returned an error */
     ECU_FAULT_WATCHDOG_RESET = 0x008,   /*!< the last reset was caused by the watchdog */
     ECU_FAULT_MASTER_TIMEOUT = 0x009,   /*!< RUN without a valid master frame for can.master_timeout_ms */
+    ECU_FAULT_COMMAND_INVALID = 0x00A,  /*!< the output check: a command that is not finite or beyond the
+                                             limit (the controller's, or at the HAL the largest u_max_rpm)
+                                             was stopped before the HAL; the HAL got the last valid one */
     ECU_FAULT_OVERRUN = 0x100,          /*!< mon.overrun_limit consecutive task overruns */
     ECU_FAULT_ACTUATOR = 0x101,         /*!< the HAL could not set the motor command */
     ECU_FAULT_TIME = 0x102,             /*!< the HAL time base failed */
