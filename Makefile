@@ -182,7 +182,7 @@ test-python: venv all fw-linux ## the Python tests (cross-checks, tools, CAN, SI
 # its time, a table at the end). The suites share no output files and no bus:
 # the vcan test runs in its own VM, the Python tests' virtual ECUs take their own
 # multicast groups. TEST_JOBS=1 runs them one after another.
-TEST_SUITES ?= test-vcan test-python fuzz test-target test-stm32 lint test-unit test-firmware test-linux \
+TEST_SUITES ?= test-vcan test-python fuzz-short test-target test-stm32 lint test-unit test-firmware test-linux \
                lib-arm check-heap firmware
 TEST_JOBS   ?= 2
 test: deps ## every test suite of the project, TEST_JOBS at a time, with each one's time
@@ -214,7 +214,7 @@ clean: ## removes build/
 
 # Everything the suites of make test build, built once in parallel before they start
 # (so that suites running side by side never build the same file at once).
-test-build: all $(foreach v,$(VARIANTS),build-$(v)) lib-arm fw-linux firmware $(EHA_OPENLOOP) $(FUZZ_BIN) \
+test-build: all $(foreach v,$(VARIANTS),build-$(v)) lib-arm fw-linux firmware $(EHA_OPENLOOP) $(FUZZ_BIN) $(FUZZ_LIB_BINS) \
             $(foreach v,$(LNX_TVARIANTS),$($(v)_LNXT)) $(foreach v,$(FW_TVARIANTS),$($(v)_FWT)) $(FW_LNX_CLANG) \
             firmware-stm32 $(ST_BOOT) $(ST_CLOSED) $(ST_CLOSED_FL) $(foreach v,$(ST_TVARIANTS),$($(v)_STT))
 

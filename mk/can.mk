@@ -6,9 +6,13 @@
 #                    pinned cantools of the venv (commit the result); the test
 #                    tests/python/test_can_codegen.py fails when they drift apart
 #   make fuzz        libFuzzer (clang, ASan + UBSan) on ecu_proto_rx for FUZZ_RUNS
-#                    inputs (default 1,000,000), starting from tests/fuzz/corpus
+#                    inputs (default 1,000,000), starting from tests/fuzz/corpus, and
+#                    on the controller library's API (one target per controller and
+#                    build, tests/fuzz/fuzz_ctl.c) for FUZZ_LIB_LONG seconds each
+#   make fuzz-short  what make test runs: the same with FUZZ_LIB_SHORT seconds each
 #
-# Variables: FUZZ_RUNS, FUZZ_JOBS (parallel fuzzing processes, default 1).
+# Variables: FUZZ_RUNS, FUZZ_JOBS (parallel fuzzing processes, default 1), FUZZ_LIB_SHORT,
+# FUZZ_LIB_LONG.
 
 CANTOOLS   := $(dir $(PYTHON))cantools
 CAN_DBC    := firmware/can/assg.dbc
@@ -17,7 +21,7 @@ CAN_GEN    := firmware/can/gen
 # scales the raw values itself (ecu_proto.c)
 CAN_GENOPT := --database-name assg_can --no-floating-point-numbers
 
-.PHONY: can-gen fuzz
+.PHONY: can-gen fuzz fuzz-proto fuzz-lib fuzz-lib-short fuzz-short
 can-gen: venv ## regenerates the CAN codec from firmware/can/assg.dbc (pinned cantools)
 	$(Q)$(CANTOOLS) generate_c_source $(CAN_GENOPT) $(CAN_DBC) -o $(CAN_GEN)
 
@@ -33,10 +37,72 @@ $(FUZZ_BIN): tests/fuzz/fuzz_proto.c $(FW_APP_ALL) $(FW_HDR) $(LIB_SRC_fixed) $(
 	@echo "  LD [libFuzzer] $@"
 	$(Q)$(CLANG) $(WARN) $(FUZZ_CFL) $(INC) $(FW_INC) $< $(FW_APP_ALL) $(LIB_SRC_fixed) -lm -o $@
 
-fuzz: $(FUZZ_BIN) ## libFuzzer on the CAN frame handler (FUZZ_RUNS=1000000)
+fuzz-proto: $(FUZZ_BIN) ## libFuzzer on the CAN frame handler alone (FUZZ_RUNS=1000000)
 	@mkdir -p $(FUZZ_DIR)/corpus
 	@echo "  FUZZ $(FUZZ_BIN): $(FUZZ_RUNS) inputs (corpus tests/fuzz/corpus, new inputs in $(FUZZ_DIR)/corpus)"
 	$(Q)cd $(FUZZ_DIR) && ./fuzz_proto -runs=$(FUZZ_RUNS) -max_len=256 -print_final_stats=1 \
 	  -artifact_prefix=$(CURDIR)/$(FUZZ_DIR)/ corpus $(CURDIR)/tests/fuzz/corpus 2>&1 | \
 	  grep -E "^#[0-9]+.*(pulse|DONE|INITED)|^stat::|ERROR|SUMMARY|crash|Done" ; \
 	  test $${PIPESTATUS[0]} -eq 0
+
+# ---- the controller library's API: one target per controller and build (tests/fuzz/fuzz_ctl.c) ----
+# The fixed build's targets link a float shadow of the library for the agreement check: the float
+# build's adapter, library and test configuration in one relocatable object whose global symbols
+# are renamed to f32_* (objcopy --redefine-syms), so that both builds live in one program.
+FUZZ_CTLS     := pid fpid smcpid aspid assg
+FUZZ_CTL_pid  := FZ_PID
+FUZZ_CTL_fpid := FZ_FPID
+FUZZ_CTL_smcpid := FZ_SMCPID
+FUZZ_CTL_aspid := FZ_ASPID
+FUZZ_CTL_assg := FZ_ASSG
+FUZZ_LIB_BINS := $(foreach c,$(FUZZ_CTLS),$(FUZZ_DIR)/fuzz_$(c)_float $(FUZZ_DIR)/fuzz_$(c)_fixed)
+FUZZ_LIB_CFL  := -O1 -g -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined
+FUZZ_LIB_SRC  := tests/fuzz/fuzz_ctl.c tests/fuzz/fuzz_ctl_api.c tests/support/assg_test_cfg.c
+FUZZ_LIB_DEP  := $(FUZZ_LIB_SRC) tests/fuzz/fuzz_ctl.h tests/support/assg_test_cfg.h $(LIB_HDR)
+FUZZ_SHADOW   := $(FUZZ_DIR)/shadow/f32_shadow.o
+# seconds per target: the short run of make test (10 targets, about 50 s in all) and the long one of make fuzz
+FUZZ_LIB_SHORT ?= 4
+FUZZ_LIB_LONG  ?= 120
+
+$(FUZZ_SHADOW): tests/fuzz/fuzz_ctl_api.c tests/support/assg_test_cfg.c $(LIB_SRC_float) $(FUZZ_LIB_DEP)
+	@rm -rf $(@D) && mkdir -p $(@D)
+	@echo "  LD -r [float shadow, f32_*] $@"
+	$(Q)for f in tests/fuzz/fuzz_ctl_api.c tests/support/assg_test_cfg.c $(LIB_SRC_float); do \
+	  $(CLANG) $(WARN) -O1 -g -fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined \
+	    -DASSG_FIXED=0 $(LIB_INC) -Itests/support -Itests/fuzz -c $$f -o $(@D)/$$(basename $$f .c).o || exit 1; \
+	done
+	$(Q)ld -r -o $(@D)/raw.o $(@D)/*.o
+	$(Q)nm -g --defined-only $(@D)/raw.o | awk '{print $$3, "f32_" $$3}' > $(@D)/syms.txt
+	$(Q)objcopy --redefine-syms=$(@D)/syms.txt $(@D)/raw.o $@
+
+$(FUZZ_DIR)/fuzz_%_float: $(FUZZ_LIB_DEP) $(LIB_SRC_float)
+	@mkdir -p $(@D)
+	@echo "  LD [libFuzzer] $@"
+	$(Q)$(CLANG) $(WARN) $(FUZZ_LIB_CFL) -DASSG_FIXED=0 -DFUZZ_CTL=$(FUZZ_CTL_$*) $(LIB_INC) -Itests/support \
+	  -Itests/fuzz $(FUZZ_LIB_SRC) $(LIB_SRC_float) -lm -o $@
+
+$(FUZZ_DIR)/fuzz_%_fixed: $(FUZZ_LIB_DEP) $(LIB_SRC_fixed) $(FUZZ_SHADOW)
+	@mkdir -p $(@D)
+	@echo "  LD [libFuzzer] $@"
+	$(Q)$(CLANG) $(WARN) $(FUZZ_LIB_CFL) -DASSG_FIXED=1 -DFUZZ_CTL=$(FUZZ_CTL_$*) $(LIB_INC) -Itests/support \
+	  -Itests/fuzz $(FUZZ_LIB_SRC) $(LIB_SRC_fixed) $(FUZZ_SHADOW) -lm -o $@
+
+# run every controller target for $(1) seconds each (corpus per target in $(FUZZ_DIR)/corpus_*)
+define FUZZ_LIB_RUN
+	$(Q)fail=0; for b in $(FUZZ_LIB_BINS); do n=$$(basename $$b); mkdir -p $(FUZZ_DIR)/corpus_$$n; \
+	  echo "  FUZZ $$b: $(1) s"; \
+	  ( cd $(FUZZ_DIR) && ./$$n -max_total_time=$(1) -max_len=1024 -print_final_stats=1 \
+	    -artifact_prefix=$(CURDIR)/$(FUZZ_DIR)/$$n- corpus_$$n 2>&1 | \
+	    grep -E "^#[0-9]+.*DONE|^stat::number_of_executed_units|^fuzz_ctl|ERROR|SUMMARY|crash|Done" ; \
+	    test $${PIPESTATUS[0]} -eq 0 ) || { echo "*** FAILED: $$n"; fail=1; }; \
+	done; exit $$fail
+endef
+
+fuzz-lib-short: $(FUZZ_LIB_BINS) ## the controller fuzz targets, FUZZ_LIB_SHORT (4) s each (part of make test)
+	$(call FUZZ_LIB_RUN,$(FUZZ_LIB_SHORT))
+fuzz-lib: $(FUZZ_LIB_BINS) ## the controller fuzz targets, FUZZ_LIB_LONG (120) s each
+	$(call FUZZ_LIB_RUN,$(FUZZ_LIB_LONG))
+
+# make test: the frame handler as before and the short run of the controllers; make fuzz: the long one
+fuzz-short: fuzz-proto fuzz-lib-short ## the fuzzing of make test: the frame handler (FUZZ_RUNS) and the controllers' short run
+fuzz: fuzz-proto fuzz-lib ## libFuzzer: the CAN frame handler (FUZZ_RUNS=1000000) and each controller target FUZZ_LIB_LONG s

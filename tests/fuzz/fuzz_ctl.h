@@ -1,0 +1,58 @@
+/*
+ * The build-neutral interface between the controller fuzz targets (fuzz_ctl.c)
+ * and the adapter of one number build (fuzz_ctl_api.c).  Everything crosses it
+ * as double, so the fixed build's target can drive a float shadow of the same
+ * controller (the float build's adapter and library with every global symbol
+ * renamed to f32_*, mk/can.mk) and compare the two.
+ */
+#ifndef FUZZ_CTL_H
+#define FUZZ_CTL_H
+
+#include <stdint.h>
+
+/* the controllers (macros: the targets select theirs with the preprocessor) */
+#define FZ_PID 0
+#define FZ_FPID 1
+#define FZ_SMCPID 2
+#define FZ_ASPID 3
+#define FZ_ASSG 4
+
+/* a configuration of any of the five controllers (the fields a controller does not have are ignored) */
+typedef struct {
+    uint32_t dt_us;
+    double u_min, u_max, y_min, y_max, d_tau, w;
+    double kp, ki, kd, i_min, i_max;                 /* PID, FPID (nominal), SMCPID, ASPID (nominal) */
+    double e_scale, de_scale, dk[3];                 /* FPID */
+    double c1, c0, k_max, beta, ilim;                /* SMCPID, ASPID */
+    double eta[3], kmin[3], kmax[3], s_dead, leak;   /* ASPID */
+    uint8_t n1, n2;                                  /* ASSG: the GM windows */
+    double level1, level2, delta_min, delta_max, delta_init, k_sg, comp_limit, preview, pred_weight;
+    double sgp_e_scale, sgp_de_scale, r_scale, dr_scale, de_tau;
+} fz_cfg_t;
+
+/* what one step gave */
+typedef struct {
+    int status;
+    double u;
+    int sat_dir;          /* the loop's saturation memory after the step */
+    uint32_t sat;         /* the number-format saturations counted so far */
+} fz_out_t;
+
+/* init the adapter's one instance of controller ctl; returns the init's status */
+int fz_init(int ctl, const fz_cfg_t *c);
+/*
+ * One step with the invariant of docs/controller.md checked (abort() on a
+ * violation, with a message): an input inside the declared ranges gives
+ * ASSG_OK with a finite command in [u_min, u_max] and every gain inside its
+ * bounds; an input outside them is refused with the safe output and the
+ * instance byte for byte unchanged.
+ */
+void fz_step(double r, double y, fz_out_t *o);
+/* the real value the build makes of x (to put inputs on the grid both builds represent) */
+double fz_real(double x);
+
+/* the float shadow of the fixed build's target (the same functions, renamed) */
+int f32_fz_init(int ctl, const fz_cfg_t *c);
+void f32_fz_step(double r, double y, fz_out_t *o);
+
+#endif /* FUZZ_CTL_H */
