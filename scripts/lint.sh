@@ -92,6 +92,8 @@ COMPONENTS=(
     # the STM32F405 port (mk/stm32.mk: ST_INC); main_stm32.c once more as the boot image
     "stm32|$ARM_M4|-DECU_PARAM_NAMES=0 $FW_ARM_INC -I$ST -I$MPS2|$(gitc "$ST/*.c")"
     "stm32-boot|$ARM_M4|-DECU_PARAM_NAMES=0 -DSTM32_BOOT_TICKS=2000 $FW_ARM_INC -I$ST -I$MPS2|$ST/main_stm32.c"
+    # the controller libFuzzer targets (mk/can.mk: FUZZ_LIB_CFL), with the agreement check of the fixed PID
+    "fuzz-ctl||$INC -Itests/support -Itests/fuzz -DFUZZ_CTL=FZ_PID|tests/fuzz/fuzz_ctl.c tests/fuzz/fuzz_ctl_api.c"
 )
 FIXED_ONLY=(
     # the M0+ images are fixed-point only (FW_CFL_m0-fixed): the bench's __ARM_ARCH_6M__ branch

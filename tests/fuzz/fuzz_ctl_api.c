@@ -210,6 +210,25 @@ int fz_init(int ctl, const fz_cfg_t *c)
     return st;
 }
 
+/* the instance byte for byte (padding included: a refused step must not write anything) */
+static int same_bytes(const void *a, const void *b, size_t n)
+{
+    const unsigned char *x = (const unsigned char *)a, *y = (const unsigned char *)b;
+    size_t i;
+    for (i = 0; i < n; i++) {
+        if (x[i] != y[i]) {
+            return 0;
+        }
+    }
+    return 1;
+}
+
+/* the direction of a saturation memory, -1, 0 or +1 */
+static int dir(int8_t d)
+{
+    return (d > 0) ? 1 : ((d < 0) ? -1 : 0);
+}
+
 /* gain k (accumulator format) inside [lo, hi] */
 static int acc_in(assg_acc_t k, assg_real_t lo, assg_real_t hi)
 {
@@ -232,13 +251,13 @@ void fz_step(double rd, double yd, fz_out_t *o)
     assg_ctrl_info_t ci;
     assg_fpid_info_t fi;
     int st = ASSG_ERR_STATE;
-    int8_t sd = 0;
+    int sd = 0;
     assg_sat_t sat = 0;
     memcpy(&before, &inst, sizeof inst);
     switch (kind) {
     case FZ_PID:
         st = assg_pid_step(&inst.pid, r, y, &u, NULL);
-        sd = inst.pid.loop.sat_dir;
+        sd = dir(inst.pid.loop.sat_dir);
         sat = inst.pid.loop.sat;
         break;
     case FZ_FPID:
@@ -247,18 +266,18 @@ void fz_step(double rd, double yd, fz_out_t *o)
                               fi.kp > kbound[0][1] || fi.ki > kbound[1][1] || fi.kd > kbound[2][1])) {
             fail("a fuzzy gain left [0, k0 + dk_max]", rd, yd, assg_to_double(u), st);
         }
-        sd = inst.fpid.pid.loop.sat_dir;
+        sd = dir(inst.fpid.pid.loop.sat_dir);
         sat = inst.fpid.pid.loop.sat;
         break;
     case FZ_SMCPID:
         st = assg_smcpid_step(&inst.smc, r, y, &u, NULL);
-        sd = inst.smc.loop.sat_dir;
+        sd = dir(inst.smc.loop.sat_dir);
         sat = inst.smc.loop.sat;
         break;
     case FZ_ASPID:
         st = assg_aspid_step(&inst.aspid, r, y, &u, NULL);
         check_aspid(&inst.aspid, rd, yd, assg_to_double(u));
-        sd = inst.aspid.smc.loop.sat_dir;
+        sd = dir(inst.aspid.smc.loop.sat_dir);
         sat = inst.aspid.smc.loop.sat;
         break;
     case FZ_ASSG:
@@ -272,7 +291,7 @@ void fz_step(double rd, double yd, fz_out_t *o)
                 fail("the compensation left +-comp_limit", rd, yd, assg_to_double(ci.sgp.du), st);
             }
         }
-        sd = inst.assg.aspid.smc.loop.sat_dir;
+        sd = dir(inst.assg.aspid.smc.loop.sat_dir);
         (void)assg_ctrl_saturations(&inst.assg, &sat);
         break;
     default:
@@ -294,7 +313,7 @@ void fz_step(double rd, double yd, fz_out_t *o)
         if (u != assg_clamp(ASSG_R(0.0), u_lo, u_hi)) {
             fail("a refused input did not give the safe output", rd, yd, assg_to_double(u), st);
         }
-        if (memcmp(&before, &inst, sizeof inst) != 0) {
+        if (!same_bytes(&before, &inst, sizeof inst)) {
             fail("a refused input changed the instance", rd, yd, assg_to_double(u), st);
         }
     }

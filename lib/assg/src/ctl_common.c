@@ -92,9 +92,10 @@ float assg__env_mul(float a, float b)
 
 int assg__env_all(const float *ab, unsigned n)
 {
+    const float *p = ab;
     unsigned i;
-    for (i = 0; i < n; i++) {
-        if (!(assg__env_mul(ab[2u * i], ab[2u * i + 1u]) <= ASSG_ENVELOPE)) { /* false for +inf and NaN */
+    for (i = 0; i < n; i++, p += 2) {
+        if (!(assg__env_mul(p[0], p[1]) <= ASSG_ENVELOPE)) { /* false for +inf and NaN */
             return ASSG_ERR_OVERFLOW;
         }
     }

@@ -55,11 +55,14 @@ typedef struct {
     uint32_t magic;           /*!< set by init */
 } assg_pid_t;
 
-/** \brief Validate \p cfg and initialise \p s. \return ASSG_OK or ASSG_ERR_NULL / ASSG_ERR_CONFIG. */
+/** \brief Validate \p cfg and initialise \p s. \return ASSG_OK or ASSG_ERR_NULL / ASSG_ERR_CONFIG /
+ *  ASSG_ERR_OVERFLOW (float build: the envelope, types.h). */
 int assg_pid_init(assg_pid_t *s, const assg_pid_cfg_t *cfg);
 /** \brief Clear the integrator and the derivative filter. */
 int assg_pid_reset(assg_pid_t *s);
-/** \brief Change the gains at run time (bumpless: the integrator keeps its output). */
+/** \brief Change the gains at run time (bumpless: the integrator keeps its output).
+ *  \return ASSG_OK, ASSG_ERR_ARG (negative or non-finite), ASSG_ERR_OVERFLOW (float build: the envelope;
+ *  the gains are unchanged), ASSG_ERR_NULL, ASSG_ERR_STATE. */
 int assg_pid_set_gains(assg_pid_t *s, assg_real_t kp, assg_real_t ki, assg_real_t kd);
 /**
  * \brief One control step.

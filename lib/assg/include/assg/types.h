@@ -12,12 +12,20 @@
 extern "C" {
 #endif
 
-/** \brief The part of a controller configuration that every controller shares. */
+/**
+ * \brief The part of a controller configuration that every controller shares.
+ *
+ * Float build: every init also refuses, with ASSG_ERR_OVERFLOW, a configuration for
+ * which a step could overflow binary32 for some accepted input (the envelope,
+ * docs/controller.md "Input bounds and the envelope").
+ */
 typedef struct {
     uint32_t dt_us;           /*!< control period [us], 31 .. 10 000 000 (an integer, so it is exact in both builds) */
     assg_real_t u_min;        /*!< lower output limit, u_min < u_max */
     assg_real_t u_max;        /*!< upper output limit */
-    assg_real_t y_min;        /*!< lowest valid measurement, y_min < y_max */
+    assg_real_t y_min;        /*!< lowest valid measurement, y_min < y_max; a step refuses y outside
+                                   [y_min, y_max] and a reference outside the extended range
+                                   [y_min - (y_max - y_min), y_max + (y_max - y_min)] (ASSG_ERR_RANGE) */
     assg_real_t y_max;        /*!< highest valid measurement */
     assg_real_t d_tau;        /*!< derivative low-pass time constant [s], >= 0 (0: unfiltered) */
     assg_real_t d_ref_weight; /*!< w in [0, 1]: the derivative acts on w*r - y (0: on the measurement only) */
