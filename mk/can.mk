@@ -57,35 +57,43 @@ FUZZ_CTL_aspid := FZ_ASPID
 FUZZ_CTL_assg := FZ_ASSG
 FUZZ_LIB_BINS := $(foreach c,$(FUZZ_CTLS),$(FUZZ_DIR)/fuzz_$(c)_float $(FUZZ_DIR)/fuzz_$(c)_fixed)
 FUZZ_LIB_CFL  := -O1 -g -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined
-FUZZ_LIB_SRC  := tests/fuzz/fuzz_ctl.c tests/fuzz/fuzz_ctl_api.c tests/support/assg_test_cfg.c
-FUZZ_LIB_DEP  := $(FUZZ_LIB_SRC) tests/fuzz/fuzz_ctl.h tests/support/assg_test_cfg.h $(LIB_HDR)
+FUZZ_LIB_DEP  := tests/fuzz/fuzz_ctl.h tests/support/assg_test_cfg.h $(LIB_HDR)
 FUZZ_SHADOW   := $(FUZZ_DIR)/shadow/f32_shadow.o
 # seconds per target: the short run of make test (10 targets, about 50 s in all) and the long one of make fuzz
 FUZZ_LIB_SHORT ?= 4
 FUZZ_LIB_LONG  ?= 120
 
-$(FUZZ_SHADOW): tests/fuzz/fuzz_ctl_api.c tests/support/assg_test_cfg.c $(LIB_SRC_float) $(FUZZ_LIB_DEP)
-	@rm -rf $(@D) && mkdir -p $(@D)
-	@echo "  LD -r [float shadow, f32_*] $@"
-	$(Q)for f in tests/fuzz/fuzz_ctl_api.c tests/support/assg_test_cfg.c $(LIB_SRC_float); do \
+# the adapter, the test configuration and the library, compiled once per build (instrumented, not linked)
+FUZZ_OBJ_SRC := tests/fuzz/fuzz_ctl_api.c tests/support/assg_test_cfg.c
+define FUZZ_OBJS
+$(FUZZ_DIR)/obj-$(1)/objs.a: $(FUZZ_OBJ_SRC) $(LIB_SRC_$(1)) $(FUZZ_LIB_DEP)
+	@rm -rf $$(@D) && mkdir -p $$(@D)
+	@echo "  AR [libFuzzer objects, $(1)] $$@"
+	$(Q)for f in $(FUZZ_OBJ_SRC) $(LIB_SRC_$(1)); do \
 	  $(CLANG) $(WARN) -O1 -g -fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined \
-	    -DASSG_FIXED=0 $(LIB_INC) -Itests/support -Itests/fuzz -c $$f -o $(@D)/$$(basename $$f .c).o || exit 1; \
+	    -DASSG_FIXED=$(2) $(LIB_INC) -Itests/support -Itests/fuzz -c $$$$f -o $$(@D)/$$$$(basename $$$$f .c).o || exit 1; \
 	done
-	$(Q)ld -r -o $(@D)/raw.o $(@D)/*.o
+	$(Q)ar rcs $$@ $$(@D)/*.o
+endef
+$(eval $(call FUZZ_OBJS,float,0))
+$(eval $(call FUZZ_OBJS,fixed,1))
+
+$(FUZZ_SHADOW): $(FUZZ_DIR)/obj-float/objs.a
+	@mkdir -p $(@D)
+	@echo "  LD -r [float shadow, f32_*] $@"
+	$(Q)ld -r -o $(@D)/raw.o --whole-archive $< --no-whole-archive
 	$(Q)nm -g --defined-only $(@D)/raw.o | awk '{print $$3, "f32_" $$3}' > $(@D)/syms.txt
 	$(Q)objcopy --redefine-syms=$(@D)/syms.txt $(@D)/raw.o $@
 
-$(FUZZ_DIR)/fuzz_%_float: $(FUZZ_LIB_DEP) $(LIB_SRC_float)
-	@mkdir -p $(@D)
+$(FUZZ_DIR)/fuzz_%_float: tests/fuzz/fuzz_ctl.c $(FUZZ_DIR)/obj-float/objs.a
 	@echo "  LD [libFuzzer] $@"
 	$(Q)$(CLANG) $(WARN) $(FUZZ_LIB_CFL) -DASSG_FIXED=0 -DFUZZ_CTL=$(FUZZ_CTL_$*) $(LIB_INC) -Itests/support \
-	  -Itests/fuzz $(FUZZ_LIB_SRC) $(LIB_SRC_float) -lm -o $@
+	  -Itests/fuzz $< $(FUZZ_DIR)/obj-float/objs.a -lm -o $@
 
-$(FUZZ_DIR)/fuzz_%_fixed: $(FUZZ_LIB_DEP) $(LIB_SRC_fixed) $(FUZZ_SHADOW)
-	@mkdir -p $(@D)
+$(FUZZ_DIR)/fuzz_%_fixed: tests/fuzz/fuzz_ctl.c $(FUZZ_DIR)/obj-fixed/objs.a $(FUZZ_SHADOW)
 	@echo "  LD [libFuzzer] $@"
 	$(Q)$(CLANG) $(WARN) $(FUZZ_LIB_CFL) -DASSG_FIXED=1 -DFUZZ_CTL=$(FUZZ_CTL_$*) $(LIB_INC) -Itests/support \
-	  -Itests/fuzz $(FUZZ_LIB_SRC) $(LIB_SRC_fixed) $(FUZZ_SHADOW) -lm -o $@
+	  -Itests/fuzz $< $(FUZZ_DIR)/obj-fixed/objs.a $(FUZZ_SHADOW) -lm -o $@
 
 # run every controller target for $(1) seconds each (corpus per target in $(FUZZ_DIR)/corpus_*)
 define FUZZ_LIB_RUN
