@@ -55,11 +55,14 @@ typedef struct {
     uint32_t magic;           /*!< set by init */
 } assg_pid_t;
 
-/** \brief Validate \p cfg and initialise \p s. \return ASSG_OK or ASSG_ERR_NULL / ASSG_ERR_CONFIG. */
+/** \brief Validate \p cfg and initialise \p s. \return ASSG_OK or ASSG_ERR_NULL / ASSG_ERR_CONFIG /
+ *  ASSG_ERR_OVERFLOW (float build: the envelope, types.h). */
 int assg_pid_init(assg_pid_t *s, const assg_pid_cfg_t *cfg);
 /** \brief Clear the integrator and the derivative filter. */
 int assg_pid_reset(assg_pid_t *s);
-/** \brief Change the gains at run time (bumpless: the integrator keeps its output). */
+/** \brief Change the gains at run time (bumpless: the integrator keeps its output).
+ *  \return ASSG_OK, ASSG_ERR_ARG (negative or non-finite), ASSG_ERR_OVERFLOW (float build: the envelope;
+ *  the gains are unchanged), ASSG_ERR_NULL, ASSG_ERR_STATE. */
 int assg_pid_set_gains(assg_pid_t *s, assg_real_t kp, assg_real_t ki, assg_real_t kd);
 /**
  * \brief One control step.
@@ -72,6 +75,12 @@ int assg_pid_step(assg_pid_t *s, assg_real_t r, assg_real_t y, assg_real_t *u, a
 /* Internal: the step with explicit gains and an additive term (used by FPID). */
 int assg__pid_step_gains(assg_pid_t *s, assg_real_t r, assg_real_t y, assg_real_t kp,
                          assg_real_t ki, assg_real_t kd, assg_real_t *u, assg_pid_info_t *info);
+#if !ASSG_FIXED
+/* Internal, float build: the envelope of init (docs/controller.md) of the initialised loop l with the
+ * gains kp, ki, kd and |I| <= ilim; *eb, *deb receive the bounds of |e| and |de|.
+ * ASSG_OK or ASSG_ERR_OVERFLOW. */
+int assg__pid_envelope(const assg_loop_t *l, float kp, float ki, float kd, float ilim, float *eb, float *deb);
+#endif
 
 #ifdef __cplusplus
 }
