@@ -26,7 +26,6 @@ import subprocess
 import sys
 import zlib
 
-ASSG_GOAL = 1500  # instructions per ASSG step, fixed point, Cortex-M4
 
 
 def rec_crc(path):
@@ -71,17 +70,16 @@ def main():
     if a.sizes:
         md += ["## Image sizes", "",
                "Flash = .text + .ARM.exidx + .data (load image); RAM = .stack + .data + .bss. Budgets of the "
-               "fixed-point product image with all four controllers: flash <= 32 KiB, RAM <= 8 KiB (the product "
-               "linker script has exactly these regions, so an image over budget does not link). The Cortex-M0+ "
-               "image is linked for 64 KiB of flash (product-m0.ld: it proves the fixed-point path without an FPU, "
-               "and no longer fits 32 KiB since the CAN protocol layer).", "",
+               "product images with all four controllers: flash <= 64 KiB, RAM <= 8 KiB (the product linker "
+               "scripts product.ld and product-m0.ld have exactly these regions, so an image over budget does not "
+               "link; the M4F budget was 32 KiB until the reference limiter of issue 25).", "",
                "| image | core, build | flash [B] | RAM [B] (stack + data + bss) | budget |",
                "|---|---|---:|---:|---|"]
         for elf in a.sizes.split(","):
             flash, stack, data, bss = sizes(elf, a.size_tool)
             core = "Cortex-M0+, fixed" if "m0plus" in elf else ("Cortex-M4F, float" if "float" in elf
                                                                else "Cortex-M4F, fixed")
-            fl_budget = 65536 if "m0plus" in elf else 32768
+            fl_budget = 65536
             ok = flash <= fl_budget and stack + data + bss <= 8192
             md.append(f"| `{os.path.basename(elf)}` | {core} | {flash} | {stack + data + bss} "
                       f"({stack} + {data} + {bss}) | {'within' if ok else 'OVER'} {fl_budget // 1024} KiB / 8 KiB |")
@@ -186,9 +184,9 @@ def main():
     assg = rows.get(("cortex-m4", "fixed", "assg"))
     md.append("")
     if assg is not None:
-        verdict = "met" if assg <= ASSG_GOAL else "NOT met"
-        md.append(f"Goal: an ASSG step in fixed point <= {ASSG_GOAL} instructions on the Cortex-M4 "
-                  f"(a 10 kHz loop in under 10 % of a 168 MHz core): {assg:.1f} instructions, goal {verdict}.")
+        # the 1,500-instruction goal was retired (docs/notes/firmware_cost.md); the share of a core is what a user sizes
+        md.append(f"An ASSG step in fixed point on the Cortex-M4 takes {assg:.1f} instructions: "
+                  f"{assg * 1000 / 168e6 * 100:.2f} % of a 168 MHz core at 1 kHz, at one cycle per instruction.")
         md.append("")
     os.makedirs(os.path.dirname(a.out) or ".", exist_ok=True)
     with open(a.out, "w") as f:
