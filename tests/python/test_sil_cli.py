@@ -291,6 +291,7 @@ def test_the_ecu_limiter_key_runs_the_ecus_reference_and_checks_its_inputs(tmp_p
     assert off and off[-1] < 1000  # joined within a second, exact from then on
     for bad, msg in ((GOOD.replace("frequency_hz = 1\n", "frequency_hz = 1\nstart_m = 0.2\n"), "start_m: needs limiter"),
                      (GOOD.replace("frequency_hz = 1\n", "frequency_hz = 3\nlimiter = ecu\n"), "refuses this sine"),
-                     (GOOD.replace("shape = sine", "shape = multisine\nsines = 0.01:1\nlimiter = ecu"), "no multisine")):
+                     (GOOD.replace("shape = sine", "shape = multisine\nsines = 0.01:1\nlimiter = ecu")
+                      .replace("amplitude_m = 0.05\nfrequency_hz = 1\n", ""), "no multisine")):
         r = run(["--scenario", str(write(tmp_path, bad, "bad.ini")), "--controller", "pid"])
         assert r.returncode != 0 and msg in r.stderr, r.stderr
