@@ -76,6 +76,16 @@ const char *ecu_fault_str(unsigned fault)
         return "watchdog reset";
     case ECU_FAULT_MASTER_TIMEOUT:
         return "master timeout";
+    case ECU_FAULT_CRASH_RESET:
+        return "crash reset";
+    case ECU_FAULT_STACK_OVERFLOW:
+        return "stack overflow";
+    case ECU_FAULT_CLOCK:
+        return "clock";
+    case ECU_FAULT_SOFTWARE_RESET:
+        return "software reset";
+    case ECU_FAULT_OTHER_RESET:
+        return "other reset";
     case ECU_FAULT_OVERRUN:
         return "task overrun";
     case ECU_FAULT_ACTUATOR:
@@ -154,6 +164,39 @@ static uint32_t controller_page(uint32_t kind)
 }
 
 /* ---- init ------------------------------------------------------------------- */
+/* the fault a start after reset cause c latches (every cause but a power-on) */
+static uint32_t reset_fault(ecu_reset_cause_t c)
+{
+    switch (c) {
+    case ECU_RESET_WATCHDOG:
+        return ECU_FAULT_WATCHDOG_RESET;
+    case ECU_RESET_SOFTWARE:
+        return ECU_FAULT_SOFTWARE_RESET;
+    case ECU_RESET_FAULT:
+        return ECU_FAULT_CRASH_RESET;
+    case ECU_RESET_STACK:
+        return ECU_FAULT_STACK_OVERFLOW;
+    case ECU_RESET_CLOCK:
+        return ECU_FAULT_CLOCK;
+    default:
+        return ECU_FAULT_OTHER_RESET;
+    }
+}
+
+/* A HAL with CAN on an internal-oscillator clock: outside CAN's tolerance, the port keeps
+ * the node off the bus (docs/porting.md) and the application latches FAULT ECU_FAULT_CLOCK. */
+static void clock_check(ecu_app_t *app)
+{
+    const ecu_hal_t *h = app->hal;
+    ecu_clock_state_t ck;
+    if (h->can_send == NULL || h->clock_state == NULL || h->clock_state(h->ctx, &ck) != ECU_HAL_OK) {
+        return;
+    }
+    if (ck.source == (uint8_t)ECU_CLOCK_FALLBACK_FULL || ck.source == (uint8_t)ECU_CLOCK_FALLBACK_SLOW) {
+        enter_fault(app, ECU_FAULT_CLOCK);
+    }
+}
+
 static int hal_complete(const ecu_hal_t *h)
 {
     return (h->time_us != NULL && h->pos_read != NULL && h->motor_set != NULL && h->wdg_feed != NULL &&
@@ -203,9 +246,15 @@ int ecu_app_init(ecu_app_t *app, const ecu_hal_t *hal)
     app->u_out = ASSG_R(0.0);
     app->magic_head = ECU_APP_MAGIC_HEAD;
     app->magic_tail = ECU_APP_MAGIC_TAIL;
-    if (hal->reset_cause(hal->ctx, &cause) == ECU_HAL_OK && cause == ECU_RESET_WATCHDOG) {
-        enter_fault(app, ECU_FAULT_WATCHDOG_RESET);
+    /* the motor is at 0 from reset (the HAL's contract, docs/porting.md): a Save may run at once */
+    app->zero_us = ECU_SAVE_HOLD_US;
+    /* every start but a power-on is latched as a fault until the master resets it */
+    if (hal->reset_cause(hal->ctx, &cause) != ECU_HAL_OK) {
+        enter_fault(app, ECU_FAULT_OTHER_RESET); /* the HAL cannot tell: not known to be a power-on */
+    } else if (cause != ECU_RESET_POWER_ON) {
+        enter_fault(app, reset_fault(cause));
     }
+    clock_check(app);
     return ECU_OK;
 }
 
@@ -495,11 +544,15 @@ static void early_requests(ecu_app_t *a, uint32_t req)
         }
     }
     if ((req & ECU_REQ_SAVE) != 0u) {
-        if (a->mode != ECU_MODE_RUN) {
+        if (a->mode == ECU_MODE_RUN) {
+            a->diag.req_rejected++; /* a flash write would stall the loop */
+        } else if (a->zero_us < ECU_SAVE_HOLD_US) {
+            /* the motor may still turn (IDLE and FAULT ramp the command down): the Save waits
+             * until the command written to the motor has been 0 for ECU_SAVE_HOLD_US */
+            a->inbox.req |= ECU_REQ_SAVE;
+        } else {
             (void)ecu_params_save(&a->params, a->hal, a->nv_buf, (uint32_t)sizeof a->nv_buf, &a->diag.nv_save);
             a->diag.nv_saves++;
-        } else {
-            a->diag.req_rejected++; /* a flash write would stall the loop */
         }
     }
 }
@@ -711,6 +764,13 @@ int ecu_app_tick(ecu_app_t *app)
     /* 6. actuator, status, telemetry */
     if (h->motor_set(h->ctx, app->u_out) != ECU_HAL_OK) {
         enter_fault(app, ECU_FAULT_ACTUATOR);
+        app->zero_us = 0u;
+    } else if (app->u_out == ASSG_R(0.0)) {
+        /* saturating at the hold time (zero_us never exceeds it) */
+        app->zero_us = (app->period_us >= ECU_SAVE_HOLD_US - app->zero_us) ? ECU_SAVE_HOLD_US
+                                                                           : app->zero_us + app->period_us;
+    } else {
+        app->zero_us = 0u;
     }
     if (h->status_out(h->ctx, (uint8_t)app->mode, (uint16_t)app->fault) != ECU_HAL_OK) {
         app->diag.hal_errors++;

@@ -21,6 +21,14 @@
  *                   actuator and time-base failures in every mode
  *   FAULT -> INIT   ECU_REQ_RESET (the only way out: FAULT is latched)
  *
+ * Every start but a power-on begins in FAULT (the reset cause's fault code:
+ * ECU_FAULT_WATCHDOG_RESET, _CRASH_RESET, _STACK_OVERFLOW, _CLOCK,
+ * _SOFTWARE_RESET, _OTHER_RESET), and so does a start with CAN on a fallback
+ * clock (ECU_FAULT_CLOCK).  A Save (ECU_REQ_SAVE) is refused in RUN and
+ * otherwise waits until the command written to the motor has been 0 for
+ * ECU_SAVE_HOLD_US, so that no flash operation stalls the core while the
+ * motor turns.
+ *
  * In INIT, IDLE and FAULT the command goes to 0 (FAULT at the quick-stop rate
  * task.fault_ramp, the others at task.idle_ramp), so no transition makes the
  * command jump.
@@ -52,6 +60,9 @@ extern "C" {
 
 /* The modes (ecu_mode_t) and the requests (ECU_REQ_*) are in ecu_status.h, with the
  * status and fault codes: the protocol layer uses them without including this header. */
+
+/** How long the motor command must have been 0 before a Save writes the store [us]. */
+#define ECU_SAVE_HOLD_US 100000u
 
 /** \brief What the protocol layer (CAN) leaves for the next tick. */
 typedef struct {
@@ -133,6 +144,7 @@ typedef struct ecu_app {
     uint32_t t_last;           /*!< start time of the previous tick */
     uint32_t have_t_last;      /*!< t_last is valid */
     uint32_t y_valid;          /*!< this tick's sample passed the checks */
+    uint32_t zero_us;          /*!< how long the command written to the motor has been 0 (up to ECU_SAVE_HOLD_US) */
     assg_real_t y, r, u_ctl, u_out; /*!< signals of the last tick */
     assg_real_t idle_step, fault_step, bump_step; /*!< ramps per tick [rpm] */
     uint32_t magic_tail;       /*!< integrity check, set by init */
@@ -142,7 +154,8 @@ typedef struct ecu_app {
  * \brief Initialise the application on a HAL: load the parameters (a page that
  *        fails its CRC or validation falls back to its defaults), configure the
  *        controller, the reference and the monitors; mode INIT, or FAULT
- *        (ECU_FAULT_WATCHDOG_RESET) after a watchdog reset.
+ *        after any reset but a power-on (the reset cause's fault code) and on
+ *        a fallback clock with CAN (ECU_FAULT_CLOCK).
  * \return ECU_OK; ECU_ERR_NULL (app, hal or a required HAL function missing);
  *         ECU_ERR_REJECTED if even the default configuration is refused
  */

@@ -43,6 +43,14 @@ typedef enum {
     ECU_FAULT_CONTROLLER = 0x007,       /*!< the controller's step returned an error */
     ECU_FAULT_WATCHDOG_RESET = 0x008,   /*!< the last reset was caused by the watchdog */
     ECU_FAULT_MASTER_TIMEOUT = 0x009,   /*!< RUN without a valid master frame for can.master_timeout_ms */
+    ECU_FAULT_CRASH_RESET = 0x00B,      /*!< the last reset followed a fault exception (HardFault, MemManage,
+                                             BusFault, UsageFault, an unexpected interrupt) */
+    ECU_FAULT_STACK_OVERFLOW = 0x00C,   /*!< the last reset followed a stack overflow (caught by its guard) */
+    ECU_FAULT_CLOCK = 0x00D,            /*!< the clock is outside CAN's tolerance (internal oscillator), or the
+                                             last reset followed a crystal failure: the node stays off the bus */
+    ECU_FAULT_SOFTWARE_RESET = 0x00E,   /*!< the last reset was a software request the port did not explain */
+    ECU_FAULT_OTHER_RESET = 0x00F,      /*!< the last reset was not a power-on: brown-out, reset pin, low-power,
+                                             or a cause the HAL could not read */
     ECU_FAULT_OVERRUN = 0x100,          /*!< mon.overrun_limit consecutive task overruns */
     ECU_FAULT_ACTUATOR = 0x101,         /*!< the HAL could not set the motor command */
     ECU_FAULT_TIME = 0x102,             /*!< the HAL time base failed */
@@ -64,7 +72,8 @@ typedef enum {
 #define ECU_REQ_ENABLE  0x01u  /*!< IDLE -> RUN */
 #define ECU_REQ_DISABLE 0x02u  /*!< RUN -> IDLE */
 #define ECU_REQ_RESET   0x04u  /*!< FAULT -> INIT */
-#define ECU_REQ_SAVE    0x08u  /*!< write the parameter set to the store (not in RUN) */
+#define ECU_REQ_SAVE    0x08u  /*!< write the parameter set to the store (not in RUN; waits until the
+                                    motor command has been 0 for ECU_SAVE_HOLD_US) */
 #define ECU_REQ_ALL     0x0Fu
 
 /** \brief Short constant name of a status code. */

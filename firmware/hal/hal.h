@@ -49,8 +49,11 @@ typedef enum {
 typedef enum {
     ECU_RESET_POWER_ON = 0,    /*!< power-on or external reset pin */
     ECU_RESET_WATCHDOG = 1,    /*!< the watchdog expired: the last run was unhealthy */
-    ECU_RESET_SOFTWARE = 2,    /*!< a software reset request */
-    ECU_RESET_OTHER = 3        /*!< brown-out, lockup, ... */
+    ECU_RESET_SOFTWARE = 2,    /*!< a software reset request the port cannot explain */
+    ECU_RESET_OTHER = 3,       /*!< brown-out, reset pin, low-power, lockup, ... */
+    ECU_RESET_FAULT = 4,       /*!< the port reset the MCU after a fault exception (HardFault, ...) */
+    ECU_RESET_STACK = 5,       /*!< the port reset the MCU after a stack overflow */
+    ECU_RESET_CLOCK = 6        /*!< the port reset the MCU after a clock failure (crystal lost) */
 } ecu_reset_cause_t;
 
 /** \brief One classic CAN frame (the protocol layer: firmware/app/ecu_proto.h, docs/can.md). */
@@ -157,7 +160,8 @@ typedef struct ecu_hal {
     /** Restart the watchdog period.  Called at most once per tick, and only
      *  while the control loop is healthy. */
     int (*wdg_feed)(void *ctx);
-    /** Why the MCU started (read once by ecu_app_init). */
+    /** Why the MCU started (read once by ecu_app_init: every cause but
+     *  ECU_RESET_POWER_ON starts the application in FAULT). */
     int (*reset_cause)(void *ctx, ecu_reset_cause_t *cause);
 
     /* ---- non-volatile store --------------------------------------------- */

@@ -31,6 +31,7 @@ int mock_motor_set(void *ctx, assg_real_t speed)
     }
     fw_m.u = speed;
     fw_m.motor_calls++;
+    fw_m.zero_run = (speed == ASSG_R(0.0) && fw_m.motor_status == ECU_HAL_OK) ? fw_m.zero_run + 1u : 0u;
     return fw_m.motor_status;
 }
 
@@ -76,7 +77,13 @@ static int mock_nv_write(void *ctx, uint32_t page, const void *buf, uint32_t len
     memset(fw_m.nv[page], 0xFF, FW_NV_PAGE_SIZE);
     memcpy(fw_m.nv[page], buf, len);
     fw_m.written[page] = 1u;
+    if (fw_m.nv_writes == 0u) {
+        fw_m.zero_ticks_at_first_write = fw_m.zero_run;
+    }
     fw_m.nv_writes++;
+    if (fw_m.u != ASSG_R(0.0)) {
+        fw_m.nv_writes_moving++;
+    }
     return ECU_HAL_OK;
 }
 

@@ -56,6 +56,9 @@ typedef struct {
     uint8_t written[FW_NV_PAGES];
     int nv_read_status;       /* != 0: every nv_read fails with it */
     unsigned nv_writes;
+    unsigned nv_writes_moving; /* page writes while the last motor command was not 0 */
+    unsigned zero_ticks_at_first_write; /* motor commands of 0 in a row before the first page write */
+    unsigned zero_run;        /* motor commands of 0 in a row so far */
     uint8_t st_mode;
     uint16_t st_fault;
     unsigned status_calls;

@@ -261,6 +261,100 @@ static void test_tick_should_stop_the_motor_when_the_state_is_corrupt(void **sta
     assert_int_equal(ecu_app_tick(&app), ECU_ERR_STATE);
 }
 
+/* Issue 27 item 1: a Save right after a Disable must not write the store while the motor still turns
+ * (IDLE ramps the command down at 2 rpm/ms): it waits until the command written to the motor has been
+ * 0 for ECU_SAVE_HOLD_US (100 ms = 100 ticks at 1 kHz), then writes all pages. */
+static void test_save_after_disable_should_wait_until_the_command_is_zero_and_held(void **state)
+{
+    (void)state;
+    fw_start_run(&app, &hal);
+    assert_int_equal(fw_set_real(&app, "ref.a_max_mm_s2", 0.0), ECU_OK);
+    assert_int_equal(ecu_app_set_reference(&app, ECU_REF_STEP, &(assg_real_t){ fw_r(300.0) }), ECU_OK);
+    fw_run(&app, 30);
+    assert_true(fabs(fw_d(fw_m.u)) > 20.0);
+    assert_int_equal(ecu_app_request(&app, ECU_REQ_DISABLE), ECU_OK);
+    fw_run(&app, 1);
+    assert_int_equal(fw_mode(&app), ECU_MODE_IDLE);
+    assert_int_equal(ecu_app_request(&app, ECU_REQ_SAVE), ECU_OK);
+    fw_run(&app, 1);
+    assert_int_equal(fw_m.nv_writes, 0u); /* the command is still ramping */
+    fw_run(&app, 600);
+    assert_int_equal(fw_m.nv_writes, ECU_PAGE_COUNT);
+    assert_int_equal(fw_m.nv_writes_moving, 0u);
+    assert_true(fw_m.zero_ticks_at_first_write >= ECU_SAVE_HOLD_US / 1000u);
+    assert_int_equal(fw_diag(&app).nv_saves, 1u);
+    assert_int_equal(fw_diag(&app).req_rejected, 0u);
+    /* a Save pending when RUN starts is refused, not run later */
+    assert_int_equal(ecu_app_request(&app, ECU_REQ_ENABLE), ECU_OK);
+    fw_run(&app, 1);
+    assert_int_equal(fw_mode(&app), ECU_MODE_RUN);
+    assert_int_equal(ecu_app_request(&app, ECU_REQ_SAVE), ECU_OK);
+    fw_run(&app, 1);
+    assert_int_equal(fw_diag(&app).req_rejected, 1u);
+    assert_int_equal(ecu_app_request(&app, ECU_REQ_DISABLE), ECU_OK);
+    fw_run(&app, 600);
+    assert_int_equal(fw_m.nv_writes, ECU_PAGE_COUNT); /* no second save */
+}
+
+/* Issue 27 item 3: every start but a power-on is latched as a fault until the master resets it. */
+static void test_every_reset_but_power_on_should_be_latched_as_its_fault(void **state)
+{
+    static const struct {
+        ecu_reset_cause_t cause;
+        uint32_t fault;
+    } cases[] = {
+        { ECU_RESET_WATCHDOG, ECU_FAULT_WATCHDOG_RESET }, { ECU_RESET_SOFTWARE, ECU_FAULT_SOFTWARE_RESET },
+        { ECU_RESET_OTHER, ECU_FAULT_OTHER_RESET },       { ECU_RESET_FAULT, ECU_FAULT_CRASH_RESET },
+        { ECU_RESET_STACK, ECU_FAULT_STACK_OVERFLOW },    { ECU_RESET_CLOCK, ECU_FAULT_CLOCK },
+        { (ecu_reset_cause_t)99, ECU_FAULT_OTHER_RESET },
+    };
+    unsigned i;
+    (void)state;
+    for (i = 0; i < sizeof cases / sizeof cases[0]; i++) {
+        fw_mock_reset(&hal);
+        fw_m.cause = cases[i].cause;
+        assert_int_equal(ecu_app_init(&app, &hal), ECU_OK);
+        assert_int_equal(fw_mode(&app), ECU_MODE_FAULT);
+        assert_int_equal(fw_fault(&app), cases[i].fault);
+        assert_string_not_equal(ecu_fault_str(cases[i].fault), "?");
+        fw_run(&app, 20);
+        assert_int_equal(fw_mode(&app), ECU_MODE_FAULT); /* latched */
+        assert_int_equal(ecu_app_request(&app, ECU_REQ_ENABLE), ECU_OK);
+        fw_run(&app, 1);
+        assert_int_equal(fw_mode(&app), ECU_MODE_FAULT); /* cannot be re-enabled */
+        assert_int_equal(ecu_app_request(&app, ECU_REQ_RESET), ECU_OK);
+        fw_run(&app, 1);
+        assert_int_equal(fw_mode(&app), ECU_MODE_INIT);
+    }
+    fw_mock_reset(&hal);
+    assert_int_equal(ecu_app_init(&app, &hal), ECU_OK); /* a power-on */
+    assert_int_equal(fw_mode(&app), ECU_MODE_INIT);
+}
+
+/* Issue 27 item 4: a HAL with CAN on a fallback (internal-oscillator) clock starts in FAULT CLOCK. */
+static void test_a_fallback_clock_with_can_should_latch_a_clock_fault(void **state)
+{
+    static const uint8_t sources[] = { ECU_CLOCK_FALLBACK_FULL, ECU_CLOCK_FALLBACK_SLOW, ECU_CLOCK_NOMINAL,
+                                       ECU_CLOCK_NOT_MEASURED };
+    unsigned i;
+    (void)state;
+    for (i = 0; i < sizeof sources; i++) {
+        fw_mock_reset(&hal);
+        fw_can_attach(&hal);
+        fw_clock_attach(&hal);
+        fw_m.clock.source = sources[i];
+        assert_int_equal(ecu_app_init(&app, &hal), ECU_OK);
+        assert_int_equal(fw_mode(&app), i < 2u ? ECU_MODE_FAULT : ECU_MODE_INIT);
+        assert_int_equal(fw_fault(&app), i < 2u ? ECU_FAULT_CLOCK : ECU_FAULT_NONE);
+    }
+    /* without CAN the clock's accuracy does not matter to the application */
+    fw_mock_reset(&hal);
+    fw_clock_attach(&hal);
+    fw_m.clock.source = ECU_CLOCK_FALLBACK_SLOW;
+    assert_int_equal(ecu_app_init(&app, &hal), ECU_OK);
+    assert_int_equal(fw_mode(&app), ECU_MODE_INIT);
+}
+
 static void test_mode_and_fault_names_should_be_defined(void **state)
 {
     (void)state;
@@ -291,6 +385,9 @@ int main(void)
         cmocka_unit_test(test_run_should_track_a_step_with_every_controller),
         cmocka_unit_test(test_tick_should_report_the_mode_on_the_status_output_every_tick),
         cmocka_unit_test(test_tick_should_stop_the_motor_when_the_state_is_corrupt),
+        cmocka_unit_test(test_save_after_disable_should_wait_until_the_command_is_zero_and_held),
+        cmocka_unit_test(test_every_reset_but_power_on_should_be_latched_as_its_fault),
+        cmocka_unit_test(test_a_fallback_clock_with_can_should_latch_a_clock_fault),
         cmocka_unit_test(test_mode_and_fault_names_should_be_defined),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

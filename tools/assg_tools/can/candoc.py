@@ -209,7 +209,13 @@ def render(db: Database, global_comment: str = "") -> str:
       "within `can.master_timeout_ms` (default 500 ms) the ECU goes to FAULT with fault code "
       "MasterTimeout (9). Controller 15 (Keep) leaves the controller, 0..3 select one.")
     w("* Request validity by mode: Enable in IDLE (in RUN a no-op), Disable in RUN and IDLE, Reset "
-      "only in FAULT, Save not in RUN; otherwise the frame is counted as RejectedState.")
+      "only in FAULT, Save not in RUN; otherwise the frame is counted as RejectedState. An accepted "
+      "Save runs once the motor command has been 0 for 100 ms (at rest: at the next tick; after a "
+      "Disable, when the ramp to 0 is over).")
+    w("* Every start but a power-on begins in FAULT with the reset's cause: WatchdogReset (8), "
+      "CrashReset (11, a fault exception), StackOverflow (12), ClockFail (13, also a start on a "
+      "fallback clock, where a board keeps the node off the bus), SoftwareReset (14), OtherReset "
+      "(15: brown-out, reset pin); Reset clears it.")
     w("* **ParamRequest**: Op Read or Write; ParamId is the index of the firmware's parameter table "
       "(the names below); Kind must match the parameter's type: Real (float32) for real and "
       "coefficient parameters, U32 for integer ones. The ECU answers every ParamRequest that passed "
