@@ -27,11 +27,13 @@ ST_CLOSED_CTLS  ?= assg pid
 ST_QEMU  := $(QEMU) -M netduinoplus2 -display none -monitor none -serial null -serial stdio \
             -semihosting-config enable=on,target=native -icount shift=0,sleep=off
 
-ST_PORT_PRODUCT := startup stm32_clock stm32_console stm32_task stm32_flash stm32_nvstore hal_stm32 \
+ST_PORT_PRODUCT := startup stm32_fault stm32_clock stm32_console stm32_task stm32_flash stm32_nvstore hal_stm32 \
                    board_io_stm32 bxcan main_stm32
-ST_PORT_BOOT    := startup stm32_clock stm32_console stm32_task stm32_flash stm32_nvstore hal_stm32 \
+ST_PORT_BOOT    := startup stm32_fault stm32_clock stm32_console stm32_task stm32_flash stm32_nvstore hal_stm32 \
                    bxcan qemu_exit main_boot
-ST_PORT_CLOSED  := startup stm32_clock stm32_console qemu_exit closed_stm32
+ST_PORT_CLOSED  := startup stm32_fault stm32_clock stm32_console qemu_exit closed_stm32
+# the fault image: the product's fault path and reset (startup.c's weak stm32_fatal), no qemu_exit
+ST_PORT_FAULT   := startup stm32_fault stm32_clock stm32_console main_fault
 # Functions reached through the HAL table (indirect calls of the application).
 ST_INDIRECT := stm32_time_us,board_pos_read,board_motor_set,stm32_wdg_feed,stm32_reset_cause,stm32_nv_read,stm32_nv_write,stm32_status_out,stm32_can_send,stm32_can_recv
 
@@ -53,6 +55,7 @@ $$($(1)_STD)/ext/%.o: $(ST_MPS2)/%.c $(FW_HDR) $(ST_HDR)
 $(1)_ST_PRODUCT := $$(addprefix $$($(1)_STD)/port/,$$(addsuffix .o,$(ST_PORT_PRODUCT))) $$($(1)_FWAPP) $$($(1)_FWLIB)
 $(1)_ST_BOOT    := $$(addprefix $$($(1)_STD)/port/,$$(addsuffix .o,$(ST_PORT_BOOT))) \
                    $$($(1)_STD)/ext/semihost.o $$($(1)_STD)/ext/board_io_loopback.o $$($(1)_FWAPP) $$($(1)_FWLIB)
+$(1)_ST_FAULT   := $$(addprefix $$($(1)_STD)/port/,$$(addsuffix .o,$(ST_PORT_FAULT))) $$($(1)_STD)/ext/semihost.o
 $(1)_ST_CLOSED  := $$(addprefix $$($(1)_STD)/port/,$$(addsuffix .o,$(ST_PORT_CLOSED))) $$($(1)_STD)/ext/semihost.o \
                    $$($(1)_FWD)/common/ecu_sim.o $$($(1)_FWD)/common/ecu_scn.o $$($(1)_FWD)/gen/ecu_scn_builtin.o \
                    $$(addprefix $$($(1)_FWD)/sim/,eha_plant.o eha_sensor.o) $$($(1)_FWAPP) $$($(1)_FWLIB)
@@ -69,12 +72,15 @@ ST_PRODUCT   := $(ST_OUT)/assg_ecu.elf
 ST_BOOT      := $(ST_OUT)/test/boot.elf
 ST_CLOSED    := $(ST_OUT)/test/closed-fixed.elf
 ST_CLOSED_FL := $(ST_OUT)/test/closed-float.elf
+ST_FAULT_ELF := $(ST_OUT)/test/fault.elf
 ST_LDS       := $(ST_DIR)/sections.ld
 
 $(ST_PRODUCT): $(m4-fixed_ST_PRODUCT) $(ST_DIR)/product.ld $(ST_LDS)
 	$(call ST_LINK,$(m4-fixed_ST_PRODUCT),$(FW_CFL_m4-fixed),product.ld)
 $(ST_BOOT): $(m4-fixed_ST_BOOT) $(ST_DIR)/product.ld $(ST_LDS)
 	$(call ST_LINK,$(m4-fixed_ST_BOOT),$(FW_CFL_m4-fixed),product.ld)
+$(ST_FAULT_ELF): $(m4-fixed_ST_FAULT) $(ST_DIR)/product.ld $(ST_LDS)
+	$(call ST_LINK,$(m4-fixed_ST_FAULT),$(FW_CFL_m4-fixed),product.ld)
 $(ST_CLOSED): $(m4-fixed_ST_CLOSED) $(ST_DIR)/test.ld $(ST_LDS)
 	$(call ST_LINK,$(m4-fixed_ST_CLOSED),$(FW_CFL_m4-fixed),test.ld)
 $(ST_CLOSED_FL): $(m4-float_ST_CLOSED) $(ST_DIR)/test.ld $(ST_LDS)
@@ -105,6 +111,10 @@ firmware-stm32: $(ST_PRODUCT) $(ST_OUT)/assg_ecu.bin $(ST_OUT)/assg_ecu.hex $(ST
 $(ST_OUT)/test/boot.log: $(ST_BOOT)
 	@echo "  QEMU netduinoplus2 $< (2000 tasks)"
 	$(call FW_QEMU_RUN,$(ST_QEMU) -kernel $<)
+# the fault image runs twice inside one QEMU process: the fault, the reset, the report
+$(ST_OUT)/test/fault-%.log: $(ST_FAULT_ELF)
+	@echo "  QEMU netduinoplus2 $< (fault=$*, then the restart)"
+	$(call FW_QEMU_RUN,$(ST_QEMU) -kernel $< -append "fault=$*")
 $(ST_OUT)/test/closed-fixed-%.log: $(ST_CLOSED)
 	@echo "  QEMU netduinoplus2 $< (controller $*)"
 	$(call FW_QEMU_RUN,$(ST_QEMU) -kernel $< -append "ctl=$*")
@@ -112,7 +122,7 @@ $(ST_OUT)/test/closed-float-%.log: $(ST_CLOSED_FL)
 	@echo "  QEMU netduinoplus2 $< (controller $*)"
 	$(call FW_QEMU_RUN,$(ST_QEMU) -kernel $< -append "ctl=$*")
 
-ST_QEMU_LOGS := $(ST_OUT)/test/boot.log $(foreach c,$(ST_CLOSED_CTLS),$(ST_OUT)/test/closed-fixed-$(c).log \
+ST_QEMU_LOGS := $(ST_OUT)/test/boot.log $(ST_OUT)/test/fault-stack.log $(ST_OUT)/test/fault-crash.log $(foreach c,$(ST_CLOSED_CTLS),$(ST_OUT)/test/closed-fixed-$(c).log \
                 $(ST_OUT)/test/closed-float-$(c).log)
 ST_HOST_JSON := $(foreach c,$(ST_CLOSED_CTLS),$(FW_PIL)/host_$(c).json $(FW_PIL)/host_float_$(c).json)
 
@@ -127,9 +137,10 @@ ST_TEST_HDR := $(wildcard tests/stm32/*.h)
 ST_TDRV_test_bxcan      := $(ST_DIR)/bxcan.c
 ST_TDRV_test_nvstore    := $(ST_DIR)/stm32_flash.c $(ST_DIR)/stm32_nvstore.c $(FW_APP_ALL)
 ST_TDRV_test_params_flash := $(ST_DIR)/stm32_flash.c $(ST_DIR)/stm32_nvstore.c $(FW_APP_ALL)
-ST_TDRV_test_hal        := $(addprefix $(ST_DIR)/,hal_stm32.c stm32_clock.c stm32_console.c stm32_task.c stm32_nvstore.c stm32_flash.c bxcan.c board_io_stm32.c) $(FW_APP_ALL)
+ST_TDRV_test_hal        := $(addprefix $(ST_DIR)/,hal_stm32.c stm32_fault.c stm32_clock.c stm32_console.c stm32_task.c stm32_nvstore.c stm32_flash.c bxcan.c board_io_stm32.c) $(FW_APP_ALL)
 ST_TDRV_test_task       := $(ST_DIR)/stm32_task.c $(ST_DIR)/stm32_clock.c
 ST_TDRV_test_board_io   := $(ST_DIR)/board_io_stm32.c
+ST_TDRV_test_safety     := $(addprefix $(ST_DIR)/,hal_stm32.c stm32_fault.c stm32_clock.c stm32_console.c stm32_task.c stm32_nvstore.c stm32_flash.c bxcan.c board_io_stm32.c) $(FW_APP_ALL)
 ST_TVARIANTS := gcc-fixed gcc-float clang-fixed asan-fixed
 
 define ST_TEST_VARIANT

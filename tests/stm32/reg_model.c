@@ -16,6 +16,9 @@ model_can_t mcan;
 model_flash_t mflash;
 model_rcc_t mrcc;
 model_iwdg_t miwdg;
+model_cpu_t mcpu;
+model_io_at_flash_t mioflash;
+static void io_at_flash(void);
 
 /* ---- plain memory --------------------------------------------------------------- */
 #define MEM_SLOTS 1024u
@@ -69,6 +72,8 @@ void model_reset(void)
     mflash.rng = 12345u;
     memset(&mrcc, 0, sizeof mrcc);
     memset(&miwdg, 0, sizeof miwdg);
+    memset(&mcpu, 0, sizeof mcpu);
+    memset(&mioflash, 0, sizeof mioflash);
     mem_n = 0u;
 }
 
@@ -307,6 +312,7 @@ static void flash_erase(uint32_t snb)
         abort();
     }
     sec = &mflash.mem[(snb - 1u) * (MODEL_FLASH_SECTOR / 4u)];
+    io_at_flash();
     mflash.ops++;
     mflash.erases++;
     if (mflash.cut_at != 0u && mflash.ops == mflash.cut_at) {
@@ -338,6 +344,7 @@ static void flash_program(uintptr_t a, uint32_t v)
         mflash.sr |= FLASH_SR_PGPERR;
         return;
     }
+    io_at_flash();
     mflash.ops++;
     if (*w != 0xFFFFFFFFu) {
         mflash.program_not_erased++; /* erase before program */
@@ -345,6 +352,11 @@ static void flash_program(uintptr_t a, uint32_t v)
     if (mflash.cut_at != 0u && mflash.ops == mflash.cut_at) {
         *w &= v | rnd(); /* half programmed: some of the bits cleared */
         mflash.dead = 1u;
+        return;
+    }
+    if (mflash.worn_addr != 0u && a == mflash.worn_addr) {
+        mflash.busy_reads = 2u;
+        mflash.sr |= FLASH_SR_EOP; /* worn out: nothing changes, the read-back finds it */
         return;
     }
     *w &= v; /* programming only clears bits */
@@ -489,6 +501,66 @@ static int iwdg_wr(uintptr_t a, uint32_t v)
     }
 }
 
+/* ---- interrupt mask, WFI -------------------------------------------------------------------- */
+void model_irq_raise(void (*isr)(void))
+{
+    mcpu.isr = isr;
+    if (mcpu.masked) {
+        mcpu.pending = 1u;
+    } else {
+        isr();
+    }
+}
+
+void stm32_model_irq(int on)
+{
+    mcpu.masked = on ? 0 : 1;
+    if (on && mcpu.pending != 0u) {
+        mcpu.pending = 0u;
+        mcpu.isr();
+    }
+}
+
+void stm32_model_wfi(void)
+{
+    mcpu.wfi_calls++;
+    if (mcpu.pending != 0u) {
+        mcpu.wfi_woken++; /* B1.5.19: a pending interrupt wakes WFI even with PRIMASK set */
+    } else {
+        mcpu.wfi_slept++;
+    }
+}
+
+/* the DAC and the drive enable at a flash operation (board.h: DAC1 PA4, enable PB12) */
+static void io_at_flash(void)
+{
+    const uint32_t code = model_mem_get(DAC_DHR12R1) & 0xFFFu;
+    const uint32_t off = code > 2048u ? code - 2048u : 2048u - code;
+    const uint32_t dac_on = (model_mem_get(DAC_CR) & DAC_CR_EN1) != 0u;
+    const uint32_t drive_on = (model_mem_get(GPIO_ODR(GPIO_BASE(1u))) & (1u << 12)) != 0u;
+    mioflash.ops++;
+    if (off != 0u || !dac_on || drive_on) {
+        mioflash.moving++;
+    }
+    if (off > mioflash.dac_max_off) {
+        mioflash.dac_max_off = off;
+    }
+}
+
+/* ---- GPIO BSRR: sets and resets ODR bits (RM0090 8.4.7) ----------------------------------- */
+static int gpio_wr(uintptr_t a, uint32_t v)
+{
+    uint32_t port;
+    for (port = 0; port < 9u; port++) {
+        const uint32_t b = GPIO_BASE(port);
+        if (a == GPIO_BSRR(b)) {
+            model_mem_set(GPIO_ODR(b), (model_mem_get(GPIO_ODR(b)) | (v & 0xFFFFu)) & ~(v >> 16));
+            return 1;
+        }
+    }
+    return 0;
+}
+
 /* ---- dispatch ---------------------------------------------------------------------------- */
 uint32_t stm32_model_rd(uintptr_t addr)
 {
@@ -510,7 +582,7 @@ void stm32_model_wr(uintptr_t addr, uint32_t value)
     if (addr >= STM32_CAN1_BASE && addr < STM32_CAN1_BASE + 0x400u && can_wr((uint32_t)(addr - STM32_CAN1_BASE), value)) {
         return;
     }
-    if (flash_wr(addr, value) || rcc_wr(addr, value) || iwdg_wr(addr, value)) {
+    if (flash_wr(addr, value) || rcc_wr(addr, value) || iwdg_wr(addr, value) || gpio_wr(addr, value)) {
         return;
     }
     model_mem_set(addr, value);

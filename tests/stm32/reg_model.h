@@ -67,6 +67,7 @@ typedef struct {
     uint32_t program_not_erased;  /* erase-before-program violations */
     uint32_t program_bad_psize, program_without_pg, write_while_locked, erases;
     uint32_t rng;
+    uintptr_t worn_addr;          /* != 0: a worn word that programs no bit (the read-back fails) */
 } model_flash_t;
 extern model_flash_t mflash;
 void model_flash_power_on(void); /* a restart after a cut: the memory stays, the interface resets */
@@ -84,6 +85,26 @@ typedef struct {
     uint32_t reloads, starts, unlocks, pr, rlr;
 } model_iwdg_t;
 extern model_iwdg_t miwdg;
+
+/* ---- interrupt mask and WFI (STM32_IRQ_OFF/ON, STM32_WFI of the drivers) ---- */
+typedef struct {
+    int masked;                   /* PRIMASK */
+    void (*isr)(void);            /* the interrupt a test raises (model_irq_raise) */
+    uint32_t pending;             /* raised while masked: runs at the unmask */
+    uint32_t wfi_calls, wfi_woken; /* WFIs; of them, woken at once by a pending interrupt */
+    uint32_t wfi_slept;           /* WFIs that slept to the next interrupt (none pending) */
+} model_cpu_t;
+extern model_cpu_t mcpu;
+/* an interrupt: runs now, or (masked) when the mask is lifted */
+void model_irq_raise(void (*isr)(void));
+
+/* ---- what the DAC and the drive enable showed at each flash operation ---- */
+typedef struct {
+    uint32_t ops;                 /* flash operations (erase or program) seen */
+    uint32_t moving;              /* of them, with the DAC not at mid-scale or the drive enabled */
+    uint32_t dac_max_off;         /* largest |DAC code - 2048| seen at a flash operation */
+} model_io_at_flash_t;
+extern model_io_at_flash_t mioflash;
 
 /* plain memory for every other address */
 uint32_t model_mem_get(uintptr_t addr);

@@ -7,6 +7,12 @@
   HSI fallback with its reason (QEMU does not emulate the RCC, so HSE and the
   PLL never report ready), the loop reached RUN, no fault, no overrun, every
   task reloaded the watchdog.
+* fault-stack.log, fault-crash.log (the fault image, product fault path): the first
+  start overflows the stack into the MPU guard (or runs an undefined instruction),
+  the handler records it and resets, and the restart reports reset cause 5
+  (ECU_RESET_STACK) after a MemManage (exception 4) with the SP inside the guard
+  (0x20000000..0x200001FF), or 4 (ECU_RESET_FAULT) after a UsageFault (6) with
+  the faulting PC: one QEMU process, no lock-up, no second first start.
 * closed-<build>-<ctl>.log against the host's virtual ECU of the same build
   (host_<ctl>.json / host_float_<ctl>.json, and rec_<ctl>.bin, the host's
   record of every tick): RMSE, ARE, max error and energy within 1 %; in the
@@ -60,6 +66,23 @@ def check_boot(path, fails):
     print(f"  boot: clock fallback reported, {ticks} tasks, {skipped} late periods, {reloads} watchdog reloads")
 
 
+def check_fault(path, mode, fails):
+    with open(path, encoding="utf-8", errors="replace") as f:
+        log = f.read()
+    firsts = log.count("fault-test: first start")
+    m = re.search(r"fault-test: restarted, cause (\d+) exception (\d+) cfsr 0x([0-9a-f]+) sp 0x([0-9a-f]+) "
+                  r"pc 0x([0-9a-f]+) ok", log)
+    if firsts != 1 or not m:
+        fails.append(f"{path}: {firsts} first starts, restart line {'found' if m else 'missing'}")
+        return
+    cause, exc, sp, pc = int(m.group(1)), int(m.group(2)), int(m.group(4), 16), int(m.group(5), 16)
+    if mode == "stack" and not (cause == 5 and exc == 4 and 0x20000000 <= sp < 0x20000200):
+        fails.append(f"{path}: cause {cause} exception {exc} sp 0x{sp:08x}: not an overflow into the guard")
+    if mode == "crash" and not (cause == 4 and exc == 6 and 0x08000000 <= pc < 0x08100000):
+        fails.append(f"{path}: cause {cause} exception {exc} pc 0x{pc:08x}: not a crash with its PC")
+    print(f"  fault {mode}: reset and reported as cause {cause} (exception {exc}, sp 0x{sp:08x}, pc 0x{pc:08x})")
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--logs", required=True)
@@ -68,6 +91,8 @@ def main():
     a = ap.parse_args()
     fails = []
     check_boot(os.path.join(a.logs, "boot.log"), fails)
+    for mode in ("stack", "crash"):
+        check_fault(os.path.join(a.logs, f"fault-{mode}.log"), mode, fails)
     for build, hprefix in (("fixed", "host_"), ("float", "host_float_")):
         for c in a.ctls.split():
             try:

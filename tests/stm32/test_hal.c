@@ -18,6 +18,7 @@
 #include "ecu_proto.h"
 #include "hal_stm32.h"
 #include "reg_model.h"
+#include "stm32_fault.h"
 #include "stm32f405.h"
 
 /* the linker script's store symbols: here not two sectors, so the store stays unmounted */
@@ -38,6 +39,16 @@ static void init_with_csr(uint32_t csr)
 {
     model_reset();
     mrcc.csr = csr;
+    assert_int_equal(stm32_board_init(&board, &hal, 1), 0);
+}
+
+/* the nominal clock: the crystal and the PLL start (RM0090 6.3.1 HSERDY/PLLRDY, 6.3.3 SWS) */
+static void init_nominal(void)
+{
+    model_reset();
+    mrcc.hse_works = 1;
+    mrcc.pll_works = 1;
+    mrcc.switch_works = 1;
     assert_int_equal(stm32_board_init(&board, &hal, 1), 0);
 }
 
@@ -106,13 +117,13 @@ static void test_can_through_the_hal(void **state)
     uint32_t ids[ECU_PROTO_RX_IDS];
     ecu_can_frame_t f, g;
     (void)state;
-    init_with_csr(0u);
+    init_nominal();
     assert_int_equal(stm32_board_can_start(&board, 5u), BXCAN_OK);
     assert_int_equal(ecu_proto_filters(5u, ids), ECU_OK);
     assert_int_equal(mcan.fr1[0], (ids[0] << 5) | ((ids[1] << 5) << 16));
     assert_int_equal(mcan.fr2[0], (ids[2] << 5) | ((ids[3] << 5) << 16));
-    /* 500 kbit/s from the 16 MHz APB1 of the fallback clock: BRP 2, 16 tq, 13 + 2 */
-    assert_int_equal(mcan.btr, (1u << 20) | (12u << 16) | 1u);
+    /* 500 kbit/s from the 42 MHz APB1 of the crystal: BRP 6, 14 tq, 11 + 2 (CAN_BTR 0x001A0005) */
+    assert_int_equal(mcan.btr, 0x001A0005u);
     memset(&f, 0, sizeof f);
     f.id = 0x185u;
     f.len = 1u;
@@ -136,7 +147,7 @@ static void test_can_stats_through_the_hal(void **state)
     ecu_can_stats_t st;
     uint32_t i;
     (void)state;
-    init_with_csr(0u);
+    init_nominal();
     assert_non_null(hal.can_stats);
     assert_int_equal(hal.can_stats(hal.ctx, &st), ECU_HAL_ERR); /* not started */
     assert_int_equal(stm32_board_can_start(&board, 5u), BXCAN_OK);
@@ -222,7 +233,7 @@ static void test_can_absent(void **state)
 {
     ecu_can_frame_t f;
     (void)state;
-    init_with_csr(0u);
+    init_nominal();
     memset(&f, 0, sizeof f);
     assert_int_equal(hal.can_send(hal.ctx, &f), ECU_HAL_ERR); /* not started */
     mcan.inak_set_delay = UINT32_MAX;                      /* QEMU: INAK never sets */
@@ -232,10 +243,75 @@ static void test_can_absent(void **state)
     assert_int_equal(stm32_board_can_start(&board, 0u), BXCAN_ERR_ARG); /* node 0 does not exist */
 }
 
+/* Issue 27 item 3: a reset the port made after a fault is reported as that fault (the .noinit
+ * record), not as a normal software reset; the reset pin, brown-out and low-power resets are
+ * not a power-on; a power-on ignores the (lost) RAM. */
+static void test_reset_cause_should_name_faults_and_every_non_power_on_reset(void **state)
+{
+    ecu_reset_cause_t c;
+    static const uint32_t causes[3] = { ECU_RESET_FAULT, ECU_RESET_STACK, ECU_RESET_CLOCK };
+    uint32_t i;
+    (void)state;
+    for (i = 0; i < 3u; i++) {
+        stm32_fault_note(&stm32_fault_rec, causes[i], 3u, 0x08001234u, SCB_CFSR_MSTKERR, 0x20000100u);
+        init_with_csr(RCC_CSR_SFTRSTF | RCC_CSR_PINRSTF); /* SYSRESETREQ */
+        assert_int_equal(hal.reset_cause(hal.ctx, &c), ECU_HAL_OK);
+        assert_int_equal(c, causes[i]);
+        assert_int_equal(board.fault_exc, 3u);
+        assert_int_equal(board.fault_pc, 0x08001234u);
+        init_with_csr(RCC_CSR_SFTRSTF | RCC_CSR_PINRSTF); /* the record was taken: a plain software reset */
+        assert_int_equal(hal.reset_cause(hal.ctx, &c), ECU_HAL_OK);
+        assert_int_equal(c, ECU_RESET_SOFTWARE);
+    }
+    /* a corrupted record is no record */
+    stm32_fault_note(&stm32_fault_rec, ECU_RESET_FAULT, 3u, 0u, 0u, 0u);
+    stm32_fault_rec.pc ^= 1u;
+    init_with_csr(RCC_CSR_SFTRSTF | RCC_CSR_PINRSTF);
+    assert_int_equal(hal.reset_cause(hal.ctx, &c), ECU_HAL_OK);
+    assert_int_equal(c, ECU_RESET_SOFTWARE);
+    /* a power-on: whatever the RAM holds */
+    stm32_fault_note(&stm32_fault_rec, ECU_RESET_STACK, 4u, 0u, 0u, 0u);
+    init_with_csr(RCC_CSR_PORRSTF | RCC_CSR_BORRSTF | RCC_CSR_PINRSTF);
+    assert_int_equal(hal.reset_cause(hal.ctx, &c), ECU_HAL_OK);
+    assert_int_equal(c, ECU_RESET_POWER_ON);
+    /* the reset pin alone, a brown-out alone: not a power-on */
+    init_with_csr(RCC_CSR_PINRSTF);
+    assert_int_equal(hal.reset_cause(hal.ctx, &c), ECU_HAL_OK);
+    assert_int_equal(c, ECU_RESET_OTHER);
+    init_with_csr(RCC_CSR_BORRSTF | RCC_CSR_PINRSTF);
+    assert_int_equal(hal.reset_cause(hal.ctx, &c), ECU_HAL_OK);
+    assert_int_equal(c, ECU_RESET_OTHER);
+}
+
+/* The stack guard: MPU region 0 over the 512 bytes below the stack, no access, the default map
+ * elsewhere, the configurable faults enabled; an SP in or below the guard is an overflow. */
+static void test_stack_guard_should_be_armed_and_an_overflow_recognised(void **state)
+{
+    const uint32_t guard = 0x20000000u, limit = guard + 512u;
+    uint32_t rasr;
+    (void)state;
+    model_reset();
+    stm32_fault_arm(guard);
+    assert_int_equal(model_mem_get(MPU_RNR), 0u);
+    assert_int_equal(model_mem_get(MPU_RBAR), guard);
+    rasr = model_mem_get(MPU_RASR);
+    assert_int_equal((rasr >> 1) & 0x1Fu, 8u); /* SIZE + 1 = log2(512) */
+    assert_int_equal((rasr >> 24) & 7u, 0u);   /* AP: no access */
+    assert_true((rasr & MPU_RASR_ENABLE) != 0u);
+    assert_int_equal(model_mem_get(MPU_CTRL), MPU_CTRL_ENABLE | MPU_CTRL_PRIVDEFENA);
+    assert_int_equal(model_mem_get(SCB_SHCSR) & (7u << 16), 7u << 16);
+    assert_int_equal(stm32_fault_classify(limit - 32u, 0u, limit), ECU_RESET_STACK);
+    assert_int_equal(stm32_fault_classify(guard - 8u, 0u, limit), ECU_RESET_STACK);
+    assert_int_equal(stm32_fault_classify(limit + 512u, SCB_CFSR_MSTKERR, limit), ECU_RESET_STACK);
+    assert_int_equal(stm32_fault_classify(limit + 512u, 0u, limit), ECU_RESET_FAULT);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test_setup(test_reset_cause, setup),
+        cmocka_unit_test_setup(test_reset_cause_should_name_faults_and_every_non_power_on_reset, setup),
+        cmocka_unit_test_setup(test_stack_guard_should_be_armed_and_an_overflow_recognised, setup),
         cmocka_unit_test_setup(test_feed_through_the_hal, setup),
         cmocka_unit_test_setup(test_time_and_store_unmounted, setup),
         cmocka_unit_test_setup(test_can_through_the_hal, setup),

@@ -250,6 +250,38 @@ static void test_corrupt_sectors(void **state)
     assert_int_equal(mflash.program_not_erased, 0);
 }
 
+/* Issue 27 item 5: a worn word in the spare sector makes its compaction fail; the store must not
+ * erase 16 KiB again at every later page write (8 erases per Save, beyond the IWDG): one erase,
+ * then every write that needs a compaction fails at once until the next mount, and every page
+ * keeps its last stored value. */
+static void test_worn_spare_should_erase_once(void **state)
+{
+    uint32_t v, p, e0;
+    (void)state;
+    mount();
+    /* fill the active sector until the next save needs a compaction into sector B */
+    for (v = 1; st.active != 1 || st.free_off + 200u <= st.size; v++) {
+        uint8_t buf[NVS_PAGE_SIZE];
+        fill(buf, v % NVS_PAGES, v, PAGE_LEN);
+        assert_int_equal(nvstore_write(&st, v % NVS_PAGES, buf, PAGE_LEN), NVS_OK);
+        assert_true(v < 1000u);
+    }
+    /* sector B is active and nearly full: the spare is A; a worn word inside A's records */
+    mflash.worn_addr = SEC_A + 16u + 4u * 60u;
+    e0 = mflash.erases;
+    assert_int_equal(save_all(v + 1u, PAGE_LEN) < NVS_PAGES, 1);
+    assert_int_equal(mflash.erases - e0, 1u); /* one erase, not one per page */
+    assert_int_equal(save_all(v + 2u, PAGE_LEN) < NVS_PAGES, 1);
+    assert_int_equal(mflash.erases - e0, 1u); /* and none for the next Save */
+    assert_int_equal(st.spare_failed, 1u);
+    /* every page reads back as a complete, stored version (none lost) */
+    mount();
+    for (p = 0; p < NVS_PAGES; p++) {
+        uint8_t got[NVS_PAGE_SIZE];
+        assert_int_equal(nvstore_read(&st, p, got, PAGE_LEN), NVS_OK);
+    }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -259,6 +291,7 @@ int main(void)
         cmocka_unit_test_setup(test_many_saves_compact, setup),
         cmocka_unit_test_setup(test_power_cut_every_step, setup),
         cmocka_unit_test_setup(test_corrupt_sectors, setup),
+        cmocka_unit_test_setup(test_worn_spare_should_erase_once, setup),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

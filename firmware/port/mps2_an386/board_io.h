@@ -9,6 +9,9 @@
 
 #include "assg/scalar.h"
 
+/** The STM32 port's extras (board_io_loopback.c implements them for its QEMU images). */
+int board_io_begin(void *ctx);
+int board_motor_hold(void *ctx);
 int board_pos_read(void *ctx, assg_real_t *pos_mm);
 int board_motor_set(void *ctx, assg_real_t speed_rpm);
 

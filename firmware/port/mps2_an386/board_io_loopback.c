@@ -14,9 +14,22 @@
 typedef struct {
     int64_t pos;          /* mm * 2^48 */
     uint32_t calls;
+    int64_t last_rpm_q16; /* the last command */
 } loopback_t;
 
-static loopback_t lb = { (int64_t)250 << 48, 0u };
+static loopback_t lb = { (int64_t)250 << 48, 0u, 0 };
+
+int board_io_begin(void *ctx)
+{
+    (void)ctx;
+    return ECU_HAL_OK;
+}
+
+int board_motor_hold(void *ctx)
+{
+    (void)ctx;
+    return lb.last_rpm_q16 == 0 ? ECU_HAL_OK : ECU_HAL_ERR;
+}
 
 int board_pos_read(void *ctx, assg_real_t *pos_mm)
 {
@@ -39,5 +52,6 @@ int board_motor_set(void *ctx, assg_real_t speed_rpm)
     (void)ctx;
     lb.pos += rpm_q16 * gain_q32;
     lb.calls++;
+    lb.last_rpm_q16 = rpm_q16;
     return ECU_HAL_OK;
 }

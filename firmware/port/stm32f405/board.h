@@ -9,6 +9,7 @@
  *   USART2 TX PA2, RX PA3 (AF7)      console, 115200 8N1
  *   encoder A PB4, B PB5 (TIM3 CH1/CH2, AF2)   quadrature position sensor
  *   speed command DAC1_OUT1 PA4 (analog)        0..VREF = -u_max..+u_max
+ *   drive enable PB12 (push-pull output)        high = the drive follows the DAC
  *
  * The CAN pins are the ODrive v3.x's; the others are this port's choice:
  * check them against the schematic of the board you flash (docs/porting.md).
@@ -44,6 +45,14 @@
 
 #define BOARD_DAC_PORT BOARD_GPIO_A
 #define BOARD_DAC_PIN 4u
+
+/* Drive enable (active high).  The board must hold the drive disabled while the pin is
+ * high-impedance (reset, boot): a pull-down on the enable input (docs/porting.md, "What the
+ * board must provide").  PA4 is high-impedance too until board_io_safe() presets the DAC at
+ * mid-scale (0 rpm) at the start of Reset_Handler: a drive that reads 0 V as full reverse must
+ * not be enabled then, and the enable line is what guarantees it. */
+#define BOARD_DRV_EN_PORT BOARD_GPIO_B
+#define BOARD_DRV_EN_PIN 12u
 
 /* Parameter store: flash sectors 1 and 2 (16 KiB each, RM0090 3.3 Table 5),
  * between the vector table's sector 0 and the code from sector 3 on. */

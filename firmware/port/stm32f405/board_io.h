@@ -9,7 +9,12 @@
 
 #include "assg/scalar.h"
 
+/** Start the actuator I/O now, the safe outputs first (the board's init, before the clock). */
+int board_io_begin(void *ctx);
 int board_pos_read(void *ctx, assg_real_t *pos_mm);
 int board_motor_set(void *ctx, assg_real_t speed_rpm);
+/** Before a flash operation (the core stalls): ECU_HAL_OK only if the last command was 0 rpm,
+ *  and then the motor is held there (the drive disabled until the next board_motor_set). */
+int board_motor_hold(void *ctx);
 
 #endif /* BOARD_IO_H */

@@ -40,17 +40,30 @@ uint32_t board_io_rpm_to_code(assg_real_t rpm)
     return (uint32_t)c;
 }
 
+void board_io_safe(void)
+{
+    const uint32_t en = GPIO_BASE(BOARD_DRV_EN_PORT);
+    STM32_SET(RCC_AHB1ENR, RCC_AHB1ENR_GPIOA | RCC_AHB1ENR_GPIOB);
+    STM32_SET(RCC_APB1ENR, RCC_APB1ENR_DAC);
+    /* the enable low first (BSRR reset half: no read-modify-write of ODR), then an output */
+    STM32_WR(GPIO_BSRR(en), 1u << (16u + BOARD_DRV_EN_PIN));
+    stm32_gpio_mode(BOARD_DRV_EN_PORT, BOARD_DRV_EN_PIN, GPIO_MODE_OUT);
+    /* DAC channel 1, output buffer on, mid-scale = 0 rpm (DHR before EN: the first output is 0 rpm) */
+    stm32_gpio_mode(BOARD_DAC_PORT, BOARD_DAC_PIN, GPIO_MODE_ANALOG);
+    STM32_WR(DAC_DHR12R1, BOARD_DAC_MID);
+    STM32_WR(DAC_CR, DAC_CR_EN1);
+}
+
 int board_io_start(board_io_t *io)
 {
     const uint32_t t = STM32_TIM3_BASE;
     if (io == 0) {
         return ECU_HAL_ERR_ARG;
     }
-    STM32_SET(RCC_AHB1ENR, RCC_AHB1ENR_GPIOA | RCC_AHB1ENR_GPIOB);
-    STM32_SET(RCC_APB1ENR, RCC_APB1ENR_TIM3 | RCC_APB1ENR_DAC);
+    board_io_safe();
+    STM32_SET(RCC_APB1ENR, RCC_APB1ENR_TIM3);
     stm32_gpio_af(BOARD_ENC_A_PORT, BOARD_ENC_A_PIN, BOARD_ENC_AF);
     stm32_gpio_af(BOARD_ENC_B_PORT, BOARD_ENC_B_PIN, BOARD_ENC_AF);
-    stm32_gpio_mode(BOARD_DAC_PORT, BOARD_DAC_PIN, GPIO_MODE_ANALOG);
     /* TI1 -> IC1, TI2 -> IC2 with a digital filter (N = 4 at f_DTS), both edges of both: x4 */
     STM32_WR(TIM_CR1(t), 0u);
     STM32_WR(TIM_CCMR1(t), TIM_CCMR1_CC1S_TI1 | TIM_CCMR1_IC1F(2u) | TIM_CCMR1_CC2S_TI2 | TIM_CCMR1_IC2F(2u));
@@ -59,9 +72,6 @@ int board_io_start(board_io_t *io)
     STM32_WR(TIM_ARR(t), 0xFFFFu);
     STM32_WR(TIM_CNT(t), 0u);
     STM32_WR(TIM_CR1(t), TIM_CR1_CEN);
-    /* DAC channel 1, output buffer on, mid-scale = 0 rpm */
-    STM32_WR(DAC_DHR12R1, BOARD_DAC_MID);
-    STM32_WR(DAC_CR, DAC_CR_EN1);
     io->last_cnt = 0u;
     io->counts = 0;
     io->dac_code = BOARD_DAC_MID;
@@ -101,10 +111,35 @@ int board_io_speed(board_io_t *io, assg_real_t rpm)
     }
     io->dac_code = board_io_rpm_to_code(rpm);
     STM32_WR(DAC_DHR12R1, io->dac_code);
+    STM32_WR(GPIO_BSRR(GPIO_BASE(BOARD_DRV_EN_PORT)), 1u << BOARD_DRV_EN_PIN); /* the drive follows */
+    return ECU_HAL_OK;
+}
+
+int board_io_hold(board_io_t *io)
+{
+    if (io == 0) {
+        return ECU_HAL_ERR_ARG;
+    }
+    if (io->started && io->dac_code != BOARD_DAC_MID) {
+        return ECU_HAL_ERR; /* commanded to move: no flash operation may stall the core now */
+    }
+    board_io_safe();
     return ECU_HAL_OK;
 }
 
 /* ---- board_io.h: the HAL's sensor and motor ------------------------------------- */
+/* Reset_Handler's first call (startup.c, weak default empty): the outputs safe before .data/.bss */
+void stm32_board_early(void)
+{
+    board_io_safe();
+}
+
+int board_io_begin(void *ctx)
+{
+    (void)ctx;
+    return board_io.started ? ECU_HAL_OK : board_io_start(&board_io);
+}
+
 int board_pos_read(void *ctx, assg_real_t *pos_mm)
 {
     (void)ctx;
@@ -112,6 +147,12 @@ int board_pos_read(void *ctx, assg_real_t *pos_mm)
         (void)board_io_start(&board_io);
     }
     return board_io_pos(&board_io, pos_mm);
+}
+
+int board_motor_hold(void *ctx)
+{
+    (void)ctx;
+    return board_io_hold(&board_io);
 }
 
 int board_motor_set(void *ctx, assg_real_t speed_rpm)

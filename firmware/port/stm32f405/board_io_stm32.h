@@ -36,12 +36,24 @@ typedef struct {
     uint32_t started;    /*!< 1 after board_io_start */
 } board_io_t;
 
-/** Clocks, pins, TIM3 in encoder mode, DAC channel 1 at mid-scale. */
+/**
+ * The safe state of the outputs: DAC channel 1 enabled at mid-scale (0 rpm) and the drive
+ * enable (BOARD_DRV_EN) driven low.  Register writes only (no RAM): Reset_Handler calls it
+ * before .data and .bss exist, and the fault, NMI and flash paths call it again.
+ */
+void board_io_safe(void);
+/** Clocks, pins, TIM3 in encoder mode, the safe outputs (DAC at mid-scale, drive disabled). */
 int board_io_start(board_io_t *io);
 /** Extend the counter (read now) and convert: counts -> mm. */
 int board_io_pos(board_io_t *io, assg_real_t *pos_mm);
-/** rpm -> DAC code (saturating), written to DHR12R1. */
+/** rpm -> DAC code (saturating), written to DHR12R1; then the drive enabled. */
 int board_io_speed(board_io_t *io, assg_real_t rpm);
+/**
+ * Before a flash operation: only if the last command was 0 rpm (mid-scale), the safe outputs
+ * again (DAC at mid-scale, the drive disabled until the next board_io_speed).
+ * \return ECU_HAL_OK; ECU_HAL_ERR when the motor was commanded to move (no flash operation then)
+ */
+int board_io_hold(board_io_t *io);
 /** The conversions alone. */
 assg_real_t board_io_counts_to_mm(int32_t counts);
 uint32_t board_io_rpm_to_code(assg_real_t rpm);

@@ -10,6 +10,7 @@
 #include "ecu_proto.h"
 #include "stm32_gpio.h"
 #include "stm32_console.h"
+#include "stm32_fault.h"
 #include "stm32_reg.h"
 #include "stm32f405.h"
 
@@ -51,15 +52,7 @@ static int stm32_reset_cause(void *ctx, ecu_reset_cause_t *cause)
     if (cause == 0) {
         return ECU_HAL_ERR_ARG;
     }
-    if ((b->reset_csr & (RCC_CSR_IWDGRSTF | RCC_CSR_WWDGRSTF)) != 0u) {
-        *cause = ECU_RESET_WATCHDOG;
-    } else if ((b->reset_csr & RCC_CSR_SFTRSTF) != 0u) {
-        *cause = ECU_RESET_SOFTWARE;
-    } else if ((b->reset_csr & RCC_CSR_LPWRRSTF) != 0u) {
-        *cause = ECU_RESET_OTHER;
-    } else {
-        *cause = ECU_RESET_POWER_ON; /* POR/BOR, the reset pin, or no flag (QEMU reads 0) */
-    }
+    *cause = b->reset_cause;
     return ECU_HAL_OK;
 }
 
@@ -80,6 +73,12 @@ static int stm32_nv_write(void *ctx, uint32_t page, const void *buf, uint32_t le
     stm32_board_t *b = (stm32_board_t *)ctx;
     int rc;
     if (!b->nv_mounted) {
+        return ECU_HAL_ERR;
+    }
+    /* the core stalls during a flash operation: only with the motor commanded to 0, and held there
+     * (the DAC at mid-scale, the drive disabled until the next motor_set) */
+    if (board_motor_hold(b) != ECU_HAL_OK) {
+        b->nv_refused++;
         return ECU_HAL_ERR;
     }
     rc = nvstore_write(&b->nv, page, buf, len);
@@ -230,6 +229,13 @@ int stm32_board_can_start(stm32_board_t *b, uint32_t node)
     STM32_SET(RCC_APB1ENR, RCC_APB1ENR_CAN1);
     stm32_gpio_af(BOARD_CAN_RX_PORT, BOARD_CAN_RX_PIN, BOARD_CAN_AF);
     stm32_gpio_af(BOARD_CAN_TX_PORT, BOARD_CAN_TX_PIN, BOARD_CAN_AF);
+    if (b->clock.source != (uint32_t)STM32_CLK_SRC_HSE_PLL) {
+        /* the internal oscillator (+-1 %, more over temperature) is outside CAN's tolerance
+         * (0.31 % with this bit timing): the node stays off the bus, the pins untouched */
+        b->can_status = STM32_CAN_CLOCK_REFUSED;
+        con_puts("stm32f405: can1 off the bus: the clock is not the crystal (outside CAN's tolerance)\n");
+        return b->can_status;
+    }
     can_board = b;
     b->can_status = bxcan_init(&b->can, STM32_CAN1_BASE, b->clock.pclk1_hz, BOARD_CAN_BITRATE, ids,
                                ECU_PROTO_RX_IDS, 100000u);
@@ -257,6 +263,8 @@ int stm32_board_init(stm32_board_t *b, ecu_hal_t *hal, int use_flash_store)
         return -1;
     }
     memset(b, 0, sizeof *b);
+    /* the actuator outputs safe before anything that can wait (the clock's bounded polls) */
+    (void)board_io_begin(b);
     b->last_mode = 0xFFu;
     b->last_fault = 0xFFFFu;
     b->can_status = STM32_CAN_NOT_STARTED;
@@ -267,6 +275,13 @@ int stm32_board_init(stm32_board_t *b, ecu_hal_t *hal, int use_flash_store)
     con_puts("\n");
     b->reset_csr = STM32_RD(RCC_CSR);
     STM32_SET(RCC_CSR, RCC_CSR_RMVF); /* clear the reset flags for the next start */
+    {
+        stm32_fault_rec_t rec;
+        const int have = stm32_fault_take(&stm32_fault_rec, &rec);
+        b->reset_cause = stm32_reset_decode(b->reset_csr, &rec, have);
+        b->fault_exc = have ? rec.exc : 0u;
+        b->fault_pc = have ? rec.pc : 0u;
+    }
     timebase_start(b->clock.tim1_hz);
     (void)stm32_task_init(&b->task);
     if (use_flash_store && (uintptr_t)&__nv_end__ - (uintptr_t)&__nv_start__ == 2u * 0x4000u) {

@@ -20,6 +20,7 @@
 #include "bxcan.h"
 #include "hal.h"
 #include "stm32_clock.h"
+#include "stm32_fault.h"
 #include "stm32_nvstore.h"
 #include "stm32_task.h"
 
@@ -28,6 +29,9 @@ typedef struct {
     stm32_task_t task;        /*!< control task and watchdog rule */
     nvstore_t nv;             /*!< parameter store */
     uint32_t reset_csr;       /*!< RCC_CSR at start (reset flags) */
+    ecu_reset_cause_t reset_cause; /*!< what reset_cause reports (stm32_reset_decode) */
+    uint32_t fault_exc, fault_pc;  /*!< the exception and PC of the fault that reset the MCU (0: none) */
+    uint32_t nv_refused;      /*!< nv_write refused: the motor was commanded to move */
     uint32_t nv_mounted;      /*!< 1: nv points at flash */
     bxcan_t can;              /*!< CAN1 */
     int can_status;           /*!< bxcan_init's result (BXCAN_ERR_NOT_STARTED before) */
@@ -36,12 +40,14 @@ typedef struct {
 } stm32_board_t;
 
 #define STM32_CAN_NOT_STARTED (-100)
+#define STM32_CAN_CLOCK_REFUSED (-101) /*!< not started: the clock is not the crystal */
 
 /** Clock, console, time base, reset cause, store; fills the HAL table. \return 0, -1 */
 int stm32_board_init(stm32_board_t *b, ecu_hal_t *hal, int use_flash_store);
 
-/** CAN1: clocks, pins PB8/PB9, bxcan_init with the protocol's filters for node, interrupts.
- *  \return bxcan_init's status (the HAL's can_send fails until it is BXCAN_OK) */
+/** CAN1: clocks, pins PB8/PB9, bxcan_init with the protocol's filters for node, interrupts;
+ *  only on the crystal (HSE): on the internal oscillator the node stays off the bus.
+ *  \return bxcan_init's status, STM32_CAN_CLOCK_REFUSED (the HAL's can_send fails until BXCAN_OK) */
 int stm32_board_can_start(stm32_board_t *b, uint32_t node);
 
 /** The clock stm32_clock_init found, as the HAL's clock_state reports it (Diagnostics page 5).

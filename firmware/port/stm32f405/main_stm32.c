@@ -121,8 +121,7 @@ int main(void)
     for (;;) {
         int rc;
         if (stm32_task_begin(&board.task) == 0u) {
-            con_poll(); /* the console between tasks, never waiting */
-            __asm__ volatile("wfi" ::: "memory");
+            stm32_task_wait(&board.task, con_poll); /* the console between tasks, never waiting */
             continue;
         }
 #ifdef STM32_BOOT_TICKS

@@ -2,8 +2,10 @@
  * Output sections of the STM32F405 images (included by product.ld and
  * test.ld, which set MEMORY and __stack_size__).  The vector table starts
  * sector 0 at 0x08000000 (the boot address with BOOT0 low, RM0090 2.4).
- * RAM: the main stack first, then .data and .bss, so a stack overflow runs
- * below SRAM into the reserved space and faults instead of overwriting data.
+ * RAM: the stack guard and the main stack first, then .data and .bss: a stack
+ * overflow writes into the guard, which the MPU makes inaccessible
+ * (stm32_fault.h), so it faults cleanly before it leaves the RAM or reaches
+ * any data.
  * No heap: nothing provides _sbrk.
  */
 ENTRY(Reset_Handler)
@@ -38,9 +40,11 @@ SECTIONS
         __exidx_end = .;
     } > FLASH
 
+    /* the stack guard: 512 bytes (STM32_STACK_GUARD_LOG2) the MPU makes inaccessible (stm32_fault.h), aligned to its size */
     .stack (NOLOAD) :
     {
-        . = ALIGN(8);
+        . = ALIGN(512);
+        . = . + 512;
         __stack_limit__ = .;
         . = . + __stack_size__;
         . = ALIGN(8);

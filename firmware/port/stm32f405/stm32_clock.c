@@ -77,6 +77,11 @@ int stm32_clock_init(stm32_clock_t *clk, uint32_t hse_hz, uint32_t max_polls)
     clk->pclk2_hz = STM32_SYSCLK_MAX_HZ / 2u;
     clk->tim1_hz = 2u * clk->pclk1_hz; /* RM0090 6.2: APB prescaler != 1 doubles the timer clock */
     clk->source = (clk->failed & STM32_CLK_FAIL_HSE) != 0u ? STM32_CLK_SRC_HSI_PLL : STM32_CLK_SRC_HSE_PLL;
+    if (clk->source == STM32_CLK_SRC_HSE_PLL) {
+        /* the clock security system watches the crystal from now on: a failure raises the NMI
+         * (stm32_nmi: CAN off the bus, outputs safe, reset with ECU_RESET_CLOCK) */
+        STM32_SET(RCC_CR, RCC_CR_CSSON);
+    }
     return clk->failed == 0u ? 0 : 1;
 }
 

@@ -256,8 +256,13 @@ int nvstore_write(nvstore_t *s, uint32_t page, const void *buf, uint32_t len)
             } else {
                 s->dirty = 1u;
             }
+        } else if (s->spare_failed != 0u) {
+            rc = STM32_FLASH_ERR_OP; /* the other sector failed its compaction: no erase again */
         } else {
             rc = compact(s, page, (const uint8_t *)buf, len);
+            if (rc != STM32_FLASH_OK) {
+                s->spare_failed = 1u;
+            }
         }
     }
     stm32_flash_lock();

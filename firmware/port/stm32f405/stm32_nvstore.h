@@ -50,6 +50,9 @@ typedef struct {
     uint32_t gen;             /*!< its generation */
     uint32_t free_off;        /*!< offset of the first free word in the active sector */
     uint32_t dirty;           /*!< the active sector takes no more appends */
+    uint32_t spare_failed;    /*!< a compaction into the other sector failed (worn): not retried
+                                   until the next mount, so a Save fails fast instead of erasing
+                                   16 KiB once per page (each erase stalls the core for up to 0.5 s) */
     uint32_t rec_off[NVS_PAGES]; /*!< offset of the newest valid record of each page, 0: none */
     /* counters */
     uint32_t appends, compactions, erases, flash_errors, bad_records;
@@ -60,7 +63,8 @@ int nvstore_mount(nvstore_t *s, uint32_t addr_a, uint32_t sector_a, uint32_t add
                   uint32_t size);
 /** Copy up to len bytes of page's newest record into buf (the rest 0xFF). \return NVS_OK, NVS_ERR_BLANK, NVS_ERR_ARG */
 int nvstore_read(const nvstore_t *s, uint32_t page, void *buf, uint32_t len);
-/** Store len bytes as page's new value. \return NVS_OK, NVS_ERR_ARG, NVS_ERR_FLASH (the old value is kept) */
+/** Store len bytes as page's new value. \return NVS_OK, NVS_ERR_ARG, NVS_ERR_FLASH (the old value is kept;
+ *  after a failed compaction every write that needs one fails at once, with no erase, until the next mount) */
 int nvstore_write(nvstore_t *s, uint32_t page, const void *buf, uint32_t len);
 
 #endif /* STM32_NVSTORE_H */

@@ -25,11 +25,16 @@ void stm32_model_wr(uintptr_t addr, uint32_t value);
 
 /* interrupt mask around the few read-modify-write sequences shared with an ISR */
 #ifdef STM32_REG_MODEL
-#define STM32_IRQ_OFF() ((void)0)
-#define STM32_IRQ_ON() ((void)0)
+void stm32_model_irq(int on);
+void stm32_model_wfi(void);
+#define STM32_IRQ_OFF() stm32_model_irq(0)
+#define STM32_IRQ_ON() stm32_model_irq(1)
+#define STM32_WFI() stm32_model_wfi()
 #else
 #define STM32_IRQ_OFF() __asm__ volatile("cpsid i" ::: "memory")
 #define STM32_IRQ_ON() __asm__ volatile("cpsie i" ::: "memory")
+/* wait for an interrupt; with PRIMASK set, a pending interrupt still wakes the core (ARMv7-M B1.5.19) */
+#define STM32_WFI() __asm__ volatile("wfi" ::: "memory")
 #endif
 
 /* read-modify-write helpers */

@@ -13,5 +13,7 @@ void stm32_exit(int status) __attribute__((noreturn));
 /** Stack high-water mark: bytes never used since reset, and the stack's size. */
 uint32_t stm32_stack_unused_bytes(void);
 uint32_t stm32_stack_size_bytes(void);
+/** The stack's bounds: its lowest usable address (above the guard) and its top. */
+void stm32_stack_range(uint32_t *limit, uint32_t *top);
 
 #endif /* STM32_STARTUP_H */

@@ -71,6 +71,18 @@ void stm32_task_isr(stm32_task_t *t)
     }
 }
 
+void stm32_task_wait(stm32_task_t *t, void (*idle)(void))
+{
+    STM32_IRQ_OFF();
+    if (t->pending == 0u) {
+        if (idle != 0) {
+            idle();
+        }
+        STM32_WFI();
+    }
+    STM32_IRQ_ON(); /* a pending TIM2 interrupt runs here */
+}
+
 uint32_t stm32_task_begin(stm32_task_t *t)
 {
     uint32_t n;

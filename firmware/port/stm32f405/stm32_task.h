@@ -44,6 +44,12 @@ int stm32_task_iwdg_start(stm32_task_t *t, uint32_t timeout_ms);
 int stm32_task_timer_start(uint32_t tim_hz, uint32_t period_us);
 /** The timer interrupt's work (TIM2_IRQHandler calls it after clearing UIF). */
 void stm32_task_isr(stm32_task_t *t);
+/**
+ * Between tasks: with interrupts masked, if no period is pending, idle() (may be NULL: the console)
+ * and WFI; then interrupts on again.  A timer interrupt that comes after the check is held pending
+ * by the mask and wakes the WFI at once (no lost wake-up: the task never starts a period late).
+ */
+void stm32_task_wait(stm32_task_t *t, void (*idle)(void));
 /** Take the pending periods; 0: none, do not run a task; otherwise the task runs now. */
 uint32_t stm32_task_begin(stm32_task_t *t);
 /** The HAL's wdg_feed: records the request, the reload comes at the task's end. */

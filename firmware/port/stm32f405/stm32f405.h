@@ -44,6 +44,10 @@
 #define RCC_APB1ENR   (STM32_RCC_BASE + 0x40u)  /* 6.3.13 */
 #define RCC_APB2ENR   (STM32_RCC_BASE + 0x44u)  /* 6.3.14 */
 #define RCC_CSR       (STM32_RCC_BASE + 0x74u)  /* 6.3.21 */
+#define RCC_CIR       (STM32_RCC_BASE + 0x0Cu)  /* 6.3.4 */
+#define RCC_CIR_CSSF    (1u << 7)   /* clock security system interrupt flag (HSE failed) */
+#define RCC_CIR_CSSC    (1u << 23)  /* clears CSSF */
+#define RCC_CR_CSSON    (1u << 19)  /* 6.3.1: clock security system on (HSE failure -> NMI, SYSCLK to HSI) */
 #define RCC_CR_HSION    (1u << 0)
 #define RCC_CR_HSIRDY   (1u << 1)
 #define RCC_CR_HSEON    (1u << 16)
@@ -74,6 +78,7 @@
 #define RCC_APB1ENR_DAC    (1u << 29)
 #define RCC_CSR_LSION    (1u << 0)
 #define RCC_CSR_RMVF     (1u << 24)
+#define RCC_CSR_BORRSTF  (1u << 25)
 #define RCC_CSR_PINRSTF  (1u << 26)
 #define RCC_CSR_PORRSTF  (1u << 27)
 #define RCC_CSR_SFTRSTF  (1u << 28)
@@ -120,6 +125,9 @@
 #define GPIO_PUPDR(b)    ((b) + 0x0Cu)
 #define GPIO_AFRL(b)     ((b) + 0x20u)
 #define GPIO_AFRH(b)     ((b) + 0x24u)
+#define GPIO_ODR(b)      ((b) + 0x14u)
+#define GPIO_BSRR(b)     ((b) + 0x18u)
+#define GPIO_MODE_OUT    0x1u
 #define GPIO_MODE_AF     0x2u
 #define GPIO_MODE_ANALOG 0x3u
 
@@ -216,6 +224,7 @@
 #define CAN_TSR_ALST(m) (1u << (8u * (uint32_t)(m) + 2u))
 #define CAN_TSR_TERR(m) (1u << (8u * (uint32_t)(m) + 3u))
 #define CAN_TSR_TME(m)  (1u << (26u + (uint32_t)(m)))
+#define CAN_TSR_ABRQ(m) (1u << (8u * (uint32_t)(m) + 7u)) /* abort the request of mailbox m */
 #define CAN_RFR_FMP_MASK 0x3u
 #define CAN_RFR_FULL  (1u << 3)
 #define CAN_RFR_FOVR  (1u << 4)
@@ -248,6 +257,25 @@
 #define SCB_CPACR     0xE000ED88u
 #define SCB_AIRCR     0xE000ED0Cu
 #define SCB_AIRCR_SYSRESETREQ (0x05FA0000u | (1u << 2))
+#define SCB_SHCSR     0xE000ED24u   /* B3.2.13 */
+#define SCB_SHCSR_MEMFAULTENA (1u << 16)
+#define SCB_SHCSR_BUSFAULTENA (1u << 17)
+#define SCB_SHCSR_USGFAULTENA (1u << 18)
+#define SCB_CFSR      0xE000ED28u   /* B3.2.15: MMFSR | BFSR << 8 | UFSR << 16 */
+#define SCB_CFSR_MSTKERR (1u << 4)  /* MemManage on exception entry stacking */
+#define SCB_CFSR_STKERR  (1u << 12) /* BusFault on exception entry stacking */
+#define SCB_CFSR_STKOF   (1u << 20) /* (ARMv8-M only: reads 0 here) */
+#define SCB_MMFAR     0xE000ED34u
+#define MPU_CTRL      0xE000ED94u   /* B3.5.5 */
+#define MPU_RNR       0xE000ED98u
+#define MPU_RBAR      0xE000ED9Cu
+#define MPU_RASR      0xE000EDA0u
+#define MPU_CTRL_ENABLE     (1u << 0)
+#define MPU_CTRL_PRIVDEFENA (1u << 2) /* the default memory map outside the regions */
+#define MPU_RASR_ENABLE     (1u << 0)
+#define MPU_RASR_SIZE(log2) (((uint32_t)(log2) - 1u) << 1) /* region of 2^log2 bytes */
+#define MPU_RASR_XN         (1u << 28)
+#define MPU_RASR_AP_NONE    (0u << 24) /* no access, privileged or not */
 #define NVIC_ISER(n)  (0xE000E100u + 4u * (uint32_t)(n))
 #define NVIC_IPR(n)   (0xE000E400u + (uint32_t)(n))   /* byte access: one priority per IRQ */
 

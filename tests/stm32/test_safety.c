@@ -1,0 +1,226 @@
+/*
+ * The STM32F405 port's guarantees on a real board (issue 27; docs/stm32f405.md, "What the port
+ * guarantees"), on the register models:
+ *
+ *   - the outputs are safe from the start: the DAC at mid-scale (0 rpm) and the drive enable low
+ *     right after the board's init (and from stm32_board_early, Reset_Handler's first call),
+ *     before any sensor read;
+ *   - no flash operation while the motor is commanded to move: the application on this HAL and
+ *     store, RUN on a step, Disable, Save at the next tick: every erase and program sees the DAC
+ *     at mid-scale and the drive disabled; the HAL's nv_write itself refuses while the DAC is off
+ *     mid-scale;
+ *   - CAN never joins the bus on the internal oscillator, and the clock security system is on
+ *     on the crystal;
+ *   - no lost wake-up between the tasks: a timer interrupt after the check for pending periods
+ *     wakes the WFI at once.
+ */
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <string.h>
+
+#include <cmocka.h>
+
+#include "board.h"
+#include "board_io.h"
+#include "ecu_app.h"
+#include "hal_stm32.h"
+#include "reg_model.h"
+#include "stm32_fault.h"
+#include "stm32f405.h"
+
+/* the linker script's store symbols: not two sectors, the test mounts the model's flash itself */
+uint32_t __nv_start__;
+uint32_t __nv_end__;
+
+static stm32_board_t board;
+static ecu_hal_t hal;
+static ecu_app_t app;
+
+static void init_board(int hse)
+{
+    model_reset();
+    mrcc.hse_works = hse;
+    mrcc.pll_works = 1;
+    mrcc.switch_works = 1;
+    assert_int_equal(stm32_board_init(&board, &hal, 1), 0);
+}
+
+static int drive_enabled(void)
+{
+    return (model_mem_get(GPIO_ODR(GPIO_BASE(BOARD_DRV_EN_PORT))) & (1u << BOARD_DRV_EN_PIN)) != 0u;
+}
+
+static void assert_outputs_safe(void)
+{
+    const uint32_t moder = model_mem_get(GPIO_MODER(GPIO_BASE(BOARD_DRV_EN_PORT)));
+    assert_int_equal(model_mem_get(DAC_DHR12R1), 2048u);
+    assert_true((model_mem_get(DAC_CR) & DAC_CR_EN1) != 0u);
+    assert_int_equal((model_mem_get(GPIO_MODER(GPIO_BASE(BOARD_DAC_PORT))) >> (2u * BOARD_DAC_PIN)) & 3u,
+                     GPIO_MODE_ANALOG);
+    assert_int_equal((moder >> (2u * BOARD_DRV_EN_PIN)) & 3u, GPIO_MODE_OUT);
+    assert_false(drive_enabled());
+}
+
+static void test_outputs_should_be_safe_from_the_start(void **state)
+{
+    (void)state;
+    model_reset();
+    stm32_board_early(); /* Reset_Handler's first call */
+    assert_outputs_safe();
+    init_board(1);
+    assert_outputs_safe(); /* before any pos_read */
+    assert_int_equal(board_motor_set(0, ASSG_R(100.0)), ECU_HAL_OK);
+    assert_true(drive_enabled());
+    assert_true(model_mem_get(DAC_DHR12R1) > 2048u);
+    stm32_board_early(); /* the fault path */
+    assert_outputs_safe();
+}
+
+/* the plant of the test: 1 um counts on TIM3, moved by the DAC's command (3.395 mm/s per rpm) */
+static double counts;
+static void plant_tick(void)
+{
+    const double code = (double)model_mem_get(DAC_DHR12R1);
+    const double rpm = drive_enabled() ? (code - 2048.0) * 600.0 / 2047.0 : 0.0;
+    int64_t c;
+    counts += rpm * 3.395; /* um per 1 ms tick */
+    c = (int64_t)counts;
+    model_mem_set(TIM_CNT(STM32_TIM3_BASE), (uint32_t)c & 0xFFFFu);
+    model_mem_set(TIM_CNT(STM32_TIM5_BASE), model_mem_get(TIM_CNT(STM32_TIM5_BASE)) + 1000u);
+}
+
+static void run(unsigned n)
+{
+    unsigned i;
+    for (i = 0; i < n; i++) {
+        stm32_task_isr(&board.task);
+        assert_int_equal(stm32_task_begin(&board.task), 1u);
+        assert_int_equal(ecu_app_tick(&app), ECU_OK);
+        (void)stm32_task_end(&board.task, 0);
+        plant_tick();
+    }
+}
+
+static void test_save_after_disable_should_not_touch_the_flash_while_the_motor_turns(void **state)
+{
+    ecu_app_status_t st;
+    ecu_diag_t d;
+    const assg_real_t level = ASSG_R(60.0);
+    (void)state;
+    init_board(1);
+    hal.can_send = NULL; /* no bus in this test: no master supervision */
+    hal.can_recv = NULL;
+    board.nv_mounted = (nvstore_mount(&board.nv, MODEL_FLASH_BASE, 1u, MODEL_FLASH_BASE + MODEL_FLASH_SECTOR, 2u,
+                                      MODEL_FLASH_SECTOR) == NVS_OK);
+    assert_true(board.nv_mounted);
+    counts = 20000.0; /* 20 mm */
+    plant_tick();
+    assert_int_equal(ecu_app_init(&app, &hal), ECU_OK);
+    run(10);
+    assert_int_equal(ecu_app_get_status(&app, &st), ECU_OK);
+    assert_int_equal(st.mode, ECU_MODE_IDLE);
+    assert_int_equal(ecu_app_set_reference(&app, ECU_REF_STEP, &level), ECU_OK);
+    assert_int_equal(ecu_app_request(&app, ECU_REQ_ENABLE), ECU_OK);
+    run(40);
+    assert_int_equal(ecu_app_get_status(&app, &st), ECU_OK);
+    assert_int_equal(st.mode, ECU_MODE_RUN);
+    assert_true(model_mem_get(DAC_DHR12R1) > 2048u + 20u); /* moving */
+    assert_int_equal(ecu_app_request(&app, ECU_REQ_DISABLE), ECU_OK);
+    run(1);
+    assert_int_equal(ecu_app_request(&app, ECU_REQ_SAVE), ECU_OK);
+    run(800);
+    assert_int_equal(ecu_app_get_diag(&app, &d), ECU_OK);
+    assert_int_equal(d.nv_saves, 1u);
+    assert_int_equal(d.nv_save.saved, ECU_PAGE_COUNT);
+    assert_true(mioflash.ops > 0u);
+    assert_int_equal(mioflash.moving, 0u); /* every erase and program: DAC at 0 rpm, drive disabled */
+    assert_int_equal(mioflash.dac_max_off, 0u);
+    assert_int_equal(ecu_app_get_status(&app, &st), ECU_OK);
+    assert_int_equal(st.mode, ECU_MODE_IDLE);
+}
+
+static void test_nv_write_should_refuse_while_the_motor_is_commanded(void **state)
+{
+    uint8_t page[16];
+    (void)state;
+    init_board(1);
+    board.nv_mounted = (nvstore_mount(&board.nv, MODEL_FLASH_BASE, 1u, MODEL_FLASH_BASE + MODEL_FLASH_SECTOR, 2u,
+                                      MODEL_FLASH_SECTOR) == NVS_OK);
+    memset(page, 0x5A, sizeof page);
+    assert_int_equal(board_motor_set(0, ASSG_R(-319.4)), ECU_HAL_OK);
+    assert_int_equal(hal.nv_write(hal.ctx, 3u, page, sizeof page), ECU_HAL_ERR);
+    assert_int_equal(mflash.ops, 0u);
+    assert_int_equal(board.nv_refused, 1u);
+    assert_int_equal(board_motor_set(0, ASSG_R(0.0)), ECU_HAL_OK);
+    assert_int_equal(hal.nv_write(hal.ctx, 3u, page, sizeof page), ECU_HAL_OK);
+    assert_true(mflash.ops > 0u);
+    assert_int_equal(mioflash.moving, 0u);
+    assert_false(drive_enabled()); /* held until the next motor_set */
+}
+
+static void test_can_should_stay_off_the_bus_on_the_internal_oscillator(void **state)
+{
+    const uint32_t mcr_reset = 0x00010002u;
+    ecu_can_frame_t f;
+    (void)state;
+    init_board(0); /* no crystal: HSI through the PLL */
+    assert_int_equal(board.clock.source, STM32_CLK_SRC_HSI_PLL);
+    assert_int_equal(stm32_board_can_start(&board, 5u), STM32_CAN_CLOCK_REFUSED);
+    assert_int_equal(mcan.mcr, mcr_reset); /* the controller untouched: asleep, off the bus */
+    memset(&f, 0, sizeof f);
+    f.id = 0x185u;
+    assert_int_equal(hal.can_send(hal.ctx, &f), ECU_HAL_ERR);
+    assert_int_equal(mcan.tx_n, 0u);
+    assert_true((mrcc.cr & RCC_CR_CSSON) == 0u);
+    /* on the crystal: on the bus, the clock security system watching it */
+    init_board(1);
+    assert_int_equal(board.clock.source, STM32_CLK_SRC_HSE_PLL);
+    assert_true((mrcc.cr & RCC_CR_CSSON) != 0u);
+    assert_int_equal(stm32_board_can_start(&board, 5u), BXCAN_OK);
+}
+
+static stm32_task_t wait_task;
+static void timer_isr(void)
+{
+    stm32_task_isr(&wait_task);
+}
+static void idle_with_a_timer_interrupt(void)
+{
+    model_irq_raise(timer_isr); /* the period ends after the check, before the WFI */
+}
+
+static void test_a_period_ending_before_the_wfi_should_wake_it(void **state)
+{
+    (void)state;
+    model_reset();
+    assert_int_equal(stm32_task_init(&wait_task), 0);
+    stm32_task_wait(&wait_task, idle_with_a_timer_interrupt);
+    assert_int_equal(mcpu.wfi_calls, 1u);
+    assert_int_equal(mcpu.wfi_woken, 1u);
+    assert_int_equal(mcpu.wfi_slept, 0u); /* not asleep with a period pending */
+    assert_int_equal(stm32_task_begin(&wait_task), 1u);
+    (void)stm32_task_end(&wait_task, 0);
+    /* a period already pending: no WFI at all */
+    stm32_task_isr(&wait_task);
+    stm32_task_wait(&wait_task, NULL);
+    assert_int_equal(mcpu.wfi_calls, 1u);
+    /* nothing pending, nothing comes: the WFI sleeps */
+    assert_int_equal(stm32_task_begin(&wait_task), 1u);
+    (void)stm32_task_end(&wait_task, 0);
+    stm32_task_wait(&wait_task, NULL);
+    assert_int_equal(mcpu.wfi_slept, 1u);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_outputs_should_be_safe_from_the_start),
+        cmocka_unit_test(test_save_after_disable_should_not_touch_the_flash_while_the_motor_turns),
+        cmocka_unit_test(test_nv_write_should_refuse_while_the_motor_is_commanded),
+        cmocka_unit_test(test_can_should_stay_off_the_bus_on_the_internal_oscillator),
+        cmocka_unit_test(test_a_period_ending_before_the_wfi_should_wake_it),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
