@@ -209,6 +209,12 @@ static int can_wr(uint32_t off, uint32_t v)
             if ((v & CAN_TSR_RQCP(m)) != 0u) {
                 mcan.tsr &= ~(0xFu << (8u * m));
             }
+            /* 32.7.1: an abort of a pending mailbox is done at once: empty, RQCP without TXOK */
+            if ((v & CAN_TSR_ABRQ(m)) != 0u && mcan.busy[m]) {
+                mcan.busy[m] = 0u;
+                mcan.tsr = (mcan.tsr & ~(0xFu << (8u * m))) | CAN_TSR_RQCP(m);
+                mcan.aborts++;
+            }
         }
         return 1;
     }

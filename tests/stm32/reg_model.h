@@ -42,6 +42,7 @@ typedef struct {
     uint32_t busy[3];
     uint32_t tx_order[64];        /* mailbox numbers in the order their TXRQ was set */
     uint32_t tx_n;
+    uint32_t aborts;              /* mailboxes emptied by ABRQ */
     /* RX FIFO 0 */
     ecu_can_frame_t fifo[3];
     uint32_t fifo_n, fovr, full, rfom_count;

@@ -194,27 +194,37 @@ static void test_mailbox_order(void **state)
     assert_int_equal(model_can_tx_id(1), 0x100u);
     assert_int_equal(model_can_tx_id(2), 0x200u);
     assert_int_equal(can.txq_n, 2);
-    /* mailbox 0 (0x300) completes: 0x050 is the highest priority waiting */
-    model_can_complete(0u, 1, 0, 0);
+    /* 0x050 outranks every mailbox: the lowest-priority one (0x300, mailbox 0) is aborted ... */
+    assert_int_equal(mcan.aborts, 1u);
+    assert_int_equal(can.st.tx_preempted, 1u);
     bxcan_tx_isr(&can);
+    /* ... 0x050 takes it, 0x300 waits in the queue behind the second 0x100 */
     assert_int_equal(mcan.tx_n, 4);
     assert_int_equal(model_can_tx_id(0), 0x050u);
     assert_int_equal(mcan.tdlr[0] & 0xFFu, 5u);
-    /* mailbox 2 (0x200) completes: the second 0x100 still waits for the first */
+    assert_int_equal(can.txq_n, 2);
+    assert_int_equal(can.st.tx_aborted, 0u); /* a preemption is not a failed transmission */
+    /* mailbox 2 (0x200) completes: the second 0x100 still waits for the first, 0x300 goes */
     model_can_complete(2u, 1, 0, 0);
     bxcan_tx_isr(&can);
-    assert_int_equal(mcan.tx_n, 4);
+    assert_int_equal(mcan.tx_n, 5);
+    assert_int_equal(model_can_tx_id(2), 0x300u);
+    assert_int_equal(mcan.tdlr[2] & 0xFFu, 1u);
     assert_int_equal(can.txq_n, 1);
     /* mailbox 1 (the first 0x100) completes after a lost arbitration: now the second goes */
     model_can_complete(1u, 1, 1, 0);
     bxcan_tx_isr(&can);
-    assert_int_equal(mcan.tx_n, 5);
-    assert_int_equal(model_can_tx_id(mcan.tx_order[4]), 0x100u);
-    assert_int_equal(mcan.tdlr[mcan.tx_order[4]] & 0xFFu, 4u);
-    assert_int_equal(mcan.tdtr[mcan.tx_order[4]] & 0xFu, 2u);
-    assert_int_equal(can.st.tx_ok, 3);
+    assert_int_equal(mcan.tx_n, 6);
+    assert_int_equal(model_can_tx_id(mcan.tx_order[5]), 0x100u);
+    assert_int_equal(mcan.tdlr[mcan.tx_order[5]] & 0xFFu, 4u);
+    assert_int_equal(mcan.tdtr[mcan.tx_order[5]] & 0xFu, 2u);
+    assert_int_equal(can.st.tx_ok, 2);
     assert_int_equal(can.st.tx_arb_lost, 1);
     assert_int_equal((mcan.tsr & 0xFFFFFFu), 0u); /* every completion flag cleared (rc_w1) */
+    /* a frame of a lower priority than every mailbox aborts nothing */
+    f = frame(0x7F0u, 6u);
+    assert_int_equal(bxcan_send(&can, &f), BXCAN_OK);
+    assert_int_equal(mcan.aborts, 1u);
 }
 
 static void test_queue_full(void **state)
@@ -306,11 +316,19 @@ static void test_error_states_and_busoff(void **state)
     assert_int_equal(can.st.busoff_entries, 1);
     assert_int_equal(can.txq_n, 0);
     assert_int_equal(can.st.tx_busoff_drop, 1);
+    /* the three pending mailboxes are aborted too: nothing stale goes out after the recovery */
+    assert_int_equal(mcan.busy[0] + mcan.busy[1] + mcan.busy[2], 0u);
+    bxcan_tx_isr(&can); /* their completions: counted as dropped in bus-off, nothing refilled */
+    assert_int_equal(can.st.tx_busoff_drop, 4);
+    assert_int_equal(can.st.tx_aborted, 0);
+    assert_int_equal(mcan.tx_n, 3);
     assert_int_equal(bxcan_send(&can, &f), BXCAN_ERR_BUSOFF);
-    assert_int_equal(can.st.tx_busoff_drop, 2);
+    assert_int_equal(can.st.tx_busoff_drop, 5);
     /* ABOM recovered after 128 x 11 recessive bits; no interrupt says so: the next send sees it */
     mcan.esr = 0u;
     assert_int_equal(bxcan_send(&can, &f), BXCAN_OK);
+    assert_int_equal(mcan.tx_n, 4); /* only the new frame */
+    assert_int_equal(model_can_tx_id(mcan.tx_order[3]), 0x184u);
     assert_int_equal(can.st.state, BXCAN_ERROR_ACTIVE);
     assert_int_equal(can.st.busoff_recoveries, 1);
     assert_int_equal(can.st.busoff_entries, 1);

@@ -178,6 +178,9 @@ static void fill_mailboxes(bxcan_t *c)
         }
         c->mb_busy[m] = 1u;
         c->mb_id[m] = f->id;
+        c->mb_frame[m] = *f;
+        c->mb_seq[m] = c->txq_seq[i];
+        c->mb_abort[m] = 0u;
         STM32_WR(CAN_TIR(c->base, m), tir | CAN_TIR_TXRQ);
         /* remove entry i */
         for (k = i; k + 1u < c->txq_n; k++) {
@@ -188,14 +191,59 @@ static void fill_mailboxes(bxcan_t *c)
     }
 }
 
+/* Insert f (arrival number seq) by priority, after the entries of a higher priority and the older
+ * ones of the same (interrupts masked by the caller; the queue has room). */
+static void queue_insert(bxcan_t *c, const ecu_can_frame_t *f, uint32_t seq)
+{
+    const uint32_t key = frame_key(f);
+    uint32_t i, k;
+    for (i = 0; i < c->txq_n; i++) {
+        const uint32_t ki = frame_key(&c->txq[i]);
+        if (ki > key || (ki == key && (int32_t)(c->txq_seq[i] - seq) > 0)) {
+            break;
+        }
+    }
+    for (k = c->txq_n; k > i; k--) {
+        c->txq[k] = c->txq[k - 1u];
+        c->txq_seq[k] = c->txq_seq[k - 1u];
+    }
+    c->txq[i] = *f;
+    c->txq_seq[i] = seq;
+    c->txq_n++;
+}
+
+/* With the three mailboxes busy and no abort under way: a queued frame that may go (no frame of
+ * its id in a mailbox) and has a higher priority than the lowest-priority mailbox aborts it. */
+static void preempt(bxcan_t *c)
+{
+    uint32_t m, worst = 0u, i;
+    const ecu_can_frame_t *f = 0;
+    for (m = 0; m < 3u; m++) {
+        if (!c->mb_busy[m] || c->mb_abort[m] != 0u) {
+            return;
+        }
+        if (frame_key(&c->mb_frame[m]) > frame_key(&c->mb_frame[worst])) {
+            worst = m;
+        }
+    }
+    for (i = 0; i < c->txq_n && f == 0; i++) {
+        if (!id_in_mailbox(c, c->txq[i].id)) {
+            f = &c->txq[i];
+        }
+    }
+    if (f != 0 && c->txq_n < BXCAN_TXQ && frame_key(f) < frame_key(&c->mb_frame[worst])) {
+        c->mb_abort[worst] = 1u;
+        c->st.tx_preempted++;
+        STM32_WR(CAN_TSR(c->base), CAN_TSR_ABRQ(worst)); /* RQCP without TXOK when done */
+    }
+}
+
 int bxcan_send(bxcan_t *c, const ecu_can_frame_t *f)
 {
-    uint32_t i, k, key;
     int rc = BXCAN_OK;
     if (c == 0 || f == 0 || f->len > 8u || (f->ext ? f->id > 0x1FFFFFFFu : f->id > 0x7FFu)) {
         return BXCAN_ERR_ARG;
     }
-    key = frame_key(f);
     STM32_IRQ_OFF();
     if (c->st.state == BXCAN_BUS_OFF) {
         /* leaving bus-off raises no status interrupt: look whether ABOM has recovered */
@@ -208,18 +256,11 @@ int bxcan_send(bxcan_t *c, const ecu_can_frame_t *f)
         c->st.tx_queue_full++;
         rc = BXCAN_ERR_FULL;
     } else {
-        /* insertion after every entry of the same or a higher priority: FIFO among equals */
-        for (i = 0; i < c->txq_n && frame_key(&c->txq[i]) <= key; i++) {
-        }
-        for (k = c->txq_n; k > i; k--) {
-            c->txq[k] = c->txq[k - 1u];
-            c->txq_seq[k] = c->txq_seq[k - 1u];
-        }
-        c->txq[i] = *f;
-        c->txq_seq[i] = c->seq++;
-        c->txq_n++;
+        /* after every entry of the same or a higher priority: FIFO among equals */
+        queue_insert(c, f, c->seq++);
         c->st.tx_queued++;
         fill_mailboxes(c);
+        preempt(c);
     }
     STM32_IRQ_ON();
     return rc;
@@ -234,10 +275,15 @@ void bxcan_tx_isr(bxcan_t *c)
             continue;
         }
         if ((tsr & CAN_TSR_TXOK(m)) != 0u) {
-            c->st.tx_ok++;
+            c->st.tx_ok++; /* sent (also when it won the race against its abort) */
+        } else if (c->mb_abort[m] == 1u && c->txq_n < BXCAN_TXQ) {
+            queue_insert(c, &c->mb_frame[m], c->mb_seq[m]); /* preempted: sent later, in order */
+        } else if (c->mb_abort[m] == 2u) {
+            c->st.tx_busoff_drop++; /* stale after the bus-off */
         } else {
             c->st.tx_aborted++;
         }
+        c->mb_abort[m] = 0u;
         if ((tsr & CAN_TSR_ALST(m)) != 0u) {
             c->st.tx_arb_lost++;
         }
@@ -250,7 +296,10 @@ void bxcan_tx_isr(bxcan_t *c)
     if (clear != 0u) {
         STM32_WR(CAN_TSR(c->base), clear);
     }
-    fill_mailboxes(c);
+    if (c->st.state != BXCAN_BUS_OFF) {
+        fill_mailboxes(c);
+        preempt(c);
+    }
 }
 
 /* ---- receive ---------------------------------------------------------------------- */
@@ -330,9 +379,20 @@ static void update_state(bxcan_t *c)
     if (state != c->st.state) {
         if (state == BXCAN_BUS_OFF) {
             c->st.busoff_entries++;
-            /* the queued frames are stale by the time the bus is back */
+            /* the queued frames and the pending mailboxes are stale by the time the bus is
+             * back: flush the queue, abort the mailboxes (counted when they complete) */
+            uint32_t m, abrq = 0u;
             c->st.tx_busoff_drop += c->txq_n;
             c->txq_n = 0u;
+            for (m = 0; m < 3u; m++) {
+                if (c->mb_busy[m]) {
+                    c->mb_abort[m] = 2u;
+                    abrq |= CAN_TSR_ABRQ(m);
+                }
+            }
+            if (abrq != 0u) {
+                STM32_WR(CAN_TSR(c->base), abrq);
+            }
         } else if (c->st.state == BXCAN_BUS_OFF) {
             c->st.busoff_recoveries++;
         }

@@ -16,12 +16,17 @@
  *                among equal ids) in front of the three mailboxes; a frame
  *                goes to a mailbox only while no frame of the same identifier
  *                is pending in another one (the hardware would send equal ids
- *                by mailbox number, out of order)
+ *                by mailbox number, out of order); with the three mailboxes
+ *                busy, a queued frame of a higher priority aborts (ABRQ) the
+ *                lowest-priority mailbox, whose frame goes back into the queue
+ *                (one abort at a time)
  *   receive      FIFO 0 interrupt: every waiting frame is copied to a ring and
  *                released (RFOM); overruns (FOVR) and ring overflows are counted
  *   errors       the status-change interrupt: TEC, REC, last error code,
  *                error-warning / error-passive / bus-off entries, bus-off
- *                recoveries (ABOM recovers after 128 x 11 recessive bits; leaving
+ *                recoveries; at bus-off the queue is flushed and the pending
+ *                mailboxes aborted, so nothing stale goes out after the recovery
+ *                (ABOM recovers after 128 x 11 recessive bits; leaving
  *                bus-off raises no interrupt, so bxcan_send looks at CAN_ESR while
  *                the driver is in bus-off)
  *
@@ -74,9 +79,12 @@ typedef struct {
     uint32_t tx_arb_lost;     /*!< arbitration lost (ALST), retried by the hardware */
     uint32_t tx_errors;       /*!< transmission errors (TERR) */
     uint32_t tx_queue_full;   /*!< frames refused: queue full */
-    uint32_t tx_busoff_drop;  /*!< frames refused or flushed in bus-off */
+    uint32_t tx_busoff_drop;  /*!< frames refused or flushed in bus-off (queue and mailboxes) */
+    uint32_t tx_preempted;    /*!< mailboxes aborted for a higher-priority frame (the frame is sent later) */
     uint32_t rx_frames;       /*!< frames taken from the FIFO */
-    uint32_t rx_fifo_overruns; /*!< FOVR: the hardware FIFO lost a frame */
+    uint32_t rx_fifo_overruns; /*!< FOVR events: the hardware FIFO lost at least one frame each (the
+                                    hardware has no count: a lower bound; the protocol's E2E counters
+                                    see every lost master frame) */
     uint32_t rx_ring_overflow; /*!< frames dropped: the software ring was full */
     uint32_t bus_errors;      /*!< status interrupts with a last error code (stuff, form, ack, bit, CRC) */
     uint32_t warning_entries; /*!< entries into error-warning */
@@ -96,6 +104,9 @@ typedef struct {
     uint32_t seq;
     uint32_t mb_id[3];                  /*!< identifier pending in each mailbox */
     uint32_t mb_busy[3];
+    ecu_can_frame_t mb_frame[3];        /*!< the frame in each mailbox (put back after a preemption) */
+    uint32_t mb_seq[3];                 /*!< its arrival number */
+    uint32_t mb_abort[3];               /*!< 0 none, 1 aborted for a higher priority (requeued), 2 at bus-off (dropped) */
     ecu_can_frame_t rxq[BXCAN_RXQ];
     uint32_t rx_head, rx_n;
     bxcan_stats_t st;
