@@ -627,6 +627,11 @@ int ecu_params_save(const ecu_params_t *p, const ecu_hal_t *hal, uint8_t *buf, u
             rep->saved++;
         }
     }
+    /* a store that keeps sets: the new set counts only once every page is written */
+    if (st == ECU_OK && hal->nv_commit != NULL && hal->nv_commit(hal->ctx) != ECU_HAL_OK) {
+        rep->io_errors++;
+        st = ECU_ERR_NV;
+    }
     return st;
 }
 

@@ -170,6 +170,9 @@ typedef struct ecu_hal {
     int (*nv_read)(void *ctx, uint32_t page, void *buf, uint32_t len);
     /** Erase page `page` and program `len` bytes at its start (len <= nv_page_size). */
     int (*nv_write)(void *ctx, uint32_t page, const void *buf, uint32_t len);
+    /** Optional (may be NULL: every nv_write counts at once): the pages written since the last
+     *  commit become the set nv_read returns, all together (a cut before leaves the old set). */
+    int (*nv_commit)(void *ctx);
     uint32_t nv_page_size;     /*!< bytes per page */
     uint32_t nv_pages;         /*!< pages available to the parameter store */
 

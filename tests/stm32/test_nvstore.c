@@ -282,6 +282,65 @@ static void test_worn_spare_should_erase_once(void **state)
     }
 }
 
+/* Issue 27 item 6: a record that decays after it was written (one flipped bit, records after it)
+ * is reported, not replaced silently by the page's older record; writing the page again heals it. */
+static void test_decayed_record_should_be_reported(void **state)
+{
+    uint32_t p, commit;
+    uint8_t got[NVS_PAGE_SIZE];
+    (void)state;
+    for (commit = 0; commit < 2u; commit++) {
+        model_reset();
+        mount();
+        assert_int_equal(save_all(10u, PAGE_LEN), NVS_PAGES);
+        if (commit) {
+            assert_int_equal(nvstore_commit(&st), NVS_OK);
+        }
+        assert_int_equal(save_all(11u, PAGE_LEN), NVS_PAGES);
+        if (commit) {
+            assert_int_equal(nvstore_commit(&st), NVS_OK);
+        }
+        /* one bit of page 3's version 11 (data word 5 of the record) */
+        mflash.mem[(st.rec_off[3] + 8u + 20u) / 4u + (uint32_t)st.active * (MODEL_FLASH_SECTOR / 4u)] ^= 0x10u;
+        mount();
+        assert_int_equal(st.bad_pages, 1u << 3);
+        assert_int_equal(nvstore_read(&st, 3u, got, PAGE_LEN), NVS_ERR_CORRUPT); /* not version 10 */
+        for (p = 0; p < NVS_PAGES; p++) {
+            if (p != 3u) {
+                assert_true(page_is(p, 11u, PAGE_LEN));
+            }
+        }
+        assert_int_equal(save_all(12u, PAGE_LEN), NVS_PAGES);
+        if (commit) {
+            assert_int_equal(nvstore_read(&st, 3u, got, PAGE_LEN), NVS_ERR_CORRUPT); /* until the commit */
+            assert_int_equal(nvstore_commit(&st), NVS_OK);
+        }
+        assert_true(page_is(3u, 12u, PAGE_LEN));
+        mount();
+        assert_int_equal(st.bad_pages, 0u);
+        assert_true(page_is(3u, 12u, PAGE_LEN));
+    }
+}
+
+/* a cut before the commit: the whole previous set */
+static void test_uncommitted_pages_should_not_count(void **state)
+{
+    uint32_t p;
+    (void)state;
+    mount();
+    assert_int_equal(save_all(1u, PAGE_LEN), NVS_PAGES);
+    assert_int_equal(nvstore_commit(&st), NVS_OK);
+    for (p = 0; p < 3u; p++) { /* a save cut after three pages */
+        uint8_t buf[NVS_PAGE_SIZE];
+        fill(buf, p, 2u, PAGE_LEN);
+        assert_int_equal(nvstore_write(&st, p, buf, PAGE_LEN), NVS_OK);
+    }
+    mount();
+    for (p = 0; p < NVS_PAGES; p++) {
+        assert_true(page_is(p, 1u, PAGE_LEN));
+    }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -292,6 +351,8 @@ int main(void)
         cmocka_unit_test_setup(test_power_cut_every_step, setup),
         cmocka_unit_test_setup(test_corrupt_sectors, setup),
         cmocka_unit_test_setup(test_worn_spare_should_erase_once, setup),
+        cmocka_unit_test_setup(test_decayed_record_should_be_reported, setup),
+        cmocka_unit_test_setup(test_uncommitted_pages_should_not_count, setup),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -6,8 +6,8 @@
  * same two calls); the flash is the model of reg_model.c.
  *
  * After every cut and a restart, ecu_params_load must find all 8 pages
- * (none blank, corrupt or invalid), each equal to its value before the save
- * or after it.
+ * (none blank, corrupt or invalid), and the whole set equal to its value
+ * before the save or after it (the HAL's nv_commit: the port's set commit).
  */
 #include <setjmp.h>
 #include <stdarg.h>
@@ -38,6 +38,11 @@ static int nv_write(void *ctx, uint32_t page, const void *buf, uint32_t len)
     return nvstore_write((nvstore_t *)ctx, page, buf, len) == NVS_OK ? ECU_HAL_OK : ECU_HAL_ERR;
 }
 
+static int nv_commit(void *ctx)
+{
+    return nvstore_commit((nvstore_t *)ctx) == NVS_OK ? ECU_HAL_OK : ECU_HAL_ERR;
+}
+
 static ecu_hal_t hal_on_flash(void)
 {
     ecu_hal_t h;
@@ -45,6 +50,7 @@ static ecu_hal_t hal_on_flash(void)
     h.ctx = &st;
     h.nv_read = nv_read;
     h.nv_write = nv_write;
+    h.nv_commit = nv_commit; /* as the port's HAL (hal_stm32.c stm32_nv_commit) */
     h.nv_page_size = NVS_PAGE_SIZE;
     h.nv_pages = NVS_PAGES;
     return h;
@@ -93,32 +99,39 @@ static void two_sets(ecu_params_t *a, ecu_params_t *b)
     }
 }
 
-static void test_save_load_power_cut(void **state)
+/* pre saves of set a, then set b cut at every flash operation: after each cut and a restart the
+ * load must find all 8 pages, and the set must be a or b as a whole (issue 27 item 6: before the
+ * set commit, a cut between page 0 and a controller's gains page loaded a mixed set). */
+static uint32_t save_load_power_cut(uint32_t pre, uint32_t *compacted)
 {
     static uint32_t snapshot[sizeof mflash.mem / 4u];
     static uint8_t buf[ECU_NV_IMAGE_MAX];
     ecu_params_t a, b, got;
     ecu_nv_report_t rep;
     ecu_hal_t hal;
-    uint32_t cut, ops0, runs = 0u, mixed = 0u;
-    (void)state;
+    uint32_t cut, ops0, runs = 0u, i;
     model_reset();
     two_sets(&a, &b);
     mount();
     hal = hal_on_flash();
-    assert_int_equal(ecu_params_save(&a, &hal, buf, sizeof buf, &rep), ECU_OK);
-    assert_int_equal(rep.saved, ECU_PAGE_COUNT);
+    for (i = 0; i < pre; i++) {
+        assert_int_equal(ecu_params_save(&a, &hal, buf, sizeof buf, &rep), ECU_OK);
+        assert_int_equal(rep.saved, ECU_PAGE_COUNT);
+    }
     memcpy(snapshot, mflash.mem, sizeof snapshot);
     ops0 = mflash.ops;
+    *compacted = 0u;
     for (cut = 1;; cut++) {
-        uint32_t p, new_pages = 0u;
+        uint32_t p, new_pages = 0u, c0;
         memcpy(mflash.mem, snapshot, sizeof snapshot);
         model_flash_power_on();
         mount();
+        c0 = st.compactions;
         mflash.ops = ops0;
         mflash.cut_at = ops0 + cut;
         (void)ecu_params_save(&b, &hal, buf, sizeof buf, &rep);
         if (!mflash.dead) {
+            *compacted = st.compactions - c0; /* the save without a cut: did it compact? */
             break;
         }
         runs++;
@@ -136,24 +149,36 @@ static void test_save_load_power_cut(void **state)
             new_pages += (uint32_t)is_b;
         }
         if (new_pages > 0u && new_pages < ECU_PAGE_COUNT) {
-            mixed++;
+            fail_msg("pre %u, cut at op %u: a mixed set (%u of %u pages new)", (unsigned)pre, (unsigned)cut,
+                     (unsigned)new_pages, (unsigned)ECU_PAGE_COUNT);
         }
     }
-    print_message("power cut at each of %u flash operations of the save\n", (unsigned)runs);
-    assert_true(runs > 8u * 4u); /* at least the header words and the CRC of every page */
-    assert_true(mixed > 0u); /* cuts in the middle of the save: some pages new, the rest old */
     assert_int_equal(mflash.program_not_erased, 0);
     /* the uncut save: everything new */
     model_flash_power_on();
     mount();
     assert_int_equal(ecu_params_load(&got, &hal, &scratch, buf, sizeof buf, &rep), ECU_OK);
     assert_int_equal(rep.loaded, ECU_PAGE_COUNT);
-    {
-        uint32_t p;
-        for (p = 0; p < ECU_PAGE_COUNT; p++) {
-            assert_true(page_equal(&got, &b, p));
-        }
+    for (i = 0; i < ECU_PAGE_COUNT; i++) {
+        assert_true(page_equal(&got, &b, i));
     }
+    return runs;
+}
+
+static void test_save_load_power_cut(void **state)
+{
+    uint32_t pre, runs, compacted, with_compaction = 0u;
+    (void)state;
+    /* pre 1: the save appends; then more saves before, until one fills the sector so that the
+     * save compacts on the way (about 20 saves of the 8 pages per 16 KiB sector) */
+    for (pre = 1; pre <= 40u && with_compaction == 0u; pre += (pre == 1u) ? 14u : 1u) {
+        runs = save_load_power_cut(pre, &compacted);
+        print_message("%u saves before: a power cut at each of %u flash operations of the save (%u compactions)\n",
+                      (unsigned)pre, (unsigned)runs, (unsigned)compacted);
+        assert_true(runs > 8u * 4u); /* at least the header words and the CRC of every page */
+        with_compaction += (compacted > 0u) ? 1u : 0u;
+    }
+    assert_true(with_compaction > 0u);
 }
 
 int main(void)

@@ -65,6 +65,9 @@ static int stm32_nv_read(void *ctx, uint32_t page, void *buf, uint32_t len)
         return ECU_HAL_ERR_BLANK;
     }
     rc = nvstore_read(&b->nv, page, buf, len);
+    if (rc == NVS_ERR_CORRUPT) {
+        return ECU_HAL_ERR; /* decayed: reported, not replaced by an older value */
+    }
     return rc == NVS_OK ? ECU_HAL_OK : (rc == NVS_ERR_BLANK ? ECU_HAL_ERR_BLANK : ECU_HAL_ERR_ARG);
 }
 
@@ -83,6 +86,19 @@ static int stm32_nv_write(void *ctx, uint32_t page, const void *buf, uint32_t le
     }
     rc = nvstore_write(&b->nv, page, buf, len);
     return rc == NVS_OK ? ECU_HAL_OK : (rc == NVS_ERR_ARG ? ECU_HAL_ERR_ARG : ECU_HAL_ERR);
+}
+
+static int stm32_nv_commit(void *ctx)
+{
+    stm32_board_t *b = (stm32_board_t *)ctx;
+    if (!b->nv_mounted) {
+        return ECU_HAL_ERR;
+    }
+    if (board_motor_hold(b) != ECU_HAL_OK) {
+        b->nv_refused++;
+        return ECU_HAL_ERR;
+    }
+    return nvstore_commit(&b->nv) == NVS_OK ? ECU_HAL_OK : ECU_HAL_ERR;
 }
 
 /* ---- status: the console, on change ------------------------------------------- */
@@ -298,6 +314,7 @@ int stm32_board_init(stm32_board_t *b, ecu_hal_t *hal, int use_flash_store)
     hal->reset_cause = stm32_reset_cause;
     hal->nv_read = stm32_nv_read;
     hal->nv_write = stm32_nv_write;
+    hal->nv_commit = stm32_nv_commit;
     hal->nv_page_size = NVS_PAGE_SIZE;
     hal->nv_pages = NVS_PAGES;
     hal->status_out = stm32_status_out;

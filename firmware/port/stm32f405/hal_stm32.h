@@ -5,7 +5,7 @@
  *   control task TIM2 update interrupt at task.period_us (stm32_task.h)
  *   watchdog     IWDG, reloaded at the end of a completed task only (stm32_task.h)
  *   reset cause  RCC_CSR flags (IWDGRSTF, SFTRSTF, PORRSTF, ...), cleared after reading
- *   NV store     flash sectors 1 and 2, two copies (stm32_nvstore.h)
+ *   NV store     flash sectors 1 and 2: a log of records committed per set (stm32_nvstore.h)
  *   status       the console (USART2), on change
  *   CAN          bxCAN CAN1 (bxcan.h), filters from the protocol's master ids
  *   clock state  stm32_clock_init's source and failures (clock_state: Diagnostics page 5)

@@ -1,7 +1,7 @@
 /*
  * Product image of the STM32F405 port.  Flash sectors (RM0090 3.3, Table 5):
  * sector 0 (16 KiB) holds the vector table and the first part of the code;
- * sectors 1 and 2 (16 KiB each) are the parameter store's two copies
+ * sectors 1 and 2 (16 KiB each) are the parameter store's two sectors
  * (stm32_flash_store.h), kept out of the image so that flashing a new image
  * with OpenOCD leaves them alone; the code continues in sector 3 (16 KiB) and
  * sector 4 (64 KiB).  The regions ARE the budgets of the issue: 16 KiB in

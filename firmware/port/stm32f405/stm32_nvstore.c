@@ -14,6 +14,7 @@
 #define SEC_HDR_BYTES 16u
 #define REC_MAGIC 0x43455200u      /* "\0REC" | page in the low byte */
 #define REC_OVERHEAD 12u           /* magic word, length word, CRC word */
+#define REC_COMMIT 0xCCu           /* the page number of a commit record (no data) */
 #define ERASED 0xFFFFFFFFu
 
 static uint32_t rd(uint32_t addr)
@@ -54,13 +55,16 @@ static int sec_valid(const nvstore_t *s, uint32_t i, uint32_t *gen)
     return 1;
 }
 
-/* Index the records of the active sector. */
+/* Index the records of the active sector: the newest of each page, the set of the last commit,
+ * and the pages whose record decayed (a bad CRC with records after it). */
 static void scan(nvstore_t *s)
 {
     const uint32_t a = s->addr[s->active];
-    uint32_t off = SEC_HDR_BYTES;
+    uint32_t off = SEC_HDR_BYTES, bad = 0u, bad_com = 0u, last_bad = 0u;
     memset(s->rec_off, 0, sizeof s->rec_off);
+    memset(s->com_off, 0, sizeof s->com_off);
     s->dirty = 0u;
+    s->sets = 0u;
     while (off + REC_OVERHEAD <= s->size) {
         const uint32_t w0 = rd(a + off), len = rd(a + off + 4u);
         uint32_t nw, page;
@@ -68,22 +72,42 @@ static void scan(nvstore_t *s)
             break; /* free space */
         }
         page = w0 & 0xFFu;
-        if ((w0 & ~0xFFu) != REC_MAGIC || page >= NVS_PAGES || len > NVS_PAGE_SIZE ||
+        if ((w0 & ~0xFFu) != REC_MAGIC || (page >= NVS_PAGES && page != REC_COMMIT) || len > NVS_PAGE_SIZE ||
             off + REC_OVERHEAD + 4u * words_of(len) > s->size) {
             s->dirty = 1u; /* a header cut short: its length is unknown, stop appending here */
             s->bad_records++;
             break;
         }
+        if (last_bad != 0u) {
+            bad |= last_bad; /* a record follows the bad one: it decayed, it was not cut */
+            last_bad = 0u;
+        }
         nw = 2u + words_of(len);
         if (rd(a + off + 4u * nw) == rec_crc(a + off, nw)) {
-            s->rec_off[page] = off;
+            if (page == REC_COMMIT) {
+                memcpy(s->com_off, s->rec_off, sizeof s->com_off);
+                bad_com = bad;
+                s->sets = 1u;
+            } else {
+                s->rec_off[page] = off;
+                bad &= ~(1u << page); /* a newer value of the page */
+            }
         } else {
-            s->bad_records++; /* a record cut short: skipped, the page keeps its older record */
+            s->bad_records++; /* cut short (the last record) or decayed (records follow) */
             s->dirty = 1u;
+            last_bad = (page < NVS_PAGES) ? (1u << page) : 0u;
         }
         off += 4u * (nw + 1u);
     }
     s->free_off = off;
+    if (s->sets) {
+        /* the writes after the last commit belong to a save that did not finish: not counted */
+        memcpy(s->rec_off, s->com_off, sizeof s->rec_off);
+        s->bad_pages = bad_com;
+    } else {
+        memcpy(s->com_off, s->rec_off, sizeof s->com_off);
+        s->bad_pages = bad;
+    }
     /* the free space must really be erased */
     for (; off < s->size && s->dirty == 0u; off += 4u) {
         if (rd(a + off) != ERASED) {
@@ -130,10 +154,13 @@ int nvstore_read(const nvstore_t *s, uint32_t page, void *buf, uint32_t len)
     if (s == 0 || buf == 0 || page >= NVS_PAGES || len > NVS_PAGE_SIZE) {
         return NVS_ERR_ARG;
     }
-    if (s->active < 0 || s->rec_off[page] == 0u) {
+    if ((s->bad_pages & (1u << page)) != 0u) {
+        return NVS_ERR_CORRUPT;
+    }
+    if (s->active < 0 || s->com_off[page] == 0u) {
         return NVS_ERR_BLANK;
     }
-    a = s->addr[s->active] + s->rec_off[page];
+    a = s->addr[s->active] + s->com_off[page];
     rec_len = rd(a + 4u);
     for (i = 0; i < len; i++) {
         out[i] = (i < rec_len) ? (uint8_t)(rd(a + 8u + (i & ~3u)) >> (8u * (i & 3u))) : 0xFFu;
@@ -176,10 +203,10 @@ static int put_record(nvstore_t *s, uint32_t i, uint32_t off, uint32_t page, con
     return rc;
 }
 
-/* Copy the newest record of page from the active sector to sector i at off. */
-static int copy_record(nvstore_t *s, uint32_t i, uint32_t off, uint32_t page, uint32_t *len_out)
+/* Copy the record at src_off of the active sector to sector i at off. */
+static int copy_record(nvstore_t *s, uint32_t i, uint32_t off, uint32_t src_off, uint32_t *len_out)
 {
-    const uint32_t src = s->addr[s->active] + s->rec_off[page];
+    const uint32_t src = s->addr[s->active] + src_off;
     const uint32_t nw = 3u + words_of(rd(src + 4u));
     uint32_t k;
     int rc = STM32_FLASH_OK;
@@ -190,13 +217,23 @@ static int copy_record(nvstore_t *s, uint32_t i, uint32_t off, uint32_t page, ui
     return rc;
 }
 
+/* Program a commit record at off of sector i. */
+static int put_commit(nvstore_t *s, uint32_t i, uint32_t off)
+{
+    static const uint8_t none[1] = { 0u };
+    return put_record(s, i, off, REC_COMMIT, none, 0u);
+}
+
+/* Into the other sector: the last committed set (and its commit record when the store counts
+ * sets), the pages written since (not committed yet), then page's new record if data != 0. */
 static int compact(nvstore_t *s, uint32_t page, const uint8_t *data, uint32_t len)
 {
     const uint32_t dst = (s->active == 0) ? 1u : 0u;
     const uint32_t gen = (s->active < 0) ? 1u : s->gen + 1u;
-    uint32_t off = SEC_HDR_BYTES, p, rec_off[NVS_PAGES];
+    uint32_t off = SEC_HDR_BYTES, p, rec_off[NVS_PAGES], com_off[NVS_PAGES];
     int rc;
     memset(rec_off, 0, sizeof rec_off);
+    memset(com_off, 0, sizeof com_off);
     s->compactions++;
     rc = stm32_flash_erase(s->sector[dst]);
     s->erases++;
@@ -211,15 +248,33 @@ static int compact(nvstore_t *s, uint32_t page, const uint8_t *data, uint32_t le
     }
     for (p = 0; p < NVS_PAGES && rc == STM32_FLASH_OK; p++) {
         uint32_t n = 0u;
-        if (p == page || s->active < 0 || s->rec_off[p] == 0u) {
+        if (s->active < 0 || s->com_off[p] == 0u || (s->bad_pages & (1u << p)) != 0u ||
+            (!s->sets && p == page && data != 0)) {
+            continue;
+        }
+        com_off[p] = off;
+        rec_off[p] = off;
+        rc = copy_record(s, dst, off, s->com_off[p], &n);
+        off += n;
+    }
+    if (rc == STM32_FLASH_OK && s->sets) {
+        rc = put_commit(s, dst, off);
+        off += REC_OVERHEAD;
+    }
+    for (p = 0; p < NVS_PAGES && rc == STM32_FLASH_OK; p++) {
+        uint32_t n = 0u;
+        if (s->active < 0 || s->rec_off[p] == s->com_off[p] || s->rec_off[p] == 0u || (p == page && data != 0)) {
             continue;
         }
         rec_off[p] = off;
-        rc = copy_record(s, dst, off, p, &n);
+        rc = copy_record(s, dst, off, s->rec_off[p], &n);
         off += n;
     }
-    if (rc == STM32_FLASH_OK) {
+    if (rc == STM32_FLASH_OK && data != 0) {
         rec_off[page] = off;
+        if (!s->sets) {
+            com_off[page] = off;
+        }
         rc = put_record(s, dst, off, page, data, len);
         off += REC_OVERHEAD + 4u * words_of(len);
     }
@@ -232,8 +287,9 @@ static int compact(nvstore_t *s, uint32_t page, const uint8_t *data, uint32_t le
     s->active = (int32_t)dst;
     s->gen = gen;
     s->free_off = off;
-    s->dirty = 0u;
+    s->dirty = 0u; /* the decayed records were not copied: their pages stay in bad_pages */
     memcpy(s->rec_off, rec_off, sizeof rec_off);
+    memcpy(s->com_off, com_off, sizeof com_off);
     return STM32_FLASH_OK;
 }
 
@@ -252,6 +308,9 @@ int nvstore_write(nvstore_t *s, uint32_t page, const void *buf, uint32_t len)
             rc = put_record(s, (uint32_t)s->active, off, page, (const uint8_t *)buf, len);
             if (rc == STM32_FLASH_OK) {
                 s->rec_off[page] = off;
+                if (!s->sets) {
+                    s->com_off[page] = off;
+                }
                 s->appends++;
             } else {
                 s->dirty = 1u;
@@ -270,5 +329,51 @@ int nvstore_write(nvstore_t *s, uint32_t page, const void *buf, uint32_t len)
         s->flash_errors++;
         return NVS_ERR_FLASH;
     }
+    s->uncommitted |= 1u << page;
+    if (!s->sets) {
+        s->bad_pages &= ~(1u << page); /* counted at once: a new value of the page */
+    }
+    return NVS_OK;
+}
+
+int nvstore_commit(nvstore_t *s)
+{
+    int rc;
+    if (s == 0) {
+        return NVS_ERR_ARG;
+    }
+    rc = stm32_flash_unlock();
+    if (rc == STM32_FLASH_OK) {
+        if (s->active >= 0 && s->dirty == 0u && s->free_off + REC_OVERHEAD <= s->size) {
+            const uint32_t off = s->free_off;
+            s->free_off += REC_OVERHEAD;
+            rc = put_commit(s, (uint32_t)s->active, off);
+            if (rc != STM32_FLASH_OK) {
+                s->dirty = 1u;
+            }
+        } else if (s->spare_failed != 0u) {
+            rc = STM32_FLASH_ERR_OP;
+        } else {
+            s->sets = 1u; /* the compaction writes the set so far and its commit record */
+            rc = compact(s, 0u, 0, 0u);
+            if (rc != STM32_FLASH_OK) {
+                s->spare_failed = 1u;
+            } else {
+                /* compact() copied the committed set, its commit, then the new pages: commit them */
+                const uint32_t off = s->free_off;
+                s->free_off += REC_OVERHEAD;
+                rc = put_commit(s, (uint32_t)s->active, off);
+            }
+        }
+    }
+    stm32_flash_lock();
+    if (rc != STM32_FLASH_OK) {
+        s->flash_errors++;
+        return NVS_ERR_FLASH;
+    }
+    s->sets = 1u;
+    memcpy(s->com_off, s->rec_off, sizeof s->com_off);
+    s->bad_pages &= ~s->uncommitted; /* rewritten pages are good again; the others stay reported */
+    s->uncommitted = 0u;
     return NVS_OK;
 }

@@ -13,8 +13,15 @@
  *
  * Which copy counts.  At mount the store takes the complete sector with the
  * highest generation as the active one and indexes the newest record with a
- * valid CRC of each page.  A record that fails its CRC (a cut while it was
- * programmed) is ignored, and the sector takes no more appends.
+ * valid CRC of each page.  A record that fails its CRC as the last one (a cut
+ * while it was programmed) is ignored, and the sector takes no more appends;
+ * one that fails with records after it has decayed: its page is reported
+ * (bad_pages, NVS_ERR_CORRUPT), not rolled back silently to an older record.
+ *
+ * Sets.  nvstore_commit appends a commit record (page 0xCC, no data): reads
+ * return each page as of the last commit, so a save of several pages that is
+ * cut before its commit leaves the whole previous set.  A sector without any
+ * commit record (a store written page by page) counts every write.
  *
  * Save (nv_write of one page).  The record is appended to the active sector
  * if it fits and the free space is clean.  Otherwise the other sector is
@@ -41,6 +48,7 @@
 #define NVS_ERR_ARG (-1)
 #define NVS_ERR_BLANK (-2)      /*!< no record of the page */
 #define NVS_ERR_FLASH (-3)      /*!< an erase or a program failed */
+#define NVS_ERR_CORRUPT (-4)    /*!< the page's newest record decayed (its CRC fails): no older value is returned */
 
 typedef struct {
     uint32_t addr[2];         /*!< base addresses of the two sectors */
@@ -54,6 +62,13 @@ typedef struct {
                                    until the next mount, so a Save fails fast instead of erasing
                                    16 KiB once per page (each erase stalls the core for up to 0.5 s) */
     uint32_t rec_off[NVS_PAGES]; /*!< offset of the newest valid record of each page, 0: none */
+    uint32_t com_off[NVS_PAGES]; /*!< the record of each page in the last committed set (what reads return) */
+    uint32_t sets;            /*!< 1: the sector holds commit records (a set is what the last commit saw);
+                                   0: every page write is its own commit (no nvstore_commit yet) */
+    uint32_t bad_pages;       /*!< pages whose newest committed record failed its CRC although records
+                                   follow it (decay, not a cut): nvstore_read refuses them until the
+                                   page is written again */
+    uint32_t uncommitted;     /*!< pages written since the last commit */
     /* counters */
     uint32_t appends, compactions, erases, flash_errors, bad_records;
 } nvstore_t;
@@ -61,10 +76,14 @@ typedef struct {
 /** Mount the store on two sectors (addresses, numbers, size in bytes). */
 int nvstore_mount(nvstore_t *s, uint32_t addr_a, uint32_t sector_a, uint32_t addr_b, uint32_t sector_b,
                   uint32_t size);
-/** Copy up to len bytes of page's newest record into buf (the rest 0xFF). \return NVS_OK, NVS_ERR_BLANK, NVS_ERR_ARG */
+/** Copy up to len bytes of page's record in the last committed set into buf (the rest 0xFF).
+ *  \return NVS_OK, NVS_ERR_BLANK, NVS_ERR_ARG, NVS_ERR_CORRUPT (the record decayed: bad_pages) */
 int nvstore_read(const nvstore_t *s, uint32_t page, void *buf, uint32_t len);
 /** Store len bytes as page's new value. \return NVS_OK, NVS_ERR_ARG, NVS_ERR_FLASH (the old value is kept;
  *  after a failed compaction every write that needs one fails at once, with no erase, until the next mount) */
 int nvstore_write(nvstore_t *s, uint32_t page, const void *buf, uint32_t len);
+/** The pages written since the last commit become the set reads return (a commit record appended:
+ *  a cut before it leaves the whole previous set). \return NVS_OK, NVS_ERR_ARG, NVS_ERR_FLASH */
+int nvstore_commit(nvstore_t *s);
 
 #endif /* STM32_NVSTORE_H */
