@@ -27,6 +27,7 @@ static assg_real_t MM(double x)
     return r;
 }
 #define TO_D(x) assg_to_double(x)
+#define RPM(x) MM(x) /* the same conversion to the build's number */
 
 static board_io_t io;
 
@@ -102,12 +103,49 @@ static void test_dac_scaling(void **state)
     assert_int_equal(model_mem_get(DAC_DHR12R1), 3072u);
 }
 
+/* Issue 27 item 1: a long gap between two reads while the motor is commanded to move (a stall of
+ * the core) can hide a jump of 65 536 counts (65.536 mm) in the 16-bit extension: the position is
+ * then lost, every later read invalid; with the motor held at 0 (a Save's erase) the gap is safe. */
+static void test_a_long_gap_while_moving_should_lose_the_position(void **state)
+{
+    assg_real_t mm;
+    uint32_t t = 1000u;
+    (void)state;
+    model_mem_set(TIM_CNT(STM32_TIM5_BASE), t);
+    set_cnt(0u);
+    assert_int_equal(board_io_pos(&io, &mm), ECU_HAL_OK);
+    /* held at 0: half a second (a 16 KiB erase) is fine */
+    t += 500000u;
+    model_mem_set(TIM_CNT(STM32_TIM5_BASE), t);
+    set_cnt(3u);
+    assert_int_equal(board_io_pos(&io, &mm), ECU_HAL_OK);
+    assert_true(TO_D(mm) > 0.0029 && TO_D(mm) < 0.0031);
+    /* moving at -319.4 rpm (about 1.08 m/s): 0.5 s move 542 mm, 8.27 turns of the counter; the counter
+     * shows 542 000 mod 65 536 = 17 712 counts less, which the extension alone would take for -17.7 mm */
+    assert_int_equal(board_io_speed(&io, RPM(-319.4)), ECU_HAL_OK);
+    t += 1000u;
+    model_mem_set(TIM_CNT(STM32_TIM5_BASE), t);
+    set_cnt(3u - 1084u);
+    assert_int_equal(board_io_pos(&io, &mm), ECU_HAL_OK); /* 1 ms: 1.08 mm, fine */
+    t += 500000u;
+    model_mem_set(TIM_CNT(STM32_TIM5_BASE), t);
+    set_cnt(3u - 1084u - 17712u);
+    assert_int_equal(board_io_pos(&io, &mm), ECU_HAL_ERR_INVALID);
+    t += 1000u;
+    model_mem_set(TIM_CNT(STM32_TIM5_BASE), t);
+    assert_int_equal(board_io_speed(&io, RPM(0.0)), ECU_HAL_OK);
+    assert_int_equal(board_io_pos(&io, &mm), ECU_HAL_ERR_INVALID); /* lost for good: homing needed */
+    /* the bound: 15.6 ms between reads at full speed */
+    assert_int_equal(BOARD_ENC_GAP_MAX_US, 15603u);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test_setup(test_timer_setup, setup),
         cmocka_unit_test_setup(test_counts_and_wraps, setup),
         cmocka_unit_test_setup(test_dac_scaling, setup),
+        cmocka_unit_test_setup(test_a_long_gap_while_moving_should_lose_the_position, setup),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -73,6 +73,8 @@ int board_io_start(board_io_t *io)
     STM32_WR(TIM_CNT(t), 0u);
     STM32_WR(TIM_CR1(t), TIM_CR1_CEN);
     io->last_cnt = 0u;
+    io->last_us = STM32_RD(TIM_CNT(STM32_TIM5_BASE));
+    io->lost = 0u;
     io->counts = 0;
     io->dac_code = BOARD_DAC_MID;
     io->started = 1u;
@@ -81,7 +83,7 @@ int board_io_start(board_io_t *io)
 
 int board_io_pos(board_io_t *io, assg_real_t *pos_mm)
 {
-    uint32_t cnt, d;
+    uint32_t cnt, d, now;
     int32_t delta;
     if (io == 0 || pos_mm == 0) {
         return ECU_HAL_ERR_ARG;
@@ -89,7 +91,15 @@ int board_io_pos(board_io_t *io, assg_real_t *pos_mm)
     if (!io->started) {
         return ECU_HAL_ERR;
     }
+    now = STM32_RD(TIM_CNT(STM32_TIM5_BASE));
     cnt = STM32_RD(TIM_CNT(STM32_TIM3_BASE)) & 0xFFFFu;
+    if ((uint32_t)(now - io->last_us) > BOARD_ENC_GAP_MAX_US && io->dac_code != BOARD_DAC_MID) {
+        io->lost = 1u; /* moving, and too long since the last read: the extension may have skipped */
+    }
+    io->last_us = now;
+    if (io->lost) {
+        return ECU_HAL_ERR_INVALID;
+    }
     d = (cnt - io->last_cnt) & 0xFFFFu;
     delta = (d >= 0x8000u) ? (int32_t)d - 0x10000 : (int32_t)d; /* no implementation-defined conversion */
     io->last_cnt = cnt;

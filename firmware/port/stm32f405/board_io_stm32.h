@@ -28,9 +28,17 @@
 #define BOARD_DAC_RPM_FS 600
 #define BOARD_DAC_MID 2048u
 #define BOARD_DAC_MAX 4095u
+/* The actuator's speed at full command: 600 rpm x 3.395 mm/s per rpm (100 cm^3/rev over the
+ * 4.909 cm^2 piston, params/eha_default.ini) = 2037 mm/s, rounded up.  The 16-bit counter's
+ * extension is unambiguous while the scale moves less than 32 767 counts between two reads:
+ * at this speed 16 ms.  A longer gap while the motor was commanded to move loses the position. */
+#define BOARD_ENC_V_MAX_MM_S 2100u
+#define BOARD_ENC_GAP_MAX_US (32767u * 1000u / BOARD_ENC_V_MAX_MM_S) /* 15 603 us */
 
 typedef struct {
     uint32_t last_cnt;   /*!< last 16-bit counter value */
+    uint32_t last_us;    /*!< TIM5 (the HAL's time base) at that read */
+    uint32_t lost;       /*!< 1: the position is lost (a gap too long while moving): every read invalid */
     int32_t counts;      /*!< extended count since start */
     uint32_t dac_code;   /*!< last code written */
     uint32_t started;    /*!< 1 after board_io_start */
@@ -44,7 +52,9 @@ typedef struct {
 void board_io_safe(void);
 /** Clocks, pins, TIM3 in encoder mode, the safe outputs (DAC at mid-scale, drive disabled). */
 int board_io_start(board_io_t *io);
-/** Extend the counter (read now) and convert: counts -> mm. */
+/** Extend the counter (read now) and convert: counts -> mm.  ECU_HAL_ERR_INVALID from the first
+ *  read after a gap longer than BOARD_ENC_GAP_MAX_US with the motor commanded to move (the
+ *  extension may have skipped 65 536 counts: the scale needs homing again, a restart). */
 int board_io_pos(board_io_t *io, assg_real_t *pos_mm);
 /** rpm -> DAC code (saturating), written to DHR12R1; then the drive enabled. */
 int board_io_speed(board_io_t *io, assg_real_t rpm);

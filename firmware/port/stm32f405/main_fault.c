@@ -4,7 +4,7 @@
  * stm32_fault.c's record and the product's reset (SYSRESETREQ: QEMU restarts the
  * machine, the .noinit RAM stays), and what the next start learns:
  *
- *   -append "fault=stack"  a recursion that overflows the stack into the MPU guard
+ *   -append "fault=stack"  the stack grown 64 bytes at a time (each written) into the MPU guard
  *   -append "fault=crash"  an undefined instruction (a UsageFault)
  *
  * First start: no record, make the fault.  Second start: the record must name the
@@ -31,20 +31,14 @@ void stm32_exit(int status)
     sh_exit(status);
 }
 
-/* every level keeps 64 bytes on the stack and uses them after the call (no tail call); the limit
- * (the whole RAM) is never reached: the guard stops it long before */
-static uint32_t recurse(volatile uint32_t *depth, uint32_t limit)
+/* what a runaway recursion does, without one: 64 bytes more stack at a time, each written, until
+ * the write into the guard faults (the loop never ends otherwise) */
+static void overflow(void)
 {
-    volatile uint32_t frame[16];
-    uint32_t i;
-    for (i = 0; i < 16u; i++) {
-        frame[i] = *depth + i;
-    }
-    (*depth)++;
-    if (*depth >= limit) {
-        return frame[0];
-    }
-    return recurse(depth, limit) + frame[(*depth) & 15u];
+    __asm__ volatile("movs r0, #0\n\t"
+                     "1: sub sp, sp, #64\n\t"
+                     "str r0, [sp]\n\t"
+                     "b 1b\n\t" ::: "r0", "memory");
 }
 
 int main(void)
@@ -79,8 +73,7 @@ int main(void)
     con_puts(stack ? "fault-test: first start, overflowing the stack\n" : "fault-test: first start, an undefined instruction\n");
     con_flush();
     if (stack) {
-        volatile uint32_t depth = 0u;
-        (void)recurse(&depth, 0x20000u / 64u);
+        overflow();
     } else {
         __asm__ volatile("udf #0" ::: "memory");
     }
