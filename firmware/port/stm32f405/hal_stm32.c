@@ -304,6 +304,12 @@ int stm32_board_init(stm32_board_t *b, ecu_hal_t *hal, int use_flash_store)
         b->nv_mounted = (nvstore_mount(&b->nv, (uint32_t)(uintptr_t)&__nv_start__, BOARD_NV_SECTOR_A,
                                        (uint32_t)(uintptr_t)&__nv_start__ + 0x4000u, BOARD_NV_SECTOR_B,
                                        0x4000u) == NVS_OK);
+        if (b->nv_mounted && b->nv.bad_pages != 0u) {
+            /* the pages whose newest record decayed: the application loads their defaults */
+            con_puts("stm32f405: store: decayed records, pages (bit mask) ");
+            con_put_hex32(b->nv.bad_pages);
+            con_puts("\n");
+        }
     }
     memset(hal, 0, sizeof *hal);
     hal->ctx = b;
