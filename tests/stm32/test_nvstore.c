@@ -250,6 +250,97 @@ static void test_corrupt_sectors(void **state)
     assert_int_equal(mflash.program_not_erased, 0);
 }
 
+/* Issue 27 item 5: a worn word in the spare sector makes its compaction fail; the store must not
+ * erase 16 KiB again at every later page write (8 erases per Save, beyond the IWDG): one erase,
+ * then every write that needs a compaction fails at once until the next mount, and every page
+ * keeps its last stored value. */
+static void test_worn_spare_should_erase_once(void **state)
+{
+    uint32_t v, p, e0;
+    (void)state;
+    mount();
+    /* fill the active sector until the next save needs a compaction into sector B */
+    for (v = 1; st.active != 1 || st.free_off + 200u <= st.size; v++) {
+        uint8_t buf[NVS_PAGE_SIZE];
+        fill(buf, v % NVS_PAGES, v, PAGE_LEN);
+        assert_int_equal(nvstore_write(&st, v % NVS_PAGES, buf, PAGE_LEN), NVS_OK);
+        assert_true(v < 1000u);
+    }
+    /* sector B is active and nearly full: the spare is A; a worn word inside A's records */
+    mflash.worn_addr = SEC_A + 16u + 4u * 60u;
+    e0 = mflash.erases;
+    assert_int_equal(save_all(v + 1u, PAGE_LEN) < NVS_PAGES, 1);
+    assert_int_equal(mflash.erases - e0, 1u); /* one erase, not one per page */
+    assert_int_equal(save_all(v + 2u, PAGE_LEN) < NVS_PAGES, 1);
+    assert_int_equal(mflash.erases - e0, 1u); /* and none for the next Save */
+    assert_int_equal(st.spare_failed, 1u);
+    /* every page reads back as a complete, stored version (none lost) */
+    mount();
+    for (p = 0; p < NVS_PAGES; p++) {
+        uint8_t got[NVS_PAGE_SIZE];
+        assert_int_equal(nvstore_read(&st, p, got, PAGE_LEN), NVS_OK);
+    }
+}
+
+/* Issue 27 item 6: a record that decays after it was written (one flipped bit, records after it)
+ * is reported, not replaced silently by the page's older record; writing the page again heals it. */
+static void test_decayed_record_should_be_reported(void **state)
+{
+    uint32_t p, commit;
+    uint8_t got[NVS_PAGE_SIZE];
+    (void)state;
+    for (commit = 0; commit < 2u; commit++) {
+        model_reset();
+        mount();
+        assert_int_equal(save_all(10u, PAGE_LEN), NVS_PAGES);
+        if (commit) {
+            assert_int_equal(nvstore_commit(&st), NVS_OK);
+        }
+        assert_int_equal(save_all(11u, PAGE_LEN), NVS_PAGES);
+        if (commit) {
+            assert_int_equal(nvstore_commit(&st), NVS_OK);
+        }
+        /* one bit of page 3's version 11 (data word 5 of the record) */
+        mflash.mem[(st.rec_off[3] + 8u + 20u) / 4u + (uint32_t)st.active * (MODEL_FLASH_SECTOR / 4u)] ^= 0x10u;
+        mount();
+        assert_int_equal(st.bad_pages, 1u << 3);
+        assert_int_equal(nvstore_read(&st, 3u, got, PAGE_LEN), NVS_ERR_CORRUPT); /* not version 10 */
+        for (p = 0; p < NVS_PAGES; p++) {
+            if (p != 3u) {
+                assert_true(page_is(p, 11u, PAGE_LEN));
+            }
+        }
+        assert_int_equal(save_all(12u, PAGE_LEN), NVS_PAGES);
+        if (commit) {
+            assert_int_equal(nvstore_read(&st, 3u, got, PAGE_LEN), NVS_ERR_CORRUPT); /* until the commit */
+            assert_int_equal(nvstore_commit(&st), NVS_OK);
+        }
+        assert_true(page_is(3u, 12u, PAGE_LEN));
+        mount();
+        assert_int_equal(st.bad_pages, 0u);
+        assert_true(page_is(3u, 12u, PAGE_LEN));
+    }
+}
+
+/* a cut before the commit: the whole previous set */
+static void test_uncommitted_pages_should_not_count(void **state)
+{
+    uint32_t p;
+    (void)state;
+    mount();
+    assert_int_equal(save_all(1u, PAGE_LEN), NVS_PAGES);
+    assert_int_equal(nvstore_commit(&st), NVS_OK);
+    for (p = 0; p < 3u; p++) { /* a save cut after three pages */
+        uint8_t buf[NVS_PAGE_SIZE];
+        fill(buf, p, 2u, PAGE_LEN);
+        assert_int_equal(nvstore_write(&st, p, buf, PAGE_LEN), NVS_OK);
+    }
+    mount();
+    for (p = 0; p < NVS_PAGES; p++) {
+        assert_true(page_is(p, 1u, PAGE_LEN));
+    }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -259,6 +350,9 @@ int main(void)
         cmocka_unit_test_setup(test_many_saves_compact, setup),
         cmocka_unit_test_setup(test_power_cut_every_step, setup),
         cmocka_unit_test_setup(test_corrupt_sectors, setup),
+        cmocka_unit_test_setup(test_worn_spare_should_erase_once, setup),
+        cmocka_unit_test_setup(test_decayed_record_should_be_reported, setup),
+        cmocka_unit_test_setup(test_uncommitted_pages_should_not_count, setup),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
