@@ -197,13 +197,11 @@ def main() -> None:
         lines.append("")
     lines += ["Wall-clock figures (the SIL real-time factor, the CAN load test's latencies) depend on the machine "
               "and its load: `make bench` writes them to `build/bench/wallclock.md`, not here.", ""]
-    target = out / "bench_target.md"
-    if target.exists():
-        lines += ["## On the target (Cortex-M4 / M0+ in QEMU)", "",
-                  f"From `make test-target` ({target.name}, copied here as it was when `make bench` ran):", ""]
-        body = target.read_text().splitlines()
-        lines += [("#" + ln) if ln.startswith("#") else ln for ln in body]
-        lines.append("")
+    # the target's figures stay in the file make test-target writes: a copy here went stale with every
+    # make test-target run that came after make bench
+    lines += ["## On the target (Cortex-M4 / M0+ in QEMU)", "",
+              "Instructions per step and per control tick on the Cortex-M4F and M0+, image sizes and the worst "
+              "stack path: `results/bench_target.md`, written by `make test-target`.", ""]
     (out / "bench.md").write_text("\n".join(lines))
     print(f"bench: wrote {out / 'bench.md'} and {out / 'bench.json'}")
     write_wallclock(Path(args.wallclock_out), rtf, Path(args.vcan))
