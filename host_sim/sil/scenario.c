@@ -22,6 +22,7 @@ typedef struct {
     int sensor_delay_line, actuator_delay_line;
     int shape_line, duration_line, noise_sine_line;
     int traj_line[24]; /* line of each key of traj_keys (0: not given) */
+    int limiter_line;  /* line of [trajectory] limiter (0: not given) */
 } ctx_t;
 
 static const char *const drift_keys[SIL_DRIFT_COUNT] = {
@@ -225,6 +226,7 @@ static int on_trajectory(ctx_t *c, const char *sec, const char *key, const char 
         return fail(c, line, sec, key, "'%s' is not one of sine, trapezoid, step, hold, multisine", val);
     }
     if (KEY("trajectory", "limiter")) {
+        c->limiter_line = line;
         if (strcmp(val, "ecu") == 0) {
             t->limiter = 1;
         } else if (strcmp(val, "none") == 0) {
@@ -516,6 +518,11 @@ int sil_scenario_load(const char *path, sil_scenario_t *s, char *err, size_t err
         return -1;
     }
     if (check_traj_keys(&c, last, err, errlen) != 0) {
+        return -1;
+    }
+    if (s->traj.limiter && s->traj.shape == SIL_TRAJ_MULTISINE) {
+        snprintf(err, errlen, "%s:%d: [trajectory] limiter: the ECU has no multisine (sine, trapezoid, step, hold)",
+                 path, c.limiter_line);
         return -1;
     }
     if (s->traj.has_start && !s->traj.limiter) {
