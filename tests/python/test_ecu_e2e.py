@@ -17,6 +17,7 @@ Each test uses its own multicast group, so runs on one host do not mix.
 import csv
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -30,6 +31,37 @@ ROOT = Path(__file__).resolve().parents[2]
 ECU = ROOT / "build" / "linux" / "assg_ecu"
 SIL = ROOT / "build" / "host" / "assg_sil"
 BIN = Path(sys.executable).parent
+STATUS_ID = 577  # Status of node 1 (firmware/can/assg.dbc)
+
+
+def wait_ecu_ready(group: str, port: int | None = None, timeout: float = 15.0) -> None:
+    """Readiness of a vECU just started: wait for its first Status frame on the bus (not a sleep)."""
+    import can
+    from assg_tools.can import busopt
+    kw = {"port": port} if port is not None else {}
+    deadline = time.monotonic() + timeout
+    with busopt.own_group_only(can.Bus(interface="udp_multicast", channel=group, **kw)) as bus:
+        while time.monotonic() < deadline:
+            m = bus.recv(timeout=0.2)
+            if m is not None and m.arbitration_id == STATUS_ID:
+                return
+    raise AssertionError(f"the vECU on {group}:{port or 'default port'} sent no Status frame within {timeout} s")
+
+
+def wait_logger_ready(proc: subprocess.Popen, timeout: float = 15.0) -> None:
+    """Readiness of assg-log (run with --progress): its first progress line that counts frames
+    received, read from its stderr (not a sleep)."""
+    import select
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        ready, _, _ = select.select([proc.stderr], [], [], 0.2)
+        if ready:
+            line = proc.stderr.readline()
+            if not line:
+                break
+            if re.search(r"\b[1-9][0-9]* frames", line):
+                return
+    raise AssertionError(f"assg-log printed no progress line with frames within {timeout} s")
 # The ECU runs the SIL's reference and controller in the same fixed point.  What
 # differs from the SIL run: the sensor noise sequence is shifted by the ticks the
 # ECU idled before the master started the run (about a second), and the Error
@@ -59,7 +91,7 @@ def ecu(group, tmp_path):
     p = subprocess.Popen([str(ECU), "--can", f"udp_multicast:{group}", "--scenario", str(ROOT / "scenarios" / "sine.ini"),
                           "--set", "can.telem_fast_ms=1", "--metrics", "--freeze-idle"],
                          cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    time.sleep(0.3)
+    wait_ecu_ready(group)
     yield p
     if p.poll() is None:
         p.send_signal(signal.SIGTERM)
@@ -102,9 +134,9 @@ def run_rmse_from_log(path: Path, n_run: int = 10000) -> tuple[float, int, float
 @pytest.mark.slow  # a 10 s run in real time
 def test_a_logged_sine_run_should_match_the_sil(group, ecu, tmp_path):
     log = subprocess.Popen([str(BIN / "assg-log"), "-i", "udp_multicast", "-c", group, "--duration", "13",
-                            "--progress", "0", str(tmp_path / "run.blf"), "--decoded", str(tmp_path / "run.csv")],
+                            "--progress", "0.2", str(tmp_path / "run.blf"), "--decoded", str(tmp_path / "run.csv")],
                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    time.sleep(0.5)
+    wait_logger_ready(log)
     r = ctl(group, "run", "--shape", "sine", "--controller", E2E_CTL, "--duration", "10", "--quiet")
     assert r.returncode == 0, r.stderr
     _, err = log.communicate(timeout=30)
@@ -200,7 +232,7 @@ def ecu_port(mcast_addr):
     p = subprocess.Popen([str(ECU), "--can", f"udp_multicast:{group}:{port}", "--scenario",
                           str(ROOT / "scenarios" / "sine.ini"), "--set", "can.telem_fast_ms=1", "--freeze-idle"],
                          cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    time.sleep(0.3)
+    wait_ecu_ready(group, port)
     yield group, port
     if p.poll() is None:
         p.send_signal(signal.SIGTERM)
@@ -248,9 +280,9 @@ def test_a_sine_started_away_should_stay_in_its_range_and_join_it(ecu_port, tmp_
     assert r.returncode == 0, r.stderr  # the frozen idle plant then stays at 200 mm
     log = subprocess.Popen([str(BIN / "assg-log"), "-i", "udp_multicast", "-c", group, "--bus-arg", f"port={port}",
                             "--duration", "7",
-                            "--progress", "0", str(tmp_path / "run.blf"), "--decoded", str(tmp_path / "run.csv")],
+                            "--progress", "0.2", str(tmp_path / "run.blf"), "--decoded", str(tmp_path / "run.csv")],
                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    time.sleep(0.5)
+    wait_logger_ready(log)
     r = ctlp(ecu_port, "run", "--shape", "sine", "--duration", "4", "--quiet")
     assert r.returncode == 0, r.stderr
     _, err = log.communicate(timeout=30)
