@@ -525,6 +525,12 @@ int sil_scenario_load(const char *path, sil_scenario_t *s, char *err, size_t err
                  path, c.limiter_line);
         return -1;
     }
+    if (!s->traj.limiter && (traj_key_line(&c, "v_max_mm_s") != 0 || traj_key_line(&c, "a_max_mm_s2") != 0)) {
+        const int l = traj_key_line(&c, "v_max_mm_s");
+        snprintf(err, errlen, "%s:%d: [trajectory] %s: needs limiter = ecu (the analytic shape has no limits)", path,
+                 (l != 0) ? l : traj_key_line(&c, "a_max_mm_s2"), (l != 0) ? "v_max_mm_s" : "a_max_mm_s2");
+        return -1;
+    }
     if (s->traj.has_start && !s->traj.limiter) {
         snprintf(err, errlen, "%s:%d: [trajectory] start_m: needs limiter = ecu (without it the run starts on the shape)",
                  path, traj_key_line(&c, "start_m"));

@@ -295,3 +295,21 @@ def test_the_ecu_limiter_key_runs_the_ecus_reference_and_checks_its_inputs(tmp_p
                       .replace("amplitude_m = 0.05\nfrequency_hz = 1\n", ""), "no multisine")):
         r = run(["--scenario", str(write(tmp_path, bad, "bad.ini")), "--controller", "pid"])
         assert r.returncode != 0 and msg in r.stderr, r.stderr
+
+
+def test_the_limiters_keys_without_limiter_ecu_are_refused_at_their_line(tmp_path):
+    """[trajectory] v_max_mm_s, a_max_mm_s2 and start_m only act with limiter = ecu: without it they
+    would be taken and ignored (issue 26: every input honoured or refused); a multisine with the
+    limiter is refused at the limiter's line."""
+    lines = GOOD.splitlines()
+    at = lines.index("frequency_hz = 1") + 2  # 1-based line of a key added after it
+    for key in ("v_max_mm_s = 500", "a_max_mm_s2 = 800", "start_m = 0.2"):
+        text = GOOD.replace("frequency_hz = 1\n", f"frequency_hz = 1\n{key}\n")
+        r = run(["--scenario", str(write(tmp_path, text, "k.ini")), "--controller", "pid"])
+        name = key.split(" =")[0]
+        assert r.returncode == 1 and f"k.ini:{at}: [trajectory] {name}: needs limiter = ecu" in r.stderr, r.stderr
+    ms = (GOOD.replace("shape = sine", "shape = multisine\nsines = 0.01:1\nlimiter = ecu")
+          .replace("amplitude_m = 0.05\nfrequency_hz = 1\n", ""))
+    at = ms.splitlines().index("limiter = ecu") + 1
+    r = run(["--scenario", str(write(tmp_path, ms, "m.ini")), "--controller", "pid"])
+    assert r.returncode == 1 and f"m.ini:{at}: [trajectory] limiter: the ECU has no multisine" in r.stderr, r.stderr
