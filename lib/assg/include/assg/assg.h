@@ -17,6 +17,7 @@
 #include "assg/gm11.h"
 #include "assg/sgp.h"
 #include "assg/assg_ctrl.h"
+#include "assg/adrc.h"
 #include "assg/metrics.h"
 
 #endif /* ASSG_ASSG_H */
