@@ -18,6 +18,7 @@
 #include "assg/sgp.h"
 #include "assg/assg_ctrl.h"
 #include "assg/adrc.h"
+#include "assg/smithpid.h"
 #include "assg/metrics.h"
 
 #endif /* ASSG_ASSG_H */
