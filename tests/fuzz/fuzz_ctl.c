@@ -1,7 +1,8 @@
 /*
  * libFuzzer targets of the controller library's API (issue 24), one per
  * controller and number build: compiled with -DFUZZ_CTL=FZ_PID (FZ_FPID,
- * FZ_SMCPID, FZ_ASPID, FZ_ASSG) and ASSG_FIXED 0 or 1 (mk/can.mk); a short run
+ * FZ_SMCPID, FZ_ASPID, FZ_ASSG, FZ_ADRC, FZ_SMITHPID) and ASSG_FIXED 0 or 1
+ * (mk/can.mk); a short run
  * in `make test` (fuzz-short), a long one in `make fuzz`.
  *
  * An input is a configuration, drawn from its bytes so that the init accepts
@@ -31,7 +32,7 @@
 #include "fuzz_ctl.h"
 
 #ifndef FUZZ_CTL
-#error "compile with -DFUZZ_CTL=FZ_PID (FZ_FPID, FZ_SMCPID, FZ_ASPID, FZ_ASSG)"
+#error "compile with -DFUZZ_CTL=FZ_PID (FZ_FPID, FZ_SMCPID, FZ_ASPID, FZ_ASSG, FZ_ADRC, FZ_SMITHPID)"
 #endif
 #ifndef ASSG_FIXED
 #define ASSG_FIXED 0
@@ -171,6 +172,18 @@ static void draw_cfg(rd_t *r, fz_cfg_t *c)
     c->r_scale = pmag(r, 4);
     c->dr_scale = pmag(r, 8);
     c->de_tau = grid(mag(r, 0) / 64.0);
+#if FUZZ_CTL == FZ_ADRC || FUZZ_CTL == FZ_SMITHPID
+    /* drawn last and only here, so that the other targets read their corpora as before */
+    c->omega_o = pmag(r, 14);                          /* omega T beyond 1 is refused */
+    c->omega_c = pmag(r, 12);
+    c->b0 = big(r, 14);
+    c->rd_max = mag(r, 14);
+    c->rdd_max = mag(r, 14);
+    c->kv = big(r, 8);
+    c->tau_m = grid(mag(r, 0) / 8.0);
+    c->t_f = grid(mag(r, 0) / 8.0);
+    c->delay = u8(r) % 40u;                            /* beyond ASSG_SMITHPID_DELAY_MAX (32) is refused */
+#endif
 }
 
 /* a value for r or y: mostly inside the range, now and then at an end or beyond it */

@@ -16,6 +16,8 @@
 #define FZ_SMCPID 2
 #define FZ_ASPID 3
 #define FZ_ASSG 4
+#define FZ_ADRC 5
+#define FZ_SMITHPID 6
 
 /* a configuration of any of the five controllers (the fields a controller does not have are ignored) */
 typedef struct {
@@ -28,6 +30,9 @@ typedef struct {
     uint8_t n1, n2;                                  /* ASSG: the GM windows */
     double level1, level2, delta_min, delta_max, delta_init, k_sg, comp_limit, preview, pred_weight;
     double sgp_e_scale, sgp_de_scale, r_scale, dr_scale, de_tau;
+    double omega_o, omega_c, b0, rd_max, rdd_max;    /* ADRC (rd, rdd: the adapter derives them from r) */
+    double kv, tau_m, t_f;                           /* SMITHPID (and the PID fields above) */
+    uint32_t delay;
 } fz_cfg_t;
 
 /* what one step gave */

@@ -18,10 +18,15 @@ static union {
     assg_smcpid_t smc;
     assg_aspid_t aspid;
     assg_ctrl_t assg;
+    assg_adrc_t adrc;
+    assg_smithpid_t smith;
 } inst, before;
 static assg_real_t u_lo, u_hi, y_lo, y_hi, r_lo, r_hi; /* the loop's limits and the declared input ranges */
 static assg_real_t kbound[3][2];                       /* the gains' bounds (ASPID, ASSG; FPID: [0, k0 + dk]) */
 static assg_real_t comp;                               /* ASSG: |du| <= comp_limit */
+/* ADRC: the reference's derivatives, formed here from the r sequence (differences over dt, clipped
+ * to 1.25 times their bounds, so that some lie beyond them and must be refused) */
+static double fz_dt, rd_bound, rdd_bound, r_prev, rd_prev;
 
 static void fail(const char *what, double r, double y, double u, int st)
 {
@@ -201,6 +206,41 @@ int fz_init(int ctl, const fz_cfg_t *c)
         st = assg_ctrl_init(&inst.assg, &a);
         break;
     }
+    case FZ_ADRC: {
+        assg_adrc_cfg_t a;
+        memset(&a, 0, sizeof a);
+        a.loop = loop_cfg(c);
+        a.omega_o = rv(c->omega_o);
+        a.omega_c = rv(c->omega_c);
+        a.b0 = rv(c->b0);
+        a.rd_max = rv(c->rd_max);
+        a.rdd_max = rv(c->rdd_max);
+        set_ranges(&a.loop);
+        fz_dt = (double)c->dt_us * 1e-6;
+        rd_bound = assg_to_double(a.rd_max);
+        rdd_bound = assg_to_double(a.rdd_max);
+        r_prev = 0.0;
+        rd_prev = 0.0;
+        st = assg_adrc_init(&inst.adrc, &a);
+        break;
+    }
+    case FZ_SMITHPID: {
+        assg_smithpid_cfg_t p;
+        memset(&p, 0, sizeof p);
+        p.pid.loop = loop_cfg(c);
+        p.pid.kp = rv(c->kp);
+        p.pid.ki = rv(c->ki);
+        p.pid.kd = rv(c->kd);
+        p.pid.i_min = rv(c->i_min);
+        p.pid.i_max = rv(c->i_max);
+        p.kv = rv(c->kv);
+        p.tau_m = rv(c->tau_m);
+        p.t_f = rv(c->t_f);
+        p.delay = c->delay;
+        set_ranges(&p.pid.loop);
+        st = assg_smithpid_init(&inst.smith, &p);
+        break;
+    }
     default:
         break;
     }
@@ -243,10 +283,20 @@ static void check_aspid(const assg_aspid_t *a, double r, double y, double u)
     }
 }
 
+static double clip(double x, double b)
+{
+    return (x > b) ? b : ((x < -b) ? -b : x);
+}
+
 void fz_step(double rd, double yd, fz_out_t *o)
 {
     const assg_real_t r = rv(rd), y = rv(yd);
-    const int in_range = (y >= y_lo && y <= y_hi && r >= r_lo && r <= r_hi) ? 1 : 0;
+    /* ADRC's reference derivatives (see fz_init) */
+    const double drd = clip((rd - r_prev) / fz_dt, 1.25 * rd_bound), ddrd = clip((drd - rd_prev) / fz_dt, 1.25 * rdd_bound);
+    const assg_real_t dr = rv(drd), ddr = rv(ddrd);
+    const int d_in = (kind != FZ_ADRC) || (assg_to_double(dr) >= -rd_bound && assg_to_double(dr) <= rd_bound &&
+                                           assg_to_double(ddr) >= -rdd_bound && assg_to_double(ddr) <= rdd_bound);
+    const int in_range = (y >= y_lo && y <= y_hi && r >= r_lo && r <= r_hi && d_in) ? 1 : 0;
     assg_real_t u = ASSG_R(12345.0);
     assg_ctrl_info_t ci;
     assg_fpid_info_t fi;
@@ -293,6 +343,18 @@ void fz_step(double rd, double yd, fz_out_t *o)
         }
         sd = dir(inst.assg.aspid.smc.loop.sat_dir);
         (void)assg_ctrl_saturations(&inst.assg, &sat);
+        break;
+    case FZ_ADRC:
+        st = assg_adrc_step(&inst.adrc, r, dr, ddr, y, &u, NULL);
+        r_prev = rd;
+        rd_prev = drd;
+        sd = dir(inst.adrc.loop.sat_dir);
+        sat = inst.adrc.loop.sat;
+        break;
+    case FZ_SMITHPID:
+        st = assg_smithpid_step(&inst.smith, r, y, &u, NULL);
+        sd = dir(inst.smith.pid.loop.sat_dir);
+        sat = inst.smith.pid.loop.sat;
         break;
     default:
         fail("no instance", rd, yd, 0.0, st);
