@@ -458,7 +458,7 @@ static cl_result_t adrc_closed_loop(double r0, double r1, double q, double t_loa
 
 static void test_adrc_closed_loop_should_reject_a_step_load_with_zero_steady_error(void **state)
 {
-    /* a 50 rpm input load (a 3 kN-class force on the EHA) at 1 s, set point 250 mm */
+    /* a 50 rpm input load (in command units: a speed the motor must hold against it) at 1 s, set point 250 mm */
     const cl_result_t res = adrc_closed_loop(250.0, 250.0, 50.0, 1.0, 0);
     (void)state;
     print_message("adrc load: peak %.4g mm, final %.3g mm\n", res.peak_dev, res.final_err);
