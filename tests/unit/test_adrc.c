@@ -266,6 +266,35 @@ static void test_adrc_model_gains_should_be_herbsts(void **state)
     assert_near(m.L[2], 17411.0, 2.0);
 }
 
+/* the premise of the comparison's tolerance: every coefficient of init lies within rho |c| + 2 LSB of its
+ * exact value (from the double model: Ackermann's L, the ZOH's Gamma, Gao's gains) */
+static void test_adrc_init_should_compute_its_coefficients_within_rho(void **state)
+{
+    const double rho = ASSG_FIXED ? 2e-5 : 2e-6;
+    const double lc = ASSG_FIXED ? 2.0 * ASSG_COEF_LSB : 0.0, lr = ASSG_FIXED ? 2.0 * ASSG_REAL_LSB : 0.0;
+    assg_adrc_t s;
+    assg_adrc_cfg_t c = base_cfg();
+    ref_adrc_t m;
+    int k;
+    (void)state;
+    for (k = 0; k < 3; k++) {
+        static const double wo[3] = { 300.0, 50.0, 990.0 }, wc[3] = { 50.0, 5.0, 200.0 };
+        c.omega_o = R(wo[k]);
+        c.omega_c = R(wc[k]);
+        assert_int_equal(assg_adrc_init(&s, &c), ASSG_OK);
+        ref_init(&m, DT, wo[k], wc[k], tr(c.b0), -600.0, 600.0);
+        assert_near(tc(s.t), DT, rho * DT + lc);
+        assert_near(tc(s.g1), m.gam[0], rho * m.gam[0] + lc);
+        assert_near(tc(s.g2), m.gam[1], rho * m.gam[1] + lc);
+        assert_near(tc(s.l1), m.L[0], rho * m.L[0] + lc);
+        assert_near(tr(s.l2), m.L[1], rho * m.L[1] + lr);
+        assert_near(tr(s.l3b), m.L[2] / m.b0, rho * m.L[2] / m.b0 + lr);
+        assert_near(tr(s.kp_b), m.kp / m.b0, rho * m.kp / m.b0 + lr);
+        assert_near(tr(s.kd_b), m.kd / m.b0, rho * m.kd / m.b0 + lr);
+        assert_near(tc(s.inv_b0), 1.0 / m.b0, rho / m.b0 + lc);
+    }
+}
+
 /* planted errors of the model, which the comparison must catch */
 enum { MUT_NONE, MUT_L2_SIGN, MUT_B0, MUT_FEED_RAW, MUT_N };
 
@@ -495,6 +524,7 @@ int main(void)
         cmocka_unit_test(test_adrc_init_should_refuse_bad_configs),
         cmocka_unit_test(test_adrc_step_should_refuse_bad_input_and_keep_its_state),
         cmocka_unit_test(test_adrc_model_gains_should_be_herbsts),
+        cmocka_unit_test(test_adrc_init_should_compute_its_coefficients_within_rho),
         cmocka_unit_test(test_adrc_step_should_match_a_double_precision_model),
         cmocka_unit_test(test_adrc_comparison_should_catch_planted_errors),
         cmocka_unit_test(test_adrc_closed_loop_should_reject_a_step_load_with_zero_steady_error),

@@ -220,6 +220,44 @@ static void test_smithpid_model_should_meet_its_conditions(void **state)
     assert_near(m.kappa - 1.0, 7.0 * (1.0 - m.c), 1e-12); /* the library's d (1 - c) */
 }
 
+/* the premise of the comparison's tolerance: the coefficients of init within rho |c| + 2 LSB; the poles
+ * a = exp(-T / tau) within a (T / tau) rho_T + 4 LSB, rho_T the relative error of T (fixed: 134218 / 2^27 s
+ * for 1 ms, 2.03e-6), which is at most rho_a = 5e-7 for the comparison's tau_m = 10 ms, t_f = 5 ms */
+static void test_smithpid_init_should_compute_its_coefficients_within_rho(void **state)
+{
+    const double rho = ASSG_FIXED ? 2e-5 : 2e-6, rho_t = ASSG_FIXED ? 2.1e-6 : 2e-7;
+    const double l4 = ASSG_FIXED ? 4.0 * ASSG_COEF_LSB : 4.0 * 0x1p-24;
+    const double lc = ASSG_FIXED ? 2.0 * ASSG_COEF_LSB : 0.0, lr = ASSG_FIXED ? 2.0 * ASSG_REAL_LSB : 0.0;
+    assg_smithpid_t s;
+    assg_smithpid_cfg_t c = base_cfg();
+    int k;
+    (void)state;
+    for (k = 0; k < 3; k++) {
+        static const double tau[3] = { 0.01, 0.1, 0.002 }, tf[3] = { 0.005, 0.05, 0.0005 };
+        static const uint32_t d[3] = { 7u, 32u, 1u };
+        double kv, tm, t_f, a, cc, da, dc;
+        c.tau_m = R(tau[k]);
+        c.t_f = R(tf[k]);
+        c.delay = d[k];
+        assert_int_equal(assg_smithpid_init(&s, &c), ASSG_OK);
+        kv = tr(c.kv);
+        tm = tr(c.tau_m);
+        t_f = tr(c.t_f);
+        a = exp(-DT / tm);
+        cc = exp(-DT / t_f);
+        da = a * (DT / tm) * rho_t + l4;
+        dc = cc * (DT / t_f) * rho_t + l4;
+        assert_near(tc(s.kvt), kv * DT, rho * kv * DT + lc);
+        assert_near(tc(s.a), a, da);
+        assert_near(tc(s.gl), kv * tm * (1.0 - a), rho * kv * tm * (1.0 - a) + lc);
+        assert_near(tc(s.c), cc, dc);
+        assert_near(tr(s.kq), d[k] * (1.0 - cc), d[k] * dc + lr);
+        if (k == 0) {
+            assert_true(da <= 5e-7 && dc <= 5e-7); /* the rho_a of sp_compare */
+        }
+    }
+}
+
 enum { MUT_NONE, MUT_CLASSIC, MUT_DELAY, MUT_KV, MUT_N };
 
 /*
@@ -387,6 +425,7 @@ int main(void)
         cmocka_unit_test(test_smithpid_step_should_refuse_bad_input_and_keep_its_state),
         cmocka_unit_test(test_smithpid_with_no_delay_should_be_the_pid),
         cmocka_unit_test(test_smithpid_model_should_meet_its_conditions),
+        cmocka_unit_test(test_smithpid_init_should_compute_its_coefficients_within_rho),
         cmocka_unit_test(test_smithpid_prediction_should_match_a_double_precision_model),
         cmocka_unit_test(test_smithpid_comparison_should_catch_planted_errors),
         cmocka_unit_test(test_smithpid_closed_loop_should_reject_a_step_load_where_the_classic_one_does_not),
