@@ -12,7 +12,7 @@
  *
  * Discrete form (Herbst 2013, "A simulative study on active disturbance
  * rejection control (ADRC) as a control tool for practitioners", Electronics
- * 2(3):246-279: the current observer, ZOH of the extended model):
+ * 2(3):246, 2013: the current observer, ZOH of the extended model):
  *
  *   Phi = [1 T T^2/2; 0 1 T; 0 0 1], Gamma = [b0 T^2/2; b0 T; 0], C = [1 0 0]
  *   predict  x- = Phi z(k-1) + Gamma u_sat(k-1)
