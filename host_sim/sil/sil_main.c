@@ -3,8 +3,12 @@
  *
  *   assg_sil --scenario FILE --controller pid|fpid|smcpid|assg [--params FILE]
  *            [--plant FILE] [--fixed] [--csv OUT] [--set section.key=value ...]
+ *            [--abort-above RMSE_M]
  *
- * Prints one JSON line of metrics.  Scenario transport delays ([sensor] and
+ * Prints one JSON line of metrics.  With --abort-above the run stops at the first step
+ * where the RMSE over the whole duration is sure to exceed RMSE_M (the running sum of
+ * squared errors over the run's step count): the line then says "aborted": true and
+ * rmse_m is that lower bound (the tuner uses it for candidates that cannot win).  Scenario transport delays ([sensor] and
  * [actuator] delay_s) are ring buffers here, in the runner, not in the
  * controller; [drift] changes plant parameters during the run through
  * eha_plant_set_params() at every control step where they change.  The controller works in mm and rpm; the
@@ -134,11 +138,13 @@ static void usage(const char *argv0)
     fprintf(stderr,
             "usage: %s --scenario FILE --controller pid|fpid|smcpid|assg [--params FILE]\n"
             "          [--plant FILE] [--fixed] [--csv OUT] [--set section.key=value ...]\n"
+            "          [--abort-above RMSE_M]\n"
             "  --params  controller parameter file (default params/ctl_<controller>.ini)\n"
             "  --plant   plant parameter file (default params/eha_default.ini)\n"
             "  --fixed   run the fixed-point build of the library\n"
             "  --csv     write one row per control step\n"
-            "  --set     override one controller parameter (repeatable)\n",
+            "  --set     override one controller parameter (repeatable)\n"
+            "  --abort-above  stop once the run's RMSE is sure to exceed this [m] (> 0)\n",
             argv0);
 }
 
@@ -273,6 +279,7 @@ typedef struct {
     const char *scen_path, *ctl_name, *params_path, *csv_path, *plant_path;
     const char *sets[64];
     int n_sets, want_fixed;
+    double abort_above_m; /* 0: run to the end */
     char default_params[256];
 } sil_args_t;
 
@@ -317,6 +324,15 @@ static int parse_args(int argc, char **argv, sil_args_t *a)
                 return 2;
             }
             a->sets[a->n_sets++] = argv[++i];
+        } else if (strcmp(o, "--abort-above") == 0 && has_val) {
+            char *end = NULL;
+            const char *v = argv[++i];
+            errno = 0;
+            a->abort_above_m = strtod(v, &end);
+            if (end == v || *end != '\0' || errno != 0 || !isfinite(a->abort_above_m) || !(a->abort_above_m > 0.0)) {
+                fprintf(stderr, "assg_sil: --abort-above '%s': expected a finite RMSE in metres > 0\n", v);
+                return 2;
+            }
         } else if (strcmp(o, "--fixed") == 0) a->want_fixed = 1;
         else if (strcmp(o, "-h") == 0 || strcmp(o, "--help") == 0) {
             usage(argv[0]);
@@ -579,7 +595,7 @@ static void json_num(const char *key, double x, int digits)
 }
 
 /* the metrics as one JSON object on stdout; a metric the run does not define is null */
-static void print_result(const sil_run_t *run, const char *ctl_name)
+static void print_result(const sil_run_t *run, const char *ctl_name, long steps_run)
 {
     const sil_scenario_t *sc = &run->sc;
     const sil_bound_time_t *bt = &run->bt;
@@ -599,6 +615,7 @@ static void print_result(const sil_run_t *run, const char *ctl_name)
     json_num("u_hf_rms_rpm", sqrt(run->hf_sq / n), 9);
     json_num("u_tv_rpm_per_s", run->tv / (n * run->dt), 9);
     json_num("hf_corner_hz", run->fc_hz, 6);
+    printf(", \"aborted\": %s, \"steps_run\": %ld", steps_run < run->n_steps ? "true" : "false", steps_run);
     printf(", \"sensor_delay_steps\": %ld, \"actuator_delay_steps\": %ld, \"drifting_params\": %d",
            sc->sensor_delay_ticks, sc->actuator_delay_ticks, sc->n_drift);
     if (run->ctl.kind == SIL_CTL_ASSG) {
@@ -642,11 +659,16 @@ int main(int argc, char **argv)
             }
             return 1;
         }
+        /* --abort-above: sq only grows, so sqrt(sq / n_steps) bounds the final RMSE from below */
+        if (args.abort_above_m > 0.0 && run.sq > args.abort_above_m * args.abort_above_m * (double)run.n_steps) {
+            k++;
+            break;
+        }
     }
     if (run.csv != NULL && fclose(run.csv) != 0) {
         fprintf(stderr, "assg_sil: error writing %s\n", args.csv_path);
         return 1;
     }
-    print_result(&run, args.ctl_name);
+    print_result(&run, args.ctl_name, k);
     return 0;
 }

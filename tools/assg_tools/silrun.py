@@ -130,6 +130,7 @@ class SilJob:
     csv: str | os.PathLike | None = None
     sets: Mapping[str, float | int | str] | Sequence[str] = field(default_factory=dict)
     tag: object = None  # free use by the caller (e.g. an index)
+    abort_above_m: float | None = None  # --abort-above: stop once the RMSE is sure to exceed it
 
 
 def build_command(
@@ -143,6 +144,7 @@ def build_command(
     csv: str | os.PathLike | None = None,
     sets: Mapping[str, float | int | str] | Sequence[str] = (),
     root: str | os.PathLike | None = None,
+    abort_above_m: float | None = None,
 ) -> list[str]:
     """The runner's argument vector; relative paths are taken relative to ``root``."""
     if controller not in CONTROLLERS:
@@ -170,6 +172,8 @@ def build_command(
         raise ValueError(f"{len(items)} --set options: the runner takes at most 64")
     for s in items:
         cmd += ["--set", s]
+    if abort_above_m is not None:
+        cmd += ["--abort-above", f"{float(abort_above_m):.9g}"]
     return cmd
 
 
@@ -202,11 +206,13 @@ def run(
     sets: Mapping[str, float | int | str] | Sequence[str] = (),
     root: str | os.PathLike | None = None,
     timeout: float = 300.0,
+    abort_above_m: float | None = None,
 ) -> dict:
     """Run the runner once; its JSON result plus ``wall_s`` (and ``csv`` if asked)."""
     root = Path(root) if root is not None else repo_root()
     cmd = build_command(
-        binary, scenario, controller, fixed=fixed, params=params, plant=plant, csv=csv, sets=sets, root=root
+        binary, scenario, controller, fixed=fixed, params=params, plant=plant, csv=csv, sets=sets, root=root,
+        abort_above_m=abort_above_m,
     )
     if not Path(cmd[0]).is_file():
         raise SilError(f"the SIL runner {cmd[0]} does not exist (build it with `make sil-bin`)", cmd)
@@ -250,6 +256,7 @@ def run_job(binary: str | os.PathLike, job: SilJob, root: str | os.PathLike | No
         sets=job.sets,
         root=root,
         timeout=timeout,
+        abort_above_m=job.abort_above_m,
     )
 
 

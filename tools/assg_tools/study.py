@@ -86,6 +86,22 @@ def condition_files(root: Path, out: Path, cond: str, cfg: Config) -> tuple[list
     return tunes, evals
 
 
+def gate_files(root: Path, out: Path, cond: str, duration_s: float | None = None) -> list[Path]:
+    """The gate's scenarios (tune.GATE_SCENARIOS) with the condition appended."""
+    cfile = root / STUDY_DIR / f"{cond}.ini"
+    d = out / "scenarios" / cond
+    return [compose(root / s, cfile, d / Path(s).name, duration_s) for s in tune.GATE_SCENARIOS]
+
+
+def gate_for(binary: Path, root: Path, controller: str, cond: str, scenarios: Sequence[Path], plant_file: Path,
+             derived_dir: Path) -> tune.Gate:
+    """The acceptance gate of a condition: its gate scenarios on its plant and that plant's
+    extremes (the drift's end state held, the corners of a drift or mismatch; for nominal the
+    corners of the uncertainty box, as in `make tune`)."""
+    return tune.Gate(binary, controller, root, scenarios, plant_file=plant_file, derived_dir=derived_dir,
+                     extremes=None if cond == "nominal" else ())
+
+
 def tuning_plants(cond: str, plant_file: Path) -> tuple[tune.TunePlant, ...]:
     """nominal: the plants of `make tune` (nominal and the slow corner); every other
     condition: its own plant (the condition file says it)."""

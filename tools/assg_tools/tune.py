@@ -39,13 +39,18 @@ bounds = nominal gains).
 Optimiser: a tuning run cannot lose a point it has seen.
  1. candidates: the initial file (the incumbent), the hand-set start, and the nested
     points of the simpler controllers it contains (ASSG > SMCPID > PID, FPID > PID),
-    mapped into its parameters from their tuned best; all evaluated first;
- 2. CMA-ES (the ``cmaes`` package, seeded) in the unit cube from the best candidate,
-    step size CMA_SIGMA0, default population, until the budget B = BUDGET_PER_PARAM x
-    (number of tuned parameters) is spent or the best J has improved by less than
-    PLATEAU_REL (relative) over 10 + ceil(30 d / population) generations (plateau_generations);
- 3. the best point of all -- candidates included -- is written, so J(result) <=
-    J(incumbent) and J(result) <= J(nested point).  The evaluations used are recorded.
+    mapped into its parameters from their tuned best; all evaluated first (full J);
+ 2. IPOP-CMA-ES (the ``cmaes`` package, seeded; ipop_search) in the unit cube from the best
+    candidate: runs to their convergence test, restarts with a doubled population, until two
+    runs agree (AGREE_REL) or the budget B = BUDGET_PER_PARAM x (number of tuned parameters)
+    is spent; then a bounded Nelder-Mead polish (POLISH_SHARE of B at least).  A search
+    candidate runs the scenario x plant runs only, each with the runner's --abort-above at
+    ABORT_FACTOR x the incumbent's cost of that run (AbortRule); the checks run only for a
+    candidate that beats the incumbent (checks="improving"), so the incumbent has its full J;
+ 3. the finalists (the candidates and the FINALISTS best distinct points of the search) get
+    the full J and the acceptance gate (Gate); the best finalist that passes is written, so
+    J(result) <= J(incumbent) and J(result) <= J(nested point) whenever those pass.  The
+    evaluations, aborts, runner runs and control steps are recorded.
 Every step is deterministic (seeded CMA-ES, deterministic runner), so a seed gives the
 same result on any number of workers.
 """
@@ -55,6 +60,7 @@ from __future__ import annotations
 import argparse
 import atexit
 import contextlib
+import dataclasses
 import datetime as _dt
 import json
 import math
@@ -640,6 +646,7 @@ class Objective:
                 continue
             row = {k: r[k] for k in ("scenario", "rmse_m", "saturations", "step_errors")}
             row["plant"] = spec.plant
+            row["steps_run"] = int(r.get("steps_run", r.get("steps", 0)))
             rmse = float(r["rmse_m"])
             if spec.check_of >= 0:
                 info.append(row)
@@ -686,19 +693,82 @@ class Objective:
             info[k]["cost_m"] = j
         return float(np.mean([cost[k] for k in sorted(cost)])), info
 
-    def _combine(self, res: Sequence[dict | SilError]) -> tuple[float, list[dict]]:
-        return self.combine(res, self.runs, self.chatter_weight)
+    def _combine(self, res: Sequence[dict | SilError], runs: Sequence[RunSpec] | None = None) -> tuple[float, list[dict]]:
+        return self.combine(res, self.runs if runs is None else runs, self.chatter_weight)
 
-    def evaluate(self, cand: Mapping[str, float], workers: int = 1, fixed: bool = False) -> tuple[float, list[dict]]:
+    @property
+    def main_runs(self) -> list[int]:
+        """The indices of the runs of J that are not checks (scenarios x tuning plants)."""
+        return [i for i, r in enumerate(self.runs) if r.check_of < 0]
+
+    def evaluate(self, cand: Mapping[str, float], workers: int = 1, fixed: bool = False, checks: bool = True,
+                 abort: "AbortRule | None" = None) -> tuple[float, list[dict]]:
+        """J of a candidate.  ``checks=False``: the scenario x plant runs only (no fragility
+        and fixed-build check: the search's J, the checks run on the finalists).  ``abort``
+        (with checks=False): the runs go one after the other, each with its --abort-above
+        threshold; the first run that aborts ends the evaluation, and J is the rule's value
+        for an aborted candidate (above every candidate that ran to the end)."""
         sets = self.sets_for(cand)
-        res = silrun.run_many(self.binary, self.jobs(sets, fixed), workers=workers, root=self.root, raise_errors=False)
-        return self._combine(res)
+        jobs = self.jobs(sets, fixed)
+        if checks and abort is None:
+            res = silrun.run_many(self.binary, jobs, workers=workers, root=self.root, raise_errors=False)
+            return self._combine(res)
+        idx = self.main_runs
+        runs = [self.runs[i] for i in idx]
+        if abort is None:
+            res = silrun.run_many(self.binary, [jobs[i] for i in idx], workers=workers, root=self.root,
+                                  raise_errors=False)
+            return self._combine(res, runs)
+        res: list = []
+        done_steps = 0
+        for n, i in enumerate(idx):
+            job = dataclasses.replace(jobs[i], abort_above_m=abort.thresholds[n])
+            try:
+                r = silrun.run_job(self.binary, job, self.root)
+            except SilError as exc:
+                r = exc
+            res.append(r)
+            if isinstance(r, dict) and r.get("aborted"):
+                done_steps += int(r["steps_run"])
+                total = sum(int(x["steps"]) for x in res if isinstance(x, dict))
+                total += int(r["steps"]) * (len(idx) - len(res))  # the runs not started (an estimate)
+                _, info = self._combine(res, runs[: len(res)])
+                info[-1]["aborted"] = True
+                info[-1]["steps_run"] = int(r["steps_run"])
+                return abort.value(done_steps / max(total, 1)), info
+            if isinstance(r, dict):
+                done_steps += int(r["steps"])
+        return self._combine(res, runs)
 
     def evaluate_file(self, params_file: Path, fixed: bool = False, workers: int = 2) -> tuple[float, list[dict]]:
         res = silrun.run_many(
             self.binary, self.jobs({}, fixed, params_file), workers=workers, root=self.root, raise_errors=False
         )
         return self._combine(res)
+
+
+@dataclass(frozen=True)
+class AbortRule:
+    """Early abort of a hopeless candidate: run n of J stops (the runner's --abort-above)
+    once its RMSE is sure to exceed thresholds[n] = factor x the incumbent's cost of that run.
+    A candidate whose runs all finish has an RMSE below factor x the incumbent's cost in every run; an
+    aborted one gets
+    factor x J(incumbent) x (2 - f), f the share of the steps it ran: above all of those,
+    and the earlier it fails the worse it ranks (CMA-ES needs the ranking only)."""
+
+    thresholds: tuple[float, ...]
+    j_floor: float
+
+    def value(self, share_done: float) -> float:
+        return self.j_floor * (2.0 - min(max(share_done, 0.0), 1.0))
+
+    @staticmethod
+    def from_incumbent(info: Sequence[dict], factor: float) -> "AbortRule | None":
+        """The rule for the incumbent's per-run costs (info of its checks=False evaluation)."""
+        costs = [float(r["cost_m"]) for r in info if "cost_m" in r]  # the runs of J (a check has none)
+        if not costs or not all(math.isfinite(c) and 0 < c < FAIL_RMSE_M for c in costs):
+            return None
+        return AbortRule(tuple(factor * c for c in costs), factor * float(np.mean(costs)))
 
 
 def summarise_runs(info: Sequence[dict]) -> dict:
@@ -730,9 +800,231 @@ def summarise_runs(info: Sequence[dict]) -> dict:
     return res
 
 
+# ------------------------------------------------------------------ acceptance gate
+#: the gate's scenarios: neither tuning nor evaluation scenarios (docs/sil.md, "Tuning: the acceptance gate")
+GATE_SCENARIOS = ("scenarios/gate/gate_multisine.ini", "scenarios/gate/gate_steps.ini",
+                  "scenarios/gate/gate_trapezoid.ini")
+#: the scenario whose holds get the spectral test, and the one run on the plant's extremes
+GATE_SPECTRAL = "gate_steps"
+GATE_EXTREMES_ON = "gate_trapezoid"
+#: The limits below were set on the 72 files of the committed study (docs/notes/tuning_cost.md, "The
+#: gate's limits"): the files that ran the evaluation stably stay below a third to two thirds of each
+#: limit, the ones that oscillate there exceed at least two limits by a factor 2 or more.
+#: command above the motor bandwidth: at most GATE_HF_RATIO x the candidate's largest u_hf in its own
+#: tuning runs, or GATE_HF_MIN_RPM, whichever is larger
+GATE_HF_RATIO = 20.0
+GATE_HF_MIN_RPM = 30.0
+#: error energy: RMSE at most GATE_RMSE_RATIO x the candidate's largest RMSE in its own tuning runs
+GATE_RMSE_RATIO = 20.0
+#: a sustained oscillation: a spectral peak of the error in the second half of a hold of the step
+#: train (2 Hz to Nyquist, Hann window) above GATE_OSC_REL x the candidate's largest RMSE in its own
+#: tuning runs (a friction limit cycle of the plant stays below it, an unstable loop does not)
+GATE_OSC_REL = 3.0
+GATE_OSC_FMIN_HZ = 2.0
+
+
+def drift_factors(text: str) -> tuple[dict[str, float], dict[str, float]]:
+    """The [drift] factors of a scenario text at t = 0 and at the end (first and last group of each key)."""
+    sec, first, last = None, {}, {}
+    for line in text.splitlines():
+        t = line.strip()
+        if t.startswith("[") and t.endswith("]"):
+            sec = t[1:-1].strip()
+        elif sec == "drift" and "=" in t and not t.startswith((";", "#")):
+            k, v = (x.strip() for x in t.split("=", 1))
+            groups = v.replace(",", " ").split()
+            if groups:
+                first[k], last[k] = float(groups[0].split(":")[1]), float(groups[-1].split(":")[1])
+    return first, last
+
+
+def with_drift_held(text: str, factors: Mapping[str, float]) -> str:
+    """The scenario text with each [drift] key held at ``factors`` from t = 0."""
+    return ini_text.set_keys(text, {"drift": {k: f"0:{v:g}" for k, v in factors.items()}})
+
+
+def drift_extremes(text: str) -> list[tuple[str, dict[str, float]]]:
+    """The extremes of a condition's plant from its [drift] section: the end state held from
+    t = 0 (when the plant drifts), and the corners, each drifting factor at 1 (the plant file)
+    or at its end value (the mismatch corners; the all-end corner is the end state)."""
+    import itertools
+
+    first, last = drift_factors(text)
+    moving = [k for k in last if last[k] != 1.0]
+    out = []
+    if any(first[k] != last[k] for k in last):
+        out.append(("drift-end", dict(last)))
+    for combo in itertools.product((False, True), repeat=len(moving)):
+        if all(combo):
+            continue
+        f = {k: (last[k] if on else 1.0) for k, on in zip(moving, combo)}
+        f.update({k: last[k] for k in last if k not in moving})
+        name = "corner-" + "-".join(f"{k.replace('_factor', '')}{v:g}" for k, v in f.items() if k in moving)
+        out.append((name, f))
+    return out
+
+
+def box_corners(phys: linear.PlantPhysics) -> tuple[TunePlant, ...]:
+    """The two corners of the sweep's uncertainty box: slow (soft oil, heaviest mass) and fast."""
+    return (
+        TunePlant("corner-slow", {"fluid.bulk_modulus_pa": round_sig(phys.beta_pa * BULK_MODULUS_FACTOR[0]),
+                                  "mechanics.mass_kg": MASS_KG[1]}, "bulk modulus x 0.7, mass 50 kg"),
+        TunePlant("corner-fast", {"fluid.bulk_modulus_pa": round_sig(phys.beta_pa * BULK_MODULUS_FACTOR[1]),
+                                  "mechanics.mass_kg": MASS_KG[0]}, "bulk modulus x 1.3, mass 10 kg"),
+    )
+
+
+@dataclass(frozen=True)
+class GateRun:
+    name: str
+    scenario: Path
+    spectral: bool = False
+
+
+def hold_oscillation(csv_path: Path) -> tuple[float, float]:
+    """The largest spectral peak [m] (and its frequency [Hz]) of the tracking error in the second
+    half of the holds of a run (reference constant for at least 0.4 s), 2 Hz to Nyquist."""
+    a = np.genfromtxt(csv_path, delimiter=",", names=True)
+    t, r, e = a["t_s"], a["ref_m"], a["err_m"]
+    dt = float(t[1] - t[0]) if len(t) > 1 else 1e-3
+    still = np.concatenate([[False], np.abs(np.diff(r)) < 1e-12])
+    best = (0.0, 0.0)
+    i, n = 0, len(t)
+    while i < n:
+        if not still[i]:
+            i += 1
+            continue
+        j = i
+        while j < n and still[j]:
+            j += 1
+        if (j - i) * dt >= 0.4:
+            w = e[i + (j - i) // 2: j]
+            w = w - np.mean(w)
+            win = np.hanning(len(w))
+            amp = 2.0 * np.abs(np.fft.rfft(w * win)) / np.sum(win)
+            f = np.fft.rfftfreq(len(w), dt)
+            band = f >= GATE_OSC_FMIN_HZ
+            if np.any(band):
+                k = int(np.argmax(np.where(band, amp, 0.0)))
+                if amp[k] > best[0]:
+                    best = (float(amp[k]), float(f[k]))
+        i = j
+    return best
+
+
+class Gate:
+    """The acceptance gate of a tuned candidate (docs/sil.md, "Tuning: the acceptance gate"):
+    the gate scenarios on the condition's plant, the extremes run (GATE_EXTREMES_ON) on the
+    corners of the uncertainty box and, for a drifting plant, every gate scenario with the
+    drift's end state held from t = 0.  A candidate passes when no run fails or reports step
+    errors, every run's command above the motor bandwidth and RMSE stay within the ratios to
+    its own tuning runs, and no hold of the step train shows a sustained oscillation."""
+
+    def __init__(self, binary: Path, controller: str, root: Path, scenarios: Sequence[str | Path] = GATE_SCENARIOS,
+                 plant_file: Path | None = None, derived_dir: Path | None = None,
+                 extremes: Sequence[TunePlant] | None = None):
+        self.binary, self.controller, self.root = binary, controller, root
+        self.plant_file = Path(plant_file) if plant_file is not None else root / DEFAULT_PLANT
+        if extremes is None:  # the plant file's: the corners of the uncertainty box
+            extremes = box_corners(linear.read_plant_physics(self.plant_file))
+        d = derived_dir if derived_dir is not None else _derived_dir()
+        d.mkdir(parents=True, exist_ok=True)
+        runs: list[GateRun] = []
+        for sc in scenarios:
+            path = Path(sc) if Path(sc).is_absolute() else root / sc
+            stem = path.stem
+            spectral = stem == GATE_SPECTRAL
+            runs.append(GateRun(stem, path, spectral=spectral))
+            text = path.read_text(encoding="utf-8")
+            for name, f in drift_extremes(text):
+                if name != "drift-end" and stem != GATE_EXTREMES_ON:
+                    continue  # the corners on one scenario, the end state on all
+                out = d / f"{path.parent.name}_{stem}@{name}.ini"
+                _write_atomic(out, with_drift_held(text, f))
+                runs.append(GateRun(f"{stem}@{name}", out, spectral=spectral))
+            if stem == GATE_EXTREMES_ON:
+                for p in extremes:
+                    runs.append(GateRun(f"{stem}@{p.name}", scenario_on_plant(path, p, d)))
+        self.runs = tuple(runs)
+        self.csv_dir = d
+
+    def describe(self) -> dict:
+        return {"runs": [r.name for r in self.runs], "hf_ratio": GATE_HF_RATIO, "hf_min_rpm": GATE_HF_MIN_RPM,
+                "rmse_ratio": GATE_RMSE_RATIO, "osc_rel": GATE_OSC_REL, "osc_fmin_hz": GATE_OSC_FMIN_HZ}
+
+    def check(self, sets: Mapping[str, float], params_file: Path, own: Sequence[dict]) -> dict:
+        """The verdict on one candidate (its --set options over params_file); ``own``: the rows
+        of its tuning runs (Objective.combine's info)."""
+        base = [r for r in own if "cost_m" in r and not r.get("failed")]
+        hf_own = max((float(r.get("u_hf_rms_rpm", 0.0)) for r in base), default=0.0)
+        rmse_own = max((float(r["rmse_m"]) for r in base), default=math.inf)
+        hf_lim = max(GATE_HF_RATIO * hf_own, GATE_HF_MIN_RPM)
+        rmse_lim = GATE_RMSE_RATIO * rmse_own
+        reasons, rows = [], []
+        for g in self.runs:
+            csv = None
+            if g.spectral:
+                fd, tmp = tempfile.mkstemp(dir=self.csv_dir, prefix=".gate-", suffix=".csv")
+                os.close(fd)
+                csv = Path(tmp)
+            try:
+                r = silrun.run(self.binary, g.scenario, self.controller, params=params_file, plant=self.plant_file,
+                               sets=sets, root=self.root, csv=csv)
+            except SilError as exc:
+                reasons.append(f"{g.name}: the run failed ({exc.reason})")
+                rows.append({"run": g.name, "failed": True})
+                continue
+            finally:
+                if csv is not None and not csv.exists():
+                    csv = None
+            row = {"run": g.name, "rmse_m": r["rmse_m"], "u_hf_rms_rpm": r["u_hf_rms_rpm"],
+                   "step_errors": r["step_errors"]}
+            if int(r["step_errors"]) > 0:
+                reasons.append(f"{g.name}: {r['step_errors']} step errors")
+            if not float(r["u_hf_rms_rpm"]) <= hf_lim:
+                reasons.append(f"{g.name}: {r['u_hf_rms_rpm']:.4g} rpm above the motor bandwidth (limit {hf_lim:.4g}: "
+                               f"{GATE_HF_RATIO:g} x its tuning runs' {hf_own:.4g})")
+            if not float(r["rmse_m"]) <= rmse_lim:
+                reasons.append(f"{g.name}: RMSE {r['rmse_m'] * 1e3:.4g} mm (limit {rmse_lim * 1e3:.4g} mm: "
+                               f"{GATE_RMSE_RATIO:g} x its tuning runs' {rmse_own * 1e3:.4g} mm)")
+            if csv is not None:
+                try:
+                    amp, f = hold_oscillation(csv)
+                finally:
+                    with contextlib.suppress(OSError):
+                        csv.unlink()
+                row["hold_peak_m"], row["hold_peak_hz"] = amp, f
+                if not amp <= GATE_OSC_REL * rmse_own:
+                    reasons.append(f"{g.name}: sustained oscillation in the holds, {amp * 1e3:.3g} mm at {f:.3g} Hz "
+                                   f"(limit {GATE_OSC_REL * rmse_own * 1e3:.3g} mm: {GATE_OSC_REL:g} x its tuning "
+                                   f"runs' RMSE)")
+            rows.append(row)
+        return {"passed": not reasons, "reasons": reasons, "runs": rows}
+
+
+def _write_atomic(out: Path, body: str) -> None:
+    if out.exists() and out.read_text(encoding="utf-8") == body:
+        return
+    fd, tmp = tempfile.mkstemp(dir=out.parent, prefix=f".{out.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as f:
+            f.write(body)
+        os.replace(tmp, out)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
+
+
+def gate_candidate(gate: Gate, sets: Mapping[str, float], params_file: Path, own: Sequence[dict]) -> dict:
+    """The gate's verdict on one candidate (a module-level function, so that Dask can ship it)."""
+    return gate.check(sets, params_file, own)
+
+
 # --------------------------------------------------------------------- optimiser
-#: evaluations of J per tuned parameter (the budget grows with the dimension)
-BUDGET_PER_PARAM = 60
+#: evaluations of J per tuned parameter at most (the budget grows with the dimension); the restarts
+#: stop earlier once two CMA-ES runs agree (ipop_search)
+BUDGET_PER_PARAM = 300
 #: plateau rule: stop when the best J has improved by less than PLATEAU_REL (relative)
 #: over the last plateau_generations(d, population) CMA-ES generations
 PLATEAU_REL = 1e-3
@@ -744,6 +1036,12 @@ def plateau_generations(d: int, population: int) -> int:
     return 10 + math.ceil(30 * d / population)
 #: CMA-ES step size in the unit cube
 CMA_SIGMA0 = 0.15
+#: how many of the search's best distinct points get the checks (fragility, fixed build) at the end
+FINALISTS = 6
+#: when the checks run: in every evaluation, for the candidates that beat the incumbent, on the finalists only
+CHECKS = ("every", "improving", "final")
+#: a search run stops once its RMSE is sure to exceed ABORT_FACTOR x the incumbent's cost of that run
+ABORT_FACTOR = 2.0
 
 #: map_fn(fn, [args, ...]) -> [fn(*args), ...]: how candidates are evaluated in parallel
 MapFn = Callable[[Callable, Sequence[tuple]], list]
@@ -759,9 +1057,10 @@ def thread_map(workers: int) -> MapFn:
     return _map
 
 
-def eval_candidate(obj: "Objective", cand: Mapping[str, float]) -> tuple[float, list[dict]]:
+def eval_candidate(obj: "Objective", cand: Mapping[str, float], checks: bool = True,
+                   abort: "AbortRule | None" = None) -> tuple[float, list[dict]]:
     """J of one candidate (a module-level function, so that Dask can ship it)."""
-    return obj.evaluate(cand, workers=1)
+    return obj.evaluate(cand, workers=1, checks=checks, abort=abort)
 
 
 def budget_for(d: int, per_param: int = BUDGET_PER_PARAM) -> int:
@@ -793,14 +1092,22 @@ def cma_search(
     budget: int,
     seed: int,
     progress: Progress | None = None,
+    sigma0: float = CMA_SIGMA0,
+    population: int | None = None,
+    tol_rel: float | None = None,
 ) -> dict:
-    """CMA-ES (the ``cmaes`` package) in the unit cube from u0, until ``budget``
-    evaluations are spent or J has plateaued (PLATEAU_REL over plateau_generations()
-    generations).  Returns the best point it saw (u0 with j0 if nothing beat it)."""
+    """One CMA-ES run (the ``cmaes`` package) in the unit cube from u0, until ``budget``
+    evaluations are spent, or it has converged: with ``tol_rel`` None the old plateau rule
+    (the best J improved by less than PLATEAU_REL over plateau_generations() generations:
+    "plateau", the end of the search); with ``tol_rel`` the same window as the stop of one run
+    of a restart strategy ("converged": TolHistFun, the best J moved by at most tol_rel over
+    plateau_generations() generations), or the step size sigma * sqrt(max diag C) below
+    TOL_X, or the package's own stop.  Returns the best point it saw (u0 with j0 if nothing beat it)."""
     from cmaes import CMA
 
     d = len(u0)
-    opt = CMA(mean=np.clip(u0, 0.0, 1.0), sigma=CMA_SIGMA0, bounds=np.array([[0.0, 1.0]] * d), seed=seed)
+    opt = CMA(mean=np.clip(u0, 0.0, 1.0), sigma=sigma0, bounds=np.array([[0.0, 1.0]] * d), seed=seed,
+              population_size=population)
     best_u, best_j = np.array(u0, dtype=float), float(j0)
     used, history = 0, [best_j]
     stop = "budget"
@@ -816,16 +1123,131 @@ def cma_search(
         if progress:
             progress.tick(js, "cma-es")
         window = plateau_generations(d, opt.population_size)
-        if len(history) > window:
-            old = history[-1 - window]
-            if old - best_j <= PLATEAU_REL * abs(old):
-                stop = "plateau"
+        if tol_rel is None:
+            if len(history) > window:
+                old = history[-1 - window]
+                if old - best_j <= PLATEAU_REL * abs(old):
+                    stop = "plateau"
+                    break
+        else:
+            # TolHistFun on the best J so far: it moved by at most tol_rel (relative) over the window
+            if len(history) > window and history[-1 - window] - best_j <= tol_rel * abs(history[-1 - window]):
+                stop = "converged"
+                break
+            if opt._sigma * math.sqrt(float(np.max(np.diag(opt._C)))) < TOL_X:
+                stop = "converged"
                 break
         if opt.should_stop():
             stop = "converged"
             break
     return {"best_u": best_u, "best_j": best_j, "evaluations": used, "generations": len(history) - 1,
-            "stop": stop, "best_j_per_generation": history}
+            "stop": stop, "best_j_per_generation": history, "population": opt.population_size}
+
+
+#: the convergence test of one CMA-ES run: relative spread of J, and the step size in the unit cube
+TOL_FUN_REL = 1e-3
+TOL_X = 1e-3
+#: IPOP: each restart doubles the population and starts from a random point of the cube with this step size
+RESTART_SIGMA = 0.3
+#: the search has converged when this many CMA-ES runs ended within AGREE_REL of the best J
+AGREE_RUNS = 2
+AGREE_REL = 1e-3
+#: share of the budget kept for the polish (bounded Nelder-Mead from the best point)
+POLISH_SHARE = 0.15
+POLISH_STEP = 0.02
+
+
+def ipop_search(
+    evaluate: Callable[[list[np.ndarray]], list[float]],
+    u0: np.ndarray,
+    j0: float,
+    budget: int,
+    seed: int,
+    progress: Progress | None = None,
+) -> dict:
+    """IPOP-CMA-ES (Auger & Hansen 2005): CMA-ES from u0, then restarts from random points
+    of the cube (seeded) with the population doubled each time, each run to its
+    convergence test (cma_search with TOL_FUN_REL); the search stops when AGREE_RUNS runs
+    ended within AGREE_REL of the best J ("converged") or when (1 - POLISH_SHARE) of the
+    budget is spent ("budget").  Then a bounded Nelder-Mead (scipy) polishes the best
+    point with the rest of the budget.  Returns the best point of all."""
+    rng = np.random.default_rng(seed)
+    d = len(u0)
+    best_u, best_j = np.array(u0, dtype=float), float(j0)
+    search_budget = max(1, int(round(budget * (1.0 - POLISH_SHARE))))
+    used, runs, history = 0, [], [best_j]
+    lam = None
+    mean, sigma = np.array(u0, dtype=float), CMA_SIGMA0
+    stop = "budget"
+    k = 0
+    while True:
+        left = search_budget - used
+        pop = lam or (4 + int(3 * math.log(d)))
+        if left < pop:
+            break
+        r = cma_search(evaluate, mean, best_j if k == 0 else math.inf, left, seed + 7919 * k, progress,
+                       sigma0=sigma, population=pop, tol_rel=TOL_FUN_REL)
+        used += r["evaluations"]
+        history += r["best_j_per_generation"][1:]
+        runs.append({"population": r["population"], "evaluations": r["evaluations"], "best_j": r["best_j"],
+                     "stop": r["stop"]})
+        if r["best_j"] < best_j:
+            best_u, best_j = r["best_u"], r["best_j"]
+        if sum(1 for x in runs if x["best_j"] <= best_j * (1.0 + AGREE_REL)) >= AGREE_RUNS:
+            stop = "converged"
+            break
+        k += 1
+        lam = 2 * r["population"]
+        mean, sigma = rng.uniform(0.0, 1.0, d), RESTART_SIGMA
+    pol = polish(evaluate, best_u, best_j, budget - used, progress)
+    used += pol["evaluations"]
+    gain = (best_j - pol["best_j"]) / best_j if best_j > 0 and math.isfinite(best_j) else 0.0
+    if pol["best_j"] < best_j:
+        best_u, best_j = pol["best_u"], pol["best_j"]
+    history.append(best_j)
+    return {"best_u": best_u, "best_j": best_j, "evaluations": used, "generations": len(history) - 1,
+            "stop": stop, "best_j_per_generation": history, "restarts": runs, "polish_evaluations":
+            pol["evaluations"], "polish_gain_rel": gain}
+
+
+def polish(evaluate: Callable[[list[np.ndarray]], list[float]], u0: np.ndarray, j0: float, budget: int,
+           progress: Progress | None = None, method: str = "Nelder-Mead") -> dict:
+    """A bounded local search (scipy: Nelder-Mead with an initial simplex of POLISH_STEP,
+    or Powell) from u0 in the unit cube, at most ``budget`` evaluations, one at a time."""
+    from scipy.optimize import minimize
+
+    best = {"u": np.array(u0, dtype=float), "j": float(j0), "n": 0}
+    d = len(u0)
+    if budget < d + 1 or not math.isfinite(j0):
+        return {"best_u": best["u"], "best_j": best["j"], "evaluations": 0}
+
+    class _Out(Exception):
+        pass
+
+    def f(x):
+        if best["n"] >= budget:
+            raise _Out
+        j = float(evaluate([np.clip(np.asarray(x, dtype=float), 0.0, 1.0)])[0])
+        best["n"] += 1
+        if progress:
+            progress.tick([j], "polish")
+        if j < best["j"]:
+            best["u"], best["j"] = np.clip(np.asarray(x, dtype=float), 0.0, 1.0), j
+        return j
+
+    opts: dict = {"maxfev": budget}
+    if method == "Nelder-Mead":
+        sim = [np.array(u0, dtype=float)]
+        for i in range(d):
+            v = np.array(u0, dtype=float)
+            v[i] = v[i] + POLISH_STEP if v[i] + POLISH_STEP <= 1.0 else v[i] - POLISH_STEP
+            sim.append(v)
+        opts.update(initial_simplex=np.array(sim), xatol=TOL_X, fatol=TOL_FUN_REL * abs(j0))
+    else:
+        opts.update(xtol=TOL_X, ftol=TOL_FUN_REL, direc=np.eye(d) * POLISH_STEP * 5)
+    with contextlib.suppress(_Out):
+        minimize(f, np.array(u0, dtype=float), method=method, bounds=[(0.0, 1.0)] * d, options=opts)
+    return {"best_u": best["u"], "best_j": best["j"], "evaluations": best["n"]}
 
 
 # ------------------------------------------------------------------ one controller
@@ -847,6 +1269,11 @@ def tune_controller(
     derived_dir: Path | None = None,
     budget_per_param: int = BUDGET_PER_PARAM,
     label: str | None = None,
+    search: str = "ipop",
+    checks: str = "improving",
+    abort_factor: float | None = ABORT_FACTOR,
+    finalists: int = FINALISTS,
+    gate: "Gate | None" = None,
 ) -> dict:
     """Tune one controller.  The candidate set is evaluated first: the initial file
     (the incumbent), the hand-set start and ``candidates`` (name -> runner keys, e.g. the
@@ -868,7 +1295,24 @@ def tune_controller(
     for k, v in (candidates or {}).items():
         cands[k] = dict(v)
     names = list(cands)
-    res0 = mapper(eval_candidate, [(obj, cands[k]) for k in names])
+    if checks not in CHECKS:
+        raise ValueError(f"checks: {checks!r} is not one of {', '.join(CHECKS)}")
+    # the checks in every evaluation (the old objective), for the candidates that beat the
+    # incumbent (so the incumbent always has them), or on the finalists only
+    during, lazy = checks == "every", checks == "improving"
+    stats = {"evaluations": 0, "aborted": 0, "runs": 0, "steps": 0, "final_runs": 0, "final_steps": 0,
+             "checked": 0}
+    archive: dict[tuple, tuple[float, dict[str, float]]] = {}
+
+    def account(info: Sequence[dict], final: bool = False) -> None:
+        n = sum(1 for r in info if not r.get("failed"))
+        st = sum(int(r.get("steps_run", 0)) for r in info)
+        stats["final_runs" if final else "runs"] += n
+        stats["final_steps" if final else "steps"] += st
+
+    res0 = mapper(eval_candidate, [(obj, cands[k], during or lazy, None) for k in names])
+    for r in res0:
+        account(r[1])
     cand_j = {k: float(r[0]) for k, r in zip(names, res0)}
     log(f"[{name}] {len(space)} parameters, budget {budget}, seed {seed}; candidates: "
         + ", ".join(f"{k} J = {cand_j[k] * 1e3:.4f} mm" for k in names))
@@ -878,23 +1322,79 @@ def tune_controller(
     u0 = to_space(space, full_best)
     prog = Progress(name, budget, log)
     prog.best = cand_j[best_name]
+    inc = {"j": cand_j[best_name], "info": res0[names.index(best_name)][1]}
 
     def evaluate(us: list[np.ndarray]) -> list[float]:
-        return [float(r[0]) for r in mapper(eval_candidate, [(obj, decode(u)) for u in us])]
+        rule = None
+        if abort_factor is not None and not during:
+            rule = AbortRule.from_incumbent(inc["info"], abort_factor)
+        pts = [decode(u) for u in us]
+        out = [(float(j), info) for j, info in mapper(eval_candidate, [(obj, p, during, rule) for p in pts])]
+        if lazy:
+            # the checks for the candidates that would become the incumbent: J with the checks
+            better = [n for n, (j, info) in enumerate(out) if j < inc["j"] and not any(r.get("aborted") for r in info)]
+            for n, r in zip(better, mapper(eval_candidate, [(obj, pts[n], True, None) for n in better])):
+                account(r[1], final=True)  # all its runs again (the scenario x plant runs too)
+                out[n] = (float(r[0]), out[n][1])  # J with the checks; the runs' own costs for the thresholds
+                stats["checked"] += 1
+        js = []
+        for p, (j, info) in zip(pts, out):
+            stats["evaluations"] += 1
+            account(info)
+            if any(r.get("aborted") for r in info):
+                stats["aborted"] += 1
+            else:
+                key = tuple(sorted(p.items()))
+                if key not in archive or j < archive[key][0]:
+                    archive[key] = (j, p)
+                if j < inc["j"]:
+                    inc["j"], inc["info"] = j, info
+            js.append(j)
+        return js
 
     if all(_all_failed(r[1]) for r in res0):
         # no candidate ran: there is nothing to search from and nothing to write
         raise TuneError(f"{name}: every run of every candidate failed; the runner says: "
                         f"{_first_error(res0[0][1])}")
-    res = cma_search(evaluate, u0, cand_j[best_name], budget, seed, prog)
-    if res["best_j"] < cand_j[best_name]:
-        best, origin = decode(res["best_u"]), "cma-es"
+    if search == "cma":
+        res = cma_search(evaluate, u0, cand_j[best_name], budget, seed, prog)
     else:
-        best, origin = cands[best_name], best_name
+        res = ipop_search(evaluate, u0, cand_j[best_name], budget, seed, prog)
+    # the finalists: the candidates and the best distinct points of the search, each with the
+    # checks (the full J); the best of them is written
+    pool = {f"candidate {k}": cands[k] for k in names}
+    ranked = sorted(archive.values(), key=lambda t: t[0])
+    for n, (_, p) in enumerate(ranked[:finalists]):
+        pool[f"search #{n + 1}"] = p
+    fin_info: dict[str, list[dict]] = {}
+    fres = mapper(eval_candidate, [(obj, p, True, None) for p in pool.values()])
+    for k, r in zip(pool, fres):
+        account(r[1], final=True)
+        fin_info[k] = r[1]
+    final_j = {k: float(r[0]) for k, r in zip(pool, fres)}
+    order = sorted(pool, key=lambda k: (final_j[k], list(pool).index(k)))
+    verdicts: dict[str, dict] = {}
+    if gate is not None:
+        # every finalist through the gate (in parallel); the best J that passes is written
+        vs = mapper(gate_candidate, [(gate, obj.sets_for(pool[k]), obj.params_file, fin_info.get(k, []))
+                                     for k in order])
+        verdicts = dict(zip(order, vs))
+        passed = [k for k in order if verdicts[k]["passed"]]
+        if not passed:
+            raise TuneError(f"{name}: none of the {len(order)} finalists passed the acceptance gate; the best "
+                            f"({order[0]}): " + "; ".join(verdicts[order[0]]["reasons"][:3]))
+        pick = passed[0]
+    else:
+        pick = order[0]
+    best = pool[pick]
+    origin = pick[len("candidate "):] if pick.startswith("candidate ") else ("cma-es" if search == "cma" else
+                                                                             "ipop-cma-es+polish")
     # exactly what J was computed with (for ASSG with the gain-margin bounds, also for the
     # initial file's point {}): the file written gets these keys, so it gives the same J
     sets = obj.sets_for(best)
     j_best, info_best = obj.evaluate(best, workers=workers)  # what went into the best J, per run
+    account(info_best, final=True)
+    cand_full = {k: final_j[f"candidate {k}"] for k in names}
     failed = [r for r in info_best if r.get("failed")]
     if failed:
         raise TuneError(f"{name}: {len(failed)} of the {len(info_best)} runs of the best point failed, so its J "
@@ -907,17 +1407,39 @@ def tune_controller(
     out = {
         "controller": controller,
         "budget": budget,
-        "budget_rule": f"{budget_per_param} evaluations per tuned parameter, or stop when the best J improves by "
-                       f"< {PLATEAU_REL:g} (relative) over 10 + ceil(30 d / population) CMA-ES generations",
+        "budget_rule": (f"{budget_per_param} evaluations per tuned parameter, or stop when the best J improves by "
+                        f"< {PLATEAU_REL:g} (relative) over 10 + ceil(30 d / population) CMA-ES generations"
+                        if search == "cma" else
+                        f"{budget_per_param} evaluations per tuned parameter at most; IPOP-CMA-ES restarts until "
+                        f"{AGREE_RUNS} runs end within {AGREE_REL:g} (relative) of the best J, each run to its "
+                        f"convergence test (TolFun {TOL_FUN_REL:g} relative, TolX {TOL_X:g}), then a Nelder-Mead "
+                        f"polish with the rest (at least {POLISH_SHARE:g} of the budget)"),
+        "search": search,
+        "checks": checks,
+        "abort_factor": abort_factor,
         "seed": seed,
         "evaluations": res["evaluations"] + len(names),
+        "aborted_evaluations": stats["aborted"],
+        "checked_evaluations": stats["checked"],
+        "sil_runs": stats["runs"] + stats["final_runs"],
+        "sil_steps": stats["steps"] + stats["final_steps"],
+        "sil_steps_finalists": stats["final_steps"],
         "stop": res["stop"],
         "generations": res["generations"],
-        "candidates_j_m": cand_j,
+        "restarts": res.get("restarts", []),
+        "polish_gain_rel": res.get("polish_gain_rel", 0.0),
+        "finalists_j_m": final_j,
+        "gate": gate.describe() if gate is not None else None,
+        "gate_rejected": [{"finalist": k, "J_m": final_j[k], "reasons": verdicts[k]["reasons"]}
+                          for k in order if k in verdicts and not verdicts[k]["passed"] and
+                          final_j[k] <= final_j[pick]],
+        "gate_verdicts": {k: v for k, v in verdicts.items()},
+        "picked": pick,
+        "candidates_j_m": cand_full,
         "best_origin": origin,
-        "J_initial_file_m": cand_j["initial_file"],
+        "J_initial_file_m": cand_full["initial_file"],
         "J_initial_runs": [],
-        "J_start_m": cand_j["hand_set_start"],
+        "J_start_m": cand_full["hand_set_start"],
         "J_tuned_m": float(j_best),
         "J_search_m": min(res["best_j"], cand_j[best_name]),
         "J_tuned_runs": info_best,
@@ -940,6 +1462,30 @@ def tune_controller(
         out["gain_margin_db"] = b.gm0_db
         out["bound_factors"] = list(b.factors)
     return out
+
+
+def convergence_check(controller: str, obj: "Objective", values: Mapping[str, float], budget: int,
+                      map_fn: MapFn | None = None, plant_file: Path | None = None) -> dict:
+    """The study's own check of convergence: a different optimiser (bounded Powell, scipy)
+    polishes a tuned point (runner keys, e.g. a final file's) on the same objective (the full J,
+    checks included) with ``budget`` evaluations; returns J before and after and the relative
+    gain.  A converged tuning leaves it (almost) nothing to gain."""
+    space = spaces_for(plant_file or obj.plant_file)[controller]
+    mapper = map_fn or thread_map(1)
+    full = dict(obj.base)
+    full.update(values)
+    u0 = to_space(space, full)
+
+    def decode(u: np.ndarray) -> dict[str, float]:
+        return {dm.key: dm.from_unit(x) for dm, x in zip(space, u)}
+
+    def evaluate(us: list[np.ndarray]) -> list[float]:
+        return [float(r[0]) for r in mapper(eval_candidate, [(obj, decode(u), True, None) for u in us])]
+
+    j0 = evaluate([u0])[0]
+    p = polish(evaluate, u0, j0, budget, method="Powell")
+    gain = (j0 - p["best_j"]) / j0 if j0 > 0 and math.isfinite(j0) else 0.0
+    return {"J_m": j0, "J_polished_m": p["best_j"], "gain_rel": max(gain, 0.0), "evaluations": p["evaluations"] + 1}
 
 
 class TuneError(RuntimeError):
@@ -1005,7 +1551,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="assg-tune", description=__doc__.split("\n\n")[0])
     ap.add_argument("--bin", default="build/host/assg_sil")
     ap.add_argument("--budget", type=int, default=None,
-                    help=f"evaluations of J per controller (default {BUDGET_PER_PARAM} per tuned parameter)")
+                    help=f"evaluations of J per controller at most (default {BUDGET_PER_PARAM} per tuned parameter)")
     ap.add_argument("--budget-per-param", type=int, default=BUDGET_PER_PARAM)
     ap.add_argument("--seed", type=int, default=DEFAULT_SEED)
     ap.add_argument("--controllers", nargs="+", default=list(CONTROLLERS), choices=CONTROLLERS)
@@ -1054,6 +1600,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             res = tune_controller(
                 c, binary=binary, root=root, init_file=init_file, plant_file=plant, budget=args.budget,
                 seed=args.seed, workers=workers, candidates=nested, budget_per_param=args.budget_per_param,
+                gate=Gate(binary, c, root, plant_file=plant),
             )
         except TuneError as exc:
             print(f"assg-tune: {exc}", file=sys.stderr)  # it names the controller
