@@ -32,9 +32,10 @@ gain, FPID's fuzzy corrections, ASSG's compensation limit.  ASSG's prediction st
 interval is searched as delta_min in [0.01, 8] and delta_max / delta_min.  So every
 nested point (NESTS, nested_point) is in the search space.  Every other key keeps the
 value of the initial file.  For ASSG the [adapt] gain bounds are computed for each
-candidate from its nominal gains with the 3 dB gain-margin rule
-(linear.adaptation_bounds), unless the candidate gives them (the nested SMCPID point:
-bounds = nominal gains).
+candidate from its nominal gains with the 3 dB gain-margin rule on the linear plants of
+the tuning runs' conditions (condition_plants_lin: their delays, a drift's end state and
+corners, a mismatch), the three gains scaled together (joint_bounds), unless the candidate
+gives them (the nested SMCPID point: bounds = nominal gains).
 
 Optimiser: a tuning run cannot lose a point it has seen.
  1. candidates: the initial file (the incumbent), the hand-set start, and the nested
@@ -543,6 +544,75 @@ def plant_substep_s(plant_file: Path) -> float:
         raise ValueError(f"{plant_file}: [solver] substep_max_s: missing") from None
 
 
+#: [drift] keys -> the plant file keys the linear model reads (friction_factor: not in the linear model)
+DRIFT_KEYS = {"bulk_modulus_factor": "fluid.bulk_modulus_pa", "mass_factor": "mechanics.mass_kg",
+              "motor_time_constant_factor": "motor.time_constant_s",
+              "viscous_factor": "mechanics.viscous_friction_n_per_m_per_s",
+              "cyl_leakage_factor": "cylinder.internal_leakage_m3_per_s_per_pa",
+              "pump_leakage_factor": "pump.leakage_m3_per_s_per_pa"}
+
+
+def condition_plants_lin(plant_file: Path, scenarios: Sequence[Path]) -> list[tuple[str, linear.PlantLin]]:
+    """The linear plants of the tuning runs' conditions, for ASSG's adaptation bounds: for every
+    scenario file (a tuning scenario on one tuning plant, the study's condition appended) its
+    [plant] overrides, its delay (one control period + [sensor] + [actuator] delay_s) and, for a
+    [drift], the plant at t = 0, the end state and the corners (drift_extremes).  Duplicates once."""
+    out: dict[tuple, tuple[str, linear.PlantLin]] = {}
+    raw = ini_text.read_ini(plant_file)
+    for sc in scenarios:
+        text = Path(sc).read_text(encoding="utf-8")
+        cp = ini_text.read_ini(sc)
+        period = float(cp.get("scenario", {}).get("control_period_us", 1000.0)) * 1e-6
+        delay = period + float(cp.get("sensor", {}).get("delay_s", 0.0)) + float(cp.get("actuator", {}).get(
+            "delay_s", 0.0))
+        over = {k: str(v) for k, v in cp.get("plant", {}).items()}
+        first, _ = drift_factors(text)
+        states = [("t0", first)] + drift_extremes(text) if first else [("plant", {})]
+        for name, f in states:
+            o = dict(over)
+            for dk, factor in f.items():
+                key = DRIFT_KEYS.get(dk)
+                if key is None:
+                    continue
+                sec, k = key.split(".", 1)
+                base = float(o.get(key, raw.get(sec, {}).get(k, "nan")))
+                o[key] = repr(base * factor)
+            ident = (tuple(sorted(o.items())), round(delay, 9))
+            if ident not in out:
+                out[ident] = (f"{Path(sc).stem}:{name}", linear.plant_from_ini(plant_file, delay_s=delay, overrides=o))
+    return list(out.values())
+
+
+def joint_bounds(plants: Sequence[tuple[str, linear.PlantLin]], ctrl: linear.CtrlLin,
+                 target_db: float = linear.GM_TARGET_DB, a_max: float = 10.0) -> linear.GainBounds:
+    """ASSG's [adapt] bounds from the condition's plants: kp, ki, kd scaled together by one factor
+    a* (the three gains move together in eq. 21), the largest (<= a_max) that keeps the gain
+    margin >= target_db on every plant of the set (the worst corner decides); [k0 / 2, k0 a*].
+    Below the target, or unstable, on any plant: a* = 1 (upper bounds = the nominal gains)."""
+    w = linear.default_grid()
+    gs = [p.freqresp(w) for _, p in plants]
+
+    def gm(f: float) -> float:
+        c = ctrl.scaled("kp", f).scaled("ki", f).scaled("kd", f)
+        cw = c.freqresp(w)
+        worst = math.inf
+        for (_, p), g in zip(plants, gs):
+            if not linear.is_stable(p, c):
+                return -math.inf
+            worst = min(worst, linear.gain_margin_db(g * cw, w))
+        return worst
+
+    gm0 = gm(1.0)
+    a = 1.0 if not gm0 > target_db else linear.bisect_factor(gm, target_db, a_max, rel_tol=1e-3)
+    b = {}
+    for name in ("kp", "ki", "kd"):
+        k0 = getattr(ctrl, name)
+        hi = max(linear._round_sig(min(k0 * a, linear.GAIN_RANGE[name]), 6, "down"), k0)
+        lo = min(linear._round_sig(k0 / 2.0, 6, "up"), k0)
+        b[name] = (lo, hi)
+    return linear.GainBounds(gm0, b["kp"], b["ki"], b["kd"], (a, a, a))
+
+
 class Objective:
     """J of a candidate {'section.key': value}: the float runner on the tuning scenarios,
     on each of the tuning plants, with the fragility check (module doc)."""
@@ -567,8 +637,8 @@ class Objective:
         self.plant_file = Path(plant_file) if plant_file is not None else root / DEFAULT_PLANT
         phys = linear.read_plant_physics(self.plant_file)
         self.plants = tuple(plants) if plants is not None else tune_plants(phys)
-        if plant_lin is None and controller == "assg":
-            plant_lin = linear.plant_from_ini(self.plant_file, delay_s=1e-3)
+        # ASSG's bounds: from the linear plants of the tuning runs' conditions (unless one is given)
+        self.bound_plants: list[tuple[str, linear.PlantLin]] = []
         self.chatter_weight = chatter_weight_m_per_rpm(phys)
         self.half_substep_s = plant_substep_s(self.plant_file) / 2.0
         half = TunePlant("nominal-half-substep", {"solver.substep_max_s": self.half_substep_s},
@@ -582,6 +652,9 @@ class Objective:
         # the first scenario on the nominal plant in the fixed-point build
         self.runs.append(RunSpec(self.runs[0].scenario, "nominal-fixed-build", check_of=0, check="fixed", fixed=True))
         self.plant_lin = plant_lin
+        if controller == "assg" and plant_lin is None:
+            self.bound_plants = condition_plants_lin(self.plant_file, [r.scenario for r in self.runs
+                                                                       if r.check_of < 0])
         self.base = read_ini_flat(params_file)
 
     def describe(self) -> dict:
@@ -616,7 +689,9 @@ class Objective:
         p = dict(self.base)
         p.update(cand)
         ctrl = linear.ctrl_from_params(p, with_smc=True)
-        return linear.adaptation_bounds(self.plant_lin, ctrl)
+        if self.plant_lin is not None:  # a single plant given: the per-gain rule of linear.py
+            return linear.adaptation_bounds(self.plant_lin, ctrl)
+        return joint_bounds(self.bound_plants, ctrl)
 
     def jobs(self, sets: Mapping[str, float], fixed: bool = False, params_file: Path | None = None) -> list[SilJob]:
         return [
@@ -1540,8 +1615,9 @@ def write_params(controller: str, result: dict, init_file: Path, out_file: Path,
     ]
     if controller == "assg" and "gain_margin_db" in result:
         header.append(
-            "[adapt] kp/ki/kd bounds: the 3 dB gain-margin rule (tools/assg_tools/linear.py) at the tuned "
-            f"nominal gains, GM0 = {result['gain_margin_db']:.2f} dB"
+            "[adapt] kp/ki/kd bounds: the 3 dB gain-margin rule (tune.joint_bounds: the three gains scaled "
+            "together, the worst of the conditions' linear plants) at the tuned nominal gains, "
+            f"GM0 = {result['gain_margin_db']:.2f} dB"
             + (" (below 3 dB or unstable: upper bounds = nominal)" if not result["gain_margin_db"] > 3.0 else "")
         )
     out_file.write_text(write_ini(text, result["written"], header), encoding="utf-8")
