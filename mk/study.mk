@@ -1,5 +1,5 @@
 # The controller study (docs/sil.md, "The study"): every controller tuned on every
-# condition of scenarios/study/ with 3 seeds, evaluated on the condition's sine and
+# condition of scenarios/study/ with 5 seeds, evaluated on the condition's sine and
 # trapezoid in both builds.  Runs on Dask distributed: a LocalCluster of STUDY_WORKERS
 # worker processes, or an existing scheduler (make study SCHEDULER=tcp://HOST:8786).
 # STUDY_SMALL=1: the small configuration (2 conditions, 2 controllers, 2 seeds, tiny
@@ -12,5 +12,5 @@ STUDY_ARGS := --bin $(SIL_BIN) --out $(STUDY_OUT) --workers $(STUDY_WORKERS) \
 	$(if $(SCHEDULER),--scheduler $(SCHEDULER)) $(if $(STUDY_SMALL),--small)
 
 .PHONY: study
-study: deps sil-bin ## the controller study (tuned on every condition, 3 seeds) on Dask: results/study.*
+study: deps sil-bin ## the controller study (tuned on every condition, 5 seeds, gated) on Dask: results/study.*
 	$(Q)$(TOOLS_PY) -m assg_tools.study $(STUDY_ARGS)

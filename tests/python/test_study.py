@@ -1,8 +1,10 @@
 """The study machinery end to end on the small configuration (2 conditions, PID and
 ASSG, 2 seeds, tiny budgets, 3 s scenarios): the outputs have exactly the documented
-columns, the nesting order J(ASSG) <= J(PID) holds on what the study writes, and a run
+columns, the nesting order J(ASSG) <= J(PID) holds on what the study writes wherever the
+gate let the nested point through, every file written passes the acceptance gate again,
+study.md's convergence verdicts follow from the seeds' J and the Powell check, and a run
 on a real Dask scheduler with two worker processes (loopback) gives the same numbers as
-the LocalCluster run."""
+the LocalCluster run.  Dask is pinned: without it these tests fail, they do not skip."""
 import csv
 import json
 import os
@@ -71,18 +73,75 @@ def test_outputs_have_the_documented_columns_and_rows(local):
 def test_nesting_order_holds_on_what_the_study_writes(local):
     out, _ = local
     t = {(r["condition"], r["controller"], r["seed"]): float(r["J"]) for r in rows(out / "study_tuning.csv")}
+    js = json.loads((out / "study_tuning.json").read_text())
     checked = 0
     for (cond, c, seed), j in t.items():
+        away = {r["finalist"] for r in js[f"{cond}/{c}/seed{seed}"]["gate_rejected"]}
         for small in study.tune.NESTS[c]:
-            if (cond, small, seed) in t:
+            if (cond, small, seed) in t and f"candidate nested_{small}" not in away:
                 tol = study.NEST_TOL[(c, small)]
                 assert j <= t[(cond, small, seed)] * (1 + tol), (cond, c, small, seed)
                 checked += 1
     assert checked >= 4
-    # and a tuning run is never worse than the incumbent file or its nested candidates (exactly)
+    # and a tuning run is never worse than the incumbent file or its nested candidates (exactly),
+    # except those the acceptance gate turned away
     js = json.loads((out / "study_tuning.json").read_text())
     for k, v in js.items():
-        assert v["J_tuned_m"] <= min(v["candidates_j_m"].values()) * (1 + 1e-12), k
+        away = {r["finalist"] for r in v["gate_rejected"]}
+        passed = [j for name, j in v["candidates_j_m"].items() if f"candidate {name}" not in away]
+        assert passed, k
+        assert v["J_tuned_m"] <= min(passed) * (1 + 1e-12), k
+
+
+def test_every_written_file_passes_the_gate_again(local):
+    out, _ = local
+    plant = ROOT / study.tune.DEFAULT_PLANT
+    checked = 0
+    for pf in sorted((out / "params").glob("*/seed*/ctl_*.ini")):
+        cond, c = pf.parts[-3], pf.stem[len("ctl_"):]
+        tunes, _ = study.condition_files(ROOT, out, cond, study.Config(duration_s=study.SMALL["duration_s"]))
+        gate = study.gate_for(SIL, ROOT, c, cond, study.gate_files(ROOT, out, cond, study.SMALL["duration_s"]),
+                              plant, out / "derived-check")
+        obj = study.tune.Objective(SIL, c, pf, ROOT, scenarios=[str(p) for p in tunes],
+                                   plants=study.tuning_plants(cond, plant), derived_dir=out / "derived-check")
+        _, own = obj.evaluate({}, workers=2, checks=False)
+        v = gate.check({}, pf, own)
+        assert v["passed"], (pf, v["reasons"])
+        checked += 1
+    assert checked == len(study.SMALL["conditions"]) * len(study.SMALL["controllers"]) * len(study.SMALL["seeds"])
+
+
+def test_the_convergence_verdicts_follow_from_the_seeds_and_the_powell_check(local):
+    out, _ = local
+    md = (out / "study.md").read_text()
+    table = md.split("## Convergence of the tuning", 1)[1].split("\n## ", 1)[0]
+    js = json.loads((out / "study_tuning.json").read_text())
+    seen = 0
+    for line in table.splitlines():
+        cells = [x.strip() for x in line.strip("|").split("|")]
+        if len(cells) != 11 or cells[0] in ("condition", "---"):
+            continue
+        cond, label = cells[0], cells[1]
+        c = {v: k for k, v in study.LABEL.items()}[label]
+        j = [v["J_tuned_m"] for k, v in js.items() if k.startswith(f"{cond}/{c}/")]
+        spread = (max(j) - min(j)) / min(j)
+        gains = [v["convergence_check"]["gain_rel"] for k, v in js.items() if k.startswith(f"{cond}/{c}/")
+                 and v.get("convergence_check")]
+        ok = spread <= study.AGREE_REL and all(g <= study.CHECK_GOAL_REL for g in gains)
+        assert cells[-1] == ("converged" if ok else "**not converged**"), line
+        assert cells[3] == f"{100 * spread:.2f} %", line
+        seen += 1
+    assert seen == len(study.SMALL["conditions"]) * len(study.SMALL["controllers"])
+    # the small budget converges the nominal PID (both seeds end on the same point)
+    assert "| nominal | PID |" in table and [ln for ln in table.splitlines()
+                                             if ln.startswith("| nominal | PID |")][0].endswith("| converged |")
+
+
+def test_dask_is_installed():
+    """requirements.txt pins dask[distributed]: a missing one is a broken environment, not a skip."""
+    import dask.distributed  # noqa: F401
+
+    assert DASK.exists(), f"{DASK}: the dask command line is missing (make deps)"
 
 
 def test_eq21_bound_times_are_reported(local):
@@ -98,7 +157,6 @@ def free_port():
         return s.getsockname()[1]
 
 
-@pytest.mark.skipif(not DASK.exists(), reason="the dask command line is not installed")
 def test_dask_scheduler_with_two_workers_gives_the_same_numbers(local, tmp_path):
     out_local, _ = local
     port = free_port()

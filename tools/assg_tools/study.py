@@ -39,10 +39,10 @@ from . import ini_text, linear, silrun, tune
 STUDY_DIR = "scenarios/study"
 CONDITIONS = ("nominal", "delay_5ms", "delay_10ms", "mismatch", "drift", "paper_like")
 EVAL = {"sine": "scenarios/sine.ini", "trapezoid": "scenarios/trapezoid.ini"}
-SEEDS = (1, 2, 3)
+SEEDS = (1, 2, 3, 4, 5)
 #: the small configuration (tests): 2 conditions, 2 controllers, 2 seeds, tiny budgets, 3 s scenarios
 SMALL = {"conditions": ("nominal", "delay_10ms"), "controllers": ("pid", "assg"), "seeds": (1, 2),
-         "budget": 24, "duration_s": 3.0}
+         "budget": 24, "duration_s": 3.0, "check_per_param": 1}
 ABLATIONS = ("tuned", "no_compensation", "frozen_gains", "no_prediction")
 LABEL = {"pid": "PID", "fpid": "FPID", "smcpid": "SMCPID", "assg": "ASSG"}
 #: how closely a nested point reproduces the smaller controller (tune.nested_point,
@@ -54,13 +54,27 @@ LABEL = {"pid": "PID", "fpid": "FPID", "smcpid": "SMCPID", "assg": "ASSG"}
 NEST_TOL = {("assg", "smcpid"): 1e-12, ("assg", "pid"): 1e-3, ("smcpid", "pid"): 1e-3, ("fpid", "pid"): 1e-12}
 
 
+#: seeds whose final J differ by more than this (relative to the best) do not agree: the cell's
+#: budget is raised (RAISE_FACTOR, up to RAISES times) and a cell that still does not agree is
+#: marked "not converged" in study.md
+AGREE_REL = 0.01
+RAISE_FACTOR = 2
+RAISES = 1
+#: the study's own convergence check: bounded Powell from each final file, this many evaluations
+#: of J per tuned parameter; goal: it gains at most CHECK_GOAL_REL
+CHECK_PER_PARAM = 10
+CHECK_GOAL_REL = 0.01
+
+
 @dataclass(frozen=True)
 class Config:
     conditions: tuple[str, ...] = CONDITIONS
     controllers: tuple[str, ...] = tune.TUNE_ORDER
     seeds: tuple[int, ...] = SEEDS
-    budget: int | None = None           # None: tune.BUDGET_PER_PARAM per parameter
+    budget: int | None = None           # None: budget_per_param per parameter (and raised where seeds disagree)
     duration_s: float | None = None     # None: the scenarios' own durations
+    budget_per_param: int = tune.BUDGET_PER_PARAM
+    check_per_param: int = CHECK_PER_PARAM
 
 
 def compose(base: Path, condition: Path, out: Path, duration_s: float | None = None) -> Path:
@@ -155,47 +169,113 @@ def _log(msg: str) -> None:
     print(msg, flush=True)  # progress shows at once through pipes and make
 
 
+
+
+def seed_spread(js: Sequence[float]) -> float:
+    """(max - min) / min of the seeds' final J."""
+    js = [j for j in js if math.isfinite(j)]
+    return (max(js) - min(js)) / min(js) if js and min(js) > 0 else math.inf
+
+
 def run_study(binary: Path, root: Path, out: Path, cfg: Config, cluster: Cluster, plant_file: Path,
               log: Callable[[str], None] = _log) -> dict:
     out.mkdir(parents=True, exist_ok=True)
     t_start = time.perf_counter()
     lock = threading.Lock()
     files = {c: condition_files(root, out, c, cfg) for c in cfg.conditions}
-    chains = [(c, s) for c in cfg.conditions for s in cfg.seeds]
-    n_runs = len(chains) * len(cfg.controllers)
+    gates = {c: gate_files(root, out, c, cfg.duration_s) for c in cfg.conditions}
+    n_runs = len(cfg.conditions) * len(cfg.seeds) * len(cfg.controllers)
     done = [0]
     tuning: dict[tuple[str, str, int], dict] = {}
+    cells: dict[tuple[str, str], dict] = {}
 
-    def chain(cond: str, seed: int) -> None:
+    def tune_one(cond: str, c: str, seed: int, best_full: Mapping[str, Mapping[str, float]],
+                 per_param: int, budget: int | None) -> dict:
         tunes, _ = files[cond]
-        best_full: dict[str, dict[str, float]] = {}
-        for c in [x for x in tune.TUNE_ORDER if x in cfg.controllers]:
-            init = root / "params" / f"ctl_{c}.ini"
-            nested = {f"nested_{s}": tune.nested_point(s, c, best_full[s]) for s in tune.NESTS[c] if s in best_full}
-            label = f"{cond}/{c}/seed{seed}"
+        init = root / "params" / f"ctl_{c}.ini"
+        nested = {f"nested_{s}": tune.nested_point(s, c, best_full[s]) for s in tune.NESTS[c] if s in best_full}
+        label = f"{cond}/{c}/seed{seed}"
+        derived = out / "scenarios" / cond / "derived"
+        gate = gate_for(binary, root, c, cond, gates[cond], plant_file, derived)
+        try:
             res = tune.tune_controller(
-                c, binary=binary, root=root, init_file=init, plant_file=plant_file, budget=cfg.budget, seed=seed,
+                c, binary=binary, root=root, init_file=init, plant_file=plant_file, budget=budget, seed=seed,
                 candidates=nested, scenarios=[str(p) for p in tunes], plants=tuning_plants(cond, plant_file),
-                map_fn=cluster.map, derived_dir=out / "scenarios" / cond / "derived", label=label,
-                log=lambda m: None)
-            pdir = out / "params" / cond / f"seed{seed}"
-            pdir.mkdir(parents=True, exist_ok=True)
-            when = _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
-            tune.write_params(c, res, init, pdir / f"ctl_{c}.ini", when)
-            best_full[c] = tune.read_ini_flat(pdir / f"ctl_{c}.ini")
-            res["params_file"] = str(pdir / f"ctl_{c}.ini")
-            with lock:
-                tuning[(cond, c, seed)] = res
-                done[0] += 1
-                el = time.perf_counter() - t_start
-                log(f"[{done[0]:3d}/{n_runs}] tuned {label}: J {res['J_tuned_m'] * 1e3:.4f} mm "
-                    f"(from {res['best_origin']}), {res['evaluations']} evaluations ({res['stop']}), "
-                    f"{res['wall_s']:.0f} s; {el:.0f} s elapsed, ETA {el / done[0] * (n_runs - done[0]):.0f} s")
+                map_fn=cluster.map, derived_dir=derived, label=label, log=lambda m: None,
+                budget_per_param=per_param, gate=gate)
+        except tune.TuneError as exc:
+            log(f"tuning {label}: {exc}")
+            return {"failed": str(exc), "J_tuned_m": math.inf, "evaluations": 0, "wall_s": 0.0}
+        pdir = out / "params" / cond / f"seed{seed}"
+        pdir.mkdir(parents=True, exist_ok=True)
+        when = _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
+        tune.write_params(c, res, init, pdir / f"ctl_{c}.ini", when)
+        res["params_file"] = str(pdir / f"ctl_{c}.ini")
+        return res
 
-    # independent chains in parallel; each submits its candidates to the cluster
-    with ThreadPoolExecutor(max_workers=max(1, min(len(chains), 2 * cluster.n_workers))) as pool:
-        for f in [pool.submit(chain, c, s) for c, s in chains]:
+    def condition(cond: str) -> None:
+        best_full: dict[int, dict[str, dict[str, float]]] = {s: {} for s in cfg.seeds}
+        for c in [x for x in tune.TUNE_ORDER if x in cfg.controllers]:
+            per_param = cfg.budget_per_param
+            raises = 0
+            while True:
+                with ThreadPoolExecutor(max_workers=len(cfg.seeds)) as pool:
+                    futs = {s: pool.submit(tune_one, cond, c, s, best_full[s], per_param, cfg.budget)
+                            for s in cfg.seeds}
+                    res = {s: f.result() for s, f in futs.items()}
+                spread_j = seed_spread([r["J_tuned_m"] for r in res.values()])
+                if spread_j <= AGREE_REL or raises >= RAISES or cfg.budget is not None:
+                    break
+                raises += 1
+                per_param *= RAISE_FACTOR
+                log(f"{cond}/{c}: the seeds' final J differ by {100 * spread_j:.2g} %: budget raised to "
+                    f"{per_param} per parameter")
+            for s, r in res.items():
+                if "params_file" in r:
+                    best_full[s][c] = tune.read_ini_flat(r["params_file"])
+            with lock:
+                for s, r in res.items():
+                    tuning[(cond, c, s)] = r
+                done[0] += len(res)
+                cells[(cond, c)] = {"seed_spread": spread_j, "raises": raises, "per_param": per_param,
+                                    "converged": spread_j <= AGREE_REL,
+                                    "gate_rejected": sum(len(r.get("gate_rejected", [])) for r in res.values()),
+                                    "failed_seeds": [s for s, r in res.items() if "failed" in r]}
+                el = time.perf_counter() - t_start
+                for k, (s, r) in enumerate(res.items()):
+                    log(f"[{done[0] - len(res) + k + 1:3d}/{n_runs}] tuned {cond}/{c}/seed{s}: J "
+                        f"{r['J_tuned_m'] * 1e3:.4f} mm (from {r.get('best_origin', 'no file')}), {r['evaluations']} "
+                        f"evaluations ({r.get('stop', r.get('failed'))}), gate turned away "
+                        f"{len(r.get('gate_rejected', []))}; {el:.0f} s elapsed")
+                log(f"  {cond}/{c}: seeds within {100 * spread_j:.2g} %"
+                    + ("" if spread_j <= AGREE_REL else " (not converged)"))
+
+    # the conditions in parallel; each tunes the seeds of one controller at a time (the nesting
+    # needs the smaller controllers first, the agreement test all seeds of a cell)
+    with ThreadPoolExecutor(max_workers=max(1, len(cfg.conditions))) as pool:
+        for f in [pool.submit(condition, c) for c in cfg.conditions]:
             f.result()
+
+    # the study's own convergence check: a different optimiser (Powell) polishes each final file
+    checks: dict[tuple[str, str, int], dict] = {}
+    if cfg.check_per_param > 0:
+        def check(key):
+            cond, c, seed = key
+            r = tuning[key]
+            tunes, _ = files[cond]
+            obj = tune.Objective(binary, c, Path(r["params_file"]), root, scenarios=[str(p) for p in tunes],
+                                 plant_file=plant_file, plants=tuning_plants(cond, plant_file),
+                                 derived_dir=out / "scenarios" / cond / "derived")
+            n = cfg.check_per_param * len(tune.spaces_for(plant_file)[c])
+            return key, tune.convergence_check(c, obj, tune.read_ini_flat(r["params_file"]), n, cluster.map,
+                                               plant_file)
+        keys = [k for k, r in tuning.items() if "params_file" in r]
+        with ThreadPoolExecutor(max_workers=max(1, min(len(keys), 4 * cluster.n_workers))) as pool:
+            for key, v in pool.map(check, keys):
+                checks[key] = v
+        log(f"convergence check: {len(checks)} files polished by Powell, largest gain "
+            f"{100 * max((v['gain_rel'] for v in checks.values()), default=0.0):.3g} %")
+    tuning = {k: v for k, v in tuning.items() if "params_file" in v}
 
     # evaluation: sine and trapezoid, both builds
     jobs, keys = [], []
@@ -212,7 +292,10 @@ def run_study(binary: Path, root: Path, out: Path, cfg: Config, cluster: Cluster
     if "assg" in cfg.controllers:
         ajobs, akeys = [], []
         for cond in cfg.conditions:
-            seed = min(cfg.seeds, key=lambda s: tuning[(cond, "assg", s)]["J_tuned_m"])
+            have = [s for s in cfg.seeds if (cond, "assg", s) in tuning]
+            if not have:
+                continue  # no ASSG file of this condition passed the gate
+            seed = min(have, key=lambda s: tuning[(cond, "assg", s)]["J_tuned_m"])
             pf = tuning[(cond, "assg", seed)]["params_file"]
             p = tune.read_ini_flat(pf)
             for traj, scen in files[cond][1].items():
@@ -227,7 +310,7 @@ def run_study(binary: Path, root: Path, out: Path, cfg: Config, cluster: Cluster
             abl_rows.append({"condition": k[0], "trajectory": k[1], "variant": k[2], "seed": k[3],
                              "rmse_m": r.get("rmse_m", math.nan)})
     wall = time.perf_counter() - t_start
-    summary = write_outputs(out, cfg, tuning, evals, abl_rows, wall, cluster.where)
+    summary = write_outputs(out, cfg, tuning, evals, abl_rows, wall, cluster.where, cells, checks)
     log(f"study: done in {wall:.0f} s on {cluster.where}; wrote {out / 'study.md'}")
     return summary
 
@@ -274,7 +357,8 @@ def _w(path: Path, cols: Sequence[str], rows: Sequence[Mapping]) -> None:
             w.writerow([r[c] for c in cols])
 
 
-def write_outputs(out: Path, cfg: Config, tuning: dict, evals: dict, abl_rows: list, wall: float, where: str) -> dict:
+def write_outputs(out: Path, cfg: Config, tuning: dict, evals: dict, abl_rows: list, wall: float, where: str,
+                  cells: Mapping | None = None, checks: Mapping | None = None) -> dict:
     rows = []
     for (cond, traj, c, build, seed), r in sorted(evals.items()):
         rows.append({"condition": cond, "trajectory": traj, "controller": c, "build": build, "seed": seed,
@@ -288,9 +372,12 @@ def write_outputs(out: Path, cfg: Config, tuning: dict, evals: dict, abl_rows: l
              for k, r in sorted(evals.items()) if k[2] == "assg"]
     _w(out / "study_bounds.csv", ("condition", "trajectory", "build", "seed", *BOUND_KEYS), brows)
     (out / "study_tuning.json").write_text(json.dumps({f"{k[0]}/{k[1]}/seed{k[2]}": {
-        x: v[x] for x in ("J_tuned_m", "evaluations", "stop", "best_origin", "candidates_j_m", "budget", "written")}
+        **{x: v.get(x) for x in ("J_tuned_m", "evaluations", "stop", "best_origin", "candidates_j_m", "budget",
+                                 "written", "restarts", "polish_gain_rel", "aborted_evaluations",
+                                 "checked_evaluations", "sil_runs", "sil_steps", "gate_rejected", "picked")},
+        "convergence_check": (checks or {}).get(k)}
         for k, v in sorted(tuning.items())}, indent=1, default=float) + "\n", encoding="utf-8")
-    md = report(cfg, rows, trows, abl_rows, brows, tuning, wall, where)
+    md = report(cfg, rows, trows, abl_rows, brows, tuning, wall, where, cells or {}, checks or {})
     (out / "study.md").write_text(md, encoding="utf-8")
     try:
         plot(out / "study_rmse.png", cfg, rows)
@@ -306,12 +393,14 @@ def spread(xs: Sequence[float]) -> tuple[float, float, float]:
     return statistics.fmean(xs), min(xs), max(xs)
 
 
-def report(cfg, rows, trows, abl_rows, brows, tuning, wall, where) -> str:
+def report(cfg, rows, trows, abl_rows, brows, tuning, wall, where, cells=None, checks=None) -> str:
+    cells, checks = cells or {}, checks or {}
     L = ["# The controller study", "",
          f"Conditions {', '.join(cfg.conditions)}; controllers {', '.join(LABEL[c] for c in cfg.controllers)}; "
          f"seeds {', '.join(map(str, cfg.seeds))}; every controller tuned by the same procedure (tools/assg_tools/"
-         "tune.py: CMA-ES from the best of the incumbent file, the hand-set start and the nested points of the "
-         "simpler controllers) on the condition's tuning scenarios, evaluated on its sine and trapezoid in both "
+         "tune.py: IPOP-CMA-ES with restarts and a Nelder–Mead polish from the best of the incumbent file, the "
+         "hand-set start and the nested points of the simpler controllers, the best finalist that passes the "
+         "acceptance gate written) on the condition's tuning scenarios, evaluated on its sine and trapezoid in both "
          f"builds. Plant file {plant_desc()}. Ran on {where} in {wall:.0f} s. "
          "Generated by `make study`; nothing in it is typed by hand.", ""]
     L += ["## RMSE [mm], float build: mean over the seeds (min–max)", ""]
@@ -321,11 +410,14 @@ def report(cfg, rows, trows, abl_rows, brows, tuning, wall, where) -> str:
         for cond in cfg.conditions:
             st = {c: spread([r["rmse_m"] for r in rows if r["condition"] == cond and r["trajectory"] == traj
                              and r["controller"] == c and r["build"] == "float"]) for c in cfg.controllers}
-            cells = [f"{st[c][0] * 1e3:.3f} ({st[c][1] * 1e3:.3f}–{st[c][2] * 1e3:.3f})" for c in cfg.controllers]
-            L.append(f"| {cond} | " + " | ".join(cells) + f" | {ranking(st)} |")
+            cols = [f"{st[c][0] * 1e3:.3f} ({st[c][1] * 1e3:.3f}–{st[c][2] * 1e3:.3f})" for c in cfg.controllers]
+            L.append(f"| {cond} | " + " | ".join(cols) + f" | {paired_ranking(rows, cond, traj, cfg)} |")
         L.append("")
-    L += ["A ranking puts `<` between two controllers whose seed ranges do not overlap and `≈` (a tie) where they do.",
+    L += ["A ranking puts `<` between two neighbours where the 95 % paired bootstrap interval of their RMSE ratio "
+          f"(seed k against seed k, {BOOT_N} resamples of the seeds) excludes 1, and `≈` (a tie) where it does not.",
           ""]
+    L += flash_section(cfg, rows)
+    L += convergence_section(cfg, tuning, cells, checks)
     L += ["## Tuning", "", "| condition | controller | seed | J [mm] | from | evaluations | stop | seconds |",
           "|---|---|---|---|---|---|---|---|"]
     for (cond, c, seed), v in sorted(tuning.items()):
@@ -368,19 +460,117 @@ def report(cfg, rows, trows, abl_rows, brows, tuning, wall, where) -> str:
     return "\n".join(L) + "\n"
 
 
+BOOT_N = 10000
+BOOT_SEED = 19
+
+
+def seed_rmse(rows, cond: str, traj: str, c: str) -> dict[int, float]:
+    return {int(r["seed"]): float(r["rmse_m"]) for r in rows if r["condition"] == cond and r["trajectory"] == traj
+            and r["controller"] == c and r["build"] == "float" and math.isfinite(float(r["rmse_m"]))}
+
+
+def paired_ratio(a: Mapping[int, float], b: Mapping[int, float]) -> tuple[float, float, float]:
+    """The mean over the shared seeds of RMSE(a) / RMSE(b) and its 95 % bootstrap interval
+    (the seeds resampled with replacement, BOOT_N times, seeded)."""
+    import numpy as np
+
+    seeds = sorted(set(a) & set(b))
+    if not seeds:
+        return (math.nan,) * 3
+    x = np.array([a[s] / b[s] for s in seeds])
+    rng = np.random.default_rng(BOOT_SEED)
+    means = x[rng.integers(0, len(x), size=(BOOT_N, len(x)))].mean(axis=1)
+    return float(x.mean()), float(np.quantile(means, 0.025)), float(np.quantile(means, 0.975))
+
+
+def paired_ranking(rows, cond: str, traj: str, cfg) -> str:
+    data = {c: seed_rmse(rows, cond, traj, c) for c in cfg.controllers}
+    data = {c: v for c, v in data.items() if v}
+    if not data:
+        return "no files"
+    order = sorted(data, key=lambda c: statistics.fmean(data[c].values()))
+    out = LABEL[order[0]]
+    for a, b in zip(order, order[1:]):
+        _, lo, hi = paired_ratio(data[a], data[b])
+        out += (" < " if hi < 1.0 else " ≈ ") + LABEL[b]
+    return out
+
+
+def flash_section(cfg, rows) -> list[str]:
+    """Per condition: the controller to flash (lowest mean RMSE ratio over both trajectories'
+    seeds) and its margin: the paired ratio to the runner-up with its interval, per trajectory."""
+    L = ["## The controller to flash, per condition", "",
+         "The controller with the lowest mean RMSE over the sine and the trapezoid (float build, mean over the "
+         "seeds), and its margin: its RMSE over the runner-up's, paired by seed, with the 95 % bootstrap interval. "
+         "A margin whose interval includes 1 is a tie: flash either.", ""]
+    for cond in cfg.conditions:
+        score = {}
+        for c in cfg.controllers:
+            v = [statistics.fmean(d.values()) for d in (seed_rmse(rows, cond, t, c) for t in EVAL) if d]
+            if len(v) == len(EVAL):
+                score[c] = statistics.fmean(v)
+        if len(score) < 1:
+            L.append(f"- **{cond}**: no controller has files for both trajectories.")
+            continue
+        order = sorted(score, key=score.get)
+        if len(order) == 1:
+            L.append(f"- **{cond}**: flash {LABEL[order[0]]} (the only one with files).")
+            continue
+        a, b = order[0], order[1]
+        parts, tie = [], False
+        for t in EVAL:
+            m, lo, hi = paired_ratio(seed_rmse(rows, cond, t, a), seed_rmse(rows, cond, t, b))
+            tie = tie or not hi < 1.0
+            parts.append(f"{t} {m:.3f} [{lo:.3f}, {hi:.3f}]")
+        verdict = "a tie with " + LABEL[b] if tie else "ahead of " + LABEL[b]
+        L.append(f"- **{cond}**: flash **{LABEL[a]}** ({verdict}); RMSE({LABEL[a]}) / RMSE({LABEL[b]}): "
+                 + ", ".join(parts) + ".")
+    L.append("")
+    return L
+
+
+def convergence_section(cfg, tuning, cells, checks) -> list[str]:
+    L = ["## Convergence of the tuning", "",
+         f"Per cell: the spread of the seeds' final J ((max − min) / min; goal ≤ {100 * AGREE_REL:g} %, else the "
+         f"budget is raised {RAISE_FACTOR}× up to {RAISES} time(s) and the cell is marked **not converged**), the "
+         "largest gain of the study's own convergence check (a bounded Powell polish of each final file on the same "
+         f"objective, {CHECK_PER_PARAM} evaluations per parameter; goal ≤ {100 * CHECK_GOAL_REL:g} %), the "
+         "candidates the acceptance gate turned away (finalists with a lower J than the file written, summed over "
+         "the seeds), and the cost.", "",
+         "| condition | controller | seeds' J [mm] | spread | budget / parameter | Powell gain (max) | turned away by "
+         "the gate | evaluations (aborted, checked) | runner runs | control steps | verdict |",
+         "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for cond in cfg.conditions:
+        for c in cfg.controllers:
+            ks = [(cond, c, s) for s in cfg.seeds if (cond, c, s) in tuning]
+            cell = cells.get((cond, c), {})
+            if not ks:
+                L.append(f"| {cond} | {LABEL[c]} | no file passed the gate | | | | {cell.get('gate_rejected', '')} "
+                         "| | | | **not converged** |")
+                continue
+            js = [tuning[k]["J_tuned_m"] for k in ks]
+            gains = [checks[k]["gain_rel"] for k in ks if k in checks]
+            gain = max(gains) if gains else math.nan
+            spread_j = cell.get("seed_spread", seed_spread(js))
+            ok = spread_j <= AGREE_REL and (not gains or gain <= CHECK_GOAL_REL) and not cell.get("failed_seeds")
+            ev = sum(tuning[k]["evaluations"] for k in ks)
+            ab = sum(tuning[k].get("aborted_evaluations", 0) for k in ks)
+            ch = sum(tuning[k].get("checked_evaluations", 0) for k in ks)
+            L.append(f"| {cond} | {LABEL[c]} | " + " / ".join(f"{j * 1e3:.4f}" for j in js)
+                     + f" | {100 * spread_j:.2f} % | {cell.get('per_param', '')} | "
+                     + (f"{100 * gain:.2f} %" if gains else "not run") + f" | {cell.get('gate_rejected', 0)} | "
+                     f"{ev} ({ab}, {ch}) | {sum(tuning[k].get('sil_runs', 0) for k in ks)} | "
+                     f"{sum(tuning[k].get('sil_steps', 0) for k in ks) / 1e6:.1f} M | "
+                     + ("converged" if ok else "**not converged**") + " |")
+    L.append("")
+    return L
+
+
 def plant_desc(plant_file: Path | None = None) -> str:
     """The plant file and its valve set, for the report."""
     pf = plant_file or silrun.repo_root() / tune.DEFAULT_PLANT
     vs = ini_text.read_ini(pf).get("valves", {}).get("valve_set", "?")
     return f"{Path(pf).name}, valve set `{vs}` (docs/plant.md)"
-
-
-def ranking(st: Mapping[str, tuple[float, float, float]]) -> str:
-    order = sorted(st, key=lambda c: st[c][0])
-    out = LABEL[order[0]]
-    for a, b in zip(order, order[1:]):
-        out += (" < " if st[a][2] < st[b][1] else " ≈ ") + LABEL[b]
-    return out
 
 
 def plot(path: Path, cfg: Config, rows) -> None:
@@ -449,7 +639,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--conditions", nargs="+", default=None, choices=CONDITIONS)
     ap.add_argument("--controllers", nargs="+", default=None, choices=silrun.CONTROLLERS)
     ap.add_argument("--seeds", nargs="+", type=int, default=None)
-    ap.add_argument("--budget", type=int, default=None, help="evaluations per tuning run (default: per parameter)")
+    ap.add_argument("--budget", type=int, default=None,
+                    help="evaluations per tuning run (default: --budget-per-param per parameter, raised where the "
+                         "seeds disagree)")
+    ap.add_argument("--budget-per-param", type=int, default=None,
+                    help=f"evaluations per tuned parameter (default {tune.BUDGET_PER_PARAM})")
+    ap.add_argument("--check-per-param", type=int, default=None,
+                    help=f"the convergence check's Powell evaluations per parameter (default {CHECK_PER_PARAM}; "
+                         "0: no check)")
     ap.add_argument("--plant", default="params/eha_default.ini")
     ap.add_argument("--cost", action="store_true",
                     help="only measure the CPU cost of one evaluation of J per condition and controller")
@@ -466,6 +663,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         seeds=tuple(args.seeds or base.seeds),
         budget=args.budget if args.budget is not None else base.budget,
         duration_s=base.duration_s,
+        budget_per_param=args.budget_per_param or base.budget_per_param,
+        check_per_param=args.check_per_param if args.check_per_param is not None else base.check_per_param,
     )
 
     def absp(p):
