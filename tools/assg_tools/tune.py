@@ -1595,8 +1595,13 @@ def write_params(controller: str, result: dict, init_file: Path, out_file: Path,
     text = "\n".join(lines) + "\n"
     header = [
         f"written by the tuner (python -m assg_tools.tune, make tune) on {when}",
-        f"CMA-ES (cmaes), budget {result['budget']} evaluations of J, seed {result['seed']}, "
+        ("CMA-ES (cmaes)" if result.get("search", "cma") == "cma" else
+         f"IPOP-CMA-ES (cmaes, {len(result.get('restarts', []))} runs) and a Nelder-Mead polish")
+        + f", budget {result['budget']} evaluations of J, seed {result['seed']}, "
         f"{result['evaluations']} used (stop: {result['stop']}); best point from: {result['best_origin']}",
+        *([f"acceptance gate (docs/sil.md): passed {len(result['gate']['runs'])} runs ("
+           + ", ".join(result["gate"]["runs"]) + f"); finalists with a lower J turned away: "
+           f"{len(result.get('gate_rejected', []))}"] if result.get("gate") else []),
         f"J = {result['J_tuned_m'] * 1e3:.6g} mm = mean of RMSE + w_hf * u_hf (+ fragility penalty) over "
         + ", ".join(result["objective"]["scenarios"]) + " on the plants "
         + ", ".join(p["name"] for p in result["objective"]["plants"])
