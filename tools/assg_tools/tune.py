@@ -883,8 +883,8 @@ GATE_SCENARIOS = ("scenarios/gate/gate_multisine.ini", "scenarios/gate/gate_step
 GATE_SPECTRAL = "gate_steps"
 GATE_EXTREMES_ON = "gate_trapezoid"
 #: The limits below were set on the 72 files of the committed study (docs/notes/tuning_cost.md, "The
-#: gate's limits"): the files that ran the evaluation stably stay below a third to two thirds of each
-#: limit, the ones that oscillate there exceed at least two limits by a factor 2 or more.
+#: gate's limits"): the files that ran the evaluation stably stay below 70 % of each limit, the six
+#: that oscillate there exceed at least two of the three (the spectral one by 6x or more).
 #: command above the motor bandwidth: at most GATE_HF_RATIO x the candidate's largest u_hf in its own
 #: tuning runs, or GATE_HF_MIN_RPM, whichever is larger
 GATE_HF_RATIO = 20.0
