@@ -192,3 +192,29 @@ def test_dask_scheduler_with_two_workers_gives_the_same_numbers(local, tmp_path)
         assert rows(out / name) == rows(out_local / name), name
     strip = lambda rs: [{k: v for k, v in r.items() if k != "seconds"} for r in rs]  # noqa: E731
     assert strip(rows(out / "study_tuning.csv")) == strip(rows(out_local / "study_tuning.csv"))
+
+
+def test_the_outputs_of_one_run_agree_with_each_other(local):
+    """Every output of the run describes the same files (issue 19, item 7, for what a study writes):
+    the J in each tuned file's header, study_tuning.json, study_tuning.csv and study.md's
+    convergence table; study.csv evaluates exactly those files."""
+    import re
+
+    out, _ = local
+    js = json.loads((out / "study_tuning.json").read_text())
+    csv_j = {f"{r['condition']}/{r['controller']}/seed{r['seed']}": float(r["J"]) for r in rows(out / "study_tuning.csv")}
+    assert set(csv_j) == set(js)
+    md = (out / "study.md").read_text()
+    for key, v in js.items():
+        cond, c, seed = key.split("/")
+        assert csv_j[key] == v["J_tuned_m"], key
+        pf = out / "params" / cond / seed / f"ctl_{c}.ini"
+        m = re.search(r"^; tune: J = ([0-9.eE+-]+) mm", pf.read_text(), re.M)
+        assert m and float(m.group(1)) == pytest.approx(v["J_tuned_m"] * 1e3, rel=1e-5), key
+        assert f"{v['J_tuned_m'] * 1e3:.4f}" in md, key
+        # the written keys are the file's values
+        flat = study.tune.read_ini_flat(pf)
+        for k, x in v["written"].items():
+            assert flat[k] == pytest.approx(x, rel=1e-6), (key, k)
+    evaluated = {(r["condition"], r["controller"], f"seed{r['seed']}") for r in rows(out / "study.csv")}
+    assert evaluated == {tuple(k.split("/")) for k in js}
