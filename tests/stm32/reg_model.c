@@ -10,6 +10,8 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "stm32_reg.h"
+#include "stm32_startup.h"
 #include "stm32f405.h"
 
 model_can_t mcan;
@@ -18,6 +20,7 @@ model_rcc_t mrcc;
 model_iwdg_t miwdg;
 model_cpu_t mcpu;
 model_io_at_flash_t mioflash;
+model_resets_t mreset;
 static void io_at_flash(void);
 
 /* ---- plain memory --------------------------------------------------------------- */
@@ -74,6 +77,7 @@ void model_reset(void)
     memset(&miwdg, 0, sizeof miwdg);
     memset(&mcpu, 0, sizeof mcpu);
     memset(&mioflash, 0, sizeof mioflash);
+    memset(&mreset, 0, sizeof mreset);
     mem_n = 0u;
 }
 
@@ -468,6 +472,7 @@ static int rcc_rd(uintptr_t a, uint32_t *v)
         return 1;
     }
     case RCC_CSR: *v = mrcc.csr; return 1;
+    case RCC_CIR: *v = mrcc.cir; return 1;
     default: return 0;
     }
 }
@@ -483,6 +488,12 @@ static int rcc_wr(uintptr_t a, uint32_t v)
             mrcc.csr &= 0x00FFFFFFu; /* clears the reset flags */
         }
         mrcc.csr = (mrcc.csr & 0xFF000000u) | (v & 0x00FFFFFFu);
+        return 1;
+    case RCC_CIR:
+        if ((v & RCC_CIR_CSSC) != 0u) {
+            mrcc.cir &= ~RCC_CIR_CSSF; /* 6.3.4: CSSC clears CSSF */
+        }
+        mrcc.cir = (mrcc.cir & RCC_CIR_CSSF) | (v & 0x00003F00u); /* the interrupt enables */
         return 1;
     default: return 0;
     }
@@ -567,6 +578,42 @@ static int gpio_wr(uintptr_t a, uint32_t v)
     return 0;
 }
 
+/* ---- resets --------------------------------------------------------------------------------- */
+static void model_sysreset(void)
+{
+    mreset.sysresetreq++;
+    mrcc.csr |= RCC_CSR_SFTRSTF | RCC_CSR_PINRSTF; /* 6.3.21: a software reset sets both */
+    if (mreset.to == NULL) {
+        fprintf(stderr, "reg_model: unexpected reset (SYSRESETREQ)\n");
+        abort();
+    }
+    longjmp(*mreset.to, 1);
+}
+
+static int scb_wr(uintptr_t a, uint32_t v)
+{
+    if (a == SCB_AIRCR && (v & 0xFFFF0000u) == 0x05FA0000u && (v & (1u << 2)) != 0u) {
+        model_sysreset(); /* B3.2.6: with VECTKEY, SYSRESETREQ resets the MCU */
+    }
+    return 0;
+}
+
+/* startup.c is not built for the host: its two services as the product has them (the weak
+ * stm32_fatal: SYSRESETREQ, which the model turns into the reset) */
+void stm32_fatal(uint32_t exception)
+{
+    mreset.fatal_exc = exception;
+    STM32_WR(SCB_AIRCR, SCB_AIRCR_SYSRESETREQ);
+    fprintf(stderr, "reg_model: SYSRESETREQ did not reset\n");
+    abort();
+}
+
+void stm32_stack_range(uint32_t *limit, uint32_t *top)
+{
+    *limit = MODEL_STACK_LIMIT;
+    *top = MODEL_STACK_TOP;
+}
+
 /* ---- dispatch ---------------------------------------------------------------------------- */
 uint32_t stm32_model_rd(uintptr_t addr)
 {
@@ -588,7 +635,8 @@ void stm32_model_wr(uintptr_t addr, uint32_t value)
     if (addr >= STM32_CAN1_BASE && addr < STM32_CAN1_BASE + 0x400u && can_wr((uint32_t)(addr - STM32_CAN1_BASE), value)) {
         return;
     }
-    if (flash_wr(addr, value) || rcc_wr(addr, value) || iwdg_wr(addr, value) || gpio_wr(addr, value)) {
+    if (flash_wr(addr, value) || rcc_wr(addr, value) || iwdg_wr(addr, value) || gpio_wr(addr, value) ||
+        scb_wr(addr, value)) {
         return;
     }
     model_mem_set(addr, value);

@@ -15,12 +15,15 @@
  *                    chosen operation (the operation is left half done, every
  *                    later write is lost)
  *   RCC (6)          HSERDY, PLLRDY and SWS that follow their enables, or never
+ *   RCC_CIR (6.3.4)  CSSF set by the test (the crystal failed), cleared by CSSC
  *   IWDG (21)        the key register: reloads counted
+ *   SCB_AIRCR        SYSRESETREQ with its key: a reset (a longjmp to model_resets_t.to)
  *   everything else  plain memory (GPIO, TIM, DAC, NVIC, ...)
  */
 #ifndef REG_MODEL_H
 #define REG_MODEL_H
 
+#include <setjmp.h>
 #include <stdint.h>
 
 #include "hal.h"
@@ -75,7 +78,7 @@ void model_flash_power_on(void); /* a restart after a cut: the memory stays, the
 
 /* ---- RCC ---- */
 typedef struct {
-    uint32_t cr, pllcfgr, cfgr, csr;
+    uint32_t cr, pllcfgr, cfgr, csr, cir;
     int hse_works, pll_works, switch_works;
     uint32_t hse_reads;           /* reads of RCC_CR with HSEON before HSERDY */
 } model_rcc_t;
@@ -86,6 +89,20 @@ typedef struct {
     uint32_t reloads, starts, unlocks, pr, rlr;
 } model_iwdg_t;
 extern model_iwdg_t miwdg;
+
+/* ---- resets: the port's SYSRESETREQ (stm32_fatal -> stm32_system_reset, as in the product) ----
+ * A test sets `to` (setjmp) before the code that may reset; the reset sets the reset flags the
+ * hardware sets in RCC_CSR (SFTRSTF, PINRSTF) and returns there with 1.  With `to` NULL a reset
+ * aborts the test.  The rest of the model stays as the reset found it, for the test to check. */
+typedef struct {
+    jmp_buf *to;                  /* where a reset lands */
+    uint32_t sysresetreq;         /* SYSRESETREQ writes */
+    uint32_t fatal_exc;           /* the exception number stm32_fatal was given */
+} model_resets_t;
+extern model_resets_t mreset;
+/* the stack stm32_stack_range reports (sections.ld: a 512-byte guard, then the 2 KiB stack) */
+#define MODEL_STACK_LIMIT 0x20000200u
+#define MODEL_STACK_TOP 0x20000A00u
 
 /* ---- interrupt mask and WFI (STM32_IRQ_OFF/ON, STM32_WFI of the drivers) ---- */
 typedef struct {

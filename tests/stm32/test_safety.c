@@ -12,7 +12,11 @@
  *   - CAN never joins the bus on the internal oscillator, and the clock security system is on
  *     on the crystal;
  *   - no lost wake-up between the tasks: a timer interrupt after the check for pending periods
- *     wakes the WFI at once.
+ *     wakes the WFI at once;
+ *   - a crystal failure in operation (the clock security system's NMI, stm32_nmi; QEMU emulates
+ *     no RCC): CAN off the bus (the mailboxes aborted, initialisation mode), the outputs safe,
+ *     the cause ClockFail in the .noinit record, the reset requested (SYSRESETREQ); the next
+ *     start reports it and latches FAULT ClockFail.  Any other NMI is a crash.
  */
 #include <setjmp.h>
 #include <stdarg.h>
@@ -213,6 +217,94 @@ static void test_a_period_ending_before_the_wfi_should_wake_it(void **state)
     assert_int_equal(mcpu.wfi_slept, 1u);
 }
 
+/* the crystal fails while the motor turns and three frames wait in the mailboxes */
+static void test_css_nmi_should_leave_the_bus_make_the_outputs_safe_and_reset_with_clockfail(void **state)
+{
+    jmp_buf reset;
+    ecu_can_frame_t f;
+    ecu_reset_cause_t cause;
+    ecu_app_status_t st;
+    const uint32_t sp = MODEL_STACK_TOP - 64u;
+    uint32_t m;
+    (void)state;
+    init_board(1);
+    assert_true((mrcc.cr & RCC_CR_CSSON) != 0u);
+    assert_int_equal(stm32_board_can_start(&board, 5u), BXCAN_OK);
+    memset(&f, 0, sizeof f);
+    f.len = 2u;
+    for (m = 0; m < 3u; m++) {
+        f.id = 0x185u + m;
+        assert_int_equal(hal.can_send(hal.ctx, &f), ECU_HAL_OK);
+    }
+    assert_true(mcan.busy[0] && mcan.busy[1] && mcan.busy[2]);
+    assert_int_equal(board_motor_set(0, ASSG_R(300.0)), ECU_HAL_OK);
+    assert_true(drive_enabled());
+    memset(&stm32_fault_rec, 0, sizeof stm32_fault_rec);
+    mrcc.cir = RCC_CIR_CSSF; /* the clock security system saw the crystal stop: NMI */
+    if (setjmp(reset) == 0) {
+        mreset.to = &reset;
+        stm32_nmi(sp);
+        fail_msg("stm32_nmi returned: no reset after a crystal failure");
+    }
+    mreset.to = NULL;
+    assert_int_equal(mreset.sysresetreq, 1u); /* the reset requested */
+    assert_int_equal(mreset.fatal_exc, 2u);
+    /* CAN off the bus: every pending mailbox aborted, initialisation mode requested */
+    assert_int_equal(mcan.aborts, 3u);
+    assert_false(mcan.busy[0] || mcan.busy[1] || mcan.busy[2]);
+    assert_true((mcan.mcr & CAN_MCR_INRQ) != 0u);
+    /* the motor command at 0 rpm, the drive disabled */
+    assert_outputs_safe();
+    assert_int_equal(mrcc.cir & RCC_CIR_CSSF, 0u); /* CSSC: the NMI does not come back at once */
+    /* the record for the next start */
+    assert_int_equal(stm32_fault_rec.magic, STM32_FAULT_MAGIC);
+    assert_int_equal(stm32_fault_rec.cause, ECU_RESET_CLOCK);
+    assert_int_equal(stm32_fault_rec.exc, 2u);
+    assert_int_equal(stm32_fault_rec.sp, sp);
+    /* the next start (the crystal still dead): the cause reported, FAULT ClockFail, off the bus */
+    {
+        const uint32_t csr = mrcc.csr;
+        model_reset();
+        mrcc.csr = csr;
+        mrcc.pll_works = 1;
+        mrcc.switch_works = 1;
+        assert_int_equal(stm32_board_init(&board, &hal, 1), 0);
+    }
+    assert_int_equal(hal.reset_cause(hal.ctx, &cause), ECU_HAL_OK);
+    assert_int_equal(cause, ECU_RESET_CLOCK);
+    assert_int_equal(board.fault_exc, 2u);
+    assert_int_equal(ecu_app_init(&app, &hal), ECU_OK);
+    assert_int_equal(ecu_app_get_status(&app, &st), ECU_OK);
+    assert_int_equal(st.mode, ECU_MODE_FAULT);
+    assert_int_equal(st.fault, ECU_FAULT_CLOCK);
+    assert_int_equal(stm32_board_can_start(&board, 5u), STM32_CAN_CLOCK_REFUSED);
+}
+
+/* an NMI that is not the clock security system's: a crash (the stacked PC kept) */
+static void test_other_nmi_should_reset_as_a_crash(void **state)
+{
+    jmp_buf reset;
+    const uint32_t sp = MODEL_STACK_TOP - 128u;
+    (void)state;
+    init_board(1);
+    assert_int_equal(board_motor_set(0, ASSG_R(-200.0)), ECU_HAL_OK);
+    model_mem_set(sp + 24u, 0x08004321u); /* the stacked PC */
+    memset(&stm32_fault_rec, 0, sizeof stm32_fault_rec);
+    if (setjmp(reset) == 0) {
+        mreset.to = &reset;
+        stm32_nmi(sp);
+        fail_msg("stm32_nmi returned");
+    }
+    mreset.to = NULL;
+    assert_int_equal(mreset.sysresetreq, 1u);
+    assert_outputs_safe();
+    assert_int_equal(stm32_fault_rec.magic, STM32_FAULT_MAGIC);
+    assert_int_equal(stm32_fault_rec.cause, ECU_RESET_FAULT);
+    assert_int_equal(stm32_fault_rec.exc, 2u);
+    assert_int_equal(stm32_fault_rec.pc, 0x08004321u);
+    assert_int_equal(mcan.aborts, 0u);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -221,6 +313,8 @@ int main(void)
         cmocka_unit_test(test_nv_write_should_refuse_while_the_motor_is_commanded),
         cmocka_unit_test(test_can_should_stay_off_the_bus_on_the_internal_oscillator),
         cmocka_unit_test(test_a_period_ending_before_the_wfi_should_wake_it),
+        cmocka_unit_test(test_css_nmi_should_leave_the_bus_make_the_outputs_safe_and_reset_with_clockfail),
+        cmocka_unit_test(test_other_nmi_should_reset_as_a_crash),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -86,7 +86,9 @@ ecu_reset_cause_t stm32_reset_decode(uint32_t csr, const stm32_fault_rec_t *rec,
     return ECU_RESET_POWER_ON; /* no flag: QEMU, whose RCC reads 0 */
 }
 
-#if !defined(STM32_REG_MODEL)
+/* Built for the target and, with -DSTM32_REG_MODEL, for the register-model tests: there
+ * stm32_fatal is the product's (SYSRESETREQ, tests/stm32/reg_model.c), whose write the model
+ * turns into a reset of the test (a longjmp). */
 void stm32_fault_entry(uint32_t sp, uint32_t ipsr)
 {
     const uint32_t cfsr = STM32_RD(SCB_CFSR);
@@ -115,4 +117,3 @@ void stm32_nmi(uint32_t sp)
     }
     stm32_fault_entry(sp, 2u);
 }
-#endif
