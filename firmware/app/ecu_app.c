@@ -258,9 +258,13 @@ int ecu_app_init(ecu_app_t *app, const ecu_hal_t *hal)
     app->zero_us = ECU_SAVE_HOLD_US;
     /* every start but a power-on is latched as a fault until the master resets it */
     if (hal->reset_cause(hal->ctx, &cause) != ECU_HAL_OK) {
+        app->diag.reset_cause = ECU_DIAG_RESET_UNKNOWN;
         enter_fault(app, ECU_FAULT_OTHER_RESET); /* the HAL cannot tell: not known to be a power-on */
-    } else if (cause != ECU_RESET_POWER_ON) {
-        enter_fault(app, reset_fault(cause));
+    } else {
+        app->diag.reset_cause = (uint32_t)cause;
+        if (cause != ECU_RESET_POWER_ON) {
+            enter_fault(app, reset_fault(cause));
+        }
     }
     clock_check(app);
     return ECU_OK;
@@ -565,6 +569,9 @@ static void proto_view(ecu_app_t *app, ecu_proto_app_t *v)
     v->ref_limited_ticks = app->ref.limited_ticks;
     v->ref_shape_limited = app->ref.shape_limited_ticks;
     v->ref_worst = app->ref.shape_worst;
+    v->nv_load = &app->diag.nv_load;
+    v->nv_save = &app->diag.nv_save;
+    v->reset_cause = app->diag.reset_cause;
     v->act = &proto_actions;
 }
 

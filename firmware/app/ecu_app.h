@@ -105,7 +105,12 @@ typedef struct {
     uint32_t nv_saves;         /*!< parameter saves */
     ecu_nv_report_t nv_load;   /*!< what the load at start-up found */
     ecu_nv_report_t nv_save;   /*!< what the last save did */
+    uint32_t reset_cause;      /*!< ecu_reset_cause_t the HAL reported at start; ECU_DIAG_RESET_UNKNOWN
+                                    when its reset_cause failed (Diagnostics page 9 ResetCause) */
 } ecu_diag_t;
+
+/** ecu_diag_t.reset_cause when the HAL could not tell why the MCU started. */
+#define ECU_DIAG_RESET_UNKNOWN 15u
 
 /** \brief Snapshot of the loop after the last tick. */
 typedef struct {

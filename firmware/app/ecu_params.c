@@ -728,6 +728,9 @@ int ecu_params_save(const ecu_params_t *p, const ecu_hal_t *hal, uint8_t *buf, u
     return st;
 }
 
+/* ecu_nv_report_t.failed_pages has a bit for every page */
+typedef char ecu_failed_pages_fit[((uint32_t)ECU_PAGE_COUNT <= 8u) ? 1 : -1];
+
 static int all_erased(const uint8_t *b, uint32_t n)
 {
     uint32_t i;
@@ -763,6 +766,7 @@ int ecu_params_load(ecu_params_t *p, const ecu_hal_t *hal, const ecu_params_chec
         }
         if (rc != ECU_HAL_OK) {
             rep->io_errors++;
+            rep->failed_pages |= (uint8_t)(1u << page);
             continue;
         }
         if (ecu_crc32(0u, buf, n) != get_u32(buf + n)) {
@@ -770,17 +774,20 @@ int ecu_params_load(ecu_params_t *p, const ecu_hal_t *hal, const ecu_params_chec
                 rep->blank++;
             } else {
                 rep->crc_errors++;
+                rep->failed_pages |= (uint8_t)(1u << page);
             }
             continue;
         }
         if (get_u32(buf) != ECU_NV_MAGIC || get_u32(buf + 4) != ecu_params_schema_crc(page) ||
             get_u32(buf + 8) != (page | (len << 16))) {
             rep->foreign++;
+            rep->failed_pages |= (uint8_t)(1u << page);
             continue;
         }
         memcpy(dst, buf + ECU_NV_HDR_BYTES, len);
         if (!page_ranges_ok(p, page)) {
             rep->invalid++;
+            rep->failed_pages |= (uint8_t)(1u << page);
             (void)ecu_params_page_defaults(p, page);
             continue;
         }
@@ -799,6 +806,7 @@ int ecu_params_load(ecu_params_t *p, const ecu_hal_t *hal, const ecu_params_chec
             from_store &= ~(1u << bad);
             rep->loaded--;
             rep->invalid++;
+            rep->failed_pages |= (uint8_t)(1u << bad);
         }
     }
     (void)ecu_params_defaults(p);

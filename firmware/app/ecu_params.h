@@ -228,6 +228,8 @@ typedef struct {
     uint8_t invalid;           /*!< pages with a good CRC whose values failed validation (defaults) */
     uint8_t io_errors;         /*!< pages the HAL could not read or write */
     uint8_t saved;             /*!< pages written by a save */
+    uint8_t failed_pages;      /*!< load: bit n set when page n fell back to its defaults for an error
+                                    (io_errors, crc_errors, foreign, invalid); blank pages are not errors */
 } ecu_nv_report_t;
 
 /** Largest NV image of one page (header + payload + CRC); nv_page_size must be at least this. */

@@ -313,6 +313,7 @@ static void read_link(const ecu_proto_app_t *a)
 {
     ecu_can_stats_t st;
     ecu_clock_state_t ck;
+    ecu_nv_stats_t nv;
     const ecu_hal_t *h = a->hal;
     if (h->can_stats != NULL && h->can_stats(h->ctx, &st) == ECU_HAL_OK) {
         a->proto->diag.link = st;
@@ -322,6 +323,10 @@ static void read_link(const ecu_proto_app_t *a)
     }
     if (h->clock_state != NULL && h->clock_state(h->ctx, &ck) == ECU_HAL_OK) {
         a->proto->diag.clock = ck;
+    }
+    if (h->nv_stats != NULL && h->nv_stats(h->ctx, &nv) == ECU_HAL_OK) {
+        a->proto->diag.nv = nv;
+        a->proto->diag.nv_measured = 1u;
     }
 }
 
@@ -380,7 +385,35 @@ static void diag_page8(const ecu_proto_app_t *a, struct assg_can_diagnostics_t *
     m->window_hi = (int16_t)to_raw(hi, 10, -32768, 32767);
 }
 
-#define DIAG_PAGES 9u
+/* Diagnostics page 9: the parameter store at start-up (which pages fell back to their defaults and
+ * why), the store's own counters where the port has them, the last Save, the reset cause */
+static uint8_t sat4(uint32_t v)
+{
+    return (uint8_t)((v > 15u) ? 15u : v);
+}
+
+static void diag_page9(const ecu_proto_app_t *a, struct assg_can_diagnostics_t *m)
+{
+    const ecu_proto_diag_t *d = &a->proto->diag;
+    if (a->nv_load != NULL) {
+        m->store_failed_pages = a->nv_load->failed_pages;
+        m->store_io_errors = sat4(a->nv_load->io_errors);
+        m->store_crc_errors = sat4(a->nv_load->crc_errors);
+        m->store_foreign = sat4(a->nv_load->foreign);
+        m->store_invalid = sat4(a->nv_load->invalid);
+    }
+    if (a->nv_save != NULL) {
+        m->save_io_errors = sat4(a->nv_save->io_errors);
+    }
+    if (d->nv_measured != 0u) {
+        m->store_bad_records = (uint16_t)((d->nv.bad_records > 4095u) ? 4095u : d->nv.bad_records);
+        m->store_flash_errors = sat8(d->nv.flash_errors);
+        m->store_stats_valid = 1u;
+    }
+    m->reset_cause = sat4(a->reset_cause);
+}
+
+#define DIAG_PAGES 10u
 
 static void send_diag(const ecu_proto_app_t *a)
 {
@@ -425,8 +458,11 @@ static void send_diag(const ecu_proto_app_t *a)
         case 7u:
             diag_page7(a, &m);
             break;
-        default:
+        case 8u:
             diag_page8(a, &m);
+            break;
+        default:
+            diag_page9(a, &m);
             break;
         }
         (void)assg_can_diagnostics_pack(buf, &m, sizeof buf);

@@ -92,6 +92,8 @@ typedef struct {
     uint32_t link_reads;           /*!< can_stats calls that succeeded */
     ecu_clock_state_t clock;       /*!< the HAL's clock_state as of the last Diagnostics period;
                                         source ECU_CLOCK_NOT_MEASURED without clock_state */
+    ecu_nv_stats_t nv;             /*!< the HAL's nv_stats as of the last Diagnostics period */
+    uint32_t nv_measured;          /*!< 1: nv holds the store's counters (the HAL has nv_stats) */
     uint32_t rej_source;           /*!< the message of the last refusal with a reason (Diagnostics page 8:
                                         1 Command, 2 Reference, 3 Setpoint, 4 ParamRequest; 0 none) */
     uint32_t rej_reason;           /*!< its ecu_reject_t */
@@ -145,6 +147,9 @@ typedef struct {
     uint32_t ref_limited_ticks;    /*!< ticks it did, since start-up */
     uint32_t ref_shape_limited;    /*!< ticks it did, since the running shape started */
     assg_real_t ref_worst;         /*!< the largest distance from the shape in those ticks [mm] */
+    const ecu_nv_report_t *nv_load; /*!< what the parameter load at start found (Diagnostics page 9) */
+    const ecu_nv_report_t *nv_save; /*!< what the last Save did */
+    uint32_t reset_cause;          /*!< ecu_reset_cause_t at start (15: the HAL could not tell) */
     const ecu_proto_actions_t *act; /*!< the actions (every member set) */
 } ecu_proto_app_t;
 

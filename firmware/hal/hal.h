@@ -130,6 +130,13 @@ typedef struct {
     uint32_t sysclk_hz;        /*!< core clock [Hz] (0: unknown) */
 } ecu_clock_state_t;
 
+/** \brief What the port's own store found and did (nv_stats; Diagnostics page 9).  Every counter
+ *  counts from start-up and saturates (no wrap). */
+typedef struct {
+    uint32_t bad_records;      /*!< records whose check failed when the store was mounted (decayed or cut) */
+    uint32_t flash_errors;     /*!< erases and programs that failed (a worn sector) */
+} ecu_nv_stats_t;
+
 /** \brief Auxiliary measurements a board may have (telemetry only, no control use). */
 typedef struct {
     assg_real_t p_head_bar;    /*!< head-side chamber pressure [bar] */
@@ -173,6 +180,9 @@ typedef struct ecu_hal {
     /** Optional (may be NULL: every nv_write counts at once): the pages written since the last
      *  commit become the set nv_read returns, all together (a cut before leaves the old set). */
     int (*nv_commit)(void *ctx);
+    /** Optional (may be NULL: reported as not measured): the store's own counters.  Called once
+     *  per Diagnostics period, like can_stats. */
+    int (*nv_stats)(void *ctx, ecu_nv_stats_t *stats);
     uint32_t nv_page_size;     /*!< bytes per page */
     uint32_t nv_pages;         /*!< pages available to the parameter store */
 

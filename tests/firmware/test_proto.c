@@ -468,7 +468,7 @@ static void test_telemetry_should_follow_the_default_periods(void **state)
     assert_int_equal(fw_can_sent(ASSG_CAN_CONTROL_GAINS_FRAME_ID, NULL), 100u);
     assert_int_equal(fw_can_sent(ASSG_CAN_PRESSURES_FRAME_ID, NULL), 100u);
     assert_int_equal(fw_can_sent(ASSG_CAN_STATUS_FRAME_ID, NULL), 10u);
-    assert_int_equal(fw_can_sent(ASSG_CAN_DIAGNOSTICS_FRAME_ID, NULL), 9u); /* pages 0..8 */
+    assert_int_equal(fw_can_sent(ASSG_CAN_DIAGNOSTICS_FRAME_ID, NULL), 10u); /* pages 0..9 */
     assert_int_equal(fw_can_sent(ASSG_CAN_HEARTBEAT_FRAME_ID, &f), 1u);
     assert_int_equal(assg_can_heartbeat_unpack(&hb, f.data, f.len), 0);
     assert_int_equal(hb.state, 0x7F); /* IDLE: pre-operational */

@@ -323,6 +323,19 @@ def test_monitor_and_diag_show_the_controller_counters_errors_and_the_clock_fall
     assert {k: d[k] for k in fake.link6} == fake.link6
 
 
+def test_monitor_and_diag_show_a_store_that_lost_pages_and_the_reset_cause(fake, capsys):
+    # Diagnostics page 9: pages 3 and 5 on their defaults after a watchdog reset, the store's counters
+    fake.store9 = dict(StoreFailedPages=0b101000, StoreIoErrors=1, StoreCrcErrors=1, StoreForeign=0, StoreInvalid=0,
+                       StoreBadRecords=2, StoreFlashErrors=1, ResetCause=1, StoreStatsValid=1, SaveIoErrors=0)
+    assert monitor.main(bus_args(fake.chan) + ["--once", "--window", "0.5"]) == 0
+    out = capsys.readouterr().out
+    assert ("ECU store  pages on defaults 3,5 (read errors 1, crc 1, foreign 0, invalid 0)  bad records 2  "
+            "flash errors 1  last save failed 0  reset Watchdog  SAVED PARAMETERS LOST") in out
+    assert run_ctl(fake.chan, "diag", "--json", timeout="2") == 0
+    d = json.loads(capsys.readouterr().out)
+    assert {k: d[k] for k in fake.store9} == fake.store9
+
+
 def test_monitor_once_nothing_exit_1(capsys):
     assert monitor.main(bus_args(unique_channel()) + ["--once", "--window", "0.1"]) == 1
 

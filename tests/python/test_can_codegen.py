@@ -67,4 +67,4 @@ def test_cycle_times_in_the_dbc_are_the_firmware_defaults():
         assert cyc[m] == dflt["TELEM_CTL"]
     assert cyc["Status"] == dflt["STATUS"]
     assert cyc["Heartbeat"] == dflt["HEARTBEAT"]
-    assert cyc["Diagnostics"] == round(dflt["DIAG"] / 9)  # nine pages per period: their mean spacing
+    assert cyc["Diagnostics"] == round(dflt["DIAG"] / 10)  # ten pages per period: their mean spacing

@@ -49,10 +49,10 @@ def test_bus_load_within_budget():
     ecu = tab.percent(ECU)
     assert 0 < ecu <= busload.ECU_BUDGET_PERCENT, f"ECU transmit load {ecu:.2f} % > 30 %"
     assert tab.percent(MASTER) > 0          # the keep-alive
-    # hand check: 4 x 135 + 115 bits every 10 ms, Status 135/100 ms, 9 x 135/1 s (Diagnostics pages; the DBC
-    # holds their mean spacing in whole ms, 1000/9 -> 111 ms), heartbeat 65/1 s
-    assert tab.bits_per_s(ECU) == pytest.approx(100 * (4 * 135 + 115) + 10 * 135 + 135 * 1000 / 111 + 65, rel=1e-12)
-    assert tab.bits_per_s(ECU) == pytest.approx(100 * (4 * 135 + 115) + 10 * 135 + 9 * 135 + 65, rel=3e-5)
+    # hand check: 4 x 135 + 115 bits every 10 ms, Status 135/100 ms, 10 x 135/1 s (Diagnostics pages; the DBC
+    # holds their mean spacing in whole ms, 1000/10 -> 100 ms), heartbeat 65/1 s
+    assert tab.bits_per_s(ECU) == pytest.approx(100 * (4 * 135 + 115) + 10 * 135 + 135 * 1000 / 100 + 65, rel=1e-12)
+    assert tab.bits_per_s(ECU) == pytest.approx(100 * (4 * 135 + 115) + 10 * 135 + 10 * 135 + 65, rel=1e-12)
     fast = busload.load_table(db, 500_000, busload.telemetry_periods(1.0))
     assert fast.percent(ECU) > 100          # documented: 1 ms telemetry does not fit 500 kbit/s
 

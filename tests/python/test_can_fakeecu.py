@@ -99,6 +99,9 @@ class FakeEcu:
         self.rx_dropped = 0  # Diagnostics page 4 RxDropped (a test may set it)
         # Diagnostics pages 5 and 6 (a test may set them): a virtual bus, no clock tree
         self.link5 = dict(Tec=0, Rec=0, BusOffs=0, TxDropped=0, ErrCountsValid=0, ClockSource=3, ClockFail=0)
+        # Diagnostics page 9 (a test may set it): a RAM store without counters of its own, a power-on
+        self.store9 = dict(StoreFailedPages=0, StoreIoErrors=0, StoreCrcErrors=0, StoreForeign=0, StoreInvalid=0,
+                           StoreBadRecords=0, StoreFlashErrors=0, ResetCause=0, StoreStatsValid=0, SaveIoErrors=0)
         self.link6 = dict(TxErrors=0, BusErrors=0, WarningEntries=0, PassiveEntries=0, LastErrorCode=0,
                           ErrDetailValid=0)
         self.lock = threading.RLock()
@@ -312,6 +315,7 @@ class FakeEcu:
                     self.tx("Diagnostics", Page=7, RefLimitedTicks=0, RefWorst=0.0, RefShapeLimited=0)
                     self.tx("Diagnostics", Page=8, RejectSource=0, RejectReason=0, RejectParam=0xFFFF,
                             WindowLo=0.0, WindowHi=500.0)
+                    self.tx("Diagnostics", Page=9, **self.store9)
                 if now >= t_hb:
                     t_hb = now + 0.2
                     self.tx("Heartbeat", State=HB[self.mode])

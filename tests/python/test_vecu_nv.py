@@ -154,3 +154,40 @@ def _node_id_restarts(nv: Path, bus_addr, n1: Ecu, n5: Ecu, n7: Ecu) -> None:
     finally:
         p.send_signal(signal.SIGTERM)
         p.wait(timeout=10)
+
+
+def test_a_corrupted_page_should_show_on_diagnostics_page_9(tmp_path, bus_addr):
+    """One bit of page 3 (the PID page) flipped in the --nv file: the next start loads that page's
+    defaults, keeps every other saved page, and says so on Diagnostics page 9 (read with cantools
+    through python-can): StoreFailedPages has bit 3, one CRC error, no read error; the file store
+    has no counters of its own (StoreStatsValid 0); a power-on start."""
+    nv = tmp_path / "ecu.nv"
+    group, port = bus_addr
+    other = "mon.stuck_ms"                                  # the monitors page (1)
+    with can.Bus(interface="udp_multicast", channel=group, port=port) as bus, Ecu(bus, node=1) as m:
+        p = _start(nv, bus_addr)
+        try:
+            default = m.read_param(PARAM, timeout=10)
+            kept = m.write_param(other, m.read_param(other, timeout=5) + 50, timeout=5)
+            assert m.diagnostics(timeout=5)["StoreFailedPages"] == 0   # a new store: every page blank
+            _save_and_kill(p, m, default * 1.5)
+        finally:
+            _kill(p)
+        raw = bytearray(nv.read_bytes())
+        page_bytes = 1 + 256                                # nv_file.h: a flag byte and the page
+        assert raw[3 * page_bytes] == 1                     # page 3 was written
+        raw[3 * page_bytes + 1 + 20] ^= 0x04                # one bit of its payload (after the 12-byte header)
+        nv.write_bytes(bytes(raw))
+
+        p = _start(nv, bus_addr)
+        try:
+            d = m.diagnostics(timeout=10, fresh=True)         # from this process, not the last
+            assert m.read_param(PARAM, timeout=5) == default   # page 3: its defaults
+            assert m.read_param(other, timeout=5) == kept      # the monitors page: the saved value
+        finally:
+            _kill(p)
+    assert d["StoreFailedPages"] == 1 << 3
+    assert (d["StoreCrcErrors"], d["StoreIoErrors"], d["StoreForeign"], d["StoreInvalid"]) == (1, 0, 0, 0)
+    assert (d["StoreStatsValid"], d["StoreBadRecords"], d["StoreFlashErrors"]) == (0, 0, 0)
+    assert d["SaveIoErrors"] == 0
+    assert d["ResetCause"] == 0                             # PowerOn: the vECU's every start

@@ -16,7 +16,10 @@
  *   - a crystal failure in operation (the clock security system's NMI, stm32_nmi; QEMU emulates
  *     no RCC): CAN off the bus (the mailboxes aborted, initialisation mode), the outputs safe,
  *     the cause ClockFail in the .noinit record, the reset requested (SYSRESETREQ); the next
- *     start reports it and latches FAULT ClockFail.  Any other NMI is a crash.
+ *     start reports it and latches FAULT ClockFail.  Any other NMI is a crash;
+ *   - a decayed record reaches the bus: a Save on the flash store, one bit flipped in page 3's
+ *     record, a watchdog reset; the next start's Diagnostics page 9 (decoded from the frames the
+ *     bxCAN model sent) names page 3, one io error, one bad record and the reset cause.
  */
 #include <setjmp.h>
 #include <stdarg.h>
@@ -28,6 +31,7 @@
 
 #include "board.h"
 #include "board_io.h"
+#include "assg_can.h"
 #include "ecu_app.h"
 #include "hal_stm32.h"
 #include "reg_model.h"
@@ -217,6 +221,106 @@ static void test_a_period_ending_before_the_wfi_should_wake_it(void **state)
     assert_int_equal(mcpu.wfi_slept, 1u);
 }
 
+/* every frame in the mailboxes goes out (TXOK); the last Diagnostics page 9 is kept */
+static struct assg_can_diagnostics_t page9;
+static uint32_t page9_frames;
+static void drain_tx(void)
+{
+    uint32_t m, guard;
+    for (guard = 0; guard < 64u; guard++) {
+        uint32_t busy = 0u;
+        for (m = 0; m < 3u; m++) {
+            if (mcan.busy[m]) {
+                uint8_t data[8];
+                uint32_t i;
+                busy++;
+                for (i = 0; i < 4u; i++) {
+                    data[i] = (uint8_t)(mcan.tdlr[m] >> (8u * i));
+                    data[4u + i] = (uint8_t)(mcan.tdhr[m] >> (8u * i));
+                }
+                if (model_can_tx_id(m) == ASSG_CAN_DIAGNOSTICS_FRAME_ID && data[0] == 9u) {
+                    assert_int_equal(mcan.tdtr[m] & 0xFu, ASSG_CAN_DIAGNOSTICS_LENGTH);
+                    assert_int_equal(assg_can_diagnostics_unpack(&page9, data, 8u), 0);
+                    page9_frames++;
+                }
+                model_can_complete(m, 1, 0, 0);
+            }
+        }
+        if (busy == 0u) {
+            return;
+        }
+        bxcan_tx_isr(&board.can); /* the next frames of the queue into the mailboxes */
+    }
+    fail_msg("the transmit queue does not drain");
+}
+
+static void mount_model_store(void)
+{
+    board.nv_mounted = (nvstore_mount(&board.nv, MODEL_FLASH_BASE, 1u, MODEL_FLASH_BASE + MODEL_FLASH_SECTOR, 2u,
+                                      MODEL_FLASH_SECTOR) == NVS_OK);
+    assert_true(board.nv_mounted);
+}
+
+static void test_a_decayed_page_should_reach_the_bus_on_diagnostics_page_9(void **state)
+{
+    static uint32_t flash[sizeof mflash.mem / sizeof mflash.mem[0]];
+    ecu_params_t p;
+    ecu_nv_report_t rep;
+    ecu_app_status_t st;
+    uint8_t buf[ECU_NV_IMAGE_MAX];
+    uint32_t i, rec3 = 0u;
+    (void)state;
+    init_board(1);
+    mount_model_store();
+    assert_int_equal(board_motor_set(0, ASSG_R(0.0)), ECU_HAL_OK); /* a Save only with the motor at 0 */
+    assert_int_equal(ecu_params_defaults(&p), ECU_OK);
+    assert_int_equal(ecu_params_save(&p, &hal, buf, (uint32_t)sizeof buf, &rep), ECU_OK);
+    assert_int_equal(rep.saved, ECU_PAGE_COUNT);
+    /* one bit of page 3's record decays (records of pages 4..7 and the commit follow it) */
+    for (i = 4u; i < sizeof flash / sizeof flash[0]; i++) {
+        if (mflash.mem[i] == 0x43455203u) { /* "\0REC" | page 3 (stm32_nvstore.c) */
+            rec3 = i;
+            break;
+        }
+    }
+    assert_true(rec3 != 0u);
+    mflash.mem[rec3 + 5u] ^= 1u << 9;
+    /* a watchdog reset; the flash keeps its contents */
+    memcpy(flash, mflash.mem, sizeof flash);
+    model_reset();
+    memcpy(mflash.mem, flash, sizeof flash);
+    mrcc.hse_works = 1;
+    mrcc.pll_works = 1;
+    mrcc.switch_works = 1;
+    mrcc.csr = RCC_CSR_IWDGRSTF | RCC_CSR_PINRSTF;
+    assert_int_equal(stm32_board_init(&board, &hal, 1), 0);
+    mount_model_store();
+    assert_int_equal(board.nv.bad_pages, 1u << 3);
+    counts = 20000.0;
+    plant_tick();
+    assert_int_equal(ecu_app_init(&app, &hal), ECU_OK);
+    assert_int_equal(stm32_board_can_start(&board, 1u), BXCAN_OK);
+    page9_frames = 0u;
+    for (i = 0; i < 1001u; i++) {
+        run(1);
+        drain_tx();
+    }
+    assert_int_equal(page9_frames, 1u); /* once per can.diag_ms (1000 ms) */
+    assert_int_equal(page9.store_failed_pages, 1u << 3);
+    assert_int_equal(page9.store_io_errors, 1u); /* the store refused the page: not an older value */
+    assert_int_equal(page9.store_crc_errors, 0u);
+    assert_int_equal(page9.store_foreign, 0u);
+    assert_int_equal(page9.store_invalid, 0u);
+    assert_int_equal(page9.store_stats_valid, 1u);
+    assert_int_equal(page9.store_bad_records, 1u);
+    assert_int_equal(page9.store_flash_errors, 0u);
+    assert_int_equal(page9.save_io_errors, 0u);
+    assert_int_equal(page9.reset_cause, ECU_RESET_WATCHDOG);
+    assert_int_equal(ecu_app_get_status(&app, &st), ECU_OK);
+    assert_int_equal(st.mode, ECU_MODE_FAULT);
+    assert_int_equal(st.fault, ECU_FAULT_WATCHDOG_RESET);
+}
+
 /* the crystal fails while the motor turns and three frames wait in the mailboxes */
 static void test_css_nmi_should_leave_the_bus_make_the_outputs_safe_and_reset_with_clockfail(void **state)
 {
@@ -315,6 +419,7 @@ int main(void)
         cmocka_unit_test(test_a_period_ending_before_the_wfi_should_wake_it),
         cmocka_unit_test(test_css_nmi_should_leave_the_bus_make_the_outputs_safe_and_reset_with_clockfail),
         cmocka_unit_test(test_other_nmi_should_reset_as_a_crash),
+        cmocka_unit_test(test_a_decayed_page_should_reach_the_bus_on_diagnostics_page_9),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -101,6 +101,22 @@ static int stm32_nv_commit(void *ctx)
     return nvstore_commit(&b->nv) == NVS_OK ? ECU_HAL_OK : ECU_HAL_ERR;
 }
 
+/* the store's counters (Diagnostics page 9): records that failed their CRC at the mount, failed
+ * erases and programs since */
+static int stm32_nv_stats(void *ctx, ecu_nv_stats_t *st)
+{
+    const stm32_board_t *b = (const stm32_board_t *)ctx;
+    if (b == NULL || st == NULL) {
+        return ECU_HAL_ERR_ARG;
+    }
+    if (!b->nv_mounted) {
+        return ECU_HAL_ERR;
+    }
+    st->bad_records = b->nv.bad_records;
+    st->flash_errors = b->nv.flash_errors;
+    return ECU_HAL_OK;
+}
+
 /* ---- status: the console, on change ------------------------------------------- */
 static int stm32_status_out(void *ctx, uint8_t mode, uint16_t fault)
 {
@@ -321,6 +337,7 @@ int stm32_board_init(stm32_board_t *b, ecu_hal_t *hal, int use_flash_store)
     hal->nv_read = stm32_nv_read;
     hal->nv_write = stm32_nv_write;
     hal->nv_commit = stm32_nv_commit;
+    hal->nv_stats = stm32_nv_stats;
     hal->nv_page_size = NVS_PAGE_SIZE;
     hal->nv_pages = NVS_PAGES;
     hal->status_out = stm32_status_out;

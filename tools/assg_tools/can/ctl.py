@@ -77,7 +77,7 @@ def build_parser() -> argparse.ArgumentParser:
     ls = psub.add_parser("list", help="the parameter table of the DBC")
     ls.add_argument("--values", action="store_true", help="read every value from the ECU")
 
-    sub.add_parser("diag", help="Diagnostics counters (pages 0-6)").add_argument(
+    sub.add_parser("diag", help="Diagnostics counters (pages 0-9)").add_argument(
         "--json", action="store_true")
     k = sub.add_parser("keepalive", help="send only keep-alives")
     k.add_argument("--duration", type=busopt.nonnegative, default=0.0, help="s (default 0: until Ctrl-C)")

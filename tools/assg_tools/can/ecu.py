@@ -51,7 +51,7 @@ DEFAULT_TIMEOUT = 1.0
 PRIMING_FRAMES = 2
 MODES = ("Init", "Idle", "Run", "Fault")
 #: The pages of Diagnostics (the DBC's multiplexer Page): all are sent every can.diag_ms.
-DIAG_PAGES = (0, 1, 2, 3, 4, 5, 6, 7, 8)
+DIAG_PAGES = (0, 1, 2, 3, 4, 5, 6, 7, 8, 9)
 #: Diagnostics LinkState values.
 LINK_STATES = ("ErrorActive", "ErrorPassive", "BusOff", "NotMeasured")
 #: Reference shapes that take a Level.
@@ -808,10 +808,12 @@ class Ecu:
         return self.wait_status(lambda s: s.mode == want, timeout, f"mode {want.upper()}", fresh=True)
 
     def diagnostics(self, timeout: float | None = None, fresh: bool = False) -> dict[str, int | float]:
-        """The Diagnostics counters (all nine pages merged; ``fresh``: pages
+        """The Diagnostics counters (all ten pages merged; ``fresh``: pages
         received after the call).  The ECU sends them every can.diag_ms (1 s).
         Page 4 has RxDropped: frames the ECU's driver or kernel dropped before
-        the ECU could read them (docs/can.md, "Frame loss")."""
+        the ECU could read them (docs/can.md, "Frame loss"); page 9 the
+        parameter store at start-up (StoreFailedPages: the pages that fell back
+        to their defaults for an error) and ResetCause."""
         timeout = 2.5 if timeout is None else timeout
         with self._cond:
             start = self._diag_seq if fresh else 0

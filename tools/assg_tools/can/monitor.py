@@ -160,7 +160,7 @@ def render(state: MonitorState, bitrate: int, bus_desc: str = "", errors: int = 
                  f"  prediction {_f(pr, 'Prediction', '{:.2f}')} mm")
     lines.append(f"Pressures  head {_f(ps, 'HeadSide')} bar  rod {_f(ps, 'RodSide')} bar  load "
                  f"{_f(ps, 'LoadForce', '{:.1f}')} N")
-    d0, d1, d2, d3, d4, d5, d6, d7, d8 = (diag.get(i) for i in range(9))
+    d0, d1, d2, d3, d4, d5, d6, d7, d8, d9 = (diag.get(i) for i in range(10))
     lines.append(f"Limiter    ticks limited {_f(d7, 'RefLimitedTicks', '{}')}  this shape "
                  f"{_f(d7, 'RefShapeLimited', '{}')}0 ms  worst distance from the shape {_f(d7, 'RefWorst', '{:.2f}')} mm"
                  f"  window {_f(d8, 'WindowLo', '{:g}')}..{_f(d8, 'WindowHi', '{:g}')} mm")
@@ -179,6 +179,7 @@ def render(state: MonitorState, bitrate: int, bus_desc: str = "", errors: int = 
     lines.append(render_rx(d4))
     lines.append(render_link(d5))
     lines.append(render_errors(d6))
+    lines.append(render_store(d9))
     bps, fps = state.meter.rate(now)
     nbps, _ = state.node_meter.rate(now)
     lines.append(f"Bus load   {bps / 1000:.1f} kbit/s = {100 * bps / bitrate:.1f} % of {bitrate / 1000:g} kbit/s, "
@@ -201,6 +202,23 @@ def render_rx(d4: dict | None) -> str:
     state = LINK_STATES.get(int(d4["LinkState"]), str(d4["LinkState"]))
     warn = "  LOST FRAMES: the ECU's receive queue overflowed" if dropped else ""
     return f"ECU rx     dropped before read {dropped}  errors {int(d4['RxErrors'])}  link {state}{warn}"
+
+
+def render_store(d9: dict | None) -> str:
+    """The parameter store at start-up and why the ECU started (Diagnostics page 9): a page that
+    fell back to its defaults is never silent."""
+    if not d9:
+        return "ECU store  - (no Diagnostics page 9 yet)"
+    failed = int(d9["StoreFailedPages"])
+    pages = ",".join(str(i) for i in range(8) if failed >> i & 1) or "none"
+    line = (f"ECU store  pages on defaults {pages} (read errors {int(d9['StoreIoErrors'])}, crc "
+            f"{int(d9['StoreCrcErrors'])}, foreign {int(d9['StoreForeign'])}, invalid {int(d9['StoreInvalid'])})")
+    if int(d9["StoreStatsValid"]):
+        line += f"  bad records {int(d9['StoreBadRecords'])}  flash errors {int(d9['StoreFlashErrors'])}"
+    line += f"  last save failed {int(d9['SaveIoErrors'])}  reset {d9['ResetCause']}"
+    if failed:
+        line += "  SAVED PARAMETERS LOST: defaults in effect"
+    return line
 
 
 CLOCK_SOURCES = {0: "nominal", 1: "FALLBACK (internal oscillator, full speed)",
