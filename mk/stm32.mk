@@ -141,11 +141,12 @@ ST_TDRV_test_hal        := $(addprefix $(ST_DIR)/,hal_stm32.c stm32_fault.c stm3
 ST_TDRV_test_task       := $(ST_DIR)/stm32_task.c $(ST_DIR)/stm32_clock.c
 ST_TDRV_test_board_io   := $(ST_DIR)/board_io_stm32.c
 ST_TDRV_test_safety     := $(addprefix $(ST_DIR)/,hal_stm32.c stm32_fault.c stm32_clock.c stm32_console.c stm32_task.c stm32_nvstore.c stm32_flash.c bxcan.c board_io_stm32.c) $(FW_APP_ALL)
+ST_TDRV_test_boot       := $(addprefix $(ST_DIR)/,main_stm32.c hal_stm32.c stm32_fault.c stm32_clock.c stm32_console.c stm32_task.c stm32_nvstore.c stm32_flash.c bxcan.c board_io_stm32.c) $(FW_APP_ALL)
 ST_TVARIANTS := gcc-fixed gcc-float clang-fixed asan-fixed
 
 define ST_TEST_VARIANT
 $(1)_STT := $$(patsubst tests/stm32/%.c,$(ST_OUT)/tests/$(1)/%,$(ST_TEST_SRC))
-$(ST_OUT)/tests/$(1)/%: tests/stm32/%.c $(ST_TEST_SUP) $(ST_TEST_HDR) $(ST_HDR) $(wildcard $(ST_DIR)/*.c) $(FW_HDR) $$($(1)_LIB)
+$(ST_OUT)/tests/$(1)/%: tests/stm32/%.c $(ST_TEST_SUP) $(ST_TEST_HDR) $(ST_HDR) $(wildcard $(ST_DIR)/*.c) $(FW_APP_ALL) $(FW_HDR) $$($(1)_LIB)
 	@mkdir -p $$(@D)
 	@echo "  LD [stm32-$(1)] $$@"
 	$$(Q)$$(VCC_$(1)) $(WARN) $$(VFL_$(1)) -DSTM32_REG_MODEL=1 -D_POSIX_C_SOURCE=200809L $(INC) $(FW_INC) -Ifirmware/port/common -I$(ST_DIR) \

@@ -21,6 +21,7 @@ model_iwdg_t miwdg;
 model_cpu_t mcpu;
 model_io_at_flash_t mioflash;
 model_resets_t mreset;
+model_time_t mtime;
 static void io_at_flash(void);
 
 /* ---- plain memory --------------------------------------------------------------- */
@@ -75,6 +76,8 @@ void model_reset(void)
     mflash.rng = 12345u;
     memset(&mrcc, 0, sizeof mrcc);
     memset(&miwdg, 0, sizeof miwdg);
+    miwdg.rlr = 0xFFFu; /* reset values (21.4.3) */
+    memset(&mtime, 0, sizeof mtime);
     memset(&mcpu, 0, sizeof mcpu);
     memset(&mioflash, 0, sizeof mioflash);
     memset(&mreset, 0, sizeof mreset);
@@ -377,6 +380,7 @@ static void flash_program(uintptr_t a, uint32_t v)
 static int flash_rd(uintptr_t a, uint32_t *v)
 {
     if (flash_in(a)) {
+        mflash.reads++;
         *v = mflash.mem[(a - MODEL_FLASH_BASE) / 4u];
         return 1;
     }
@@ -445,6 +449,7 @@ static int rcc_rd(uintptr_t a, uint32_t *v)
 {
     switch (a) {
     case RCC_CR: {
+        mrcc.cr_accesses++;
         uint32_t r = mrcc.cr & ~(RCC_CR_HSIRDY | RCC_CR_HSERDY | RCC_CR_PLLRDY);
         if ((mrcc.cr & RCC_CR_HSION) != 0u) {
             r |= RCC_CR_HSIRDY;
@@ -480,7 +485,10 @@ static int rcc_rd(uintptr_t a, uint32_t *v)
 static int rcc_wr(uintptr_t a, uint32_t v)
 {
     switch (a) {
-    case RCC_CR: mrcc.cr = v; return 1;
+    case RCC_CR:
+        mrcc.cr_accesses++;
+        mrcc.cr = v;
+        return 1;
     case RCC_PLLCFGR: mrcc.pllcfgr = v; return 1;
     case RCC_CFGR: mrcc.cfgr = v; return 1;
     case RCC_CSR:
@@ -506,8 +514,14 @@ static int iwdg_wr(uintptr_t a, uint32_t v)
     case IWDG_KR:
         if (v == IWDG_KEY_RELOAD) {
             miwdg.reloads++;
+            miwdg.reload_ns = mtime.ns;
         } else if (v == IWDG_KEY_START) {
             miwdg.starts++;
+            if (!miwdg.running) {
+                miwdg.running = 1u;
+                miwdg.reload_ns = mtime.ns;
+                miwdg.rcc_cr_at_start = mrcc.cr_accesses;
+            }
         } else if (v == IWDG_KEY_ACCESS) {
             miwdg.unlocks++;
         }
@@ -614,10 +628,37 @@ void stm32_stack_range(uint32_t *limit, uint32_t *top)
     *top = MODEL_STACK_TOP;
 }
 
+/* ---- model time and the IWDG countdown ------------------------------------------------------- */
+uint64_t model_iwdg_timeout_ns(void)
+{
+    const uint64_t lsi = miwdg.lsi_hz != 0u ? miwdg.lsi_hz : 32000u;
+    return ((uint64_t)(miwdg.rlr & 0xFFFu) + 1u) * (4u << (miwdg.pr & 7u)) * 1000000000u / lsi;
+}
+
+static void model_time(uintptr_t addr)
+{
+    if (addr >= mtime.slow_lo && addr < mtime.slow_hi) {
+        mtime.ns += mtime.slow_ns;
+    }
+    if (miwdg.running && mtime.ns - miwdg.reload_ns >= model_iwdg_timeout_ns()) {
+        /* 21.3.1: the counter reached 0: a reset, IWDGRSTF (and PINRSTF: the reset drives NRST) */
+        miwdg.running = 0u;
+        mreset.iwdg++;
+        mreset.iwdg_ns = mtime.ns;
+        mrcc.csr |= RCC_CSR_IWDGRSTF | RCC_CSR_PINRSTF;
+        if (mreset.to == NULL) {
+            fprintf(stderr, "reg_model: unexpected reset (IWDG)\n");
+            abort();
+        }
+        longjmp(*mreset.to, 1);
+    }
+}
+
 /* ---- dispatch ---------------------------------------------------------------------------- */
 uint32_t stm32_model_rd(uintptr_t addr)
 {
     uint32_t v = 0u;
+    model_time(addr);
     if (addr >= STM32_CAN1_BASE && addr < STM32_CAN1_BASE + 0x400u && can_rd((uint32_t)(addr - STM32_CAN1_BASE), &v)) {
         return v;
     }
@@ -632,6 +673,7 @@ uint32_t stm32_model_rd(uintptr_t addr)
 
 void stm32_model_wr(uintptr_t addr, uint32_t value)
 {
+    model_time(addr);
     if (addr >= STM32_CAN1_BASE && addr < STM32_CAN1_BASE + 0x400u && can_wr((uint32_t)(addr - STM32_CAN1_BASE), value)) {
         return;
     }

@@ -16,7 +16,10 @@
  *                    later write is lost)
  *   RCC (6)          HSERDY, PLLRDY and SWS that follow their enables, or never
  *   RCC_CIR (6.3.4)  CSSF set by the test (the crystal failed), cleared by CSSC
- *   IWDG (21)        the key register: reloads counted
+ *   IWDG (21)        the key register (start, reloads, unlock), PR, RLR, and the countdown
+ *                    on the model's time: at 0 it resets (IWDGRSTF, a longjmp like SYSRESETREQ)
+ *   time             model time advances only at the accesses of a range the test slows
+ *                    down (a wait that hangs): mtime
  *   SCB_AIRCR        SYSRESETREQ with its key: a reset (a longjmp to model_resets_t.to)
  *   everything else  plain memory (GPIO, TIM, DAC, NVIC, ...)
  */
@@ -71,6 +74,7 @@ typedef struct {
     uint32_t program_not_erased;  /* erase-before-program violations */
     uint32_t program_bad_psize, program_without_pg, write_while_locked, erases;
     uint32_t rng;
+    uint32_t reads;               /* word reads of the array (the store's scan) */
     uintptr_t worn_addr;          /* != 0: a worn word that programs no bit (the read-back fails) */
 } model_flash_t;
 extern model_flash_t mflash;
@@ -79,6 +83,7 @@ void model_flash_power_on(void); /* a restart after a cut: the memory stays, the
 /* ---- RCC ---- */
 typedef struct {
     uint32_t cr, pllcfgr, cfgr, csr, cir;
+    uint32_t cr_accesses;         /* reads and writes of RCC_CR (the clock start-up) */
     int hse_works, pll_works, switch_works;
     uint32_t hse_reads;           /* reads of RCC_CR with HSEON before HSERDY */
 } model_rcc_t;
@@ -87,6 +92,10 @@ extern model_rcc_t mrcc;
 /* ---- IWDG ---- */
 typedef struct {
     uint32_t reloads, starts, unlocks, pr, rlr;
+    uint32_t running;             /* started (it cannot be stopped, 21.3.2) */
+    uint64_t reload_ns;           /* model time of the start or the last reload */
+    uint32_t lsi_hz;              /* the LSI of this part (17..47 kHz, DS8626); 0: 32 kHz */
+    uint32_t rcc_cr_at_start;     /* RCC_CR accesses before the start (0: before the clock's start-up) */
 } model_iwdg_t;
 extern model_iwdg_t miwdg;
 
@@ -98,7 +107,19 @@ typedef struct {
     jmp_buf *to;                  /* where a reset lands */
     uint32_t sysresetreq;         /* SYSRESETREQ writes */
     uint32_t fatal_exc;           /* the exception number stm32_fatal was given */
+    uint32_t iwdg;                /* IWDG expiries */
+    uint64_t iwdg_ns;             /* model time of the last one */
 } model_resets_t;
+
+/* ---- model time: each access to [slow_lo, slow_hi) costs slow_ns (a wait that lasts) ---- */
+typedef struct {
+    uint64_t ns;                  /* model time */
+    uintptr_t slow_lo, slow_hi;   /* the slow range (empty: time stands still) */
+    uint32_t slow_ns;             /* ns per access there */
+} model_time_t;
+extern model_time_t mtime;
+/* the IWDG's timeout as the model counts it: (RLR + 1) x 4 x 2^PR / LSI [ns] */
+uint64_t model_iwdg_timeout_ns(void);
 extern model_resets_t mreset;
 /* the stack stm32_stack_range reports (sections.ld: a 512-byte guard, then the 2 KiB stack) */
 #define MODEL_STACK_LIMIT 0x20000200u

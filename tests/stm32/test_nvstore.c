@@ -162,6 +162,31 @@ static void test_many_saves_compact(void **state)
     }
 }
 
+/* The start-up's longest store step is the scan of a full sector at the mount (no erase at
+ * start): every word is read at most twice (the record headers, then the CRC over the record)
+ * plus once for the free space: the bound docs/stm32f405.md turns into time for the IWDG. */
+static void test_mount_of_a_full_sector_should_read_each_word_at_most_twice(void **state)
+{
+    const uint32_t need = 12u + 4u * ((PAGE_LEN + 3u) / 4u), words = MODEL_FLASH_SECTOR / 4u;
+    uint32_t n = 0u;
+    uint8_t buf[NVS_PAGE_SIZE];
+    (void)state;
+    mount();
+    assert_int_equal(save_all(1u, PAGE_LEN), NVS_PAGES); /* the first write compacted: one sector in use */
+    while (st.free_off + need <= st.size) {
+        fill(buf, n % NVS_PAGES, 2u + n, PAGE_LEN);
+        assert_int_equal(nvstore_write(&st, n % NVS_PAGES, buf, PAGE_LEN), NVS_OK);
+        n++;
+    }
+    assert_true(st.free_off + need > MODEL_FLASH_SECTOR); /* full: the next write compacts */
+    mflash.reads = 0u;
+    mount();
+    print_message("mount of a full sector (%u records): %u word reads of %u words\n", (unsigned)(n + NVS_PAGES),
+                  (unsigned)mflash.reads, (unsigned)words);
+    assert_true(mflash.reads <= 2u * words + 16u);
+    assert_true(page_is((n - 1u) % NVS_PAGES, 2u + n - 1u, PAGE_LEN));
+}
+
 /*
  * The power cut.  From a store at version `base_v` (after `pre` saves, so
  * that the cut save sometimes appends and sometimes compacts), cut the power
@@ -348,6 +373,7 @@ int main(void)
         cmocka_unit_test_setup(test_program_erase, setup),
         cmocka_unit_test_setup(test_blank_then_roundtrip, setup),
         cmocka_unit_test_setup(test_many_saves_compact, setup),
+        cmocka_unit_test_setup(test_mount_of_a_full_sector_should_read_each_word_at_most_twice, setup),
         cmocka_unit_test_setup(test_power_cut_every_step, setup),
         cmocka_unit_test_setup(test_corrupt_sectors, setup),
         cmocka_unit_test_setup(test_worn_spare_should_erase_once, setup),

@@ -8,11 +8,16 @@
  * next one instead of nesting, the port counts it as an overrun, and the
  * watchdog is reloaded only at the end of a completed, healthy, timely task.
  *
+ * The start-up (stm32_main_start) starts the IWDG first, before the board's
+ * init: every later step is bounded, and one that hangs anyway ends in a
+ * watchdog reset that the next start reports and latches.
+ *
  * Built with -DSTM32_BOOT_TICKS=N (the QEMU boot image of make test-stm32)
  * the loop stops after N tasks, prints the diagnostics and exits through
  * semihosting; it also enables RUN holding the present position, so that
  * the whole loop runs on the loopback sensor.  The product has no such
- * limit and runs forever.
+ * limit and runs forever.  The register-model tests (-DSTM32_REG_MODEL) build
+ * the start-up without main() (tests/stm32/test_boot.c).
  */
 #include <stdint.h>
 
@@ -20,6 +25,7 @@
 #include "ecu_app.h"
 #include "hal_stm32.h"
 #include "stm32_console.h"
+#include "stm32_main.h"
 #include "stm32_reg.h"
 #include "stm32_startup.h"
 #include "stm32f405.h"
@@ -82,10 +88,29 @@ static void calibrate(void)
 }
 #endif
 
-int main(void)
+ecu_app_t *stm32_main_app(void)
 {
-    uint32_t period_us = 1000u, done = 0u;
+    return &app;
+}
+
+stm32_board_t *stm32_main_board(void)
+{
+    return &board;
+}
+
+int stm32_main_start(uint32_t *period_us)
+{
+#ifndef STM32_BOOT_TICKS
+    /* first: a hang in anything below ends in a watchdog reset */
+    const int wdg = stm32_iwdg_start(BOARD_IWDG_TIMEOUT_MS);
+#else
+    const int wdg = -1; /* QEMU emulates no IWDG */
+#endif
+    if (period_us == 0) {
+        return 2;
+    }
     (void)stm32_board_init(&board, &hal, 1);
+    board.task.iwdg_on = (wdg == 0) ? 1u : 0u; /* from now on only stm32_task_end reloads it */
 #ifdef STM32_BOOT_TICKS
     /* QEMU has no bxCAN (the start-up below reports it): the boot image runs
      * without the protocol layer, as the MPS2 image does, so that no master
@@ -99,21 +124,29 @@ int main(void)
         con_flush();
         return 2;
     }
-    (void)ecu_app_period_us(&app, &period_us);
+    (void)ecu_app_period_us(&app, period_us);
     {
         ecu_pval_t node;
         if (ecu_app_param_read(&app, ECU_PID_CAN_NODE_ID, &node) == ECU_OK) {
             (void)stm32_board_can_start(&board, node.u);
         }
     }
-#ifndef STM32_BOOT_TICKS
-    (void)stm32_task_iwdg_start(&board.task, BOARD_IWDG_TIMEOUT_MS);
-#endif
     con_flush(); /* the start-up messages, before the task runs */
-    if (stm32_task_timer_start(board.clock.tim1_hz, period_us) != 0) {
+    if (stm32_task_timer_start(board.clock.tim1_hz, *period_us) != 0) {
         con_puts("ecu: timer set-up failed\n");
         con_flush();
         return 3;
+    }
+    return 0;
+}
+
+#if !defined(STM32_REG_MODEL)
+int main(void)
+{
+    uint32_t period_us = 1000u, done = 0u;
+    const int started = stm32_main_start(&period_us);
+    if (started != 0) {
+        return started;
     }
 #ifdef STM32_BOOT_TICKS
     (void)ecu_app_set_reference(&app, ECU_REF_HOLD, NULL);
@@ -149,3 +182,4 @@ int main(void)
 #endif
     }
 }
+#endif /* !STM32_REG_MODEL */

@@ -20,10 +20,10 @@ int stm32_task_init(stm32_task_t *t)
     return 0;
 }
 
-int stm32_task_iwdg_start(stm32_task_t *t, uint32_t timeout_ms)
+int stm32_iwdg_start(uint32_t timeout_ms)
 {
     uint32_t i;
-    if (t == 0 || timeout_ms == 0u || timeout_ms > 4095u) {
+    if (timeout_ms == 0u || timeout_ms > 4095u) {
         return -1;
     }
     STM32_SET(RCC_CSR, RCC_CSR_LSION); /* the IWDG starts the LSI itself; harmless */
@@ -34,6 +34,14 @@ int stm32_task_iwdg_start(stm32_task_t *t, uint32_t timeout_ms)
     for (i = 0; i < IWDG_POLLS && (STM32_RD(IWDG_SR) & (IWDG_SR_PVU | IWDG_SR_RVU)) != 0u; i++) {
     }
     STM32_WR(IWDG_KR, IWDG_KEY_RELOAD);
+    return 0;
+}
+
+int stm32_task_iwdg_start(stm32_task_t *t, uint32_t timeout_ms)
+{
+    if (t == 0 || stm32_iwdg_start(timeout_ms) != 0) {
+        return -1;
+    }
     t->iwdg_on = 1u;
     return 0;
 }

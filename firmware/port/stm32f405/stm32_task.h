@@ -38,7 +38,10 @@ typedef struct {
 
 /** Reset the counters. */
 int stm32_task_init(stm32_task_t *t);
-/** Start the IWDG with about timeout_ms (LSI 32 kHz, prescaler /32; 1..4095 ms); bounded waits. \return 0, -1 */
+/** Start the IWDG with about timeout_ms (LSI 32 kHz, prescaler /32; 1..4095 ms); bounded waits; registers
+ *  only (main's first call, before the board's init). \return 0, -1 */
+int stm32_iwdg_start(uint32_t timeout_ms);
+/** stm32_iwdg_start, and from now on the task's end reloads it (the watchdog rule). \return 0, -1 */
 int stm32_task_iwdg_start(stm32_task_t *t, uint32_t timeout_ms);
 /** Program TIM2 for an update interrupt every period_us from its clock tim_hz. \return 0, -1 */
 int stm32_task_timer_start(uint32_t tim_hz, uint32_t period_us);
