@@ -12,8 +12,9 @@
 /*
  * The "initialised" marks of the instances that other modules of the library
  * look into: the ASSG controller has no mark of its own, it is valid when its
- * ASPID and its SGP are.
+ * ASPID and its SGP are (pid_ff, assg_ff: when their parts are).
  */
+#define ASSG_PID_MAGIC   0x50494401u
 #define ASSG_ASPID_MAGIC 0x41535001u
 #define ASSG_SGP_MAGIC   0x53475001u
 

@@ -7,8 +7,6 @@
 #include "assg/pid.h"
 #include "ctl_common.h"
 
-#define ASSG_PID_MAGIC 0x50494401u
-
 #if !ASSG_FIXED
 int assg__pid_envelope(const assg_loop_t *l, float kp, float ki, float kd, float ilim, float *eb, float *deb)
 {
@@ -103,6 +101,12 @@ int assg_pid_set_gains(assg_pid_t *s, assg_real_t kp, assg_real_t ki, assg_real_
 int assg__pid_step_gains(assg_pid_t *s, assg_real_t r, assg_real_t y, assg_real_t kp,
                          assg_real_t ki, assg_real_t kd, assg_real_t *u, assg_pid_info_t *info)
 {
+    return assg__pid_step_ff(s, r, y, kp, ki, kd, assg_w_from_real(ASSG_R(0.0)), u, info);
+}
+
+int assg__pid_step_ff(assg_pid_t *s, assg_real_t r, assg_real_t y, assg_real_t kp, assg_real_t ki,
+                      assg_real_t kd, assg_wide_t u_ff, assg_real_t *u, assg_pid_info_t *info)
+{
     assg_real_t e, de, p, i, d, u_raw;
     assg_sat_t *sat;
     int st;
@@ -139,8 +143,15 @@ int assg__pid_step_gains(assg_pid_t *s, assg_real_t r, assg_real_t y, assg_real_
         assg_sat_t tsat = 0; /* the telemetry copies of the terms: not counted */
         const assg_wide_t pw = assg_w_mul(kp, e);
         const assg_wide_t dw = assg_w_mul(kd, de);
+        assg_wide_t sum;
         i = assg_acc_to_real(s->integ, sat);
-        u_raw = assg_w_to_real(assg_w_add(assg_w_add(pw, assg_w_from_real(i)), dw), sat);
+        sum = assg_w_add(assg_w_add(pw, assg_w_from_real(i)), dw);
+        if (u_ff != assg_w_from_real(ASSG_R(0.0))) {
+            /* pid_ff.h: the feedforward joins the sum before its one saturation (skipped when it is 0,
+             * so that the float build's -0 + 0 cannot change the sign of a zero command) */
+            sum = assg_w_add(sum, u_ff);
+        }
+        u_raw = assg_w_to_real(sum, sat);
         p = assg_w_to_real(pw, &tsat);
         d = assg_w_to_real(dw, &tsat);
     }

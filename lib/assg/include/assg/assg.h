@@ -17,6 +17,9 @@
 #include "assg/gm11.h"
 #include "assg/sgp.h"
 #include "assg/assg_ctrl.h"
+#include "assg/feedforward.h"
+#include "assg/pid_ff.h"
+#include "assg/assg_ff.h"
 #include "assg/metrics.h"
 
 #endif /* ASSG_ASSG_H */

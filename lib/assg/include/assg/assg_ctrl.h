@@ -43,6 +43,10 @@ int assg_ctrl_init(assg_ctrl_t *s, const assg_ctrl_cfg_t *cfg);
 int assg_ctrl_reset(assg_ctrl_t *s);
 /** \brief One step; on error *u is the safe output and nothing changes. */
 int assg_ctrl_step(assg_ctrl_t *s, assg_real_t r, assg_real_t y, assg_real_t *u, assg_ctrl_info_t *info);
+/* Internal: the step with a feedforward term u_ff added to the SGP's du before the ASPID's sum
+ * (assg_ff.h); u_ff = 0 is assg_ctrl_step. */
+int assg__ctrl_step_ff(assg_ctrl_t *s, assg_real_t r, assg_real_t y, assg_wide_t u_ff, assg_real_t *u,
+                       assg_ctrl_info_t *info);
 /** \brief Number-format saturations counted in the instance (controller, predictor, both grey models). */
 int assg_ctrl_saturations(const assg_ctrl_t *s, assg_sat_t *count);
 

@@ -75,6 +75,10 @@ int assg_pid_step(assg_pid_t *s, assg_real_t r, assg_real_t y, assg_real_t *u, a
 /* Internal: the step with explicit gains and an additive term (used by FPID). */
 int assg__pid_step_gains(assg_pid_t *s, assg_real_t r, assg_real_t y, assg_real_t kp,
                          assg_real_t ki, assg_real_t kd, assg_real_t *u, assg_pid_info_t *info);
+/* Internal: the same with a feedforward term u_ff added to the sum before its one saturation
+ * (pid_ff.h), so that the limits and the anti-windup see the total command. */
+int assg__pid_step_ff(assg_pid_t *s, assg_real_t r, assg_real_t y, assg_real_t kp, assg_real_t ki,
+                      assg_real_t kd, assg_wide_t u_ff, assg_real_t *u, assg_pid_info_t *info);
 #if !ASSG_FIXED
 /* Internal, float build: the envelope of init (docs/controller.md) of the initialised loop l with the
  * gains kp, ki, kd and |I| <= ilim; *eb, *deb receive the bounds of |e| and |de|.
