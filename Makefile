@@ -44,6 +44,10 @@ TSUP_SRC  := $(sort $(wildcard tests/support/*.c))
 
 # Extra libraries of single test programs (libfixmath is a reference in tests only).
 TLIBS_test_scalar := -llibfixmath
+# Extra sources and flags of single plant-side test programs: the SIL's trajectories (scenario.c).
+SIMT_EXTRA_test_sil_traj := host_sim/sil/scenario.c
+SIMT_CFL_test_sil_traj   := -Ihost_sim/sil -D_POSIX_C_SOURCE=200809L
+SIMT_EXTRA_DEPS          := host_sim/sil/scenario.c host_sim/sil/scenario.h
 
 # ---------------------------------------------------------------------------
 # Host variants: name, compiler, flags.  Each one builds libassg.a and every
@@ -104,9 +108,9 @@ $$($(1)_DIR)/tests/%: tests/unit/%.c $$($(1)_LIB) $$($(1)_TSUP) $$(wildcard test
 	@echo "  LD [$(1)] $$@"
 	$$(Q)$$(VCC_$(1)) $$(WARN) $$(VFL_$(1)) $$(INC) -Itests/support $$< $$($(1)_TSUP) $$($(1)_LIB) $$(VLD_$(1)) $$(TLIBS_$$*) -lcmocka -lm -o $$@
 
-$$($(1)_DIR)/simtests/%: tests/sim/%.c $$($(1)_SIM) $$($(1)_LIB) $$($(1)_TSUP) | $$($(1)_DIR)/simtests
+$$($(1)_DIR)/simtests/%: tests/sim/%.c $$($(1)_SIM) $$($(1)_LIB) $$($(1)_TSUP) $(SIMT_EXTRA_DEPS) | $$($(1)_DIR)/simtests
 	@echo "  LD [$(1)] $$@"
-	$$(Q)$$(VCC_$(1)) $$(WARN) $$(VFL_$(1)) $$(INC) -Itests/support $$< $$($(1)_TSUP) $$($(1)_SIM) $$($(1)_LIB) $$(VLD_$(1)) -lcmocka -lm -o $$@
+	$$(Q)$$(VCC_$(1)) $$(WARN) $$(VFL_$(1)) $$(INC) -Itests/support $$(SIMT_CFL_$$*) $$< $$(SIMT_EXTRA_$$*) $$($(1)_TSUP) $$($(1)_SIM) $$($(1)_LIB) $$(VLD_$(1)) -lcmocka -lm -o $$@
 
 $$($(1)_DIR)/lib $$($(1)_DIR)/sim $$($(1)_DIR)/tsup $$($(1)_DIR)/tests $$($(1)_DIR)/simtests:
 	$$(Q)mkdir -p $$@

@@ -58,26 +58,41 @@ static assg_real_t sine_at(const ecu_ref_t *g, uint64_t phase)
     return ecu_real_add(g->sine_offset, ecu_real_mul_q30(g->sine_amp, s));
 }
 
+enum { TRAP_LOW = 0, TRAP_RISE, TRAP_HIGH, TRAP_FALL };
+
+/* the segment of the trapezoid at tick n, and the ticks *tau since the segment began (rise, fall) */
+static int trapezoid_segment(const ecu_ref_t *g, uint32_t n, uint32_t *tau)
+{
+    *tau = 0u;
+    if (n < g->trap_start || g->trap_cycle == 0u) {
+        return TRAP_LOW;
+    }
+    *tau = (n - g->trap_start) % g->trap_cycle;
+    if (*tau < g->trap_rise) {
+        return TRAP_RISE;
+    }
+    *tau -= g->trap_rise;
+    if (*tau < g->trap_hold_high) {
+        return TRAP_HIGH;
+    }
+    *tau -= g->trap_hold_high;
+    return (*tau < g->trap_fall) ? TRAP_FALL : TRAP_LOW;
+}
+
 static assg_real_t trapezoid_at(const ecu_ref_t *g, uint32_t n)
 {
     uint32_t tau;
     const assg_real_t span = ecu_real_sub(g->trap_high, g->trap_low);
-    if (n < g->trap_start || g->trap_cycle == 0u) {
+    switch (trapezoid_segment(g, n, &tau)) {
+    case TRAP_RISE:
+        return ecu_real_add(g->trap_low, ecu_real_scale(span, tau, g->trap_rise));
+    case TRAP_HIGH:
+        return g->trap_high;
+    case TRAP_FALL:
+        return ecu_real_sub(g->trap_high, ecu_real_scale(span, tau, g->trap_fall));
+    default:
         return g->trap_low;
     }
-    tau = (n - g->trap_start) % g->trap_cycle;
-    if (tau < g->trap_rise) {
-        return ecu_real_add(g->trap_low, ecu_real_scale(span, tau, g->trap_rise));
-    }
-    tau -= g->trap_rise;
-    if (tau < g->trap_hold_high) {
-        return g->trap_high;
-    }
-    tau -= g->trap_hold_high;
-    if (tau < g->trap_fall) {
-        return ecu_real_sub(g->trap_high, ecu_real_scale(span, tau, g->trap_fall));
-    }
-    return g->trap_low;
 }
 
 /* distance a ramp of `rate` covers in n ticks, without overflow for long ramps */
@@ -103,6 +118,38 @@ static assg_real_t ramp_at(const ecu_ref_t *g, uint32_t n)
     return (g->level > g->start) ? ecu_real_add(g->start, moved) : ecu_real_sub(g->start, moved);
 }
 
+/* The stream's tracking differentiator (ecu_ref.h, ecu_ref_derivatives).  Its state is the lag
+ * e = r - x of its position x behind the output r, and z = its velocity / omega: both small, so
+ * that the float build keeps their precision (x itself near 250 mm would lose 3e-5 mm a tick).
+ * It starts on the output's ramp in steady state: z = v / omega, e = (2 - h) z (the lag of the
+ * discrete filter on a ramp), so that its r' is v at once and stays there on a constant speed. */
+static void td_start(ecu_ref_t *g)
+{
+    assg_sat_t limit = 0;
+    g->td_z = assg_acc_from_real(assg_div(g->v, ASSG_R(ECU_REF_TD_OMEGA), &limit));
+    g->td_e = assg_acc_sub(assg_acc_add(g->td_z, g->td_z, &limit), assg_acc_mul_coef(g->td_z, g->td_h, &limit), &limit);
+    g->td_r = g->r;
+    g->td_rd = g->v;
+    g->td_rdd = ASSG_R(0.0);
+}
+
+/* one tick of it on the output r: with d = r(k) - x(k-1) = e + (r(k) - r(k-1)),
+ *   q = d - 2 z;  z += h q;  e = d - h z     (x += h z: semi-implicit Euler of x' = omega z, z' = omega q)
+ *   r' = omega z,  r'' = omega^2 q.
+ * Q32.32 states, so that increments far below one Q16.16 LSB accumulate; the saturations are
+ * limits (not counted) */
+static void td_step(ecu_ref_t *g)
+{
+    assg_sat_t limit = 0;
+    const assg_acc_t d = assg_acc_add(g->td_e, assg_acc_from_real(ecu_real_sub(g->r, g->td_r)), &limit);
+    const assg_real_t q = assg_acc_to_real(assg_acc_sub(d, assg_acc_add(g->td_z, g->td_z, &limit), &limit), &limit);
+    g->td_z = assg_acc_add(g->td_z, assg_acc_mul_coef(assg_acc_from_real(q), g->td_h, &limit), &limit);
+    g->td_e = assg_acc_sub(d, assg_acc_mul_coef(g->td_z, g->td_h, &limit), &limit);
+    g->td_r = g->r;
+    g->td_rd = assg_acc_mul_real(g->td_z, ASSG_R(ECU_REF_TD_OMEGA), &limit);
+    g->td_rdd = assg_mul(ASSG_R(ECU_REF_TD_OMEGA * ECU_REF_TD_OMEGA), q, &limit);
+}
+
 int ecu_ref_init(ecu_ref_t *g, uint32_t period_us, assg_real_t r0)
 {
     if (g == NULL) {
@@ -125,6 +172,11 @@ int ecu_ref_init(ecu_ref_t *g, uint32_t period_us, assg_real_t r0)
     g->env_hi = r0;
     g->shape_lo = r0;
     g->shape_hi = r0;
+    {
+        assg_sat_t limit = 0; /* omega dt: 0.125 at 1 ms */
+        g->td_h = assg_c_from_real(ecu_real_scale(ASSG_R(ECU_REF_TD_OMEGA), period_us, 1000000u), &limit);
+    }
+    td_start(g);
     g->ready = ECU_REF_MAGIC_READY;
     return ECU_OK;
 }
@@ -150,6 +202,8 @@ int ecu_ref_track(ecu_ref_t *g, assg_real_t r0)
     g->s_prev = r0;
     g->vs_prev = ASSG_R(0.0);
     g->v = ASSG_R(0.0);
+    g->v_prev = ASSG_R(0.0);
+    td_start(g);
     g->limited = 0u;
     g->env_lo = r0;
     g->env_hi = r0;
@@ -325,6 +379,7 @@ int ecu_ref_start(ecu_ref_t *g, const ecu_page_ref_t *cfg, uint32_t mode, const 
         g->stream_age = 0u;
         g->stream_stale = 0u;
         g->stream_timeout = ecu_ms_to_ticks(cfg->stream_timeout_ms, g->period_us);
+        td_start(g);
         break;
     case ECU_REF_HOLD:
     default:
@@ -518,6 +573,7 @@ int ecu_ref_step(ecu_ref_t *g, const ecu_ref_stream_t *stream, assg_real_t *r)
     if (g->ready != ECU_REF_MAGIC_READY) {
         return ECU_ERR_STATE;
     }
+    g->v_prev = g->v;
     if (g->mode == ECU_REF_STREAM) {
         stream_update(g, stream);
     }
@@ -546,6 +602,9 @@ int ecu_ref_step(ecu_ref_t *g, const ecu_ref_stream_t *stream, assg_real_t *r)
         if (clamped) {
             note_limited(g, s_shape); /* the window changed the shape */
         }
+        if (g->mode == ECU_REF_STREAM) {
+            td_step(g);
+        }
         *r = s;
         return ECU_OK;
     }
@@ -558,6 +617,66 @@ int ecu_ref_step(ecu_ref_t *g, const ecu_ref_stream_t *stream, assg_real_t *r)
     g->limited = 1u;
     envelope_tighten(g);
     note_limited(g, s_shape);
+    if (g->mode == ECU_REF_STREAM) {
+        td_step(g);
+    }
     *r = g->r;
+    return ECU_OK;
+}
+
+/* the slope span / (ticks dt) of a trapezoid ramp [mm/s], in one rounding where ticks * period_us fits */
+static assg_real_t ramp_slope(const ecu_ref_t *g, assg_real_t span, uint32_t ticks)
+{
+    if ((uint64_t)ticks * g->period_us <= (uint64_t)UINT32_MAX) {
+        return ecu_real_scale(span, 1000000u, ticks * g->period_us);
+    }
+    return ecu_real_scale(ecu_real_scale(span, 1000u, ticks), 1000u, g->period_us);
+}
+
+int ecu_ref_derivatives(const ecu_ref_t *g, assg_real_t *rd, assg_real_t *rdd)
+{
+    if (g == NULL || rd == NULL || rdd == NULL) {
+        return ECU_ERR_NULL;
+    }
+    if (g->ready != ECU_REF_MAGIC_READY) {
+        return ECU_ERR_STATE;
+    }
+    *rd = ASSG_R(0.0);
+    *rdd = ASSG_R(0.0);
+    if (g->mode == ECU_REF_STREAM) {
+        *rd = g->td_rd; /* the tracking differentiator of the set-points' staircase */
+        *rdd = g->td_rdd;
+    } else if (g->limited || !is_trajectory(g->mode) || g->n == 0u) {
+        /* the limited motion's own velocity and its change (r(k) = r(k-1) + v(k) dt) */
+        *rd = g->v;
+        *rdd = ecu_real_scale(ecu_real_sub(g->v, g->v_prev), 1000000u, g->period_us);
+    } else {
+        /* the shape followed exactly: its derivatives at the tick of the last output */
+        const uint32_t k = g->n - 1u;
+        const assg_real_t s = shape_at(g, k);
+        if (s < g->lo || s > g->hi) {
+            return ECU_OK; /* the stroke window holds the output */
+        }
+        if (g->mode == ECU_REF_SINE) {
+            assg_real_t aw, aww; /* A w, A w^2 */
+            const uint32_t turn = (uint32_t)((g->phase + (uint64_t)k * g->phase_inc) >> 16);
+            (void)ecu_params_sine_peaks(g->sine_amp, g->sine_freq, &aw, &aww);
+            if (g->sine_amp < ASSG_R(0.0)) {
+                aw = ecu_neg(aw);
+                aww = ecu_neg(aww);
+            }
+            *rd = ecu_real_mul_q30(aw, ecu_sin_q30(turn + 0x40000000u));   /* A w cos */
+            *rdd = ecu_neg(ecu_real_mul_q30(aww, ecu_sin_q30(turn)));       /* -A w^2 sin */
+        } else {
+            uint32_t tau;
+            const assg_real_t span = ecu_real_sub(g->trap_high, g->trap_low);
+            const int seg = trapezoid_segment(g, k, &tau);
+            if (seg == TRAP_RISE) {
+                *rd = ramp_slope(g, span, g->trap_rise);
+            } else if (seg == TRAP_FALL) {
+                *rd = ecu_neg(ramp_slope(g, span, g->trap_fall));
+            }
+        }
+    }
     return ECU_OK;
 }

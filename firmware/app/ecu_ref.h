@@ -82,6 +82,12 @@ extern "C" {
  */
 #define ECU_REF_ENV_TOL_MM 0.5
 
+/**
+ * Bandwidth of the tracking differentiator of a streamed set-point [rad/s] (ecu_ref_derivatives):
+ * the filter's derivative lags the set-points' by 2 / omega = 16 ms.
+ */
+#define ECU_REF_TD_OMEGA 125.0
+
 /** \brief Streamed set-point, as the protocol layer leaves it in the inbox. */
 typedef struct {
     assg_real_t setpoint_mm;   /*!< latest set-point */
@@ -116,6 +122,11 @@ typedef struct {
     assg_real_t lo, hi;        /*!< stroke window of the shape value [mm] */
     assg_real_t r;             /*!< output r(k-1) */
     assg_real_t v;             /*!< output velocity [mm/s] */
+    assg_real_t v_prev;        /*!< the output velocity one tick before (ecu_ref_derivatives) */
+    assg_acc_t td_e, td_z;     /*!< the stream's tracking differentiator: its lag r - x [mm], velocity / omega [mm] */
+    assg_real_t td_r;          /*!< the output it saw last [mm] */
+    assg_real_t td_rd, td_rdd; /*!< its estimates of r' [mm/s] and r'' [mm/s^2] */
+    assg_coef_t td_h;          /*!< omega dt */
     int64_t rem;               /*!< remainder of v dt (fixed build: exact integration) */
     assg_real_t a_half;        /*!< a_max dt / 2 */
     int32_t a2;                /*!< 2 a_max in whole mm/s^2, rounded down (0: off) */
@@ -166,6 +177,33 @@ int ecu_ref_track(ecu_ref_t *g, assg_real_t r0);
  * \param r      the reference of this tick
  */
 int ecu_ref_step(ecu_ref_t *g, const ecu_ref_stream_t *stream, assg_real_t *r);
+
+/**
+ * \brief The first two derivatives of the reference the last ecu_ref_step returned, for a
+ *        feedforward (lib/assg feedforward.h): from the generator, not from differencing.
+ *
+ *  - a sinusoid or a trapezoid that the output follows exactly: the shape's own derivatives
+ *    at that tick, analytically (A w cos, -A w^2 sin; the slope of the ramp, 0 on the holds,
+ *    r'' = 0 on the trapezoid, whose corners are impulses of r''); 0 where the stroke window
+ *    clamps the shape;
+ *  - while the limiter acts (a catch-up, and every move of HOLD, STEP and RAMP): the limited
+ *    motion's own velocity v(k) (r(k) = r(k-1) + v(k) dt) and its change (v(k) - v(k-1)) / dt,
+ *    which the limiter bounds by a_max;
+ *  - a stream of set-points (STREAM): a documented filtered differentiator, because the
+ *    set-points arrive as a staircase (each one jumps, often more slowly than the loop):
+ *    the critically damped linear tracking differentiator of bandwidth omega = ECU_REF_TD_OMEGA,
+ *      x' = omega z,  z' = omega ((r - x) - 2 z),   r'_est = omega z,  r''_est = omega^2 ((r - x) - 2 z),
+ *    i.e. r'_est = s omega^2 / (s + omega)^2 r (the derivative through two first-order lags of
+ *    1 / omega): no error on a ramp in steady state, a delay of 2 / omega = 16 ms on a slow
+ *    signal, and white set-point noise of sigma per tick gives sigma sqrt(omega^3 dt / 4) on r'
+ *    (22 sigma per second at 1 ms, where the raw difference gives sqrt(2) sigma / dt = 1414
+ *    sigma per second).  Discretised per tick with h = omega dt (semi-implicit Euler):
+ *      z += h ((r - x) - 2 z);  x += h z.
+ *    It starts at the output with its velocity (no bump) when the stream starts.
+ * Range: r'' saturates at the format's range (32768 mm/s^2 in the fixed build).
+ * \return ECU_OK, ECU_ERR_NULL, ECU_ERR_STATE (not initialised)
+ */
+int ecu_ref_derivatives(const ecu_ref_t *g, assg_real_t *rd, assg_real_t *rdd);
 
 /** \brief The unlimited shape value at tick n of the running shape (for tests and telemetry). */
 int ecu_ref_shape_at(const ecu_ref_t *g, uint32_t n, assg_real_t *s);

@@ -632,6 +632,28 @@ int sil_drift_check(const sil_scenario_t *s, const eha_params_t *base, char *err
     return 0;
 }
 
+enum { TRAP_LOW = 0, TRAP_RISE, TRAP_HIGH, TRAP_FALL };
+
+/* the segment of the trapezoid at time t, and the time *tau since the segment began (rise, fall) */
+static int trap_segment(const sil_traj_t *t, double time_s, double *tau)
+{
+    const double period = t->rise_s + t->hold_high_s + t->fall_s + t->hold_low_s;
+    *tau = 0.0;
+    if (time_s < t->start_s) {
+        return TRAP_LOW;
+    }
+    *tau = fmod(time_s - t->start_s, period);
+    if (*tau < t->rise_s) {
+        return TRAP_RISE;
+    }
+    *tau -= t->rise_s;
+    if (*tau < t->hold_high_s) {
+        return TRAP_HIGH;
+    }
+    *tau -= t->hold_high_s;
+    return (*tau < t->fall_s) ? TRAP_FALL : TRAP_LOW;
+}
+
 double sil_traj_eval(const sil_traj_t *t, double time_s)
 {
     switch (t->shape) {
@@ -646,30 +668,61 @@ double sil_traj_eval(const sil_traj_t *t, double time_s)
         return y;
     }
     case SIL_TRAJ_TRAPEZOID: {
-        const double period = t->rise_s + t->hold_high_s + t->fall_s + t->hold_low_s;
         double tau;
-        if (time_s < t->start_s) {
+        switch (trap_segment(t, time_s, &tau)) {
+        case TRAP_RISE:
+            return t->low_m + (t->high_m - t->low_m) * tau / t->rise_s;
+        case TRAP_HIGH:
+            return t->high_m;
+        case TRAP_FALL:
+            return t->high_m - (t->high_m - t->low_m) * tau / t->fall_s;
+        default:
             return t->low_m;
         }
-        tau = fmod(time_s - t->start_s, period);
-        if (tau < t->rise_s) {
-            return t->low_m + (t->high_m - t->low_m) * tau / t->rise_s;
-        }
-        tau -= t->rise_s;
-        if (tau < t->hold_high_s) {
-            return t->high_m;
-        }
-        tau -= t->hold_high_s;
-        if (tau < t->fall_s) {
-            return t->high_m - (t->high_m - t->low_m) * tau / t->fall_s;
-        }
-        return t->low_m;
     }
     case SIL_TRAJ_STEP:
         return (time_s < t->start_s) ? t->offset_m : t->step_to_m;
     case SIL_TRAJ_HOLD:
     default:
         return t->offset_m;
+    }
+}
+
+void sil_traj_eval3(const sil_traj_t *t, double time_s, double *r, double *rd, double *rdd)
+{
+    *r = sil_traj_eval(t, time_s); /* today's reference, bit for bit */
+    *rd = 0.0;
+    *rdd = 0.0;
+    switch (t->shape) {
+    case SIL_TRAJ_SINE: {
+        const double w = 2.0 * SIL_PI * t->frequency_hz, ph = w * time_s + t->phase_rad;
+        *rd = t->amplitude_m * w * cos(ph);
+        *rdd = -t->amplitude_m * w * w * sin(ph);
+        break;
+    }
+    case SIL_TRAJ_MULTISINE: {
+        int i;
+        for (i = 0; i < t->n_sines; i++) {
+            const double w = 2.0 * SIL_PI * t->sine_freq_hz[i];
+            *rd += t->sine_amp_m[i] * w * cos(w * time_s);
+            *rdd -= t->sine_amp_m[i] * w * w * sin(w * time_s);
+        }
+        break;
+    }
+    case SIL_TRAJ_TRAPEZOID: {
+        double tau; /* the segment sil_traj_eval() takes */
+        const int seg = trap_segment(t, time_s, &tau);
+        if (seg == TRAP_RISE) {
+            *rd = (t->high_m - t->low_m) / t->rise_s;
+        } else if (seg == TRAP_FALL) {
+            *rd = -(t->high_m - t->low_m) / t->fall_s;
+        }
+        break;
+    }
+    case SIL_TRAJ_STEP:
+    case SIL_TRAJ_HOLD:
+    default:
+        break;
     }
 }
 

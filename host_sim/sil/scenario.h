@@ -90,6 +90,17 @@ typedef struct {
 int sil_scenario_load(const char *path, sil_scenario_t *s, char *err, size_t errlen);
 /* Reference position at time t [s]. */
 double sil_traj_eval(const sil_traj_t *t, double time_s);
+/*
+ * The reference and its first two derivatives at time t, analytically (for a feedforward: lib/assg
+ * feedforward.h): *r is exactly sil_traj_eval(t, time_s); *rd [m/s] and *rdd [m/s^2] are the
+ * derivatives of the shape's formula.  Sine and multisine: A w cos, -A w^2 sin per component.
+ * Trapezoid: the slope of the ramp that t falls on ((high - low) / rise_s, -(high - low) / fall_s;
+ * at a corner the segment sil_traj_eval takes, i.e. the right-hand derivative), 0 on the holds;
+ * r'' = 0 (the velocity steps at the corners are impulses of r'', which no sample carries).
+ * Step and hold: 0 and 0 (the step is a jump).  The trajectory's own derivatives, without the
+ * ECU limiter: with limiter = ecu the limiter's reference has its own (ecu_ref_derivatives).
+ */
+void sil_traj_eval3(const sil_traj_t *t, double time_s, double *r, double *rd, double *rdd);
 /* Lowest and highest reference over [0, duration] (sampled at 1 ms). */
 void sil_traj_range(const sil_traj_t *t, double duration_s, double *lo, double *hi);
 /* An envelope of every sample of a sine or multisine reference (offset -+ the sum of

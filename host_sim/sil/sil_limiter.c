@@ -80,3 +80,11 @@ double sil_limiter_step(sil_limiter_t *l, const sil_traj_t *t, long k, double dt
     (void)ecu_ref_step(&l->ref, NULL, &r);
     return assg_to_double(r) * 1e-3;
 }
+
+void sil_limiter_derivatives(const sil_limiter_t *l, double *rd, double *rdd)
+{
+    assg_real_t d1 = ASSG_R(0.0), d2 = ASSG_R(0.0);
+    (void)ecu_ref_derivatives(&l->ref, &d1, &d2);
+    *rd = assg_to_double(d1) * 1e-3;
+    *rdd = assg_to_double(d2) * 1e-3;
+}

@@ -24,4 +24,9 @@ int sil_limiter_init(sil_limiter_t *l, const sil_traj_t *t, uint32_t dt_us, doub
 /* the limited reference of step k [m] */
 double sil_limiter_step(sil_limiter_t *l, const sil_traj_t *t, long k, double dt_s);
 
+/* r' [m/s] and r'' [m/s^2] of the reference the last sil_limiter_step returned, from the ECU's
+ * generator (ecu_ref_derivatives: the shape's own where it is followed, the limiter's motion
+ * where it acts) */
+void sil_limiter_derivatives(const sil_limiter_t *l, double *rd, double *rdd);
+
 #endif /* SIL_LIMITER_H */
