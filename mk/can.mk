@@ -81,8 +81,10 @@ fuzz-proto: $(FUZZ_BIN) ## libFuzzer on the CAN frame handler alone (FUZZ_RUNS=1
 # The fixed build's targets link a float shadow of the library for the agreement check: the float
 # build's adapter, library and test configuration in one relocatable object whose global symbols
 # are renamed to f32_* (objcopy --redefine-syms), so that both builds live in one program.
-FUZZ_CTLS     := pid fpid smcpid aspid assg
+FUZZ_CTLS     := pid fpid smcpid aspid assg pid_ff assg_ff
 FUZZ_CTL_pid  := FZ_PID
+FUZZ_CTL_pid_ff := FZ_PID_FF
+FUZZ_CTL_assg_ff := FZ_ASSG_FF
 FUZZ_CTL_fpid := FZ_FPID
 FUZZ_CTL_smcpid := FZ_SMCPID
 FUZZ_CTL_aspid := FZ_ASPID
@@ -91,7 +93,7 @@ FUZZ_LIB_BINS := $(foreach c,$(FUZZ_CTLS),$(FUZZ_DIR)/fuzz_$(c)_float $(FUZZ_DIR
 FUZZ_LIB_CFL  := -O1 -g -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined
 FUZZ_LIB_DEP  := tests/fuzz/fuzz_ctl.h tests/support/assg_test_cfg.h $(LIB_HDR)
 FUZZ_SHADOW   := $(FUZZ_DIR)/shadow/f32_shadow.o
-# seconds per target: the short run of make test (10 targets, about 50 s in all) and the long one of make fuzz
+# seconds per target: the short run of make test (14 targets, about 70 s in all) and the long one of make fuzz
 FUZZ_LIB_SHORT ?= 4
 FUZZ_LIB_LONG  ?= 120
 

@@ -1,7 +1,7 @@
 /*
  * libFuzzer targets of the controller library's API (issue 24), one per
  * controller and number build: compiled with -DFUZZ_CTL=FZ_PID (FZ_FPID,
- * FZ_SMCPID, FZ_ASPID, FZ_ASSG) and ASSG_FIXED 0 or 1 (mk/can.mk); a short run
+ * FZ_SMCPID, FZ_ASPID, FZ_ASSG, FZ_PID_FF, FZ_ASSG_FF) and ASSG_FIXED 0 or 1 (mk/can.mk); a short run
  * in `make test` (fuzz-short), a long one in `make fuzz`.
  *
  * An input is a configuration, drawn from its bytes so that the init accepts
@@ -31,7 +31,7 @@
 #include "fuzz_ctl.h"
 
 #ifndef FUZZ_CTL
-#error "compile with -DFUZZ_CTL=FZ_PID (FZ_FPID, FZ_SMCPID, FZ_ASPID, FZ_ASSG)"
+#error "compile with -DFUZZ_CTL=FZ_PID (FZ_FPID, FZ_SMCPID, FZ_ASPID, FZ_ASSG, FZ_PID_FF, FZ_ASSG_FF)"
 #endif
 #ifndef ASSG_FIXED
 #define ASSG_FIXED 0
@@ -171,6 +171,13 @@ static void draw_cfg(rd_t *r, fz_cfg_t *c)
     c->r_scale = pmag(r, 4);
     c->dr_scale = pmag(r, 8);
     c->de_tau = grid(mag(r, 0) / 64.0);
+#if FUZZ_CTL == FZ_PID_FF || FUZZ_CTL == FZ_ASSG_FF
+    /* the feedforward (only its targets draw it: the other targets read the same bytes as before) */
+    c->k_v = big(r, 4);
+    c->k_a = big(r, 0) / 64.0;
+    c->rd_max = pmag(r, 13);
+    c->rdd_max = pmag(r, 14);
+#endif
 }
 
 /* a value for r or y: mostly inside the range, now and then at an end or beyond it */

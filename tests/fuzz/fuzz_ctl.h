@@ -16,8 +16,10 @@
 #define FZ_SMCPID 2
 #define FZ_ASPID 3
 #define FZ_ASSG 4
+#define FZ_PID_FF 5   /* PID + feedforward: the PID's fields and k_v, k_a, rd_max, rdd_max */
+#define FZ_ASSG_FF 6  /* ASSG + feedforward */
 
-/* a configuration of any of the five controllers (the fields a controller does not have are ignored) */
+/* a configuration of any of the seven controllers (the fields a controller does not have are ignored) */
 typedef struct {
     uint32_t dt_us;
     double u_min, u_max, y_min, y_max, d_tau, w;
@@ -28,6 +30,8 @@ typedef struct {
     uint8_t n1, n2;                                  /* ASSG: the GM windows */
     double level1, level2, delta_min, delta_max, delta_init, k_sg, comp_limit, preview, pred_weight;
     double sgp_e_scale, sgp_de_scale, r_scale, dr_scale, de_tau;
+    double k_v, k_a, rd_max, rdd_max;                /* PID_FF, ASSG_FF: the feedforward (its r', r'' are the
+                                                        adapter's differences of r: fuzz_ctl_api.c) */
 } fz_cfg_t;
 
 /* what one step gave */

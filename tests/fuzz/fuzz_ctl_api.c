@@ -18,10 +18,18 @@ static union {
     assg_smcpid_t smc;
     assg_aspid_t aspid;
     assg_ctrl_t assg;
+    assg_pid_ff_t pidff;
+    assg_ff_t assgff;
 } inst, before;
 static assg_real_t u_lo, u_hi, y_lo, y_hi, r_lo, r_hi; /* the loop's limits and the declared input ranges */
 static assg_real_t kbound[3][2];                       /* the gains' bounds (ASPID, ASSG; FPID: [0, k0 + dk]) */
 static assg_real_t comp;                               /* ASSG: |du| <= comp_limit */
+/* PID_FF, ASSG_FF: r' and r'' are the differences of the r the target steps with, (r(k) - r(k-1)) / dt
+ * and the same of r' (0 at the first step): ramps give derivatives inside the bounds, steps and jumps
+ * beyond them, which the step must refuse like any other input */
+static assg_real_t d_max[2];                           /* rd_max, rdd_max as the build has them */
+static double r_prev, rd_prev, inv_dt;
+static unsigned n_stepped;
 
 static void fail(const char *what, double r, double y, double u, int st)
 {
@@ -100,6 +108,57 @@ static assg_aspid_cfg_t aspid_cfg(const fz_cfg_t *c)
     return a;
 }
 
+static assg_pid_cfg_t pid_cfg(const fz_cfg_t *c)
+{
+    assg_pid_cfg_t p;
+    memset(&p, 0, sizeof p);
+    p.loop = loop_cfg(c);
+    p.kp = rv(c->kp);
+    p.ki = rv(c->ki);
+    p.kd = rv(c->kd);
+    p.i_min = rv(c->i_min);
+    p.i_max = rv(c->i_max);
+    return p;
+}
+
+static assg_ctrl_cfg_t assg_cfg(const fz_cfg_t *c)
+{
+    assg_ctrl_cfg_t a = assg_test_ctrl_cfg();
+    a.aspid = aspid_cfg(c);
+    a.sgp.dt_us = c->dt_us;
+    a.sgp.gm1.n = c->n1;
+    a.sgp.gm1.level = rv(c->level1);
+    a.sgp.gm2.n = c->n2;
+    a.sgp.gm2.level = rv(c->level2);
+    a.sgp.delta_min = rv(c->delta_min);
+    a.sgp.delta_max = rv(c->delta_max);
+    a.sgp.delta_init = rv(c->delta_init);
+    a.sgp.k_sg = rv(c->k_sg);
+    a.sgp.comp_limit = rv(c->comp_limit);
+    a.sgp.preview = rv(c->preview);
+    a.sgp.pred_weight = rv(c->pred_weight);
+    a.sgp.e_scale = rv(c->sgp_e_scale);
+    a.sgp.de_scale = rv(c->sgp_de_scale);
+    a.sgp.r_scale = rv(c->r_scale);
+    a.sgp.dr_scale = rv(c->dr_scale);
+    a.sgp.de_tau = rv(c->de_tau);
+    comp = a.sgp.comp_limit;
+    return a;
+}
+
+static assg_feedforward_cfg_t ff_cfg(const fz_cfg_t *c)
+{
+    assg_feedforward_cfg_t f;
+    memset(&f, 0, sizeof f);
+    f.k_v = rv(c->k_v);
+    f.k_a = rv(c->k_a);
+    f.rd_max = rv(c->rd_max);
+    f.rdd_max = rv(c->rdd_max);
+    d_max[0] = f.rd_max;
+    d_max[1] = f.rdd_max;
+    return f;
+}
+
 static void set_ranges(const assg_loop_cfg_t *l)
 {
     u_lo = l->u_min;
@@ -127,18 +186,30 @@ int fz_init(int ctl, const fz_cfg_t *c)
     int st = ASSG_ERR_ARG;
     kind = ctl;
     memset(&inst, 0, sizeof inst);
+    r_prev = rd_prev = 0.0;
+    n_stepped = 0u;
+    inv_dt = 1e6 / (double)((c->dt_us > 0u) ? c->dt_us : 1u);
     switch (ctl) {
     case FZ_PID: {
-        assg_pid_cfg_t p;
-        memset(&p, 0, sizeof p);
-        p.loop = loop_cfg(c);
-        p.kp = rv(c->kp);
-        p.ki = rv(c->ki);
-        p.kd = rv(c->kd);
-        p.i_min = rv(c->i_min);
-        p.i_max = rv(c->i_max);
+        const assg_pid_cfg_t p = pid_cfg(c);
         set_ranges(&p.loop);
         st = assg_pid_init(&inst.pid, &p);
+        break;
+    }
+    case FZ_PID_FF: {
+        assg_pid_ff_cfg_t p;
+        p.pid = pid_cfg(c);
+        p.ff = ff_cfg(c);
+        set_ranges(&p.pid.loop);
+        st = assg_pid_ff_init(&inst.pidff, &p);
+        break;
+    }
+    case FZ_ASSG_FF: {
+        assg_ff_cfg_t a;
+        a.assg = assg_cfg(c);
+        a.ff = ff_cfg(c);
+        set_ranges(&a.assg.aspid.smc.loop);
+        st = assg_ff_init(&inst.assgff, &a);
         break;
     }
     case FZ_FPID: {
@@ -177,26 +248,7 @@ int fz_init(int ctl, const fz_cfg_t *c)
         break;
     }
     case FZ_ASSG: {
-        assg_ctrl_cfg_t a = assg_test_ctrl_cfg();
-        a.aspid = aspid_cfg(c);
-        a.sgp.dt_us = c->dt_us;
-        a.sgp.gm1.n = c->n1;
-        a.sgp.gm1.level = rv(c->level1);
-        a.sgp.gm2.n = c->n2;
-        a.sgp.gm2.level = rv(c->level2);
-        a.sgp.delta_min = rv(c->delta_min);
-        a.sgp.delta_max = rv(c->delta_max);
-        a.sgp.delta_init = rv(c->delta_init);
-        a.sgp.k_sg = rv(c->k_sg);
-        a.sgp.comp_limit = rv(c->comp_limit);
-        a.sgp.preview = rv(c->preview);
-        a.sgp.pred_weight = rv(c->pred_weight);
-        a.sgp.e_scale = rv(c->sgp_e_scale);
-        a.sgp.de_scale = rv(c->sgp_de_scale);
-        a.sgp.r_scale = rv(c->r_scale);
-        a.sgp.dr_scale = rv(c->dr_scale);
-        a.sgp.de_tau = rv(c->de_tau);
-        comp = a.sgp.comp_limit;
+        const assg_ctrl_cfg_t a = assg_cfg(c);
         set_ranges(&a.aspid.smc.loop);
         st = assg_ctrl_init(&inst.assg, &a);
         break;
@@ -243,13 +295,42 @@ static void check_aspid(const assg_aspid_t *a, double r, double y, double u)
     }
 }
 
+/* the forecast and the compensation of an ASSG step inside their bounds */
+static void check_sgp(const assg_sgp_info_t *si, double r, double y, int st)
+{
+    if (st == ASSG_OK) {
+        if (!assg_is_finite(si->y_hat) || si->y_hat < r_lo || si->y_hat > r_hi) {
+            fail("the forecast left the extended range", r, y, assg_to_double(si->y_hat), st);
+        }
+        if (!(si->du >= -comp && si->du <= comp)) {
+            fail("the compensation left +-comp_limit", r, y, assg_to_double(si->du), st);
+        }
+    }
+}
+
+/* the feedforward term within its bound k_v rd_max + k_a rdd_max <= ASSG_FF_U_MAX */
+static void check_ff(assg_real_t u_ff, double r, double y, int st)
+{
+    if (st == ASSG_OK && !(assg_to_double(u_ff) >= -ASSG_FF_U_MAX && assg_to_double(u_ff) <= ASSG_FF_U_MAX)) {
+        fail("the feedforward left +-ASSG_FF_U_MAX", r, y, assg_to_double(u_ff), st);
+    }
+}
+
 void fz_step(double rd, double yd, fz_out_t *o)
 {
     const assg_real_t r = rv(rd), y = rv(yd);
-    const int in_range = (y >= y_lo && y <= y_hi && r >= r_lo && r <= r_hi) ? 1 : 0;
+    /* the feedforward targets' r' and r'' (see d_max) */
+    const double d1 = (n_stepped > 0u) ? (rd - r_prev) * inv_dt : 0.0;
+    const double d2 = (n_stepped > 1u) ? (d1 - rd_prev) * inv_dt : 0.0;
+    const assg_real_t r1 = rv(d1), r2 = rv(d2);
+    const int ff = (kind == FZ_PID_FF || kind == FZ_ASSG_FF);
+    const int in_range = (y >= y_lo && y <= y_hi && r >= r_lo && r <= r_hi &&
+                          (!ff || (r1 >= -d_max[0] && r1 <= d_max[0] && r2 >= -d_max[1] && r2 <= d_max[1]))) ? 1 : 0;
     assg_real_t u = ASSG_R(12345.0);
     assg_ctrl_info_t ci;
     assg_fpid_info_t fi;
+    assg_pid_ff_info_t pfi;
+    assg_ff_info_t afi;
     int st = ASSG_ERR_STATE;
     int sd = 0;
     assg_sat_t sat = 0;
@@ -283,16 +364,23 @@ void fz_step(double rd, double yd, fz_out_t *o)
     case FZ_ASSG:
         st = assg_ctrl_step(&inst.assg, r, y, &u, &ci);
         check_aspid(&inst.assg.aspid, rd, yd, assg_to_double(u));
-        if (st == ASSG_OK) {
-            if (!assg_is_finite(ci.sgp.y_hat) || ci.sgp.y_hat < r_lo || ci.sgp.y_hat > r_hi) {
-                fail("the forecast left the extended range", rd, yd, assg_to_double(ci.sgp.y_hat), st);
-            }
-            if (!(ci.sgp.du >= -comp && ci.sgp.du <= comp)) {
-                fail("the compensation left +-comp_limit", rd, yd, assg_to_double(ci.sgp.du), st);
-            }
-        }
+        check_sgp(&ci.sgp, rd, yd, st);
         sd = dir(inst.assg.aspid.smc.loop.sat_dir);
         (void)assg_ctrl_saturations(&inst.assg, &sat);
+        break;
+    case FZ_PID_FF:
+        st = assg_pid_ff_step(&inst.pidff, r, r1, r2, y, &u, &pfi);
+        check_ff(pfi.u_ff, rd, yd, st);
+        sd = dir(inst.pidff.pid.loop.sat_dir);
+        sat = inst.pidff.pid.loop.sat;
+        break;
+    case FZ_ASSG_FF:
+        st = assg_ff_step(&inst.assgff, r, r1, r2, y, &u, &afi);
+        check_aspid(&inst.assgff.assg.aspid, rd, yd, assg_to_double(u));
+        check_sgp(&afi.assg.sgp, rd, yd, st);
+        check_ff(afi.u_ff, rd, yd, st);
+        sd = dir(inst.assgff.assg.aspid.smc.loop.sat_dir);
+        (void)assg_ff_saturations(&inst.assgff, &sat);
         break;
     default:
         fail("no instance", rd, yd, 0.0, st);
@@ -317,6 +405,9 @@ void fz_step(double rd, double yd, fz_out_t *o)
             fail("a refused input changed the instance", rd, yd, assg_to_double(u), st);
         }
     }
+    rd_prev = d1;
+    r_prev = rd;
+    n_stepped++;
     o->status = st;
     o->u = assg_to_double(u);
     o->sat_dir = sd;
