@@ -529,8 +529,16 @@ static void test_assg_ff_init_should_reject_invalid_configs(void **state)
     assert_int_equal(assg_ff_init(&s, &c), ASSG_ERR_CONFIG);
     assert_int_equal(assg_ff_reset(&s), ASSG_ERR_STATE);
     assert_int_equal(assg_ff_reset(NULL), ASSG_ERR_NULL);
-    c = assg_ff_cfg();
-    assert_int_equal(assg_ff_init(&s, &c), ASSG_OK);
+    {
+        assg_sat_t n = 7u;
+        assert_int_equal(assg_ff_saturations(&s, &n), ASSG_ERR_STATE);
+        c = assg_ff_cfg();
+        assert_int_equal(assg_ff_init(&s, &c), ASSG_OK);
+        assert_int_equal(assg_ff_saturations(&s, &n), ASSG_OK);
+        assert_int_equal(n, 0u);
+        assert_int_equal(assg_ff_saturations(NULL, &n), ASSG_ERR_NULL);
+        assert_int_equal(assg_ff_saturations(&s, NULL), ASSG_ERR_NULL);
+    }
     assert_int_equal(assg_ff_reset(&s), ASSG_OK);
     assert_int_equal(assg_ff_step(NULL, R(1.0), R(0.0), R(0.0), R(0.0), &u, NULL), ASSG_ERR_NULL);
 }

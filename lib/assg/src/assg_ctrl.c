@@ -64,13 +64,10 @@ int assg_ctrl_reset(assg_ctrl_t *s)
     return st;
 }
 
-int assg_ctrl_step(assg_ctrl_t *s, assg_real_t r, assg_real_t y, assg_real_t *u, assg_ctrl_info_t *info)
-{
-    return assg__ctrl_step_ff(s, r, y, assg_w_from_real(ASSG_R(0.0)), u, info);
-}
-
-int assg__ctrl_step_ff(assg_ctrl_t *s, assg_real_t r, assg_real_t y, assg_wide_t u_ff, assg_real_t *u,
-                       assg_ctrl_info_t *info)
+/* The step of assg and assg_ff, inlined into each (ctl_common.h: ASSG__ALWAYS_INLINE), so that
+ * with_ff = 0 compiles the feedforward out of assg. */
+ASSG__ALWAYS_INLINE int ctrl_step_core(assg_ctrl_t *s, assg_real_t r, assg_real_t y, assg_wide_t u_ff, int with_ff,
+                             assg_real_t *u, assg_ctrl_info_t *info)
 {
     assg_real_t y_hat, r_hat, du, lo, hi;
     int st;
@@ -93,13 +90,24 @@ int assg__ctrl_step_ff(assg_ctrl_t *s, assg_real_t r, assg_real_t y, assg_wide_t
      * extended range of the loop, which also holds the reference (assg__loop_check_input) */
     assg__loop_ext_range(&s->aspid.smc.loop, &lo, &hi);
     assg__sgp_step_in(&s->sgp, r, y, lo, hi, &y_hat, &r_hat, &du, (info != NULL) ? &info->sgp : NULL);
-    if (u_ff != assg_w_from_real(ASSG_R(0.0))) {
+    if (with_ff && u_ff != assg_w_from_real(ASSG_R(0.0))) {
         /* assg_ff.h: the feedforward joins du, summed wide and saturated once (its bound keeps
          * du + u_ff inside the format); skipped when 0, so that -0 + 0 cannot change a bit */
         du = assg_w_to_real(assg_w_add(assg_w_from_real(du), u_ff), &s->aspid.smc.loop.sat);
     }
     /* eq. 41: the SGP compensation adds to the ASPID command before the limits */
     return assg__aspid_step_ex(&s->aspid, r_hat, y_hat, du, 0, u, (info != NULL) ? &info->aspid : NULL);
+}
+
+int assg_ctrl_step(assg_ctrl_t *s, assg_real_t r, assg_real_t y, assg_real_t *u, assg_ctrl_info_t *info)
+{
+    return ctrl_step_core(s, r, y, assg_w_from_real(ASSG_R(0.0)), 0, u, info);
+}
+
+int assg__ctrl_step_ff(assg_ctrl_t *s, assg_real_t r, assg_real_t y, assg_wide_t u_ff, assg_real_t *u,
+                       assg_ctrl_info_t *info)
+{
+    return ctrl_step_core(s, r, y, u_ff, 1, u, info);
 }
 
 int assg_ctrl_saturations(const assg_ctrl_t *s, assg_sat_t *count)

@@ -81,7 +81,7 @@ int assg_ff_saturations(const assg_ff_t *s, assg_sat_t *count)
     if (s == NULL || count == NULL) {
         return ASSG_ERR_NULL;
     }
-    if (assg_feedforward_reset((assg_feedforward_t *)&s->ff) != ASSG_OK) {
+    if (!assg__feedforward_ready(&s->ff)) {
         return ASSG_ERR_STATE;
     }
     return assg_ctrl_saturations(&s->assg, count);

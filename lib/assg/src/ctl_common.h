@@ -87,8 +87,19 @@ int assg__loop_check_input(const assg_loop_t *l, assg_real_t r, assg_real_t y);
 void assg__loop_errors(assg_loop_t *l, assg_real_t r, assg_real_t y,
                        assg_real_t *e, assg_real_t *de);
 
+/*
+ * Inlined in every build, ASSG_NO_FORCE_INLINE included: the step cores that two entry points share
+ * (pid.c, assg_ctrl.c: with and without a feedforward) and what they call once per step, so that
+ * the entry point without the feedforward compiles to the code it had before there were two.
+ */
+#if defined(__GNUC__)
+#define ASSG__ALWAYS_INLINE static inline __attribute__((always_inline))
+#else
+#define ASSG__ALWAYS_INLINE static inline
+#endif
+
 /* acc + x dt: the rectangle rule of every integrator of the library. */
-static inline assg_acc_t assg__loop_integrate(assg_loop_t *l, assg_acc_t acc, assg_real_t x)
+ASSG__ALWAYS_INLINE assg_acc_t assg__loop_integrate(assg_loop_t *l, assg_acc_t acc, assg_real_t x)
 {
     return assg_acc_add(acc, assg_acc_mul_coef(assg_acc_from_real(x), l->dt, &l->sat), &l->sat);
 }

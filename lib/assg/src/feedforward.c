@@ -43,12 +43,17 @@ int assg_feedforward_init(assg_feedforward_t *s, const assg_feedforward_cfg_t *c
     return ASSG_OK;
 }
 
+int assg__feedforward_ready(const assg_feedforward_t *s)
+{
+    return (s->magic == ASSG_FEEDFORWARD_MAGIC) ? 1 : 0;
+}
+
 int assg_feedforward_reset(assg_feedforward_t *s)
 {
     if (s == NULL) {
         return ASSG_ERR_NULL;
     }
-    return (s->magic == ASSG_FEEDFORWARD_MAGIC) ? ASSG_OK : ASSG_ERR_STATE;
+    return assg__feedforward_ready(s) ? ASSG_OK : ASSG_ERR_STATE;
 }
 
 int assg_feedforward_set_gains(assg_feedforward_t *s, assg_real_t k_v, assg_real_t k_a)

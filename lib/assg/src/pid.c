@@ -98,14 +98,10 @@ int assg_pid_set_gains(assg_pid_t *s, assg_real_t kp, assg_real_t ki, assg_real_
     return ASSG_OK;
 }
 
-int assg__pid_step_gains(assg_pid_t *s, assg_real_t r, assg_real_t y, assg_real_t kp,
-                         assg_real_t ki, assg_real_t kd, assg_real_t *u, assg_pid_info_t *info)
-{
-    return assg__pid_step_ff(s, r, y, kp, ki, kd, assg_w_from_real(ASSG_R(0.0)), u, info);
-}
-
-int assg__pid_step_ff(assg_pid_t *s, assg_real_t r, assg_real_t y, assg_real_t kp, assg_real_t ki,
-                      assg_real_t kd, assg_wide_t u_ff, assg_real_t *u, assg_pid_info_t *info)
+/* The step of pid, fpid and pid_ff, inlined into each (ctl_common.h: ASSG__ALWAYS_INLINE), so that
+ * with_ff = 0 compiles the feedforward out of pid and fpid, which then pay nothing for it. */
+ASSG__ALWAYS_INLINE int pid_step_core(assg_pid_t *s, assg_real_t r, assg_real_t y, assg_real_t kp, assg_real_t ki,
+                            assg_real_t kd, assg_wide_t u_ff, int with_ff, assg_real_t *u, assg_pid_info_t *info)
 {
     assg_real_t e, de, p, i, d, u_raw;
     assg_sat_t *sat;
@@ -146,7 +142,7 @@ int assg__pid_step_ff(assg_pid_t *s, assg_real_t r, assg_real_t y, assg_real_t k
         assg_wide_t sum;
         i = assg_acc_to_real(s->integ, sat);
         sum = assg_w_add(assg_w_add(pw, assg_w_from_real(i)), dw);
-        if (u_ff != assg_w_from_real(ASSG_R(0.0))) {
+        if (with_ff && u_ff != assg_w_from_real(ASSG_R(0.0))) {
             /* pid_ff.h: the feedforward joins the sum before its one saturation (skipped when it is 0,
              * so that the float build's -0 + 0 cannot change the sign of a zero command) */
             sum = assg_w_add(sum, u_ff);
@@ -167,6 +163,18 @@ int assg__pid_step_ff(assg_pid_t *s, assg_real_t r, assg_real_t y, assg_real_t k
         info->sat_dir = s->loop.sat_dir;
     }
     return ASSG_OK;
+}
+
+int assg__pid_step_gains(assg_pid_t *s, assg_real_t r, assg_real_t y, assg_real_t kp,
+                         assg_real_t ki, assg_real_t kd, assg_real_t *u, assg_pid_info_t *info)
+{
+    return pid_step_core(s, r, y, kp, ki, kd, assg_w_from_real(ASSG_R(0.0)), 0, u, info);
+}
+
+int assg__pid_step_ff(assg_pid_t *s, assg_real_t r, assg_real_t y, assg_real_t kp, assg_real_t ki,
+                      assg_real_t kd, assg_wide_t u_ff, assg_real_t *u, assg_pid_info_t *info)
+{
+    return pid_step_core(s, r, y, kp, ki, kd, u_ff, 1, u, info);
 }
 
 int assg_pid_step(assg_pid_t *s, assg_real_t r, assg_real_t y, assg_real_t *u, assg_pid_info_t *info)

@@ -83,6 +83,8 @@ int assg_feedforward_step(const assg_feedforward_t *s, assg_real_t rd, assg_real
 /* Internal: the checked term as a wide sum (pid_ff.c, assg_ff.c add it to their sums before the one
  * saturation); ASSG_OK or the status of assg_feedforward_step, *w = 0 on error. */
 int assg__feedforward_term(const assg_feedforward_t *s, assg_real_t rd, assg_real_t rdd, assg_wide_t *w);
+/* Internal: 1 if \p s (not NULL) is initialised. */
+int assg__feedforward_ready(const assg_feedforward_t *s);
 
 #ifdef __cplusplus
 }
