@@ -387,6 +387,28 @@ static void test_pid_ff_step_should_refuse_bad_input_and_change_nothing(void **s
     assert_memory_equal(&before, &s, sizeof s);
 }
 
+/* the telemetry bit for bit, member by member: a struct copy inside the library (info->smc = si) may
+ * carry the padding of a local along, so the padding bytes of two equal telemetries can differ */
+#define SAME(a, b, f) assert_memory_equal(&(a)->f, &(b)->f, sizeof (a)->f)
+
+static void same_pid_info(const assg_pid_info_t *a, const assg_pid_info_t *b)
+{
+    SAME(a, b, e); SAME(a, b, de); SAME(a, b, p); SAME(a, b, i); SAME(a, b, d);
+    SAME(a, b, u_raw); SAME(a, b, u); SAME(a, b, sat_dir);
+}
+
+static void same_ctrl_info(const assg_ctrl_info_t *a, const assg_ctrl_info_t *b)
+{
+    SAME(a, b, aspid.smc.e); SAME(a, b, aspid.smc.de); SAME(a, b, aspid.smc.ie); SAME(a, b, aspid.smc.s);
+    SAME(a, b, aspid.smc.u_pid); SAME(a, b, aspid.smc.u_sw); SAME(a, b, aspid.smc.u_add);
+    SAME(a, b, aspid.smc.u_raw); SAME(a, b, aspid.smc.u); SAME(a, b, aspid.smc.kp); SAME(a, b, aspid.smc.ki);
+    SAME(a, b, aspid.smc.kd); SAME(a, b, aspid.smc.sat_dir);
+    SAME(a, b, aspid.kp_next); SAME(a, b, aspid.ki_next); SAME(a, b, aspid.kd_next); SAME(a, b, aspid.adapted);
+    SAME(a, b, sgp.delta); SAME(a, b, sgp.delta_as); SAME(a, b, sgp.gamma); SAME(a, b, sgp.y_hat);
+    SAME(a, b, sgp.r_hat); SAME(a, b, sgp.resid); SAME(a, b, sgp.resid_hat); SAME(a, b, sgp.du);
+    SAME(a, b, sgp.gm1_status); SAME(a, b, sgp.gm2_status);
+}
+
 /* k_v = k_a = 0: pid_ff is pid, the command, the telemetry and the state bit for bit, through
  * clipping in both directions and with drawn derivatives */
 static void test_pid_ff_with_zero_gains_should_be_exactly_pid(void **state)
@@ -416,7 +438,7 @@ static void test_pid_ff_with_zero_gains_should_be_exactly_pid(void **state)
         assert_int_equal(assg_pid_ff_step(&s, r, R(x.rd), R(x.rdd), y, &uf, &fi), ASSG_OK);
         assert_int_equal(assg_pid_step(&p, r, y, &up, &pi), ASSG_OK);
         assert_memory_equal(&uf, &up, sizeof uf);
-        assert_memory_equal(&fi.pid, &pi, sizeof pi);
+        same_pid_info(&fi.pid, &pi);
         assert_memory_equal(&s.pid, &p, sizeof p);
         assert_true(fi.u_ff == R(0.0));
         if (p.loop.sat_dir != 0) {
@@ -594,7 +616,7 @@ static void test_assg_ff_with_zero_gains_should_be_exactly_assg(void **state)
         assert_int_equal(assg_ff_step(&s, r, R(x.rd), R(x.rdd), y, &uf, &fi), ASSG_OK);
         assert_int_equal(assg_ctrl_step(&a, r, y, &ua, &ai), ASSG_OK);
         assert_memory_equal(&uf, &ua, sizeof uf);
-        assert_memory_equal(&fi.assg, &ai, sizeof ai);
+        same_ctrl_info(&fi.assg, &ai);
         assert_memory_equal(&s.assg, &a, sizeof a);
         if (a.aspid.smc.loop.sat_dir != 0) {
             clipped++;
