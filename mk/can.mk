@@ -81,8 +81,10 @@ fuzz-proto: $(FUZZ_BIN) ## libFuzzer on the CAN frame handler alone (FUZZ_RUNS=1
 # The fixed build's targets link a float shadow of the library for the agreement check: the float
 # build's adapter, library and test configuration in one relocatable object whose global symbols
 # are renamed to f32_* (objcopy --redefine-syms), so that both builds live in one program.
-FUZZ_CTLS     := pid fpid smcpid aspid assg adrc smithpid
+FUZZ_CTLS     := pid fpid smcpid aspid assg adrc smithpid pid_ff assg_ff
 FUZZ_CTL_pid  := FZ_PID
+FUZZ_CTL_pid_ff := FZ_PID_FF
+FUZZ_CTL_assg_ff := FZ_ASSG_FF
 FUZZ_CTL_fpid := FZ_FPID
 FUZZ_CTL_smcpid := FZ_SMCPID
 FUZZ_CTL_aspid := FZ_ASPID

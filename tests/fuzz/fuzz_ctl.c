@@ -1,7 +1,7 @@
 /*
  * libFuzzer targets of the controller library's API (issue 24), one per
  * controller and number build: compiled with -DFUZZ_CTL=FZ_PID (FZ_FPID,
- * FZ_SMCPID, FZ_ASPID, FZ_ASSG, FZ_ADRC, FZ_SMITHPID) and ASSG_FIXED 0 or 1
+ * FZ_SMCPID, FZ_ASPID, FZ_ASSG, FZ_ADRC, FZ_SMITHPID, FZ_PID_FF, FZ_ASSG_FF) and ASSG_FIXED 0 or 1
  * (mk/can.mk); a short run
  * in `make test` (fuzz-short), a long one in `make fuzz`.
  *
@@ -32,7 +32,7 @@
 #include "fuzz_ctl.h"
 
 #ifndef FUZZ_CTL
-#error "compile with -DFUZZ_CTL=FZ_PID (FZ_FPID, FZ_SMCPID, FZ_ASPID, FZ_ASSG, FZ_ADRC, FZ_SMITHPID)"
+#error "compile with -DFUZZ_CTL=FZ_PID (FZ_FPID, FZ_SMCPID, FZ_ASPID, FZ_ASSG, FZ_ADRC, FZ_SMITHPID, FZ_PID_FF, FZ_ASSG_FF)"
 #endif
 #ifndef ASSG_FIXED
 #define ASSG_FIXED 0
@@ -183,6 +183,13 @@ static void draw_cfg(rd_t *r, fz_cfg_t *c)
     c->tau_m = grid(mag(r, 0) / 8.0);
     c->t_f = grid(mag(r, 0) / 8.0);
     c->delay = u8(r) % 40u;                            /* beyond ASSG_SMITHPID_DELAY_MAX (32) is refused */
+#endif
+#if FUZZ_CTL == FZ_PID_FF || FUZZ_CTL == FZ_ASSG_FF
+    /* the feedforward (only its targets draw it: the other targets read the same bytes as before) */
+    c->k_v = big(r, 4);
+    c->k_a = big(r, 0) / 64.0;
+    c->rd_max = pmag(r, 13);
+    c->rdd_max = pmag(r, 14);
 #endif
 }
 

@@ -18,8 +18,10 @@
 #define FZ_ASSG 4
 #define FZ_ADRC 5
 #define FZ_SMITHPID 6
+#define FZ_PID_FF 7   /* PID + feedforward: the PID's fields and k_v, k_a, rd_max, rdd_max */
+#define FZ_ASSG_FF 8  /* ASSG + feedforward */
 
-/* a configuration of any of the five controllers (the fields a controller does not have are ignored) */
+/* a configuration of any of the nine controllers (the fields a controller does not have are ignored) */
 typedef struct {
     uint32_t dt_us;
     double u_min, u_max, y_min, y_max, d_tau, w;
@@ -30,9 +32,12 @@ typedef struct {
     uint8_t n1, n2;                                  /* ASSG: the GM windows */
     double level1, level2, delta_min, delta_max, delta_init, k_sg, comp_limit, preview, pred_weight;
     double sgp_e_scale, sgp_de_scale, r_scale, dr_scale, de_tau;
-    double omega_o, omega_c, b0, rd_max, rdd_max;    /* ADRC (rd, rdd: the adapter derives them from r) */
+    double omega_o, omega_c, b0;                     /* ADRC (its rd, rdd: the adapter derives them from r) */
     double kv, tau_m, t_f;                           /* SMITHPID (and the PID fields above) */
     uint32_t delay;
+    double rd_max, rdd_max;                          /* ADRC, PID_FF, ASSG_FF: the bounds of r', r'' */
+    double k_v, k_a;                                 /* PID_FF, ASSG_FF: the feedforward (its r', r'' are the
+                                                        adapter's differences of r: fuzz_ctl_api.c) */
 } fz_cfg_t;
 
 /* what one step gave */

@@ -19,6 +19,9 @@
 #include "assg/assg_ctrl.h"
 #include "assg/adrc.h"
 #include "assg/smithpid.h"
+#include "assg/feedforward.h"
+#include "assg/pid_ff.h"
+#include "assg/assg_ff.h"
 #include "assg/metrics.h"
 
 #endif /* ASSG_ASSG_H */
