@@ -31,6 +31,28 @@ static void test_sign_and_sat_unit_should_follow_eqs_14_and_22(void **state)
     assert_near(tr(assg_clamp(R(-5.0), R(-1.0), R(2.0))), -1.0, 0.0);
 }
 
+/* assg_clamp is total: NaN (float build) goes to clamp(0, lo, hi), the safe output's value, and
+ * never passes through; infinities go to the nearer limit.  The old clamp returned a NaN x as is. */
+static void test_clamp_should_map_nan_to_zero_clamped_into_the_limits(void **state)
+{
+    (void)state;
+    assert_near(tr(assg_clamp(R(1.5), R(-1.0), R(2.0))), 1.5, 0.0);
+    assert_near(tr(assg_clamp(R(-1.0), R(-1.0), R(2.0))), -1.0, 0.0);
+    assert_near(tr(assg_clamp(R(2.0), R(-1.0), R(2.0))), 2.0, 0.0);
+#if !ASSG_FIXED
+    {
+        const float nan = (float)NAN;
+        assert_true(assg_clamp(nan, -1.0f, 2.0f) == 0.0f);  /* 0 inside the limits: 0 */
+        assert_true(assg_clamp(nan, 5.0f, 495.0f) == 5.0f); /* 0 below: the lower limit */
+        assert_true(assg_clamp(nan, -9.0f, -3.0f) == -3.0f); /* 0 above: the upper limit */
+        assert_true(assg_clamp(nan, 0.0f, 0.0f) == 0.0f);
+        assert_true(assg_sat_unit(nan) == 0.0f);
+        assert_true(assg_clamp((float)INFINITY, -1.0f, 2.0f) == 2.0f);
+        assert_true(assg_clamp(-(float)INFINITY, -1.0f, 2.0f) == -1.0f);
+    }
+#endif
+}
+
 static void test_expm1_should_match_libm_over_its_range(void **state)
 {
     assg_sat_t sat = 0;
@@ -539,6 +561,7 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_sign_and_sat_unit_should_follow_eqs_14_and_22),
+        cmocka_unit_test(test_clamp_should_map_nan_to_zero_clamped_into_the_limits),
         cmocka_unit_test(test_expm1_should_match_libm_over_its_range),
 #if ASSG_FIXED
         cmocka_unit_test(test_q16_add_sub_should_saturate_exactly_at_the_edges),

@@ -1080,7 +1080,10 @@ static inline assg_coef_t assg_c_from_f32_bits(uint32_t bits, assg_sat_t *sat) {
 /* ---- build-independent helpers ------------------------------------------ */
 static inline assg_real_t assg_min(assg_real_t a, assg_real_t b) { return (a < b) ? a : b; }
 static inline assg_real_t assg_max(assg_real_t a, assg_real_t b) { return (a > b) ? a : b; }
-/** Clamp x into [lo, hi] (lo <= hi assumed).  A limit, not a format saturation: not counted. */
+/** Clamp x into [lo, hi] (lo <= hi assumed).  A limit, not a format saturation: not counted.
+ *  Total: the result lies in [lo, hi] for every x.  A NaN x (float build only; it compares false
+ *  with everything) gives clamp(0, lo, hi), the value the controllers use as their safe output, so
+ *  a NaN can never pass a clamp (docs/controller.md, "Bounded arithmetic"). */
 static inline assg_real_t assg_clamp(assg_real_t x, assg_real_t lo, assg_real_t hi)
 {
     if (x < lo) {
@@ -1089,7 +1092,11 @@ static inline assg_real_t assg_clamp(assg_real_t x, assg_real_t lo, assg_real_t 
     if (x > hi) {
         return hi;
     }
-    return x;
+    if (x >= lo) {
+        return x;
+    }
+    /* unordered: x is NaN */
+    return (ASSG_R(0.0) < lo) ? lo : ((ASSG_R(0.0) > hi) ? hi : ASSG_R(0.0));
 }
 /** sgn(x) in {-1, 0, 1}: eq. 14. */
 static inline assg_real_t assg_sign(assg_real_t x)
@@ -1099,7 +1106,7 @@ static inline assg_real_t assg_sign(assg_real_t x)
 /** Boundary-layer saturation sat(x) = clamp(x, -1, 1): eq. 22 with x = S/beta. */
 static inline assg_real_t assg_sat_unit(assg_real_t x)
 {
-    return (x > ASSG_R(1.0)) ? ASSG_R(1.0) : ((x < ASSG_R(-1.0)) ? ASSG_R(-1.0) : x);
+    return assg_clamp(x, ASSG_R(-1.0), ASSG_R(1.0)); /* NaN gives 0, like assg_clamp */
 }
 
 #ifdef __cplusplus
