@@ -21,6 +21,7 @@ int assg_aspid_init(assg_aspid_t *s, const assg_aspid_cfg_t *cfg)
 {
     int st, i;
     assg_real_t lo[3], hi[3], k0[3];
+    assg_coef_t sg[3], et[3];
     if (s == NULL || cfg == NULL) {
         return ASSG_ERR_NULL;
     }
@@ -44,6 +45,20 @@ int assg_aspid_init(assg_aspid_t *s, const assg_aspid_cfg_t *cfg)
         cfg->leak < ASSG_C(0.0) || !(cfg->leak < ASSG_C(1.0)) || cfg->s_dead < ASSG_R(0.0)) {
         return ASSG_ERR_CONFIG;
     }
+    /* the law: eq. 21 takes no sigma; sigma-modification needs 0 <= sigma < 1, and sigma > 0 for every
+     * gain that adapts (eta > 0), else that gain could ratchet as under eq. 21 */
+    if (cfg->law > ASSG_ASPID_LAW_SIGMA) {
+        return ASSG_ERR_CONFIG;
+    }
+    sg[0] = cfg->sigma_p; sg[1] = cfg->sigma_i; sg[2] = cfg->sigma_d;
+    et[0] = cfg->eta_p; et[1] = cfg->eta_i; et[2] = cfg->eta_d;
+    for (i = 0; i < 3; i++) {
+        if (!assg__ok(sg[i]) || sg[i] < ASSG_C(0.0) || !(sg[i] < ASSG_C(1.0)) ||
+            (cfg->law == ASSG_ASPID_LAW_EQ21 && sg[i] != ASSG_C(0.0)) ||
+            (cfg->law == ASSG_ASPID_LAW_SIGMA && et[i] > ASSG_C(0.0) && !(sg[i] > ASSG_C(0.0)))) {
+            return ASSG_ERR_CONFIG;
+        }
+    }
     st = assg_smcpid_init(&s->smc, &cfg->smc);
     if (st != ASSG_OK) {
         return st;
@@ -58,6 +73,9 @@ int assg_aspid_init(assg_aspid_t *s, const assg_aspid_cfg_t *cfg)
     s->eta[2] = cfg->eta_d;
     s->leak = cfg->leak;
     s->s_dead = cfg->s_dead;
+    for (i = 0; i < 3; i++) {
+        s->sigma[i] = sg[i];
+    }
 #if !ASSG_FIXED
     {
         float rb, yb;
@@ -147,6 +165,22 @@ static assg_acc_t aspid_update(const assg_aspid_t *s, int i, assg_acc_t k, assg_
     }
 }
 
+/* sigma-modification (law 1): k <- clamp(k - sigma (k - k0), kmin, kmax); |k - k0| <= 2^48 (k and k0
+ * inside the bounds), 0 < sigma < 1: no intermediate saturates, the result lies between k and k0 */
+static assg_acc_t aspid_sigma(const assg_aspid_t *s, int i, assg_acc_t k, assg_sat_t *sat)
+{
+    const assg_acc_t lo = assg_acc_from_real(s->kmin[i]);
+    const assg_acc_t hi = assg_acc_from_real(s->kmax[i]);
+    k = assg_acc_sub(k, assg_acc_mul_coef(assg_acc_sub(k, assg_acc_from_real(s->k0[i]), sat), s->sigma[i], sat),
+                     sat);
+    if (!(k >= lo)) {
+        k = lo;
+    } else if (k > hi) {
+        k = hi;
+    }
+    return k;
+}
+
 int assg__aspid_step_ex(assg_aspid_t *s, assg_real_t r, assg_real_t y, assg_real_t u_add,
                         int check_y, assg_real_t *u, assg_aspid_info_t *info)
 {
@@ -174,6 +208,16 @@ int assg__aspid_step_ex(assg_aspid_t *s, assg_real_t r, assg_real_t y, assg_real
         s->smc.ki = aspid_update(s, 1, s->smc.ki, si.s, si.ie, sat);  /* eq. 21, ki */
         s->smc.kd = aspid_update(s, 2, s->smc.kd, si.s, si.de, sat);  /* eq. 21, kd */
         adapted = 1;
+    }
+    /* law 1: on every step, adapting or not (sigma = 0 under eq. 21) */
+    if (s->sigma[0] != ASSG_C(0.0)) {
+        s->smc.kp = aspid_sigma(s, 0, s->smc.kp, sat);
+    }
+    if (s->sigma[1] != ASSG_C(0.0)) {
+        s->smc.ki = aspid_sigma(s, 1, s->smc.ki, sat);
+    }
+    if (s->sigma[2] != ASSG_C(0.0)) {
+        s->smc.kd = aspid_sigma(s, 2, s->smc.kd, sat);
     }
     if (info != NULL) {
         info->smc = si;

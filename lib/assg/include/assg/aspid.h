@@ -14,6 +14,16 @@
  *  - projection: each gain is clamped into [k_min, k_max] ("robust checking",
  *    the bounds come from the 3 dB gain-margin rule of docs/controller.md).
  * The updated gains act from the next sample on (k(t + dt)).
+ *
+ * Adaptive law (cfg.law): ASSG_ASPID_LAW_EQ21 (0, the default of a zeroed cfg) is
+ * the above.  ASSG_ASPID_LAW_SIGMA (1), not in the paper, adds sigma-modification
+ * on every step, also inside the dead zone and while clipped, one rate per gain:
+ *   k <- clamp(k - sigma (k - k_nominal), k_min, k_max)   after the update above,
+ * so that k - k_nominal is a first-order low-pass of (eta / sigma) S x with unit
+ * DC gain: |k - k_nominal| <= (eta / sigma) max |S x| whatever the signals, and a
+ * gradient with a non-negative mean (noise: eta_d S de ~ eta_d de^2) moves the
+ * gain by (eta / sigma) E[S x] instead of ratcheting it to a bound
+ * (docs/controller.md, "Adaptive law").
  */
 #ifndef ASSG_ASPID_H
 #define ASSG_ASPID_H
@@ -24,6 +34,10 @@
 #ifdef __cplusplus
 extern "C" {
 #endif
+
+/** \brief The adaptive laws of ASPID (assg_aspid_cfg_t.law). */
+#define ASSG_ASPID_LAW_EQ21 0u  /*!< eq. 21 with dead zone, leak on adapting steps, projection (the paper) */
+#define ASSG_ASPID_LAW_SIGMA 1u /*!< eq. 21 as above plus sigma-modification toward k_nominal on every step */
 
 /** \brief ASPID configuration: nominal SMCPID plus the adaptation law. */
 typedef struct {
@@ -36,6 +50,10 @@ typedef struct {
     assg_real_t kd_min, kd_max; /*!< bounds on kd */
     assg_real_t s_dead;       /*!< dead zone on |S|, >= 0 */
     assg_coef_t leak;         /*!< leakage per adaptation update, in [0, 1) */
+    uint8_t law;              /*!< ASSG_ASPID_LAW_EQ21 (0) or ASSG_ASPID_LAW_SIGMA (1) */
+    assg_coef_t sigma_p;      /*!< law 1: pull of kp toward nominal per step, in [0, 1); law 0: 0 */
+    assg_coef_t sigma_i;      /*!< law 1: the same for ki */
+    assg_coef_t sigma_d;      /*!< law 1: the same for kd; law 1 needs sigma > 0 wherever eta > 0 */
 } assg_aspid_cfg_t;
 
 /** \brief What one ASPID step computed. */
@@ -56,6 +74,7 @@ typedef struct {
     assg_coef_t eta[3];       /*!< adaptation rates */
     assg_coef_t leak;         /*!< leakage */
     assg_real_t s_dead;       /*!< dead zone */
+    assg_coef_t sigma[3];     /*!< sigma-modification per step (law 1), 0 for eq. 21 */
     uint32_t magic;           /*!< set by init */
 } assg_aspid_t;
 
