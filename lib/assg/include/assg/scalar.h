@@ -1083,20 +1083,21 @@ static inline assg_real_t assg_max(assg_real_t a, assg_real_t b) { return (a > b
 /** Clamp x into [lo, hi] (lo <= hi assumed).  A limit, not a format saturation: not counted.
  *  Total: the result lies in [lo, hi] for every x.  A NaN x (float build only; it compares false
  *  with everything) gives clamp(0, lo, hi), the value the controllers use as their safe output, so
- *  a NaN can never pass a clamp (docs/controller.md, "Bounded arithmetic"). */
+ *  a NaN can never pass a clamp (docs/controller.md, "Input bounds and the envelope"). */
 static inline assg_real_t assg_clamp(assg_real_t x, assg_real_t lo, assg_real_t hi)
 {
+#if !ASSG_FIXED
+    if (isnan(x)) {
+        return (ASSG_R(0.0) < lo) ? lo : ((ASSG_R(0.0) > hi) ? hi : ASSG_R(0.0));
+    }
+#endif
     if (x < lo) {
         return lo;
     }
     if (x > hi) {
         return hi;
     }
-    if (x >= lo) {
-        return x;
-    }
-    /* unordered: x is NaN */
-    return (ASSG_R(0.0) < lo) ? lo : ((ASSG_R(0.0) > hi) ? hi : ASSG_R(0.0));
+    return x;
 }
 /** sgn(x) in {-1, 0, 1}: eq. 14. */
 static inline assg_real_t assg_sign(assg_real_t x)
