@@ -91,8 +91,11 @@ FUZZ_LIB_BINS := $(foreach c,$(FUZZ_CTLS),$(FUZZ_DIR)/fuzz_$(c)_float $(FUZZ_DIR
 FUZZ_LIB_CFL  := -O1 -g -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined
 FUZZ_LIB_DEP  := tests/fuzz/fuzz_ctl.h tests/support/assg_test_cfg.h $(LIB_HDR)
 FUZZ_SHADOW   := $(FUZZ_DIR)/shadow/f32_shadow.o
-# seconds per target: the short run of make test (10 targets, about 50 s in all) and the long one of make fuzz
+# seconds per target: the short run of make test and the long one of make fuzz; the fixed targets, which also
+# check the agreement with the float build, get FUZZ_LIB_SHORT_FIXED in the short run (a planted error of the
+# fixed path is found within it in most runs: docs/controller.md), the float ones FUZZ_LIB_SHORT
 FUZZ_LIB_SHORT ?= 4
+FUZZ_LIB_SHORT_FIXED ?= 20
 FUZZ_LIB_LONG  ?= 120
 
 # the adapter, the test configuration and the library, compiled once per build (instrumented, not linked)
@@ -130,18 +133,19 @@ $(FUZZ_DIR)/fuzz_%_fixed: tests/fuzz/fuzz_ctl.c $(FUZZ_DIR)/obj-fixed/objs.a $(F
 # run every controller target for $(1) seconds each (corpus per target in $(FUZZ_DIR)/corpus_*)
 define FUZZ_LIB_RUN
 	$(Q)fail=0; for b in $(FUZZ_LIB_BINS); do n=$$(basename $$b); mkdir -p $(FUZZ_DIR)/corpus_$$n; \
-	  echo "  FUZZ $$b: $(1) s"; \
-	  ( cd $(FUZZ_DIR) && ./$$n -max_total_time=$(1) -max_len=1024 -print_final_stats=1 \
+	  t=$(1); case $$n in *_fixed) t=$(2);; esac; \
+	  echo "  FUZZ $$b: $$t s"; \
+	  ( cd $(FUZZ_DIR) && ./$$n -max_total_time=$$t -max_len=1024 -print_final_stats=1 \
 	    -artifact_prefix=$(CURDIR)/$(FUZZ_DIR)/$$n- corpus_$$n 2>&1 | \
 	    grep -E "^#[0-9]+.*DONE|^stat::number_of_executed_units|^fuzz_ctl|ERROR|SUMMARY|crash|Done" ; \
 	    test $${PIPESTATUS[0]} -eq 0 ) || { echo "*** FAILED: $$n"; fail=1; }; \
 	done; exit $$fail
 endef
 
-fuzz-lib-short: $(FUZZ_LIB_BINS) ## the controller fuzz targets, FUZZ_LIB_SHORT (4) s each (part of make test)
-	$(call FUZZ_LIB_RUN,$(FUZZ_LIB_SHORT))
+fuzz-lib-short: $(FUZZ_LIB_BINS) ## the controller fuzz targets, FUZZ_LIB_SHORT (4) s each, the fixed ones FUZZ_LIB_SHORT_FIXED (20) s (part of make test)
+	$(call FUZZ_LIB_RUN,$(FUZZ_LIB_SHORT),$(FUZZ_LIB_SHORT_FIXED))
 fuzz-lib: $(FUZZ_LIB_BINS) ## the controller fuzz targets, FUZZ_LIB_LONG (120) s each
-	$(call FUZZ_LIB_RUN,$(FUZZ_LIB_LONG))
+	$(call FUZZ_LIB_RUN,$(FUZZ_LIB_LONG),$(FUZZ_LIB_LONG))
 
 # make test: the frame handler as before and the short run of the controllers; make fuzz: the long one
 fuzz-short: fuzz-proto fuzz-lib-short ## the fuzzing of make test: the frame handler (FUZZ_RUNS) and the controllers' short run

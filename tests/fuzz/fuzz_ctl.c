@@ -13,13 +13,12 @@
  * drawn anew each sample.  Every step goes through fz_step (fuzz_ctl_api.c),
  * which checks the invariant of docs/controller.md.
  *
- * The fixed build's targets of PID and SMC-PID also run the float build
- * (its adapter and library renamed to f32_*) on the same data and check the
- * agreement of the two commands within the tolerance derived below, on
- * configurations without a derivative filter, while both builds accept the
- * input, the fixed build counted no saturation and both builds clipped alike
- * (after a different clipping the anti-windup decisions differ and the
- * integrators may part).
+ * The fixed build's targets also run the float build (its adapter and library
+ * renamed to f32_*) on the same data and check the agreement of the two
+ * commands within the tolerance derived below (agree_t), on configurations
+ * without a derivative filter, until the first discrete decision that differs
+ * between the builds (a status, the clipping, the ASPID's dead zone) or a
+ * saturation of the fixed build; ASSG where its predictor is a pass-through.
  */
 #include <math.h>
 #include <stddef.h>
@@ -36,7 +35,7 @@
 #ifndef ASSG_FIXED
 #define ASSG_FIXED 0
 #endif
-#define FZ_AGREE (ASSG_FIXED && (FUZZ_CTL == FZ_PID || FUZZ_CTL == FZ_SMCPID))
+#define FZ_AGREE ASSG_FIXED
 
 #define FZ_STEPS 4096u
 
@@ -151,10 +150,14 @@ static void draw_cfg(rd_t *r, fz_cfg_t *c)
         const double k = (i == 0) ? c->kp : ((i == 1) ? c->ki : c->kd);
         c->kmin[i] = grid(fmax(0.0, k - mag(r, 8)));
         c->kmax[i] = k + big(r, 8);
-        c->eta[i] = ((u8(r) & 1u) != 0u) ? 0.0 : ldexp(1.0, -(int)(3u + u8(r) % 28u));
+        c->eta[i] = ((u8(r) & 1u) != 0u) ? 0.0 : ldexp(1.0, -(int)(3u + u8(r) % 25u)); /* 2^-3..2^-27: exact in Q4.27 */
     }
     c->s_dead = mag(r, 6);
     c->leak = lin(r, 0.0, 0.5);
+    c->law = u8(r) & 1u;
+    for (i = 0; i < 3; i++) { /* law 1: sigma in [2^-27, 1/2] */
+        c->sigma[i] = (c->law == 0u) ? 0.0 : ldexp(1.0, -(int)(1u + u8(r) % 27u));
+    }
     c->n1 = (uint8_t)(4u + u8(r) % 13u);
     c->n2 = (uint8_t)(4u + u8(r) % 13u);
     c->level1 = pmag(r, 10);
@@ -166,6 +169,19 @@ static void draw_cfg(rd_t *r, fz_cfg_t *c)
     c->comp_limit = mag(r, 8);
     c->preview = lin(r, 0.0, 1.0);
     c->pred_weight = lin(r, 0.0, 1.0);
+#if ASSG_FIXED && FUZZ_CTL == FZ_FPID
+    if ((u8(r) & 1u) != 0u) { /* half of the inputs: scales whose inverses both builds hold exactly */
+        c->e_scale = ldexp(1.0, (int)(u8(r) % 11u));
+        c->de_scale = ldexp(1.0, (int)(u8(r) % 13u));
+    }
+#endif
+#if ASSG_FIXED && FUZZ_CTL == FZ_ASSG
+    if ((u8(r) & 3u) != 0u) { /* 3/4 of the inputs: the predictor a pass-through, compared with the float build */
+        c->preview = 0.0;
+        c->pred_weight = 0.0;
+        c->comp_limit = 0.0;
+    }
+#endif
     c->sgp_e_scale = pmag(r, 8);
     c->sgp_de_scale = pmag(r, 10);
     c->r_scale = pmag(r, 4);
@@ -197,12 +213,83 @@ static double draw_in(rd_t *r, double lo, double hi)
 }
 
 #if FZ_AGREE
-/* the agreement check of the fixed targets (see the head of the file) */
+/*
+ * The agreement check of the fixed targets.  Fixed and float build run the same configuration on the
+ * same inputs (r, y on the 2^-8 grid, so e = r - y is exact in both); the fuzzer drives r and y
+ * directly (no plant), so the builds' differences do not feed back through a loop and every bound
+ * below is a sum of the roundings of both builds, accumulated over the steps compared:
+ *
+ *   fixed: each Q16.16 operation rounds by at most 1/2 LSB (LSB = 2^-16), the integrators (Q32.32)
+ *          take e dt with dt in Q4.27, 1/dt and 1/beta are rounded to Q16.16;
+ *   float: each binary32 operation rounds by at most 2^-24 relative; a term of a sum of a few
+ *          operations is taken with 2^-21 relative.
+ *
+ * PID and SMC-PID: tol_k = a + k b + c (agree_init).  FPID: the same with the gains at kp0 + dkp_max
+ * (their upper bound), plus the difference of the fuzzy gains (fpid_gain_err), which the fuzzy map
+ * propagates with its Lipschitz constant.  ASPID: the SMC-PID's tolerance with the gains at their
+ * upper bounds, plus the accumulated bound dk[i] on the difference of the adapted gains (aspid_tol).
+ * ASSG: compared on the configurations where its smart grey predictor is a pass-through in both
+ * builds (preview = 0: rhat = r; pred_weight = 0: yhat = y; comp_limit = 0: du = 0), where ASSG is
+ * the ASPID of (r, y) exactly, with the ASPID's tolerance.  With the predictor active the GM(1,1)
+ * fit (a least-squares exponential over n samples, then exp(a delta)) is not Lipschitz in any
+ * useful sense: a difference of one LSB in the window moves a near-singular fit by an unbounded
+ * amount, so no derived tolerance exists; there the fuzzer checks each build's invariant only.
+ *
+ * Comparison stops for good (g->on = 0) at the first discrete decision that differs between the
+ * builds, or that the bound does not cover: a status (one refused what the other accepted), the
+ * output clipping (sat_dir: the anti-windup decision of the next step), the ASPID's adaptation
+ * decision (dead zone |S| > s_dead and no clipping), or any saturation of the fixed build.  The
+ * clamps in between (a gain into [k_min, k_max], the integrators into their limits, a fuzzy input
+ * into [-1, 1], a gain at >= 0) are 1-Lipschitz and need no stop.
+ */
 typedef struct {
     int on;
     unsigned k;            /* steps compared */
-    double a, b, c;        /* tol_k = a + k b + c (derived in agree_init) */
+    double a, b, c;        /* tol_k = a + k b + c (+ the gains' part, below) */
+    double eb, deb, ed;    /* |e|, |de| bounds and the bound on the difference of de */
+#if FUZZ_CTL == FZ_PID || FUZZ_CTL == FZ_FPID
+    double kp, ki, kd, il; /* the float roundings' part at this step's |e|, |de|, |I|: 2^-21 (kp |e| + |I| + kd |de|) */
+    double imax, dts, iabs; /* the bound on |I|: min(max(-i_min, i_max), sum ki |e| dt) */
+    double w, inv_dt, pdsig, pde; /* w r - y and de of the previous step, exact (from r, y) */
+    double pmag, pfde, pxde; /* |w r| + |y|, the bounds on the float and fixed de's errors, previous step */
+#endif
+#if FUZZ_CTL == FZ_FPID
+    double dinv[2];        /* the difference of 1/e_scale, 1/de_scale between the builds */
+    double inv_des, dt, dkm[3], k0[3];
+    double isum;           /* the integrator's part of the fuzzy ki's difference so far */
+#elif FUZZ_CTL == FZ_ASPID || FUZZ_CTL == FZ_ASSG
+    double dk[3];          /* the bound on |k_fixed - k_float| of each adapted gain so far */
+    double xb[3];          /* |e|, |int e|, |de| bounds: the gradient's regressors */
+    double sb, es0, ibeta; /* |S| bound, the difference of S without int(e), the integrator's per-step bound */
+    double eta[3], kmax[3];
+#endif
 } agree_t;
+
+/* the SMC-PID part (eq. 9, 15-16, 22) with the gains kp, ki, kd: a, b, c of tol_k = a + k b + c */
+#if FUZZ_CTL != FZ_PID && FUZZ_CTL != FZ_FPID
+static void smc_tol(agree_t *g, const fz_cfg_t *c, double kp, double ki, double kd)
+{
+    const double lsb = 1.0 / 65536.0;
+    /* int(e): per step e dt with dt in Q4.27 and the roundings (fixed), binary32 sums (float);
+     * S = de + c1 e + c0 int(e); u_sw = k_max sat(S / beta) is k_max / beta Lipschitz in S,
+     * plus |S| times the rounding of 1/beta */
+    const double sb = g->deb + c->c1 * g->eb + c->c0 * c->ilim;
+    const double es0 = g->ed + 4.0 * lsb, lip = c->k_max / c->beta;
+    g->a = 8.0 * lsb + ki * lsb + kd * g->ed + lip * es0 + c->k_max * sb * lsb;
+    g->b = (g->eb * 0x1p-27 + c->ilim * 0x1p-24 + 0x1p-30) * (ki + lip * c->c0);
+    g->c = 0x1p-21 * (kp * g->eb + ki * c->ilim + kd * g->deb + c->k_max + lip * sb);
+}
+#endif
+
+#if FUZZ_CTL == FZ_FPID
+/* |1/s (fixed) - 1/s (float)|: the fixed quotient is within 1 LSB of 1/s, exact when 1/s is a Q16.16
+ * value; the float one is 1/s rounded to binary32 (computed here as the library does) */
+static double inv_err(double s)
+{
+    const double x = 1.0 / s, fx = fz_real(x), fl = (double)(1.0f / (float)s);
+    return ((fx == x) ? 0.0 : 1.0 / 65536.0) + fabs(fl - x);
+}
+#endif
 
 static void agree_init(agree_t *g, const fz_cfg_t *c)
 {
@@ -213,32 +300,123 @@ static void agree_init(agree_t *g, const fz_cfg_t *c)
     /* the derivative: w r (0.5 LSB) in two samples and 1/dt (0.5 LSB) give, after the difference
      * times 1/dt and its rounding, |de_fixed - de| <= 2 LSB / dt + 2^-17 |d dsig| + 2 LSB */
     const double ed = 2.0 * lsb * inv_dt + ds * lsb + 2.0 * lsb;
+    memset(g, 0, sizeof *g);
     g->on = (c->d_tau == 0.0);
-    g->k = 0u;
-#if FUZZ_CTL == FZ_PID
+    g->eb = eb;
+    g->deb = deb;
+    g->ed = ed;
+#if FUZZ_CTL == FZ_PID || FUZZ_CTL == FZ_FPID
     {
         const double il = c->i_max - c->i_min;
+        double kp = c->kp, ki = c->ki, kd = c->kd;
+#if FUZZ_CTL == FZ_FPID
+        kp += c->dk[0];
+        ki += c->dk[1];
+        kd += c->dk[2];
+        g->dinv[0] = inv_err(c->e_scale);
+        g->dinv[1] = inv_err(c->de_scale);
+        g->inv_des = 1.0 / c->de_scale;
+        g->dt = (double)c->dt_us * 1e-6;
+        g->dkm[0] = c->dk[0];
+        g->dkm[1] = c->dk[1];
+        g->dkm[2] = c->dk[2];
+        g->k0[0] = c->kp;
+        g->k0[1] = c->ki;
+        g->k0[2] = c->kd;
+#endif
         /* kd de, the roundings of P, I, D and the sum; the integrator's roundings per step (fixed:
-         * round(ki e) and dt in Q4.27; float: binary32 sums); float: 2^-21 of every term */
-        g->a = 8.0 * lsb + c->kd * ed;
-        g->b = 2.0 * lsb * (double)c->dt_us * 1e-6 + c->ki * eb * 0x1p-26 + il * 0x1p-22;
-        g->c = 0x1p-21 * (c->kp * eb + il + c->kd * deb);
+         * round(ki e) and dt in Q4.27; float: binary32 sums); float: 2^-21 of every term, taken at
+         * each step's |e| and |de| (agree_step) */
+        g->a = 8.0 * lsb; /* + kd times the fixed de's error, at each step (agree_step) */
+        g->b = 2.0 * lsb * (double)c->dt_us * 1e-6 + ki * eb * 0x1p-26 + il * 0x1p-22;
+        g->c = 0.0; /* formed at each step from its |e| and |de| (agree_step) */
+        g->kp = kp;
+        g->ki = ki;
+        g->kd = kd;
+        g->imax = fmax(-c->i_min, c->i_max);
+        g->dts = (double)c->dt_us * 1e-6;
+        g->il = il;
+        g->w = c->w;
+        g->inv_dt = inv_dt;
     }
+#elif FUZZ_CTL == FZ_SMCPID
+    smc_tol(g, c, c->kp, c->ki, c->kd);
 #else
     {
-        /* int(e): per step e dt with dt in Q4.27 and the roundings (fixed), binary32 sums (float);
-         * S = de + c1 e + c0 int(e); u_sw = k_max sat(S / beta) is k_max / beta Lipschitz in S,
-         * plus |S| times the rounding of 1/beta */
-        const double sb = deb + c->c1 * eb + c->c0 * c->ilim;
-        const double es0 = ed + 4.0 * lsb, lip = c->k_max / c->beta;
-        g->a = 8.0 * lsb + c->ki * lsb + c->kd * ed + lip * es0 + c->k_max * sb * lsb;
-        g->b = (eb * 0x1p-27 + c->ilim * 0x1p-24 + 0x1p-30) * (c->ki + lip * c->c0);
-        g->c = 0x1p-21 * (c->kp * eb + c->ki * c->ilim + c->kd * deb + c->k_max + lip * sb);
+        int i;
+        for (i = 0; i < 3; i++) {
+            g->eta[i] = c->eta[i];
+            g->kmax[i] = c->kmax[i];
+        }
+        smc_tol(g, c, c->kmax[0], c->kmax[1], c->kmax[2]);
+        g->xb[0] = eb;
+        g->xb[1] = c->ilim;
+        g->xb[2] = deb;
+        g->sb = deb + c->c1 * eb + c->c0 * c->ilim;
+        g->es0 = ed + 4.0 * lsb + 0x1p-21 * g->sb;
+        g->ibeta = eb * 0x1p-27 + c->ilim * 0x1p-24 + 0x1p-30;
     }
+#if FUZZ_CTL == FZ_ASSG
+    /* compared only where the predictor is a pass-through in both builds (see the head of the comment) */
+    g->on = g->on && c->preview == 0.0 && c->pred_weight == 0.0 && c->comp_limit == 0.0;
+#endif
 #endif
 }
 
-static void agree_step(agree_t *g, const fz_out_t *x, const fz_out_t *f, double r, double y)
+#if FUZZ_CTL == FZ_ASPID || FUZZ_CTL == FZ_ASSG
+/*
+ * The adapted gains (eq. 21, aspid.c): k <- clamp(k + eta S x - leak (k - k0)), and under law 1 on every
+ * step k <- clamp(k - sigma (k - k0)).  With S, x of the
+ * two builds within dS, dx of each other (|S| <= sb, |x| <= xb):
+ *   |d(eta S x)| <= eta (dS xb + sb dx + dS dx + 2^-21 sb xb)   (the float product's rounding),
+ * the leak and the clamp do not increase a difference (|1 - leak| <= 1; clamp 1-Lipschitz), and the
+ * gain's own rounding per update is at most 2^-22 |k| (float: k + d and the leak term, 2^-24 each)
+ * + 2^-31 (fixed: the Q32.32 products).  dS at step k: es0 (de, the roundings) + c0 k ibeta (int e).
+ * The gains used at step k are those after k - 1 updates: the command's part sum dk_i xb_i.
+ */
+static double aspid_gain_part(const agree_t *g)
+{
+    return g->dk[0] * g->xb[0] + g->dk[1] * g->xb[1] + g->dk[2] * g->xb[2];
+}
+
+static void aspid_gain_update(agree_t *g, const fz_cfg_t *c)
+{
+    const double ds = g->es0 + c->c0 * (double)g->k * g->ibeta;
+    const double dx[3] = { 0.0, (double)g->k * g->ibeta, g->ed };   /* e is exact in both builds */
+    int i;
+    for (i = 0; i < 3; i++) {
+        g->dk[i] += g->eta[i] * (ds * g->xb[i] + g->sb * dx[i] + ds * dx[i] + 0x1p-21 * g->sb * g->xb[i]) +
+                    0x1p-22 * g->kmax[i] + 0x1p-31;
+    }
+}
+#endif
+
+#if FUZZ_CTL == FZ_FPID
+/*
+ * The fuzzy gains k = max(k0 + F(x1, x2), 0), x1 = e / e_scale, x2 = de(k-1) / de_scale, both clamped
+ * to [-1, 1].  F (docs/fuzzy.md) = sum w_j c_j / H over the four rules of the cell, w_j = min(mu1, mu2),
+ * each mu piecewise linear in x with slope (7 - 1) / 2 = 3, and H = sum w_j >= 1 (min(a, c) + min(a, d)
+ * >= a for c + d = 1), |c_j - F| <= 2 dk: |dF| <= 4 * 3 * (|dx1| + |dx2|) * 2 dk, L = 24 dk, the same in
+ * every cell and continuous across them.  At this step's exact e and the previous step's exact de the
+ * inputs of the builds differ by
+ *   dx1 <= |e| d(1/e_scale) + 1/2 LSB + 2^-24,  dx2 <= |de| d(1/de_scale) + d(de) / de_scale + 1/2 LSB + 2^-24
+ * (the products' roundings: 1/2 LSB fixed, 2^-24 |x| float with |x| <= 1 where it matters; d(de) the
+ * two builds' de errors of the previous step), d(1/s) = |1/s (fixed) - 1/s (float)| (inv_err), each at
+ * most 2 after the clamp.  F's own roundings: the fixed memberships rounded to 2^-17 move F by at most
+ * 4 2^-17 2 dk / H = 2^-14 dk, the four products w c, the sum and the division by 3 LSB, the centres
+ * dk (j - 3) / 3 by 1 LSB; float 2^-20 dk; k0 + F: 1/2 LSB and 2^-24 k (6 LSB in all for the LSBs).
+ */
+static double fpid_gain_err(const agree_t *g, int i, double e, double pde_err)
+{
+    const double lsb = 1.0 / 65536.0;
+    const double dx1 = fmin(2.0, fabs(e) * g->dinv[0] + 0.5 * lsb + 0x1p-24);
+    const double dx2 = fmin(2.0, fabs(g->pde) * g->dinv[1] + pde_err * g->inv_des + 0.5 * lsb + 0x1p-24);
+    return 24.0 * g->dkm[i] * (dx1 + dx2) + g->dkm[i] * (0x1p-14 + 0x1p-20) + 6.0 * lsb +
+           0x1p-24 * (g->k0[i] + g->dkm[i]);
+}
+#endif
+
+static void agree_step(agree_t *g, const fz_cfg_t *c, const fz_out_t *x, const fz_out_t *f, double r, double y)
 {
     double tol;
     if (!g->on) {
@@ -259,13 +437,66 @@ static void agree_step(agree_t *g, const fz_out_t *x, const fz_out_t *f, double 
     }
     g->k++;
     tol = g->a + (double)g->k * g->b + g->c;
+#if FUZZ_CTL == FZ_ASPID || FUZZ_CTL == FZ_ASSG
+    tol += aspid_gain_part(g);
+#elif FUZZ_CTL == FZ_PID || FUZZ_CTL == FZ_FPID
+    {
+        const double lsb = 1.0 / 65536.0;
+        /* this step's exact e and de (no filter: de is the difference quotient, 0 on the first step) */
+        const double e = r - y, dsig = g->w * r - y, de = (g->k == 1u) ? 0.0 : (dsig - g->pdsig) * g->inv_dt;
+        /* the float de: w r - y rounded (2^-23 of |w r| + |y|) in both samples, times 1/dt, rounded */
+        const double wry = fabs(g->w * r) + fabs(y);
+        const double fde = (g->k == 1u) ? 0.0 : 0x1p-22 * (wry + g->pmag) * g->inv_dt + 0x1p-22 * fabs(de);
+        /* the fixed de: w r - y is exact (w and r on the 2^-8 grid: w r on the 2^-16 grid), so only
+         * 1/dt (1/2 LSB) times the difference and the product's rounding (1/2 LSB) remain */
+        const double xde = (g->k == 1u) ? 0.0 : fabs(dsig - g->pdsig) * 0.5 * lsb + 0.5 * lsb;
+        /* |I| <= min(its limits, sum ki |e| dt so far) */
+        g->iabs = fmin(g->imax, g->iabs + g->ki * fabs(e) * g->dts);
+        tol += 0x1p-21 * (g->kp * fabs(e) + g->iabs) + g->kd * (xde + fde + 0x1p-21 * fabs(de));
+#if FUZZ_CTL == FZ_FPID
+        {
+            /* the fuzzy gains' difference: kp e and kd de in the sum, ki e dt in the integrator */
+            const double pde_err = (g->k <= 2u) ? 0.0 : g->pxde + g->pfde;
+            g->isum += fpid_gain_err(g, 1, e, pde_err) * fabs(e) * g->dt;
+            tol += fpid_gain_err(g, 0, e, pde_err) * fabs(e) + fpid_gain_err(g, 2, e, pde_err) * fabs(de) + g->isum;
+        }
+#endif
+        g->pdsig = dsig;
+        g->pde = de;
+        g->pmag = wry;
+        g->pfde = fde;
+        g->pxde = xde;
+    }
+#endif
     FZ_COUNT(st_compared++);
     FZ_COUNT(st_ratio = fmax(st_ratio, fabs(x->u - f->u) / tol));
     if (!(fabs(x->u - f->u) <= tol)) {
         fprintf(stderr, "fuzz_ctl: fixed %.9g and float %.9g differ by %.3g > %.3g at step %u (r %.9g, y %.9g)\n",
                 x->u, f->u, fabs(x->u - f->u), tol, g->k, r, y);
+        fprintf(stderr, "fuzz_ctl: dt %u us, u %g..%g, y %g..%g, w %g, k %g %g %g, c1 %g c0 %g k_max %g beta %g "
+                "ilim %g, eta %g %g %g, kmax %g %g %g, law %u, sigma %g %g %g, leak %g, s_dead %g\n",
+                (unsigned)c->dt_us, c->u_min, c->u_max, c->y_min, c->y_max, c->w, c->kp, c->ki, c->kd, c->c1, c->c0,
+                c->k_max, c->beta, c->ilim, c->eta[0], c->eta[1], c->eta[2], c->kmax[0], c->kmax[1], c->kmax[2],
+                c->law, c->sigma[0], c->sigma[1], c->sigma[2], c->leak, c->s_dead);
         abort();
     }
+#if FUZZ_CTL == FZ_ASPID || FUZZ_CTL == FZ_ASSG
+    if (x->adapted != f->adapted) {
+        g->on = 0; /* the dead-zone decision differs: the gains part from here on */
+        return;
+    }
+    if (x->adapted) {
+        aspid_gain_update(g, c);
+    }
+    if (c->law != 0u) {
+        /* law 1 on every step: k - sigma (k - k0), contracting a difference (|1 - sigma| <= 1), the
+         * clamp 1-Lipschitz; the roundings as for an update */
+        int i;
+        for (i = 0; i < 3; i++) {
+            g->dk[i] += 0x1p-22 * g->kmax[i] + 0x1p-31;
+        }
+    }
+#endif
 }
 #endif
 
@@ -334,7 +565,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
             if (shadow) {
                 fz_out_t f;
                 f32_fz_step(r, y, &f);
-                agree_step(&g, &o, &f, r, y);
+                agree_step(&g, &c, &o, &f, r, y);
             }
 #endif
         }

@@ -25,6 +25,8 @@ typedef struct {
     double e_scale, de_scale, dk[3];                 /* FPID */
     double c1, c0, k_max, beta, ilim;                /* SMCPID, ASPID */
     double eta[3], kmin[3], kmax[3], s_dead, leak;   /* ASPID */
+    unsigned law;                                    /* ASPID: 0 eq. 21, 1 sigma-modification */
+    double sigma[3];                                 /* ASPID, law 1 */
     uint8_t n1, n2;                                  /* ASSG: the GM windows */
     double level1, level2, delta_min, delta_max, delta_init, k_sg, comp_limit, preview, pred_weight;
     double sgp_e_scale, sgp_de_scale, r_scale, dr_scale, de_tau;
@@ -36,6 +38,7 @@ typedef struct {
     double u;
     int sat_dir;          /* the loop's saturation memory after the step */
     uint32_t sat;         /* the number-format saturations counted so far */
+    int adapted;          /* ASPID, ASSG: the adaptation law ran this step (its dead-zone decision) */
 } fz_out_t;
 
 /* init the adapter's one instance of controller ctl; returns the init's status */

@@ -93,6 +93,10 @@ static assg_aspid_cfg_t aspid_cfg(const fz_cfg_t *c)
     a.kd_max = rv(c->kmax[2]);
     a.s_dead = rv(c->s_dead);
     a.leak = cv(c->leak);
+    a.law = (uint8_t)c->law;
+    a.sigma_p = cv(c->sigma[0]);
+    a.sigma_i = cv(c->sigma[1]);
+    a.sigma_d = cv(c->sigma[2]);
     for (int i = 0; i < 3; i++) {
         kbound[i][0] = rv(c->kmin[i]);
         kbound[i][1] = rv(c->kmax[i]);
@@ -250,8 +254,9 @@ void fz_step(double rd, double yd, fz_out_t *o)
     assg_real_t u = ASSG_R(12345.0);
     assg_ctrl_info_t ci;
     assg_fpid_info_t fi;
+    assg_aspid_info_t ai;
     int st = ASSG_ERR_STATE;
-    int sd = 0;
+    int sd = 0, adapted = 0;
     assg_sat_t sat = 0;
     memcpy(&before, &inst, sizeof inst);
     switch (kind) {
@@ -275,8 +280,9 @@ void fz_step(double rd, double yd, fz_out_t *o)
         sat = inst.smc.loop.sat;
         break;
     case FZ_ASPID:
-        st = assg_aspid_step(&inst.aspid, r, y, &u, NULL);
+        st = assg_aspid_step(&inst.aspid, r, y, &u, &ai);
         check_aspid(&inst.aspid, rd, yd, assg_to_double(u));
+        adapted = (st == ASSG_OK) ? ai.adapted : 0;
         sd = dir(inst.aspid.smc.loop.sat_dir);
         sat = inst.aspid.smc.loop.sat;
         break;
@@ -291,6 +297,7 @@ void fz_step(double rd, double yd, fz_out_t *o)
                 fail("the compensation left +-comp_limit", rd, yd, assg_to_double(ci.sgp.du), st);
             }
         }
+        adapted = (st == ASSG_OK) ? ci.aspid.adapted : 0;
         sd = dir(inst.assg.aspid.smc.loop.sat_dir);
         (void)assg_ctrl_saturations(&inst.assg, &sat);
         break;
@@ -321,4 +328,5 @@ void fz_step(double rd, double yd, fz_out_t *o)
     o->u = assg_to_double(u);
     o->sat_dir = sd;
     o->sat = sat;
+    o->adapted = adapted;
 }
