@@ -34,7 +34,8 @@ FW_APP_SRC  := $(sort $(wildcard firmware/app/*.c))
 FW_CAN_SRC  := firmware/can/gen/assg_can.c
 FW_APP_ALL  := $(FW_APP_SRC) $(FW_CAN_SRC)
 FW_HDR      := $(wildcard firmware/app/*.h firmware/hal/*.h firmware/port/common/*.h) \
-               $(wildcard lib/assg/include/assg/*.h) $(FW_GEN)/ecu_param_defaults.h firmware/can/gen/assg_can.h
+               $(wildcard lib/assg/include/assg/*.h) $(FW_GEN)/ecu_param_defaults.h $(FW_GEN)/ctl_schema.h \
+               firmware/can/gen/assg_can.h
 FW_INC      := -Ifirmware/hal -Ifirmware/app -Ifirmware/can/gen -I$(FW_GEN)
 FW_CMN_INC  := -Ifirmware/port/common -Ihost_sim/include
 FW_PORT     := firmware/port/mps2_an386
@@ -47,6 +48,12 @@ $(FW_GEN)/ecu_param_defaults.h: firmware/tools/gen_params.py $(FW_INI)
 	@mkdir -p $(@D)
 	@echo "  GEN $@"
 	$(Q)$(FW_PYTHON) $< $@ $(FW_INI)
+
+# the controller parameters' tables (params/schema.toml; docs/architecture.md, "The parameter schema")
+$(FW_GEN)/ctl_schema.h: firmware/tools/gen_schema.py params/schema.toml
+	@mkdir -p $(@D)
+	@echo "  GEN $@"
+	$(Q)$(FW_PYTHON) $< $@ params/schema.toml
 
 $(FW_GEN)/ecu_scn_builtin.c: firmware/tools/gen_scenario.py firmware/tools/gen_params.py scenarios/sine.ini
 	@mkdir -p $(@D)

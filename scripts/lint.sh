@@ -54,7 +54,7 @@ if [ "${1:-}" = "--job" ]; then
 fi
 
 # ---- the generated headers the firmware includes ---------------------------------
-make --no-print-directory -s BUILD="$BUILD" "$BUILD/fw-gen/ecu_param_defaults.h" >/dev/null || exit 1
+make --no-print-directory -s BUILD="$BUILD" "$BUILD/fw-gen/ecu_param_defaults.h" "$BUILD/fw-gen/ctl_schema.h" >/dev/null || exit 1
 
 # ---- components: label|target|flags|files ---------------------------------------
 # flags: the include paths and defines of the component's Makefile rule; target: the
