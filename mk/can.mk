@@ -48,10 +48,11 @@ FUZZ_INI_SRC := host_sim/src/ini_lines.c host_sim/src/eha_params_ini.c host_sim/
                 host_sim/sil/scenario.c host_sim/sil/ctl_params.c
 FUZZ_INI_CFL := -O1 -g -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined -D_POSIX_C_SOURCE=200809L
 
-$(FUZZ_INI_BIN): tests/fuzz/fuzz_ini.c $(FUZZ_INI_SRC) $(wildcard host_sim/sil/*.h host_sim/include/sim/*.h) $(LIB_SRC_float) $(LIB_HDR)
+$(FUZZ_INI_BIN): tests/fuzz/fuzz_ini.c $(FUZZ_INI_SRC) $(wildcard host_sim/sil/*.h host_sim/include/sim/*.h) $(LIB_SRC_float) $(LIB_HDR) \
+                 $(BUILD)/fw-gen/ctl_schema.h
 	@mkdir -p $(@D)
 	@echo "  LD [libFuzzer] $@"
-	$(Q)$(CLANG) $(WARN) $(FUZZ_INI_CFL) $(INC) -Ihost_sim/sil $< $(FUZZ_INI_SRC) $(LIB_SRC_float) -lm -o $@
+	$(Q)$(CLANG) $(WARN) $(FUZZ_INI_CFL) $(INC) -Ihost_sim/sil -I$(BUILD)/fw-gen $< $(FUZZ_INI_SRC) $(LIB_SRC_float) -lm -o $@
 
 # $(1): seconds
 define fuzz_ini_run

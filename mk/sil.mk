@@ -5,7 +5,8 @@ SIL_FW_SRC := firmware/app/ecu_ref.c firmware/app/ecu_params.c
 SIL_FW_INC := -Ifirmware/app -Ifirmware/hal -I$(FW_GEN)
 SIL_SRC := $(sort $(wildcard host_sim/sil/*.c)) $(SIL_FW_SRC)
 SIL_HDR := $(wildcard host_sim/sil/*.h) $(wildcard host_sim/include/sim/*.h) $(wildcard lib/assg/include/assg/*.h) \
-           firmware/app/ecu_ref.h firmware/app/ecu_params.h firmware/app/ecu_num.h $(FW_GEN)/ecu_param_defaults.h
+           firmware/app/ecu_ref.h firmware/app/ecu_params.h firmware/app/ecu_num.h $(FW_GEN)/ecu_param_defaults.h \
+           $(FW_GEN)/ctl_schema.h
 SIL_BIN := $(BUILD)/host/assg_sil
 SIL_BIN_FIXED := $(BUILD)/host/assg_sil-fixed
 

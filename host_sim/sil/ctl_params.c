@@ -17,12 +17,16 @@ typedef struct {
 } sil_pdef_t;
 
 static const sil_pdef_t defs[SIL_P_COUNT] = {
-#define SIL_X_DEF(id, sec, key, lo, hi, users) { sec, key, lo, hi, users },
-    SIL_CTL_PARAMS(SIL_X_DEF)
+#define SIL_X_DEF(id, sec, key, lo, hi, users, type) { sec, key, lo, hi, users },
+    CTL_SCHEMA_PARAMS(SIL_X_DEF)
 #undef SIL_X_DEF
 };
 
-static const char *const kind_names[SIL_CTL_COUNT] = { "pid", "fpid", "smcpid", "assg" };
+static const char *const kind_names[SIL_CTL_COUNT] = {
+#define SIL_X_NAME(NAME, name) name,
+    CTL_SCHEMA_CONTROLLERS(SIL_X_NAME)
+#undef SIL_X_NAME
+};
 
 int sil_ctl_kind_from_name(const char *name)
 {

@@ -71,7 +71,7 @@ from typing import Callable, Mapping, Sequence
 
 import numpy as np
 
-from . import ini_text, linear, silrun
+from . import ini_text, linear, schema, silrun
 from .silrun import CONTROLLERS, SilError, SilJob
 
 TUNE_SCENARIOS = ("scenarios/tune_multisine.ini", "scenarios/tune_trapezoid.ini")
@@ -237,19 +237,10 @@ def _spaces_uncut(ksg_scale: float) -> dict[str, tuple[Dim, ...]]:
     }
 
 
-CTL_PARAMS_H = "host_sim/sil/ctl_params.h"
-
-
 def ctl_param_ranges(root: Path | None = None) -> dict[str, tuple[float, float]]:
-    """The [lo, hi] range of every controller parameter, read from the X-macro table of
-    host_sim/sil/ctl_params.h (the runner rejects values outside them)."""
-    path = (root or silrun.repo_root()) / CTL_PARAMS_H
-    text = path.read_text(encoding="utf-8")
-    pat = re.compile(r'X\(\s*\w+\s*,\s*"(\w+)"\s*,\s*"(\w+)"\s*,\s*([-+0-9.eE]+)\s*,\s*([-+0-9.eE]+)\s*,')
-    out = {f"{m.group(1)}.{m.group(2)}": (float(m.group(3)), float(m.group(4))) for m in pat.finditer(text)}
-    if not out:
-        raise ValueError(f"{path}: no parameter table found")
-    return out
+    """The [lo, hi] range of every controller parameter, from params/schema.toml (the
+    runner's reader rejects values outside them: its table is generated from the schema)."""
+    return schema.load(root).ranges()
 
 
 def cut_to_ranges(space: Sequence[Dim], ranges: Mapping[str, tuple[float, float]]) -> tuple[Dim, ...]:
