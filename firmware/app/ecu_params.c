@@ -8,6 +8,7 @@
 #include <string.h>
 
 #include "ecu_num.h"
+#include "ctl_schema.h"         /* generated from params/schema.toml */
 #include "ecu_param_defaults.h" /* generated from params/ctl_<kind>.ini and scenarios/<name>.ini */
 
 /* ---- defaults that are firmware choices (docs/firmware.md, "Parameters") -- */
@@ -64,32 +65,14 @@
 #define DU(name, page, type, member, lo, hi, def) \
     { PNAME(name) (page), ECU_PT_U32, (uint16_t)offsetof(type, member), U_(lo), U_(hi), U_(def) }
 
-/* The section macros take a member designator prefix (`m`), which cannot be
- * parenthesised inside offsetof. */
-/* NOLINTBEGIN(bugprone-macro-parentheses) */
-/* [loop] of a controller page (ranges as host_sim/sil/ctl_params.h) */
-#define LOOP(pfx, page, type, m, D)                                                            \
-    DR(pfx ".loop.u_max_rpm", page, type, m.u_max_rpm, 1.0, ECU_U_MAX_RPM_LIMIT, D##_LOOP_U_MAX_RPM), \
-    DR(pfx ".loop.d_tau_s", page, type, m.d_tau_s, 0.0, 1.0, D##_LOOP_D_TAU_S),                \
-    DR(pfx ".loop.d_ref_weight", page, type, m.d_ref_weight, 0.0, 1.0, D##_LOOP_D_REF_WEIGHT), \
-    DR(pfx ".loop.y_min_mm", page, type, m.y_min_mm, -100.0, 600.0, D##_LOOP_Y_MIN_MM),        \
-    DR(pfx ".loop.y_max_mm", page, type, m.y_max_mm, -100.0, 600.0, D##_LOOP_Y_MAX_MM)
-
-#define GAINS(pfx, page, type, m, D)                                         \
-    DR(pfx ".pid.kp", page, type, m kp, 0.0, 10000.0, D##_PID_KP),           \
-    DR(pfx ".pid.ki", page, type, m ki, 0.0, 10000.0, D##_PID_KI),           \
-    DR(pfx ".pid.kd", page, type, m kd, 0.0, 1000.0, D##_PID_KD)
-
-#define SMC(pfx, page, type, m, D)                                                                   \
-    DR(pfx ".smc.c1", page, type, m c1, 1e-3, 10000.0, D##_SMC_C1),                                  \
-    DR(pfx ".smc.c0", page, type, m c0, 1e-3, 30000.0, D##_SMC_C0),                                  \
-    DR(pfx ".smc.k_max_rpm", page, type, m k_max_rpm, 0.0, 3000.0, D##_SMC_K_MAX_RPM),               \
-    DR(pfx ".smc.beta", page, type, m beta, 1e-3, 10000.0, D##_SMC_BETA),                            \
-    DR(pfx ".smc.integ_limit_mm_times_s", page, type, m integ_limit, 1e-3, 10000.0,                  \
-       D##_SMC_INTEG_LIMIT_MM_TIMES_S)
-
-#define EMPTY_
-/* NOLINTEND(bugprone-macro-parentheses) */
+/* The controller pages are the schema's (params/schema.toml through build/fw-gen/ctl_schema.h:
+ * CTL_SCHEMA_FW_<NAME> lists a page's parameters in id order with their page member, type,
+ * range and default macro); TYPE selects the descriptor kind. */
+#define ECU_FW_D_REAL(name, page, ptype, member, lo, hi, def) DR(name, page, ptype, member, lo, hi, def)
+#define ECU_FW_D_COEF(name, page, ptype, member, lo, hi, def) DC(name, page, ptype, member, lo, hi, def)
+#define ECU_FW_D_U32(name, page, ptype, member, lo, hi, def) DU(name, page, ptype, member, lo, hi, def)
+#define ECU_X_FW(name, page, ptype, member, type, lo, hi, def) \
+    ECU_FW_D_##type(name, page, ptype, member, lo, hi, def),
 
 static const ecu_param_desc_t descs[] = {
     /* ---- task ---- */
@@ -143,68 +126,11 @@ static const ecu_param_desc_t descs[] = {
     DR("ref.ramp_rate_mm_s", ECU_PAGE_REF, ecu_page_ref_t, ramp_rate_mm_s, 0.01, 30000.0, ECU_DEF_RAMP_RATE),
     DU("ref.stream_timeout_ms", ECU_PAGE_REF, ecu_page_ref_t, stream_timeout_ms, 1, 60000,
        ECU_DEF_STREAM_TIMEOUT_MS),
-    /* ---- PID: params/ctl_pid.ini ---- */
-    LOOP("pid", ECU_PAGE_PID, ecu_page_pid_t, loop, ECU_DEF_PID),
-    GAINS("pid", ECU_PAGE_PID, ecu_page_pid_t, EMPTY_, ECU_DEF_PID),
-    DR("pid.pid.i_max_rpm", ECU_PAGE_PID, ecu_page_pid_t, i_max_rpm, 0.0, 3000.0, ECU_DEF_PID_PID_I_MAX_RPM),
-    /* ---- FPID: params/ctl_fpid.ini ---- */
-    LOOP("fpid", ECU_PAGE_FPID, ecu_page_fpid_t, pid.loop, ECU_DEF_FPID),
-    GAINS("fpid", ECU_PAGE_FPID, ecu_page_fpid_t, pid., ECU_DEF_FPID),
-    DR("fpid.pid.i_max_rpm", ECU_PAGE_FPID, ecu_page_fpid_t, pid.i_max_rpm, 0.0, 3000.0,
-       ECU_DEF_FPID_PID_I_MAX_RPM),
-    DR("fpid.fpid.e_scale_mm", ECU_PAGE_FPID, ecu_page_fpid_t, e_scale_mm, 1e-3, 1000.0,
-       ECU_DEF_FPID_FPID_E_SCALE_MM),
-    DR("fpid.fpid.de_scale_mm_s", ECU_PAGE_FPID, ecu_page_fpid_t, de_scale_mm_s, 1e-3, 10000.0,
-       ECU_DEF_FPID_FPID_DE_SCALE_MM_S),
-    DR("fpid.fpid.dkp_max", ECU_PAGE_FPID, ecu_page_fpid_t, dkp_max, 0.0, 10000.0, ECU_DEF_FPID_FPID_DKP_MAX),
-    DR("fpid.fpid.dki_max", ECU_PAGE_FPID, ecu_page_fpid_t, dki_max, 0.0, 10000.0, ECU_DEF_FPID_FPID_DKI_MAX),
-    DR("fpid.fpid.dkd_max", ECU_PAGE_FPID, ecu_page_fpid_t, dkd_max, 0.0, 1000.0, ECU_DEF_FPID_FPID_DKD_MAX),
-    /* ---- SMCPID: params/ctl_smcpid.ini ---- */
-    LOOP("smcpid", ECU_PAGE_SMCPID, ecu_page_smcpid_t, loop, ECU_DEF_SMCPID),
-    GAINS("smcpid", ECU_PAGE_SMCPID, ecu_page_smcpid_t, EMPTY_, ECU_DEF_SMCPID),
-    SMC("smcpid", ECU_PAGE_SMCPID, ecu_page_smcpid_t, EMPTY_, ECU_DEF_SMCPID),
-    /* ---- ASSG: params/ctl_assg.ini ---- */
-    LOOP("assg", ECU_PAGE_ASSG, ecu_page_assg_t, smc.loop, ECU_DEF_ASSG),
-    GAINS("assg", ECU_PAGE_ASSG, ecu_page_assg_t, smc., ECU_DEF_ASSG),
-    SMC("assg", ECU_PAGE_ASSG, ecu_page_assg_t, smc., ECU_DEF_ASSG),
-    DC("assg.adapt.eta_p", ECU_PAGE_ASSG, ecu_page_assg_t, eta_p, 0.0, 15.0, ECU_DEF_ASSG_ADAPT_ETA_P),
-    DC("assg.adapt.eta_i", ECU_PAGE_ASSG, ecu_page_assg_t, eta_i, 0.0, 15.0, ECU_DEF_ASSG_ADAPT_ETA_I),
-    DC("assg.adapt.eta_d", ECU_PAGE_ASSG, ecu_page_assg_t, eta_d, 0.0, 15.0, ECU_DEF_ASSG_ADAPT_ETA_D),
-    DR("assg.adapt.kp_min", ECU_PAGE_ASSG, ecu_page_assg_t, kp_min, 0.0, 10000.0, ECU_DEF_ASSG_ADAPT_KP_MIN),
-    DR("assg.adapt.kp_max", ECU_PAGE_ASSG, ecu_page_assg_t, kp_max, 0.0, 10000.0, ECU_DEF_ASSG_ADAPT_KP_MAX),
-    DR("assg.adapt.ki_min", ECU_PAGE_ASSG, ecu_page_assg_t, ki_min, 0.0, 10000.0, ECU_DEF_ASSG_ADAPT_KI_MIN),
-    DR("assg.adapt.ki_max", ECU_PAGE_ASSG, ecu_page_assg_t, ki_max, 0.0, 10000.0, ECU_DEF_ASSG_ADAPT_KI_MAX),
-    DR("assg.adapt.kd_min", ECU_PAGE_ASSG, ecu_page_assg_t, kd_min, 0.0, 1000.0, ECU_DEF_ASSG_ADAPT_KD_MIN),
-    DR("assg.adapt.kd_max", ECU_PAGE_ASSG, ecu_page_assg_t, kd_max, 0.0, 1000.0, ECU_DEF_ASSG_ADAPT_KD_MAX),
-    DR("assg.adapt.s_dead", ECU_PAGE_ASSG, ecu_page_assg_t, s_dead, 0.0, 10000.0, ECU_DEF_ASSG_ADAPT_S_DEAD),
-    DC("assg.adapt.leak", ECU_PAGE_ASSG, ecu_page_assg_t, leak, 0.0, 0.999, ECU_DEF_ASSG_ADAPT_LEAK),
-    DU("assg.sgp.gm1_n", ECU_PAGE_ASSG, ecu_page_assg_t, gm1_n, 4, 16, ECU_DEF_ASSG_SGP_GM1_N),
-    DR("assg.sgp.gm1_level_mm", ECU_PAGE_ASSG, ecu_page_assg_t, gm1_level_mm, 1e-3, 10000.0,
-       ECU_DEF_ASSG_SGP_GM1_LEVEL_MM),
-    DU("assg.sgp.gm2_n", ECU_PAGE_ASSG, ecu_page_assg_t, gm2_n, 4, 16, ECU_DEF_ASSG_SGP_GM2_N),
-    DR("assg.sgp.gm2_level_mm", ECU_PAGE_ASSG, ecu_page_assg_t, gm2_level_mm, 1e-3, 10000.0,
-       ECU_DEF_ASSG_SGP_GM2_LEVEL_MM),
-    DR("assg.sgp.delta_min", ECU_PAGE_ASSG, ecu_page_assg_t, delta_min, 0.01, 32.0, ECU_DEF_ASSG_SGP_DELTA_MIN),
-    DR("assg.sgp.delta_max", ECU_PAGE_ASSG, ecu_page_assg_t, delta_max, 0.01, 32.0, ECU_DEF_ASSG_SGP_DELTA_MAX),
-    DR("assg.sgp.delta_init", ECU_PAGE_ASSG, ecu_page_assg_t, delta_init, 0.01, 32.0,
-       ECU_DEF_ASSG_SGP_DELTA_INIT),
-    DR("assg.sgp.gamma_es", ECU_PAGE_ASSG, ecu_page_assg_t, gamma_es, 0.0, 0.999, ECU_DEF_ASSG_SGP_GAMMA_ES),
-    DR("assg.sgp.gamma_s", ECU_PAGE_ASSG, ecu_page_assg_t, gamma_s, 0.0, 0.999, ECU_DEF_ASSG_SGP_GAMMA_S),
-    DR("assg.sgp.gamma_m", ECU_PAGE_ASSG, ecu_page_assg_t, gamma_m, 0.0, 0.999, ECU_DEF_ASSG_SGP_GAMMA_M),
-    DR("assg.sgp.gamma_l", ECU_PAGE_ASSG, ecu_page_assg_t, gamma_l, 0.0, 0.999, ECU_DEF_ASSG_SGP_GAMMA_L),
-    DR("assg.sgp.e_scale_mm", ECU_PAGE_ASSG, ecu_page_assg_t, e_scale_mm, 1e-3, 1000.0,
-       ECU_DEF_ASSG_SGP_E_SCALE_MM),
-    DR("assg.sgp.de_scale_mm_s", ECU_PAGE_ASSG, ecu_page_assg_t, de_scale_mm_s, 1e-3, 10000.0,
-       ECU_DEF_ASSG_SGP_DE_SCALE_MM_S),
-    DR("assg.sgp.r_scale_mm", ECU_PAGE_ASSG, ecu_page_assg_t, r_scale_mm, 1e-3, 1000.0,
-       ECU_DEF_ASSG_SGP_R_SCALE_MM),
-    DR("assg.sgp.dr_scale_mm_s", ECU_PAGE_ASSG, ecu_page_assg_t, dr_scale_mm_s, 1e-3, 10000.0,
-       ECU_DEF_ASSG_SGP_DR_SCALE_MM_S),
-    DR("assg.sgp.de_tau_s", ECU_PAGE_ASSG, ecu_page_assg_t, de_tau_s, 0.0, 1.0, ECU_DEF_ASSG_SGP_DE_TAU_S),
-    DR("assg.sgp.k_sg", ECU_PAGE_ASSG, ecu_page_assg_t, k_sg, -1000.0, 1000.0, ECU_DEF_ASSG_SGP_K_SG),
-    DR("assg.sgp.comp_limit_rpm", ECU_PAGE_ASSG, ecu_page_assg_t, comp_limit_rpm, 0.0, 3000.0,
-       ECU_DEF_ASSG_SGP_COMP_LIMIT_RPM),
-    DR("assg.sgp.preview", ECU_PAGE_ASSG, ecu_page_assg_t, preview, 0.0, 1.0, ECU_DEF_ASSG_SGP_PREVIEW),
+    /* ---- the controller pages: params/ctl_<name>.ini, parameters and order from params/schema.toml ---- */
+    CTL_SCHEMA_FW_PID(ECU_X_FW)
+    CTL_SCHEMA_FW_FPID(ECU_X_FW)
+    CTL_SCHEMA_FW_SMCPID(ECU_X_FW)
+    CTL_SCHEMA_FW_ASSG(ECU_X_FW)
     /* ---- CAN (appended: the ids above are part of the protocol, firmware/can/assg.dbc) ---- */
     DU("can.node_id", ECU_PAGE_CAN, ecu_page_can_t, node_id, 1, 31, ECU_DEF_CAN_NODE),
     DU("can.master_timeout_ms", ECU_PAGE_CAN, ecu_page_can_t, master_timeout_ms, 0, 60000,
