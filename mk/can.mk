@@ -45,14 +45,14 @@ $(FUZZ_BIN): tests/fuzz/fuzz_proto.c $(FW_APP_ALL) $(FW_HDR) $(LIB_SRC_fixed) $(
 FUZZ_INI_S   ?= 300
 FUZZ_INI_BIN := $(FUZZ_DIR)/fuzz_ini
 FUZZ_INI_SRC := host_sim/src/ini_lines.c host_sim/src/eha_params_ini.c host_sim/src/eha_plant.c \
-                host_sim/sil/scenario.c host_sim/sil/ctl_params.c
+                host_sim/sil/scenario.c host_sim/sil/ctl_params.c firmware/app/ecu_ctl_cfg.c
 FUZZ_INI_CFL := -O1 -g -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined -D_POSIX_C_SOURCE=200809L
 
 $(FUZZ_INI_BIN): tests/fuzz/fuzz_ini.c $(FUZZ_INI_SRC) $(wildcard host_sim/sil/*.h host_sim/include/sim/*.h) $(LIB_SRC_float) $(LIB_HDR) \
-                 $(BUILD)/fw-gen/ctl_schema.h
+                 $(BUILD)/fw-gen/ctl_schema.h $(BUILD)/fw-gen/ecu_param_defaults.h $(wildcard firmware/app/*.h)
 	@mkdir -p $(@D)
 	@echo "  LD [libFuzzer] $@"
-	$(Q)$(CLANG) $(WARN) $(FUZZ_INI_CFL) $(INC) -Ihost_sim/sil -I$(BUILD)/fw-gen $< $(FUZZ_INI_SRC) $(LIB_SRC_float) -lm -o $@
+	$(Q)$(CLANG) $(WARN) $(FUZZ_INI_CFL) $(INC) -Ihost_sim/sil -Ifirmware/app -Ifirmware/hal -I$(BUILD)/fw-gen $< $(FUZZ_INI_SRC) $(LIB_SRC_float) -lm -o $@
 
 # $(1): seconds
 define fuzz_ini_run

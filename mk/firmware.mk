@@ -303,6 +303,10 @@ FW_TEST_HDR  := $(wildcard tests/firmware/*.h)
 FW_TVARIANTS := gcc-float gcc-fixed clang-float clang-fixed asan-float asan-fixed
 # test programs that need more than the app: the SIL's parameter loader, the virtual hardware
 FW_TEXTRA_test_params_sil := host_sim/sil/ctl_params.c host_sim/src/ini_lines.c
+FW_TEXTRA_test_param_schema := $(FW_TEXTRA_test_params_sil)
+# (the pattern rule's prerequisites do not name the extras: these two depend on the SIL's reader)
+$(foreach v,$(FW_TVARIANTS),$(FW_TEST)/$(v)/test_params_sil $(FW_TEST)/$(v)/test_param_schema): \
+  $(FW_TEXTRA_test_params_sil) host_sim/sil/ctl_params.h
 # the output check's test replaces the controller's command (tests/firmware/test_output_check.c)
 FW_TLIBS_test_output_check := -Wl,--wrap=ecu_ctl_step_info
 FW_TEXTRA_test_sim_replay := firmware/port/common/ecu_scn.c firmware/port/common/ecu_sim.c \

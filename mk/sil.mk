@@ -1,11 +1,12 @@
 # The SIL harness: build/host/assg_sil (float build of the library) and
 # build/host/assg_sil-fixed (Q-format build), from the same sources.
-# [trajectory] limiter = ecu runs the ECU's reference generator and limiter (host_sim/sil/sil_limiter.c)
-SIL_FW_SRC := firmware/app/ecu_ref.c firmware/app/ecu_params.c
+# [trajectory] limiter = ecu runs the ECU's reference generator and limiter (host_sim/sil/sil_limiter.c);
+# the controller configurations come from the ECU's mapping of its pages (firmware/app/ecu_ctl_cfg.c)
+SIL_FW_SRC := firmware/app/ecu_ref.c firmware/app/ecu_params.c firmware/app/ecu_ctl_cfg.c
 SIL_FW_INC := -Ifirmware/app -Ifirmware/hal -I$(FW_GEN)
 SIL_SRC := $(sort $(wildcard host_sim/sil/*.c)) $(SIL_FW_SRC)
 SIL_HDR := $(wildcard host_sim/sil/*.h) $(wildcard host_sim/include/sim/*.h) $(wildcard lib/assg/include/assg/*.h) \
-           firmware/app/ecu_ref.h firmware/app/ecu_params.h firmware/app/ecu_num.h $(FW_GEN)/ecu_param_defaults.h \
+           firmware/app/ecu_ref.h firmware/app/ecu_params.h firmware/app/ecu_ctl_cfg.h firmware/app/ecu_num.h $(FW_GEN)/ecu_param_defaults.h \
            $(FW_GEN)/ctl_schema.h
 SIL_BIN := $(BUILD)/host/assg_sil
 SIL_BIN_FIXED := $(BUILD)/host/assg_sil-fixed

@@ -93,7 +93,7 @@ COMPONENTS=(
     "stm32|$ARM_M4|-DECU_PARAM_NAMES=0 $FW_ARM_INC -I$ST -I$MPS2|$(gitc "$ST/*.c")"
     "stm32-boot|$ARM_M4|-DECU_PARAM_NAMES=0 -DSTM32_BOOT_TICKS=2000 $FW_ARM_INC -I$ST -I$MPS2|$ST/main_stm32.c"
     # the libFuzzer target of the INI reader (mk/can.mk: FUZZ_INI_CFL)
-    "fuzz-ini||-D_POSIX_C_SOURCE=200809L $INC -Ihost_sim/sil -I$BUILD/fw-gen|tests/fuzz/fuzz_ini.c"
+    "fuzz-ini||-D_POSIX_C_SOURCE=200809L $INC -Ihost_sim/sil $FW_INC|tests/fuzz/fuzz_ini.c"
     # the controller libFuzzer targets (mk/can.mk: FUZZ_LIB_CFL), with the agreement check of the fixed PID
     "fuzz-ctl||$INC -Itests/support -Itests/fuzz -DFUZZ_CTL=FZ_PID|tests/fuzz/fuzz_ctl.c tests/fuzz/fuzz_ctl_api.c"
 )

@@ -3,9 +3,8 @@
  * \brief The selected controller: one of lib/assg's PID, FPID, SMCPID or
  *        ASSG in one caller-owned union, configured from the parameter set.
  *
- * The configurations are built exactly as the SIL builds them from the same
- * INI keys (host_sim/sil/ctl_params.c): u_min = -u_max, i_min = -i_max, both
- * grey models shifted to a level, the period from task.period_us.
+ * The configurations come from the pages through ecu_ctl_cfg.h, the mapping
+ * the SIL uses too (host_sim/sil/ctl_params.c), at the period task.period_us.
  */
 #ifndef ECU_CTL_H
 #define ECU_CTL_H
@@ -13,6 +12,7 @@
 #include <stdint.h>
 
 #include "assg/assg.h"
+#include "ecu_ctl_cfg.h" /* the configurations from the pages: ecu_ctl_pid_cfg, ... */
 #include "ecu_params.h"
 
 #ifdef __cplusplus
@@ -38,12 +38,6 @@ typedef struct {
     assg_real_t delta;         /*!< grey-predictor step [samples] (ASSG; 0 otherwise) */
     assg_real_t y_hat;         /*!< predicted position [mm] (ASSG; the measurement otherwise) */
 } ecu_ctl_info_t;
-
-/** \brief Library configuration of each controller from its page. */
-int ecu_ctl_pid_cfg(const ecu_page_pid_t *pg, uint32_t period_us, assg_pid_cfg_t *cfg);
-int ecu_ctl_fpid_cfg(const ecu_page_fpid_t *pg, uint32_t period_us, assg_fpid_cfg_t *cfg);
-int ecu_ctl_smcpid_cfg(const ecu_page_smcpid_t *pg, uint32_t period_us, assg_smcpid_cfg_t *cfg);
-int ecu_ctl_assg_cfg(const ecu_page_assg_t *pg, uint32_t period_us, assg_ctrl_cfg_t *cfg);
 
 /**
  * \brief Initialise \p c as controller \p kind from \p p (period p->task.period_us).

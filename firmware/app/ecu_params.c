@@ -71,7 +71,7 @@
 #define ECU_FW_D_REAL(name, page, ptype, member, lo, hi, def) DR(name, page, ptype, member, lo, hi, def)
 #define ECU_FW_D_COEF(name, page, ptype, member, lo, hi, def) DC(name, page, ptype, member, lo, hi, def)
 #define ECU_FW_D_U32(name, page, ptype, member, lo, hi, def) DU(name, page, ptype, member, lo, hi, def)
-#define ECU_X_FW(name, page, ptype, member, type, lo, hi, def) \
+#define ECU_X_FW(id, name, page, ptype, member, type, lo, hi, def) \
     ECU_FW_D_##type(name, page, ptype, member, lo, hi, def),
 
 static const ecu_param_desc_t descs[] = {

@@ -10,12 +10,14 @@ fields).  OUT.h (build/fw-gen/ctl_schema.h) holds X-macro tables of it:
     CTL_U_<NAME>, CTL_U_ALL     the users bit of each controller
     CTL_SCHEMA_PARAMS(X)        X(ID, "section", "key", lo, hi, users, TYPE)
                                 every parameter in the schema's order (the SIL's INI reader)
-    CTL_SCHEMA_FW_<NAME>(X)     X("name.section.key", PAGE, page_type, member, TYPE, lo, hi, DEFAULT)
+    CTL_SCHEMA_FW_<NAME>(X)     X(ID, "name.section.key", PAGE, page_type, member, TYPE, lo, hi, DEFAULT)
                                 the controller's firmware page (firmware/app/ecu_params.c: its
                                 parameter ids, CAN names, ranges; DEFAULT is the macro of
                                 firmware/tools/gen_params.py for params/ctl_<name>.ini)
-    CTL_SCHEMA_CFG_<NAME>(X)    X(ID, cfg_type, field)  the library cfg field each parameter sets
-    CTL_SCHEMA_SILONLY_<NAME>(X) X(ID, cfg_type, field) its parameters without a firmware id
+    CTL_SCHEMA_CFG_<NAME>(X)    X(ID, TYPE, cfg_type, field)  the library cfg field each parameter sets
+                                (firmware/app/ecu_ctl_cfg.c maps them)
+    CTL_SCHEMA_CFG_ALSO_<NAME>(X) X(ID, cfg_type, field)  the fields it sets besides (u_min = -u_max)
+    CTL_SCHEMA_SILONLY_<NAME>(X) X(ID, TYPE, cfg_type, field) its parameters without a firmware id
 
 TYPE is REAL, COEF or U32.  The schema is checked here (unknown fields, users, sections
 without a prefix, ranges, start values, the tuned lists), so a mistake stops the build
@@ -28,7 +30,7 @@ import tomllib
 
 TYPES = {"real": "REAL", "coef": "COEF", "u32": "U32"}
 TUNES = ("log", "linear", "fixed", "derived")
-PARAM_FIELDS = {"id", "unit", "range", "users", "type", "member", "cfg", "firmware", "tune", "start", "search",
+PARAM_FIELDS = {"id", "unit", "range", "users", "type", "member", "cfg", "cfg_also", "firmware", "tune", "start", "search",
                 "search_lo", "off", "why", "derived"}
 CTL_FIELDS = {"page", "page_type", "fw_prefix", "cfg_type", "cfg_prefix", "tuned"}
 COORD_FIELDS = {"tune", "start", "search", "why"}
@@ -153,21 +155,30 @@ def render(path, ctls, params):
         mine = [(k, p) for k, p in params.items() if n in p["users"]]
         fw = [(k, p) for k, p in mine if p.get("firmware", True)]
         out.append(f"/* {n}: its firmware page {c['page']} ({c['page_type']}), in id order:")
-        out.append("   X(\"name\", PAGE, page_type, member, TYPE, lo, hi, DEFAULT) */")
+        out.append("   X(ID, \"name\", PAGE, page_type, member, TYPE, lo, hi, DEFAULT) */")
         rows = []
         for key, p in fw:
             sec = key.split(".", 1)[0]
             lo, hi = p["range"]
             dflt = f"ECU_DEF_{n.upper()}_{key.replace('.', '_').upper()}"
-            rows.append(f'"{n}.{key}", {c["page"]}, {c["page_type"]}, {c["fw_prefix"][sec]}{member_of(key, p)}, '
+            rows.append(f'{p["id"]}, "{n}.{key}", {c["page"]}, {c["page_type"]}, {c["fw_prefix"][sec]}{member_of(key, p)}, '
                         f'{TYPES[p.get("type", "real")]}, {c_double(lo)}, {c_double(hi)}, {dflt}')
         macro(f"CTL_SCHEMA_FW_{n.upper()}", rows)
-        out.append(f"/* {n}: the field of {c['cfg_type']} each parameter sets: X(ID, cfg_type, field) */")
+        def field(k, p, f):
+            return f'{c["cfg_prefix"][k.split(".", 1)[0]]}{f}'
+
+        def typ(p):
+            return TYPES[p.get("type", "real")]
+
+        out.append(f"/* {n}: the field of {c['cfg_type']} each parameter sets: X(ID, TYPE, cfg_type, field) */")
         macro(f"CTL_SCHEMA_CFG_{n.upper()}",
-              [f'{p["id"]}, {c["cfg_type"]}, {c["cfg_prefix"][k.split(".", 1)[0]]}{p["cfg"]}' for k, p in mine])
-        out.append(f"/* {n}: its parameters without a firmware id: X(ID, cfg_type, field) */")
+              [f'{p["id"]}, {typ(p)}, {c["cfg_type"]}, {field(k, p, p["cfg"])}' for k, p in mine])
+        out.append(f"/* {n}: the fields a parameter sets besides: X(ID, cfg_type, field) */")
+        macro(f"CTL_SCHEMA_CFG_ALSO_{n.upper()}",
+              [f'{p["id"]}, {c["cfg_type"]}, {field(k, p, f)}' for k, p in mine for f in p.get("cfg_also", [])])
+        out.append(f"/* {n}: its parameters without a firmware id: X(ID, TYPE, cfg_type, field) */")
         macro(f"CTL_SCHEMA_SILONLY_{n.upper()}",
-              [f'{p["id"]}, {c["cfg_type"]}, {c["cfg_prefix"][k.split(".", 1)[0]]}{p["cfg"]}'
+              [f'{p["id"]}, {typ(p)}, {c["cfg_type"]}, {field(k, p, p["cfg"])}'
                for k, p in mine if not p.get("firmware", True)])
     out.append("#endif /* CTL_SCHEMA_H */")
     return "\n".join(out) + "\n"

@@ -8,6 +8,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include "sim/ini_lines.h"
+#include "ecu_ctl_cfg.h" /* the mapping from a page to the configuration, shared with the firmware */
 
 typedef struct {
     const char *sec;
@@ -206,8 +207,30 @@ static assg_coef_t to_coef(conv_t *cv, double x, const char *what)
     return c;
 }
 
+/* x in the type of its page member (the schema's TYPE of the parameter) */
+static void put_REAL(conv_t *cv, assg_real_t *dst, double x, const char *what)
+{
+    *dst = to_real(cv, x, what);
+}
+
+static void put_COEF(conv_t *cv, assg_coef_t *dst, double x, const char *what)
+{
+    *dst = to_coef(cv, x, what);
+}
+
+static void put_U32(conv_t *cv, uint32_t *dst, double x, const char *what)
+{
+    (void)cv;
+    (void)what;
+    *dst = (uint32_t)x; /* an integer in its range: the reader's and the cross-field checks hold */
+}
+
 #define V(id) (p->v[SIL_P_##id])
-#define RR(id) to_real(&cv, V(id), defs[SIL_P_##id].key)
+/* one row of CTL_SCHEMA_FW_<NAME>: the value into the firmware page struct pg */
+#define SIL_X_PUT(id, name, page, ptype, member, type, lo, hi, def) \
+    put_##type(&cv, &pg.member, V(id), defs[SIL_P_##id].key);
+/* one row of CTL_SCHEMA_SILONLY_<NAME>: a parameter without a firmware id, into the cfg */
+#define SIL_X_ONLY(id, type, ctype, field) put_##type(&cv, &c->field, V(id), defs[SIL_P_##id].key);
 
 static int finish(const sil_ctl_params_t *p, const conv_t *cv, char *err, size_t errlen)
 {
@@ -244,79 +267,81 @@ static int xfail(const sil_ctl_params_t *p, const int *ids, int n, const char *w
         return xfail(p, ids_, (int)(sizeof ids_ / sizeof ids_[0]), (why), err, errlen);  \
     } while (0)
 
-static int loop_cfg(const sil_ctl_params_t *p, uint32_t dt_us, assg_loop_cfg_t *l, conv_t *cv_out,
-                    char *err, size_t errlen)
+/* the rule every controller's [loop] has */
+static int loop_check(const sil_ctl_params_t *p, char *err, size_t errlen)
 {
-    conv_t cv = { 0, NULL };
     if (!(V(Y_MIN) < V(Y_MAX))) {
         XFAIL("must be below y_max_mm", SIL_P_Y_MIN, SIL_P_Y_MAX);
     }
-    memset(l, 0, sizeof *l);
-    l->dt_us = dt_us;
-    l->u_max = RR(U_MAX);
-    l->u_min = to_real(&cv, -V(U_MAX), "u_max_rpm");
-    l->y_min = RR(Y_MIN);
-    l->y_max = RR(Y_MAX);
-    l->d_tau = RR(D_TAU);
-    l->d_ref_weight = RR(D_W);
-    *cv_out = cv;
     return 0;
 }
 
+/* The configurations: the cross-field checks here, then the values into the controller's
+ * firmware page (CTL_SCHEMA_FW_<NAME>: the members and types of params/schema.toml) and
+ * the firmware's own mapping from the page (firmware/app/ecu_ctl_cfg.c), so that the SIL
+ * and the ECU build a configuration alike; last, the parameters the firmware lacks. */
 int sil_ctl_params_to_pid(const sil_ctl_params_t *p, uint32_t dt_us, assg_pid_cfg_t *c, char *err, size_t errlen)
 {
-    conv_t cv;
+    conv_t cv = { 0, NULL };
+    ecu_page_pid_t pg;
     memset(c, 0, sizeof *c);
-    if (loop_cfg(p, dt_us, &c->loop, &cv, err, errlen) != 0) {
+    memset(&pg, 0, sizeof pg);
+    if (loop_check(p, err, errlen) != 0) {
         return -1;
     }
-    c->kp = RR(KP);
-    c->ki = RR(KI);
-    c->kd = RR(KD);
-    c->i_max = RR(I_MAX);
-    c->i_min = to_real(&cv, -V(I_MAX), "i_max_rpm");
+    CTL_SCHEMA_FW_PID(SIL_X_PUT)
+    if (finish(p, &cv, err, errlen) != 0) {
+        return -1;
+    }
+    (void)ecu_ctl_pid_cfg(&pg, dt_us, c);
+    CTL_SCHEMA_SILONLY_PID(SIL_X_ONLY)
     return finish(p, &cv, err, errlen);
 }
 
 int sil_ctl_params_to_fpid(const sil_ctl_params_t *p, uint32_t dt_us, assg_fpid_cfg_t *c, char *err, size_t errlen)
 {
     conv_t cv = { 0, NULL };
+    ecu_page_fpid_t pg;
     memset(c, 0, sizeof *c);
-    if (sil_ctl_params_to_pid(p, dt_us, &c->pid, err, errlen) != 0) {
+    memset(&pg, 0, sizeof pg);
+    if (loop_check(p, err, errlen) != 0) {
         return -1;
     }
-    c->e_scale = RR(F_ESCALE);
-    c->de_scale = RR(F_DESCALE);
-    c->dkp_max = RR(F_DKP);
-    c->dki_max = RR(F_DKI);
-    c->dkd_max = RR(F_DKD);
+    CTL_SCHEMA_FW_FPID(SIL_X_PUT)
+    if (finish(p, &cv, err, errlen) != 0) {
+        return -1;
+    }
+    (void)ecu_ctl_fpid_cfg(&pg, dt_us, c);
+    CTL_SCHEMA_SILONLY_FPID(SIL_X_ONLY)
     return finish(p, &cv, err, errlen);
 }
 
 int sil_ctl_params_to_smcpid(const sil_ctl_params_t *p, uint32_t dt_us, assg_smcpid_cfg_t *c, char *err,
                              size_t errlen)
 {
-    conv_t cv;
+    conv_t cv = { 0, NULL };
+    ecu_page_smcpid_t pg;
     memset(c, 0, sizeof *c);
-    if (loop_cfg(p, dt_us, &c->loop, &cv, err, errlen) != 0) {
+    memset(&pg, 0, sizeof pg);
+    if (loop_check(p, err, errlen) != 0) {
         return -1;
     }
-    c->kp = RR(KP);
-    c->ki = RR(KI);
-    c->kd = RR(KD);
-    c->c1 = RR(C1);
-    c->c0 = RR(C0);
-    c->k_max = RR(KMAX);
-    c->beta = RR(BETA);
-    c->integ_limit = RR(ILIM);
+    CTL_SCHEMA_FW_SMCPID(SIL_X_PUT)
+    if (finish(p, &cv, err, errlen) != 0) {
+        return -1;
+    }
+    (void)ecu_ctl_smcpid_cfg(&pg, dt_us, c);
+    CTL_SCHEMA_SILONLY_SMCPID(SIL_X_ONLY)
     return finish(p, &cv, err, errlen);
 }
 
 int sil_ctl_params_to_assg(const sil_ctl_params_t *p, uint32_t dt_us, assg_ctrl_cfg_t *c, char *err, size_t errlen)
 {
     conv_t cv = { 0, NULL };
+    ecu_page_assg_t pg;
     memset(c, 0, sizeof *c);
-    if (sil_ctl_params_to_smcpid(p, dt_us, &c->aspid.smc, err, errlen) != 0) {
+    memset(&pg, 0, sizeof pg);
+    if (loop_check(p, err, errlen) != 0) {
         return -1;
     }
     if (!(V(KP_MIN) <= V(KP) && V(KP) <= V(KP_MAX))) {
@@ -342,39 +367,11 @@ int sil_ctl_params_to_assg(const sil_ctl_params_t *p, uint32_t dt_us, assg_ctrl_
     if (V(G2_N) != floor(V(G2_N))) {
         XFAIL("must be an integer", SIL_P_G2_N);
     }
-    c->aspid.eta_p = to_coef(&cv, V(ETA_P), "eta_p");
-    c->aspid.eta_i = to_coef(&cv, V(ETA_I), "eta_i");
-    c->aspid.eta_d = to_coef(&cv, V(ETA_D), "eta_d");
-    c->aspid.kp_min = RR(KP_MIN);
-    c->aspid.kp_max = RR(KP_MAX);
-    c->aspid.ki_min = RR(KI_MIN);
-    c->aspid.ki_max = RR(KI_MAX);
-    c->aspid.kd_min = RR(KD_MIN);
-    c->aspid.kd_max = RR(KD_MAX);
-    c->aspid.s_dead = RR(S_DEAD);
-    c->aspid.leak = to_coef(&cv, V(LEAK), "leak");
-    c->sgp.gm1.n = (uint8_t)V(G1_N);
-    c->sgp.gm1.shift = ASSG_GM11_SHIFT_TO_LEVEL;
-    c->sgp.gm1.level = RR(G1_LEVEL);
-    c->sgp.gm2.n = (uint8_t)V(G2_N);
-    c->sgp.gm2.shift = ASSG_GM11_SHIFT_TO_LEVEL;
-    c->sgp.gm2.level = RR(G2_LEVEL);
-    c->sgp.dt_us = dt_us;
-    c->sgp.delta_min = RR(DELTA_MIN);
-    c->sgp.delta_max = RR(DELTA_MAX);
-    c->sgp.delta_init = RR(DELTA_INIT);
-    c->sgp.gamma_c[0] = RR(GAMMA_ES);
-    c->sgp.gamma_c[1] = RR(GAMMA_S);
-    c->sgp.gamma_c[2] = RR(GAMMA_M);
-    c->sgp.gamma_c[3] = RR(GAMMA_L);
-    c->sgp.e_scale = RR(S_ESCALE);
-    c->sgp.de_scale = RR(S_DESCALE);
-    c->sgp.r_scale = RR(S_RSCALE);
-    c->sgp.dr_scale = RR(S_DRSCALE);
-    c->sgp.de_tau = RR(S_DETAU);
-    c->sgp.k_sg = RR(K_SG);
-    c->sgp.comp_limit = RR(COMP_LIM);
-    c->sgp.preview = RR(PREVIEW);
-    c->sgp.pred_weight = RR(PRED_W);
+    CTL_SCHEMA_FW_ASSG(SIL_X_PUT)
+    if (finish(p, &cv, err, errlen) != 0) {
+        return -1;
+    }
+    (void)ecu_ctl_assg_cfg(&pg, dt_us, c);
+    CTL_SCHEMA_SILONLY_ASSG(SIL_X_ONLY)
     return finish(p, &cv, err, errlen);
 }
