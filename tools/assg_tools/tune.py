@@ -22,9 +22,10 @@ sub-step; a relative RMSE change d > FRAGILITY_MAX costs FRAGILITY_SLOPE * RMSE 
 build: PENALTY_FLAG_M each for saturations, step errors, and an RMSE more than
 FIXED_RMSE_TOL away from the float run's).  docs/sil.md says why.
 
-Search space: every gain-like parameter of the controller (SPACES below), in log10
+Search space: every gain-like parameter of the controller (SPACES below; the coordinates,
+start values and scales are those of params/schema.toml), in log10
 space for strictly positive parameters (DECADES = 3 decades either side of the
-hand-set start value, cut to the ctl_params.h ranges), linear for d_ref_weight and
+hand-set start value, cut to the schema's ranges), linear for d_ref_weight and
 preview in [0, 1] and for k_sg (either sign) in +-1/(Kv T), the dead-beat scale of the
 plant file and the control period.  A parameter marked ``off`` also takes exactly 0
 (the lowest OFF_FRACTION of its unit interval): the adaptation rates, SMCPID's switching
@@ -152,7 +153,7 @@ DECADES = 3.0
 
 def decade(key: str, x0: float, lo_limit: float | None = None, hi_limit: float | None = None, why: str = "",
            off: bool = False) -> Dim:
-    """log10 space, DECADES either side of x0, cut to the ctl_params.h range (with ``off``:
+    """log10 space, DECADES either side of x0, cut to the schema's range (with ``off``:
     and exactly 0 at the low end)."""
     lo, hi = x0 / 10.0**DECADES, x0 * 10.0**DECADES
     if lo_limit is not None:
@@ -160,33 +161,6 @@ def decade(key: str, x0: float, lo_limit: float | None = None, hi_limit: float |
     if hi_limit is not None:
         hi = min(hi, hi_limit)
     return Dim(key, lo, hi, x0, True, why, off)
-
-
-# The hand-set start values are those of the initial parameter files (params/ctl_*.ini
-# as first written by hand); they are constants here so that the search space does
-# not move when the tuner overwrites those files.
-_PID_CORE = (
-    decade("pid.kp", 6.0),
-    decade("pid.ki", 10.0),
-    decade("pid.kd", 0.05),
-    decade("loop.d_tau_s", 0.003),
-    Dim("loop.d_ref_weight", 0.0, 1.0, 1.0, False),
-)
-_FPID_EXTRA = (
-    decade("fpid.e_scale_mm", 2.0),
-    decade("fpid.de_scale_mm_s", 50.0),
-    # off: the fuzzy corrections switched off make FPID = PID exactly (the nested point)
-    decade("fpid.dkp_max", 2.0, off=True),
-    decade("fpid.dki_max", 3.0, off=True),
-    decade("fpid.dkd_max", 0.02, off=True),
-)
-_SMC_EXTRA = (
-    decade("smc.c1", 20.0),
-    decade("smc.c0", 100.0),
-    # off: no switching term; with integ_limit = i_max / ki this is the PID (nested point)
-    decade("smc.k_max_rpm", 5.0, off=True),
-    decade("smc.beta", 10.0),
-)
 
 
 def ksg_scale_rpm_per_mm(phys: linear.PlantPhysics, dt_s: float = 1e-3) -> float:
@@ -199,42 +173,38 @@ def ksg_scale_rpm_per_mm(phys: linear.PlantPhysics, dt_s: float = 1e-3) -> float
 #: the k_sg interval is +-KSG_SPAN_FACTOR times the dead-beat scale
 KSG_SPAN_FACTOR = 1.0
 
-
-def _assg_extra(ksg_scale: float) -> tuple[Dim, ...]:
-    """ASSG: its SMCPID part exactly like SMCPID, plus the adaptation and predictor
-    parameters; every one of them can express the nested SMCPID point (rates 0, k_sg 0,
-    comp_limit 0, preview 0, pred_weight 0)."""
-    k = round_sig(KSG_SPAN_FACTOR * ksg_scale, 3)
-    return (
-        decade("adapt.eta_p", 1e-5, why="eq. 21 rate of kp; 0 = off", off=True),
-        decade("adapt.eta_i", 1e-5, why="eq. 21 rate of ki; 0 = off", off=True),
-        # 4e-9: the smallest decade-side value the fixed build represents (Q4.27 LSB 7.5e-9 / 2)
-        decade("adapt.eta_d", 1e-8, lo_limit=4e-9, why="eq. 21 rate of kd; 0 = off", off=True),
-        decade("adapt.s_dead", 0.5, why="dead zone on S: the noise floor of the adaptation"),
-        Dim("sgp.k_sg", -k, k, -2.0, False,
-            why=f"eq. 41 compensation gain, either sign, +-{KSG_SPAN_FACTOR:g} x the dead-beat scale 1/(Kv T)"),
-        Dim("sgp.comp_limit_rpm", 0.2, 200.0, 20.0, True, why="eq. 41 limit |du|; 0 = off", off=True),
-        Dim("sgp.preview", 0.0, 1.0, 1.0, False, why="reference extrapolation weight (0 = none)"),
-        Dim("sgp.pred_weight", 0.0, 1.0, 1.0, False, off=True,
-            why="weight of the prediction in y_hat (not in the paper; 1 = the paper, 0 = predictor off)"),
-        Dim("sgp.delta_min", 0.01, 8.0, 1.0, True, why="smallest prediction step of the APS (0.01: no prediction)"),
-        Dim(DELTA_RATIO, 1.01, 16.0, 2.0, True, why="delta_max / delta_min; delta_init = clamp(2, min, max)"),
-        decade("sgp.gm1_level_mm", 100.0, why="GM1 shift level: how much the prediction bends"),
-    )
-
-
 #: a derived search coordinate: delta_max = delta_min * ratio (tune.derive_sets)
 DELTA_RATIO = "sgp.delta_max_over_min"
 DELTA_INIT = 2.0
 
 
+def _dim(spec: schema.Param | Mapping, key: str, ksg_scale: float) -> Dim:
+    """The search coordinate ``key`` with its treatment in params/schema.toml: ``start``
+    (the hand-set start value of the initial parameter files, kept in the schema so that
+    the search space does not move when the tuner overwrites those files), ``tune`` (log |
+    linear), ``search`` (an explicit interval; "ksg": +-KSG_SPAN_FACTOR x the dead-beat
+    scale of the plant), ``search_lo``, ``off`` and ``why``; a log coordinate without an
+    interval spans DECADES either side of the start."""
+    get = spec.get if isinstance(spec, Mapping) else spec.__dict__.get
+    x0, log, why, off, search = get("start"), get("tune") == "log", get("why") or "", bool(get("off")), get("search")
+    if search == "ksg":
+        k = round_sig(KSG_SPAN_FACTOR * ksg_scale, 3)
+        return Dim(key, -k, k, x0, False,
+                   why=f"eq. 41 compensation gain, either sign, +-{KSG_SPAN_FACTOR:g} x the dead-beat scale 1/(Kv T)")
+    if search is not None:
+        return Dim(key, float(search[0]), float(search[1]), x0, log, why, off)
+    if not log:
+        raise ValueError(f"{key}: a linear coordinate needs its search interval in {schema.SCHEMA}")
+    return decade(key, x0, lo_limit=get("search_lo"), why=why, off=off)
+
+
 def _spaces_uncut(ksg_scale: float) -> dict[str, tuple[Dim, ...]]:
-    return {
-        "pid": _PID_CORE,
-        "fpid": _PID_CORE + _FPID_EXTRA,
-        "smcpid": _PID_CORE + _SMC_EXTRA,
-        "assg": _PID_CORE + _SMC_EXTRA + _assg_extra(ksg_scale),
-    }
+    """Each controller's tuned coordinates (params/schema.toml: [controller.*] tuned), in order.
+    ASSG tunes its SMCPID part exactly like SMCPID, and every coordinate can express the
+    nested points (the ``off`` ones take exactly 0)."""
+    sch = schema.load()
+    return {c: tuple(_dim(sch.params.get(k) or sch.coordinates[k], k, ksg_scale) for k in spec["tuned"])
+            for c, spec in sch.controllers.items()}
 
 
 def ctl_param_ranges(root: Path | None = None) -> dict[str, tuple[float, float]]:
@@ -244,8 +214,8 @@ def ctl_param_ranges(root: Path | None = None) -> dict[str, tuple[float, float]]
 
 
 def cut_to_ranges(space: Sequence[Dim], ranges: Mapping[str, tuple[float, float]]) -> tuple[Dim, ...]:
-    """Each interval cut to the parameter's ctl_params.h range (log10 intervals also
-    stay above 0)."""
+    """Each interval cut to the parameter's range in params/schema.toml (log10 intervals
+    also stay above 0)."""
     out = []
     for d in space:
         if d.key not in ranges:  # a derived coordinate (DELTA_RATIO)
