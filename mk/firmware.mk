@@ -34,7 +34,8 @@ FW_APP_SRC  := $(sort $(wildcard firmware/app/*.c))
 FW_CAN_SRC  := firmware/can/gen/assg_can.c
 FW_APP_ALL  := $(FW_APP_SRC) $(FW_CAN_SRC)
 FW_HDR      := $(wildcard firmware/app/*.h firmware/hal/*.h firmware/port/common/*.h) \
-               $(wildcard lib/assg/include/assg/*.h) $(FW_GEN)/ecu_param_defaults.h firmware/can/gen/assg_can.h
+               $(wildcard lib/assg/include/assg/*.h) $(FW_GEN)/ecu_param_defaults.h $(FW_GEN)/ctl_schema.h \
+               firmware/can/gen/assg_can.h
 FW_INC      := -Ifirmware/hal -Ifirmware/app -Ifirmware/can/gen -I$(FW_GEN)
 FW_CMN_INC  := -Ifirmware/port/common -Ihost_sim/include
 FW_PORT     := firmware/port/mps2_an386
@@ -47,6 +48,12 @@ $(FW_GEN)/ecu_param_defaults.h: firmware/tools/gen_params.py $(FW_INI)
 	@mkdir -p $(@D)
 	@echo "  GEN $@"
 	$(Q)$(FW_PYTHON) $< $@ $(FW_INI)
+
+# the controller parameters' tables (params/schema.toml; docs/architecture.md, "The parameter schema")
+$(FW_GEN)/ctl_schema.h: firmware/tools/gen_schema.py params/schema.toml
+	@mkdir -p $(@D)
+	@echo "  GEN $@"
+	$(Q)$(FW_PYTHON) $< $@ params/schema.toml
 
 $(FW_GEN)/ecu_scn_builtin.c: firmware/tools/gen_scenario.py firmware/tools/gen_params.py scenarios/sine.ini
 	@mkdir -p $(@D)
@@ -296,6 +303,10 @@ FW_TEST_HDR  := $(wildcard tests/firmware/*.h)
 FW_TVARIANTS := gcc-float gcc-fixed clang-float clang-fixed asan-float asan-fixed
 # test programs that need more than the app: the SIL's parameter loader, the virtual hardware
 FW_TEXTRA_test_params_sil := host_sim/sil/ctl_params.c host_sim/src/ini_lines.c
+FW_TEXTRA_test_param_schema := $(FW_TEXTRA_test_params_sil)
+# (the pattern rule's prerequisites do not name the extras: these two depend on the SIL's reader)
+$(foreach v,$(FW_TVARIANTS),$(FW_TEST)/$(v)/test_params_sil $(FW_TEST)/$(v)/test_param_schema): \
+  $(FW_TEXTRA_test_params_sil) host_sim/sil/ctl_params.h
 # the output check's test replaces the controller's command (tests/firmware/test_output_check.c)
 FW_TLIBS_test_output_check := -Wl,--wrap=ecu_ctl_step_info
 FW_TEXTRA_test_sim_replay := firmware/port/common/ecu_scn.c firmware/port/common/ecu_sim.c \

@@ -54,7 +54,7 @@ if [ "${1:-}" = "--job" ]; then
 fi
 
 # ---- the generated headers the firmware includes ---------------------------------
-make --no-print-directory -s BUILD="$BUILD" "$BUILD/fw-gen/ecu_param_defaults.h" >/dev/null || exit 1
+make --no-print-directory -s BUILD="$BUILD" "$BUILD/fw-gen/ecu_param_defaults.h" "$BUILD/fw-gen/ctl_schema.h" >/dev/null || exit 1
 
 # ---- components: label|target|flags|files ---------------------------------------
 # flags: the include paths and defines of the component's Makefile rule; target: the
@@ -93,7 +93,7 @@ COMPONENTS=(
     "stm32|$ARM_M4|-DECU_PARAM_NAMES=0 $FW_ARM_INC -I$ST -I$MPS2|$(gitc "$ST/*.c")"
     "stm32-boot|$ARM_M4|-DECU_PARAM_NAMES=0 -DSTM32_BOOT_TICKS=2000 $FW_ARM_INC -I$ST -I$MPS2|$ST/main_stm32.c"
     # the libFuzzer target of the INI reader (mk/can.mk: FUZZ_INI_CFL)
-    "fuzz-ini||-D_POSIX_C_SOURCE=200809L $INC -Ihost_sim/sil|tests/fuzz/fuzz_ini.c"
+    "fuzz-ini||-D_POSIX_C_SOURCE=200809L $INC -Ihost_sim/sil $FW_INC|tests/fuzz/fuzz_ini.c"
     # the controller libFuzzer targets (mk/can.mk: FUZZ_LIB_CFL), with the agreement check of the fixed PID
     "fuzz-ctl||$INC -Itests/support -Itests/fuzz -DFUZZ_CTL=FZ_PID|tests/fuzz/fuzz_ctl.c tests/fuzz/fuzz_ctl_api.c"
 )
