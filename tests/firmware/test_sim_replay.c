@@ -69,6 +69,9 @@ static void run_and_record(uint32_t controller)
     put_u32le(rec + 28, 12u);
 }
 
+#define VECU_SINE_RMSE_M    1.0e-3 /* 1.4 x 0.706 mm: see the test */
+#define VECU_SINE_MAX_ERR_M 7.0e-3 /* 1.4 x 5.09 mm */
+
 static void test_the_virtual_ecu_should_track_the_sinusoid_on_the_plant(void **state)
 {
     ecu_sim_metrics_t m;
@@ -77,8 +80,14 @@ static void test_the_virtual_ecu_should_track_the_sinusoid_on_the_plant(void **s
     assert_int_equal(ecu_sim_metrics(&sim, &m), ECU_OK);
     assert_int_equal(fw_mode(&app), ECU_MODE_RUN);
     assert_true(m.steps == 2900);
-    assert_true(m.rmse_m < 0.01);       /* the SIL gives ~6.4 mm over 20 s */
-    assert_true(m.max_abs_err_m < 0.02);
+    /* The same 2.9 s of scenarios/sine.ini (100 mm, 0.5 Hz) in the SIL runner with the same
+     * parameters (build/host/assg_sil --controller assg, duration_s = 2.9): RMSE 0.706 mm, largest
+     * error 5.09 mm, in both builds; the virtual ECU measured 0.706 mm and 5.09 mm in both builds
+     * too. The bounds are those figures with 40 % of room (a re-tuned controller may move them a
+     * little); a controller that outputs nothing gives ~70 mm, and ASSG with its command cut to a
+     * fifth gives 3.5 mm and 13 mm (measured): it fails them (the former 10 mm and 20 mm let it pass). */
+    assert_true(m.rmse_m < VECU_SINE_RMSE_M);
+    assert_true(m.max_abs_err_m < VECU_SINE_MAX_ERR_M);
 }
 
 static void test_a_replay_should_reproduce_every_command_bit_for_bit(void **state)

@@ -212,12 +212,36 @@ def np_monotone(x):
     return bool((np.diff(x) < 0).all())
 
 
+# What the drift test checks is that the plant steps with the drifted parameters (the CSV test
+# above shows only what is logged). Two runs whose plants follow the same parameter trajectory must
+# be the same run: B drifts the default plant (beta0, m0) to (beta0/2, 2 m0), C starts from
+# (beta0/2, 2 m0) and drifts by factors twice and half as large. Scaling by 2 is exact in binary
+# floating point, so the runs agree to the CSV's printed digits; SAME_RUN_M is far below any
+# physical effect and far above the print rounding (positions of ~0.25 m printed to >= 9 digits).
+SAME_RUN_M = 1e-8
+# Halving the bulk modulus and doubling the mass at 0.2-0.3 s, with 100 N of load and a 2 Hz,
+# 50 mm sine, moves the piston by more than this after 0.3 s (measured: 0.80 mm at most); a drift
+# that the plant ignored would leave it at 0 (the runs are noiseless).
+DRIFT_EFFECT_M = 1e-5
+
+
 def test_drift_changes_the_closed_loop(tmp_path):
-    # the plant gets the drifted parameters: halving the bulk modulus and doubling the mass changes the run
-    base, _ = run_csv(tmp_path, NOISELESS, name="a.ini")
-    drift, _ = run_csv(tmp_path, NOISELESS + "[drift]\nbulk_modulus_factor = 0.2:1 0.3:0.5\n"
+    base, a = run_csv(tmp_path, NOISELESS, name="a.ini")
+    drift, b = run_csv(tmp_path, NOISELESS + "[drift]\nbulk_modulus_factor = 0.2:1 0.3:0.5\n"
                        "mass_factor = 0.3:1 0.3:2\n", name="b.ini")
+    beta0, m0 = a["bulk_modulus_pa"][0], a["mass_kg"][0]
+    _, c = run_csv(tmp_path, NOISELESS + f"[plant]\nfluid.bulk_modulus_pa = {float(beta0) / 2!r}\n"
+                   f"mechanics.mass_kg = {2 * float(m0)!r}\n[drift]\nbulk_modulus_factor = 0.2:2 0.3:1\n"
+                   "mass_factor = 0.3:0.5 0.3:1\n", name="c.ini")
+    t = a["t_s"]
+    before, after = t < 0.2, t > 0.3
+    # nothing changes before the drift starts; after it, the drifted plant moves differently ...
+    assert (b["pos_m"][before] == a["pos_m"][before]).all()
+    assert abs(b["pos_m"][after] - a["pos_m"][after]).max() > DRIFT_EFFECT_M
     assert drift["rmse_m"] != base["rmse_m"]
+    # ... exactly as a plant that has those parameters: the plant steps with the drifted values
+    assert abs(c["pos_m"] - b["pos_m"]).max() < SAME_RUN_M
+    assert (c["bulk_modulus_pa"] == b["bulk_modulus_pa"]).all() and (c["mass_kg"] == b["mass_kg"]).all()
 
 
 @pytest.mark.parametrize("section,text,line,field", [

@@ -249,6 +249,14 @@ def test_objective_runs_and_plants():
     assert all(j.plant == ROOT / "params" / "eha_default.ini" for j in jobs)
 
 
+# The short run below: a 10 mm, 1 Hz sine for 0.5 s with the committed PID (params/ctl_pid.ini).
+# The committed PID tracks it with an RMSE of 0.40 mm (measured); the same PID without its
+# integrator gives 0.98 mm, with a tenth of its kp 5.6 mm, and a controller that outputs nothing
+# 6.7 mm (the sine's own RMS, 10 mm / sqrt(2), less what the start costs). Twice the measured
+# value tells a controller that tracks from one that does not (the run is deterministic: seed 3).
+SHORT_RUN_RMSE_M = 0.8e-3
+
+
 @pytest.mark.needs_build(SIL_BIN, "sil-bin")
 def test_one_short_real_run(tmp_path):
     scen = tmp_path / "short.ini"
@@ -262,6 +270,9 @@ def test_one_short_real_run(tmp_path):
         assert k in res
     assert res["scenario"] == "short" and res["controller"] == "pid" and res["build"] == "float"
     assert res["steps"] == 500 and res["step_errors"] == 0
-    assert 0 <= res["rmse_m"] < 0.01 and math.isfinite(res["energy_j"])
+    assert 0 <= res["rmse_m"] < SHORT_RUN_RMSE_M and math.isfinite(res["energy_j"])
+    # the bound can fail: a PID that outputs nothing (all gains 0) does not pass it
+    idle = silrun.run(SIL_BIN, scen, "pid", sets=["pid.kp=0", "pid.ki=0", "pid.kd=0"], root=ROOT, timeout=60)
+    assert idle["rmse_m"] > 5 * SHORT_RUN_RMSE_M
     head = out_csv.read_text().splitlines()[0].split(",")
     assert head[:4] == ["t_s", "ref_m", "pos_m", "err_m"] and len(out_csv.read_text().splitlines()) == 501
