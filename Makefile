@@ -174,7 +174,7 @@ venv: deps
 test-unit: $(addprefix test-,$(VARIANTS)) ## cmocka unit tests: gcc, clang, ASan+UBSan; float and fixed
 test-python: venv all fw-linux ## the Python tests (cross-checks, tools, CAN, SIL)
 	@if ls tests/python/test_*.py >/dev/null 2>&1; then \
-	  PYTHONPATH=$(CURDIR)/tools $(PYTHON) -m pytest -q --durations=10 tests/python; \
+	  PYTHONPATH=$(CURDIR)/tools $(PYTHON) -m pytest -q -rs --durations=10 tests/python; \
 	else echo "no python tests"; fi
 
 # make test: one parallel build of everything the suites need, then the suites,
@@ -221,7 +221,7 @@ test-build: all $(foreach v,$(VARIANTS),build-$(v)) lib-arm fw-linux firmware $(
 check-firmware:
 	@fail=0; for t in $(gcc-float_FWT) $(gcc-fixed_FWT); do echo "=== $$t"; $$t || { echo "*** FAILED: $$t"; fail=1; }; done; exit $$fail
 check-python: venv
-	$(Q)PYTHONPATH=$(CURDIR)/tools EHA_OPENLOOP=$(abspath $(EHA_OPENLOOP)) $(PYTHON) -m pytest -q -m "not slow" tests/python
+	$(Q)PYTHONPATH=$(CURDIR)/tools EHA_OPENLOOP=$(abspath $(EHA_OPENLOOP)) $(PYTHON) -m pytest -q -rs -m "not slow" tests/python
 
 # make help: every target that has a "## what it does" comment on its rule line.
 help: ## this list

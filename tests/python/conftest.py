@@ -6,17 +6,24 @@ fail with a message naming the target, instead of skipping it: a suite that skip
 it was meant to test would pass without testing anything.
 
 ``mcast_addr``: a multicast group and UDP port of the test's own, for a virtual ECU on
-python-can's udp_multicast bus (random, so that runs on one host do not mix); the test is
-skipped on a host without an IPv4 multicast route.
+python-can's udp_multicast bus (random, so that runs on one host do not mix); on a host without
+an IPv4 multicast route the test fails, saying so (multicast is a facility the suites need).
+
+The skip policy (tests/skip_policy.py, docs/testing.md): a run that skipped anything outside its
+allow-list fails.
 """
 
 from __future__ import annotations
 
 import random
 import socket
+import sys
 from pathlib import Path
 
 import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from skip_policy import pytest_runtest_logreport, pytest_sessionfinish  # noqa: E402, F401  (hooks)
 
 
 def pytest_configure(config):
@@ -46,5 +53,6 @@ def multicast_ok() -> bool:
 @pytest.fixture
 def mcast_addr() -> tuple[str, int]:
     if not multicast_ok():
-        pytest.skip("IPv4 multicast is not available on this host (no route for 224.0.0.0/4)")
+        pytest.fail("IPv4 multicast is not available on this host (no route for 224.0.0.0/4): the virtual "
+                    "ECU tests need it; add one, e.g. `ip route add 224.0.0.0/4 dev lo`", pytrace=False)
     return f"239.75.{random.randint(2, 250)}.{random.randint(2, 250)}", random.randint(40000, 60000)

@@ -251,7 +251,8 @@ def test_log_survives_malformed_udp_datagram(tmp_path):
     """assg-log on udp_multicast: a garbage datagram is counted, the recording goes on."""
     group, port = "239.74.163.77", 43000 + os.getpid() % 1000
     if not _udp_ok(group, port):
-        pytest.skip("no IPv4 multicast here")
+        pytest.fail(f"cannot open a udp_multicast bus on {group}:{port} (no IPv4 multicast route? "
+                    "`ip route add 224.0.0.0/4 dev lo`): this test needs it", pytrace=False)
     out = tmp_path / "u.log"
     proc = subprocess.Popen([sys.executable, "-m", "assg_tools.can.log", "-i", "udp_multicast", "-c", group,
                              "--bus-arg", f"port={port}", "--dbc", str(DBC), str(out), "--frames", "3",

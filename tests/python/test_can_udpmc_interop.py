@@ -72,7 +72,8 @@ def _needs_multicast_and_echo():
         pytest.fail(f"{ECHO} is not built: run `make can-echo` (part of `make all`)")
     why = multicast_problem()
     if why is not None:
-        pytest.skip(f"IPv4 multicast is not available on this machine: {why}")
+        pytest.fail(f"IPv4 multicast is not available on this machine, and these tests need it: {why}",
+                    pytrace=False)
 
 
 @pytest.fixture

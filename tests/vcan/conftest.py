@@ -3,7 +3,8 @@
 scripts/vcan_vm.py boots a stock Debian kernel with virtme-ng (this host's kernel
 has no CAN), creates vcan0 and runs `python -m pytest tests/vcan` inside the VM
 with ASSG_VCAN=1; on a host that has vcan it runs them natively.  Outside that
-harness every test here is skipped.
+harness every test here is skipped: the one skip the skip policy allows (tests/skip_policy.py,
+docs/testing.md); inside it, a skip fails the run.
 
 The environment the harness sets:
   ASSG_VCAN=1          we are on a machine with a SocketCAN interface to test on
@@ -20,6 +21,7 @@ import os
 import select
 import signal
 import subprocess
+import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -27,6 +29,8 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(ROOT / "tests"))
+from skip_policy import pytest_runtest_logreport, pytest_sessionfinish  # noqa: E402, F401  (hooks)
 IN_HARNESS = os.environ.get("ASSG_VCAN") == "1"
 
 
