@@ -120,13 +120,21 @@ def test_ctl_run(fake, capsys):
 
 
 def test_ctl_run_reports_fault(fake, capsys):
+    err = []
+
     def trip():
-        time.sleep(0.3)
+        # readiness, not a sleep: the fault comes once assg-ctl has seen RUN (its "RUN with" line)
+        end = time.monotonic() + 10.0
+        while not any("RUN with" in e for e in err) and time.monotonic() < end:
+            err.append(capsys.readouterr().err)
+            time.sleep(0.005)  # the poll interval
         fake.set_mode("Fault", 6)
 
     threading.Thread(target=trip, daemon=True).start()
     assert run_ctl(fake.chan, "run", "--shape", "hold", "--duration", "3") == ctl.EXIT_REJECTED
-    assert "left RUN: mode FAULT (fault Following)" in capsys.readouterr().err
+    err.append(capsys.readouterr().err)
+    assert any("RUN with" in e for e in err)
+    assert "left RUN: mode FAULT (fault Following)" in "".join(err)
 
 
 def test_ctl_bus_error_exit_4(capsys):
@@ -208,14 +216,20 @@ def test_on_error_keeps_the_notifier_alive():
             self.n += 1
             if self.n == 2:
                 raise can.CanOperationError("could not unpack received message")
-            time.sleep(0.002)
+            time.sleep(0.002)  # the bus's pace (one frame per 2 ms), not a synchronisation
             return can.Message(arbitration_id=0x181, data=bytes(8), is_extended_id=False), False
+
+    def until(pred, timeout=10.0):  # readiness: the notifier thread's counters, polled
+        end = time.monotonic() + timeout
+        while not pred() and time.monotonic() < end:
+            time.sleep(0.005)
+        return pred()
 
     got = []
     errors = ErrorCounter()
     bus = FlakyBus()
     n = can.Notifier(bus, [got.append, errors], timeout=0.05)
-    time.sleep(0.1)
+    assert until(lambda: errors.errors == 1 and len(got) > 5)  # frames after the error: still alive
     n.stop()
     bus.shutdown()
     assert errors.errors == 1 and len(got) > 5
@@ -223,7 +237,7 @@ def test_on_error_keeps_the_notifier_alive():
     bus = FlakyBus()
     got2 = []
     n = can.Notifier(bus, [got2.append], timeout=0.05)
-    time.sleep(0.1)
+    assert until(lambda: n.exception is not None)  # the thread ended on the error
     n.stop()
     bus.shutdown()
     assert len(got2) == 1 and isinstance(n.exception, can.CanOperationError)
@@ -267,7 +281,7 @@ def test_log_survives_malformed_udp_datagram(tmp_path):
         while proc.poll() is None and time.monotonic() < end:  # until the logger has 3 good frames
             s.sendto(b"\x00garbage", (group, port))
             tx.send(can.Message(arbitration_id=0x241, data=bytes(8), is_extended_id=False))
-            time.sleep(0.05)
+            time.sleep(0.05)  # the sender's pace; what the loop waits for is the logger's exit
         s.close()
         tx.shutdown()
         _, err = proc.communicate(timeout=20)

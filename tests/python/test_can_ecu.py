@@ -170,7 +170,7 @@ def test_enable_disable_and_keepalive(chan):
         with ecu.keepalive(period=0.03):
             st = ecu.enable()
             assert st.mode == "Run"
-            time.sleep(0.4)                 # > master timeout: the keep-alive holds RUN
+            time.sleep(0.4)                 # the thing under test: > master timeout, the keep-alive holds RUN
             assert ecu.status(fresh=True).mode == "Run"
             assert ecu.status().master_alive
             ecu.disable()

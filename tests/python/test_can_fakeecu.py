@@ -146,7 +146,7 @@ class FakeEcu:
         while time.monotonic() < end:
             if pred():
                 return True
-            time.sleep(0.005)
+            time.sleep(0.005)  # the poll interval of a wait for a condition, with a timeout
         return False
 
     # ------------------------------------------------------------------- rx

@@ -181,11 +181,12 @@ def test_a_malformed_datagram_is_counted_and_does_not_kill_the_receiver(port):
     with bus_for(port) as bus:
         for d in bad:
             raw_send(port, d)
-        time.sleep(0.2)
-        assert echo.alive()
+        # readiness, not a sleep: the echo reads in order, so the echo of a good frame sent after
+        # the bad ones shows it has read them all, and is alive
         bus.send(can.Message(arbitration_id=0x200, data=b"\xaa\xbb", is_extended_id=False))
         m = wait_for(bus, 0x201)
         assert m is not None and bytes(m.data) == b"\xaa\xbb"
+        assert echo.alive()
         raw_send(port, PY_VECTOR)  # the vector itself is a good frame: echoed as 0x124
         m = wait_for(bus, 0x124)
         assert m is not None and bytes(m.data) == b"\x01\x02\x03"
@@ -322,10 +323,14 @@ def test_the_virtual_ecu_runs_on_the_bus_and_counts_a_malformed_datagram(port):
         pytest.fail(f"{ECU} is not built: run `make fw-linux`")
     proc = subprocess.Popen([str(ECU), "--can", f"udp_multicast:{GROUP}:{port}", "--node", "3", "--metrics"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    from assg_tools.can import Ecu
     try:
-        time.sleep(0.5)
-        raw_send(port, b"\xc1 not a frame")
-        time.sleep(0.3)
+        with bus_for(port) as bus, Ecu(bus, node=3, timeout=10.0) as master:
+            master.status(timeout=10.0)  # readiness, not a sleep: the vECU's first Status frame
+            raw_send(port, b"\xc1 not a frame")
+            # the ECU reads its one socket in order: its answer to a parameter read sent after the
+            # malformed datagram shows that it has read that one too
+            master.read_param(next(iter(master.param_names())), timeout=10.0)
         assert proc.poll() is None, "the ECU died"
         proc.send_signal(signal.SIGINT)
         out, err = proc.communicate(timeout=10)
@@ -338,7 +343,8 @@ def test_the_virtual_ecu_runs_on_the_bus_and_counts_a_malformed_datagram(port):
     assert m["can"] == f"udp_multicast:{GROUP}:{port}" and m["can_node"] == 3
     assert m["can_malformed"] == 1 and m["can_rx_err"] == 0 and m["can_tx_fail"] == 0
     assert m["mode"] == "IDLE", "nobody on the bus asked for RUN"
-    assert m["steps"] == 0 and m["ticks"] > 300
+    # it ran its control task (ticks; its Status frames, which the test waited for, come from it)
+    assert m["steps"] == 0 and m["ticks"] > 0 and m["can_tx"] > 0
 
 
 def test_master_frames_the_kernel_drops_are_counted_not_silent(port):

@@ -197,7 +197,8 @@ def test_bad_frames_should_be_rejected_and_counted_and_change_nothing(group, ecu
             far = sealed("Setpoint", c, Position=900.0)
             for f in (bad_crc, stale, long_dlc, shape9, far):
                 bus.send(f)
-            time.sleep(0.05)
+            # no sleep: the vECU reads the bus in order, and its answer to the parameter write below
+            # shows that it has read these frames first
         bad_write = None
         try:
             m.write_param("pid.pid.kp", -5.0)
