@@ -212,6 +212,42 @@ static void test_pid_step_should_clamp_the_integrator(void **state)
     assert_near(tr(u), 5.0, 0.0);
 }
 
+/* Both ends of the integrator's clamp, asymmetric (-3, +5) so that swapped or shared limits show:
+ * with kp = 0 the output is the integrator, which rises by ki e dt = 0.7 a step to exactly i_max,
+ * stays there, then falls by 0.7 a step to exactly i_min (the output limits, +-100, are far). */
+static void test_pid_step_should_clamp_the_integrator_at_both_limits(void **state)
+{
+    assg_pid_t s;
+    assg_pid_cfg_t c = base_cfg();
+    assg_pid_info_t info;
+    assg_real_t u;
+    double want = 0.0;
+    int k;
+    (void)state;
+    c.kp = R(0.0);
+    c.ki = R(70.0);
+    c.i_min = R(-3.0);
+    c.i_max = R(5.0);
+    assert_int_equal(assg_pid_init(&s, &c), ASSG_OK);
+    for (k = 1; k <= 20; k++) {
+        assert_int_equal(assg_pid_step(&s, R(1.0), R(0.0), &u, &info), ASSG_OK);
+        want = (0.7 * k < 5.0) ? 0.7 * k : 5.0;
+        assert_near(tr(info.i), want, 1e-4 * k + 2 * REAL_LSB);
+        assert_near(tr(u), tr(info.i), 2 * REAL_LSB);
+    }
+    assert_near(tr(u), 5.0, 2 * REAL_LSB);
+    for (k = 1; k <= 30; k++) {
+        assert_int_equal(assg_pid_step(&s, R(-1.0), R(0.0), &u, &info), ASSG_OK);
+        want = (5.0 - 0.7 * k > -3.0) ? 5.0 - 0.7 * k : -3.0;
+        assert_near(tr(info.i), want, 1e-4 * (k + 20) + 2 * REAL_LSB);
+    }
+    assert_near(tr(u), -3.0, 2 * REAL_LSB);
+    assert_int_equal(info.sat_dir, 0);
+    /* and back: one step of +1 leaves the lower limit at once */
+    assert_int_equal(assg_pid_step(&s, R(1.0), R(0.0), &u, &info), ASSG_OK);
+    assert_near(tr(info.i), -2.3, 1e-3);
+}
+
 static void test_pid_step_should_reject_bad_measurements_and_keep_its_state(void **state)
 {
     assg_pid_t a, b;
@@ -268,6 +304,149 @@ static void test_pid_set_gains_should_not_make_the_output_jump(void **state)
     assert_near(tr(u1), tr(u0), 2 * REAL_LSB);
     assert_int_equal(assg_pid_set_gains(&s, R(-1.0), R(0.0), R(0.0)), ASSG_ERR_ARG);
 }
+
+/* The output of one step with e = 1 (r = 1, y = 0) and de = 0 after set_gains, compared with a
+ * twin instance given the same gains at init: the new gains are the ones that act. */
+static double step_e1(assg_pid_t *s)
+{
+    assg_real_t u;
+    assert_int_equal(assg_pid_step(s, R(1.0), R(0.0), &u, NULL), ASSG_OK);
+    return tr(u);
+}
+
+static void test_pid_set_gains_should_take_each_new_gain(void **state)
+{
+    assg_pid_t s;
+    assg_pid_cfg_t c = base_cfg();
+    (void)state;
+    assert_int_equal(assg_pid_init(&s, &c), ASSG_OK);
+    assert_near(step_e1(&s), 2.0, 2 * REAL_LSB);           /* kp = 2 */
+    assert_int_equal(assg_pid_set_gains(&s, R(3.0), R(0.0), R(0.0)), ASSG_OK);
+    assert_near(step_e1(&s), 3.0, 2 * REAL_LSB);           /* kp = 3 */
+    assert_int_equal(assg_pid_set_gains(&s, R(0.0), R(10.0), R(0.0)), ASSG_OK);
+    assert_near(step_e1(&s), 0.1, 1e-4 + 2 * REAL_LSB);    /* ki e dt = 10 * 1 * 0.01 */
+    assert_near(tr(s.ki), 10.0, 2 * REAL_LSB);
+    assert_int_equal(assg_pid_set_gains(&s, R(0.0), R(0.0), R(0.5)), ASSG_OK);
+    assert_near(tr(s.kd), 0.5, 2 * REAL_LSB);
+    assert_near(tr(s.kp), 0.0, 0.0);
+}
+
+/* The run-time checks of new gains: every bad gain (negative; NaN or infinite in the float build;
+ * one whose products leave the numeric envelope that init checks) is refused with its status, and
+ * a refused call changes nothing: the instance goes on exactly like a twin that never saw it. */
+static void test_pid_set_gains_should_refuse_bad_gains_and_keep_the_old_ones(void **state)
+{
+    assg_pid_t a, b, z;
+    assg_pid_cfg_t c = base_cfg();
+    assg_real_t ua, ub;
+    int g, k;
+    (void)state;
+    c.ki = R(3.0);
+    c.kd = R(0.1);
+    assert_int_equal(assg_pid_init(&a, &c), ASSG_OK);
+    assert_int_equal(assg_pid_init(&b, &c), ASSG_OK);
+    assert_int_equal(assg_pid_set_gains(NULL, R(1.0), R(1.0), R(1.0)), ASSG_ERR_NULL);
+    memset(&z, 0, sizeof z);
+    assert_int_equal(assg_pid_set_gains(&z, R(1.0), R(1.0), R(1.0)), ASSG_ERR_STATE);
+    for (g = 0; g < 3; g++) { /* kp, ki, kd in turn */
+        assg_real_t v[3] = { R(1.0), R(1.0), R(1.0) };
+        v[g] = R(-0.001);
+        assert_int_equal(assg_pid_set_gains(&b, v[0], v[1], v[2]), ASSG_ERR_ARG);
+#if !ASSG_FIXED
+        v[g] = NAN;
+        assert_int_equal(assg_pid_set_gains(&b, v[0], v[1], v[2]), ASSG_ERR_ARG);
+        v[g] = INFINITY;
+        assert_int_equal(assg_pid_set_gains(&b, v[0], v[1], v[2]), ASSG_ERR_ARG);
+        v[g] = -INFINITY;
+        assert_int_equal(assg_pid_set_gains(&b, v[0], v[1], v[2]), ASSG_ERR_ARG);
+        /* finite, but kp e, ki e or kd de would leave the envelope (|e| <= 4000 here): refused like
+         * init refuses it */
+        v[g] = 1e33f;
+        assert_int_equal(assg_pid_set_gains(&b, v[0], v[1], v[2]), ASSG_ERR_OVERFLOW);
+        {
+            assg_pid_t t;
+            assg_pid_cfg_t ct = c;
+            ct.kp = v[0]; ct.ki = v[1]; ct.kd = v[2];
+            assert_int_equal(assg_pid_init(&t, &ct), ASSG_ERR_OVERFLOW);
+        }
+#endif
+        for (k = 0; k < 5; k++) {
+            assert_int_equal(assg_pid_step(&a, R(1.0 + 0.3 * k), R(0.1 * k), &ua, NULL), ASSG_OK);
+            assert_int_equal(assg_pid_step(&b, R(1.0 + 0.3 * k), R(0.1 * k), &ub, NULL), ASSG_OK);
+            assert_true(ua == ub);
+        }
+    }
+    /* zero is a valid gain, each one alone */
+    assert_int_equal(assg_pid_set_gains(&b, R(0.0), R(1.0), R(1.0)), ASSG_OK);
+    assert_int_equal(assg_pid_set_gains(&b, R(1.0), R(0.0), R(1.0)), ASSG_OK);
+    assert_int_equal(assg_pid_set_gains(&b, R(1.0), R(1.0), R(0.0)), ASSG_OK);
+}
+
+#if !ASSG_FIXED
+/* init's numeric envelope (float build): every term of the sum (e, de, kp e, ki e, the integrator's
+ * span, kd de) must stay within 1e30; each is put 1 % inside and 1 % outside that bound, the gains
+ * 0 so that only the term under test is large. e and de bounds from the loop's (assg__loop_bounds):
+ * |e| <= 4 Y for y in [-Y, Y], |de| <= 2 Y / dt with d_ref_weight = 0. */
+static void test_pid_init_should_refuse_exactly_what_leaves_the_envelope(void **state)
+{
+    assg_pid_t s;
+    assg_pid_cfg_t c;
+    (void)state;
+    c = base_cfg(); c.kp = 0.0f;
+    c.i_min = -0.495e30f; c.i_max = 0.495e30f;          /* span 0.99e30 */
+    assert_int_equal(assg_pid_init(&s, &c), ASSG_OK);
+    c.i_min = -0.505e30f; c.i_max = 0.505e30f;          /* span 1.01e30: each end alone is inside */
+    assert_int_equal(assg_pid_init(&s, &c), ASSG_ERR_OVERFLOW);
+    c = base_cfg(); c.kp = 0.0f; c.loop.dt_us = 1000000u; /* dt = 1 s: |de| <= 2 Y, |e| <= 4 Y binds */
+    c.loop.y_min = -0.99e30f / 4.0f; c.loop.y_max = 0.99e30f / 4.0f;
+    assert_int_equal(assg_pid_init(&s, &c), ASSG_OK);
+    c.loop.y_min = -1.01e30f / 4.0f; c.loop.y_max = 1.01e30f / 4.0f;
+    assert_int_equal(assg_pid_init(&s, &c), ASSG_ERR_OVERFLOW);
+    c = base_cfg(); c.kp = 0.0f; c.loop.dt_us = 100u;     /* 1/dt = 1e4: |de| <= 2e4 Y binds */
+    c.loop.y_min = -0.99e30f / 2e4f; c.loop.y_max = 0.99e30f / 2e4f;
+    assert_int_equal(assg_pid_init(&s, &c), ASSG_OK);
+    c.loop.y_min = -1.01e30f / 2e4f; c.loop.y_max = 1.01e30f / 2e4f;
+    assert_int_equal(assg_pid_init(&s, &c), ASSG_ERR_OVERFLOW);
+    c = base_cfg(); c.kp = 0.0f; c.kd = 1e30f / 2e5f * 0.99f; /* |de| <= 2e5 with y in +-1000, dt 10 ms */
+    assert_int_equal(assg_pid_init(&s, &c), ASSG_OK);
+    c.kd = 1e30f / 2e5f * 1.01f;
+    assert_int_equal(assg_pid_init(&s, &c), ASSG_ERR_OVERFLOW);
+}
+#endif
+
+/* Each limit and gain of the config is checked: a non-finite one (float build) is a config error,
+ * an integrator range on one side of zero only is valid (i_min = 0 or i_max = 0). */
+static void test_pid_init_should_check_every_field(void **state)
+{
+    assg_pid_t s;
+    assg_pid_cfg_t c;
+    (void)state;
+#if !ASSG_FIXED
+    c = base_cfg(); c.kp = NAN;
+    assert_int_equal(assg_pid_init(&s, &c), ASSG_ERR_CONFIG);
+    c = base_cfg(); c.kd = NAN;
+    assert_int_equal(assg_pid_init(&s, &c), ASSG_ERR_CONFIG);
+    c = base_cfg(); c.kd = INFINITY;
+    assert_int_equal(assg_pid_init(&s, &c), ASSG_ERR_CONFIG);
+    c = base_cfg(); c.i_min = NAN;
+    assert_int_equal(assg_pid_init(&s, &c), ASSG_ERR_CONFIG);
+    c = base_cfg(); c.i_max = NAN;
+    assert_int_equal(assg_pid_init(&s, &c), ASSG_ERR_CONFIG);
+    c = base_cfg(); c.i_min = -INFINITY;
+    assert_int_equal(assg_pid_init(&s, &c), ASSG_ERR_CONFIG);
+#endif
+    c = base_cfg(); c.ki = R(-0.01);
+    assert_int_equal(assg_pid_init(&s, &c), ASSG_ERR_CONFIG);
+    c = base_cfg(); c.i_max = R(-0.01);
+    assert_int_equal(assg_pid_init(&s, &c), ASSG_ERR_CONFIG);
+    c = base_cfg(); c.i_min = R(0.0);
+    assert_int_equal(assg_pid_init(&s, &c), ASSG_OK);
+    c = base_cfg(); c.i_max = R(0.0);
+    assert_int_equal(assg_pid_init(&s, &c), ASSG_OK);
+    c = base_cfg(); c.kp = R(0.0);
+    assert_int_equal(assg_pid_init(&s, &c), ASSG_OK);
+}
+
 
 /* independent double-precision model of the documented algorithm */
 typedef struct { double kp, ki, kd, dt, tau, w, umin, umax, imin, imax, integ, prev, de; int primed, satdir; } ref_pid_t;
@@ -368,8 +547,15 @@ int main(void)
         cmocka_unit_test(test_pid_step_should_limit_the_output),
         cmocka_unit_test(test_pid_step_should_stop_integrating_into_saturation),
         cmocka_unit_test(test_pid_step_should_clamp_the_integrator),
+        cmocka_unit_test(test_pid_step_should_clamp_the_integrator_at_both_limits),
         cmocka_unit_test(test_pid_step_should_reject_bad_measurements_and_keep_its_state),
         cmocka_unit_test(test_pid_set_gains_should_not_make_the_output_jump),
+        cmocka_unit_test(test_pid_set_gains_should_take_each_new_gain),
+        cmocka_unit_test(test_pid_set_gains_should_refuse_bad_gains_and_keep_the_old_ones),
+#if !ASSG_FIXED
+        cmocka_unit_test(test_pid_init_should_refuse_exactly_what_leaves_the_envelope),
+#endif
+        cmocka_unit_test(test_pid_init_should_check_every_field),
         cmocka_unit_test(test_pid_step_should_match_a_double_precision_model),
         cmocka_unit_test(test_pid_closed_loop_should_converge_on_a_second_order_plant),
     };
