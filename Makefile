@@ -206,6 +206,19 @@ check-layers: $(BUILD)/fw-gen/ecu_param_defaults.h ## a file that includes acros
 	@CC="$(CC)" LIB_INC="$(LIB_INC)" SIM_INC="$(SIM_INC)" FW_APP_INC="$(FW_APP_INC)" scripts/check_layers.sh
 	@$(FW_PYTHON) scripts/include_cycles.py firmware/app
 
+# make mutation (not in make test: hours): does make check notice a small bug? C mutants of lib/,
+# host_sim/src and firmware/app (scripts/mutate_c.py, MUTATION_C: its arguments), mutmut on
+# tools/assg_tools (scripts/mutation_py.sh, MUTATION_PY: mutant name patterns); results/mutation.md
+# (docs/testing.md). One mutant at a time, niced: the machine is shared.
+MUTATION_C  ?= lib/assg/src host_sim/src firmware/app
+MUTATION_PY ?=
+mutation: mutation-c mutation-py ## mutation testing of the C and the Python sources against make check: results/mutation.md
+mutation-c: check
+	nice -n 10 $(FW_PYTHON) scripts/mutate_c.py -j1 --out results/mutation.md $(MUTATION_C)
+mutation-py: check
+	scripts/mutation_py.sh $(MUTATION_PY)
+	$(PYTHON) scripts/mutate_c.py --mutmut-report build/mutation/mutmut-results.txt --out results/mutation.md
+
 clean: ## removes build/
 	rm -rf $(BUILD)
 
@@ -218,6 +231,7 @@ test-build: all $(foreach v,$(VARIANTS),build-$(v)) lib-arm fw-linux firmware $(
             $(foreach v,$(LNX_TVARIANTS),$($(v)_LNXT)) $(foreach v,$(FW_TVARIANTS),$($(v)_FWT)) $(FW_LNX_CLANG) \
             firmware-stm32 $(ST_BOOT) $(ST_CLOSED) $(ST_CLOSED_FL) $(foreach v,$(ST_TVARIANTS),$($(v)_STT))
 
+check-firmware-build: $(gcc-float_FWT) $(gcc-fixed_FWT)
 check-firmware:
 	@fail=0; for t in $(gcc-float_FWT) $(gcc-fixed_FWT); do echo "=== $$t"; $$t || { echo "*** FAILED: $$t"; fail=1; }; done; exit $$fail
 check-python: venv

@@ -1,0 +1,42 @@
+#!/usr/bin/env bash
+# make mutation, Python side: mutmut (requirements.txt pins it) on tools/assg_tools, killed by the
+# Python tests of `make check` (tests/python, not marked slow). It runs in a scratch copy of the
+# tree (the working tree is never written; the copy is removed at the end, Ctrl-C included), with
+# the built programs of build/ (run `make check` first) so that the tests that run them pass.
+#
+#   scripts/mutation_py.sh [MUTANT_NAME_PATTERN...]   e.g. 'assg_tools.report*'; default: all
+#
+# mutmut prints its summary; `mutmut results` lists the survivors, written to
+# build/mutation/mutmut-results.txt (make mutation puts the counts in results/mutation.md).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+ROOT=$PWD
+OUT=$ROOT/build/mutation
+mkdir -p "$OUT"
+SCRATCH=$(mktemp -d /tmp/assg-mutmut-XXXXXX)
+trap 'rm -rf "$SCRATCH"' EXIT
+
+# the sources, tracked and untracked but not ignored, and build/ with its time stamps
+git ls-files -z -co --exclude-standard | xargs -0 cp --parents -a -t "$SCRATCH" 2>/dev/null || true
+cp -a build "$SCRATCH/" 2>/dev/null || true
+rm -rf "$SCRATCH/build/mutation"
+cd "$SCRATCH"
+# everything but the package under mutation goes next to it in mutants/ (mutmut's also_copy):
+# the tests find the root as tests/python/../.. and run the programs of build/
+also=$(ls -A | grep -v -x -e tools -e build-mutmut | sed 's/.*/    &/')
+cat > setup.cfg <<EOF
+[mutmut]
+paths_to_mutate = tools/assg_tools/
+source_paths = tools/
+tests_dir = tests/python/
+pytest_add_cli_args = -m "not slow" -p no:cacheprovider -q
+also_copy =
+$also
+    tools/pyproject.toml
+EOF
+export PYTHONPATH=$SCRATCH/mutants/tools
+export EHA_OPENLOOP=$SCRATCH/mutants/build/gcc-float/eha_openloop
+nice -n 10 "$ROOT/.venv/bin/mutmut" run --max-children 1 "$@" 2>&1 | tee "$OUT/mutmut-run.log" | tail -n 40
+"$ROOT/.venv/bin/mutmut" results --all true > "$OUT/mutmut-results.txt" 2>&1 || \
+    "$ROOT/.venv/bin/mutmut" results > "$OUT/mutmut-results.txt" 2>&1 || true
+echo "mutation_py: results in $OUT/mutmut-results.txt"

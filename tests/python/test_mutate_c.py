@@ -1,0 +1,147 @@
+"""scripts/mutate_c.py (make mutation): its mutants are real, compilable edits, and a mutant that a
+test catches is reported killed, one the tests do not see survived, one that does not compile
+stillborn; the scratch copy gets its source back after each mutant."""
+
+from __future__ import annotations
+
+import importlib.util
+import random
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+SCRIPT = ROOT / "scripts" / "mutate_c.py"
+WARN = ["-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Wshadow", "-Wstrict-prototypes", "-Wundef",
+        "-Wdouble-promotion", "-Werror"]
+LIB_INC = ["-Ilib/assg/include"]
+INC = {"lib/assg/src/pid.c": LIB_INC,
+       "host_sim/src/eha_sensor.c": LIB_INC + ["-Ihost_sim/include"],
+       "firmware/app/ecu_bumpless.c": LIB_INC + ["-Ifirmware/app", "-Ifirmware/hal"]}
+OPS = ("ror", "lcr", "aor", "const", "sdl", "neg")
+PER_OP = 1  # mutants compiled per operator and file (drawn with a fixed seed): the test stays fast
+
+
+def _load():
+    spec = importlib.util.spec_from_file_location("mutate_c", SCRIPT)
+    assert spec is not None and spec.loader is not None
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules["mutate_c"] = mod
+    spec.loader.exec_module(mod)
+    return mod
+
+
+mc = _load()
+
+
+def _compiles(src: str, name: str, inc: list[str], tmp: Path, fixed: bool) -> subprocess.CompletedProcess[str]:
+    f = tmp / Path(name).name
+    f.write_text(src)
+    cmd = ["gcc", *WARN, "-O2", *inc, f"-I{Path(name).parent}", "-c", str(f), "-o", str(tmp / "m.o")] + (["-DASSG_FIXED=1"] if fixed else [])
+    return subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
+
+
+@pytest.mark.parametrize("path", sorted(INC))
+def test_every_operator_should_make_a_different_source_that_compiles(path, tmp_path):
+    src = (ROOT / path).read_text()
+    muts = mc.generate(path, src)
+    by_op = {op: [m for m in muts if m.op == op] for op in OPS}
+    present = [op for op in OPS if by_op[op]]
+    # every file has comparisons, conditions and statements (the other operators where it has what they change)
+    assert {"ror", "neg", "sdl"} <= set(present), present
+    rng = random.Random(7)
+    for op in present:
+        for m in rng.sample(by_op[op], min(PER_OP, len(by_op[op]))):
+            out = m.apply(src)
+            assert out != src, m.label()
+            assert src[m.start:m.end] == m.orig and out[m.start:m.start + len(m.repl)] == m.repl
+            for fixed in (False, True):
+                r = _compiles(out, path, INC[path], tmp_path, fixed)
+                assert r.returncode == 0, f"{m.label()} (fixed={fixed}) does not compile:\n{r.stderr}"
+
+
+def test_the_operators_should_mutate_what_they_name():
+    src = ("int f(int a, int b, float *p)\n{\n    int c = 0;\n    if (a < b && b != 3) {\n        c = a + b * 2;\n"
+           "    }\n    *p = 1.5f;\n    f2(c);\n    return c - 1;\n}\n")
+    muts = mc.generate("lib/assg/src/x.c", src)
+    got = {(m.op, m.orig, m.repl) for m in muts}
+    assert ("ror", "<", "<=") in got and ("ror", "!=", "==") in got
+    assert ("lcr", "a < b && b != 3", "(a < b || b != 3)") in got
+    assert ("aor", "+", "-") in got and ("aor", "*", "/") in got and ("aor", "-", "+") in got
+    assert ("const", "3", "4") in got and ("const", "3", "2") in got and ("const", "0", "1") in got
+    assert ("const", "1.5f", "1.53f") in got and ("const", "1.5f", "1.47f") in got
+    assert ("neg", "(a < b && b != 3)", "(!(a < b && b != 3))") in got
+    assert ("sdl", "c = a + b * 2;", "{ if (0) { c = a + b * 2; } }") in got
+    assert ("sdl", "f2(c);", "{ if (0) { f2(c); } }") in got and ("sdl", "*p = 1.5f;", "{ if (0) { *p = 1.5f; } }") in got
+    # not mutated: the declaration "float *p" (not a product), the declaration "int c = 0;" (not deleted)
+    assert not any(m.op == "aor" and m.line == 1 for m in muts)
+    assert not any(m.op == "sdl" and m.orig.startswith("int c") for m in muts)
+
+
+def test_comments_strings_and_preprocessor_lines_should_not_be_mutated():
+    src = ('#define N (1 + 2)\n#if N > 2 \\\n  && 1\n#endif\nint g(void)\n{\n    /* a < b + 1 */\n'
+           '    return puts("x < 1 + 2");\n}\n')
+    muts = mc.generate("lib/assg/src/y.c", src)
+    assert muts == [], [m.label() for m in muts]
+
+
+class _FakeScratch:
+    def __init__(self, d: Path):
+        self.dir = d
+
+
+MAKEFILE = """\
+build-gcc-float build-gcc-fixed:
+\tgcc -std=c99 -Wall -Werror -c lib/assg/src/sq.c -o sq.o
+test-gcc-float test-gcc-fixed: build-gcc-float
+\tgcc -std=c99 -Werror t.c sq.o -o t && ./t
+"""
+SQ = "int sq(int x)\n{\n    int y = x * x;\n    if (x < 0) {\n        y = y + 0;\n    }\n    return y;\n}\n"
+TEST = "#include <stdlib.h>\nint sq(int x);\nint main(void) { return sq(3) == 9 ? EXIT_SUCCESS : EXIT_FAILURE; }\n"
+
+
+def test_the_runner_should_tell_killed_survived_and_stillborn_and_restore_the_source(tmp_path):
+    (tmp_path / "lib/assg/src").mkdir(parents=True)
+    (tmp_path / "lib/assg/src/sq.c").write_text(SQ)
+    (tmp_path / "t.c").write_text(TEST)
+    (tmp_path / "Makefile").write_text(MAKEFILE)
+    muts = mc.generate("lib/assg/src/sq.c", SQ)
+    sc = _FakeScratch(tmp_path)
+
+    def pick(op, orig, repl):
+        return next(m for m in muts if (m.op, m.orig, m.repl) == (op, orig, repl))
+
+    log = tmp_path / "log"
+    assert mc.test_mutant(pick("aor", "*", "/"), sc, 60, log, full=False) == "killed"  # 3 / 3 = 1
+    # x < 0 never holds in the test, and y + 0 is y: nothing observable changes
+    assert mc.test_mutant(pick("ror", "<", "<="), sc, 60, log, full=False) == "survived"
+    still = mc.Mutant("lib/assg/src/sq.c", SQ.index("int y"), SQ.index("int y") + 3, "int int", "sdl", 3, "int")
+    assert mc.test_mutant(still, sc, 60, log, full=False) == "stillborn"
+    assert (tmp_path / "lib/assg/src/sq.c").read_text() == SQ
+
+
+LIB = ROOT / "build" / "gcc-float" / "libassg.a"
+
+
+@pytest.mark.needs_build(LIB, "build-gcc-float")
+def test_a_known_bug_in_the_pid_should_be_killed_by_its_unit_test(tmp_path):
+    """The PID's check of a negative kp at init, branches swapped: every valid config is refused,
+    and tests/unit/test_pid.c fails (its pid.c, mutated, linked ahead of the float library)."""
+    path = "lib/assg/src/pid.c"
+    src = (ROOT / path).read_text()
+    m = next(m for m in mc.generate(path, src) if m.op == "neg" and m.orig.startswith("(cfg->kp < ASSG_R(0.0)"))
+
+    def build_and_run(pid_src: str, tag: str) -> int:
+        f = tmp_path / f"pid_{tag}.c"
+        f.write_text(pid_src)
+        exe = tmp_path / f"test_pid_{tag}"
+        r = subprocess.run(["gcc", *WARN, "-O1", "-Ilib/assg/include", "-Ilib/assg/src", "-Itests/support",
+                            "tests/unit/test_pid.c", *map(str, sorted((ROOT / "tests/support").glob("*.c"))),
+                            str(f), str(LIB), "-lcmocka", "-lm", "-o", str(exe)], cwd=ROOT, capture_output=True, text=True)
+        assert r.returncode == 0, r.stderr
+        return subprocess.run([str(exe)], capture_output=True, text=True).returncode
+
+    assert build_and_run(src, "orig") == 0
+    assert build_and_run(m.apply(src), "mutant") != 0
