@@ -102,7 +102,8 @@ class Echo:
         return self.proc.poll() is None
 
     def stop(self) -> dict:
-        time.sleep(0.1)  # let it read the last datagrams (its own echoes)
+        # no sleep: on SIGTERM can_echo reads what is already queued (its own echoes, which came
+        # back with the replies the test has seen) before it prints its counters
         if self.proc.poll() is None:
             self.proc.send_signal(signal.SIGTERM)
         out, err = self.proc.communicate(timeout=10)

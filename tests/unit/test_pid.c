@@ -221,7 +221,6 @@ static void test_pid_step_should_clamp_the_integrator_at_both_limits(void **stat
     assg_pid_cfg_t c = base_cfg();
     assg_pid_info_t info;
     assg_real_t u;
-    double want = 0.0;
     int k;
     (void)state;
     c.kp = R(0.0);
@@ -230,15 +229,15 @@ static void test_pid_step_should_clamp_the_integrator_at_both_limits(void **stat
     c.i_max = R(5.0);
     assert_int_equal(assg_pid_init(&s, &c), ASSG_OK);
     for (k = 1; k <= 20; k++) {
+        const double want = (0.7 * k < 5.0) ? 0.7 * k : 5.0;
         assert_int_equal(assg_pid_step(&s, R(1.0), R(0.0), &u, &info), ASSG_OK);
-        want = (0.7 * k < 5.0) ? 0.7 * k : 5.0;
         assert_near(tr(info.i), want, 1e-4 * k + 2 * REAL_LSB);
         assert_near(tr(u), tr(info.i), 2 * REAL_LSB);
     }
     assert_near(tr(u), 5.0, 2 * REAL_LSB);
     for (k = 1; k <= 30; k++) {
+        const double want = (5.0 - 0.7 * k > -3.0) ? 5.0 - 0.7 * k : -3.0;
         assert_int_equal(assg_pid_step(&s, R(-1.0), R(0.0), &u, &info), ASSG_OK);
-        want = (5.0 - 0.7 * k > -3.0) ? 5.0 - 0.7 * k : -3.0;
         assert_near(tr(info.i), want, 1e-4 * (k + 20) + 2 * REAL_LSB);
     }
     assert_near(tr(u), -3.0, 2 * REAL_LSB);

@@ -14,6 +14,7 @@
  *   --send     send this frame once at start (candump syntax: 123#DEADBEEF)
  *   --count N  stop after N echoes; --timeout S stop after S seconds (default 60)
  *
+ * On SIGINT/SIGTERM it reads what is already queued (not echoed) before it prints its counters.
  * Prints "ready <spec>" when the transport is open, "echo ID#DATA -> ID#DATA" for
  * each echo (unless --quiet), and at the end one JSON line of the counters.
  * Exit 0, or 1 when the transport did not open (the reason on stderr), 2 for usage.
@@ -264,6 +265,18 @@ int main(int argc, char **argv)
         } else {
             const struct timespec ms = { 0, 1000000L }; /* poll at 1 kHz, as the ECU's tick */
             (void)nanosleep(&ms, NULL);
+        }
+    }
+    if (stop_requested) {
+        /* read what is already queued (its own echoes looped back, datagrams sent just before the
+         * signal) so that the counters printed cover them: a test stops the echo after it has seen
+         * the last reply, without sleeping (tests/python/test_can_udpmc_interop.py) */
+        unsigned k;
+        for (k = 0; k < 256u; k++) {
+            ecu_can_frame_t f;
+            if (can_port_recv(&port, &f) == ECU_HAL_ERR_EMPTY) {
+                break;
+            }
         }
     }
     (void)can_port_counters_json(&port.cnt, json, sizeof json);
