@@ -403,6 +403,9 @@ class Scratch:
                             ignore=shutil.ignore_patterns("test-logs", "check-logs", "fuzz-*", "arm", "stm32*"))
         if (ROOT / ".venv").exists():
             (self.dir / ".venv").symlink_to(ROOT / ".venv")
+        # a test lists the committed files with git ls-files: the copy gets an index of its own
+        subprocess.run(["git", "init", "-q"], cwd=self.dir, check=True)
+        subprocess.run(["git", "add", "-A"], cwd=self.dir, check=True)
 
     def stub_deps(self) -> None:
         """scripts/deps.sh checks the machine (packages, the venv), which no mutant changes, and

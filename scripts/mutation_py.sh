@@ -6,7 +6,9 @@
 #
 #   scripts/mutation_py.sh [MUTANT_NAME_PATTERN...]   e.g. 'assg_tools.report*'; default: all
 #
-# mutmut prints its summary; `mutmut results` lists the survivors, written to
+# Left out: test_every_committed_ini_file_follows_the_readers_rules (it lists the committed files
+# with git ls-files, and mutmut's copy mutants/ is no git work tree; it checks the INI files, not
+# tools/assg_tools). mutmut prints its summary; `mutmut results` lists the survivors, written to
 # build/mutation/mutmut-results.txt (make mutation puts the counts in results/mutation.md).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -15,6 +17,7 @@ OUT=$ROOT/build/mutation
 mkdir -p "$OUT"
 SCRATCH=$(mktemp -d /tmp/assg-mutmut-XXXXXX)
 trap 'rm -rf "$SCRATCH"' EXIT
+trap 'exit 130' INT TERM   # so that the EXIT trap removes the copy on Ctrl-C and kill too
 
 # the sources, tracked and untracked but not ignored, and build/ with its time stamps
 git ls-files -z -co --exclude-standard | xargs -0 cp --parents -a -t "$SCRATCH" 2>/dev/null || true
@@ -30,6 +33,7 @@ paths_to_mutate = tools/assg_tools/
 source_paths = tools/
 tests_dir = tests/python/
 pytest_add_cli_args = -m "not slow" -p no:cacheprovider -q
+    --deselect tests/python/test_tools_outputs_true.py::test_every_committed_ini_file_follows_the_readers_rules
 also_copy =
 $also
     tools/pyproject.toml
