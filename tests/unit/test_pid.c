@@ -74,7 +74,12 @@ static void test_pid_step_should_refuse_an_uninitialised_instance(void **state)
     memset(&s, 0, sizeof s);
     assert_int_equal(assg_pid_step(&s, R(1.0), R(0.0), &u, NULL), ASSG_ERR_STATE);
     assert_near(tr(u), 0.0, 0.0);
+    u = R(7.0);
     assert_int_equal(assg_pid_step(NULL, R(1.0), R(0.0), &u, NULL), ASSG_ERR_NULL);
+    assert_near(tr(u), 0.0, 0.0); /* the output is set even so */
+    u = R(7.0);
+    assert_int_equal(assg__pid_step_gains(NULL, R(1.0), R(0.0), R(1.0), R(1.0), R(1.0), &u, NULL), ASSG_ERR_NULL);
+    assert_near(tr(u), 0.0, 0.0);
     assert_int_equal(assg_pid_step(&s, R(1.0), R(0.0), NULL, NULL), ASSG_ERR_NULL);
     assert_int_equal(assg_pid_reset(NULL), ASSG_ERR_NULL);
     assert_int_equal(assg_pid_reset(&s), ASSG_ERR_STATE);
@@ -265,12 +270,16 @@ static void test_pid_step_should_reject_bad_measurements_and_keep_its_state(void
         assert_int_equal(assg_pid_step(&a, R(5.0), y, &ua, NULL), ASSG_OK);
         assert_int_equal(assg_pid_step(&b, R(5.0), y, &ub, NULL), ASSG_OK);
         if (k == 10) {
+            /* ub is set to something else first, so that the safe output is seen being written */
 #if !ASSG_FIXED
+            ub = R(77.0);
             assert_int_equal(assg_pid_step(&b, R(5.0), NAN, &ub, NULL), ASSG_ERR_NONFINITE);
             assert_near(tr(ub), 10.0, 0.0);
+            ub = R(77.0);
             assert_int_equal(assg_pid_step(&b, INFINITY, y, &ub, NULL), ASSG_ERR_NONFINITE);
             assert_near(tr(ub), 10.0, 0.0);
 #endif
+            ub = R(77.0);
             assert_int_equal(assg_pid_step(&b, R(5.0), R(2000.0), &ub, NULL), ASSG_ERR_RANGE);
             assert_near(tr(ub), 10.0, 0.0);
             assert_int_equal(assg_pid_step(&b, R(5.0), R(-1000.5), &ub, NULL), ASSG_ERR_RANGE);
@@ -302,6 +311,70 @@ static void test_pid_set_gains_should_not_make_the_output_jump(void **state)
     assert_int_equal(assg_pid_step(&s, R(1.0), R(1.0), &u1, NULL), ASSG_OK); /* e = 0 */
     assert_near(tr(u1), tr(u0), 2 * REAL_LSB);
     assert_int_equal(assg_pid_set_gains(&s, R(-1.0), R(0.0), R(0.0)), ASSG_ERR_ARG);
+}
+
+/* A failed init leaves the instance unusable, even one that was valid before. */
+static void test_pid_init_should_leave_an_instance_unusable_when_it_fails(void **state)
+{
+    assg_pid_t s;
+    assg_pid_cfg_t c = base_cfg();
+    assg_real_t u;
+    (void)state;
+    assert_int_equal(assg_pid_init(&s, &c), ASSG_OK);
+    c.kp = R(-1.0);
+    assert_int_equal(assg_pid_init(&s, &c), ASSG_ERR_CONFIG);
+    assert_int_equal(assg_pid_step(&s, R(1.0), R(0.0), &u, NULL), ASSG_ERR_STATE);
+    assert_int_equal(assg_pid_reset(&s), ASSG_ERR_STATE);
+}
+
+/* reset empties the integrator and the derivative's memory: the next steps are a fresh instance's. */
+static void test_pid_reset_should_restart_like_a_fresh_instance(void **state)
+{
+    assg_pid_t a, b;
+    assg_pid_cfg_t c = base_cfg();
+    assg_real_t ua, ub;
+    int k;
+    (void)state;
+    c.ki = R(20.0);
+    c.kd = R(0.05);
+    assert_int_equal(assg_pid_init(&a, &c), ASSG_OK);
+    assert_int_equal(assg_pid_init(&b, &c), ASSG_OK);
+    for (k = 0; k < 30; k++) {
+        assert_int_equal(assg_pid_step(&a, R(2.0), R(0.02 * k), &ua, NULL), ASSG_OK);
+    }
+    assert_int_equal(assg_pid_reset(&a), ASSG_OK);
+    for (k = 0; k < 5; k++) {
+        assert_int_equal(assg_pid_step(&a, R(1.0), R(0.1 * k), &ua, NULL), ASSG_OK);
+        assert_int_equal(assg_pid_step(&b, R(1.0), R(0.1 * k), &ub, NULL), ASSG_OK);
+        assert_true(ua == ub);
+    }
+}
+
+/* The telemetry of a step: e, de, the terms and the output, against values worked out by hand
+ * (kp = 2, kd = 0.1, d_tau = 0, d_ref_weight = 0: de is -dy/dt). */
+static void test_pid_step_should_report_its_terms(void **state)
+{
+    assg_pid_t s;
+    assg_pid_cfg_t c = base_cfg();
+    assg_pid_info_t in;
+    assg_real_t u;
+    (void)state;
+    c.kd = R(0.1);
+    assert_int_equal(assg_pid_init(&s, &c), ASSG_OK);
+    assert_int_equal(assg_pid_step(&s, R(3.0), R(1.0), &u, &in), ASSG_OK);
+    assert_near(tr(in.e), 2.0, 2 * REAL_LSB);
+    assert_near(tr(in.de), 0.0, 0.0); /* no kick on the first sample */
+    assert_near(tr(in.p), 4.0, 2 * REAL_LSB);
+    assert_near(tr(in.u), 4.0, 2 * REAL_LSB);
+    assert_true(in.u == u);
+    assert_int_equal(assg_pid_step(&s, R(3.0), R(1.5), &u, &in), ASSG_OK);
+    assert_near(tr(in.e), 1.5, 2 * REAL_LSB);
+    assert_near(tr(in.de), -50.0, 1e-3);       /* -(1.5 - 1.0) / 0.01 */
+    assert_near(tr(in.p), 3.0, 2 * REAL_LSB);
+    assert_near(tr(in.d), -5.0, 1e-3);
+    assert_near(tr(in.u_raw), -2.0, 1e-3);
+    assert_near(tr(in.u), -2.0, 1e-3);
+    assert_true(in.u == u);
 }
 
 /* The output of one step with e = 1 (r = 1, y = 0) and de = 0 after set_gains, compared with a
@@ -550,6 +623,9 @@ int main(void)
         cmocka_unit_test(test_pid_step_should_reject_bad_measurements_and_keep_its_state),
         cmocka_unit_test(test_pid_set_gains_should_not_make_the_output_jump),
         cmocka_unit_test(test_pid_set_gains_should_take_each_new_gain),
+        cmocka_unit_test(test_pid_init_should_leave_an_instance_unusable_when_it_fails),
+        cmocka_unit_test(test_pid_reset_should_restart_like_a_fresh_instance),
+        cmocka_unit_test(test_pid_step_should_report_its_terms),
         cmocka_unit_test(test_pid_set_gains_should_refuse_bad_gains_and_keep_the_old_ones),
 #if !ASSG_FIXED
         cmocka_unit_test(test_pid_init_should_refuse_exactly_what_leaves_the_envelope),
