@@ -7,8 +7,9 @@ A mutant is one small edit of one C source file, made by one of these operators:
   lcr     logical connector swapped: && ||, || &&
   aor     binary arithmetic operator swapped: + -, - +, * /, / *
   const   numeric literal: an integer +1 and -1; a non-zero real x(1 + 2 %) and x(1 - 2 %)
-  sdl     statement deleted: an expression statement (assignment, call, ++/--) S; becomes
-          { if (0) { S; } } (it never runs, and what it names stays used, so that it compiles)
+  sdl     statement deleted: an expression statement (a store through s->x, *p or a[i], a call,
+          ++/--, x op= y) S; becomes { if (0) { S; } } (it never runs, and what it names stays
+          used, so that it compiles); "x = ...;" to a plain variable is left alone
   neg     branches swapped: if (c) becomes if (!(c)) (the then- and the else-branch trade places)
 
 Every mutant is applied alone, in a scratch copy of the tree (the working tree is never
@@ -293,6 +294,10 @@ def _statements(path: str, src: str, toks: list[Tok]) -> list[Mutant]:
             continue  # a declaration
         if _is_type_name(t) or (nxt is not None and nxt.text == ":"):
             continue  # a declaration or a label
+        if t.kind == "ident" and nxt is not None and nxt.text == "=":
+            continue  # "x = ...;" to a plain variable: without it x is read uninitialised (not a bug
+            # that a test can see, and -Werror=maybe-uninitialized rejects most): stores through
+            # s->x, *p, a[i] and calls are deleted
         # the statement ends at the next ';' at this paren depth
         j, p = i, 0
         while j < len(toks):
@@ -420,14 +425,21 @@ class Scratch:
             shutil.rmtree(self.dir, ignore_errors=True)
 
 
+_RUNNING: set[subprocess.Popen] = set()  # the make commands running now (killed on an interrupt)
+_STOPPING = False
+
+
 def run(cmd: list[str], cwd: Path, timeout: float, log: Path) -> str:
-    """'ok', 'fail' or 'timeout'. The command runs in its own process group, killed whole on a
-    timeout or an interrupt."""
+    """'ok', 'fail', 'timeout' or 'interrupted'. The command runs in its own process group,
+    killed whole on a timeout or an interrupt."""
+    if _STOPPING:
+        return "interrupted"
     with open(log, "ab") as lf:
         lf.write(("\n$ " + " ".join(cmd) + "\n").encode())
         lf.flush()
         p = subprocess.Popen(cmd, cwd=cwd, stdout=lf, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
                              start_new_session=True)
+        _RUNNING.add(p)
         try:
             rc = p.wait(timeout=timeout)
         except subprocess.TimeoutExpired:
@@ -438,7 +450,21 @@ def run(cmd: list[str], cwd: Path, timeout: float, log: Path) -> str:
             os.killpg(p.pid, signal.SIGKILL)
             p.wait()
             raise
+        finally:
+            _RUNNING.discard(p)
+    if _STOPPING:
+        return "interrupted"
     return "ok" if rc == 0 else "fail"
+
+
+def _kill_running() -> None:
+    global _STOPPING
+    _STOPPING = True
+    for p in list(_RUNNING):
+        try:
+            os.killpg(p.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
 
 
 def make(targets: list[str]) -> list[str]:
@@ -460,17 +486,17 @@ def test_mutant(m: Mutant, sc: Scratch, timeout: float, log: Path, full: bool = 
         f.write_text(m.apply(orig))
         touch_newer(f)
         r = run(make(build), sc.dir, timeout, log)
+        if r in ("timeout", "interrupted"):
+            return r
         if r == "fail":
             return "stillborn"
-        if r == "timeout":
-            return "timeout"
         r = run(make(quick), sc.dir, timeout, log)
         if r != "ok":
-            return "killed" if r == "fail" else "timeout"
+            return {"fail": "killed", "timeout": "timeout", "interrupted": "interrupted"}[r]
         if not full:
             return "survived"
         r = run(make(["check"]), sc.dir, timeout, log)
-        return {"ok": "survived", "fail": "killed-full", "timeout": "timeout"}[r]
+        return {"ok": "survived", "fail": "killed-full", "timeout": "timeout", "interrupted": "interrupted"}[r]
     finally:
         f.write_text(orig)
         touch_newer(f)
@@ -639,11 +665,19 @@ def main(argv: list[str]) -> int:
             print(f"[{idx + 1}/{len(chosen)}] {r:11s} {m.label()}", flush=True)
             return m, r
 
-        with ThreadPoolExecutor(max_workers=a.jobs) as ex:
+        ex = ThreadPoolExecutor(max_workers=a.jobs)
+        try:
             for res in ex.map(one, enumerate(chosen)):
-                results.append(res)
+                if res[1] != "interrupted":
+                    results.append(res)
+        except KeyboardInterrupt:
+            _kill_running()  # the make of each running mutant, at once; the rest never starts
+            ex.shutdown(wait=True, cancel_futures=True)
+            raise
+        ex.shutdown(wait=True)
     except KeyboardInterrupt:
-        print("mutate_c: interrupted; the working tree was never written", file=sys.stderr)
+        print("mutate_c: interrupted; the working tree was never written (the mutants done so far are "
+              "reported)", file=sys.stderr)
     finally:
         for sc in all_sc:
             sc.close()

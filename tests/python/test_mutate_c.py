@@ -5,7 +5,6 @@ stillborn; the scratch copy gets its source back after each mutant."""
 from __future__ import annotations
 
 import importlib.util
-import random
 import subprocess
 import sys
 from pathlib import Path
@@ -16,12 +15,38 @@ ROOT = Path(__file__).resolve().parents[2]
 SCRIPT = ROOT / "scripts" / "mutate_c.py"
 WARN = ["-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Wshadow", "-Wstrict-prototypes", "-Wundef",
         "-Wdouble-promotion", "-Werror"]
-LIB_INC = ["-Ilib/assg/include"]
-INC = {"lib/assg/src/pid.c": LIB_INC,
-       "host_sim/src/eha_sensor.c": LIB_INC + ["-Ihost_sim/include"],
-       "firmware/app/ecu_bumpless.c": LIB_INC + ["-Ifirmware/app", "-Ifirmware/hal"]}
 OPS = ("ror", "lcr", "aor", "const", "sdl", "neg")
-PER_OP = 1  # mutants compiled per operator and file (drawn with a fixed seed): the test stays fast
+# A source of the project's shape written for this test, not one of the sources under mutation: a
+# run of make mutation mutates those, and a test whose mutants moved with them would fail on (and
+# so "kill") mutants that no behaviour test sees.
+SAMPLE_C = """\
+#include <stddef.h>
+#include "assg/status.h"
+
+typedef struct { float k, lo, hi, acc; unsigned n; } t_ctl;
+
+int t_step(t_ctl *c, float r, float y, float *u)
+{
+    float e, v;
+    if (c == NULL || u == NULL) {
+        return ASSG_ERR_NULL;
+    }
+    e = r - y;
+    c->acc = c->acc + 0.5f * e;
+    c->n++;
+    if (c->acc > c->hi) {
+        c->acc = c->hi;
+    } else if (c->acc < c->lo && e <= 0.0f) {
+        c->acc = c->lo;
+    }
+    v = c->k * e + c->acc / 2.0f;
+    if (v >= 100.0f || c->n == 3u) {
+        v = 100.0f;
+    }
+    *u = v;
+    return (c->n != 0u) ? ASSG_OK : ASSG_ERR_STATE;
+}
+"""
 
 
 def _load():
@@ -36,30 +61,25 @@ def _load():
 mc = _load()
 
 
-def _compiles(src: str, name: str, inc: list[str], tmp: Path, fixed: bool) -> subprocess.CompletedProcess[str]:
-    f = tmp / Path(name).name
+def _compiles(src: str, tmp: Path, fixed: bool) -> subprocess.CompletedProcess[str]:
+    f = tmp / "sample.c"
     f.write_text(src)
-    cmd = ["gcc", *WARN, "-O2", *inc, f"-I{Path(name).parent}", "-c", str(f), "-o", str(tmp / "m.o")] + (["-DASSG_FIXED=1"] if fixed else [])
+    cmd = ["gcc", *WARN, "-O2", "-Ilib/assg/include", "-c", str(f), "-o", str(tmp / "m.o")] + \
+        (["-DASSG_FIXED=1"] if fixed else [])
     return subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
 
 
-@pytest.mark.parametrize("path", sorted(INC))
-def test_every_operator_should_make_a_different_source_that_compiles(path, tmp_path):
-    src = (ROOT / path).read_text()
-    muts = mc.generate(path, src)
-    by_op = {op: [m for m in muts if m.op == op] for op in OPS}
-    present = [op for op in OPS if by_op[op]]
-    # every file has comparisons, conditions and statements (the other operators where it has what they change)
-    assert {"ror", "neg", "sdl"} <= set(present), present
-    rng = random.Random(7)
-    for op in present:
-        for m in rng.sample(by_op[op], min(PER_OP, len(by_op[op]))):
-            out = m.apply(src)
-            assert out != src, m.label()
-            assert src[m.start:m.end] == m.orig and out[m.start:m.start + len(m.repl)] == m.repl
-            for fixed in (False, True):
-                r = _compiles(out, path, INC[path], tmp_path, fixed)
-                assert r.returncode == 0, f"{m.label()} (fixed={fixed}) does not compile:\n{r.stderr}"
+def test_every_mutant_of_each_operator_should_be_a_different_source_that_compiles(tmp_path):
+    src = SAMPLE_C
+    assert _compiles(src, tmp_path, False).returncode == 0
+    muts = mc.generate("lib/assg/src/sample.c", src)
+    assert {m.op for m in muts} == set(OPS)
+    for m in muts:
+        out = m.apply(src)
+        assert out != src, m.label()
+        assert src[m.start:m.end] == m.orig and out[m.start:m.start + len(m.repl)] == m.repl
+        r = _compiles(out, tmp_path, False)
+        assert r.returncode == 0, f"{m.label()} does not compile:\n{r.stderr}"
 
 
 def test_the_operators_should_mutate_what_they_name():
@@ -73,7 +93,7 @@ def test_the_operators_should_mutate_what_they_name():
     assert ("const", "3", "4") in got and ("const", "3", "2") in got and ("const", "0", "1") in got
     assert ("const", "1.5f", "1.53f") in got and ("const", "1.5f", "1.47f") in got
     assert ("neg", "(a < b && b != 3)", "(!(a < b && b != 3))") in got
-    assert ("sdl", "c = a + b * 2;", "{ if (0) { c = a + b * 2; } }") in got
+    assert not any(m.op == "sdl" and m.orig.startswith("c = ") for m in muts)  # a plain variable's value
     assert ("sdl", "f2(c);", "{ if (0) { f2(c); } }") in got and ("sdl", "*p = 1.5f;", "{ if (0) { *p = 1.5f; } }") in got
     # not mutated: the declaration "float *p" (not a product), the declaration "int c = 0;" (not deleted)
     assert not any(m.op == "aor" and m.line == 1 for m in muts)
@@ -130,7 +150,9 @@ def test_a_known_bug_in_the_pid_should_be_killed_by_its_unit_test(tmp_path):
     """The PID's check of a negative kp at init, branches swapped: every valid config is refused,
     and tests/unit/test_pid.c fails (its pid.c, mutated, linked ahead of the float library)."""
     path = "lib/assg/src/pid.c"
-    src = (ROOT / path).read_text()
+    # the version in git's index, not the file: make mutation mutates the file (in its scratch copy,
+    # whose index holds the unmutated sources), and this test must not move with it
+    src = subprocess.run(["git", "show", f":{path}"], cwd=ROOT, capture_output=True, text=True, check=True).stdout
     m = next(m for m in mc.generate(path, src) if m.op == "neg" and m.orig.startswith("(cfg->kp < ASSG_R(0.0)"))
 
     def build_and_run(pid_src: str, tag: str) -> int:
