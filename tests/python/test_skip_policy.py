@@ -8,6 +8,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[2]
 CONFTEST = (f"import sys\nsys.path.insert(0, {str(ROOT / 'tests')!r})\n"
             "from skip_policy import pytest_runtest_logreport, pytest_sessionfinish  # noqa: F401\n")
@@ -38,3 +40,11 @@ def test_the_vcan_tests_outside_their_vm_should_be_the_allowed_skip():
     r = _pytest(ROOT, "tests/vcan")
     assert r.returncode == 0, r.stdout + r.stderr
     assert "skipped" in r.stdout and "SKIP POLICY" not in r.stdout
+
+
+def test_a_host_without_multicast_should_fail_the_bus_tests_not_skip_them(monkeypatch, request):
+    import conftest  # tests/python/conftest.py
+
+    monkeypatch.setattr(conftest, "multicast_ok", lambda: False)
+    with pytest.raises(pytest.fail.Exception, match="IPv4 multicast is not available on this host"):
+        request.getfixturevalue("mcast_addr")
