@@ -518,12 +518,20 @@ def load_equivalent() -> dict[str, str]:
     return eq
 
 
-def write_report(out: Path, argv: list[str], results: list[tuple[Mutant, str]], population: dict[str, int],
-                 srcs: dict[str, str]) -> None:
-    eq = load_equivalent()
+_TREE: tuple[str, str] = ("", "")  # the commit the scratch copies were made from, and its uncommitted changes
+
+
+def _tree_state() -> tuple[str, str]:
     rev = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True).stdout.strip()
     dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=ROOT,
                            capture_output=True, text=True).stdout.strip()
+    return rev, dirty
+
+
+def write_report(out: Path, argv: list[str], results: list[tuple[Mutant, str]], population: dict[str, int],
+                 srcs: dict[str, str]) -> None:
+    eq = load_equivalent()
+    rev, dirty = _TREE
     lines = ["## C mutants (scripts/mutate_c.py)", "",
              f"Command: `{' '.join(argv)}` on commit {rev}{' (with uncommitted changes)' if dirty else ''}.", "",
              "Kill criterion: `make check` fails. Score = killed / (killed + survived), equivalent survivors "
@@ -640,6 +648,8 @@ def main(argv: list[str]) -> int:
         print(f"mutate_c: this machine misses what make check needs (run `make deps`):\n{deps.stdout}{deps.stderr}",
               file=sys.stderr)
         return 2
+    global _TREE
+    _TREE = _tree_state()
     try:
         for k in range(a.jobs):
             sc = Scratch(a.keep)
