@@ -135,6 +135,24 @@ if [ -n "$failed" ]; then
     fi
 fi
 
+# make test's virtual ECU tests join IPv4 multicast groups (python-can's udp_multicast); they fail, not skip,
+# on a host without a route for 224.0.0.0/4 (docs/testing.md). Such a host gets one on the loopback, until
+# the next boot: the groups are only used between processes of this host.
+mcast_ok() {
+    python3 -c 'import socket; s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM); s.setsockopt(socket.IPPROTO_IP, socket.IP_ADD_MEMBERSHIP, socket.inet_aton("239.74.163.2") + socket.inet_aton("0.0.0.0"))' 2>/dev/null
+}
+if ! mcast_ok; then
+    if [ "$CHECK_ONLY" = 1 ]; then
+        echo "deps: no IPv4 multicast route (the virtual ECU tests need one: ip route add 224.0.0.0/4 dev lo)"
+        exit 1
+    fi
+    SUDO=""
+    [ "$(id -u)" = 0 ] || SUDO="sudo"
+    echo "deps: no IPv4 multicast route: ip route add 224.0.0.0/4 dev lo (until the next boot)"
+    $SUDO ip route add 224.0.0.0/4 dev lo || { echo "deps: could not add the multicast route" >&2; exit 1; }
+    mcast_ok || { echo "deps: IPv4 multicast still unavailable after adding the route" >&2; exit 1; }
+fi
+
 if [ ! -f .venv/.stamp ] || [ requirements.txt -nt .venv/.stamp ] || [ tools/pyproject.toml -nt .venv/.stamp ]; then
     if [ "$CHECK_ONLY" = 1 ]; then echo "deps: the venv .venv is missing or older than requirements.txt"; exit 1; fi
     echo "deps: creating the Python venv .venv from requirements.txt"
