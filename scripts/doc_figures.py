@@ -108,7 +108,8 @@ def problems(files: list[Path] | None = None) -> list[str]:
                     break
         bare = INCLUDE.sub("", FIG.sub("", text))
         for line in bare.splitlines():
-            for n in re.findall(r"\d[\d \u202f,]*\.\d+", line):
+            # a number of its own: not a part of a dotted one such as an IPv4 address (239.74.163.2)
+            for n in re.findall(r"(?<!\d)(?<!\d\.)\d[\d \u202f,]*\.\d+(?!\.?\d)", line):
                 k = re.sub(r"[ \u202f,]", "", n)
                 if k in guarded:
                     out.append(f"{rel}: the figure {n.strip()} of {' or '.join(GUARDED)} is copied unmarked "

@@ -173,6 +173,19 @@ def test_the_figure_check_fails_on_a_copied_figure(tmp_path):
         assert any(what in b for b in bad), (what, bad)
 
 
+def test_the_figure_check_leaves_a_dotted_number_alone(tmp_path):
+    """A guarded figure inside a dotted number (an IPv4 group such as 239.74.163.2 when a figure is 163.2) is
+    not a copied figure; the same figure standing alone at the end of a sentence still is."""
+    sys.path.insert(0, str(ROOT / "scripts"))
+    import doc_figures
+    fig = sorted(doc_figures.guarded_figures())[0]
+    page = tmp_path / "page.md"
+    page.write_text(f"assg-ctl -c 239.74.{fig} status, 10.{fig}.7 and 1.{fig}\n")
+    assert doc_figures.problems([page]) == []
+    page.write_text(f"it costs {fig}.\n")
+    assert len(doc_figures.problems([page])) == 1
+
+
 def test_make_help_lists_every_target_the_guide_names():
     names = set()
     for p in PAGES:
