@@ -224,12 +224,7 @@ int fz_init(int ctl, const fz_cfg_t *c)
     case FZ_FPID: {
         assg_fpid_cfg_t f;
         memset(&f, 0, sizeof f);
-        f.pid.loop = loop_cfg(c);
-        f.pid.kp = rv(c->kp);
-        f.pid.ki = rv(c->ki);
-        f.pid.kd = rv(c->kd);
-        f.pid.i_min = rv(c->i_min);
-        f.pid.i_max = rv(c->i_max);
+        f.pid = pid_cfg(c);
         f.e_scale = rv(c->e_scale);
         f.de_scale = rv(c->de_scale);
         f.dkp_max = rv(c->dk[0]);
@@ -283,12 +278,7 @@ int fz_init(int ctl, const fz_cfg_t *c)
     case FZ_SMITHPID: {
         assg_smithpid_cfg_t p;
         memset(&p, 0, sizeof p);
-        p.pid.loop = loop_cfg(c);
-        p.pid.kp = rv(c->kp);
-        p.pid.ki = rv(c->ki);
-        p.pid.kd = rv(c->kd);
-        p.pid.i_min = rv(c->i_min);
-        p.pid.i_max = rv(c->i_max);
+        p.pid = pid_cfg(c);
         p.kv = rv(c->kv);
         p.tau_m = rv(c->tau_m);
         p.t_f = rv(c->t_f);
