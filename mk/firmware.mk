@@ -41,6 +41,7 @@ FW_CMN_INC  := -Ifirmware/port/common -Ihost_sim/include
 FW_PORT     := firmware/port/mps2_an386
 FW_PORT_HDR := $(wildcard $(FW_PORT)/*.h)
 FW_INI      := params/ctl_pid.ini params/ctl_fpid.ini params/ctl_smcpid.ini params/ctl_assg.ini \
+               params/ctl_pid_ff.ini params/ctl_assg_ff.ini params/ctl_adrc.ini params/ctl_smithpid.ini \
                scenarios/sine.ini scenarios/trapezoid.ini
 
 # ---- generated sources --------------------------------------------------------

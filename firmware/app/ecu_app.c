@@ -109,16 +109,7 @@ static int app_ok(const ecu_app_t *a)
 
 static const ecu_p_loop_t *active_loop(const ecu_app_t *a)
 {
-    switch (a->params.task.controller) {
-    case ECU_CTL_PID:
-        return &a->params.pid.loop;
-    case ECU_CTL_FPID:
-        return &a->params.fpid.pid.loop;
-    case ECU_CTL_SMCPID:
-        return &a->params.smcpid.loop;
-    default:
-        return &a->params.assg.smc.loop;
-    }
+    return ecu_params_ctl_loop(&a->params);
 }
 
 /* the output check: x finite and within +-lim */
@@ -655,6 +646,7 @@ static void run_step(ecu_app_t *a)
 {
     uint16_t f = ECU_FAULT_NONE;
     assg_real_t u;
+    assg_real_t rd = ASSG_R(0.0), rdd = ASSG_R(0.0);
     assg_sat_t nsat = 0;
     const ecu_p_loop_t *loop = active_loop(a);
     if (a->inbox.ref_pending) {
@@ -663,9 +655,12 @@ static void run_step(ecu_app_t *a)
         a->inbox.ref_pending = 0u;
     }
     (void)ecu_ref_step(&a->ref, &a->inbox.stream, &a->r);
+    if (ecu_ctl_uses_derivatives(a->ctl.kind)) {
+        (void)ecu_ref_derivatives(&a->ref, &rd, &rdd); /* initialised by ecu_ref_start: cannot fail */
+    }
     /* the internals only when this tick sends them (every can.telem_ctl_ms), not every step */
-    if (ecu_ctl_step_info(&a->ctl, a->r, a->y, &u, ecu_proto_internals_due(&a->proto, a->hal) ? &a->ctl_info : NULL) !=
-        ECU_OK) {
+    if (ecu_ctl_step_info(&a->ctl, a->r, rd, rdd, a->y, &u,
+                          ecu_proto_internals_due(&a->proto, a->hal) ? &a->ctl_info : NULL) != ECU_OK) {
         a->diag.ctl_errors++;
         enter_fault(a, ECU_FAULT_CONTROLLER);
         return;

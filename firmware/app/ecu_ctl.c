@@ -40,6 +40,30 @@ int ecu_ctl_init(ecu_ctl_t *c, uint32_t kind, const ecu_params_t *p)
         st = assg_ctrl_init(&c->u.assg, &cfg);
         break;
     }
+    case ECU_CTL_PID_FF: {
+        assg_pid_ff_cfg_t cfg;
+        (void)ecu_ctl_pid_ff_cfg(&p->pid_ff, p->task.period_us, &cfg);
+        st = assg_pid_ff_init(&c->u.pid_ff, &cfg);
+        break;
+    }
+    case ECU_CTL_ASSG_FF: {
+        assg_ff_cfg_t cfg;
+        (void)ecu_ctl_assg_ff_cfg(&p->assg_ff, p->task.period_us, &cfg);
+        st = assg_ff_init(&c->u.assg_ff, &cfg);
+        break;
+    }
+    case ECU_CTL_ADRC: {
+        assg_adrc_cfg_t cfg;
+        (void)ecu_ctl_adrc_cfg(&p->adrc, p->task.period_us, &cfg);
+        st = assg_adrc_init(&c->u.adrc, &cfg);
+        break;
+    }
+    case ECU_CTL_SMITHPID: {
+        assg_smithpid_cfg_t cfg;
+        (void)ecu_ctl_smithpid_cfg(&p->smithpid, p->task.period_us, &cfg);
+        st = assg_smithpid_init(&c->u.smith, &cfg);
+        break;
+    }
     default:
         return ECU_ERR_ARG;
     }
@@ -70,19 +94,60 @@ int ecu_ctl_reset(ecu_ctl_t *c)
     case ECU_CTL_SMCPID:
         st = assg_smcpid_reset(&c->u.smc);
         break;
-    default:
+    case ECU_CTL_ASSG:
         st = assg_ctrl_reset(&c->u.assg);
+        break;
+    case ECU_CTL_PID_FF:
+        st = assg_pid_ff_reset(&c->u.pid_ff);
+        break;
+    case ECU_CTL_ASSG_FF:
+        st = assg_ff_reset(&c->u.assg_ff);
+        break;
+    case ECU_CTL_ADRC:
+        st = assg_adrc_reset(&c->u.adrc);
+        break;
+    default:
+        st = assg_smithpid_reset(&c->u.smith);
         break;
     }
     return (st == ASSG_OK) ? ECU_OK : ECU_CTL_LIB_ERR(st);
 }
 
-int ecu_ctl_step(ecu_ctl_t *c, assg_real_t r, assg_real_t y, assg_real_t *u)
+int ecu_ctl_uses_derivatives(uint32_t kind)
 {
-    return ecu_ctl_step_info(c, r, y, u, NULL);
+    return (kind == ECU_CTL_PID_FF || kind == ECU_CTL_ASSG_FF || kind == ECU_CTL_ADRC) ? 1 : 0;
 }
 
-int ecu_ctl_step_info(ecu_ctl_t *c, assg_real_t r, assg_real_t y, assg_real_t *u, ecu_ctl_info_t *info)
+int ecu_ctl_step(ecu_ctl_t *c, assg_real_t r, assg_real_t rd, assg_real_t rdd, assg_real_t y, assg_real_t *u)
+{
+    return ecu_ctl_step_info(c, r, rd, rdd, y, u, NULL);
+}
+
+/* the step without internals */
+static int step_plain(ecu_ctl_t *c, assg_real_t r, assg_real_t rd, assg_real_t rdd, assg_real_t y, assg_real_t *u)
+{
+    switch (c->kind) {
+    case ECU_CTL_PID:
+        return assg_pid_step(&c->u.pid, r, y, u, NULL);
+    case ECU_CTL_FPID:
+        return assg_fpid_step(&c->u.fpid, r, y, u, NULL);
+    case ECU_CTL_SMCPID:
+        return assg_smcpid_step(&c->u.smc, r, y, u, NULL);
+    case ECU_CTL_ASSG:
+        return assg_ctrl_step(&c->u.assg, r, y, u, NULL);
+    case ECU_CTL_PID_FF:
+        return assg_pid_ff_step(&c->u.pid_ff, r, rd, rdd, y, u, NULL);
+    case ECU_CTL_ASSG_FF:
+        return assg_ff_step(&c->u.assg_ff, r, rd, rdd, y, u, NULL);
+    case ECU_CTL_ADRC:
+        return assg_adrc_step(&c->u.adrc, r, rd, rdd, y, u, NULL);
+    default:
+        return assg_smithpid_step(&c->u.smith, r, y, u, NULL);
+    }
+}
+
+int ecu_ctl_step_info(ecu_ctl_t *c, assg_real_t r, assg_real_t rd, assg_real_t rdd, assg_real_t y, assg_real_t *u,
+                      ecu_ctl_info_t *info)
 {
     int st;
     if (c == NULL || u == NULL) {
@@ -93,20 +158,7 @@ int ecu_ctl_step_info(ecu_ctl_t *c, assg_real_t r, assg_real_t y, assg_real_t *u
         return ECU_ERR_STATE;
     }
     if (info == NULL) {
-        switch (c->kind) {
-        case ECU_CTL_PID:
-            st = assg_pid_step(&c->u.pid, r, y, u, NULL);
-            break;
-        case ECU_CTL_FPID:
-            st = assg_fpid_step(&c->u.fpid, r, y, u, NULL);
-            break;
-        case ECU_CTL_SMCPID:
-            st = assg_smcpid_step(&c->u.smc, r, y, u, NULL);
-            break;
-        default:
-            st = assg_ctrl_step(&c->u.assg, r, y, u, NULL);
-            break;
-        }
+        st = step_plain(c, r, rd, rdd, y, u);
         return (st == ASSG_OK) ? ECU_OK : ECU_CTL_LIB_ERR(st);
     }
     info->s = ASSG_R(0.0);
@@ -138,7 +190,7 @@ int ecu_ctl_step_info(ecu_ctl_t *c, assg_real_t r, assg_real_t y, assg_real_t *u
         info->s = in.s;
         break;
     }
-    default: {
+    case ECU_CTL_ASSG: {
         assg_ctrl_info_t in;
         st = assg_ctrl_step(&c->u.assg, r, y, u, &in);
         info->kp = in.aspid.smc.kp;
@@ -147,6 +199,43 @@ int ecu_ctl_step_info(ecu_ctl_t *c, assg_real_t r, assg_real_t y, assg_real_t *u
         info->s = in.aspid.smc.s;
         info->delta = in.sgp.delta;
         info->y_hat = in.sgp.y_hat;
+        break;
+    }
+    case ECU_CTL_PID_FF: {
+        assg_pid_ff_info_t in;
+        st = assg_pid_ff_step(&c->u.pid_ff, r, rd, rdd, y, u, &in);
+        info->kp = c->u.pid_ff.pid.kp;
+        info->ki = c->u.pid_ff.pid.ki;
+        info->kd = c->u.pid_ff.pid.kd;
+        break;
+    }
+    case ECU_CTL_ASSG_FF: {
+        assg_ff_info_t in;
+        st = assg_ff_step(&c->u.assg_ff, r, rd, rdd, y, u, &in);
+        info->kp = in.assg.aspid.smc.kp;
+        info->ki = in.assg.aspid.smc.ki;
+        info->kd = in.assg.aspid.smc.kd;
+        info->s = in.assg.aspid.smc.s;
+        info->delta = in.assg.sgp.delta;
+        info->y_hat = in.assg.sgp.y_hat;
+        break;
+    }
+    case ECU_CTL_ADRC: {
+        assg_adrc_info_t in;
+        st = assg_adrc_step(&c->u.adrc, r, rd, rdd, y, u, &in);
+        info->kp = ASSG_R(0.0); /* no PID gains; the observer's position estimate as the prediction */
+        info->ki = ASSG_R(0.0);
+        info->kd = ASSG_R(0.0);
+        info->y_hat = in.z1;
+        break;
+    }
+    default: {
+        assg_smithpid_info_t in;
+        st = assg_smithpid_step(&c->u.smith, r, y, u, &in);
+        info->kp = c->u.smith.pid.kp;
+        info->ki = c->u.smith.pid.ki;
+        info->kd = c->u.smith.pid.kd;
+        info->y_hat = in.y_p; /* the predicted output the PID saw */
         break;
     }
     }
@@ -171,8 +260,19 @@ int ecu_ctl_saturations(const ecu_ctl_t *c, assg_sat_t *n)
     case ECU_CTL_SMCPID:
         *n = c->u.smc.loop.sat;
         break;
-    default:
+    case ECU_CTL_ASSG:
         return (assg_ctrl_saturations(&c->u.assg, n) == ASSG_OK) ? ECU_OK : ECU_ERR_STATE;
+    case ECU_CTL_PID_FF:
+        *n = c->u.pid_ff.pid.loop.sat;
+        break;
+    case ECU_CTL_ASSG_FF:
+        return (assg_ff_saturations(&c->u.assg_ff, n) == ASSG_OK) ? ECU_OK : ECU_ERR_STATE;
+    case ECU_CTL_ADRC:
+        *n = c->u.adrc.loop.sat;
+        break;
+    default:
+        *n = c->u.smith.pid.loop.sat;
+        break;
     }
     return ECU_OK;
 }

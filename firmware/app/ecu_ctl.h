@@ -19,7 +19,7 @@
 extern "C" {
 #endif
 
-/** \brief A controller instance of any of the four kinds. */
+/** \brief A controller instance of any kind (ecu_ctl_kind_t). */
 typedef struct ecu_ctl {
     uint32_t kind;             /*!< ecu_ctl_kind_t; valid after a successful ecu_ctl_init */
     uint32_t ready;            /*!< 1 after a successful ecu_ctl_init */
@@ -28,6 +28,10 @@ typedef struct ecu_ctl {
         assg_fpid_t fpid;
         assg_smcpid_t smc;
         assg_ctrl_t assg;
+        assg_pid_ff_t pid_ff;
+        assg_ff_t assg_ff;
+        assg_adrc_t adrc;
+        assg_smithpid_t smith;
     } u;
 } ecu_ctl_t;
 
@@ -51,13 +55,18 @@ int ecu_ctl_check(void *work, uint32_t kind, const ecu_params_t *p);
 /** \brief Clear the controller's dynamic state (integrators, filters, windows, adapted gains). */
 int ecu_ctl_reset(ecu_ctl_t *c);
 /**
- * \brief One step of the controller: reference r, measurement y [mm] -> command u [rpm].
+ * \brief One step of the controller: reference r, its derivatives r' [mm/s] and r'' [mm/s^2] (from
+ *        the reference generator, ecu_ref_derivatives; only the feedforward kinds and ADRC read
+ *        them), measurement y [mm] -> command u [rpm].
  * \return ECU_OK; ECU_ERR_NULL, ECU_ERR_STATE (not ready); or the library's negative status,
  *         offset by -100 (ECU_CTL_LIB_ERR(st)), with *u the library's safe output.
  */
-int ecu_ctl_step(ecu_ctl_t *c, assg_real_t r, assg_real_t y, assg_real_t *u);
+int ecu_ctl_step(ecu_ctl_t *c, assg_real_t r, assg_real_t rd, assg_real_t rdd, assg_real_t y, assg_real_t *u);
 /** \brief ecu_ctl_step that also reports the internals (\p info may be NULL). */
-int ecu_ctl_step_info(ecu_ctl_t *c, assg_real_t r, assg_real_t y, assg_real_t *u, ecu_ctl_info_t *info);
+int ecu_ctl_step_info(ecu_ctl_t *c, assg_real_t r, assg_real_t rd, assg_real_t rdd, assg_real_t y, assg_real_t *u,
+                      ecu_ctl_info_t *info);
+/** \brief 1 if controller \p kind reads r' and r'' (pid_ff, assg_ff, adrc), else 0. */
+int ecu_ctl_uses_derivatives(uint32_t kind);
 /** \brief Number-format saturations counted in the instance. */
 int ecu_ctl_saturations(const ecu_ctl_t *c, assg_sat_t *n);
 

@@ -85,6 +85,10 @@ int ecu_ctl_assg_cfg(const ecu_page_assg_t *pg, uint32_t period_us, assg_ctrl_cf
     cfg->aspid.kd_max = pg->kd_max;
     cfg->aspid.s_dead = pg->s_dead;
     cfg->aspid.leak = pg->leak;
+    cfg->aspid.law = (uint8_t)pg->law; /* the page's range is [0, 1] */
+    cfg->aspid.sigma_p = pg->sigma_p;
+    cfg->aspid.sigma_i = pg->sigma_i;
+    cfg->aspid.sigma_d = pg->sigma_d;
     cfg->sgp.gm1.n = (uint8_t)pg->gm1_n;
     cfg->sgp.gm1.shift = ASSG_GM11_SHIFT_TO_LEVEL;
     cfg->sgp.gm1.level = pg->gm1_level_mm;
@@ -110,5 +114,66 @@ int ecu_ctl_assg_cfg(const ecu_page_assg_t *pg, uint32_t period_us, assg_ctrl_cf
     /* not a CAN parameter: the tuned value of params/ctl_assg.ini at build time (1 would be the paper's
      * predictor at full weight) */
     cfg->sgp.pred_weight = ASSG_R(ECU_DEF_ASSG_SGP_PRED_WEIGHT);
+    return ECU_OK;
+}
+
+static void ff_cfg(const ecu_p_ff_t *f, assg_feedforward_cfg_t *c)
+{
+    c->k_v = f->k_v_rpm_per_mm_s;
+    c->k_a = f->k_a_rpm_per_mm_s2;
+    c->rd_max = f->rd_max_mm_s;
+    c->rdd_max = f->rdd_max_mm_s2;
+}
+
+int ecu_ctl_pid_ff_cfg(const ecu_page_pid_ff_t *pg, uint32_t period_us, assg_pid_ff_cfg_t *cfg)
+{
+    if (pg == NULL || cfg == NULL) {
+        return ECU_ERR_NULL;
+    }
+    memset(cfg, 0, sizeof *cfg);
+    (void)ecu_ctl_pid_cfg(&pg->pid, period_us, &cfg->pid);
+    ff_cfg(&pg->ff, &cfg->ff);
+    return ECU_OK;
+}
+
+int ecu_ctl_assg_ff_cfg(const ecu_page_assg_ff_t *pg, uint32_t period_us, assg_ff_cfg_t *cfg)
+{
+    if (pg == NULL || cfg == NULL) {
+        return ECU_ERR_NULL;
+    }
+    memset(cfg, 0, sizeof *cfg);
+    (void)ecu_ctl_assg_cfg(&pg->assg, period_us, &cfg->assg);
+    ff_cfg(&pg->ff, &cfg->ff);
+    return ECU_OK;
+}
+
+int ecu_ctl_adrc_cfg(const ecu_page_adrc_t *pg, uint32_t period_us, assg_adrc_cfg_t *cfg)
+{
+    if (pg == NULL || cfg == NULL) {
+        return ECU_ERR_NULL;
+    }
+    memset(cfg, 0, sizeof *cfg);
+    loop_cfg(&pg->loop, period_us, &cfg->loop);
+    cfg->loop.d_tau = ASSG_R(0.0);
+    cfg->loop.d_ref_weight = ASSG_R(1.0);
+    cfg->omega_c = pg->omega_c_rad_s;
+    cfg->omega_o = pg->omega_o_rad_s;
+    cfg->b0 = pg->b0_mm_s2_per_rpm;
+    cfg->rd_max = pg->rd_max_mm_s;
+    cfg->rdd_max = pg->rdd_max_mm_s2;
+    return ECU_OK;
+}
+
+int ecu_ctl_smithpid_cfg(const ecu_page_smithpid_t *pg, uint32_t period_us, assg_smithpid_cfg_t *cfg)
+{
+    if (pg == NULL || cfg == NULL) {
+        return ECU_ERR_NULL;
+    }
+    memset(cfg, 0, sizeof *cfg);
+    (void)ecu_ctl_pid_cfg(&pg->pid, period_us, &cfg->pid);
+    cfg->kv = pg->kv_mm_s_per_rpm;
+    cfg->tau_m = pg->tau_m_s;
+    cfg->t_f = pg->t_f_s;
+    cfg->delay = pg->delay_periods;
     return ECU_OK;
 }

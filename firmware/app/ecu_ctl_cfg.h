@@ -29,6 +29,11 @@ int ecu_ctl_pid_cfg(const ecu_page_pid_t *pg, uint32_t period_us, assg_pid_cfg_t
 int ecu_ctl_fpid_cfg(const ecu_page_fpid_t *pg, uint32_t period_us, assg_fpid_cfg_t *cfg);
 int ecu_ctl_smcpid_cfg(const ecu_page_smcpid_t *pg, uint32_t period_us, assg_smcpid_cfg_t *cfg);
 int ecu_ctl_assg_cfg(const ecu_page_assg_t *pg, uint32_t period_us, assg_ctrl_cfg_t *cfg);
+int ecu_ctl_pid_ff_cfg(const ecu_page_pid_ff_t *pg, uint32_t period_us, assg_pid_ff_cfg_t *cfg);
+int ecu_ctl_assg_ff_cfg(const ecu_page_assg_ff_t *pg, uint32_t period_us, assg_ff_cfg_t *cfg);
+/** ADRC does not use the loop's derivative filter: d_tau = 0 and d_ref_weight = 1 (valid for every loop). */
+int ecu_ctl_adrc_cfg(const ecu_page_adrc_t *pg, uint32_t period_us, assg_adrc_cfg_t *cfg);
+int ecu_ctl_smithpid_cfg(const ecu_page_smithpid_t *pg, uint32_t period_us, assg_smithpid_cfg_t *cfg);
 
 #ifdef __cplusplus
 }

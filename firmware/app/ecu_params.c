@@ -140,6 +140,14 @@ static const ecu_param_desc_t descs[] = {
     DU("can.status_ms", ECU_PAGE_CAN, ecu_page_can_t, status_ms, 0, 10000, ECU_DEF_CAN_STATUS_MS),
     DU("can.heartbeat_ms", ECU_PAGE_CAN, ecu_page_can_t, heartbeat_ms, 0, 65535, ECU_DEF_CAN_HEARTBEAT_MS),
     DU("can.diag_ms", ECU_PAGE_CAN, ecu_page_can_t, diag_ms, 0, 60000, ECU_DEF_CAN_DIAG_MS),
+    /* ---- appended after the first release (the ids above are the protocol): ASSG's adaptive law,
+     * then issue 20's controllers, each page in the schema's order ---- */
+    CTL_SCHEMA_FW2_ASSG(ECU_X_FW)
+    CTL_SCHEMA_FW_PID_FF(ECU_X_FW)
+    CTL_SCHEMA_FW_ASSG_FF(ECU_X_FW)
+    CTL_SCHEMA_FW2_ASSG_FF(ECU_X_FW)
+    CTL_SCHEMA_FW_ADRC(ECU_X_FW)
+    CTL_SCHEMA_FW_SMITHPID(ECU_X_FW)
 };
 
 #define N_DESCS ((uint32_t)(sizeof descs / sizeof descs[0]))
@@ -223,6 +231,14 @@ static uint32_t page_size(uint32_t page)
         return (uint32_t)sizeof(ecu_page_assg_t);
     case ECU_PAGE_CAN:
         return (uint32_t)sizeof(ecu_page_can_t);
+    case ECU_PAGE_PID_FF:
+        return (uint32_t)sizeof(ecu_page_pid_ff_t);
+    case ECU_PAGE_ASSG_FF:
+        return (uint32_t)sizeof(ecu_page_assg_ff_t);
+    case ECU_PAGE_ADRC:
+        return (uint32_t)sizeof(ecu_page_adrc_t);
+    case ECU_PAGE_SMITHPID:
+        return (uint32_t)sizeof(ecu_page_smithpid_t);
     default:
         return 0u;
     }
@@ -246,6 +262,14 @@ static uint32_t page_offset(uint32_t page)
         return (uint32_t)offsetof(ecu_params_t, smcpid);
     case ECU_PAGE_CAN:
         return (uint32_t)offsetof(ecu_params_t, can);
+    case ECU_PAGE_PID_FF:
+        return (uint32_t)offsetof(ecu_params_t, pid_ff);
+    case ECU_PAGE_ASSG_FF:
+        return (uint32_t)offsetof(ecu_params_t, assg_ff);
+    case ECU_PAGE_ADRC:
+        return (uint32_t)offsetof(ecu_params_t, adrc);
+    case ECU_PAGE_SMITHPID:
+        return (uint32_t)offsetof(ecu_params_t, smithpid);
     default:
         return (uint32_t)offsetof(ecu_params_t, assg);
     }
@@ -418,8 +442,11 @@ int ecu_params_sine_ok(const ecu_page_ref_t *cfg)
     return 1;
 }
 
-static const ecu_p_loop_t *ctl_loop(const ecu_params_t *p)
+const ecu_p_loop_t *ecu_params_ctl_loop(const ecu_params_t *p)
 {
+    if (p == NULL) {
+        return NULL;
+    }
     switch (p->task.controller) {
     case ECU_CTL_PID:
         return &p->pid.loop;
@@ -427,6 +454,14 @@ static const ecu_p_loop_t *ctl_loop(const ecu_params_t *p)
         return &p->fpid.pid.loop;
     case ECU_CTL_SMCPID:
         return &p->smcpid.loop;
+    case ECU_CTL_PID_FF:
+        return &p->pid_ff.pid.loop;
+    case ECU_CTL_ASSG_FF:
+        return &p->assg_ff.assg.smc.loop;
+    case ECU_CTL_ADRC:
+        return &p->adrc.loop;
+    case ECU_CTL_SMITHPID:
+        return &p->smithpid.pid.loop;
     default:
         return &p->assg.smc.loop;
     }
@@ -438,7 +473,7 @@ int ecu_params_ctl_range(const ecu_params_t *p, assg_real_t *y_min, assg_real_t 
     if (p == NULL || y_min == NULL || y_max == NULL) {
         return ECU_ERR_NULL;
     }
-    l = ctl_loop(p);
+    l = ecu_params_ctl_loop(p);
     *y_min = l->y_min_mm;
     *y_max = l->y_max_mm;
     return ECU_OK;
@@ -450,7 +485,7 @@ int ecu_params_ref_window(const ecu_params_t *p, assg_real_t *lo, assg_real_t *h
     if (p == NULL || lo == NULL || hi == NULL) {
         return ECU_ERR_NULL;
     }
-    l = ctl_loop(p);
+    l = ecu_params_ctl_loop(p);
     *lo = assg_max(assg_max(p->mon.pos_min_mm, ASSG_R(0.0)), ecu_real_add(l->y_min_mm, ASSG_R(ECU_REF_MARGIN_MM)));
     *hi = assg_min(assg_min(p->mon.pos_max_mm, ASSG_R(ECU_STROKE_MM)),
                    ecu_real_sub(l->y_max_mm, ASSG_R(ECU_REF_MARGIN_MM)));
@@ -494,6 +529,14 @@ static int page_checks_ok(const ecu_params_t *p, uint32_t page, const ecu_params
         return (scratch->check(scratch->work, ECU_CTL_ASSG, p) == ECU_OK) ? 1 : 0;
     case ECU_PAGE_CAN:
         return 1; /* the ranges are the whole check */
+    case ECU_PAGE_PID_FF:
+        return (scratch->check(scratch->work, ECU_CTL_PID_FF, p) == ECU_OK) ? 1 : 0;
+    case ECU_PAGE_ASSG_FF:
+        return (scratch->check(scratch->work, ECU_CTL_ASSG_FF, p) == ECU_OK) ? 1 : 0;
+    case ECU_PAGE_ADRC:
+        return (scratch->check(scratch->work, ECU_CTL_ADRC, p) == ECU_OK) ? 1 : 0;
+    case ECU_PAGE_SMITHPID:
+        return (scratch->check(scratch->work, ECU_CTL_SMITHPID, p) == ECU_OK) ? 1 : 0;
     default:
         return 0;
     }
@@ -655,7 +698,7 @@ int ecu_params_save(const ecu_params_t *p, const ecu_hal_t *hal, uint8_t *buf, u
 }
 
 /* ecu_nv_report_t.failed_pages has a bit for every page */
-typedef char ecu_failed_pages_fit[((uint32_t)ECU_PAGE_COUNT <= 8u) ? 1 : -1];
+typedef char ecu_failed_pages_fit[((uint32_t)ECU_PAGE_COUNT <= 12u) ? 1 : -1]; /* 12 bits in the DBC */
 
 static int all_erased(const uint8_t *b, uint32_t n)
 {
@@ -692,7 +735,7 @@ int ecu_params_load(ecu_params_t *p, const ecu_hal_t *hal, const ecu_params_chec
         }
         if (rc != ECU_HAL_OK) {
             rep->io_errors++;
-            rep->failed_pages |= (uint8_t)(1u << page);
+            rep->failed_pages |= (uint16_t)(1u << page);
             continue;
         }
         if (ecu_crc32(0u, buf, n) != get_u32(buf + n)) {
@@ -700,20 +743,20 @@ int ecu_params_load(ecu_params_t *p, const ecu_hal_t *hal, const ecu_params_chec
                 rep->blank++;
             } else {
                 rep->crc_errors++;
-                rep->failed_pages |= (uint8_t)(1u << page);
+                rep->failed_pages |= (uint16_t)(1u << page);
             }
             continue;
         }
         if (get_u32(buf) != ECU_NV_MAGIC || get_u32(buf + 4) != ecu_params_schema_crc(page) ||
             get_u32(buf + 8) != (page | (len << 16))) {
             rep->foreign++;
-            rep->failed_pages |= (uint8_t)(1u << page);
+            rep->failed_pages |= (uint16_t)(1u << page);
             continue;
         }
         memcpy(dst, buf + ECU_NV_HDR_BYTES, len);
         if (!page_ranges_ok(p, page)) {
             rep->invalid++;
-            rep->failed_pages |= (uint8_t)(1u << page);
+            rep->failed_pages |= (uint16_t)(1u << page);
             (void)ecu_params_page_defaults(p, page);
             continue;
         }
@@ -732,7 +775,7 @@ int ecu_params_load(ecu_params_t *p, const ecu_hal_t *hal, const ecu_params_chec
             from_store &= ~(1u << bad);
             rep->loaded--;
             rep->invalid++;
-            rep->failed_pages |= (uint8_t)(1u << bad);
+            rep->failed_pages |= (uint16_t)(1u << bad);
         }
     }
     (void)ecu_params_defaults(p);

@@ -33,13 +33,17 @@
 extern "C" {
 #endif
 
-/** \brief The four controllers (values of task.controller). */
+/** \brief The controllers (values of task.controller): the paper's four, then issue 20's baselines. */
 typedef enum {
     ECU_CTL_PID = 0,
     ECU_CTL_FPID = 1,
     ECU_CTL_SMCPID = 2,
     ECU_CTL_ASSG = 3,
-    ECU_CTL_COUNT = 4
+    ECU_CTL_PID_FF = 4,
+    ECU_CTL_ASSG_FF = 5,
+    ECU_CTL_ADRC = 6,
+    ECU_CTL_SMITHPID = 7,
+    ECU_CTL_COUNT = 8
 } ecu_ctl_kind_t;
 
 /**
@@ -77,7 +81,11 @@ typedef enum {
     ECU_PAGE_SMCPID = 5,
     ECU_PAGE_ASSG = 6,
     ECU_PAGE_CAN = 7,
-    ECU_PAGE_COUNT = 8
+    ECU_PAGE_PID_FF = 8,
+    ECU_PAGE_ASSG_FF = 9,
+    ECU_PAGE_ADRC = 10,
+    ECU_PAGE_SMITHPID = 11,
+    ECU_PAGE_COUNT = 12
 } ecu_page_id_t;
 
 /** \brief [loop] of params/ctl_*.ini: the limits every controller shares. */
@@ -118,6 +126,8 @@ typedef struct {
     assg_real_t kp_min, kp_max, ki_min, ki_max, kd_min, kd_max;
     assg_real_t s_dead;
     assg_coef_t leak;
+    uint32_t law;              /*!< ASSG_ASPID_LAW_EQ21 (0) or ASSG_ASPID_LAW_SIGMA (1) */
+    assg_coef_t sigma_p, sigma_i, sigma_d;
     uint32_t gm1_n;
     assg_real_t gm1_level_mm;
     uint32_t gm2_n;
@@ -127,6 +137,40 @@ typedef struct {
     assg_real_t e_scale_mm, de_scale_mm_s, r_scale_mm, dr_scale_mm_s;
     assg_real_t de_tau_s, k_sg, comp_limit_rpm, preview;
 } ecu_page_assg_t;
+
+/** \brief [ff] of params/ctl_pid_ff.ini and ctl_assg_ff.ini: the reference feedforward (feedforward.h). */
+typedef struct {
+    assg_real_t k_v_rpm_per_mm_s;   /*!< velocity gain */
+    assg_real_t k_a_rpm_per_mm_s2;  /*!< acceleration gain */
+    assg_real_t rd_max_mm_s;        /*!< largest |r'| accepted */
+    assg_real_t rdd_max_mm_s2;      /*!< largest |r''| accepted */
+} ecu_p_ff_t;
+
+/** \brief params/ctl_pid_ff.ini */
+typedef struct {
+    ecu_page_pid_t pid;        /*!< the PID */
+    ecu_p_ff_t ff;
+} ecu_page_pid_ff_t;
+
+/** \brief params/ctl_assg_ff.ini */
+typedef struct {
+    ecu_page_assg_t assg;      /*!< the ASSG controller */
+    ecu_p_ff_t ff;
+} ecu_page_assg_ff_t;
+
+/** \brief params/ctl_adrc.ini (its loop's d_tau_s and d_ref_weight have no id: ADRC does not use them) */
+typedef struct {
+    ecu_p_loop_t loop;
+    assg_real_t omega_c_rad_s, omega_o_rad_s, b0_mm_s2_per_rpm;
+    assg_real_t rd_max_mm_s, rdd_max_mm_s2;
+} ecu_page_adrc_t;
+
+/** \brief params/ctl_smithpid.ini */
+typedef struct {
+    ecu_page_pid_t pid;        /*!< the PID on the predicted output */
+    assg_real_t kv_mm_s_per_rpm, tau_m_s, t_f_s;
+    uint32_t delay_periods;    /*!< loop delay [control periods], 0 .. ASSG_SMITHPID_DELAY_MAX */
+} ecu_page_smithpid_t;
 
 /** \brief The control task and the mode transitions. */
 typedef struct {
@@ -183,6 +227,10 @@ typedef struct {
     ecu_page_smcpid_t smcpid;
     ecu_page_assg_t assg;
     ecu_page_can_t can;
+    ecu_page_pid_ff_t pid_ff;
+    ecu_page_assg_ff_t assg_ff;
+    ecu_page_adrc_t adrc;
+    ecu_page_smithpid_t smithpid;
 } ecu_params_t;
 
 /** \brief Type of a parameter's value. */
@@ -228,13 +276,13 @@ typedef struct {
     uint8_t invalid;           /*!< pages with a good CRC whose values failed validation (defaults) */
     uint8_t io_errors;         /*!< pages the HAL could not read or write */
     uint8_t saved;             /*!< pages written by a save */
-    uint8_t failed_pages;      /*!< load: bit n set when page n fell back to its defaults for an error
+    uint16_t failed_pages;      /*!< load: bit n set when page n fell back to its defaults for an error
                                     (io_errors, crc_errors, foreign, invalid); blank pages are not errors */
 } ecu_nv_report_t;
 
 /** Largest NV image of one page (header + payload + CRC); nv_page_size must be at least this. */
 #define ECU_NV_HDR_BYTES 12u
-#define ECU_NV_IMAGE_MAX (ECU_NV_HDR_BYTES + (uint32_t)sizeof(ecu_page_assg_t) + 4u)
+#define ECU_NV_IMAGE_MAX (ECU_NV_HDR_BYTES + (uint32_t)sizeof(ecu_page_assg_ff_t) + 4u) /* the largest page */
 
 /** Number of parameters (the size of the descriptor table). */
 uint32_t ecu_param_count(void);
@@ -303,6 +351,9 @@ typedef enum {
  */
 int ecu_params_ref_window(const ecu_params_t *p, assg_real_t *lo, assg_real_t *hi);
 
+/** \brief The [loop] limits of the selected controller (task.controller; an out-of-range kind: ASSG's).
+ *  NULL if \p p is NULL. */
+const ecu_p_loop_t *ecu_params_ctl_loop(const ecu_params_t *p);
 /** \brief The measurement range [y_min, y_max] of the controller task.controller selects. */
 int ecu_params_ctl_range(const ecu_params_t *p, assg_real_t *y_min, assg_real_t *y_max);
 

@@ -407,7 +407,7 @@ static void diag_page9(const ecu_proto_app_t *a, struct assg_can_diagnostics_t *
     }
     if (d->nv_measured != 0u) {
         m->store_bad_records = (uint16_t)((d->nv.bad_records > 4095u) ? 4095u : d->nv.bad_records);
-        m->store_flash_errors = sat8(d->nv.flash_errors);
+        m->store_flash_errors = sat4(d->nv.flash_errors);
         m->store_stats_valid = 1u;
     }
     m->reset_cause = sat4(a->reset_cause);

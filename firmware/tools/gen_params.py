@@ -79,7 +79,7 @@ def main(argv):
     ]
     for path in inputs:
         base = os.path.basename(path)
-        m = re.fullmatch(r"ctl_([a-z0-9]+)\.ini", base)
+        m = re.fullmatch(r"ctl_([a-z0-9_]+)\.ini", base)
         if m:
             prefix = m.group(1).upper()
             numeric_only = False

@@ -14,6 +14,8 @@ fields).  OUT.h (build/fw-gen/ctl_schema.h) holds X-macro tables of it:
                                 the controller's firmware page (firmware/app/ecu_params.c: its
                                 parameter ids, CAN names, ranges; DEFAULT is the macro of
                                 firmware/tools/gen_params.py for params/ctl_<name>.ini)
+    CTL_SCHEMA_FW2_<NAME>(X)    the same for its parameters with fw_block = 2: added after the
+                                first release, so ecu_params.c gives them ids after all others
     CTL_SCHEMA_CFG_<NAME>(X)    X(ID, TYPE, cfg_type, field)  the library cfg field each parameter sets
                                 (firmware/app/ecu_ctl_cfg.c maps them)
     CTL_SCHEMA_CFG_ALSO_<NAME>(X) X(ID, cfg_type, field)  the fields it sets besides (u_min = -u_max)
@@ -31,7 +33,7 @@ import tomllib
 TYPES = {"real": "REAL", "coef": "COEF", "u32": "U32"}
 TUNES = ("log", "linear", "fixed", "derived")
 PARAM_FIELDS = {"id", "unit", "range", "users", "type", "member", "cfg", "cfg_also", "firmware", "tune", "start", "search",
-                "search_lo", "off", "why", "derived"}
+                "search_lo", "off", "why", "derived", "fw_block"}
 CTL_FIELDS = {"page", "page_type", "fw_prefix", "cfg_type", "cfg_prefix", "tuned"}
 COORD_FIELDS = {"tune", "start", "search", "why"}
 
@@ -97,6 +99,8 @@ def load(path):
             raise SchemaError(f"{where}: a searched parameter needs its start value")
         if "start" in p and not lo <= p["start"] <= hi:
             raise SchemaError(f"{where}: start {p['start']} is outside the range")
+        if p.get("fw_block", 1) not in (1, 2):
+            raise SchemaError(f"{where}: fw_block is 1 (default) or 2 (ids after all others)")
         if p["tune"] == "derived" and "derived" not in p:
             raise SchemaError(f"{where}: a derived parameter says how (derived = ...)")
         if not p["users"] or set(p["users"]) - set(ctls):
@@ -156,14 +160,15 @@ def render(path, ctls, params):
         fw = [(k, p) for k, p in mine if p.get("firmware", True)]
         out.append(f"/* {n}: its firmware page {c['page']} ({c['page_type']}), in id order:")
         out.append("   X(ID, \"name\", PAGE, page_type, member, TYPE, lo, hi, DEFAULT) */")
-        rows = []
-        for key, p in fw:
+        def fw_row(key, p):
             sec = key.split(".", 1)[0]
             lo, hi = p["range"]
             dflt = f"ECU_DEF_{n.upper()}_{key.replace('.', '_').upper()}"
-            rows.append(f'{p["id"]}, "{n}.{key}", {c["page"]}, {c["page_type"]}, {c["fw_prefix"][sec]}{member_of(key, p)}, '
-                        f'{TYPES[p.get("type", "real")]}, {c_double(lo)}, {c_double(hi)}, {dflt}')
-        macro(f"CTL_SCHEMA_FW_{n.upper()}", rows)
+            return (f'{p["id"]}, "{n}.{key}", {c["page"]}, {c["page_type"]}, {c["fw_prefix"][sec]}{member_of(key, p)}, '
+                    f'{TYPES[p.get("type", "real")]}, {c_double(lo)}, {c_double(hi)}, {dflt}')
+        macro(f"CTL_SCHEMA_FW_{n.upper()}", [fw_row(k, p) for k, p in fw if p.get("fw_block", 1) == 1])
+        out.append(f"/* {n}: its parameters of fw_block 2 (ids after all others), as above */")
+        macro(f"CTL_SCHEMA_FW2_{n.upper()}", [fw_row(k, p) for k, p in fw if p.get("fw_block", 1) == 2])
         def field(k, p, f):
             return f'{c["cfg_prefix"][k.split(".", 1)[0]]}{f}'
 

@@ -367,7 +367,11 @@ int sil_ctl_params_to_assg(const sil_ctl_params_t *p, uint32_t dt_us, assg_ctrl_
     if (V(G2_N) != floor(V(G2_N))) {
         XFAIL("must be an integer", SIL_P_G2_N);
     }
+    if (V(LAW) != floor(V(LAW))) {
+        XFAIL("must be 0 (eq. 21) or 1 (sigma-modification)", SIL_P_LAW);
+    }
     CTL_SCHEMA_FW_ASSG(SIL_X_PUT)
+    CTL_SCHEMA_FW2_ASSG(SIL_X_PUT)
     if (finish(p, &cv, err, errlen) != 0) {
         return -1;
     }

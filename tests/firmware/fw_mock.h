@@ -26,7 +26,7 @@
 
 #include "ecu_app.h"
 
-#define FW_NV_PAGES 8u
+#define FW_NV_PAGES 12u /* ECU_PAGE_COUNT */
 #define FW_NV_PAGE_SIZE 256u
 #define FW_HIST 4096u
 #define FW_CAN_Q 64u          /* frames waiting for can_recv */

@@ -93,7 +93,7 @@ static int mock_nv_stats(void *ctx, ecu_nv_stats_t *st)
     (void)ctx;
     stats_calls++;
     st->bad_records = 5000u;  /* 12 bits on the bus: 4095 */
-    st->flash_errors = 300u;  /* 8 bits: 255 */
+    st->flash_errors = 300u;  /* 4 bits: 15 */
     return ECU_HAL_OK;
 }
 
@@ -121,7 +121,7 @@ static void test_page_9_should_saturate_the_store_counters_and_say_an_unknown_re
     assert_int_equal(d.page, 9u);
     assert_int_equal(d.store_stats_valid, 1u);
     assert_int_equal(d.store_bad_records, 4095u);
-    assert_int_equal(d.store_flash_errors, 255u);
+    assert_int_equal(d.store_flash_errors, 15u);
     assert_int_equal(d.store_failed_pages, 0u); /* a blank store: nothing failed */
     assert_int_equal(d.reset_cause, 15u);       /* the HAL could not tell */
     assert_int_equal(stats_calls, 1);           /* once per Diagnostics period */

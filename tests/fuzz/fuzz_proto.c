@@ -149,7 +149,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     hal.nv_read = fz_nv_read;
     hal.nv_write = fz_nv_write;
     hal.nv_page_size = 256u;
-    hal.nv_pages = 8u;
+    hal.nv_pages = (uint32_t)ECU_PAGE_COUNT;
     hal.status_out = fz_status;
     hal.can_send = fz_send;
     hal.can_recv = fz_recv;

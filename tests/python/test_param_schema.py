@@ -106,17 +106,26 @@ def test_the_firmware_table_has_each_firmware_parameter_with_its_range_and_the_d
         .get_signal_by_name("ParamId").choices
     dbc_id = {str(v): k for k, v in choices.items()}
     for ctl in S.controllers:
-        fw = [p for p in S.of(ctl) if p.firmware]
+        fw1 = [p for p in S.of(ctl) if p.firmware and p.fw_block == 1]
+        fw2 = [p for p in S.of(ctl) if p.firmware and p.fw_block == 2]
+        fw = fw1 + fw2
         want = [f"{ctl}.{p.name}" for p in fw]
-        first = names.index(want[0])
-        assert names[first:first + len(want)] == want, ctl            # one block, in the schema's order
+        # a block of ids in the schema's order; the fw_block 2 parameters another block, after the
+        # ids of the first release (the CAN page's)
+        for blk in (fw1, fw2):
+            if blk:
+                first = names.index(f"{ctl}.{blk[0].name}")
+                assert names[first:first + len(blk)] == [f"{ctl}.{p.name}" for p in blk], ctl
+        if fw2:
+            assert names.index(f"{ctl}.{fw2[0].name}") > names.index("can.diag_ms"), ctl
         assert [n for n in names if n.startswith(f"{ctl}.")] == want, ctl  # and nothing else of the controller
-        for i, p in enumerate(fw):
-            name, typ, lo, hi = rows[first + i]
+        for p in fw:
+            first = names.index(f"{ctl}.{p.name}")
+            name, typ, lo, hi = rows[first]
             assert typ == p.type, name
             # the float build holds the range in single precision (and lists 9 digits of it)
             assert (np.float32(lo), np.float32(hi)) == (np.float32(p.lo), np.float32(p.hi)), name
-            assert dbc_id[name] == first + i, name                   # the id the tools send
+            assert dbc_id[name] == first, name                       # the id the tools send
         for p in S.of(ctl):
             if not p.firmware:
                 assert f"{ctl}.{p.name}" not in names
@@ -168,8 +177,10 @@ def test_the_generator_refuses_a_broken_schema_naming_the_parameter(tmp_path):
     kp = '[param."pid.kp"]\nid = "KP"\n'
     assert kp in good
     cases = [
-        (good.replace('range = [0.0, 10000.0]\nusers = ["pid", "fpid", "smcpid", "assg"]\ncfg = "kp"',
-                      'range = [10.0, 1.0]\nusers = ["pid", "fpid", "smcpid", "assg"]\ncfg = "kp"'),
+        (good.replace('range = [0.0, 10000.0]\nusers = ["pid", "fpid", "smcpid", "assg", "pid_ff", "assg_ff", '
+                      '"smithpid"]\ncfg = "kp"',
+                      'range = [10.0, 1.0]\nusers = ["pid", "fpid", "smcpid", "assg", "pid_ff", "assg_ff", '
+                      '"smithpid"]\ncfg = "kp"'),
          '[param."pid.kp"]: range must be [lo, hi] with lo < hi'),
         (good.replace(kp, kp + 'colour = "red"\n'), "[param.\"pid.kp\"]: unknown field(s) ['colour']"),
         (good.replace(kp, '[param."pid.kp"]\nid = "KI"\n'), "[param.\"pid.ki\"]: id 'KI' is repeated"),

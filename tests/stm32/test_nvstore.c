@@ -28,7 +28,7 @@
 
 #define SEC_A MODEL_FLASH_BASE
 #define SEC_B (MODEL_FLASH_BASE + MODEL_FLASH_SECTOR)
-#define PAGE_LEN 188u /* ECU_NV_IMAGE_MAX of the fixed build: the largest page the application writes */
+#define PAGE_LEN 220u /* ECU_NV_IMAGE_MAX of the fixed build: the largest page the application writes */
 
 static nvstore_t st;
 

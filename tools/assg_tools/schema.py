@@ -38,6 +38,7 @@ class Param:
     search_lo: float | None
     off: bool
     why: str
+    fw_block: int = 1         # 2: firmware id after all others' (added after the first release)
 
 
 @dataclass(frozen=True)
@@ -76,5 +77,5 @@ def load(root: Path | None = None) -> Schema:
         out[k] = Param(name=k, id=p["id"], unit=p["unit"], lo=float(p["range"][0]), hi=float(p["range"][1]),
                        users=tuple(p["users"]), type=p.get("type", "real"), firmware=p.get("firmware", True),
                        tune=p["tune"], start=p.get("start"), search=p.get("search"), search_lo=p.get("search_lo"),
-                       off=p.get("off", False), why=p.get("why", ""))
+                       off=p.get("off", False), why=p.get("why", ""), fw_block=p.get("fw_block", 1))
     return Schema(controllers=ctls, params=out, coordinates=coords)

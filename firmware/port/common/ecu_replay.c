@@ -169,7 +169,7 @@ int ecu_replay_hal(ecu_replay_t *rp, ecu_hal_t *hal)
     hal->nv_read = rp_nv_read;
     hal->nv_write = rp_nv_write;
     hal->nv_page_size = 256u;
-    hal->nv_pages = 8u;
+    hal->nv_pages = (uint32_t)ECU_PAGE_COUNT;
     hal->status_out = rp_status_out;
     return ECU_OK;
 }

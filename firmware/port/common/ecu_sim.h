@@ -25,7 +25,7 @@
 #include "sim/eha_plant.h"
 #include "sim/eha_sensor.h"
 
-#define ECU_SIM_NV_PAGES 8u
+#define ECU_SIM_NV_PAGES 12u /* ECU_PAGE_COUNT */
 #define ECU_SIM_NV_PAGE_SIZE 256u
 
 /* One tick as the recorder sees it. */

@@ -4,7 +4,7 @@
  * the EHA plant and the sensor of host_sim in-process, a real-time,
  * accelerated or free-running clock, and a CAN bus (can_port.h).
  *
- *   assg_ecu [--controller pid|fpid|smcpid|assg] [--scenario FILE] [--duration S]
+ *   assg_ecu [--controller pid|fpid|smcpid|assg|pid_ff|assg_ff|adrc|smithpid] [--scenario FILE] [--duration S]
  *            [--accel X] [--metrics] [--status-every S] [--record FILE]
  *            [--nv FILE] [--set name=value ...] [--can SPEC [--node N] [--can-rcvbuf BYTES]]
  *
@@ -191,7 +191,7 @@ static int can_attach(lnx_board_t *b, ecu_hal_t *hal, const char *spec, uint32_t
 static void usage(const char *argv0)
 {
     fprintf(stderr,
-            "usage: %s [--controller pid|fpid|smcpid|assg] [--scenario FILE] [--duration S]\n"
+            "usage: %s [--controller pid|fpid|smcpid|assg|pid_ff|assg_ff|adrc|smithpid] [--scenario FILE] [--duration S]\n"
             "          [--accel X] [--metrics] [--status-every S] [--record FILE] [--nv FILE] [--save]\n"
             "          [--set name=value ...] [--can SPEC [--node N] [--can-rcvbuf BYTES]]\n"
             "  --accel 1 real time (default), X > 1 accelerated, 0 as fast as possible (virtual clock)\n"
@@ -207,7 +207,7 @@ static void usage(const char *argv0)
 
 static int kind_from_name(const char *s)
 {
-    static const char *const names[ECU_CTL_COUNT] = { "pid", "fpid", "smcpid", "assg" };
+    static const char *const names[ECU_CTL_COUNT] = { "pid", "fpid", "smcpid", "assg", "pid_ff", "assg_ff", "adrc", "smithpid" };
     int i;
     for (i = 0; i < (int)ECU_CTL_COUNT; i++) {
         if (strcmp(s, names[i]) == 0) {
@@ -219,7 +219,7 @@ static int kind_from_name(const char *s)
 
 static const char *kind_name(uint32_t k)
 {
-    static const char *const names[ECU_CTL_COUNT] = { "pid", "fpid", "smcpid", "assg" };
+    static const char *const names[ECU_CTL_COUNT] = { "pid", "fpid", "smcpid", "assg", "pid_ff", "assg_ff", "adrc", "smithpid" };
     return (k < ECU_CTL_COUNT) ? names[k] : "?";
 }
 

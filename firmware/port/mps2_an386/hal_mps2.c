@@ -122,7 +122,7 @@ static int mps2_reset_cause(void *ctx, ecu_reset_cause_t *cause)
 /* above the FLASH region of both images (product.ld 32 KiB, product-m0.ld 64 KiB): at 0x8000 the
  * M0+ image, 35.7 KiB, had its code under the store */
 #define NV_BASE 0x00010000u
-#define NV_PAGES 8u
+#define NV_PAGES 12u /* ECU_PAGE_COUNT */
 #define NV_PAGE_SIZE 256u
 
 static uint8_t *nv_page(uint32_t page)

@@ -41,7 +41,7 @@
 
 #include <stdint.h>
 
-#define NVS_PAGES 8u          /*!< HAL nv_pages */
+#define NVS_PAGES 12u         /*!< HAL nv_pages: ECU_PAGE_COUNT */
 #define NVS_PAGE_SIZE 256u    /*!< HAL nv_page_size: largest record payload */
 
 #define NVS_OK 0
