@@ -8,6 +8,8 @@ the LocalCluster run.  Dask is pinned: without it these tests fail, they do not 
 import csv
 import json
 import os
+import re
+import shutil
 import socket
 import subprocess
 import sys
@@ -42,8 +44,60 @@ def rows(path):
 @pytest.fixture(scope="module")
 def local(tmp_path_factory):
     out = tmp_path_factory.mktemp("study-local")
-    log = run_study(out)
+    log = run_study(out, "--cache", str(out / "cache"))
     return out, log
+
+
+def cell_counts(log):
+    """(cached, computed) from the study's last count line."""
+    m = re.findall(r"^study \S+: cells (\d+) from the cache, (\d+) computed$", log, re.M)
+    assert len(m) == 1, log
+    return tuple(map(int, m[0]))
+
+
+N_CELLS = len(study.SMALL["conditions"]) * len(study.SMALL["controllers"]) * len(study.SMALL["seeds"])
+
+
+def values(out):
+    return {str(pf.relative_to(out)): study.tune.read_ini_flat(pf) for pf in sorted((out / "params").glob("*/*/*.ini"))}
+
+
+def test_a_second_run_takes_every_cell_from_the_cache(local, tmp_path):
+    """Issue 19, item 6: a re-run computes nothing (and writes the same results)."""
+    out, log = local
+    assert cell_counts(log) == (0, N_CELLS)
+    again = tmp_path / "again"
+    log2 = run_study(again, "--cache", str(out / "cache"))
+    assert f"{N_CELLS} cells (conditions x controllers x seeds): {N_CELLS} in the cache" in log2
+    assert cell_counts(log2) == (N_CELLS, 0)
+    assert " tuned " not in log2 and sum(" cached " in line for line in log2.splitlines()) == N_CELLS
+    assert f"{N_CELLS} files polished by Powell ({N_CELLS} from the cache)" in log2  # the checks too
+    for name in ("study.csv", "study_tuning.csv", "ablation.csv", "study_bounds.csv"):
+        assert rows(again / name) == rows(out / name), name
+    assert values(again) == values(out)
+
+
+def test_a_touched_condition_recomputes_exactly_its_cells(local, tmp_path):
+    """A changed input recomputes the cells it decides and no other: the condition file of
+    delay_10ms touched (a comment appended), nominal's cells come from the cache."""
+    out, _ = local
+    conds = tmp_path / "conditions"
+    shutil.copytree(ROOT / study.STUDY_DIR, conds)
+    with open(conds / "delay_10ms.ini", "a", encoding="utf-8") as f:
+        f.write("; touched\n")
+    cache = tmp_path / "cache"
+    shutil.copytree(out / "cache", cache)
+    touched = tmp_path / "touched"
+    log = run_study(touched, "--cache", str(cache), "--study-dir", str(conds))
+    per_cond = N_CELLS // len(study.SMALL["conditions"])
+    assert cell_counts(log) == (N_CELLS - per_cond, per_cond)
+    for c in study.SMALL["controllers"]:
+        for seed in study.SMALL["seeds"]:
+            assert f"cached nominal/{c}/seed{seed}:" in log and f"tuned delay_10ms/{c}/seed{seed}:" in log, log
+    nominal = lambda rs: [r for r in rs if r["condition"] == "nominal"]  # noqa: E731
+    assert nominal(rows(touched / "study.csv")) == nominal(rows(out / "study.csv"))
+    # a comment changes no run: the recomputed cells tune to the same files
+    assert values(touched) == values(out)
 
 
 def test_outputs_have_the_documented_columns_and_rows(local):
@@ -68,6 +122,7 @@ def test_outputs_have_the_documented_columns_and_rows(local):
     assert (out / "study_rmse.png").stat().st_size > 1000
     # a progress line per tuning run
     assert sum(" tuned " in line for line in log.splitlines()) == len(t)
+    assert re.search(r"^\[  1/8\] tuned .*; \d+ s elapsed$", log, re.M), log
 
 
 def test_nesting_order_holds_on_what_the_study_writes(local):
@@ -176,7 +231,7 @@ def test_dask_scheduler_with_two_workers_gives_the_same_numbers(local, tmp_path)
             c.wait_for_workers(2, timeout=120)
             assert len(c.scheduler_info()["workers"]) == 2
         out = tmp_path / "study-dask"
-        run_study(out, "--scheduler", addr)
+        run_study(out, "--scheduler", addr, "--cache", str(tmp_path / "cache"))
         assert addr in (out / "study.md").read_text()
     finally:
         for p in reversed(procs):
@@ -198,8 +253,6 @@ def test_the_outputs_of_one_run_agree_with_each_other(local):
     """Every output of the run describes the same files (issue 19, item 7, for what a study writes):
     the J in each tuned file's header, study_tuning.json, study_tuning.csv and study.md's
     convergence table; study.csv evaluates exactly those files."""
-    import re
-
     out, _ = local
     js = json.loads((out / "study_tuning.json").read_text())
     csv_j = {f"{r['condition']}/{r['controller']}/seed{r['seed']}": float(r["J"]) for r in rows(out / "study_tuning.csv")}

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import dataclasses
 import datetime as _dt
 import json
 import math
@@ -30,11 +31,11 @@ import sys
 import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Mapping, Sequence
 
-from . import ini_text, linear, silrun, tune
+from . import ini_text, linear, provenance, silrun, tune
 
 STUDY_DIR = "scenarios/study"
 CONDITIONS = ("nominal", "delay_5ms", "delay_10ms", "mismatch", "drift", "paper_like")
@@ -44,7 +45,9 @@ SEEDS = (1, 2, 3, 4, 5)
 SMALL = {"conditions": ("nominal", "delay_10ms"), "controllers": ("pid", "assg"), "seeds": (1, 2),
          "budget": 24, "duration_s": 3.0, "check_per_param": 1}
 ABLATIONS = ("tuned", "no_compensation", "frozen_gains", "no_prediction")
-LABEL = {"pid": "PID", "fpid": "FPID", "smcpid": "SMCPID", "assg": "ASSG"}
+#: the report's names of the controllers (data: a controller without an entry is named in capitals)
+LABEL = {"pid": "PID", "fpid": "FPID", "smcpid": "SMCPID", "assg": "ASSG", "pid_ff": "PID+FF", "assg_ff": "ASSG+FF",
+         "adrc": "ADRC", "smithpid": "Smith PID"}
 #: how closely a nested point reproduces the smaller controller (tune.nested_point,
 #: tests/python/test_tune_nested.py): FPID contains PID and ASSG contains SMCPID exactly.
 #: SMCPID contains PID only up to rounding: the PID integrates ki e, SMCPID integrates e and
@@ -52,6 +55,9 @@ LABEL = {"pid": "PID", "fpid": "FPID", "smcpid": "SMCPID", "assg": "ASSG"}
 #: loop's limit cycles (1e-4 in J on the nominal tuning scenarios, 2.7e-4 measured with a
 #: 10 ms sensor delay).  Checked: J(big) <= J(small) (1 + tol).
 NEST_TOL = {("assg", "smcpid"): 1e-12, ("assg", "pid"): 1e-3, ("smcpid", "pid"): 1e-3, ("fpid", "pid"): 1e-12}
+#: a nesting of tune.NESTS without an entry in NEST_TOL: exact (the feedforward forms with k_v = k_a = 0
+#: are their base controllers bit for bit)
+NEST_TOL_EXACT = 1e-12
 
 
 #: seeds whose final J differ by more than this (relative to the best) do not agree: the cell's
@@ -69,7 +75,7 @@ CHECK_GOAL_REL = 0.01
 @dataclass(frozen=True)
 class Config:
     conditions: tuple[str, ...] = CONDITIONS
-    controllers: tuple[str, ...] = tune.TUNE_ORDER
+    controllers: tuple[str, ...] = field(default_factory=lambda: study_controllers())
     seeds: tuple[int, ...] = SEEDS
     budget: int | None = None           # None: budget_per_param per parameter (and raised where seeds disagree)
     duration_s: float | None = None     # None: the scenarios' own durations
@@ -90,8 +96,14 @@ def compose(base: Path, condition: Path, out: Path, duration_s: float | None = N
     return out
 
 
-def condition_files(root: Path, out: Path, cond: str, cfg: Config) -> tuple[list[Path], dict[str, Path]]:
-    cfile = root / STUDY_DIR / f"{cond}.ini"
+def condition_file(root: Path, cond: str, study_dir: Path | None = None) -> Path:
+    """scenarios/study/<cond>.ini (or in ``study_dir``)."""
+    return Path(study_dir or root / STUDY_DIR) / f"{cond}.ini"
+
+
+def condition_files(root: Path, out: Path, cond: str, cfg: Config, study_dir: Path | None = None
+                    ) -> tuple[list[Path], dict[str, Path]]:
+    cfile = condition_file(root, cond, study_dir)
     if not cfile.is_file():
         raise FileNotFoundError(f"{cfile}: no such study condition")
     d = out / "scenarios" / cond
@@ -100,9 +112,10 @@ def condition_files(root: Path, out: Path, cond: str, cfg: Config) -> tuple[list
     return tunes, evals
 
 
-def gate_files(root: Path, out: Path, cond: str, duration_s: float | None = None) -> list[Path]:
+def gate_files(root: Path, out: Path, cond: str, duration_s: float | None = None, study_dir: Path | None = None
+               ) -> list[Path]:
     """The gate's scenarios (tune.GATE_SCENARIOS) with the condition appended."""
-    cfile = root / STUDY_DIR / f"{cond}.ini"
+    cfile = condition_file(root, cond, study_dir)
     d = out / "scenarios" / cond
     return [compose(root / s, cfile, d / Path(s).name, duration_s) for s in tune.GATE_SCENARIOS]
 
@@ -177,51 +190,177 @@ def seed_spread(js: Sequence[float]) -> float:
     return (max(js) - min(js)) / min(js) if js and min(js) > 0 else math.inf
 
 
+def study_controllers() -> tuple[str, ...]:
+    """The controllers a study tunes: every controller of the runner (silrun.CONTROLLERS) that
+    has a search space in the schema (tune.SPACES), each after the controllers it contains
+    (tune.NESTS), else in the runner's order."""
+    have = [c for c in silrun.CONTROLLERS if c in tune.SPACES]
+    out: list[str] = []
+
+    def add(c: str, path: tuple[str, ...] = ()) -> None:
+        if c in out or c not in have:
+            return
+        if c in path:
+            raise ValueError(f"tune.NESTS: {' > '.join(path + (c,))} is a cycle")
+        for small in tune.NESTS.get(c, ()):
+            add(small, path + (c,))
+        out.append(c)
+
+    for c in have:
+        add(c)
+    return tuple(out)
+
+
+def label(c: str) -> str:
+    return LABEL.get(c, c.upper())
+
+
+def nest_tol(big: str, small: str) -> float:
+    return NEST_TOL.get((big, small), NEST_TOL_EXACT)
+
+
+# ------------------------------------------------------------------- the cell cache
+#: bump when the meaning of a cached cell changes in a way the hashed code does not show
+CACHE_VERSION = 1
+#: the study's own functions that decide what a cell computes (their source is hashed)
+_CELL_CODE = ("compose", "condition_files", "gate_files", "gate_for", "tuning_plants", "tune_cell")
+
+
+def study_code_hash(root: Path, binary: Path) -> str:
+    """The hash of the code a cell depends on: provenance.code_files and the study's own
+    functions that set a cell up."""
+    import inspect
+
+    src = {n: inspect.getsource(globals()[n]) for n in _CELL_CODE}
+    return provenance.inputs_hash(provenance.code_files(root, binary), {"version": CACHE_VERSION, "study": src})
+
+
+def cell_key(code: str, cond: str, c: str, seed: int, per_param: int, budget: int | None, tunes: Sequence[Path],
+             gates: Sequence[Path], plant_file: Path, init_file: Path, nested: Mapping[str, Mapping[str, float]]
+             ) -> str:
+    """The key of one tuning cell (condition x controller x seed): the code, the scenario files
+    the cell runs (tuning and gate scenarios with the condition appended: their contents), the
+    plant file, the incumbent file, the budget, the seed and the nested points it starts from."""
+    files = {f"tune:{Path(p).name}": p for p in tunes}
+    files.update({f"gate:{Path(p).name}": p for p in gates})
+    files.update({"plant": plant_file, "init": init_file})
+    return provenance.inputs_hash(files, {"kind": "tune", "code": code, "condition": cond, "controller": c,
+                                          "seed": seed, "per_param": per_param, "budget": budget,
+                                          "nested": {k: dict(v) for k, v in nested.items()}})
+
+
+def tune_cell(binary: Path, root: Path, out: Path, cond: str, c: str, seed: int, tunes: Sequence[Path],
+              gates: Sequence[Path], plant_file: Path, nested: Mapping[str, Mapping[str, float]], per_param: int,
+              budget: int | None, map_fn: Callable) -> dict:
+    """One tuning cell: the tuner on the condition's tuning scenarios, gated; returns the
+    tuner's record and the text of the file it wrote (or "failed")."""
+    init = root / "params" / f"ctl_{c}.ini"
+    label_ = f"{cond}/{c}/seed{seed}"
+    derived = out / "scenarios" / cond / "derived"
+    gate = gate_for(binary, root, c, cond, gates, plant_file, derived)
+    try:
+        res = tune.tune_controller(
+            c, binary=binary, root=root, init_file=init, plant_file=plant_file, budget=budget, seed=seed,
+            candidates=nested, scenarios=[str(p) for p in tunes], plants=tuning_plants(cond, plant_file),
+            map_fn=map_fn, derived_dir=derived, label=label_, log=lambda m: None,
+            budget_per_param=per_param, gate=gate)
+    except tune.TuneError as exc:
+        return {"failed": str(exc), "J_tuned_m": math.inf, "evaluations": 0, "wall_s": 0.0}
+    tmp = out / "params" / cond / f"seed{seed}" / f".ctl_{c}.ini.new"
+    tmp.parent.mkdir(parents=True, exist_ok=True)
+    when = _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
+    tune.write_params(c, res, init, tmp, when)
+    res["params_text"] = tmp.read_text(encoding="utf-8")
+    res["params_flat"] = tune.read_ini_flat(tmp)
+    tmp.unlink()
+    return res
+
+
+def _rate(done: int, elapsed: float, left: int) -> str:
+    if done <= 0 or left <= 0:
+        return ""
+    eta = elapsed / done * left
+    return f", ETA {eta / 60:.0f} min at the rate so far" if eta >= 120 else f", ETA {eta:.0f} s at the rate so far"
+
+
 def run_study(binary: Path, root: Path, out: Path, cfg: Config, cluster: Cluster, plant_file: Path,
-              log: Callable[[str], None] = _log) -> dict:
+              log: Callable[[str], None] = _log, cache_dir: Path | None = None, study_dir: Path | None = None) -> dict:
+    """The study; with ``cache_dir`` every cell (condition x controller x seed, and each
+    file's convergence check) is looked up by its key first and stored as soon as it ends."""
     out.mkdir(parents=True, exist_ok=True)
     t_start = time.perf_counter()
+    cache = provenance.CellCache(cache_dir)
+    code = study_code_hash(root, binary)
+    run_id = provenance.new_run_id()
     lock = threading.Lock()
-    files = {c: condition_files(root, out, c, cfg) for c in cfg.conditions}
-    gates = {c: gate_files(root, out, c, cfg.duration_s) for c in cfg.conditions}
-    n_runs = len(cfg.conditions) * len(cfg.seeds) * len(cfg.controllers)
-    done = [0]
+    files = {c: condition_files(root, out, c, cfg, study_dir) for c in cfg.conditions}
+    gates = {c: gate_files(root, out, c, cfg.duration_s, study_dir) for c in cfg.conditions}
+    order = [x for x in study_controllers() if x in cfg.controllers]
+    n_cells = len(cfg.conditions) * len(cfg.seeds) * len(order)
     tuning: dict[tuple[str, str, int], dict] = {}
     cells: dict[tuple[str, str], dict] = {}
+    count = {"cached": 0, "computed": 0, "done": 0, "keys": {}}
 
-    def tune_one(cond: str, c: str, seed: int, best_full: Mapping[str, Mapping[str, float]],
-                 per_param: int, budget: int | None) -> dict:
-        tunes, _ = files[cond]
-        init = root / "params" / f"ctl_{c}.ini"
-        nested = {f"nested_{s}": tune.nested_point(s, c, best_full[s]) for s in tune.NESTS[c] if s in best_full}
-        label = f"{cond}/{c}/seed{seed}"
-        derived = out / "scenarios" / cond / "derived"
-        gate = gate_for(binary, root, c, cond, gates[cond], plant_file, derived)
-        try:
-            res = tune.tune_controller(
-                c, binary=binary, root=root, init_file=init, plant_file=plant_file, budget=budget, seed=seed,
-                candidates=nested, scenarios=[str(p) for p in tunes], plants=tuning_plants(cond, plant_file),
-                map_fn=cluster.map, derived_dir=derived, label=label, log=lambda m: None,
-                budget_per_param=per_param, gate=gate)
-        except tune.TuneError as exc:
-            log(f"tuning {label}: {exc}")
-            return {"failed": str(exc), "J_tuned_m": math.inf, "evaluations": 0, "wall_s": 0.0}
-        pdir = out / "params" / cond / f"seed{seed}"
-        pdir.mkdir(parents=True, exist_ok=True)
-        when = _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
-        tune.write_params(c, res, init, pdir / f"ctl_{c}.ini", when)
-        res["params_file"] = str(pdir / f"ctl_{c}.ini")
-        return res
+    def nested_of(c: str, best: Mapping[str, Mapping[str, float]]) -> dict[str, dict[str, float]]:
+        return {f"nested_{s}": tune.nested_point(s, c, best[s]) for s in tune.NESTS.get(c, ()) if s in best}
+
+    def key_of(cond: str, c: str, seed: int, best: Mapping[str, Mapping[str, float]], per_param: int) -> str:
+        return cell_key(code, cond, c, seed, per_param, cfg.budget, files[cond][0], gates[cond], plant_file,
+                        root / "params" / f"ctl_{c}.ini", nested_of(c, best))
+
+    def plan() -> int:
+        """How many cells of the base budget are in the cache already (following the nesting
+        through cached cells only; a budget raise is counted when it happens)."""
+        found = 0
+        for cond in cfg.conditions:
+            best: dict[int, dict | None] = {s: {} for s in cfg.seeds}
+            for c in order:
+                for s in cfg.seeds:
+                    if best[s] is None or any(x not in best[s] for x in tune.NESTS.get(c, ()) if x in order):
+                        best[s] = None
+                        continue
+                    hit = cache.get(key_of(cond, c, s, best[s], cfg.budget_per_param))
+                    if hit is None:
+                        best[s] = None
+                        continue
+                    found += 1
+                    if "params_flat" in hit:
+                        best[s][c] = hit["params_flat"]
+        return found
+
+    def resolve(cond: str, c: str, seed: int, best: Mapping[str, Mapping[str, float]], per_param: int) -> dict:
+        key = key_of(cond, c, seed, best, per_param)
+        hit = cache.get(key)
+        if hit is not None:
+            hit["cached"] = True
+        else:
+            hit = tune_cell(binary, root, out, cond, c, seed, files[cond][0], gates[cond], plant_file,
+                            nested_of(c, best), per_param, cfg.budget, cluster.map)
+            hit["cached"] = False
+            # a cell the tuner could not give a file is a result too (TuneError: deterministic)
+            cache.put(key, {**hit, "cell": f"{cond}/{c}/seed{seed}", "run_id": run_id})
+        hit["cell_key"] = key
+        if "params_text" in hit:
+            pf = out / "params" / cond / f"seed{seed}" / f"ctl_{c}.ini"
+            provenance.write_atomic(pf, hit["params_text"] + f"; study: run {run_id}, cell inputs sha256 {key}\n")
+            hit["params_file"] = str(pf)
+        with lock:
+            count["cached" if hit["cached"] else "computed"] += 1
+            count["keys"][(cond, c, seed)] = key
+        return hit
+
+    cached0 = plan()
+    log(f"study {run_id}: {n_cells} cells (conditions x controllers x seeds): {cached0} in the cache "
+        f"({cache_dir or 'no cache'}), {n_cells - cached0} to run; a budget raise adds cells")
 
     def condition(cond: str) -> None:
         best_full: dict[int, dict[str, dict[str, float]]] = {s: {} for s in cfg.seeds}
-        for c in [x for x in tune.TUNE_ORDER if x in cfg.controllers]:
+        for c in order:
             per_param = cfg.budget_per_param
             raises = 0
             while True:
                 with ThreadPoolExecutor(max_workers=len(cfg.seeds)) as pool:
-                    futs = {s: pool.submit(tune_one, cond, c, s, best_full[s], per_param, cfg.budget)
-                            for s in cfg.seeds}
+                    futs = {s: pool.submit(resolve, cond, c, s, best_full[s], per_param) for s in cfg.seeds}
                     res = {s: f.result() for s, f in futs.items()}
                 spread_j = seed_spread([r["J_tuned_m"] for r in res.values()])
                 if spread_j <= AGREE_REL or raises >= RAISES or cfg.budget is not None:
@@ -231,24 +370,27 @@ def run_study(binary: Path, root: Path, out: Path, cfg: Config, cluster: Cluster
                 log(f"{cond}/{c}: the seeds' final J differ by {100 * spread_j:.2g} %: budget raised to "
                     f"{per_param} per parameter")
             for s, r in res.items():
-                if "params_file" in r:
-                    best_full[s][c] = tune.read_ini_flat(r["params_file"])
+                if "params_flat" in r:
+                    best_full[s][c] = r["params_flat"]
             with lock:
                 for s, r in res.items():
                     tuning[(cond, c, s)] = r
-                done[0] += len(res)
+                count["done"] += len(res)
                 cells[(cond, c)] = {"seed_spread": spread_j, "raises": raises, "per_param": per_param,
                                     "converged": spread_j <= AGREE_REL,
                                     "gate_rejected": sum(len(r.get("gate_rejected", [])) for r in res.values()),
                                     "failed_seeds": [s for s, r in res.items() if "failed" in r]}
                 el = time.perf_counter() - t_start
                 for k, (s, r) in enumerate(res.items()):
-                    log(f"[{done[0] - len(res) + k + 1:3d}/{n_runs}] tuned {cond}/{c}/seed{s}: J "
+                    how = "cached" if r.get("cached") else "tuned"
+                    log(f"[{count['done'] - len(res) + k + 1:3d}/{n_cells}] {how} {cond}/{c}/seed{s}: J "
                         f"{r['J_tuned_m'] * 1e3:.4f} mm (from {r.get('best_origin', 'no file')}), {r['evaluations']} "
                         f"evaluations ({r.get('stop', r.get('failed'))}), gate turned away "
                         f"{len(r.get('gate_rejected', []))}; {el:.0f} s elapsed")
                 log(f"  {cond}/{c}: seeds within {100 * spread_j:.2g} %"
-                    + ("" if spread_j <= AGREE_REL else " (not converged)"))
+                    + ("" if spread_j <= AGREE_REL else " (not converged)")
+                    + f"; cells: {count['cached']} cached, {count['computed']} computed, "
+                      f"{n_cells - count['done']} to go" + _rate(count["computed"], el, n_cells - count["done"]))
 
     # the conditions in parallel; each tunes the seeds of one controller at a time (the nesting
     # needs the smaller controllers first, the agreement test all seeds of a cell)
@@ -262,20 +404,29 @@ def run_study(binary: Path, root: Path, out: Path, cfg: Config, cluster: Cluster
         def check(key):
             cond, c, seed = key
             r = tuning[key]
+            ck = provenance.inputs_hash({}, {"kind": "check", "cell": r["cell_key"], "per_param": cfg.check_per_param,
+                                             "file": r["params_text"]})
+            hit = cache.get(ck)
+            if hit is not None:
+                count["checks_cached"] += 1
+                return key, hit["check"]
             tunes, _ = files[cond]
             obj = tune.Objective(binary, c, Path(r["params_file"]), root, scenarios=[str(p) for p in tunes],
                                  plant_file=plant_file, plants=tuning_plants(cond, plant_file),
                                  derived_dir=out / "scenarios" / cond / "derived")
             n = cfg.check_per_param * len(tune.spaces_for(plant_file)[c])
-            return key, tune.convergence_check(c, obj, tune.read_ini_flat(r["params_file"]), n, cluster.map,
-                                               plant_file)
+            v = tune.convergence_check(c, obj, tune.read_ini_flat(r["params_file"]), n, cluster.map, plant_file)
+            cache.put(ck, {"check": v, "cell": f"{cond}/{c}/seed{seed}", "run_id": run_id})
+            return key, v
+        count["checks_cached"] = 0
         keys = [k for k, r in tuning.items() if "params_file" in r]
         with ThreadPoolExecutor(max_workers=max(1, min(len(keys), 4 * cluster.n_workers))) as pool:
             for key, v in pool.map(check, keys):
                 checks[key] = v
-        log(f"convergence check: {len(checks)} files polished by Powell, largest gain "
-            f"{100 * max((v['gain_rel'] for v in checks.values()), default=0.0):.3g} %")
+        log(f"convergence check: {len(checks)} files polished by Powell ({count['checks_cached']} from the cache), "
+            f"largest gain {100 * max((v['gain_rel'] for v in checks.values()), default=0.0):.3g} %")
     tuning = {k: v for k, v in tuning.items() if "params_file" in v}
+    log(f"study {run_id}: cells {count['cached']} from the cache, {count['computed']} computed")
 
     # evaluation: sine and trapezoid, both builds
     jobs, keys = [], []
@@ -310,7 +461,12 @@ def run_study(binary: Path, root: Path, out: Path, cfg: Config, cluster: Cluster
             abl_rows.append({"condition": k[0], "trajectory": k[1], "variant": k[2], "seed": k[3],
                              "rmse_m": r.get("rmse_m", math.nan)})
     wall = time.perf_counter() - t_start
-    summary = write_outputs(out, cfg, tuning, evals, abl_rows, wall, cluster.where, cells, checks)
+    eval_files = {f"eval:{cond}:{t}": p for cond in cfg.conditions for t, p in files[cond][1].items()}
+    digest = provenance.inputs_hash(eval_files, {
+        "code": code, "config": dataclasses.asdict(cfg),
+        "cells": {"/".join(map(str, k)): v for k, v in sorted(count["keys"].items())}})
+    summary = write_outputs(out, cfg, tuning, evals, abl_rows, wall, cluster.where, cells, checks,
+                            run=(run_id, digest), cache_counts=(count["cached"], count["computed"]))
     log(f"study: done in {wall:.0f} s on {cluster.where}; wrote {out / 'study.md'}")
     return summary
 
@@ -357,8 +513,17 @@ def _w(path: Path, cols: Sequence[str], rows: Sequence[Mapping]) -> None:
             w.writerow([r[c] for c in cols])
 
 
+#: the study's record of its outputs (provenance): run id, inputs hash, each file's sha256
+MANIFEST = "study_manifest.json"
+
+
 def write_outputs(out: Path, cfg: Config, tuning: dict, evals: dict, abl_rows: list, wall: float, where: str,
-                  cells: Mapping | None = None, checks: Mapping | None = None) -> dict:
+                  cells: Mapping | None = None, checks: Mapping | None = None,
+                  run: tuple[str, str] = ("unnamed", ""), cache_counts: tuple[int, int] | None = None) -> dict:
+    """The study's files; each records the run (``run``: its id and the hash of its inputs):
+    study.md in its first paragraph, the tuned files in a last comment line, and the manifest
+    (MANIFEST) with the sha256 of every file written, so that a file of another run is told apart."""
+    run_id, digest = run
     rows = []
     for (cond, traj, c, build, seed), r in sorted(evals.items()):
         rows.append({"condition": cond, "trajectory": traj, "controller": c, "build": build, "seed": seed,
@@ -377,12 +542,20 @@ def write_outputs(out: Path, cfg: Config, tuning: dict, evals: dict, abl_rows: l
                                  "checked_evaluations", "sil_runs", "sil_steps", "gate_rejected", "picked")},
         "convergence_check": (checks or {}).get(k)}
         for k, v in sorted(tuning.items())}, indent=1, default=float) + "\n", encoding="utf-8")
-    md = report(cfg, rows, trows, abl_rows, brows, tuning, wall, where, cells or {}, checks or {})
+    md = report(cfg, rows, trows, abl_rows, brows, tuning, wall, where, cells or {}, checks or {},
+                run=run, cache_counts=cache_counts)
     (out / "study.md").write_text(md, encoding="utf-8")
+    written = ["study.csv", "study_tuning.csv", "ablation.csv", "study_bounds.csv", "study_tuning.json", "study.md"]
     try:
         plot(out / "study_rmse.png", cfg, rows)
+        written.append("study_rmse.png")
     except ImportError:
         pass
+    written += [str(Path(v["params_file"]).relative_to(out)) for _, v in sorted(tuning.items())]
+    manifest = {"generator": "make study (python -m assg_tools.study)", "run_id": run_id, "inputs_sha256": digest,
+                "cells": {f"{k[0]}/{k[1]}/seed{k[2]}": v.get("cell_key") for k, v in sorted(tuning.items())},
+                "files": {f: provenance.file_sha256(out / f) for f in written}}
+    provenance.write_atomic(out / MANIFEST, json.dumps(manifest, indent=1) + "\n")
     return {"rows": rows, "tuning": trows}
 
 
@@ -393,19 +566,24 @@ def spread(xs: Sequence[float]) -> tuple[float, float, float]:
     return statistics.fmean(xs), min(xs), max(xs)
 
 
-def report(cfg, rows, trows, abl_rows, brows, tuning, wall, where, cells=None, checks=None) -> str:
+def report(cfg, rows, trows, abl_rows, brows, tuning, wall, where, cells=None, checks=None, run=("unnamed", ""),
+           cache_counts=None) -> str:
     cells, checks = cells or {}, checks or {}
+    cached = "" if cache_counts is None else (f" Of its {sum(cache_counts)} tuning cells {cache_counts[0]} came from "
+                                              f"the cell cache (tuned by an earlier run with the same inputs) and "
+                                              f"{cache_counts[1]} were tuned by this run.")
     L = ["# The controller study", "",
-         f"Conditions {', '.join(cfg.conditions)}; controllers {', '.join(LABEL[c] for c in cfg.controllers)}; "
+         f"Conditions {', '.join(cfg.conditions)}; controllers {', '.join(label(c) for c in cfg.controllers)}; "
          f"seeds {', '.join(map(str, cfg.seeds))}; every controller tuned by the same procedure (tools/assg_tools/"
          "tune.py: IPOP-CMA-ES with restarts and a Nelder–Mead polish from the best of the incumbent file, the "
          "hand-set start and the nested points of the simpler controllers, the best finalist that passes the "
          "acceptance gate written) on the condition's tuning scenarios, evaluated on its sine and trapezoid in both "
-         f"builds. Plant file {plant_desc()}. Ran on {where} in {wall:.0f} s. "
-         "Generated by `make study`; nothing in it is typed by hand.", ""]
+         f"builds. Plant file {plant_desc()}. Ran on {where} in {wall:.0f} s.{cached} "
+         "Generated by `make study`; nothing in it is typed by hand.", "",
+         f"Provenance: {provenance.stamp(*run)} (every file of this run: `{MANIFEST}`).", ""]
     L += ["## RMSE [mm], float build: mean over the seeds (min–max)", ""]
     for traj in EVAL:
-        L += [f"### {traj}", "", "| condition | " + " | ".join(LABEL[c] for c in cfg.controllers) + " | ranking |",
+        L += [f"### {traj}", "", "| condition | " + " | ".join(label(c) for c in cfg.controllers) + " | ranking |",
               "|---|" + "---|" * (len(cfg.controllers) + 1)]
         for cond in cfg.conditions:
             st = {c: spread([r["rmse_m"] for r in rows if r["condition"] == cond and r["trajectory"] == traj
@@ -421,16 +599,17 @@ def report(cfg, rows, trows, abl_rows, brows, tuning, wall, where, cells=None, c
     L += ["## Tuning", "", "| condition | controller | seed | J [mm] | from | evaluations | stop | seconds |",
           "|---|---|---|---|---|---|---|---|"]
     for (cond, c, seed), v in sorted(tuning.items()):
-        L.append(f"| {cond} | {LABEL[c]} | {seed} | {v['J_tuned_m'] * 1e3:.4f} | {v['best_origin']} | "
+        L.append(f"| {cond} | {label(c)} | {seed} | {v['J_tuned_m'] * 1e3:.4f} | {v['best_origin']} | "
                  f"{v['evaluations']} | {v['stop']} | {v['wall_s']:.0f} |")
     L += ["", "### Nesting: J of a controller against the controllers it contains (same condition and seed)", ""]
-    for (big, small), tol in NEST_TOL.items():
+    for big, small in [(b, x) for b in cfg.controllers for x in tune.NESTS.get(b, ())]:
+        tol = nest_tol(big, small)
         for cond in cfg.conditions:
             for seed in cfg.seeds:
                 if (cond, big, seed) in tuning and (cond, small, seed) in tuning:
                     jb, js = tuning[(cond, big, seed)]["J_tuned_m"], tuning[(cond, small, seed)]["J_tuned_m"]
                     ok = "holds" if jb <= js * (1 + tol) else "VIOLATED"
-                    L.append(f"- {cond}, seed {seed}: J({LABEL[big]}) = {jb * 1e3:.4f} mm, J({LABEL[small]}) = "
+                    L.append(f"- {cond}, seed {seed}: J({label(big)}) = {jb * 1e3:.4f} mm, J({label(small)}) = "
                              f"{js * 1e3:.4f} mm: {ok} (tolerance {tol:g}, the nesting error)")
     if abl_rows:
         L += ["", "## ASSG ablation (best seed, float build), RMSE [mm]", "",
@@ -492,7 +671,7 @@ def paired_ranking(rows, cond: str, traj: str, cfg) -> str:
     out = LABEL[order[0]]
     for a, b in zip(order, order[1:]):
         _, lo, hi = paired_ratio(data[a], data[b])
-        out += (" < " if hi < 1.0 else " ≈ ") + LABEL[b]
+        out += (" < " if hi < 1.0 else " ≈ ") + label(b)
     return out
 
 
@@ -522,8 +701,8 @@ def flash_section(cfg, rows) -> list[str]:
             m, lo, hi = paired_ratio(seed_rmse(rows, cond, t, a), seed_rmse(rows, cond, t, b))
             tie = tie or not hi < 1.0
             parts.append(f"{t} {m:.3f} [{lo:.3f}, {hi:.3f}]")
-        verdict = "a tie with " + LABEL[b] if tie else "ahead of " + LABEL[b]
-        L.append(f"- **{cond}**: flash **{LABEL[a]}** ({verdict}); RMSE({LABEL[a]}) / RMSE({LABEL[b]}): "
+        verdict = "a tie with " + label(b) if tie else "ahead of " + label(b)
+        L.append(f"- **{cond}**: flash **{label(a)}** ({verdict}); RMSE({label(a)}) / RMSE({label(b)}): "
                  + ", ".join(parts) + ".")
     L.append("")
     return L
@@ -545,7 +724,7 @@ def convergence_section(cfg, tuning, cells, checks) -> list[str]:
             ks = [(cond, c, s) for s in cfg.seeds if (cond, c, s) in tuning]
             cell = cells.get((cond, c), {})
             if not ks:
-                L.append(f"| {cond} | {LABEL[c]} | no file passed the gate | | | | {cell.get('gate_rejected', '')} "
+                L.append(f"| {cond} | {label(c)} | no file passed the gate | | | | {cell.get('gate_rejected', '')} "
                          "| | | | **not converged** |")
                 continue
             js = [tuning[k]["J_tuned_m"] for k in ks]
@@ -556,7 +735,7 @@ def convergence_section(cfg, tuning, cells, checks) -> list[str]:
             ev = sum(tuning[k]["evaluations"] for k in ks)
             ab = sum(tuning[k].get("aborted_evaluations", 0) for k in ks)
             ch = sum(tuning[k].get("checked_evaluations", 0) for k in ks)
-            L.append(f"| {cond} | {LABEL[c]} | " + " / ".join(f"{j * 1e3:.4f}" for j in js)
+            L.append(f"| {cond} | {label(c)} | " + " / ".join(f"{j * 1e3:.4f}" for j in js)
                      + f" | {100 * spread_j:.2f} % | {cell.get('per_param', '')} | "
                      + (f"{100 * gain:.2f} %" if gains else "not run") + f" | {cell.get('gate_rejected', 0)} | "
                      f"{ev} ({ab}, {ch}) | {sum(tuning[k].get('sil_runs', 0) for k in ks)} | "
@@ -591,7 +770,7 @@ def plot(path: Path, cfg: Config, rows) -> None:
             # the mean of equal values can differ from them in the last bit: clip the whiskers at 0
             lo = np.maximum(m - np.array([s[1] for s in st]), 0.0)
             hi = np.maximum(np.array([s[2] for s in st]) - m, 0.0)
-            ax.bar(x, m, w, label=LABEL[c], yerr=[lo, hi], capsize=2)
+            ax.bar(x, m, w, label=label(c), yerr=[lo, hi], capsize=2)
         ax.set_xticks(np.arange(len(cfg.conditions)) + 0.4 - w / 2, cfg.conditions, rotation=20)
         ax.set_yscale("log")
         ax.set_ylabel("RMSE [mm] (bars: seed mean, whiskers: min-max)")
@@ -613,7 +792,7 @@ def measure_cost(binary: Path, root: Path, out: Path, conditions: Sequence[str],
     res = {}
     for cond in conditions:
         tunes, _ = condition_files(root, out, cond, cfg)
-        for c in tune.TUNE_ORDER:
+        for c in study_controllers():
             obj = tune.Objective(binary, c, root / "params" / f"ctl_{c}.ini", root, scenarios=[str(p) for p in tunes],
                                  plants=tuning_plants(cond, root / tune.DEFAULT_PLANT), derived_dir=out / "derived")
             t0 = os.times()
@@ -648,6 +827,11 @@ def main(argv: Sequence[str] | None = None) -> int:
                     help=f"the convergence check's Powell evaluations per parameter (default {CHECK_PER_PARAM}; "
                          "0: no check)")
     ap.add_argument("--plant", default="params/eha_default.ini")
+    ap.add_argument("--cache", default=None,
+                    help="the cell cache: a cell (condition x controller x seed) whose key is there is not tuned "
+                         "again (default build/study-cache in the repository)")
+    ap.add_argument("--no-cache", action="store_true", help="tune every cell (and store nothing)")
+    ap.add_argument("--study-dir", default=None, help=f"the condition files (default {STUDY_DIR})")
     ap.add_argument("--cost", action="store_true",
                     help="only measure the CPU cost of one evaluation of J per condition and controller")
     args = ap.parse_args(argv)
@@ -659,7 +843,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     base = Config(**SMALL) if args.small else Config()
     cfg = Config(
         conditions=tuple(args.conditions or base.conditions),
-        controllers=tuple(x for x in tune.TUNE_ORDER if x in (args.controllers or base.controllers)),
+        controllers=tuple(x for x in study_controllers() if x in (args.controllers or base.controllers)),
         seeds=tuple(args.seeds or base.seeds),
         budget=args.budget if args.budget is not None else base.budget,
         duration_s=base.duration_s,
@@ -673,7 +857,9 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     cluster = Cluster(args.scheduler, args.workers or silrun.default_workers())
     try:
-        run_study(absp(args.bin), root, absp(args.out), cfg, cluster, absp(args.plant))
+        cache = None if args.no_cache else absp(args.cache) if args.cache else root / "build" / "study-cache"
+        run_study(absp(args.bin), root, absp(args.out), cfg, cluster, absp(args.plant), cache_dir=cache,
+                  study_dir=absp(args.study_dir) if args.study_dir else None)
     except (silrun.SilError, OSError, ValueError) as exc:
         print(f"assg-study: {exc}", file=sys.stderr)
         return 1
