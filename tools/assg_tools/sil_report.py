@@ -463,6 +463,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         f"(and `-fixed`), scenarios {', '.join(f'`{v}`' for v in EVAL_SCENARIOS.values())}, "
         f"plant `params/eha_default.ini`."
     ]
+    # provenance (issue 19, item 7): this run and the hash of its inputs (tools/assg_tools/results_check.py)
+    from . import provenance, results_check
+    header.append(f"Provenance: {provenance.stamp(provenance.new_run_id(), results_check.table4_inputs_hash(root, params_dir))}"
+                  f" (the parameter files, scenarios and plant); code sha256 {results_check.code_hash(root, binary)}.")
     header.append("Parameter files:")
     header.append("")
     for c in CONTROLLERS:

@@ -79,7 +79,7 @@ from typing import Callable, Mapping, Sequence
 
 import numpy as np
 
-from . import ini_text, linear, schema, silrun
+from . import ini_text, linear, provenance, schema, silrun
 from .silrun import CONTROLLERS, SilError, SilJob
 
 TUNE_SCENARIOS = ("scenarios/tune_multisine.ini", "scenarios/tune_trapezoid.ini")
@@ -1627,6 +1627,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         except (ValueError, AttributeError):
             summary = {}
     t0 = time.perf_counter()
+    run_id = provenance.new_run_id()
     best_full: dict[str, dict[str, float]] = {}
     for c in [x for x in TUNE_ORDER if x in args.controllers]:
         init_file = init_dir / f"ctl_{c}.ini"
@@ -1675,6 +1676,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         res["fixed_runs"] = fixed_runs
         res["J_fixed_parts"] = summarise_runs(fixed_runs)
         res["written_at"] = when
+        # what the file comes from: this run, and the hash of every input that decided it
+        inputs = dict(provenance.code_files(root, binary), init=init_file, plant=plant)
+        inputs.update({f"scenario:{sc}": root / sc for sc in (*TUNE_SCENARIOS, *GATE_SCENARIOS)})
+        res["run_id"] = run_id
+        res["inputs_sha256"] = provenance.inputs_hash(inputs, {"seed": args.seed, "budget": args.budget,
+                                                              "per_param": args.budget_per_param, "nested": nested})
         print(
             f"[{c}] J {res['J_initial_file_m'] * 1e3:.4f} mm -> {res['J_tuned_m'] * 1e3:.4f} mm "
             f"(file check {j_file * 1e3:.4f} mm, fixed build {j_fixed * 1e3:.4f} mm), "
