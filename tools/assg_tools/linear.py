@@ -334,8 +334,11 @@ def closed_loop_poles(plant: PlantLin, ctrl: CtrlLin, pade_order: int = 4) -> np
     npl, dpl = plant.rational()
     nc, dc = ctrl.rational()
     nd, dd = pade_delay(plant.delay_s, pade_order)
-    num = np.trim_zeros(np.polymul(np.polymul(npl, nc), nd), "f")
-    den = np.trim_zeros(np.polymul(np.polymul(dpl, dc), dd), "f")
+    # np.convolve is np.polymul without its poly1d objects (a leading zero of a factor only adds
+    # leading zeros, trimmed here): the same coefficients at a fraction of the cost, which counts
+    # in the bisection of the adaptation bounds (docs/notes/tuning_cost.md)
+    num = np.trim_zeros(np.convolve(np.convolve(npl, nc), nd), "f")
+    den = np.trim_zeros(np.convolve(np.convolve(dpl, dc), dd), "f")
     # cancel common factors s (a controller without ki has a zero at s = 0)
     while len(num) > 1 and len(den) > 1 and num[-1] == 0.0 and den[-1] == 0.0:
         num, den = num[:-1], den[:-1]

@@ -545,26 +545,38 @@ def condition_plants_lin(plant_file: Path, scenarios: Sequence[Path]) -> list[tu
 
 
 def joint_bounds(plants: Sequence[tuple[str, linear.PlantLin]], ctrl: linear.CtrlLin,
-                 target_db: float = linear.GM_TARGET_DB, a_max: float = 10.0) -> linear.GainBounds:
+                 target_db: float = linear.GM_TARGET_DB, a_max: float = 10.0,
+                 responses: "BoundResponses | None" = None) -> linear.GainBounds:
     """ASSG's [adapt] bounds from the condition's plants: kp, ki, kd scaled together by one factor
     a* (the three gains move together in eq. 21), the largest (<= a_max) that keeps the gain
     margin >= target_db on every plant of the set (the worst corner decides); [k0 / 2, k0 a*].
-    Below the target, or unstable, on any plant: a* = 1 (upper bounds = the nominal gains)."""
-    w = linear.default_grid()
-    gs = [p.freqresp(w) for _, p in plants]
+    Below the target, or unstable, on any plant: a* = 1 (upper bounds = the nominal gains).
 
-    def gm(f: float) -> float:
+    ``responses``: the plants' frequency responses on the grid, computed once per set (an
+    Objective keeps them) instead of once per candidate.  The search for a* only asks whether the
+    margin at a factor is above the target, so a factor stops at the first plant that is below it
+    or unstable, and that plant is tried first at the next factor: the same decisions, so the
+    same a* and bounds, as evaluating every plant (tests/python/test_tune_bounds.py)."""
+    resp = responses if responses is not None and responses.plants is plants else BoundResponses(plants)
+    w, gs = resp.w, resp.gs
+    order = list(range(len(plants)))
+
+    def margin(f: float, full: bool) -> float:
         c = ctrl.scaled("kp", f).scaled("ki", f).scaled("kd", f)
         cw = c.freqresp(w)
         worst = math.inf
-        for (_, p), g in zip(plants, gs):
-            if not linear.is_stable(p, c):
-                return -math.inf
-            worst = min(worst, linear.gain_margin_db(g * cw, w))
+        for k in list(order):
+            g = linear.gain_margin_db(gs[k] * cw, w) if linear.is_stable(plants[k][1], c) else -math.inf
+            worst = min(worst, g)
+            if not full and not worst > target_db:
+                order.remove(k)
+                order.insert(0, k)
+                break
         return worst
 
-    gm0 = gm(1.0)
-    a = 1.0 if not gm0 > target_db else linear.bisect_factor(gm, target_db, a_max, rel_tol=1e-3)
+    gm0 = margin(1.0, True)
+    a = 1.0 if not gm0 > target_db else linear.bisect_factor(lambda f: gm0 if f == 1.0 else margin(f, False),
+                                                            target_db, a_max, rel_tol=1e-3)
     b = {}
     for name in ("kp", "ki", "kd"):
         k0 = getattr(ctrl, name)
@@ -572,6 +584,15 @@ def joint_bounds(plants: Sequence[tuple[str, linear.PlantLin]], ctrl: linear.Ctr
         lo = min(linear._round_sig(k0 / 2.0, 6, "up"), k0)
         b[name] = (lo, hi)
     return linear.GainBounds(gm0, b["kp"], b["ki"], b["kd"], (a, a, a))
+
+
+class BoundResponses:
+    """The frequency responses of a set of bound plants on the default grid (joint_bounds)."""
+
+    def __init__(self, plants: Sequence[tuple[str, linear.PlantLin]]):
+        self.plants = plants
+        self.w = linear.default_grid()
+        self.gs = [p.freqresp(self.w) for _, p in plants]
 
 
 class Objective:
@@ -600,6 +621,7 @@ class Objective:
         self.plants = tuple(plants) if plants is not None else tune_plants(phys)
         # ASSG's bounds: from the linear plants of the tuning runs' conditions (unless one is given)
         self.bound_plants: list[tuple[str, linear.PlantLin]] = []
+        self._bound_responses: BoundResponses | None = None
         self.chatter_weight = chatter_weight_m_per_rpm(phys)
         self.half_substep_s = plant_substep_s(self.plant_file) / 2.0
         half = TunePlant("nominal-half-substep", {"solver.substep_max_s": self.half_substep_s},
@@ -652,7 +674,9 @@ class Objective:
         ctrl = linear.ctrl_from_params(p, with_smc=True)
         if self.plant_lin is not None:  # a single plant given: the per-gain rule of linear.py
             return linear.adaptation_bounds(self.plant_lin, ctrl)
-        return joint_bounds(self.bound_plants, ctrl)
+        if self._bound_responses is None:
+            self._bound_responses = BoundResponses(self.bound_plants)
+        return joint_bounds(self.bound_plants, ctrl, responses=self._bound_responses)
 
     def jobs(self, sets: Mapping[str, float], fixed: bool = False, params_file: Path | None = None) -> list[SilJob]:
         return [
