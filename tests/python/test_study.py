@@ -24,7 +24,7 @@ DASK = Path(sys.executable).with_name("dask")
 pytestmark = [pytest.mark.needs_build(str(SIL), "sil-bin"),
               pytest.mark.needs_build(str(SIL.parent / "assg_sil-fixed"), "sil-bin"), pytest.mark.slow]
 sys.path.insert(0, str(ROOT / "tools"))
-from assg_tools import study  # noqa: E402
+from assg_tools import results_check, study  # noqa: E402
 
 ENV = dict(os.environ, PYTHONPATH=str(ROOT / "tools"))
 
@@ -252,22 +252,12 @@ def test_dask_scheduler_with_two_workers_gives_the_same_numbers(local, tmp_path)
 def test_the_outputs_of_one_run_agree_with_each_other(local):
     """Every output of the run describes the same files (issue 19, item 7, for what a study writes):
     the J in each tuned file's header, study_tuning.json, study_tuning.csv and study.md's
-    convergence table; study.csv evaluates exactly those files."""
+    convergence table; study.csv evaluates exactly those files, study_bounds.csv has ASSG's rows;
+    the manifest gives the sha256 of every file and the run that study.md and each tuned file
+    quote (results_check.check_study, which the committed results are checked with too)."""
     out, _ = local
-    js = json.loads((out / "study_tuning.json").read_text())
-    csv_j = {f"{r['condition']}/{r['controller']}/seed{r['seed']}": float(r["J"]) for r in rows(out / "study_tuning.csv")}
-    assert set(csv_j) == set(js)
-    md = (out / "study.md").read_text()
-    for key, v in js.items():
-        cond, c, seed = key.split("/")
-        assert csv_j[key] == v["J_tuned_m"], key
-        pf = out / "params" / cond / seed / f"ctl_{c}.ini"
-        m = re.search(r"^; tune: J = ([0-9.eE+-]+) mm", pf.read_text(), re.M)
-        assert m and float(m.group(1)) == pytest.approx(v["J_tuned_m"] * 1e3, rel=1e-5), key
-        assert f"{v['J_tuned_m'] * 1e3:.4f}" in md, key
-        # the written keys are the file's values
-        flat = study.tune.read_ini_flat(pf)
-        for k, x in v["written"].items():
-            assert flat[k] == pytest.approx(x, rel=1e-6), (key, k)
-    evaluated = {(r["condition"], r["controller"], f"seed{r['seed']}") for r in rows(out / "study.csv")}
-    assert evaluated == {tuple(k.split("/")) for k in js}
+    assert results_check.check_study(out) == []
+    man = json.loads((out / study.MANIFEST).read_text())
+    assert len(man["cells"]) == N_CELLS and all(len(k) == 64 for k in man["cells"].values())
+    assert {f for f in man["files"] if f.startswith("params/")} == {
+        str(p.relative_to(out)) for p in (out / "params").glob("*/seed*/ctl_*.ini")}

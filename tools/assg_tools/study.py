@@ -408,7 +408,8 @@ def run_study(binary: Path, root: Path, out: Path, cfg: Config, cluster: Cluster
                                              "file": r["params_text"]})
             hit = cache.get(ck)
             if hit is not None:
-                count["checks_cached"] += 1
+                with lock:
+                    count["checks_cached"] += 1
                 return key, hit["check"]
             tunes, _ = files[cond]
             obj = tune.Objective(binary, c, Path(r["params_file"]), root, scenarios=[str(p) for p in tunes],
