@@ -34,9 +34,9 @@ def test_nesting_order_holds_on_the_committed_study():
     j = {(r["condition"], r["controller"], r["seed"]): float(r["J"]) for r in rows("study_tuning.csv")}
     checked = 0
     for (cond, big, seed), jb in j.items():
-        for small in study.tune.NESTS[big]:
+        for small in study.tune.NESTS.get(big, ()):
             js = j[(cond, small, seed)]
-            assert jb <= js * (1 + study.NEST_TOL[(big, small)]), (cond, big, small, seed, jb, js)
+            assert jb <= js * (1 + study.nest_tol(big, small)), (cond, big, small, seed, jb, js)
             checked += 1
     assert checked == 4 * 6 * 3  # FPID>PID, SMCPID>PID, ASSG>SMCPID, ASSG>PID per condition and seed
 

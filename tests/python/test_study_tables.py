@@ -64,6 +64,7 @@ def test_the_report_has_eight_columns_a_flash_verdict_and_marks_what_did_not_con
                          "failed_seeds": []} for cond in cfg.conditions for c in cfg.controllers}
     cells[("delay_10ms", "assg_ff")].update(seed_spread=0.05, converged=False, raises=1, per_param=600)
     cells[("nominal", "smithpid")].update(gate_rejected=7)
+    cells[("delay_10ms", "adrc")].update(failed_seeds=[3])  # one seed's tuning failed: the winner is not converged
     for s in cfg.seeds:  # a cell whose seeds spread by 5 %
         tuning[("delay_10ms", "assg_ff", s)]["J_tuned_m"] = 1e-3 * (1 + 0.05 * (s - 1) / 2)
     md = study.report(cfg, rows, [], [], [], tuning, 10.0, "here", cells, {}, run=("r1", "0" * 64))
@@ -75,12 +76,14 @@ def test_the_report_has_eight_columns_a_flash_verdict_and_marks_what_did_not_con
     for cond in cfg.conditions:
         line = [ln for ln in flash.splitlines() if ln.startswith(f"- **{cond}**")]
         assert line and "flash **ADRC** (ahead of" in line[0], line
+        # a choice resting on a cell that did not converge says so, the other does not
+        assert ("**provisional**: the tuning of ADRC did not converge" in line[0]) == (cond == "delay_10ms"), line
     conv = md.split("## Convergence of the tuning", 1)[1].split("\n## ", 1)[0]
     rows_c = [ln for ln in conv.splitlines() if ln.startswith("| nominal |") or ln.startswith("| delay_10ms |")]
     assert len(rows_c) == 2 * 8
     bad = [ln for ln in rows_c if ln.endswith("**not converged** |")]
     assert {ln.split("|")[1].strip() + "/" + ln.split("|")[2].strip() for ln in bad} == {
-        "delay_10ms/ASSG+FF", "nominal/Smith PID", "delay_10ms/Smith PID"}
+        "delay_10ms/ASSG+FF", "nominal/Smith PID", "delay_10ms/Smith PID", "delay_10ms/ADRC"}
     assert any("no file passed the gate | | | | 7 |" in ln for ln in bad)
     assert "Provenance: run r1, inputs sha256 " + "0" * 64 in md
     # the nesting section lists every nesting of tune.NESTS, with its tolerance

@@ -595,7 +595,7 @@ def report(cfg, rows, trows, abl_rows, brows, tuning, wall, where, cells=None, c
     L += ["A ranking puts `<` between two neighbours where the 95 % paired bootstrap interval of their RMSE ratio "
           f"(seed k against seed k, {BOOT_N} resamples of the seeds) excludes 1, and `≈` (a tie) where it does not.",
           ""]
-    L += flash_section(cfg, rows)
+    L += flash_section(cfg, rows, lambda cond, c: cell_converged(cond, c, cfg, tuning, cells, checks))
     L += convergence_section(cfg, tuning, cells, checks)
     L += ["## Tuning", "", "| condition | controller | seed | J [mm] | from | evaluations | stop | seconds |",
           "|---|---|---|---|---|---|---|---|"]
@@ -669,20 +669,44 @@ def paired_ranking(rows, cond: str, traj: str, cfg) -> str:
     if not data:
         return "no files"
     order = sorted(data, key=lambda c: statistics.fmean(data[c].values()))
-    out = LABEL[order[0]]
+    out = label(order[0])
     for a, b in zip(order, order[1:]):
         _, lo, hi = paired_ratio(data[a], data[b])
         out += (" < " if hi < 1.0 else " ≈ ") + label(b)
     return out
 
 
-def flash_section(cfg, rows) -> list[str]:
+def cell_converged(cond: str, c: str, cfg, tuning, cells, checks) -> bool:
+    """The convergence table's verdict of a cell: files from every seed that did not fail, the
+    seeds' J within AGREE_REL, and the Powell check's gain within CHECK_GOAL_REL."""
+    ks = [(cond, c, s) for s in cfg.seeds if (cond, c, s) in tuning]
+    if not ks:
+        return False
+    cell = cells.get((cond, c), {})
+    gains = [checks[k]["gain_rel"] for k in ks if k in checks]
+    spread_j = cell.get("seed_spread", seed_spread([tuning[k]["J_tuned_m"] for k in ks]))
+    return spread_j <= AGREE_REL and (not gains or max(gains) <= CHECK_GOAL_REL) and not cell.get("failed_seeds")
+
+
+def flash_section(cfg, rows, converged: Callable[[str, str], bool] | None = None) -> list[str]:
     """Per condition: the controller to flash (lowest mean RMSE ratio over both trajectories'
-    seeds) and its margin: the paired ratio to the runner-up with its interval, per trajectory."""
+    seeds) and its margin: the paired ratio to the runner-up with its interval, per trajectory.
+    ``converged(cond, c)``: the convergence table's verdict; a choice that rests on a cell that
+    did not converge (the winner's or the runner-up's) says so: it is provisional."""
     L = ["## The controller to flash, per condition", "",
          "The controller with the lowest mean RMSE over the sine and the trapezoid (float build, mean over the "
          "seeds), and its margin: its RMSE over the runner-up's, paired by seed, with the 95 % bootstrap interval. "
-         "A margin whose interval includes 1 is a tie: flash either.", ""]
+         "A margin whose interval includes 1 is a tie: flash either. Where the winner's or the runner-up's tuning "
+         "did not converge (the convergence table below), the choice is **provisional**: a converged tuning may "
+         "change it.", ""]
+
+    def provisional(cond: str, a: str, b: str | None) -> str:
+        if converged is None:
+            return ""
+        bad = [x for x in (a, b) if x is not None and not converged(cond, x)]
+        return ("; **provisional**: the tuning of " + " and ".join(label(x) for x in bad) + " did not converge"
+                if bad else "")
+
     for cond in cfg.conditions:
         score = {}
         for c in cfg.controllers:
@@ -694,7 +718,8 @@ def flash_section(cfg, rows) -> list[str]:
             continue
         order = sorted(score, key=score.get)
         if len(order) == 1:
-            L.append(f"- **{cond}**: flash {LABEL[order[0]]} (the only one with files).")
+            L.append(f"- **{cond}**: flash {label(order[0])} (the only one with files)"
+                     + provisional(cond, order[0], None) + ".")
             continue
         a, b = order[0], order[1]
         parts, tie = [], False
@@ -704,7 +729,7 @@ def flash_section(cfg, rows) -> list[str]:
             parts.append(f"{t} {m:.3f} [{lo:.3f}, {hi:.3f}]")
         verdict = "a tie with " + label(b) if tie else "ahead of " + label(b)
         L.append(f"- **{cond}**: flash **{label(a)}** ({verdict}); RMSE({label(a)}) / RMSE({label(b)}): "
-                 + ", ".join(parts) + ".")
+                 + ", ".join(parts) + provisional(cond, a, b) + ".")
     L.append("")
     return L
 
@@ -732,7 +757,7 @@ def convergence_section(cfg, tuning, cells, checks) -> list[str]:
             gains = [checks[k]["gain_rel"] for k in ks if k in checks]
             gain = max(gains) if gains else math.nan
             spread_j = cell.get("seed_spread", seed_spread(js))
-            ok = spread_j <= AGREE_REL and (not gains or gain <= CHECK_GOAL_REL) and not cell.get("failed_seeds")
+            ok = cell_converged(cond, c, cfg, tuning, cells, checks)
             ev = sum(tuning[k]["evaluations"] for k in ks)
             ab = sum(tuning[k].get("aborted_evaluations", 0) for k in ks)
             ch = sum(tuning[k].get("checked_evaluations", 0) for k in ks)
