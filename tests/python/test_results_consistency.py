@@ -32,7 +32,7 @@ def judge(name, problems):
 
 
 def test_the_stale_marks_name_known_checks_and_say_why():
-    assert set(MARKS) <= {"tuning.json", "table4", "study"}
+    assert set(MARKS) <= {"tuning.json", "table4", "study", "params"}
     assert all(isinstance(v, str) and len(v) > 40 for v in MARKS.values())
 
 
@@ -47,6 +47,10 @@ def test_table4_describes_the_committed_parameter_files():
 
 def test_the_committed_study_files_agree_with_each_other():
     judge("study", results_check.check_study(RESULTS))
+
+
+def test_the_committed_parameter_files_are_the_studys_nominal_best():
+    judge("params", results_check.check_params_source(RESULTS, PARAMS))
 
 
 def test_the_tuning_check_finds_a_record_of_another_file(tmp_path):
@@ -75,3 +79,11 @@ def test_the_study_check_finds_a_file_of_another_run(tmp_path):
     pf = sorted((out / "params").glob("*/seed*/ctl_pid.ini"))[0]
     pf.write_text(pf.read_text().replace("; tune: J = ", "; tune: J = 9", 1))
     assert any(str(pf.parent.name) in x and "header" in x for x in results_check.check_study(out))
+    # a committed file that is not the study's nominal best is found
+    (out / "p").mkdir()
+    shutil.copy(PARAMS / "ctl_pid.ini", out / "p" / "ctl_pid.ini")
+    assert results_check.check_params_source(out, out / "p") == []
+    shutil.copy(out / "params" / "delay_10ms" / "seed1" / "ctl_pid.ini", out / "p" / "ctl_pid.ini")
+    assert results_check.check_params_source(out, out / "p") == [
+        "ctl_pid.ini: not the study's nominal file of the lowest J (nominal/pid/seed1, nominal/pid/seed2, "
+        "nominal/pid/seed3)"]

@@ -15,6 +15,8 @@ Each check returns a list of problems (empty: it holds):
   must be today's inputs), and its tuning section says of each controller what
   sil_report.read_tuning says of tuning.json and the file; with a runner, the float sine run of
   every committed file gives table4.csv's RMSE again;
+- :func:`check_params_source`: each committed params/ctl_*.ini is the study's nominal file of the
+  lowest J (what docs/results.md says of them);
 - :func:`check_study`: the study's files (`make study`) against each other: the J of each tuned
   file's header, study_tuning.json, study_tuning.csv and study.md; study.csv evaluates exactly
   those files in both builds, study_bounds.csv has ASSG's rows of study.csv; its manifest gives
@@ -287,6 +289,30 @@ def check_study(out_dir: Path) -> list[str]:
     return problems
 
 
+def check_params_source(results: Path, params_dir: Path) -> list[str]:
+    """docs/results.md: "the committed params/ctl_*.ini are the study's nominal tuning (for each
+    controller the seed with the lowest J)": each file's values are those of that seed's tuned file
+    (any of the seeds that tie at the lowest J)."""
+    try:
+        js = json.loads((results / "study_tuning.json").read_text(encoding="utf-8"))
+    except (OSError, ValueError) as exc:
+        return [str(exc)]
+    out = []
+    for pf in sorted(params_dir.glob("ctl_*.ini")):
+        c = pf.stem[len("ctl_"):]
+        ks = [k for k in js if k.startswith(f"nominal/{c}/")]
+        if not ks:
+            out.append(f"{pf.name}: the study has no nominal tuning of {c}")
+            continue
+        jmin = min(js[k]["J_tuned_m"] for k in ks)
+        have = tune.read_ini_flat(pf)
+        best = [k for k in ks if js[k]["J_tuned_m"] == jmin]
+        if not any(tune.read_ini_flat(results / "params" / "nominal" / k.split("/")[2] / pf.name) == have
+                   for k in best):
+            out.append(f"{pf.name}: not the study's nominal file of the lowest J ({', '.join(best)})")
+    return out
+
+
 def stale_marks(results: Path) -> dict[str, str]:
     try:
         return json.loads((results / STALE).read_text(encoding="utf-8"))
@@ -308,7 +334,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     bad = 0
     for name, problems in (("tuning.json", check_tuning_record(res / "tuning.json", par, root)),
                            ("table4", check_table4(res, par, root, binary)),
-                           ("study", check_study(res))):
+                           ("study", check_study(res)),
+                           ("params", check_params_source(res, par))):
         state = "stale (marked)" if name in marks else ("agrees" if not problems else "DISAGREES")
         print(f"{name}: {state}")
         for p in problems:
