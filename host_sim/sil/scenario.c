@@ -21,7 +21,7 @@ typedef struct {
     unsigned seen; /* bit per required field */
     int sensor_delay_line, actuator_delay_line;
     int shape_line, duration_line, noise_sine_line;
-    int traj_line[24]; /* line of each key of traj_keys (0: not given) */
+    int traj_line[32]; /* line of each key of traj_keys (0: not given) */
     int limiter_line;  /* line of [trajectory] limiter (0: not given) */
 } ctx_t;
 
@@ -179,9 +179,9 @@ typedef struct {
 } traj_key_t;
 
 static const traj_key_t traj_keys[] = {
-    { "offset_m", SH(SINE) | SH(MULTISINE) | SH(HOLD) | SH(STEP), SH(SINE) | SH(MULTISINE) | SH(HOLD) | SH(STEP),
-      0.0, 1.0, offsetof(sil_traj_t, offset_m) },
-    { "amplitude_m", SH(SINE), SH(SINE), 0.0, 0.5, offsetof(sil_traj_t, amplitude_m) },
+    { "offset_m", SH(SINE) | SH(MULTISINE) | SH(CHIRP) | SH(HOLD) | SH(STEP),
+      SH(SINE) | SH(MULTISINE) | SH(CHIRP) | SH(HOLD) | SH(STEP), 0.0, 1.0, offsetof(sil_traj_t, offset_m) },
+    { "amplitude_m", SH(SINE) | SH(CHIRP), SH(SINE) | SH(CHIRP), 0.0, 0.5, offsetof(sil_traj_t, amplitude_m) },
     { "frequency_hz", SH(SINE), SH(SINE), 1e-3, 50.0, offsetof(sil_traj_t, frequency_hz) },
     { "phase_rad", SH(SINE), 0u, -10.0, 10.0, offsetof(sil_traj_t, phase_rad) },
     { "low_m", SH(TRAPEZOID), SH(TRAPEZOID), 0.0, 1.0, offsetof(sil_traj_t, low_m) },
@@ -193,6 +193,9 @@ static const traj_key_t traj_keys[] = {
     { "hold_low_s", SH(TRAPEZOID), 0u, 0.0, 3600.0, offsetof(sil_traj_t, hold_low_s) },
     { "step_to_m", SH(STEP), SH(STEP), 0.0, 1.0, offsetof(sil_traj_t, step_to_m) },
     { "sines", SH(MULTISINE), SH(MULTISINE), 0.0, 0.0, 0u },
+    { "f0_hz", SH(CHIRP), SH(CHIRP), 1e-3, 50.0, offsetof(sil_traj_t, f0_hz) },
+    { "f1_hz", SH(CHIRP), SH(CHIRP), 1e-3, 50.0, offsetof(sil_traj_t, f1_hz) },
+    { "sweep_s", SH(CHIRP), SH(CHIRP), 0.01, 3600.0, offsetof(sil_traj_t, sweep_s) },
     /* limiter = ecu (the string key is handled before the table): the ECU's generator and limiter */
     { "start_m", SH(SINE) | SH(TRAPEZOID) | SH(STEP) | SH(HOLD), 0u, 0.0, 1.0, offsetof(sil_traj_t, start_m) },
     { "v_max_mm_s", SH(SINE) | SH(TRAPEZOID) | SH(STEP) | SH(HOLD), 0u, 0.0, 30000.0,
@@ -204,7 +207,7 @@ static const traj_key_t traj_keys[] = {
 #define N_TRAJ_KEYS (sizeof traj_keys / sizeof traj_keys[0])
 /* ctx_t.traj_line holds one line per key */
 typedef char traj_line_fits_t[(N_TRAJ_KEYS <= sizeof(((ctx_t *)0)->traj_line) / sizeof(int)) ? 1 : -1];
-static const char *const shape_names[] = { "sine", "trapezoid", "step", "hold", "multisine" };
+static const char *const shape_names[] = { "sine", "trapezoid", "step", "hold", "multisine", "chirp" };
 
 /* [trajectory]: the reference */
 static int on_trajectory(ctx_t *c, const char *sec, const char *key, const char *val, int line)
@@ -223,7 +226,7 @@ static int on_trajectory(ctx_t *c, const char *sec, const char *key, const char 
                 return 1;
             }
         }
-        return fail(c, line, sec, key, "'%s' is not one of sine, trapezoid, step, hold, multisine", val);
+        return fail(c, line, sec, key, "'%s' is not one of sine, trapezoid, step, hold, multisine, chirp", val);
     }
     if (KEY("trajectory", "limiter")) {
         c->limiter_line = line;
@@ -520,9 +523,9 @@ int sil_scenario_load(const char *path, sil_scenario_t *s, char *err, size_t err
     if (check_traj_keys(&c, last, err, errlen) != 0) {
         return -1;
     }
-    if (s->traj.limiter && s->traj.shape == SIL_TRAJ_MULTISINE) {
-        snprintf(err, errlen, "%s:%d: [trajectory] limiter: the ECU has no multisine (sine, trapezoid, step, hold)",
-                 path, c.limiter_line);
+    if (s->traj.limiter && (s->traj.shape == SIL_TRAJ_MULTISINE || s->traj.shape == SIL_TRAJ_CHIRP)) {
+        snprintf(err, errlen, "%s:%d: [trajectory] limiter: the ECU has no %s (sine, trapezoid, step, hold)",
+                 path, c.limiter_line, shape_names[s->traj.shape]);
         return -1;
     }
     if (!s->traj.limiter && (traj_key_line(&c, "v_max_mm_s") != 0 || traj_key_line(&c, "a_max_mm_s2") != 0)) {
@@ -654,9 +657,38 @@ static int trap_segment(const sil_traj_t *t, double time_s, double *tau)
     return (*tau < t->fall_s) ? TRAP_FALL : TRAP_LOW;
 }
 
+/* the chirp's phase [rad] and instantaneous frequency [Hz] and its slope [Hz/s] at time t >= 0: the frequency is a
+ * triangle between f0 and f1 of period 2 sweep_s, the phase its integral (one up-and-down cycle adds
+ * 2 pi (f0 + f1) sweep_s) */
+static void chirp_phase(const sil_traj_t *t, double time_s, double *phase, double *f_hz, double *df_hz_s)
+{
+    const double T = t->sweep_s, k = (t->f1_hz - t->f0_hz) / T;
+    const double tt = (time_s > 0.0) ? time_s : 0.0;
+    const double cycles = floor(tt / (2.0 * T));
+    const double tau = tt - cycles * 2.0 * T;
+    double cyc_phase = cycles * (t->f0_hz + t->f1_hz) * T; /* in turns */
+    if (tau < T) {
+        cyc_phase += t->f0_hz * tau + 0.5 * k * tau * tau;
+        *f_hz = t->f0_hz + k * tau;
+        *df_hz_s = k;
+    } else {
+        const double u = tau - T;
+        cyc_phase += 0.5 * (t->f0_hz + t->f1_hz) * T + t->f1_hz * u - 0.5 * k * u * u;
+        *f_hz = t->f1_hz - k * u;
+        *df_hz_s = -k;
+    }
+    /* whole turns dropped before the multiplication by 2 pi: sin() of a small argument */
+    *phase = 2.0 * SIL_PI * (cyc_phase - floor(cyc_phase));
+}
+
 double sil_traj_eval(const sil_traj_t *t, double time_s)
 {
     switch (t->shape) {
+    case SIL_TRAJ_CHIRP: {
+        double ph, f, df;
+        chirp_phase(t, time_s, &ph, &f, &df);
+        return t->offset_m + t->amplitude_m * sin(ph);
+    }
     case SIL_TRAJ_SINE:
         return t->offset_m + t->amplitude_m * sin(2.0 * SIL_PI * t->frequency_hz * time_s + t->phase_rad);
     case SIL_TRAJ_MULTISINE: {
@@ -698,6 +730,14 @@ void sil_traj_eval3(const sil_traj_t *t, double time_s, double *r, double *rd, d
         const double w = 2.0 * SIL_PI * t->frequency_hz, ph = w * time_s + t->phase_rad;
         *rd = t->amplitude_m * w * cos(ph);
         *rdd = -t->amplitude_m * w * w * sin(ph);
+        break;
+    }
+    case SIL_TRAJ_CHIRP: {
+        /* r = A sin(phi), phi' = 2 pi f, phi'' = 2 pi f' (f' jumps at the turning points) */
+        double ph, f, df;
+        chirp_phase(t, time_s, &ph, &f, &df);
+        *rd = t->amplitude_m * 2.0 * SIL_PI * f * cos(ph);
+        *rdd = t->amplitude_m * (2.0 * SIL_PI * df * cos(ph) - 4.0 * SIL_PI * SIL_PI * f * f * sin(ph));
         break;
     }
     case SIL_TRAJ_MULTISINE: {
@@ -745,6 +785,7 @@ int sil_traj_envelope(const sil_traj_t *t, double *lo, double *hi)
     *lo = *hi = t->offset_m;
     switch (t->shape) {
     case SIL_TRAJ_SINE:
+    case SIL_TRAJ_CHIRP:
         *lo -= fabs(t->amplitude_m);
         *hi += fabs(t->amplitude_m);
         return 0;

@@ -44,12 +44,14 @@ typedef struct {
     int line;
 } sil_drift_t;
 
-typedef enum { SIL_TRAJ_SINE = 0, SIL_TRAJ_TRAPEZOID, SIL_TRAJ_STEP, SIL_TRAJ_HOLD, SIL_TRAJ_MULTISINE } sil_traj_shape_t;
+typedef enum {
+    SIL_TRAJ_SINE = 0, SIL_TRAJ_TRAPEZOID, SIL_TRAJ_STEP, SIL_TRAJ_HOLD, SIL_TRAJ_MULTISINE, SIL_TRAJ_CHIRP
+} sil_traj_shape_t;
 
 typedef struct {
     sil_traj_shape_t shape;
-    double offset_m;        /* sine, multisine, hold, step: the level (before the step) */
-    double amplitude_m;     /* sine */
+    double offset_m;        /* sine, multisine, chirp, hold, step: the level (before the step) */
+    double amplitude_m;     /* sine, chirp */
     double frequency_hz;    /* sine */
     double phase_rad;       /* sine */
     double low_m, high_m;   /* trapezoid levels */
@@ -58,6 +60,10 @@ typedef struct {
     double step_to_m;       /* step */
     int n_sines;            /* multisine */
     double sine_amp_m[SIL_MAX_SINES], sine_freq_hz[SIL_MAX_SINES];
+    /* chirp (an identification sweep): the frequency goes linearly from f0_hz to f1_hz in sweep_s and back to
+     * f0_hz in the next sweep_s, and so on (a triangle in frequency), so the phase, the reference and its
+     * derivative stay continuous; offset_m + amplitude_m sin(phase), phase 0 at t = 0 */
+    double f0_hz, f1_hz, sweep_s;
     int limiter;            /* 1: limiter = ecu, the reference goes through the ECU's limiter (sil_limiter.h) */
     int has_start;          /* start_m was given */
     double start_m;         /* limiter = ecu: where the piston and the reference start (default: the shape at 0) */

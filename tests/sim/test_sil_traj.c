@@ -176,6 +176,73 @@ static void test_sil_traj_eval3_should_give_zero_for_a_step_and_a_hold(void **st
     assert_true(r == 0.1 && rd == 0.0 && rdd == 0.0);
 }
 
+
+/* The chirp (an identification sweep): its frequency is a triangle between f0 and f1 of period 2 sweep_s.
+ * r against an independent phase: the frequency triangle integrated by the trapezoid rule on a grid that
+ * holds the turning points (exact for a piecewise-linear frequency up to rounding); r' and r'' against
+ * central differences as above, away from the turning points where r'' jumps. */
+static void test_sil_traj_eval3_should_give_the_chirp_and_its_derivatives(void **state)
+{
+    sil_scenario_t s;
+    const double A = 0.01, f0 = 0.5, f1 = 12.0, T = 4.0, w1 = TWO_PI * f1, k = (f1 - f0) / T;
+    const double h1 = 1e-4, h2 = 1e-3, eps = DBL_EPSILON, rmax = 0.26, v1 = A * w1;
+    const double m3 = A * (w1 * w1 * w1 + 3.0 * TWO_PI * TWO_PI * f1 * k);
+    const double m4 = A * (w1 * w1 * w1 * w1 + 6.0 * TWO_PI * TWO_PI * TWO_PI * f1 * f1 * k +
+                           3.0 * TWO_PI * TWO_PI * k * k);
+    const double tol1 = 4.0 * (h1 * h1 / 6.0 * m3 + (eps * rmax + eps * 20.0 * v1) / (2.0 * h1));
+    const double tol2 = 4.0 * (h2 * h2 / 12.0 * m4 + (2.0 * eps * rmax + 2.0 * eps * 20.0 * v1) / (h2 * h2));
+    double turns = 0.0, f_prev = f0, worst = 0.0, lo, hi;
+    long i, n_checked = 0;
+    const long steps = 2000000; /* 20 s in 10 us steps: 5 turning points on the grid */
+    (void)state;
+    memset(&s, 0, sizeof s);
+    s.duration_s = 20.0;
+    s.traj.shape = SIL_TRAJ_CHIRP;
+    s.traj.offset_m = 0.25;
+    s.traj.amplitude_m = A;
+    s.traj.f0_hz = f0;
+    s.traj.f1_hz = f1;
+    s.traj.sweep_s = T;
+    for (i = 1; i <= steps; i++) {
+        const double t = (double)i * 1e-5, tau = fmod(t, 2.0 * T);
+        const double f = (tau <= T) ? f0 + k * tau : f1 - k * (tau - T);
+        turns += 0.5 * (f + f_prev) * 1e-5;
+        f_prev = f;
+        if (i % 1000 == 7) {
+            const double ref = 0.25 + A * sin(TWO_PI * (turns - floor(turns)));
+            worst = fmax(worst, fabs(sil_traj_eval(&s.traj, t) - ref));
+        }
+    }
+    assert_true(worst < 1e-9); /* the sum of 2e6 steps rounds to about 1e-10 of a turn */
+    /* the first sweep is the textbook linear chirp */
+    assert_true(fabs(sil_traj_eval(&s.traj, 1.3) - (0.25 + A * sin(TWO_PI * (f0 * 1.3 + 0.5 * k * 1.3 * 1.3)))) < 1e-12);
+    /* continuous across a turning point */
+    assert_true(fabs(sil_traj_eval(&s.traj, T + 1e-12) - sil_traj_eval(&s.traj, T - 1e-12)) < 1e-10);
+    assert_int_equal(sil_traj_envelope(&s.traj, &lo, &hi), 0);
+    assert_true(lo == 0.25 - A && hi == 0.25 + A);
+    for (i = 0; i <= 20000; i++) {
+        const double t = (double)i * 1e-3 + 2.5e-4;
+        const double to_turn = fabs(t - T * floor(t / T + 0.5));
+        double r, rd, rdd, ra, rda, rdda, rb, rdb, rddb, d1, d2;
+        if (to_turn < 2.0 * h2) {
+            continue; /* r'' jumps at a turning point */
+        }
+        sil_traj_eval3(&s.traj, t, &r, &rd, &rdd);
+        assert_memory_equal(&r, &(double){ sil_traj_eval(&s.traj, t) }, sizeof r);
+        sil_traj_eval3(&s.traj, t + h2, &ra, &rda, &rdda);
+        sil_traj_eval3(&s.traj, t - h2, &rb, &rdb, &rddb);
+        d1 = (sil_traj_eval(&s.traj, t + h1) - sil_traj_eval(&s.traj, t - h1)) / (2.0 * h1);
+        d2 = (ra - 2.0 * r + rb) / (h2 * h2);
+        if (fabs(rd - d1) > tol1 || fabs(rdd - d2) > tol2) {
+            print_error("chirp t = %.4f: r' %.12g vs %.12g (+- %.3g), r'' %.12g vs %.12g (+- %.3g)\n", t, rd, d1, tol1,
+                        rdd, d2, tol2);
+            fail();
+        }
+        n_checked++;
+    }
+    assert_true(n_checked > 19000);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -183,6 +250,7 @@ int main(void)
         cmocka_unit_test(test_sil_traj_eval3_should_give_the_multisine_derivatives),
         cmocka_unit_test(test_sil_traj_eval3_should_give_the_trapezoid_slopes),
         cmocka_unit_test(test_sil_traj_eval3_should_give_zero_for_a_step_and_a_hold),
+        cmocka_unit_test(test_sil_traj_eval3_should_give_the_chirp_and_its_derivatives),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
