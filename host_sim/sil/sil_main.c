@@ -4,6 +4,7 @@
  *   assg_sil --scenario FILE --controller pid|fpid|smcpid|assg [--params FILE]
  *            [--plant FILE] [--fixed] [--csv OUT] [--set section.key=value ...]
  *            [--abort-above RMSE_M]
+ *   assg_sil --replay LOG.csv [--plant FILE] [--set plant.section.key=value ...] ...  (sil_replay.h)
  *
  * Prints one JSON line of metrics.  With --abort-above the run stops at the first step
  * where the RMSE over the whole duration is sure to exceed RMSE_M (the running sum of
@@ -32,6 +33,7 @@
 #include "sil_limiter.h"
 #include "ctl_params.h"
 #include "scenario.h"
+#include "sil_replay.h"
 
 #define SIL_RPM_TO_RAD_S (2.0 * 3.14159265358979323846 / 60.0)
 
@@ -144,7 +146,8 @@ static void usage(const char *argv0)
             "  --fixed   run the fixed-point build of the library\n"
             "  --csv     write one row per control step\n"
             "  --set     override one controller parameter (repeatable)\n"
-            "  --abort-above  stop once the run's RMSE is sure to exceed this [m] (> 0)\n",
+            "  --abort-above  stop once the run's RMSE is sure to exceed this [m] (> 0)\n"
+            "  --replay LOG.csv ...  the plant alone on a logged command (--replay --help)\n",
             argv0);
 }
 
@@ -638,7 +641,11 @@ int main(int argc, char **argv)
     static sil_args_t args;
     static sil_run_t run; /* the scenario and the delay lines are large */
     long k;
-    int rc = parse_args(argc, argv, &args);
+    int rc;
+    if (sil_replay_wanted(argc, argv)) {
+        return sil_replay_main(argc, argv); /* --replay: the plant alone on a logged command (sil_replay.h) */
+    }
+    rc = parse_args(argc, argv, &args);
     if (rc != SIL_GO) {
         return rc;
     }
