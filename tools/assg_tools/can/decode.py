@@ -128,6 +128,24 @@ class DecodedCsvWriter(can.Listener):
                 self._file.close()
 
 
+def iter_log_signals(path: str, db: Database, wanted: set[str]) -> Iterator[tuple[str, int, float, dict]]:
+    """(message name, node, timestamp, physical signals) of every frame of a python-can log whose message is in
+    ``wanted``; error and remote frames and frames that do not decode (a wrong length) are left out."""
+    ids = _dbc.IdMap(db)
+    with can.LogReader(path) as reader:
+        for m in reader:
+            if m.is_error_frame or m.is_remote_frame:
+                continue
+            f = ids.lookup(m.arbitration_id, m.is_extended_id)
+            if f is None or f.name not in wanted:
+                continue
+            try:
+                sig = f.message.decode(bytes(m.data), decode_choices=False)
+            except Exception:  # a frame of the wrong length: not a sample
+                continue
+            yield f.name, f.node, float(m.timestamp), sig
+
+
 def is_decoded_csv(path: str) -> bool:
     try:
         with open(path, encoding="utf-8", errors="replace") as f:

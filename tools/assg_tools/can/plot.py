@@ -41,7 +41,7 @@ import numpy as np
 
 from . import busopt, nodecheck
 from . import dbc as _dbc
-from .decode import is_decoded_csv, read_decoded_csv
+from .decode import is_decoded_csv, iter_log_signals, read_decoded_csv
 
 PROG = "assg-plot"
 #: (message, signal) series the plots use
@@ -123,24 +123,10 @@ def load_run(path: str, node: int = 1, dbc: str | None = None) -> Run:
             if row["node"] == str(node):
                 run.add(msg, float(row["time"]), sig)
         return run
-    import can
-
-    db = _dbc.load_db(dbc)
-    ids = _dbc.IdMap(db)
-    with can.LogReader(path) as reader:
-        for m in reader:
-            if m.is_error_frame or m.is_remote_frame:
-                continue
-            f = ids.lookup(m.arbitration_id, m.is_extended_id)
-            if f is None or f.name not in wanted:
-                continue
-            try:
-                sig = f.message.decode(bytes(m.data), decode_choices=False)
-            except Exception:
-                continue
-            run.saw(f.node, f.name, sig)
-            if f.node == node:
-                run.add(f.name, float(m.timestamp), sig)
+    for name, nd, ts, sig in iter_log_signals(path, _dbc.load_db(dbc), wanted):
+        run.saw(nd, name, sig)
+        if nd == node:
+            run.add(name, ts, sig)
     return run
 
 
