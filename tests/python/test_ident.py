@@ -208,7 +208,8 @@ def test_ident_should_read_mf4_only_with_asammdf(hidden_run, tmp_path, capsys):
     ("no_motion", "moves 0.000 mm peak to peak"),
 ])
 def test_ident_should_refuse_bad_data(hidden_run, tmp_path, capsys, case, expect):
-    run, _ = hidden_run
+    full, _ = hidden_run
+    run = {k: v[:8000] for k, v in full.items()}  # 8 s: more than the 5 s minimum
     args = []
     if case == "no_telemetry":
         msgs = [m for m in frames(run) if m.arbitration_id != 0x181]
@@ -219,11 +220,11 @@ def test_ident_should_refuse_bad_data(hidden_run, tmp_path, capsys, case, expect
         msgs = frames({k: v[:3000] for k, v in run.items()})
     elif case == "saturated":
         def sat(s):
-            s["u_rpm"][2000:5000] = 1000.0
+            s["u_rpm"][2000:3000] = 1000.0
         msgs = frames(run, edit=sat)
     elif case == "end_stop":
         def stop(s):
-            s["pos_mm"][2000:5000] = 0.2
+            s["pos_mm"][2000:3000] = 0.2
         msgs = frames(run, edit=stop)
     else:
         def still(s):
