@@ -202,6 +202,7 @@ def test_ident_should_read_mf4_only_with_asammdf(hidden_run, tmp_path, capsys):
 @pytest.mark.parametrize("case, expect", [
     ("no_telemetry", "no TelemetryFast.Position and TelemetryFast.MotorCmd samples of node 1"),
     ("other_node", "the log has TelemetryFast of node 1 (--node)"),
+    ("no_pressures", "no Pressures.HeadSide and Pressures.RodSide samples of node 1: without the chamber pressures"),
     ("short", "too short"),
     ("saturated", "at the speed limit (1000 rpm"),
     ("end_stop", "at an end stop"),
@@ -213,6 +214,8 @@ def test_ident_should_refuse_bad_data(hidden_run, tmp_path, capsys, case, expect
     args = []
     if case == "no_telemetry":
         msgs = [m for m in frames(run) if m.arbitration_id != 0x181]
+    elif case == "no_pressures":
+        msgs = frames(run, pressures=False)
     elif case == "other_node":
         msgs = frames(run)
         args = ["--node", "2"]

@@ -4,8 +4,8 @@
   assg-ident run.csv --out my.ini --prior params/eha_default.ini --validate 0.3 --node 2
 
 The log (.blf, .asc, python-can's .csv, .log, .trc; .mf4 with asammdf installed; or the decoded CSV of
-``assg-log --decoded``) is decoded with the DBC (cantools): TelemetryFast (Position, MotorCmd) is required,
-Pressures (HeadSide, RodSide, LoadForce) is used when the log has it.  The samples are put on the grid of the
+``assg-log --decoded``) is decoded with the DBC (cantools): TelemetryFast (Position, MotorCmd) and Pressures
+(HeadSide, RodSide; LoadForce, the load input of the replay) are required.  The samples are put on the grid of the
 control period (``--period-ms``, default 1 ms; each message's frames on the ticks they were sent in), the command
 held between its samples.  The fit replays the logged motor command through the C plant (``assg_sil --replay
 --batch``, one process for the whole fit: host_sim/sil/sil_replay.h) and minimises the error of the replayed
@@ -20,7 +20,8 @@ the optimum): a parameter whose information alone leaves it a relative standard 
 weaker of the two) or with a joint standard error above ``MAX_JOINT_REL`` is not determined either.  Such a
 parameter keeps the prior value, is fitted no more, and the report says why; the others are refitted.
 
-Bad data is refused with exit status 2 and what is missing: no TelemetryFast position or command of the node,
+Bad data is refused with exit status 2 and what is missing: no TelemetryFast position or command or no
+Pressures of the node,
 fewer than ``MIN_DURATION_S`` of samples, the command at the motor's speed limit or the piston at an end stop
 for more than ``MAX_SATURATED_SHARE`` of the samples, or an experiment that does not excite the plant: the
 Fisher information of a core parameter (mass, viscous friction, motor time constant), evaluated at the prior
@@ -251,6 +252,12 @@ def load_log(path: str, node: int, dt: float, dbc: str | None = None) -> Log:
         hint = f"; the log has TelemetryFast of node {', '.join(map(str, others))} (--node)" if others else ""
         raise BadInput(f"{path}: no {' and '.join(missing)} samples of node {node}: the fit needs the position "
                        f"and the motor command{hint}")
+    missing = [f"Pressures.{s}" for (m, s), name in SIGNALS.items()
+               if m == "Pressures" and s != "LoadForce" and series[name][0].size < 2]
+    if missing:
+        raise BadInput(f"{path}: no {' and '.join(missing)} samples of node {node}: without the chamber pressures "
+                       "the position alone does not separate the moving mass, the viscous friction and the motor "
+                       "time constant (docs/notes/identification.md); log the Pressures frames with TelemetryFast")
     return resample(series, dt, path, node)
 
 
@@ -673,12 +680,7 @@ def fit(log: Log, prior_path: str, prior: dict[str, float], binary: str, validat
     rep = Replayer(binary, prior_path, log.t[:n_fit], log.u_rpm[:n_fit], None if load is None else load[:n_fit],
                    float(log.pos_m[0]))
     model = Model(log, prior, rep, n_fit)
-    if not model.has_p:
-        model.free = [p for p in PARAMS if p.name != "bulk modulus"]
-        model.fixed["bulk modulus"] = prior["fluid.bulk_modulus_pa"]
     kept: dict[str, str] = {}
-    if not model.has_p:
-        kept["bulk modulus"] = "the log has no Pressures frames: the position alone does not separate it from the mass"
     try:
         missing = precheck(model)
         if missing:
