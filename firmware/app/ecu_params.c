@@ -34,6 +34,13 @@
  * of a_max (issue 25: 1000 left it 1.3 %).  0 gives the raw step. */
 #define ECU_DEF_A_MAX 2000.0            /* mm/s^2 */
 #define ECU_DEF_STEP_MM 250.0           /* mid-stroke */
+/* the identification chirp: 2 mm around mid-stroke from 0.2 to 4 Hz in 30 s; peaks at 50 mm/s and
+ * 1264 mm/s^2, inside 90 % of the default limits (raise ref.a_max_mm_s2 for a wider band) */
+#define ECU_DEF_IDENT_OFFSET_MM 250.0
+#define ECU_DEF_IDENT_AMPLITUDE_MM 2.0
+#define ECU_DEF_IDENT_F0_HZ 0.2
+#define ECU_DEF_IDENT_F1_HZ 4.0
+#define ECU_DEF_IDENT_DURATION_S 30.0
 #define ECU_DEF_RAMP_TARGET_MM 250.0
 #define ECU_DEF_RAMP_RATE 50.0          /* mm/s */
 #define ECU_DEF_STREAM_TIMEOUT_MS 100u
@@ -148,6 +155,15 @@ static const ecu_param_desc_t descs[] = {
     CTL_SCHEMA_FW2_ASSG_FF(ECU_X_FW)
     CTL_SCHEMA_FW_ADRC(ECU_X_FW)
     CTL_SCHEMA_FW_SMITHPID(ECU_X_FW)
+    /* ---- appended (issue 21): the identification chirp of the reference page ---- */
+    DR("ref.ident_offset_mm", ECU_PAGE_REF, ecu_page_ref_t, ident_offset_mm, -1000.0, 1000.0,
+       ECU_DEF_IDENT_OFFSET_MM),
+    DR("ref.ident_amplitude_mm", ECU_PAGE_REF, ecu_page_ref_t, ident_amplitude_mm, 0.0, 500.0,
+       ECU_DEF_IDENT_AMPLITUDE_MM),
+    DR("ref.ident_f0_hz", ECU_PAGE_REF, ecu_page_ref_t, ident_f0_hz, 0.001, 50.0, ECU_DEF_IDENT_F0_HZ),
+    DR("ref.ident_f1_hz", ECU_PAGE_REF, ecu_page_ref_t, ident_f1_hz, 0.001, 50.0, ECU_DEF_IDENT_F1_HZ),
+    DR("ref.ident_duration_s", ECU_PAGE_REF, ecu_page_ref_t, ident_duration_s, 0.1, 3600.0,
+       ECU_DEF_IDENT_DURATION_S),
 };
 
 #define N_DESCS ((uint32_t)(sizeof descs / sizeof descs[0]))
@@ -442,6 +458,27 @@ int ecu_params_sine_ok(const ecu_page_ref_t *cfg)
     return 1;
 }
 
+int ecu_params_ident_ok(const ecu_page_ref_t *cfg)
+{
+    assg_sat_t sat = 0;
+    assg_real_t vp, ap, v_sweep, a_sweep, rate;
+    if (cfg == NULL || cfg->ident_f1_hz < cfg->ident_f0_hz ||
+        ecu_params_sine_peaks(cfg->ident_amplitude_mm, cfg->ident_f1_hz, &vp, &ap) != ECU_OK) {
+        return 0;
+    }
+    /* the sweep's own term A 2 pi (f1 - f0) / T of the acceleration (the duration is >= 0.1 s) */
+    rate = assg_div(ecu_real_sub(cfg->ident_f1_hz, cfg->ident_f0_hz), cfg->ident_duration_s, &sat);
+    (void)ecu_params_sine_peaks(cfg->ident_amplitude_mm, rate, &a_sweep, &v_sweep);
+    ap = assg_add(ap, a_sweep, &sat);
+    if (cfg->v_max_mm_s > ASSG_R(0.0) && vp > ecu_real_scale(cfg->v_max_mm_s, ECU_REF_SHARE_PCT, 100u)) {
+        return 0;
+    }
+    if (cfg->a_max_mm_s2 > ASSG_R(0.0) && ap > ecu_real_scale(cfg->a_max_mm_s2, ECU_REF_SHARE_PCT, 100u)) {
+        return 0;
+    }
+    return 1;
+}
+
 const ecu_p_loop_t *ecu_params_ctl_loop(const ecu_params_t *p)
 {
     if (p == NULL) {
@@ -502,7 +539,9 @@ static int ref_window_ok(const ecu_params_t *p)
     return (within(ecu_real_sub(r->sine_offset_mm, r->sine_amplitude_mm), lo, hi) &&
             within(ecu_real_add(r->sine_offset_mm, r->sine_amplitude_mm), lo, hi) &&
             within(r->trap_low_mm, lo, hi) && within(r->trap_high_mm, lo, hi) &&
-            within(r->step_mm, lo, hi) && within(r->ramp_target_mm, lo, hi))
+            within(r->step_mm, lo, hi) && within(r->ramp_target_mm, lo, hi) &&
+            within(ecu_real_sub(r->ident_offset_mm, r->ident_amplitude_mm), lo, hi) &&
+            within(ecu_real_add(r->ident_offset_mm, r->ident_amplitude_mm), lo, hi))
                ? 1
                : 0;
 }
@@ -518,7 +557,7 @@ static int page_checks_ok(const ecu_params_t *p, uint32_t page, const ecu_params
     case ECU_PAGE_MON:
         return (m->pos_min_mm < m->pos_max_mm) ? 1 : 0;
     case ECU_PAGE_REF:
-        return (ref_window_ok(p) && ecu_params_sine_ok(r)) ? 1 : 0;
+        return (ref_window_ok(p) && ecu_params_sine_ok(r) && ecu_params_ident_ok(r)) ? 1 : 0;
     case ECU_PAGE_PID:
         return (scratch->check(scratch->work, ECU_CTL_PID, p) == ECU_OK) ? 1 : 0;
     case ECU_PAGE_FPID:
@@ -581,7 +620,7 @@ uint32_t ecu_params_reason(const ecu_params_t *p, const ecu_params_check_t *scra
     if (!ref_window_ok(p)) {
         return ECU_REJ_WINDOW;
     }
-    if (!ecu_params_sine_ok(&p->ref)) {
+    if (!ecu_params_sine_ok(&p->ref) || !ecu_params_ident_ok(&p->ref)) {
         return ECU_REJ_INFEASIBLE;
     }
     return (ecu_params_validate(p, scratch, NULL) == ECU_OK) ? ECU_REJ_NONE : ECU_REJ_CONFIG;

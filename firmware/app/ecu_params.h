@@ -68,7 +68,8 @@ typedef enum {
     ECU_REF_SINE = 3,          /*!< the paper's sinusoid: offset + amplitude sin(2 pi f t + phase) */
     ECU_REF_TRAPEZOID = 4,     /*!< the paper's trapezoid */
     ECU_REF_STREAM = 5,        /*!< set-points streamed by the protocol layer (CAN) */
-    ECU_REF_MODE_COUNT = 6
+    ECU_REF_IDENT = 6,         /*!< identification: a linear chirp around a working point (ecu_ref.h) */
+    ECU_REF_MODE_COUNT = 7
 } ecu_ref_mode_t;
 
 /** \brief Parameter pages. */
@@ -204,6 +205,12 @@ typedef struct {
     assg_real_t step_mm;
     assg_real_t ramp_target_mm, ramp_rate_mm_s;
     uint32_t stream_timeout_ms;         /*!< a streamed set-point older than this is stale */
+    /* appended (issue 21): the identification chirp, ECU_REF_IDENT */
+    assg_real_t ident_offset_mm;        /*!< working point */
+    assg_real_t ident_amplitude_mm;     /*!< amplitude of the chirp */
+    assg_real_t ident_f0_hz;            /*!< frequency at the start */
+    assg_real_t ident_f1_hz;            /*!< frequency at the end (>= ident_f0_hz) */
+    assg_real_t ident_duration_s;       /*!< length of the sweep; then the working point is held */
 } ecu_page_ref_t;
 
 /** \brief The CAN protocol layer (docs/can.md): node, master timeout, telemetry periods. */
@@ -328,6 +335,14 @@ int ecu_params_sine_peaks(assg_real_t amplitude_mm, assg_real_t freq_hz, assg_re
  * \return 1 if it is, else 0 (the parameter set is refused)
  */
 int ecu_params_sine_ok(const ecu_page_ref_t *cfg);
+
+/**
+ * \brief Whether the identification chirp is feasible: ident_f0_hz <= ident_f1_hz, and its peak
+ *        speed A w1 and acceleration A w1^2 + A 2 pi (f1 - f0) / T (w1 = 2 pi f1, T the
+ *        duration) need at most ECU_REF_SHARE_PCT of v_max and a_max (a limit of 0 is off).
+ * \return 1 if it is, else 0 (the parameter set is refused: ECU_REJ_INFEASIBLE)
+ */
+int ecu_params_ident_ok(const ecu_page_ref_t *cfg);
 
 /** \brief Why the ECU refused a command, a reference, a set-point or a parameter write
  *         (Diagnostics page 8; ParamResponse Result Envelope and Infeasible). */

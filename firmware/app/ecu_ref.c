@@ -58,6 +58,28 @@ static assg_real_t sine_at(const ecu_ref_t *g, uint64_t phase)
     return ecu_real_add(g->sine_offset, ecu_real_mul_q30(g->sine_amp, s));
 }
 
+/* the chirp's phase at tick n < chirp_ticks: n inc0 + dinc n^2 / 2, modulo 2^64 (the turn is
+ * its low 48 bits, which the halving of the wrapped product keeps) */
+static uint64_t chirp_phase(const ecu_ref_t *g, uint32_t n)
+{
+    const uint64_t nn = (uint64_t)n * (uint64_t)n;
+    return g->phase + (uint64_t)n * g->phase_inc + ((g->chirp_dinc * nn) >> 1);
+}
+
+static assg_real_t chirp_at(const ecu_ref_t *g, uint32_t n)
+{
+    return (n < g->chirp_ticks) ? sine_at(g, chirp_phase(g, n)) : g->sine_offset;
+}
+
+/* A w and A w^2 of the chirp at tick k (w = 2 pi (f0 + (f1 - f0) k / T)), and the sweep's A 2 pi (f1 - f0) / T */
+static void chirp_peaks(const ecu_ref_t *g, uint32_t k, assg_real_t *aw, assg_real_t *aww, assg_real_t *a_sweep)
+{
+    assg_real_t unused;
+    const assg_real_t f = ecu_real_add(g->sine_freq, ecu_real_scale(g->chirp_df, k, g->chirp_ticks));
+    (void)ecu_params_sine_peaks(g->sine_amp, f, aw, aww);
+    (void)ecu_params_sine_peaks(g->sine_amp, g->chirp_rate, a_sweep, &unused);
+}
+
 enum { TRAP_LOW = 0, TRAP_RISE, TRAP_HIGH, TRAP_FALL };
 
 /* the segment of the trapezoid at tick n, and the ticks *tau since the segment began (rise, fall) */
@@ -214,7 +236,16 @@ int ecu_ref_track(ecu_ref_t *g, assg_real_t r0)
 
 static int is_trajectory(uint32_t mode)
 {
-    return (mode == ECU_REF_SINE || mode == ECU_REF_TRAPEZOID || mode == ECU_REF_STREAM) ? 1 : 0;
+    return (mode == ECU_REF_SINE || mode == ECU_REF_TRAPEZOID || mode == ECU_REF_STREAM || mode == ECU_REF_IDENT)
+               ? 1
+               : 0;
+}
+
+/* the running shape is a trajectory at the tick the last step took (n - 1): the chirp only
+ * during its sweep; after it, its hold of the working point is a level move, shaped by a_max */
+static int follows_trajectory(const ecu_ref_t *g)
+{
+    return (is_trajectory(g->mode) && !(g->mode == ECU_REF_IDENT && g->n > g->chirp_ticks)) ? 1 : 0;
 }
 
 /* the range of the shape's values over the motion, inside the stroke window */
@@ -227,6 +258,7 @@ static void shape_range(const ecu_ref_t *g, assg_real_t *lo, assg_real_t *hi)
         b = g->level;
         break;
     case ECU_REF_SINE:
+    case ECU_REF_IDENT:
         a = ecu_real_sub(g->sine_offset, ecu_real_abs(g->sine_amp));
         b = ecu_real_add(g->sine_offset, ecu_real_abs(g->sine_amp));
         break;
@@ -299,6 +331,10 @@ static void limiter_start(ecu_ref_t *g)
     if (g->mode == ECU_REF_SINE) {
         assg_real_t vp;
         (void)ecu_params_sine_peaks(g->sine_amp, g->sine_freq, &vp, &a_own);
+    } else if (g->mode == ECU_REF_IDENT) {
+        assg_real_t aw, a_sweep;
+        chirp_peaks(g, g->chirp_ticks, &aw, &a_own, &a_sweep);
+        a_own = ecu_real_add(a_own, a_sweep);
     }
     /* the tracker's authority: what the shape leaves of a_max, at least a tenth of it
      * (ecu_params_sine_ok refuses a sinusoid that needs more than ECU_REF_SHARE_PCT) */
@@ -354,6 +390,25 @@ int ecu_ref_start(ecu_ref_t *g, const ecu_page_ref_t *cfg, uint32_t mode, const 
         g->phase_inc = phase_increment(cfg->sine_freq_hz, g->period_us);
         g->sine_freq = cfg->sine_freq_hz;
         break;
+    case ECU_REF_IDENT: {
+        assg_sat_t sat = 0;
+        uint64_t inc_df;
+        g->sine_offset = cfg->ident_offset_mm;
+        g->sine_amp = cfg->ident_amplitude_mm;
+        g->sine_freq = cfg->ident_f0_hz;
+        g->chirp_df = assg_max(ecu_real_sub(cfg->ident_f1_hz, cfg->ident_f0_hz), ASSG_R(0.0));
+        g->chirp_rate = (cfg->ident_duration_s > ASSG_R(0.0)) ? assg_div(g->chirp_df, cfg->ident_duration_s, &sat)
+                                                              : ASSG_R(0.0);
+        g->chirp_ticks = ecu_seconds_to_ticks(cfg->ident_duration_s, g->period_us);
+        if (g->chirp_ticks == 0u) {
+            g->chirp_ticks = 1u;
+        }
+        g->phase = 0u;
+        g->phase_inc = phase_increment(cfg->ident_f0_hz, g->period_us);
+        inc_df = phase_increment(g->chirp_df, g->period_us);
+        g->chirp_dinc = (inc_df + (uint64_t)(g->chirp_ticks / 2u)) / (uint64_t)g->chirp_ticks;
+        break;
+    }
     case ECU_REF_TRAPEZOID:
         g->trap_low = cfg->trap_low_mm;
         g->trap_high = cfg->trap_high_mm;
@@ -398,6 +453,8 @@ static assg_real_t shape_at(const ecu_ref_t *g, uint32_t n)
         return ramp_at(g, n);
     case ECU_REF_SINE:
         return sine_at(g, g->phase + (uint64_t)n * g->phase_inc);
+    case ECU_REF_IDENT:
+        return chirp_at(g, n);
     case ECU_REF_TRAPEZOID:
         return trapezoid_at(g, n);
     default: /* HOLD, STEP, STREAM */
@@ -482,14 +539,14 @@ static assg_real_t brake_speed(assg_real_t a, assg_real_t e, assg_real_t half)
  * trajectories (sinusoid, trapezoid, stream) only while catching up after a jump */
 static int accel_limited(const ecu_ref_t *g)
 {
-    return (g->a_max > ASSG_R(0.0) && (!is_trajectory(g->mode) || g->limited)) ? 1 : 0;
+    return (g->a_max > ASSG_R(0.0) && (!follows_trajectory(g) || g->limited)) ? 1 : 0;
 }
 
 /* the exact value would also let a level move stop inside the envelope (level shapes
  * only: a trajectory's own speed steps pass, as the paper defines them) */
 static int stoppable(const ecu_ref_t *g, assg_real_t vc)
 {
-    if (is_trajectory(g->mode) || g->a_max <= ASSG_R(0.0)) {
+    if (follows_trajectory(g) || g->a_max <= ASSG_R(0.0)) {
         return 1;
     }
     if (vc > ASSG_R(0.0)) {
@@ -646,7 +703,7 @@ int ecu_ref_derivatives(const ecu_ref_t *g, assg_real_t *rd, assg_real_t *rdd)
     if (g->mode == ECU_REF_STREAM) {
         *rd = g->td_rd; /* the tracking differentiator of the set-points' staircase */
         *rdd = g->td_rdd;
-    } else if (g->limited || !is_trajectory(g->mode) || g->n == 0u) {
+    } else if (g->limited || !follows_trajectory(g) || g->n == 0u) {
         /* the limited motion's own velocity and its change (r(k) = r(k-1) + v(k) dt) */
         *rd = g->v;
         *rdd = ecu_real_scale(ecu_real_sub(g->v, g->v_prev), 1000000u, g->period_us);
@@ -667,6 +724,20 @@ int ecu_ref_derivatives(const ecu_ref_t *g, assg_real_t *rd, assg_real_t *rdd)
             }
             *rd = ecu_real_mul_q30(aw, ecu_sin_q30(turn + 0x40000000u));   /* A w cos */
             *rdd = ecu_neg(ecu_real_mul_q30(aww, ecu_sin_q30(turn)));       /* -A w^2 sin */
+        } else if (g->mode == ECU_REF_IDENT) {
+            if (k < g->chirp_ticks) {
+                assg_real_t aw, aww, a_sweep;
+                const uint32_t turn = (uint32_t)(chirp_phase(g, k) >> 16);
+                const int32_t c = ecu_sin_q30(turn + 0x40000000u);
+                chirp_peaks(g, k, &aw, &aww, &a_sweep);
+                if (g->sine_amp < ASSG_R(0.0)) {
+                    aw = ecu_neg(aw);
+                    aww = ecu_neg(aww);
+                    a_sweep = ecu_neg(a_sweep);
+                }
+                *rd = ecu_real_mul_q30(aw, c); /* A w(t) cos */
+                *rdd = ecu_real_sub(ecu_real_mul_q30(a_sweep, c), ecu_real_mul_q30(aww, ecu_sin_q30(turn)));
+            }
         } else {
             uint32_t tau;
             const assg_real_t span = ecu_real_sub(g->trap_high, g->trap_low);

@@ -53,6 +53,18 @@
  * reference never asks for the end stops (a level of 499 mm holds at 495 mm); a tick
  * in which the window clamps the shape counts in limited_ticks.
  *
+ * The identification shape (ECU_REF_IDENT): a linear chirp around the working point,
+ *   s(t) = offset + A sin(2 pi (f0 t + (f1 - f0) t^2 / (2 T)))   for 0 <= t < T, then offset,
+ * the instantaneous frequency rising from f0 to f1 over T (ref.ident_*).  Its phase is
+ * n inc0 + dinc n^2 / 2 in the sinusoid's 48-bit turns (inc0 = f0 dt 2^48, dinc = (f1 - f0)
+ * dt^2 / T 2^48, both rounded), so a long sweep does not drift either.  It is a trajectory
+ * (its start speed A 2 pi f0 passes unchanged, as the sinusoid's); its peak acceleration
+ * A (2 pi f1)^2 + A 2 pi (f1 - f0) / T is the shape's own (ecu_params_ident_ok refuses a chirp
+ * that needs more than ECU_REF_SHARE_PCT of a limit); its range [offset - A, offset + A]
+ * must lie in the reference window like the other shapes' (ecu_params_validate).  After the
+ * sweep the shape is a level, the working point (at most A away): that move is a level move,
+ * shaped by a_max like a HOLD's, and the sweep's last speed is braked, not dropped in one tick.
+ *
  * The shapes' times count in ticks from the start of the shape, so the phase
  * of a long sinusoid does not drift: the phase is a 48-bit fraction of a turn
  * (64-bit accumulator), the sine is ecu_sin_q30 (error < 4e-9).
@@ -107,7 +119,11 @@ typedef struct {
     uint64_t phase;            /*!< sine phase at tick 0, 2^48 = one turn */
     uint64_t phase_inc;        /*!< phase increment per tick */
     assg_real_t sine_offset, sine_amp;
-    assg_real_t sine_freq;     /*!< [Hz] */
+    assg_real_t sine_freq;     /*!< [Hz] (IDENT: f0) */
+    assg_real_t chirp_df;      /*!< IDENT: f1 - f0 [Hz] */
+    assg_real_t chirp_rate;    /*!< IDENT: (f1 - f0) / T [Hz/s] */
+    uint64_t chirp_dinc;       /*!< IDENT: change of phase_inc per tick, (f1 - f0) dt^2 / T 2^48 */
+    uint32_t chirp_ticks;      /*!< IDENT: the sweep's length T in ticks */
     assg_real_t trap_low, trap_high;
     uint32_t trap_start, trap_rise, trap_hold_high, trap_fall, trap_cycle; /*!< in ticks */
     uint32_t stream_seq;       /*!< last set-point sequence number seen */
@@ -183,7 +199,9 @@ int ecu_ref_step(ecu_ref_t *g, const ecu_ref_stream_t *stream, assg_real_t *r);
  *        feedforward (lib/assg feedforward.h): from the generator, not from differencing.
  *
  *  - a sinusoid or a trapezoid that the output follows exactly: the shape's own derivatives
- *    at that tick, analytically (A w cos, -A w^2 sin; the slope of the ramp, 0 on the holds,
+ *    at that tick, analytically (A w cos, -A w^2 sin; the chirp's A w(t) cos and
+ *    -A w(t)^2 sin + A 2 pi (f1 - f0) / T cos, w(t) = 2 pi (f0 + (f1 - f0) t / T), 0 after
+ *    the sweep; the slope of the ramp, 0 on the holds,
  *    r'' = 0 on the trapezoid, whose corners are impulses of r''); 0 where the stroke window
  *    clamps the shape;
  *  - while the limiter acts (a catch-up, and every move of HOLD, STEP and RAMP): the limited

@@ -706,6 +706,34 @@ static void test_a_stale_setpoint_should_never_move_the_actuator(void **state)
     assert_int_equal(pdiag(&app).rx[ECU_PROTO_REJ_STATE], 2u);
 }
 
+/* issue 21: the identification chirp's parameters are checked like the sinusoid's: a band that
+ * needs more than 90 % of a_max is Infeasible, a working point whose chirp leaves the window
+ * Envelope; the refused write keeps the old value (on the old code these ids did not exist). */
+static void test_an_identification_chirp_outside_the_limits_should_be_refused_with_the_reason(void **state)
+{
+    ecu_app_t app;
+    ecu_hal_t hal;
+    struct assg_can_param_response_t r;
+    uint32_t f1_id, io_id;
+    (void)state;
+    start_idle(&app, &hal);
+    assert_int_equal(ecu_param_find("ref.ident_f1_hz", &f1_id), ECU_OK);
+    assert_int_equal(ecu_param_find("ref.ident_offset_mm", &io_id), ECU_OK);
+    /* 2 mm (2 pi 10 Hz)^2 = 7896 mm/s^2 > 90 % of 2000 */
+    assert_int_equal(rx(&app, preq(0u, 1u, 0u, (uint16_t)f1_id, f32(10.0f))), ECU_PROTO_REJ_RANGE);
+    r = last_response();
+    assert_int_equal(r.result, ASSG_CAN_PARAM_RESPONSE_RESULT_INFEASIBLE_CHOICE);
+    assert_near((double)r.value_real, 4.0, 1e-6);
+    /* the window ends at the stroke's 500 mm (ASSG's range 510 - 5 mm is wider): 499 + 2 mm leaves it */
+    assert_int_equal(rx(&app, preq(1u, 1u, 0u, (uint16_t)io_id, f32(499.0f))), ECU_PROTO_REJ_RANGE);
+    r = last_response();
+    assert_int_equal(r.result, ASSG_CAN_PARAM_RESPONSE_RESULT_ENVELOPE_CHOICE);
+    assert_near((double)r.value_real, 250.0, 1e-6);
+    assert_int_equal(rx(&app, preq(2u, 1u, 0u, (uint16_t)io_id, f32(497.0f))), ECU_PROTO_ACCEPTED);
+    assert_int_equal(last_response().result, ASSG_CAN_PARAM_RESPONSE_RESULT_OK_CHOICE);
+    assert_near(fw_d(app.params.ref.ident_offset_mm), 497.0, 1e-3);
+}
+
 /* A level, a shape or a parameter write that would take the reference outside the running
  * controller's range is refused with its reason; on the old code assg.loop.y_max_mm 480 and
  * a Step to 490 were both acknowledged and the loop faulted at 480 mm (issue 25). */
@@ -956,6 +984,7 @@ int main(void)
         cmocka_unit_test(test_diagnostics_page_6_should_report_the_controller_error_events),
         cmocka_unit_test(test_a_stale_setpoint_should_never_move_the_actuator),
         cmocka_unit_test(test_a_level_outside_the_controllers_range_should_be_refused_with_the_reason),
+        cmocka_unit_test(test_an_identification_chirp_outside_the_limits_should_be_refused_with_the_reason),
         cmocka_unit_test(test_fast_telemetry_should_carry_the_scaled_loop_signals),
         cmocka_unit_test(test_raw_telemetry_should_round_ties_away_from_zero),
         cmocka_unit_test(test_a_refused_send_should_be_counted),

@@ -612,6 +612,81 @@ static void test_the_limiter_should_keep_the_envelope_join_in_time_and_then_foll
     }
 }
 
+/* The identification chirp (ECU_REF_IDENT) against the double-precision model written from
+ * its definition, s(t) = offset + A sin(2 pi (f0 t + (f1 - f0) t^2 / (2 T))), and its analytic
+ * derivatives; started at the working point it passes the limiter unchanged, stays in
+ * [offset - A, offset + A] and holds the working point after T (issue 21: there was no such shape). */
+static void test_the_identification_chirp_should_follow_its_model_and_end_at_the_working_point(void **state)
+{
+    const double off = 200.0, amp = 2.0, f0 = 0.5, f1 = 4.0, T = 10.0;
+    const unsigned n_sweep = 10000u, n_all = 12000u;
+    double worst = 0.0, worst_rd = 0.0, worst_rdd = 0.0;
+    unsigned k;
+    (void)state;
+    setup_cfg(1000.0, 2000.0);
+    cfg.ident_offset_mm = fw_r(off);
+    cfg.ident_amplitude_mm = fw_r(amp);
+    cfg.ident_f0_hz = fw_r(f0);
+    cfg.ident_f1_hz = fw_r(f1);
+    cfg.ident_duration_s = fw_r(T);
+    assert_int_equal(ecu_params_ident_ok(&cfg), 1);
+    assert_int_equal(ecu_ref_init(&g, 1000u, fw_r(off)), ECU_OK);
+    assert_int_equal(ecu_ref_start(&g, &cfg, ECU_REF_IDENT, NULL, NULL), ECU_OK);
+    for (k = 0; k < n_all; k++) {
+        const double t = (double)k * DT;
+        const double th = 2.0 * PI * (f0 * t + (f1 - f0) * t * t / (2.0 * T));
+        const double w = 2.0 * PI * (f0 + (f1 - f0) * t / T);
+        assg_real_t x, rd, rdd;
+        assert_int_equal(ecu_ref_step(&g, NULL, &x), ECU_OK);
+        assert_int_equal(ecu_ref_derivatives(&g, &rd, &rdd), ECU_OK);
+        r_buf[k] = fw_d(x);
+        assert_true(r_buf[k] >= off - amp - 2.0 * LSB && r_buf[k] <= off + amp + 2.0 * LSB);
+        if (k < n_sweep) {
+            const double e = fabs(r_buf[k] - (off + amp * sin(th)));
+            const double erd = fabs(fw_d(rd) - amp * w * cos(th));
+            const double erdd = fabs(fw_d(rdd) - (-amp * w * w * sin(th) + amp * 2.0 * PI * (f1 - f0) / T * cos(th)));
+            worst = (e > worst) ? e : worst;
+            worst_rd = (erd > worst_rd) ? erd : worst_rd;
+            worst_rdd = (erdd > worst_rdd) ? erdd : worst_rdd;
+        }
+    }
+    /* the shape, bit for bit through the limiter during the sweep */
+    for (k = 0; k < n_sweep; k++) {
+        assg_real_t sh;
+        assert_int_equal(ecu_ref_shape_at(&g, k, &sh), ECU_OK);
+        assert_true(r_buf[k] == fw_d(sh));
+    }
+    assert_true(worst < 2e-3 + 4.0 * LSB);       /* mm, of 2 mm */
+    assert_true(worst_rd < 0.05 + 0.01);         /* mm/s, of 50 */
+    assert_true(worst_rdd < 2.0);                /* mm/s^2, of 1264 */
+    /* after T: back at the working point, within the limits */
+    assert_true(fabs(r_buf[n_all - 1u] - off) < 2.0 * LSB);
+    check_limits_v0(r_buf + n_sweep, n_all - n_sweep, r_buf[n_sweep - 1u],
+                    (r_buf[n_sweep - 1u] - r_buf[n_sweep - 2u]) / DT, 1000.0, 2000.0);
+}
+
+/* The chirp's feasibility: f1 below f0, or a band whose peak acceleration A (2 pi f1)^2 needs
+ * more than 90 % of a_max, is refused (the page check refuses the parameter write) */
+static void test_an_infeasible_identification_chirp_should_be_refused(void **state)
+{
+    (void)state;
+    setup_cfg(1000.0, 2000.0);
+    assert_int_equal(ecu_params_ident_ok(&cfg), 1); /* the defaults: 2 mm, 0.2 .. 4 Hz */
+    cfg.ident_f1_hz = fw_r(4.8);                    /* 2 mm (2 pi 4.8)^2 = 1819 > 1800 */
+    assert_int_equal(ecu_params_ident_ok(&cfg), 0);
+    cfg.ident_f1_hz = fw_r(4.7);                    /* 1744 + the sweep's 2 */
+    assert_int_equal(ecu_params_ident_ok(&cfg), 1);
+    cfg.ident_f1_hz = fw_r(0.1);                    /* below f0 */
+    assert_int_equal(ecu_params_ident_ok(&cfg), 0);
+    cfg.ident_f1_hz = fw_r(4.0);
+    cfg.a_max_mm_s2 = fw_r(0.0);                    /* a limit of 0 is off */
+    cfg.ident_amplitude_mm = fw_r(20.0);            /* 20 mm 2 pi 4 Hz = 503 mm/s of 900 */
+    assert_int_equal(ecu_params_ident_ok(&cfg), 1);
+    cfg.ident_amplitude_mm = fw_r(40.0);            /* 1005 mm/s > 900 */
+    assert_int_equal(ecu_params_ident_ok(&cfg), 0);
+    assert_int_equal(ecu_params_ident_ok(NULL), 0);
+}
+
 static void test_ecu_ref_functions_should_check_their_arguments(void **state)
 {
     assg_real_t x;
@@ -648,6 +723,8 @@ int main(void)
         cmocka_unit_test(test_a_streamed_jump_should_be_shaped_and_a_smooth_stream_pass),
         cmocka_unit_test(test_a_sinusoid_started_off_its_start_should_stay_inside_its_range),
         cmocka_unit_test(test_the_limiter_should_keep_the_envelope_join_in_time_and_then_follow_exactly),
+        cmocka_unit_test(test_the_identification_chirp_should_follow_its_model_and_end_at_the_working_point),
+        cmocka_unit_test(test_an_infeasible_identification_chirp_should_be_refused),
         cmocka_unit_test(test_ecu_ref_functions_should_check_their_arguments),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
