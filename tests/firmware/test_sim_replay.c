@@ -237,6 +237,42 @@ static void test_a_level_beyond_the_stroke_should_be_refused(void **state)
     assert_int_equal(fw_set_real(&app, "ref.step_mm", 499.0), ECU_OK);
 }
 
+/* The vECU's sensor delay (ecu_sim_set_sensor_delay, the scenario's [sensor] delay_s; issue 21's
+ * hidden plant): pos_read returns the position of 3 reads before, the first one until then.  The
+ * position is set directly (the plant re-initialised at y_k = 100 + k mm, exact on the 1 um grid,
+ * no noise), the expectation written from the definition; on the old code there was no delay. */
+static void test_a_sensor_delay_should_return_the_position_of_n_reads_before(void **state)
+{
+    eha_params_t pp;
+    unsigned k;
+    (void)state;
+    scn = ecu_scn_builtin;
+    scn.noise_quant_m = 1e-6;
+    scn.noise_white_m = 0.0;
+    scn.noise_sine_m = 0.0;
+    assert_int_equal(ecu_sim_init(&sim, &scn, ECU_CTL_PID, NULL), ECU_OK);
+    assert_int_equal(ecu_sim_hal(&sim, &hal), ECU_OK);
+    assert_int_equal(ecu_sim_set_sensor_delay(&sim, 3u), ECU_OK);
+    assert_int_equal(ecu_sim_set_sensor_delay(&sim, ECU_SIM_DELAY_MAX + 1u), ECU_ERR_ARG);
+    assert_int_equal(ecu_sim_set_sensor_delay(NULL, 1u), ECU_ERR_NULL);
+    assert_int_equal(eha_params_default(&pp), EHA_OK);
+    for (k = 0; k < 20u; k++) {
+        assg_real_t y;
+        const unsigned src = (k < 3u) ? 0u : k - 3u;
+        assert_int_equal(eha_plant_init(&sim.plant, &pp, 0.1 + 1e-3 * (double)k), EHA_OK);
+        assert_int_equal(hal.pos_read(hal.ctx, &y), ECU_HAL_OK);
+        assert_true(fabs(fw_d(y) - (100.0 + (double)src)) < 2e-3);
+    }
+    /* 0: no delay */
+    assert_int_equal(ecu_sim_set_sensor_delay(&sim, 0u), ECU_OK);
+    {
+        assg_real_t y;
+        assert_int_equal(eha_plant_init(&sim.plant, &pp, 0.3), EHA_OK);
+        assert_int_equal(hal.pos_read(hal.ctx, &y), ECU_HAL_OK);
+        assert_true(fabs(fw_d(y) - 300.0) < 2e-3);
+    }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -246,6 +282,7 @@ int main(void)
         cmocka_unit_test(test_a_record_of_the_other_build_should_be_refused_for_replay),
         cmocka_unit_test(test_a_step_and_a_hold_to_499_mm_should_stay_in_run_off_the_end_stop),
         cmocka_unit_test(test_a_step_to_the_other_end_should_stay_off_the_end_stop),
+        cmocka_unit_test(test_a_sensor_delay_should_return_the_position_of_n_reads_before),
         cmocka_unit_test(test_a_raw_step_to_the_window_edge_should_still_overshoot),
         cmocka_unit_test(test_a_level_beyond_the_stroke_should_be_refused),
     };

@@ -25,6 +25,16 @@ static int sim_pos_read(void *ctx, assg_real_t *pos_mm)
         s->sensor_status = ECU_HAL_ERR;
         return ECU_HAL_ERR;
     }
+    if (s->dly_ticks > 0u) {
+        /* push this measurement, read the one dly_ticks reads old (the oldest until then) */
+        const uint32_t len = s->dly_ticks + 1u;
+        s->dly[s->dly_head] = y_m;
+        s->dly_head = (s->dly_head + 1u) % len;
+        if (s->dly_count < len) {
+            s->dly_count++;
+        }
+        y_m = (s->dly_count < len) ? s->dly[0] : s->dly[s->dly_head];
+    }
 #if ASSG_FIXED
     if (!isfinite(y_m)) {
         s->sensor_status = ECU_HAL_ERR_INVALID; /* Q16.16 has no NaN */
@@ -159,6 +169,20 @@ int ecu_sim_init(ecu_sim_t *sim, const ecu_scn_t *scn, uint32_t controller, cons
         return ECU_ERR_ARG;
     }
     return ecu_scn_driver_init(&sim->drv, scn, controller);
+}
+
+int ecu_sim_set_sensor_delay(ecu_sim_t *sim, uint32_t ticks)
+{
+    if (sim == NULL) {
+        return ECU_ERR_NULL;
+    }
+    if (ticks > ECU_SIM_DELAY_MAX) {
+        return ECU_ERR_ARG;
+    }
+    sim->dly_ticks = ticks;
+    sim->dly_head = 0u;
+    sim->dly_count = 0u;
+    return ECU_OK;
 }
 
 int ecu_sim_run_tick(ecu_sim_t *sim, ecu_app_t *app)

@@ -27,6 +27,8 @@
 
 #define ECU_SIM_NV_PAGES 12u /* ECU_PAGE_COUNT */
 #define ECU_SIM_NV_PAGE_SIZE 256u
+/* the longest sensor delay [control periods] (ecu_sim_set_sensor_delay) */
+#define ECU_SIM_DELAY_MAX 64u
 
 /* One tick as the recorder sees it. */
 typedef struct {
@@ -62,11 +64,19 @@ typedef struct {
     ecu_sim_record_fn record;
     void *record_user;
     int freeze_idle;        /* passive runs: the plant does not move outside RUN (set after init) */
+    /* the sensor's transport delay (ecu_sim_set_sensor_delay): a ring of the last measurements */
+    double dly[ECU_SIM_DELAY_MAX + 1u];
+    uint32_t dly_ticks, dly_head, dly_count;
 } ecu_sim_t;
 
 /* Plant (pp, or the default plant when NULL) at the scenario's initial reference, at rest;
  * sensor from the scenario's noise. */
 int ecu_sim_init(ecu_sim_t *sim, const ecu_scn_t *scn, uint32_t controller, const eha_params_t *pp);
+/* Delay the measured position by \p ticks control periods (0: none, the default; at most
+ * ECU_SIM_DELAY_MAX): pos_read returns the measurement of ticks reads before, the first
+ * measurement until there is one that old (the SIL's [sensor] delay_s, scenario.h).
+ * Returns ECU_OK, ECU_ERR_NULL or ECU_ERR_ARG (too long). */
+int ecu_sim_set_sensor_delay(ecu_sim_t *sim, uint32_t ticks);
 /* The HAL table of the virtual hardware. */
 int ecu_sim_hal(ecu_sim_t *sim, ecu_hal_t *hal);
 /* One period: driver, app tick, metrics, plant step. Returns the app's tick status or a plant error (< 0). */

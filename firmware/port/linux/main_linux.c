@@ -4,10 +4,16 @@
  * the EHA plant and the sensor of host_sim in-process, a real-time,
  * accelerated or free-running clock, and a CAN bus (can_port.h).
  *
- *   assg_ecu [--controller pid|fpid|smcpid|assg|pid_ff|assg_ff|adrc|smithpid] [--scenario FILE] [--duration S]
+ *   assg_ecu [--controller pid|fpid|smcpid|assg|pid_ff|assg_ff|adrc|smithpid] [--scenario FILE] [--plant FILE]
+ *            [--duration S]
  *            [--accel X] [--metrics] [--status-every S] [--record FILE]
  *            [--nv FILE] [--set name=value ...] [--can SPEC [--node N] [--can-rcvbuf BYTES]]
  *
+ *   --plant FILE a complete plant file (params/eha_default.ini's keys, e.g. the one
+ *               assg-ident writes) instead of the default plant; the scenario's [plant]
+ *               overrides apply on top of it.  The scenario's [sensor] delay_s delays
+ *               the measured position by that many control periods (rounded, at
+ *               most ECU_SIM_DELAY_MAX), as in the SIL.
  *   --accel X   1: real time (default); X > 1: X times faster; 0: as fast as
  *               possible, on a virtual clock (deterministic, no overruns)
  *   --metrics   print one JSON line of metrics at the end (as assg_sil)
@@ -191,9 +197,12 @@ static int can_attach(lnx_board_t *b, ecu_hal_t *hal, const char *spec, uint32_t
 static void usage(const char *argv0)
 {
     fprintf(stderr,
-            "usage: %s [--controller pid|fpid|smcpid|assg|pid_ff|assg_ff|adrc|smithpid] [--scenario FILE] [--duration S]\n"
+            "usage: %s [--controller pid|fpid|smcpid|assg|pid_ff|assg_ff|adrc|smithpid] [--scenario FILE]\n"
+            "          [--plant FILE] [--duration S]\n"
             "          [--accel X] [--metrics] [--status-every S] [--record FILE] [--nv FILE] [--save]\n"
             "          [--set name=value ...] [--can SPEC [--node N] [--can-rcvbuf BYTES]]\n"
+            "  --plant FILE  the plant file (default: the built-in default plant); the scenario's\n"
+            "        [plant] overrides apply on top, its [sensor] delay_s delays the measurement\n"
             "  --accel 1 real time (default), X > 1 accelerated, 0 as fast as possible (virtual clock)\n"
             "  --can socketcan:IFACE | udp_multicast:GROUP[:PORT] (default port 43113): the bus is the\n"
             "        master; runs --duration S, or until SIGINT/SIGTERM.  --node 1..31 (default: the\n"
@@ -444,7 +453,7 @@ static void timespec_add_ns(struct timespec *t, long ns)
 
 /* the command line */
 typedef struct {
-    const char *scen_path, *record_path, *nv_path, *can_spec;
+    const char *scen_path, *plant_path, *record_path, *nv_path, *can_spec;
     uint32_t can_node, can_rcvbuf;
     int node_given, rcvbuf_given; /* --node, --can-rcvbuf */
     const char *sets[64];
@@ -482,6 +491,8 @@ static int parse_args(int argc, char **argv, lnx_opts_t *o)
             }
         } else if (strcmp(a, "--scenario") == 0 && has) {
             o->scen_path = argv[++i];
+        } else if (strcmp(a, "--plant") == 0 && has) {
+            o->plant_path = argv[++i];
         } else if (strcmp(a, "--duration") == 0 && has) {
             o->duration = strtod(argv[++i], NULL);
         } else if (strcmp(a, "--accel") == 0 && has) {
@@ -546,12 +557,20 @@ static int parse_args(int argc, char **argv, lnx_opts_t *o)
 
 /* --scenario: the SIL scenario file with its plant overrides, converted (else the built-in
  * scenario), its duration as --duration or --can ask, into *out: 0 or the exit status */
-static int load_scenario(const lnx_opts_t *o, eha_params_t *pp, ecu_scn_t *out)
+static int load_scenario(const lnx_opts_t *o, eha_params_t *pp, ecu_scn_t *out, uint32_t *delay_ticks)
 {
     static sil_scenario_t sil;
     static ecu_scn_t scn_file;
     const ecu_scn_t *scn = &ecu_scn_builtin;
+    *delay_ticks = 0u;
     (void)eha_params_default(pp);
+    if (o->plant_path != NULL) {
+        char err[512];
+        if (eha_params_load_ini(o->plant_path, pp, err, sizeof err) != 0) {
+            fprintf(stderr, "assg_ecu: --plant %s\n", err);
+            return 1;
+        }
+    }
     if (o->scen_path != NULL) {
         static char scn_name[64];
         char err[512];
@@ -571,7 +590,25 @@ static int load_scenario(const lnx_opts_t *o, eha_params_t *pp, ecu_scn_t *out)
             fprintf(stderr, "assg_ecu: %s: too many points\n", o->scen_path);
             return 1;
         }
+        if (sil.sensor_delay_ticks < 0 || sil.sensor_delay_ticks > (long)ECU_SIM_DELAY_MAX) {
+            fprintf(stderr, "assg_ecu: %s: [sensor] delay_s is %ld control periods, the vECU delays at most %u\n",
+                    o->scen_path, sil.sensor_delay_ticks, (unsigned)ECU_SIM_DELAY_MAX);
+            return 1;
+        }
+        if (sil.actuator_delay_ticks != 0) {
+            fprintf(stderr, "assg_ecu: %s: [actuator] delay_s is not modelled by the vECU\n", o->scen_path);
+            return 1;
+        }
+        *delay_ticks = (uint32_t)sil.sensor_delay_ticks;
         scn = &scn_file;
+    }
+    {
+        char msg[256];
+        if (eha_params_check_msg(pp, msg, sizeof msg) != 0) {
+            fprintf(stderr, "assg_ecu: the plant%s%s%s is refused: %s\n", o->plant_path ? " of " : "",
+                    o->plant_path ? o->plant_path : "", o->scen_path ? " with the scenario's [plant]" : "", msg);
+            return 1;
+        }
     }
     *out = *scn;
     if (o->duration > 0.0) {
@@ -586,12 +623,16 @@ static int load_scenario(const lnx_opts_t *o, eha_params_t *pp, ecu_scn_t *out)
  * the --set options, the recorder: 0 or the exit status.  The application keeps hal: it
  * must live as long as app. */
 static int start(const lnx_opts_t *o, lnx_board_t *board, ecu_app_t *app, ecu_hal_t *hal, const ecu_scn_t *scn,
-                 const eha_params_t *pp, recorder_t *rec)
+                 const eha_params_t *pp, uint32_t delay_ticks, recorder_t *rec)
 {
     ecu_sim_t *const sim = &board->sim;
     int i;
     if (ecu_sim_init(sim, scn, (uint32_t)o->kind, pp) != ECU_OK) {
         fprintf(stderr, "assg_ecu: the plant or the sensor rejected the scenario\n");
+        return 1;
+    }
+    if (ecu_sim_set_sensor_delay(sim, delay_ticks) != ECU_OK) {
+        fprintf(stderr, "assg_ecu: the sensor delay of %u periods was refused\n", (unsigned)delay_ticks);
         return 1;
     }
     if (o->nv_path != NULL) {
@@ -779,6 +820,7 @@ int main(int argc, char **argv)
     ecu_scn_t scn;
     eha_params_t pp;
     recorder_t rec;
+    uint32_t delay_ticks = 0u;
     int rc;
 
     memset(&rec, 0, sizeof rec);
@@ -790,9 +832,9 @@ int main(int argc, char **argv)
     if (rc != LNX_GO) {
         return rc;
     }
-    rc = load_scenario(&opts, &pp, &scn);
+    rc = load_scenario(&opts, &pp, &scn, &delay_ticks);
     if (rc == 0) {
-        rc = start(&opts, &board, &app, &hal, &scn, &pp, &rec);
+        rc = start(&opts, &board, &app, &hal, &scn, &pp, delay_ticks, &rec);
     }
     if (rc != 0) {
         return rc;
