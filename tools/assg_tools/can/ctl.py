@@ -7,6 +7,7 @@
   assg-ctl ref sine | ref step --level 300
   assg-ctl setpoint 250                 one streamed set-point (Stream shape)
   assg-ctl param get NAME... | param set NAME VALUE | param list [--values]
+  assg-ctl param load params/ctl_pid.ini [--save]   deploy a controller file, verified by read-back
   assg-ctl diag                         Diagnostics counters
   assg-ctl keepalive --duration 10      only the keep-alive (Command None at 10 Hz)
   assg-ctl run --shape sine --duration 10 [--controller ASSG] [--level MM]
@@ -29,7 +30,7 @@ from typing import Any, Sequence
 
 import can
 
-from . import busopt
+from . import busopt, param_load
 from . import dbc as _dbc
 from .ecu import Ecu, EcuConflict, EcuError, EcuRejected, EcuTimeout, ValueRefused, format_value
 
@@ -68,7 +69,7 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("mm", type=float)
 
     pa = sub.add_parser("param", help="parameters")
-    psub = pa.add_subparsers(dest="pcmd", required=True, metavar="get|set|list")
+    psub = pa.add_subparsers(dest="pcmd", required=True, metavar="get|set|list|load")
     g = psub.add_parser("get", help="read parameters")
     g.add_argument("names", nargs="+", metavar="NAME")
     st = psub.add_parser("set", help="write a parameter (acknowledged)")
@@ -76,6 +77,10 @@ def build_parser() -> argparse.ArgumentParser:
     st.add_argument("value")
     ls = psub.add_parser("list", help="the parameter table of the DBC")
     ls.add_argument("--values", action="store_true", help="read every value from the ECU")
+    ld = psub.add_parser("load", help="load a params/ctl_<name>.ini, verify by read-back (refused: nothing changes)")
+    ld.add_argument("file")
+    ld.add_argument("--controller", help="the file's controller (default: from ctl_<name>.ini)")
+    ld.add_argument("--save", action="store_true", help="then save the set to the ECU's store")
 
     sub.add_parser("diag", help="Diagnostics counters (pages 0-9)").add_argument(
         "--json", action="store_true")
@@ -258,6 +263,9 @@ def _param(ecu: Ecu, args: argparse.Namespace) -> int:
                              f"{'an integer' if kind == 'U32' else 'a number'}") from None
         v = ecu.write_param(pid, value, kind=kind)
         print(f"{_dbc.param_name(ecu.db, pid)} = {format_value(v)}  ({kind}, acknowledged)")
+    elif args.pcmd == "load":
+        back = param_load.load(ecu, args.file, args.controller, save=args.save)
+        print(f"{args.file}: {len(back)} parameters loaded and read back" + (", saved" if args.save else ""))
     elif args.pcmd == "list":
         for pid, name in sorted(ecu.param_names().items()):
             if args.values:
