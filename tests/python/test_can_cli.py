@@ -85,7 +85,9 @@ def test_ctl_timeout_exit_3_without_ecu(capsys):
 def test_ctl_param_list_needs_no_bus(capsys):
     assert ctl.main(["--dbc", str(DBC), "param", "list"]) == 0
     out = capsys.readouterr().out.splitlines()
-    assert len(out) == 118 and out[73].split() == ["73", "assg.pid.kp"]
+    # 207 ids after issue 20's core, 212 with issue 21's chirp (ref.ident_*, appended last)
+    assert len(out) == 212 and out[73].split() == ["73", "assg.pid.kp"]
+    assert out[211].split() == ["211", "ref.ident_duration_s"]
 
 
 def test_ctl_modes(fake, capsys):
