@@ -714,7 +714,9 @@ int ecu_params_save(const ecu_params_t *p, const ecu_hal_t *hal, uint8_t *buf, u
     for (page = 0; page < ECU_PAGE_COUNT; page++) {
         const void *data = NULL;
         uint32_t len = 0u, n;
-        (void)ecu_params_page_ref(p, page, &data, &len);
+        if (ecu_params_page_ref(p, page, &data, &len) != ECU_OK || data == NULL) {
+            return ECU_ERR_ARG; /* not reached: every page below ECU_PAGE_COUNT has its struct */
+        }
         put_u32(buf, ECU_NV_MAGIC);
         put_u32(buf + 4, ecu_params_schema_crc(page));
         put_u32(buf + 8, page | (len << 16));
