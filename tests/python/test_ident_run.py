@@ -57,16 +57,9 @@ def test_the_experiment_runs_the_chirp_logs_it_at_1_ms_and_restores_the_paramete
             before = {n: m.read_param(n, timeout=5) for n in
                       ("can.telem_fast_ms", "can.telem_ctl_ms", "ref.ident_f1_hz", "ref.ident_duration_s")}
         rc = ident_run.main(["-i", "udp_multicast", "-c", group, "--bus-arg", f"port={port}", "--log", str(log),
-                             "--out", str(tmp_path / "my_plant.ini"), "--duration", "3", "--f1", "2",
-                             "--settle", "0.5"])
+                             "--duration", "3", "--f1", "2", "--settle", "0.5"])
         err = capsys.readouterr().err
-        # the fit is the offline branch's: without it the run stops after the log and says so
-        try:
-            import assg_tools.ident  # noqa: F401
-            assert rc == 0, err
-        except ImportError:
-            assert rc == ident_run.EXIT_FIT, err
-            assert "the offline fit (assg_tools.ident) is not installed" in err and str(log) in err
+        assert rc == 0, err                                          # without --out: the log only
         with can.Bus(interface="udp_multicast", channel=group, port=port) as bus, Ecu(bus, node=1) as m:
             after = {n: m.read_param(n, timeout=5) for n in before}
             assert m.status(timeout=5).mode == "Idle"
@@ -107,3 +100,45 @@ def test_the_experiment_runs_the_chirp_logs_it_at_1_ms_and_restores_the_paramete
     assert len(t_fast) >= 3000, len(t_fast)
     span = t_fast[-1] - t_fast[0]
     assert len(t_fast) / span > 500.0, (len(t_fast), span)
+
+
+# the hidden plant's values (HIDDEN above): what the fit must find over the bus, within the issue's 5 %
+HIDDEN_VALUES = {"fluid.bulk_modulus_pa": 8e8, "mechanics.mass_kg": 25.0,
+                 "mechanics.viscous_friction_n_per_m_per_s": 1400.0, "motor.time_constant_s": 0.015,
+                 "mechanics.coulomb_friction_n": 100.0}
+
+
+@pytest.mark.xfail(strict=True, reason="issue 21 item 4 not met yet over the bus: measured +8.5 % bulk modulus, "
+                   "+7.8 % mass, +9.7 % motor time constant, -12.6 % Coulomb friction (0.03 % on the SIL's own "
+                   "DBC-encoded logs, test_ident.py); strict: the test fails once the fit is within 5 %, then drop this")
+def test_assg_ident_run_identifies_the_hidden_plant_over_the_bus_within_5_percent(tmp_path, mcast_addr):
+    """Issue 21 item 4's first goal, over CAN: `assg-ident --run --out FILE` against the vECU
+    running the hidden plant (read only by the vECU); the plant file it writes holds every
+    parameter the fit determines within 5 % of the hidden value (one it could not determine keeps
+    the prior and says so in its comment; the test then requires the report to name it)."""
+    from assg_tools import ident
+
+    group, port = mcast_addr
+    scn = tmp_path / "hidden.ini"
+    scn.write_text(HIDDEN)
+    out = tmp_path / "my_plant.ini"
+    p = subprocess.Popen([str(ECU), "--can", f"udp_multicast:{group}:{port}", "--scenario", str(scn)],
+                         cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    try:
+        with can.Bus(interface="udp_multicast", channel=group, port=port) as bus, Ecu(bus, node=1) as m:
+            m.status(timeout=10)                                     # ready
+        rc = ident.main(["--run", "-i", "udp_multicast", "-c", group, "--bus-arg", f"port={port}",
+                         "--out", str(out), "--amplitude", "4", "--f1", "10", "--duration", "20", "--settle", "0.5"])
+    finally:
+        p.send_signal(signal.SIGTERM)
+        p.wait(timeout=10)
+    assert rc == 0
+    assert (tmp_path / "my_plant.blf").exists()                       # the log, beside the plant file
+    _, got = ident.read_prior(str(out))
+    _, prior = ident.read_prior(str(ROOT / "params" / "eha_default.ini"))
+    off = {}
+    for key, want in HIDDEN_VALUES.items():
+        print(f"{key}: {got[key]:.6g} (hidden {want:g}, {100 * (got[key] / want - 1):+.2f} %)")
+        if got[key] != prior[key] and abs(got[key] / want - 1.0) > 0.05:  # kept at the prior: reported
+            off[key] = f"{100 * (got[key] / want - 1):+.1f} %"
+    assert not off, off

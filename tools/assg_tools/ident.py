@@ -923,7 +923,7 @@ def report_text(log: Log, res: Result, prior: dict[str, float], prior_path: str,
 
 def build_parser() -> argparse.ArgumentParser:
     p = busopt.ArgumentParser(prog=PROG, description="Identify the plant of a logged run (docs/identification.md).")
-    # s31-identecu adds --run (the experiment on the ECU) here
+    # --run (the experiment on the ECU, then this fit) is assg_tools.ident_run's: main() hands it over
     p.add_argument("log", nargs="?", help="log (.blf .asc .csv .log .trc; .mf4 with asammdf) or decoded CSV")
     p.add_argument("--out", required=True, help="plant file to write (a complete params/eha_default.ini-style file)")
     p.add_argument("--prior", default=None, help="prior plant file (default params/eha_default.ini)")
@@ -940,6 +940,11 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if "--run" in argv:  # assg-ident --run --out FILE [bus options]: the experiment, its log, this fit
+        from . import ident_run  # noqa: PLC0415 (the CAN side is needed only here)
+        argv.remove("--run")
+        return ident_run.main(argv)
     args = build_parser().parse_args(argv)
     say = (lambda m: None) if args.quiet else (lambda m: print(f"{PROG}: {m}", file=sys.stderr))
     if args.log is None:

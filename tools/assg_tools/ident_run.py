@@ -25,8 +25,10 @@ Exit status: 0 done; 1 the ECU refused (the reason on stderr) or faulted; 2 usag
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 import time
+from pathlib import Path
 from typing import Sequence
 
 import can
@@ -46,7 +48,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = busopt.ArgumentParser(prog=PROG, description="Run the identification experiment on an ECU, log it, fit it.")
     busopt.add_bus_arguments(p)
     p.add_argument("-t", "--timeout", type=busopt.positive, default=2.0, help="answer timeout in s (default 2)")
-    p.add_argument("--log", required=True, help="the recording (.blf, .asc, .csv, .mf4)")
+    p.add_argument("--log", help="the recording (.blf, .asc, .csv, .mf4; default: the --out file's name with .blf)")
     p.add_argument("--out", help="the plant file the fit writes (params/my_plant.ini); without it: only the log")
     p.add_argument("--controller", default="PID", help="the conservative controller (default PID)")
     p.add_argument("--gain-scale", type=busopt.positive, default=GAIN_SCALE,
@@ -73,6 +75,13 @@ def experiment(ecu: Ecu, notifier: can.Notifier, args: argparse.Namespace) -> No
               ("ref.ident_f0_hz", args.f0), ("ref.ident_f1_hz", args.f1),
               ("ref.ident_duration_s", args.duration),
               ("can.telem_fast_ms", args.rate_ms), ("can.telem_ctl_ms", args.ctl_rate_ms)]
+    # the reference limiter's bounds, raised for the sweep when its peaks need more (the ECU refuses a
+    # chirp above 90 % of them: ecu_params_ident_ok); put back afterwards like the rest
+    w1 = 2.0 * math.pi * args.f1
+    need = {"ref.v_max_mm_s": args.amplitude * w1 / 0.85, "ref.a_max_mm_s2": args.amplitude * w1 * w1 / 0.85}
+    for n, v in need.items():
+        if ecu.read_param(n) < v:
+            writes.insert(0, (n, v))
     if args.controller.upper() == "PID" and args.gain_scale != 1.0:
         writes += [(n, ecu.read_param(n) * args.gain_scale) for n in ("pid.pid.kp", "pid.pid.ki", "pid.pid.kd")]
     old = [(n, ecu.read_param(n)) for n, _ in writes]
@@ -107,14 +116,18 @@ def experiment(ecu: Ecu, notifier: can.Notifier, args: argparse.Namespace) -> No
         if logger is not None:
             notifier.remove_listener(logger)
             logger.stop()
-        for n, v in reversed(old):
-            try:
-                ecu.write_param(n, v)
-            except EcuError as e:
-                print(f"{PROG}: warning: {n} could not be put back to {v}: {e}", file=sys.stderr)
+        # in passes too: the old f1 may be infeasible until the old amplitude is back
+        try:
+            left = param_load._write_all(
+                ecu, [(ecu.param_id(n), "U32" if n.startswith("can.") else "Real", v) for n, v in reversed(old)],
+                lambda pid: None)
+        except EcuError as e:
+            left = {-1: e}
+        for e in left.values():
+            print(f"{PROG}: warning: a parameter could not be put back: {e}", file=sys.stderr)
 
 
-def fit(log: str, out: str) -> int:
+def fit(log: str, out: str, extra: Sequence[str] = ()) -> int:
     """Step 6: the offline fit of issue 21 (assg_tools.ident, `assg-ident LOG --out FILE`): the one
     place this module calls it."""
     try:
@@ -123,12 +136,18 @@ def fit(log: str, out: str) -> int:
         print(f"{PROG}: error: the offline fit (assg_tools.ident) is not installed; the log is {log}: "
               f"fit it with `assg-ident {log} --out {out}`", file=sys.stderr)
         return EXIT_FIT
-    return int(ident.main([log, "--out", out]) or 0)
+    return int(ident.main([log, "--out", out, *extra]) or 0)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     args.keepalive_period = 0.1
+    if args.log is None:
+        if not args.out:
+            print(f"{PROG}: error: give --out FILE (the plant file to fit) or --log FILE (the recording)",
+                  file=sys.stderr)
+            return EXIT_USAGE
+        args.log = str(Path(args.out).with_suffix(".blf"))
     if args.rate_ms < 1 or args.ctl_rate_ms < 1:
         print(f"{PROG}: error: --rate-ms and --ctl-rate-ms must be >= 1", file=sys.stderr)
         return EXIT_USAGE
@@ -158,7 +177,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         notifier.stop()
         bus.shutdown()
     print(f"{PROG}: the experiment is logged to {args.log}", file=sys.stderr)
-    return fit(args.log, args.out) if args.out else EXIT_OK
+    extra = ["--node", str(args.node)] + (["--dbc", args.dbc] if args.dbc else [])
+    return fit(args.log, args.out, extra) if args.out else EXIT_OK
 
 
 if __name__ == "__main__":  # pragma: no cover
