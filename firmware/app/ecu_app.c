@@ -245,7 +245,8 @@ int ecu_app_init(ecu_app_t *app, const ecu_hal_t *hal)
     if (ecu_ctl_init(&app->ctl, app->params.task.controller, &app->params) != ECU_OK ||
         ecu_ref_init(&app->ref, app->period_us, ASSG_R(0.0)) != ECU_OK ||
         ecu_monitor_config(&app->mon, &app->params.mon, app->period_us) != ECU_OK ||
-        ecu_proto_init(&app->proto, &app->params.can, app->period_us) != ECU_OK) {
+        ecu_proto_init(&app->proto, &app->params.can, app->period_us) != ECU_OK ||
+        ecu_xcp_init(&app->xcp, app->params.can.node_id) != ECU_OK) {
         return ECU_ERR_REJECTED;
     }
     (void)ecu_bumpless_clear(&app->bump);
@@ -512,7 +513,37 @@ int ecu_app_can_node(ecu_app_t *app, uint32_t node)
     if (st != ECU_OK) {
         return st;
     }
+    {
+        const uint32_t cal_on = app->xcp.cal_on;
+        if (ecu_xcp_init(&app->xcp, node) != ECU_OK) {
+            return ECU_ERR_RANGE; /* unreachable: the write above checked the node id */
+        }
+        (void)ecu_xcp_calibration(&app->xcp, cal_on);
+    }
     return ecu_proto_init(&app->proto, &app->params.can, app->period_us);
+}
+
+int ecu_app_xcp_calibration(ecu_app_t *app, uint32_t on)
+{
+    if (app == NULL) {
+        return ECU_ERR_NULL;
+    }
+    if (!app_ok(app)) {
+        return ECU_ERR_STATE;
+    }
+    return ecu_xcp_calibration(&app->xcp, on);
+}
+
+int ecu_app_get_xcp_diag(const ecu_app_t *app, ecu_xcp_diag_t *d)
+{
+    if (app == NULL || d == NULL) {
+        return ECU_ERR_NULL;
+    }
+    if (!app_ok(app)) {
+        return ECU_ERR_STATE;
+    }
+    *d = app->xcp.diag;
+    return ECU_OK;
 }
 
 int ecu_app_get_proto_diag(const ecu_app_t *app, ecu_proto_diag_t *d)
@@ -549,6 +580,15 @@ static const ecu_proto_actions_t proto_actions = {
     ecu_app_param_write,     ecu_app_param_read,        reject_reason,
 };
 
+/* The frames on the XCP slave's identifier (ecu_xcp.h): the protocol layer offers it every frame
+ * that is not its own; with the same view of this tick */
+static int xcp_rx(const ecu_proto_app_t *v, const ecu_can_frame_t *f)
+{
+    uint32_t taken = 0u;
+    (void)ecu_xcp_rx(&v->app->xcp, v, f, &taken);
+    return (taken != 0u) ? 1 : 0;
+}
+
 static void proto_view(ecu_app_t *app, ecu_proto_app_t *v)
 {
     v->app = app;
@@ -573,6 +613,7 @@ static void proto_view(ecu_app_t *app, ecu_proto_app_t *v)
     v->nv_save = &app->diag.nv_save;
     v->reset_cause = app->diag.reset_cause;
     v->act = &proto_actions;
+    v->other_rx = xcp_rx;
 }
 
 int ecu_app_can_rx(ecu_app_t *app, const ecu_can_frame_t *f, uint32_t *verdict)

@@ -53,6 +53,7 @@
 #include "ecu_proto.h"
 #include "ecu_ref.h"
 #include "ecu_status.h"
+#include "ecu_xcp.h"
 
 #ifdef __cplusplus
 extern "C" {
@@ -140,6 +141,7 @@ typedef struct ecu_app {
     ecu_inbox_t inbox;         /*!< requests for the next tick */
     ecu_diag_t diag;           /*!< counters */
     ecu_proto_t proto;         /*!< CAN protocol layer (idle when the HAL has no CAN) */
+    ecu_xcp_t xcp;             /*!< XCP-on-CAN slave (idle when the HAL has no CAN) */
     ecu_ctl_info_t ctl_info;   /*!< controller internals of the last RUN step that sent them (telemetry) */
     uint8_t nv_buf[ECU_NV_IMAGE_MAX]; /*!< work buffer of the store */
     uint32_t mode;             /*!< ecu_mode_t */
@@ -230,6 +232,14 @@ int ecu_app_can_node(ecu_app_t *app, uint32_t node);
  * \return ECU_OK (whatever the verdict); ECU_ERR_NULL
  */
 int ecu_app_can_rx(ecu_app_t *app, const ecu_can_frame_t *f, uint32_t *verdict);
+/**
+ * \brief Switch XCP calibration on (1) or off (0): with it off, a DOWNLOAD to a parameter
+ *        answers ERR_WRITE_PROTECTED (ecu_xcp.h).  A build with ECU_XCP_CAL=0 keeps it off.
+ * \return ECU_OK; ECU_ERR_NULL; ECU_ERR_ARG; ECU_ERR_STATE
+ */
+int ecu_app_xcp_calibration(ecu_app_t *app, uint32_t on);
+/** \brief A copy of the XCP slave's counters. */
+int ecu_app_get_xcp_diag(const ecu_app_t *app, ecu_xcp_diag_t *d);
 /** \brief A copy of the protocol layer's counters. */
 int ecu_app_get_proto_diag(const ecu_app_t *app, ecu_proto_diag_t *d);
 /** \brief The control period in effect [us] (the port programs its timer with it). */

@@ -797,6 +797,12 @@ int ecu_proto_rx(const ecu_proto_app_t *app, const ecu_can_frame_t *f, uint32_t 
         v = ECU_PROTO_REJ_LENGTH;
     } else {
         v = judge(app, f);
+        if (v == ECU_PROTO_FOREIGN && app->other_rx != NULL && app->other_rx(app, f) != 0) {
+            if (verdict != NULL) {
+                *verdict = v; /* another layer's frame (XCP): counted there */
+            }
+            return ECU_OK;
+        }
     }
     app->proto->diag.rx[v]++;
     if (verdict != NULL) {

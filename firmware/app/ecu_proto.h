@@ -130,7 +130,7 @@ typedef struct {
 
 /** \brief What the protocol layer sees of the application (filled by ecu_app.c before each
  *         call): the state of this tick, and the actions the master's frames may take. */
-typedef struct {
+typedef struct ecu_proto_app {
     struct ecu_app *app;           /*!< the first argument of the actions */
     const ecu_hal_t *hal;          /*!< the port's HAL */
     ecu_proto_t *proto;            /*!< the protocol's own state (a member of the application) */
@@ -151,6 +151,9 @@ typedef struct {
     const ecu_nv_report_t *nv_save; /*!< what the last Save did */
     uint32_t reset_cause;          /*!< ecu_reset_cause_t at start (15: the HAL could not tell) */
     const ecu_proto_actions_t *act; /*!< the actions (every member set) */
+    /** Optional (NULL: none): offered each frame that is not one of this protocol's; returns 1
+     *  when it took the frame (the XCP slave, ecu_xcp.h), which this layer then does not count. */
+    int (*other_rx)(const struct ecu_proto_app *v, const ecu_can_frame_t *f);
 } ecu_proto_app_t;
 
 /** \brief Base identifiers of the master-to-ECU messages plus \p node, for the port's

@@ -6,7 +6,8 @@
  *
  *   assg_ecu [--controller pid|fpid|smcpid|assg] [--scenario FILE] [--duration S]
  *            [--accel X] [--metrics] [--status-every S] [--record FILE]
- *            [--nv FILE] [--set name=value ...] [--can SPEC [--node N] [--can-rcvbuf BYTES]]
+ *            [--nv FILE] [--set name=value ...] [--can SPEC [--node N] [--can-rcvbuf BYTES]
+ *            [--xcp-cal on|off]]
  *
  *   --accel X   1: real time (default); X > 1: X times faster; 0: as fast as
  *               possible, on a virtual clock (deterministic, no overruns)
@@ -36,6 +37,10 @@
  *               the counters (can_rcvbuf).  Frames the kernel drops because
  *               the buffer is full are counted (can_rx_dropped, Diagnostics
  *               page 4 RxDropped).
+ *   --xcp-cal on|off  whether the XCP slave (firmware/app/ecu_xcp.h; commands on
+ *               0x2A0 + node, responses on 0x2C0 + node) may write calibration
+ *               objects (default on); off: every DOWNLOAD to a parameter answers
+ *               ERR_WRITE_PROTECTED, reads still work
  *
  * Test hook (load tests only): ASSG_ECU_TEST_DROP_TX=N in the environment
  * makes the N-th frame the ECU sends vanish (counted as sent, not written),
@@ -146,11 +151,12 @@ static int test_drop_tx(uint32_t *at)
  */
 static int can_attach(lnx_board_t *b, ecu_hal_t *hal, const char *spec, uint32_t node, uint32_t rcvbuf)
 {
-    can_port_filter_t filters[ECU_PROTO_RX_IDS];
+    can_port_filter_t filters[ECU_PROTO_RX_IDS + 1u];
     uint32_t ids[ECU_PROTO_RX_IDS];
+    uint32_t xcp_res = 0u;
     char err[512];
     size_t i;
-    if (ecu_proto_filters(node, ids) != ECU_OK) {
+    if (ecu_proto_filters(node, ids) != ECU_OK || ecu_xcp_can_ids(node, &filters[ECU_PROTO_RX_IDS].id, &xcp_res) != ECU_OK) {
         fprintf(stderr, "assg_ecu: --node %u: expected %u..%u\n", (unsigned)node, PORT_CAN_NODE_MIN,
                 PORT_CAN_NODE_MAX);
         return -1;
@@ -159,7 +165,8 @@ static int can_attach(lnx_board_t *b, ecu_hal_t *hal, const char *spec, uint32_t
         filters[i].id = ids[i];
         filters[i].mask = 0x7FFu;
     }
-    if (can_port_open(&b->can, spec, filters, ECU_PROTO_RX_IDS, err, sizeof err) != 0) {
+    filters[ECU_PROTO_RX_IDS].mask = 0x7FFu; /* and the XCP slave's commands */
+    if (can_port_open(&b->can, spec, filters, ECU_PROTO_RX_IDS + 1u, err, sizeof err) != 0) {
         fprintf(stderr, "assg_ecu: --can %s: %s\n", spec, err);
         return -1;
     }
@@ -193,7 +200,7 @@ static void usage(const char *argv0)
     fprintf(stderr,
             "usage: %s [--controller pid|fpid|smcpid|assg] [--scenario FILE] [--duration S]\n"
             "          [--accel X] [--metrics] [--status-every S] [--record FILE] [--nv FILE] [--save]\n"
-            "          [--set name=value ...] [--can SPEC [--node N] [--can-rcvbuf BYTES]]\n"
+            "          [--set name=value ...] [--can SPEC [--node N] [--can-rcvbuf BYTES] [--xcp-cal on|off]]\n"
             "  --accel 1 real time (default), X > 1 accelerated, 0 as fast as possible (virtual clock)\n"
             "  --can socketcan:IFACE | udp_multicast:GROUP[:PORT] (default port 43113): the bus is the\n"
             "        master; runs --duration S, or until SIGINT/SIGTERM.  --node 1..31 (default: the\n"
@@ -201,6 +208,7 @@ static void usage(const char *argv0)
             "  --freeze-idle  with --can: the plant does not move outside RUN (as if a lock valve held it),\n"
             "        so that a run starts from the same state however long the ECU idled before it\n"
             "  --can-rcvbuf BYTES: receive buffer to ask for (default 2 MiB; the kernel doubles it)\n"
+            "  --xcp-cal on|off: whether XCP (0x2A0/0x2C0 + node) may write parameters (default on)\n"
             "  parameter names: %s --list\n",
             argv0, argv0);
 }
@@ -447,6 +455,7 @@ typedef struct {
     const char *scen_path, *record_path, *nv_path, *can_spec;
     uint32_t can_node, can_rcvbuf;
     int node_given, rcvbuf_given; /* --node, --can-rcvbuf */
+    int xcp_cal;                  /* --xcp-cal: 1 on (default), 0 off, -1 not given */
     const char *sets[64];
     int n_sets, want_metrics, want_save, freeze_idle, kind;
     double accel, duration, status_every;
@@ -509,6 +518,14 @@ static int parse_args(int argc, char **argv, lnx_opts_t *o)
             }
             o->can_rcvbuf = (uint32_t)v;
             o->rcvbuf_given = 1;
+        } else if (strcmp(a, "--xcp-cal") == 0 && has) {
+            ++i;
+            if (strcmp(argv[i], "on") == 0 || strcmp(argv[i], "off") == 0) {
+                o->xcp_cal = (strcmp(argv[i], "on") == 0) ? 1 : 0;
+            } else {
+                fprintf(stderr, "assg_ecu: --xcp-cal %s: expected on or off\n", argv[i]);
+                return 2;
+            }
         } else if (strcmp(a, "--set") == 0 && has) {
             if (o->n_sets >= 64) {
                 fprintf(stderr, "assg_ecu: at most 64 --set options\n");
@@ -537,8 +554,8 @@ static int parse_args(int argc, char **argv, lnx_opts_t *o)
         fprintf(stderr, "assg_ecu: --accel and --status-every must be >= 0\n");
         return 2;
     }
-    if ((o->node_given || o->rcvbuf_given) && o->can_spec == NULL) {
-        fprintf(stderr, "assg_ecu: --node and --can-rcvbuf need --can\n");
+    if ((o->node_given || o->rcvbuf_given || o->xcp_cal >= 0) && o->can_spec == NULL) {
+        fprintf(stderr, "assg_ecu: --node, --can-rcvbuf and --xcp-cal need --can\n");
         return 2;
     }
     return LNX_GO;
@@ -640,6 +657,10 @@ static int start(const lnx_opts_t *o, lnx_board_t *board, ecu_app_t *app, ecu_ha
         }
         if (ecu_app_can_node(app, node) != ECU_OK) {
             fprintf(stderr, "assg_ecu: --node %u: refused by the application\n", (unsigned)node);
+            return 1;
+        }
+        if (o->xcp_cal == 0 && ecu_app_xcp_calibration(app, 0u) != ECU_OK) {
+            fprintf(stderr, "assg_ecu: --xcp-cal off: refused by the application\n");
             return 1;
         }
     }
@@ -786,6 +807,7 @@ int main(int argc, char **argv)
     opts.kind = ECU_CTL_ASSG;
     opts.accel = 1.0;
     opts.duration = -1.0;
+    opts.xcp_cal = -1;
     rc = parse_args(argc, argv, &opts);
     if (rc != LNX_GO) {
         return rc;

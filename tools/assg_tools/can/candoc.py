@@ -31,6 +31,8 @@ PERIOD_PARAM = {
     "Diagnostics": "can.diag_ms (all pages)",
     "Heartbeat": "can.heartbeat_ms",
     "Command": "master (keep-alive; ECU timeout can.master_timeout_ms)",
+    "XcpCommand": "XCP master (command)",
+    "XcpResponse": "answer (XCP slave)",
 }
 
 
