@@ -35,7 +35,7 @@ FUZZ_DIR  := $(BUILD)/fuzz
 FUZZ_BIN  := $(FUZZ_DIR)/fuzz_proto
 FUZZ_CFL  := -O1 -g -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined -DASSG_FIXED=1
 
-$(FUZZ_BIN): tests/fuzz/fuzz_proto.c $(FW_APP_ALL) $(FW_HDR) $(LIB_SRC_fixed) $(LIB_HDR)
+$(FUZZ_BIN): tests/fuzz/fuzz_proto.c tests/fuzz/fuzz_hal.h $(FW_APP_ALL) $(FW_HDR) $(LIB_SRC_fixed) $(LIB_HDR)
 	@mkdir -p $(@D)
 	@echo "  LD [libFuzzer] $@"
 	$(Q)$(CLANG) $(WARN) $(FUZZ_CFL) $(INC) $(FW_INC) $< $(FW_APP_ALL) $(LIB_SRC_fixed) -lm -o $@
@@ -154,5 +154,5 @@ fuzz-lib: $(FUZZ_LIB_BINS) ## the controller fuzz targets, FUZZ_LIB_LONG (120) s
 	$(call FUZZ_LIB_RUN,$(FUZZ_LIB_LONG),$(FUZZ_LIB_LONG))
 
 # make test: the frame handler as before and the short run of the controllers; make fuzz: the long one
-fuzz-short: fuzz-proto fuzz-lib-short ## the fuzzing of make test: the frame handler (FUZZ_RUNS) and the controllers' short run
-fuzz: fuzz-proto fuzz-lib fuzz-ini ## libFuzzer: the CAN frame handler (FUZZ_RUNS=1000000), each controller target FUZZ_LIB_LONG s, the INI reader FUZZ_INI_S s
+fuzz-short: fuzz-proto fuzz-xcp-short fuzz-lib-short ## the fuzzing of make test: the frame handler (FUZZ_RUNS), the XCP slave (5 s) and the controllers' short run
+fuzz: fuzz-proto fuzz-xcp fuzz-lib fuzz-ini ## libFuzzer: the CAN frame handler (FUZZ_RUNS=1000000), each controller target FUZZ_LIB_LONG s, the INI reader FUZZ_INI_S s

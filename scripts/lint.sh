@@ -101,7 +101,7 @@ FIXED_ONLY=(
     # the M0+ images are fixed-point only (FW_CFL_m0-fixed): the bench's __ARM_ARCH_6M__ branch
     "mps2-m0|$ARM_M0|-DECU_PARAM_NAMES=0 $FW_ARM_INC -I$MPS2|$MPS2/pil_bench.c"
     # the libFuzzer target (mk/can.mk: FUZZ_CFL)
-    "fuzz||$INC $FW_INC|tests/fuzz/fuzz_proto.c"
+    "fuzz||$INC $FW_INC|tests/fuzz/fuzz_proto.c tests/fuzz/fuzz_xcp.c"
 )
 
 jobs=()

@@ -27,79 +27,7 @@
 #include "ecu_app.h"
 #include "ecu_e2e.h"
 #include "ecu_proto.h"
-
-typedef struct {
-    uint32_t now;
-    uint32_t sent;
-} fz_hw_t;
-
-static int fz_time(void *ctx, uint32_t *now)
-{
-    fz_hw_t *hw = (fz_hw_t *)ctx;
-    *now = hw->now;
-    return ECU_HAL_OK;
-}
-static int fz_pos(void *ctx, assg_real_t *y)
-{
-    (void)ctx;
-    *y = ASSG_R(250.0);
-    return ECU_HAL_OK;
-}
-static int fz_motor(void *ctx, assg_real_t u)
-{
-    (void)ctx;
-    (void)u;
-    return ECU_HAL_OK;
-}
-static int fz_wdg(void *ctx)
-{
-    (void)ctx;
-    return ECU_HAL_OK;
-}
-static int fz_cause(void *ctx, ecu_reset_cause_t *c)
-{
-    (void)ctx;
-    *c = ECU_RESET_POWER_ON;
-    return ECU_HAL_OK;
-}
-static int fz_nv_read(void *ctx, uint32_t page, void *buf, uint32_t len)
-{
-    (void)ctx;
-    (void)page;
-    (void)buf;
-    (void)len;
-    return ECU_HAL_ERR_BLANK;
-}
-static int fz_nv_write(void *ctx, uint32_t page, const void *buf, uint32_t len)
-{
-    (void)ctx;
-    (void)page;
-    (void)buf;
-    (void)len;
-    return ECU_HAL_OK;
-}
-static int fz_status(void *ctx, uint8_t mode, uint16_t fault)
-{
-    (void)ctx;
-    (void)mode;
-    (void)fault;
-    return ECU_HAL_OK;
-}
-static int fz_send(void *ctx, const ecu_can_frame_t *f)
-{
-    fz_hw_t *hw = (fz_hw_t *)ctx;
-    if (f->len > 8u) {
-        abort(); /* the handler must never build an invalid frame */
-    }
-    hw->sent++;
-    return ECU_HAL_OK;
-}
-static int fz_recv(void *ctx, ecu_can_frame_t *f)
-{
-    (void)ctx;
-    (void)f;
-    return ECU_HAL_ERR_EMPTY;
-}
+#include "fuzz_hal.h"
 
 static const uint32_t msg_ids[4] = { ASSG_CAN_COMMAND_FRAME_ID, ASSG_CAN_REFERENCE_FRAME_ID,
                                      ASSG_CAN_SETPOINT_FRAME_ID, ASSG_CAN_PARAM_REQUEST_FRAME_ID };
@@ -138,21 +66,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     ecu_hal_t hal;
     size_t i = 0;
     unsigned t;
-    memset(&hw, 0, sizeof hw);
-    memset(&hal, 0, sizeof hal);
-    hal.ctx = &hw;
-    hal.time_us = fz_time;
-    hal.pos_read = fz_pos;
-    hal.motor_set = fz_motor;
-    hal.wdg_feed = fz_wdg;
-    hal.reset_cause = fz_cause;
-    hal.nv_read = fz_nv_read;
-    hal.nv_write = fz_nv_write;
-    hal.nv_page_size = 256u;
-    hal.nv_pages = 8u;
-    hal.status_out = fz_status;
-    hal.can_send = fz_send;
-    hal.can_recv = fz_recv;
+    fz_hal_fill(&hal, &hw);
     if (ecu_app_init(&app, &hal) != ECU_OK) {
         abort();
     }
