@@ -122,6 +122,10 @@ static void test_can_through_the_hal(void **state)
     assert_int_equal(ecu_proto_filters(5u, ids), ECU_OK);
     assert_int_equal(mcan.fr1[0], (ids[0] << 5) | ((ids[1] << 5) << 16));
     assert_int_equal(mcan.fr2[0], (ids[2] << 5) | ((ids[3] << 5) << 16));
+    /* bank 1: the XCP slave's command id of node 5, 0x2A0 + 5 (firmware/app/ecu_xcp.h), in every slot */
+    assert_int_equal(mcan.fr1[1], (0x2A5u << 5) | ((0x2A5u << 5) << 16));
+    assert_int_equal(mcan.fr2[1], (0x2A5u << 5) | ((0x2A5u << 5) << 16));
+    assert_int_equal(mcan.fa1r, 3u); /* banks 0 and 1 active */
     /* 500 kbit/s from the 42 MHz APB1 of the crystal: BRP 6, 14 tq, 11 + 2 (CAN_BTR 0x001A0005) */
     assert_int_equal(mcan.btr, 0x001A0005u);
     memset(&f, 0, sizeof f);

@@ -156,7 +156,8 @@ static int can_attach(lnx_board_t *b, ecu_hal_t *hal, const char *spec, uint32_t
     uint32_t xcp_res = 0u;
     char err[512];
     size_t i;
-    if (ecu_proto_filters(node, ids) != ECU_OK || ecu_xcp_can_ids(node, &filters[ECU_PROTO_RX_IDS].id, &xcp_res) != ECU_OK) {
+    if (ecu_proto_filters(node, ids) != ECU_OK ||
+        ecu_xcp_can_ids(node, &filters[ECU_PROTO_RX_IDS].id, &xcp_res) != ECU_OK) {
         fprintf(stderr, "assg_ecu: --node %u: expected %u..%u\n", (unsigned)node, PORT_CAN_NODE_MIN,
                 PORT_CAN_NODE_MAX);
         return -1;

@@ -8,6 +8,7 @@
 #include "board.h"
 #include "board_io.h"
 #include "ecu_proto.h"
+#include "ecu_xcp.h"
 #include "stm32_gpio.h"
 #include "stm32_console.h"
 #include "stm32_fault.h"
@@ -252,9 +253,11 @@ static int stm32_hal_clock_state(void *ctx, ecu_clock_state_t *st)
 
 int stm32_board_can_start(stm32_board_t *b, uint32_t node)
 {
-    uint32_t ids[ECU_PROTO_RX_IDS];
+    uint32_t ids[ECU_PROTO_RX_IDS + 1u]; /* the protocol's master ids and the XCP slave's commands */
+    uint32_t xcp_res = 0u;
     static const uint32_t irqs[3] = { STM32_IRQ_CAN1_TX, STM32_IRQ_CAN1_RX0, STM32_IRQ_CAN1_SCE };
-    if (b == 0 || ecu_proto_filters(node, ids) != ECU_OK) {
+    if (b == 0 || ecu_proto_filters(node, ids) != ECU_OK ||
+        ecu_xcp_can_ids(node, &ids[ECU_PROTO_RX_IDS], &xcp_res) != ECU_OK) {
         return BXCAN_ERR_ARG;
     }
     STM32_SET(RCC_AHB1ENR, RCC_AHB1ENR_GPIOB);
@@ -270,7 +273,7 @@ int stm32_board_can_start(stm32_board_t *b, uint32_t node)
     }
     can_board = b;
     b->can_status = bxcan_init(&b->can, STM32_CAN1_BASE, b->clock.pclk1_hz, BOARD_CAN_BITRATE, ids,
-                               ECU_PROTO_RX_IDS, 100000u);
+                               ECU_PROTO_RX_IDS + 1u, 100000u);
     if (b->can_status == BXCAN_OK || b->can_status == BXCAN_ERR_LEAVE_TIMEOUT) {
         uint32_t irq;
         /* the CAN interrupts above the control task's TIM2 (priority 0x80 < 0xC0) */
