@@ -298,6 +298,95 @@ int sil_ctl_params_to_pid(const sil_ctl_params_t *p, uint32_t dt_us, assg_pid_cf
     return finish(p, &cv, err, errlen);
 }
 
+/* the feedforward's bound (feedforward.h): its largest output k_v rd_max + k_a rdd_max <= ASSG_FF_U_MAX */
+static int ff_check(const sil_ctl_params_t *p, char *err, size_t errlen)
+{
+    if (!(V(FF_KV) * V(FF_RDMAX) + V(FF_KA) * V(FF_RDDMAX) <= ASSG_FF_U_MAX)) {
+        char why[160];
+        snprintf(why, sizeof why, "k_v rd_max + k_a rdd_max = %g rpm exceeds the feedforward's %g rpm",
+                 V(FF_KV) * V(FF_RDMAX) + V(FF_KA) * V(FF_RDDMAX), ASSG_FF_U_MAX);
+        XFAIL(why, SIL_P_FF_KV, SIL_P_FF_KA, SIL_P_FF_RDMAX, SIL_P_FF_RDDMAX);
+    }
+    return 0;
+}
+
+int sil_ctl_params_to_pid_ff(const sil_ctl_params_t *p, uint32_t dt_us, assg_pid_ff_cfg_t *c, char *err,
+                             size_t errlen)
+{
+    conv_t cv = { 0, NULL };
+    ecu_page_pid_ff_t pg;
+    memset(c, 0, sizeof *c);
+    memset(&pg, 0, sizeof pg);
+    if (loop_check(p, err, errlen) != 0 || ff_check(p, err, errlen) != 0) {
+        return -1;
+    }
+    CTL_SCHEMA_FW_PID_FF(SIL_X_PUT)
+    if (finish(p, &cv, err, errlen) != 0) {
+        return -1;
+    }
+    (void)ecu_ctl_pid_ff_cfg(&pg, dt_us, c);
+    CTL_SCHEMA_SILONLY_PID_FF(SIL_X_ONLY)
+    return finish(p, &cv, err, errlen);
+}
+
+int sil_ctl_params_to_smithpid(const sil_ctl_params_t *p, uint32_t dt_us, assg_smithpid_cfg_t *c, char *err,
+                               size_t errlen)
+{
+    conv_t cv = { 0, NULL };
+    ecu_page_smithpid_t pg;
+    const double t_s = (double)dt_us * 1e-6;
+    memset(c, 0, sizeof *c);
+    memset(&pg, 0, sizeof pg);
+    if (loop_check(p, err, errlen) != 0) {
+        return -1;
+    }
+    if (V(SP_DELAY) != floor(V(SP_DELAY))) {
+        XFAIL("must be a whole number of control periods", SIL_P_SP_DELAY);
+    }
+    if (!(V(SP_KV) * t_s < 16.0)) {
+        char why[160];
+        snprintf(why, sizeof why, "Kv T = %g at the %g s period must be below 16 (smithpid.h)", V(SP_KV) * t_s, t_s);
+        XFAIL(why, SIL_P_SP_KV);
+    }
+    CTL_SCHEMA_FW_SMITHPID(SIL_X_PUT)
+    if (finish(p, &cv, err, errlen) != 0) {
+        return -1;
+    }
+    (void)ecu_ctl_smithpid_cfg(&pg, dt_us, c);
+    CTL_SCHEMA_SILONLY_SMITHPID(SIL_X_ONLY)
+    return finish(p, &cv, err, errlen);
+}
+
+int sil_ctl_params_to_adrc(const sil_ctl_params_t *p, uint32_t dt_us, assg_adrc_cfg_t *c, char *err, size_t errlen)
+{
+    conv_t cv = { 0, NULL };
+    ecu_page_adrc_t pg;
+    const double t_s = (double)dt_us * 1e-6;
+    char why[160];
+    memset(c, 0, sizeof *c);
+    memset(&pg, 0, sizeof pg);
+    if (loop_check(p, err, errlen) != 0) {
+        return -1;
+    }
+    if (!(V(ADRC_WO) * t_s <= ASSG_ADRC_WT_MAX)) {
+        snprintf(why, sizeof why, "omega_o T = %g at the %g s period exceeds %g (adrc.h)", V(ADRC_WO) * t_s, t_s,
+                 ASSG_ADRC_WT_MAX);
+        XFAIL(why, SIL_P_ADRC_WO);
+    }
+    if (!(V(ADRC_WC) * t_s <= ASSG_ADRC_WT_MAX)) {
+        snprintf(why, sizeof why, "omega_c T = %g at the %g s period exceeds %g (adrc.h)", V(ADRC_WC) * t_s, t_s,
+                 ASSG_ADRC_WT_MAX);
+        XFAIL(why, SIL_P_ADRC_WC);
+    }
+    CTL_SCHEMA_FW_ADRC(SIL_X_PUT)
+    if (finish(p, &cv, err, errlen) != 0) {
+        return -1;
+    }
+    (void)ecu_ctl_adrc_cfg(&pg, dt_us, c);
+    CTL_SCHEMA_SILONLY_ADRC(SIL_X_ONLY)
+    return finish(p, &cv, err, errlen);
+}
+
 int sil_ctl_params_to_fpid(const sil_ctl_params_t *p, uint32_t dt_us, assg_fpid_cfg_t *c, char *err, size_t errlen)
 {
     conv_t cv = { 0, NULL };
@@ -335,15 +424,9 @@ int sil_ctl_params_to_smcpid(const sil_ctl_params_t *p, uint32_t dt_us, assg_smc
     return finish(p, &cv, err, errlen);
 }
 
-int sil_ctl_params_to_assg(const sil_ctl_params_t *p, uint32_t dt_us, assg_ctrl_cfg_t *c, char *err, size_t errlen)
+/* the cross-field rules of ASSG's sections (assg and assg_ff) */
+static int assg_checks(const sil_ctl_params_t *p, char *err, size_t errlen)
 {
-    conv_t cv = { 0, NULL };
-    ecu_page_assg_t pg;
-    memset(c, 0, sizeof *c);
-    memset(&pg, 0, sizeof pg);
-    if (loop_check(p, err, errlen) != 0) {
-        return -1;
-    }
     if (!(V(KP_MIN) <= V(KP) && V(KP) <= V(KP_MAX))) {
         XFAIL("the [adapt] bounds kp_min..kp_max must contain it", SIL_P_KP, SIL_P_KP_MIN, SIL_P_KP_MAX);
     }
@@ -370,6 +453,21 @@ int sil_ctl_params_to_assg(const sil_ctl_params_t *p, uint32_t dt_us, assg_ctrl_
     if (V(LAW) != floor(V(LAW))) {
         XFAIL("must be 0 (eq. 21) or 1 (sigma-modification)", SIL_P_LAW);
     }
+    return 0;
+}
+
+int sil_ctl_params_to_assg(const sil_ctl_params_t *p, uint32_t dt_us, assg_ctrl_cfg_t *c, char *err, size_t errlen)
+{
+    conv_t cv = { 0, NULL };
+    ecu_page_assg_t pg;
+    memset(c, 0, sizeof *c);
+    memset(&pg, 0, sizeof pg);
+    if (loop_check(p, err, errlen) != 0) {
+        return -1;
+    }
+    if (assg_checks(p, err, errlen) != 0) {
+        return -1;
+    }
     CTL_SCHEMA_FW_ASSG(SIL_X_PUT)
     CTL_SCHEMA_FW2_ASSG(SIL_X_PUT)
     if (finish(p, &cv, err, errlen) != 0) {
@@ -377,5 +475,25 @@ int sil_ctl_params_to_assg(const sil_ctl_params_t *p, uint32_t dt_us, assg_ctrl_
     }
     (void)ecu_ctl_assg_cfg(&pg, dt_us, c);
     CTL_SCHEMA_SILONLY_ASSG(SIL_X_ONLY)
+    return finish(p, &cv, err, errlen);
+}
+
+int sil_ctl_params_to_assg_ff(const sil_ctl_params_t *p, uint32_t dt_us, assg_ff_cfg_t *c, char *err, size_t errlen)
+{
+    conv_t cv = { 0, NULL };
+    ecu_page_assg_ff_t pg;
+    memset(c, 0, sizeof *c);
+    memset(&pg, 0, sizeof pg);
+    if (loop_check(p, err, errlen) != 0 || assg_checks(p, err, errlen) != 0 || ff_check(p, err, errlen) != 0) {
+        return -1;
+    }
+    /* assg_ff_init's comp_limit < ASSG_FF_U_MAX holds by the schema's range of sgp.comp_limit_rpm */
+    CTL_SCHEMA_FW_ASSG_FF(SIL_X_PUT)
+    CTL_SCHEMA_FW2_ASSG_FF(SIL_X_PUT)
+    if (finish(p, &cv, err, errlen) != 0) {
+        return -1;
+    }
+    (void)ecu_ctl_assg_ff_cfg(&pg, dt_us, c);
+    CTL_SCHEMA_SILONLY_ASSG_FF(SIL_X_ONLY)
     return finish(p, &cv, err, errlen);
 }

@@ -54,5 +54,11 @@ int sil_ctl_params_to_pid(const sil_ctl_params_t *p, uint32_t dt_us, assg_pid_cf
 int sil_ctl_params_to_fpid(const sil_ctl_params_t *p, uint32_t dt_us, assg_fpid_cfg_t *c, char *err, size_t errlen);
 int sil_ctl_params_to_smcpid(const sil_ctl_params_t *p, uint32_t dt_us, assg_smcpid_cfg_t *c, char *err, size_t errlen);
 int sil_ctl_params_to_assg(const sil_ctl_params_t *p, uint32_t dt_us, assg_ctrl_cfg_t *c, char *err, size_t errlen);
+int sil_ctl_params_to_pid_ff(const sil_ctl_params_t *p, uint32_t dt_us, assg_pid_ff_cfg_t *c, char *err,
+                             size_t errlen);
+int sil_ctl_params_to_assg_ff(const sil_ctl_params_t *p, uint32_t dt_us, assg_ff_cfg_t *c, char *err, size_t errlen);
+int sil_ctl_params_to_adrc(const sil_ctl_params_t *p, uint32_t dt_us, assg_adrc_cfg_t *c, char *err, size_t errlen);
+int sil_ctl_params_to_smithpid(const sil_ctl_params_t *p, uint32_t dt_us, assg_smithpid_cfg_t *c, char *err,
+                               size_t errlen);
 
 #endif /* SIL_CTL_PARAMS_H */

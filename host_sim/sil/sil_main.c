@@ -1,7 +1,7 @@
 /*
  * assg_sil: software-in-the-loop run of one controller on the EHA plant.
  *
- *   assg_sil --scenario FILE --controller pid|fpid|smcpid|assg [--params FILE]
+ *   assg_sil --scenario FILE --controller pid|fpid|smcpid|assg|pid_ff|assg_ff|adrc|smithpid [--params FILE]
  *            [--plant FILE] [--fixed] [--csv OUT] [--set section.key=value ...]
  *            [--abort-above RMSE_M]
  *
@@ -11,7 +11,10 @@
  * rmse_m is that lower bound (the tuner uses it for candidates that cannot win).  Scenario transport delays ([sensor] and
  * [actuator] delay_s) are ring buffers here, in the runner, not in the
  * controller; [drift] changes plant parameters during the run through
- * eha_plant_set_params() at every control step where they change.  The controller works in mm and rpm; the
+ * eha_plant_set_params() at every control step where they change.  The controllers with a
+ * feedforward (pid_ff, assg_ff, adrc) get the reference's derivatives r', r'' from the
+ * trajectory generator (sil_traj_eval3), or with [trajectory] limiter = ecu from the ECU's
+ * limiter (sil_limiter_derivatives): never from differencing.  The controller works in mm and rpm; the
  * plant in SI units.  Metrics compare the reference with the true piston
  * position (not the noisy measurement), in double precision.
  * The binary is built once per number build; `--fixed` in the float binary
@@ -42,6 +45,10 @@ typedef struct {
         assg_fpid_t fpid;
         assg_smcpid_t smc;
         assg_ctrl_t assg;
+        assg_pid_ff_t pid_ff;
+        assg_ff_t assg_ff;
+        assg_adrc_t adrc;
+        assg_smithpid_t smith;
     } c;
 } sil_ctl_t;
 
@@ -136,7 +143,8 @@ static int drift_changed(const eha_params_t *a, const eha_params_t *b)
 static void usage(const char *argv0)
 {
     fprintf(stderr,
-            "usage: %s --scenario FILE --controller pid|fpid|smcpid|assg [--params FILE]\n"
+            "usage: %s --scenario FILE --controller pid|fpid|smcpid|assg|pid_ff|assg_ff|adrc|smithpid\n"
+            "          [--params FILE]\n"
             "          [--plant FILE] [--fixed] [--csv OUT] [--set section.key=value ...]\n"
             "          [--abort-above RMSE_M]\n"
             "  --params  controller parameter file (default params/ctl_<controller>.ini)\n"
@@ -183,6 +191,30 @@ static int ctl_init(sil_ctl_t *ctl, const sil_ctl_params_t *p, uint32_t dt_us, c
         st = assg_smcpid_init(&ctl->c.smc, &c);
         break;
     }
+    case SIL_CTL_PID_FF: {
+        assg_pid_ff_cfg_t c;
+        if (sil_ctl_params_to_pid_ff(p, dt_us, &c, err, errlen) != 0) return -1;
+        st = assg_pid_ff_init(&ctl->c.pid_ff, &c);
+        break;
+    }
+    case SIL_CTL_ASSG_FF: {
+        assg_ff_cfg_t c;
+        if (sil_ctl_params_to_assg_ff(p, dt_us, &c, err, errlen) != 0) return -1;
+        st = assg_ff_init(&ctl->c.assg_ff, &c);
+        break;
+    }
+    case SIL_CTL_ADRC: {
+        assg_adrc_cfg_t c;
+        if (sil_ctl_params_to_adrc(p, dt_us, &c, err, errlen) != 0) return -1;
+        st = assg_adrc_init(&ctl->c.adrc, &c);
+        break;
+    }
+    case SIL_CTL_SMITHPID: {
+        assg_smithpid_cfg_t c;
+        if (sil_ctl_params_to_smithpid(p, dt_us, &c, err, errlen) != 0) return -1;
+        st = assg_smithpid_init(&ctl->c.smith, &c);
+        break;
+    }
     case SIL_CTL_ASSG:
     default: {
         assg_ctrl_cfg_t c;
@@ -199,16 +231,56 @@ static int ctl_init(sil_ctl_t *ctl, const sil_ctl_params_t *p, uint32_t dt_us, c
     return 0;
 }
 
-static int ctl_step(sil_ctl_t *ctl, assg_real_t r, assg_real_t y, assg_real_t *u, sil_trace_t *tr)
+/* the ASSG's internals into the trace */
+static void assg_trace(const assg_ctrl_info_t *in, sil_trace_t *tr)
+{
+    tr->kp = rtod(in->aspid.smc.kp);
+    tr->ki = rtod(in->aspid.smc.ki);
+    tr->kd = rtod(in->aspid.smc.kd);
+    tr->pred_m = rtod(in->sgp.y_hat) * 1e-3;
+    tr->pred_err_m = rtod(in->sgp.resid) * 1e-3;
+    tr->delta = rtod(in->sgp.delta);
+}
+
+/* the PID's gains into the trace */
+static void pid_trace(const assg_pid_t *pid, sil_trace_t *tr)
+{
+    tr->kp = rtod(pid->kp);
+    tr->ki = rtod(pid->ki);
+    tr->kd = rtod(pid->kd);
+}
+
+/* one step: r, rd, rdd the reference and its derivatives [mm, mm/s, mm/s^2], y the measurement [mm] */
+static int ctl_step(sil_ctl_t *ctl, assg_real_t r, assg_real_t rd, assg_real_t rdd, assg_real_t y, assg_real_t *u,
+                    sil_trace_t *tr)
 {
     int st;
     tr->pred_m = tr->pred_err_m = tr->delta = NAN;
     switch (ctl->kind) {
     case SIL_CTL_PID: {
         st = assg_pid_step(&ctl->c.pid, r, y, u, NULL);
-        tr->kp = rtod(ctl->c.pid.kp);
-        tr->ki = rtod(ctl->c.pid.ki);
-        tr->kd = rtod(ctl->c.pid.kd);
+        pid_trace(&ctl->c.pid, tr);
+        return st;
+    }
+    case SIL_CTL_PID_FF: {
+        st = assg_pid_ff_step(&ctl->c.pid_ff, r, rd, rdd, y, u, NULL);
+        pid_trace(&ctl->c.pid_ff.pid, tr);
+        return st;
+    }
+    case SIL_CTL_SMITHPID: {
+        st = assg_smithpid_step(&ctl->c.smith, r, y, u, NULL);
+        pid_trace(&ctl->c.smith.pid, tr);
+        return st;
+    }
+    case SIL_CTL_ADRC: {
+        st = assg_adrc_step(&ctl->c.adrc, r, rd, rdd, y, u, NULL);
+        tr->kp = tr->ki = tr->kd = NAN; /* no PID gains */
+        return st;
+    }
+    case SIL_CTL_ASSG_FF: {
+        assg_ff_info_t in;
+        st = assg_ff_step(&ctl->c.assg_ff, r, rd, rdd, y, u, &in);
+        assg_trace(&in.assg, tr);
         return st;
     }
     case SIL_CTL_FPID: {
@@ -231,12 +303,7 @@ static int ctl_step(sil_ctl_t *ctl, assg_real_t r, assg_real_t y, assg_real_t *u
     default: {
         assg_ctrl_info_t in;
         st = assg_ctrl_step(&ctl->c.assg, r, y, u, &in);
-        tr->kp = rtod(in.aspid.smc.kp);
-        tr->ki = rtod(in.aspid.smc.ki);
-        tr->kd = rtod(in.aspid.smc.kd);
-        tr->pred_m = rtod(in.sgp.y_hat) * 1e-3;
-        tr->pred_err_m = rtod(in.sgp.resid) * 1e-3;
-        tr->delta = rtod(in.sgp.delta);
+        assg_trace(&in, tr);
         return st;
     }
     }
@@ -249,6 +316,12 @@ static assg_sat_t ctl_saturations(const sil_ctl_t *ctl)
     case SIL_CTL_PID: return ctl->c.pid.loop.sat;
     case SIL_CTL_FPID: return ctl->c.fpid.pid.loop.sat;
     case SIL_CTL_SMCPID: return ctl->c.smc.loop.sat;
+    case SIL_CTL_PID_FF: return ctl->c.pid_ff.pid.loop.sat;
+    case SIL_CTL_ADRC: return ctl->c.adrc.loop.sat;
+    case SIL_CTL_SMITHPID: return ctl->c.smith.pid.loop.sat; /* the library counts its own there */
+    case SIL_CTL_ASSG_FF:
+        (void)assg_ff_saturations(&ctl->c.assg_ff, &n);
+        return n;
     case SIL_CTL_ASSG:
     default:
         (void)assg_ctrl_saturations(&ctl->c.assg, &n);
@@ -360,7 +433,7 @@ static int load_inputs(sil_args_t *a, sil_run_t *run)
     }
     kind = sil_ctl_kind_from_name(a->ctl_name);
     if (kind < 0) {
-        fprintf(stderr, "assg_sil: unknown controller '%s' (pid, fpid, smcpid, assg)\n", a->ctl_name);
+        fprintf(stderr, "assg_sil: unknown controller '%s' (pid, fpid, smcpid, assg, pid_ff, assg_ff, adrc, smithpid)\n", a->ctl_name);
         return 2;
     }
     if (a->params_path == NULL) {
@@ -500,7 +573,7 @@ static int run_step(sil_run_t *run, long k)
     sil_delay_t *dl = &run->dl;
     const double dt = run->dt;
     const double t = (double)k * dt;
-    const double r = sc->traj.limiter ? sil_limiter_step(&run->lim, &sc->traj, k, dt) : sil_traj_eval(&sc->traj, t);
+    double r, rd, rdd;
     const double f_load = sil_load_eval(sc, t);
     const eha_state_t *st;
     double y_meas, e;
@@ -508,6 +581,13 @@ static int run_step(sil_run_t *run, long k)
     sil_trace_t tr;
     int cs, ps;
     double y_ctl, u_app;
+    /* the reference and its derivatives from the generator (analytic), or from the ECU's limiter */
+    if (sc->traj.limiter) {
+        r = sil_limiter_step(&run->lim, &sc->traj, k, dt);
+        sil_limiter_derivatives(&run->lim, &rd, &rdd);
+    } else {
+        sil_traj_eval3(&sc->traj, t, &r, &rd, &rdd);
+    }
     if (sc->n_drift > 0 && k > 0) {
         sil_drift_apply(sc, &run->pp_base, t, &run->pp_next);
         if (drift_changed(&run->pp_next, &run->pp_now)) {
@@ -530,11 +610,11 @@ static int run_step(sil_run_t *run, long k)
      * (the first measurement until then) */
     dl->y_m[k % (sc->sensor_delay_ticks + 1)] = y_meas;
     y_ctl = dl->y_m[(k >= sc->sensor_delay_ticks ? k - sc->sensor_delay_ticks : 0) % (sc->sensor_delay_ticks + 1)];
-    cs = ctl_step(&run->ctl, dtor(r * 1e3), dtor(y_ctl * 1e3), &u, &tr);
+    cs = ctl_step(&run->ctl, dtor(r * 1e3), dtor(rd * 1e3), dtor(rdd * 1e3), dtor(y_ctl * 1e3), &u, &tr);
     if (cs != ASSG_OK) {
         run->n_err++;
     }
-    if (run->ctl.kind == SIL_CTL_ASSG) {
+    if (run->ctl.kind == SIL_CTL_ASSG || run->ctl.kind == SIL_CTL_ASSG_FF) {
         bound_time_step(&run->bt, &tr, dt);
     }
     /* [actuator] delay_s: the motor receives the command of actuator_delay_ticks steps ago (0 rpm until then) */
@@ -618,7 +698,7 @@ static void print_result(const sil_run_t *run, const char *ctl_name, long steps_
     printf(", \"aborted\": %s, \"steps_run\": %ld", steps_run < run->n_steps ? "true" : "false", steps_run);
     printf(", \"sensor_delay_steps\": %ld, \"actuator_delay_steps\": %ld, \"drifting_params\": %d",
            sc->sensor_delay_ticks, sc->actuator_delay_ticks, sc->n_drift);
-    if (run->ctl.kind == SIL_CTL_ASSG) {
+    if (run->ctl.kind == SIL_CTL_ASSG || run->ctl.kind == SIL_CTL_ASSG_FF) {
         /* eq. 21 in practice: seconds each adaptive gain sat at its [adapt] bounds */
         json_num("kp_at_min_s", bt->at_lo_s[0], 6);
         json_num("kp_at_max_s", bt->at_hi_s[0], 6);

@@ -61,7 +61,11 @@ OPTIONAL_FIELDS = (
     "kd_at_max_s",
 )
 
-CONTROLLERS = ("pid", "fpid", "smcpid", "assg")
+#: the paper's four controllers (its Table 4) and issue 20's baselines; CONTROLLERS, every
+#: controller of the runner, is params/schema.toml's order (tests/python/test_param_schema.py)
+PAPER_CONTROLLERS = ("pid", "fpid", "smcpid", "assg")
+NEW_CONTROLLERS = ("pid_ff", "assg_ff", "adrc", "smithpid")
+CONTROLLERS = PAPER_CONTROLLERS + NEW_CONTROLLERS
 BUILDS = ("float", "fixed")
 
 

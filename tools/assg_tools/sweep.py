@@ -32,7 +32,8 @@ from typing import Sequence
 import numpy as np
 
 from . import linear, silrun
-from .silrun import CONTROLLERS, SilError, SilJob
+from .silrun import PAPER_CONTROLLERS as CONTROLLERS  # the sweep compares the paper's four
+from .silrun import SilError, SilJob
 from .tune import BULK_MODULUS_FACTOR, MASS_KG, read_ini_flat
 
 BASELINES = ("pid", "fpid", "smcpid")
