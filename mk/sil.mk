@@ -33,9 +33,13 @@ TOOLS_PY := PYTHONPATH=$(CURDIR)/tools $(PYTHON)
 sil: deps sil-bin ## the paper comparison (Table 4, figures) on the committed parameters, to results/
 	$(Q)$(TOOLS_PY) -m assg_tools.sil_report --bin $(SIL_BIN) --out results
 
-# Re-tunes every controller with the same procedure and budget and rewrites params/ctl_*.ini.
-tune: deps sil-bin ## re-tunes the four controllers, rewrites params/ctl_*.ini
-	$(Q)$(TOOLS_PY) -m assg_tools.tune --bin $(SIL_BIN) --out params
+# Re-tunes every controller with the same procedure and budget and rewrites params/ctl_*.ini;
+# CONTROLLER=NAME (or a quoted list) tunes only those, TUNE_BUDGET=N caps the evaluations of each.
+CONTROLLER ?=
+TUNE_BUDGET ?=
+tune: deps sil-bin ## re-tunes every controller (CONTROLLER=NAME: one; TUNE_BUDGET=N), rewrites params/ctl_*.ini
+	$(Q)$(TOOLS_PY) -m assg_tools.tune --bin $(SIL_BIN) --out params $(if $(strip $(CONTROLLER)),--controllers $(CONTROLLER)) \
+	    $(if $(strip $(TUNE_BUDGET)),--budget $(TUNE_BUDGET))
 
 SWEEP_N ?= 200
 sweep: deps sil-bin ## robustness sweep over randomised plants (SWEEP_N=200), results/sweep.*

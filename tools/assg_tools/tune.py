@@ -241,11 +241,35 @@ def cut_to_ranges(space: Sequence[Dim], ranges: Mapping[str, tuple[float, float]
 _RANGES = ctl_param_ranges()
 
 
+#: ADRC's b0 is searched B0_DECADES either side of the plant file's Kv / tau_m (a model gain,
+#: known to within a factor; Gao 2003)
+B0_DECADES = 1.0
+
+
+def plant_starts(phys: linear.PlantPhysics) -> dict[str, dict[str, float]]:
+    """The coordinates whose start and interval come from the plant file y/u = Kv / (s (tau_m s + 1))
+    (Kv = D / A_H in mm/s per rpm, tau_m the motor's time constant): the feedforward's ideal
+    gains k_v = 1/Kv, k_a = tau_m/Kv, searched over [0, 2 x] (0 = off: the nested point), and
+    ADRC's b0 = Kv/tau_m, searched B0_DECADES either side.  Starts at 4 significant digits, the
+    interval ends of the feedforward at 1: with params/eha_default.ini these are the schema's
+    start and search values (test_param_schema checks the space against the schema)."""
+    kv, tau = phys.kv_mm_s_per_rpm(), phys.tau_m_s
+    b0 = kv / tau
+    return {
+        "ff.k_v_rpm_per_mm_s": {"x0": round_sig(1.0 / kv, 4), "lo": 0.0, "hi": round_sig(2.0 / kv, 1)},
+        "ff.k_a_rpm_per_mm_s2": {"x0": round_sig(tau / kv, 4), "lo": 0.0, "hi": round_sig(2.0 * tau / kv, 1)},
+        "adrc.b0_mm_s2_per_rpm": {"x0": round_sig(b0, 4), "lo": round_sig(b0 / 10.0**B0_DECADES, 4),
+                                  "hi": round_sig(b0 * 10.0**B0_DECADES, 4)},
+    }
+
+
 def spaces_for(plant_file: Path | None = None, dt_s: float = 1e-3) -> dict[str, tuple[Dim, ...]]:
     """The search spaces; the k_sg interval is scaled from the plant file (Kv) and the
-    control period."""
+    control period, the feedforward's and ADRC's b0 from its Kv and tau_m (plant_starts)."""
     phys = linear.read_plant_physics(plant_file or silrun.repo_root() / DEFAULT_PLANT)
-    return {c: cut_to_ranges(v, _RANGES) for c, v in _spaces_uncut(ksg_scale_rpm_per_mm(phys, dt_s)).items()}
+    ps = plant_starts(phys)
+    return {c: cut_to_ranges(tuple(dataclasses.replace(d, **ps[d.key]) if d.key in ps else d for d in v), _RANGES)
+            for c, v in _spaces_uncut(ksg_scale_rpm_per_mm(phys, dt_s)).items()}
 
 
 SPACES: dict[str, tuple[Dim, ...]] = spaces_for()
@@ -264,6 +288,24 @@ def derive_sets(controller: str, cand: Mapping[str, float]) -> dict[str, float]:
     return out
 
 
+def scenario_sensor_delay_periods(scenario: str | Path) -> int:
+    """The scenario's [sensor] delay_s in whole control periods, rounded as the runner does
+    (host_sim/sil/scenario.c: floor(delay / T + 0.5))."""
+    sc = ini_text.read_ini(scenario)
+    dt_s = float(sc.get("scenario", {}).get("control_period_us", 1000)) * 1e-6
+    delay = float(sc.get("sensor", {}).get("delay_s", 0.0))
+    return int(math.floor(delay / dt_s + 0.5))
+
+
+def run_sets(controller: str, scenario: str | Path, sets: Mapping[str, float]) -> dict[str, float]:
+    """The --set options of one run: SMITHPID's loop delay is the condition's sensor delay
+    (schema: smith.delay_periods is derived), unless the candidate gives it (the nested PID)."""
+    out = dict(sets)
+    if controller == "smithpid" and SMITH_DELAY not in out:
+        out[SMITH_DELAY] = float(scenario_sensor_delay_periods(scenario))
+    return out
+
+
 def to_space(space: Sequence[Dim], values: Mapping[str, float]) -> np.ndarray:
     """A full parameter set (runner keys) as a point of the unit cube of ``space``."""
     u = []
@@ -278,9 +320,15 @@ def to_space(space: Sequence[Dim], values: Mapping[str, float]) -> np.ndarray:
 
 # ------------------------------------------------------------- nested controllers
 #: which simpler controllers each controller contains (docs/sil_reference.md, "Tuning: the nested points and CMA-ES")
-NESTS: dict[str, tuple[str, ...]] = {"pid": (), "fpid": ("pid",), "smcpid": ("pid",), "assg": ("smcpid", "pid")}
+NESTS: dict[str, tuple[str, ...]] = {"pid": (), "fpid": ("pid",), "smcpid": ("pid",), "assg": ("smcpid", "pid"),
+                                     "pid_ff": ("pid",), "assg_ff": ("assg", "pid_ff"), "adrc": (),
+                                     "smithpid": ("pid",)}
 #: the order in which a study tunes them: a controller after those it contains
-TUNE_ORDER = ("pid", "fpid", "smcpid", "assg")
+TUNE_ORDER = ("pid", "fpid", "smcpid", "assg", "pid_ff", "assg_ff", "adrc", "smithpid")
+#: the feedforward's keys (pid_ff, assg_ff): k_v = k_a = 0 is the controller without it
+FF_KEYS = ("ff.k_v_rpm_per_mm_s", "ff.k_a_rpm_per_mm_s2")
+#: the Smith predictor's loop delay, derived per run from the condition's scenario ([sensor] delay_s)
+SMITH_DELAY = "smith.delay_periods"
 
 
 def nested_point(small: str, big: str, p: Mapping[str, float]) -> dict[str, float]:
@@ -294,7 +342,11 @@ def nested_point(small: str, big: str, p: Mapping[str, float]) -> dict[str, floa
     - SMCPID in ASSG: the SMCPID keys, eta = 0, adaptation bounds = the nominal gains,
       k_sg = 0, comp_limit = 0, preview = 0, pred_weight = 0 (the predictor off: the
       ASPID sees y), delta in [0.01, 0.02] (unused): the same law as SMCPID;
-    - PID in ASSG: PID in SMCPID, then SMCPID in ASSG."""
+    - PID in ASSG: PID in SMCPID, then SMCPID in ASSG;
+    - PID in PID_FF, ASSG in ASSG_FF: the same keys, k_v = k_a = 0 (exact);
+    - PID_FF in ASSG_FF: PID in ASSG with PID_FF's feedforward (as PID in ASSG, within 1e-4);
+    - PID in SMITHPID: the same PID keys, delay = 0 (exact: no predictor); this fixes the
+      derived delay at 0 on every condition, where the searched points get the condition's."""
     loop = {k: v for k, v in p.items() if k.startswith("loop.")}
     gains = {k: p[k] for k in ("pid.kp", "pid.ki", "pid.kd")}
     if small == big:
@@ -327,6 +379,19 @@ def nested_point(small: str, big: str, p: Mapping[str, float]) -> dict[str, floa
         smc = nested_point("pid", "smcpid", p)
         # beta, the SMCPID key PID does not set, does nothing with k_max = 0: the ASSG file's
         return nested_point("smcpid", "assg", smc)
+    if (small, big) in (("pid", "pid_ff"), ("assg", "assg_ff")):
+        out = {k: v for k, v in p.items() if k.split(".")[0] != "ff"}
+        out.update({k: 0.0 for k in FF_KEYS})
+        return out
+    if small == "pid_ff" and big == "assg_ff":
+        out = nested_point("pid", "assg", {k: v for k, v in p.items() if k.split(".")[0] != "ff"})
+        out.update({k: p[k] for k in FF_KEYS})
+        return out
+    if small == "pid" and big == "smithpid":
+        out = dict(loop, **gains)
+        out["pid.i_max_rpm"] = p["pid.i_max_rpm"]
+        out[SMITH_DELAY] = 0.0
+        return out
     raise ValueError(f"{small} is not nested in {big}")
 
 
@@ -657,7 +722,8 @@ class Objective:
     def jobs(self, sets: Mapping[str, float], fixed: bool = False, params_file: Path | None = None) -> list[SilJob]:
         return [
             SilJob(scenario=r.scenario, controller=self.controller, fixed=fixed or r.fixed,
-                   params=params_file or self.params_file, plant=self.plant_file, sets=sets, tag=r.plant)
+                   params=params_file or self.params_file, plant=self.plant_file,
+                   sets=run_sets(self.controller, r.scenario, sets), tag=r.plant)
             for r in self.runs
         ]
 
@@ -1005,7 +1071,7 @@ class Gate:
                 csv = Path(tmp)
             try:
                 r = silrun.run(self.binary, g.scenario, self.controller, params=params_file, plant=self.plant_file,
-                               sets=sets, root=self.root, csv=csv)
+                               sets=run_sets(self.controller, g.scenario, sets), root=self.root, csv=csv)
             except SilError as exc:
                 reasons.append(f"{g.name}: the run failed ({exc.reason})")
                 rows.append({"run": g.name, "failed": True})
