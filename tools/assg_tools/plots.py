@@ -11,6 +11,9 @@ Per trajectory T (results/csv/<T>_<controller>_<build>.csv):
 - results/T_load.png       load force profile (the scenario's pneumatic load + pulses not
                            included: the CSV holds the load profile only)
 - results/T_pressures.png  ASSG chamber pressures (head and rod side)
+
+and the same tracking, error and command figures for issue 20's baselines (PID_FF, ASSG_FF,
+ADRC, SMITHPID, with PID and ASSG for reference): results/T_baselines_{tracking,error,command}.png.
 """
 
 from __future__ import annotations
@@ -24,9 +27,14 @@ import numpy as np
 from .ini_text import read_ini
 
 CONTROLLERS = ("pid", "fpid", "smcpid", "assg")
-LABEL = {"pid": "PID", "fpid": "FPID", "smcpid": "SMCPID", "assg": "ASSG"}
-COLOR = {"pid": "tab:blue", "fpid": "tab:orange", "smcpid": "tab:green", "assg": "tab:red"}
-STYLE = {"pid": "-", "fpid": "-", "smcpid": "-", "assg": "--"}
+#: the baselines' figures: issue 20's four, with PID and ASSG for reference
+BASELINE_FIGURES = ("pid", "assg", "pid_ff", "assg_ff", "adrc", "smithpid")
+LABEL = {"pid": "PID", "fpid": "FPID", "smcpid": "SMCPID", "assg": "ASSG", "pid_ff": "PID_FF", "assg_ff": "ASSG_FF",
+         "adrc": "ADRC", "smithpid": "SMITHPID"}
+COLOR = {"pid": "tab:blue", "fpid": "tab:orange", "smcpid": "tab:green", "assg": "tab:red", "pid_ff": "tab:cyan",
+         "assg_ff": "tab:purple", "adrc": "tab:olive", "smithpid": "tab:gray"}
+STYLE = {"pid": "-", "fpid": "-", "smcpid": "-", "assg": "--", "pid_ff": "-", "assg_ff": "--", "adrc": "-",
+         "smithpid": ":"}
 DPI = 150
 
 CSV_COLUMNS = (
@@ -81,6 +89,99 @@ def read_adapt_bounds(params_file: Path) -> dict[str, tuple[float, float]]:
         return {}
 
 
+def plot_tracking(plt, runs, controllers, t, ref, title, save) -> None:
+    """The reference and the positions of ``controllers`` (float build), with a zoom panel."""
+    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(8, 6.5), gridspec_kw={"height_ratios": [3, 2]})
+    za, zb = zoom_window(t, ref)
+    for ax in (ax1, ax2):
+        ax.plot(t, ref * 1e3, color="k", lw=1.6, label="reference")
+        for c in controllers:
+            r = runs.get((c, "float"))
+            if r is not None:
+                ax.plot(r["t_s"], r["pos_m"] * 1e3, STYLE[c], color=COLOR[c], label=LABEL[c])
+        ax.set_ylabel("piston position [mm]")
+    ax1.axvspan(za, zb, color="0.85", zorder=0)
+    ax1.set_title(f"Position tracking, {title} (float build)")
+    ax1.legend(loc="upper right", ncol=5)
+    m = (t >= za) & (t <= zb)
+    ax2.set_xlim(za, zb)
+    lo, hi = [], []
+    for c in controllers:
+        r = runs.get((c, "float"))
+        if r is not None:
+            mm = (r["t_s"] >= za) & (r["t_s"] <= zb)
+            lo.append(np.min(r["pos_m"][mm]))
+            hi.append(np.max(r["pos_m"][mm]))
+    lo.append(np.min(ref[m]))
+    hi.append(np.max(ref[m]))
+    pad = 0.1 * (max(hi) - min(lo)) + 1e-4
+    ax2.set_ylim((min(lo) - pad) * 1e3, (max(hi) + pad) * 1e3)
+    ax2.set_title(f"zoom: {za:.2f} s to {zb:.2f} s")
+    ax2.set_xlabel("time [s]")
+    save(fig)
+
+
+def plot_error(plt, runs, controllers, title, both_builds_of, save) -> None:
+    """The tracking error of ``controllers`` (float), and ``both_builds_of`` in both builds."""
+    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    for c in controllers:
+        r = runs.get((c, "float"))
+        if r is not None:
+            ax1.plot(r["t_s"], r["err_m"] * 1e3, color=COLOR[c], label=LABEL[c], lw=0.8)
+    ax1.set_ylabel("error r - y [mm]")
+    ax1.set_title(f"Tracking error, {title} (float build)")
+    ax1.legend(loc="upper right", ncol=4)
+    name = LABEL[both_builds_of]
+    for b, col, lw in (("float", COLOR[both_builds_of], 1.4), ("fixed", "tab:purple", 0.6)):
+        r = runs.get((both_builds_of, b))
+        if r is not None:
+            ax2.plot(r["t_s"], r["err_m"] * 1e3, color=col, label=f"{name} {b}", lw=lw)
+    ax2.set_ylabel("error r - y [mm]")
+    ax2.set_xlabel("time [s]")
+    ax2.set_title(f"{name}: float and fixed-point builds")
+    ax2.legend(loc="upper right")
+    save(fig)
+
+
+def plot_baselines(out: str | Path, trajectory: str) -> list[Path]:
+    """Issue 20's baselines beside PID and ASSG: tracking, error (PID_FF in both builds) and command."""
+    plt = _plt()
+    out = Path(out)
+    runs = {}
+    for c in BASELINE_FIGURES:
+        for b in ("float", "fixed"):
+            p = out / "csv" / f"{trajectory}_{c}_{b}.csv"
+            if p.is_file():
+                runs[(c, b)] = load_csv(p)
+    if not any(c not in CONTROLLERS and b == "float" for c, b in runs):
+        return []
+    files: list[Path] = []
+    any_run = next(v for (c, b), v in runs.items() if b == "float")
+    title = f"{trajectory} reference, issue 20's baselines"
+
+    def save(fig, what):
+        p = out / f"{trajectory}_baselines_{what}.png"
+        fig.savefig(p, bbox_inches="tight")
+        plt.close(fig)
+        files.append(p)
+
+    plot_tracking(plt, runs, BASELINE_FIGURES, any_run["t_s"], any_run["ref_m"], title,
+                  lambda fig: save(fig, "tracking"))
+    plot_error(plt, runs, BASELINE_FIGURES, title, "pid_ff", lambda fig: save(fig, "error"))
+    fig, ax = plt.subplots(figsize=(8, 3.8))
+    for c in BASELINE_FIGURES:
+        r = runs.get((c, "float"))
+        if r is not None:
+            ax.plot(r["t_s"], r["u_rpm"], color=COLOR[c], lw=0.5 if c in CONTROLLERS else 0.8,
+                    alpha=0.6 if c in CONTROLLERS else 1.0, label=LABEL[c])
+    ax.set_ylabel("motor speed command [rpm]")
+    ax.set_xlabel("time [s]")
+    ax.set_title(f"Motor speed command, {title}")
+    ax.legend(loc="upper right", ncol=3)
+    save(fig, "command")
+    return files
+
+
 def plot_trajectory(out: str | Path, trajectory: str, params_dir: str | Path | None = None) -> list[Path]:
     """Every figure of one trajectory; returns the files written."""
     plt = _plt()
@@ -106,54 +207,8 @@ def plot_trajectory(out: str | Path, trajectory: str, params_dir: str | Path | N
         plt.close(fig)
         files.append(p)
 
-    # tracking
-    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(8, 6.5), gridspec_kw={"height_ratios": [3, 2]})
-    za, zb = zoom_window(t, ref)
-    for ax in (ax1, ax2):
-        ax.plot(t, ref * 1e3, color="k", lw=1.6, label="reference")
-        for c in CONTROLLERS:
-            r = runs.get((c, "float"))
-            if r is not None:
-                ax.plot(r["t_s"], r["pos_m"] * 1e3, STYLE[c], color=COLOR[c], label=LABEL[c])
-        ax.set_ylabel("piston position [mm]")
-    ax1.axvspan(za, zb, color="0.85", zorder=0)
-    ax1.set_title(f"Position tracking, {title} (float build)")
-    ax1.legend(loc="upper right", ncol=5)
-    m = (t >= za) & (t <= zb)
-    ax2.set_xlim(za, zb)
-    lo, hi = [], []
-    for c in CONTROLLERS:
-        r = runs.get((c, "float"))
-        if r is not None:
-            mm = (r["t_s"] >= za) & (r["t_s"] <= zb)
-            lo.append(np.min(r["pos_m"][mm]))
-            hi.append(np.max(r["pos_m"][mm]))
-    lo.append(np.min(ref[m]))
-    hi.append(np.max(ref[m]))
-    pad = 0.1 * (max(hi) - min(lo)) + 1e-4
-    ax2.set_ylim((min(lo) - pad) * 1e3, (max(hi) + pad) * 1e3)
-    ax2.set_title(f"zoom: {za:.2f} s to {zb:.2f} s")
-    ax2.set_xlabel("time [s]")
-    save(fig, "tracking")
-
-    # error
-    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
-    for c in CONTROLLERS:
-        r = runs.get((c, "float"))
-        if r is not None:
-            ax1.plot(r["t_s"], r["err_m"] * 1e3, color=COLOR[c], label=LABEL[c], lw=0.8)
-    ax1.set_ylabel("error r - y [mm]")
-    ax1.set_title(f"Tracking error, {title} (float build)")
-    ax1.legend(loc="upper right", ncol=4)
-    for b, col, lw in (("float", "tab:red", 1.4), ("fixed", "tab:purple", 0.6)):
-        r = runs.get(("assg", b))
-        if r is not None:
-            ax2.plot(r["t_s"], r["err_m"] * 1e3, color=col, label=f"ASSG {b}", lw=lw)
-    ax2.set_ylabel("error r - y [mm]")
-    ax2.set_xlabel("time [s]")
-    ax2.set_title("ASSG: float and fixed-point builds")
-    ax2.legend(loc="upper right")
-    save(fig, "error")
+    plot_tracking(plt, runs, CONTROLLERS, t, ref, title, lambda fig: save(fig, "tracking"))
+    plot_error(plt, runs, CONTROLLERS, title, "assg", lambda fig: save(fig, "error"))
 
     a = runs.get(("assg", "float"))
     if a is not None:
@@ -230,7 +285,7 @@ def plot_trajectory(out: str | Path, trajectory: str, params_dir: str | Path | N
 
 def _plot_one(args):
     out, t, params_dir = args
-    return [str(p) for p in plot_trajectory(out, t, params_dir)]
+    return [str(p) for p in plot_trajectory(out, t, params_dir) + plot_baselines(out, t)]
 
 
 def plot_all(

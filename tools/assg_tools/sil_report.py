@@ -3,12 +3,14 @@
     python -m assg_tools.sil_report --bin build/host/assg_sil --out results
 
 Runs the two evaluation scenarios (scenarios/sine.ini as "sinusoid",
-scenarios/trapezoid.ini as "trapezoid") for the four controllers with the
-parameter files params/ctl_<controller>.ini, in the float and the fixed-point
-build, over 2 runner processes, with one CSV per run in
-results/csv/<trajectory>_<controller>_<build>.csv.  Writes results/table4.csv,
-results/table4.md (ours beside the paper's Table 4) and the figures
-results/<trajectory>_<what>.png.  See docs/sil.md.
+scenarios/trapezoid.ini as "trapezoid") for every controller (the paper's four
+and issue 20's baselines) with the parameter files params/ctl_<controller>.ini,
+in the float and the fixed-point build, over 2 runner processes, with one CSV per
+run in results/csv/<trajectory>_<controller>_<build>.csv.  Writes
+results/table4.csv (every run), results/table4.md (the paper's four beside the
+paper's Table 4, then the baselines in a second table, "Table 4b") and the figures
+results/<trajectory>_<what>.png (results/<trajectory>_baselines_<what>.png for
+the baselines).  See docs/sil.md.
 """
 
 from __future__ import annotations
@@ -25,12 +27,24 @@ from pathlib import Path
 from typing import Iterable, Mapping, Sequence
 
 from . import silrun, tune
-from .silrun import CONTROLLERS, SilJob
+from .silrun import CONTROLLERS, NEW_CONTROLLERS, PAPER_CONTROLLERS, SilJob
 
 #: trajectory name -> evaluation scenario file (never used for tuning)
 EVAL_SCENARIOS = {"sinusoid": "scenarios/sine.ini", "trapezoid": "scenarios/trapezoid.ini"}
 BUILDS = ("float", "fixed")
-LABEL = {"pid": "PID", "fpid": "FPID", "smcpid": "SMCPID", "assg": "ASSG"}
+LABEL = {"pid": "PID", "fpid": "FPID", "smcpid": "SMCPID", "assg": "ASSG", "pid_ff": "PID_FF", "assg_ff": "ASSG_FF",
+         "adrc": "ADRC", "smithpid": "SMITHPID"}
+#: issue 20's goal (a benchmark): on the nominal plant PID_FF's RMSE <= GOAL_PID_FF x the PID's, on both trajectories
+GOAL_PID_FF = 0.5
+#: the second table's ratios: (numerator, denominator), what each says
+BASELINE_RATIOS = (
+    ("pid_ff", "pid", "the feedforward on the PID (issue 20's goal: <= 0.5)"),
+    ("assg_ff", "assg", "the feedforward on ASSG"),
+    ("assg_ff", "pid_ff", "ASSG's mechanisms on top of the feedforward"),
+    ("assg", "pid_ff", "ASSG without against PID with the feedforward"),
+    ("adrc", "pid", "ADRC against the PID"),
+    ("smithpid", "pid", "the Smith predictor (the nominal plant has no delay: 1 when it is off)"),
+)
 
 #: Table 4 of the paper ("Table 4. Control performance evaluation",
 #: shared/reference/000_ca488b401f14fbc0.txt; the RMSE values also in FACTS.md,
@@ -162,7 +176,7 @@ def render_markdown(
             "| sat float / fixed | errors float / fixed |"
         )
         out.append("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
-        for c in CONTROLLERS:
+        for c in PAPER_CONTROLLERS:
             p_rmse, p_are = PAPER_TABLE4.get(t, {}).get(c, (None, None))
             sat = f"{_num(get(t, c, 'float', 'saturations'), 'd')} / {_num(get(t, c, 'fixed', 'saturations'), 'd')}"
             err = f"{_num(get(t, c, 'float', 'step_errors'), 'd')} / {_num(get(t, c, 'fixed', 'step_errors'), 'd')}"
@@ -194,7 +208,7 @@ def render_markdown(
         out.append("Ordering of RMSE, largest first (the paper: PID > FPID > SMCPID > ASSG):")
         out.append("")
         for b in BUILDS:
-            rm = {c: get(t, c, b, "rmse_m") for c in CONTROLLERS}
+            rm = {c: get(t, c, b, "rmse_m") for c in PAPER_CONTROLLERS}
             if any(v is None for v in rm.values()):
                 out.append(f"- {b}: incomplete (a run is missing)")
                 continue
@@ -206,12 +220,13 @@ def render_markdown(
         # fixed / float
         out.append("Fixed-point / float RMSE ratio:")
         out.append("")
-        out.append("| " + " | ".join(LABEL[c] for c in CONTROLLERS) + " |")
-        out.append("|" + "---:|" * len(CONTROLLERS))
+        out.append("| " + " | ".join(LABEL[c] for c in PAPER_CONTROLLERS) + " |")
+        out.append("|" + "---:|" * len(PAPER_CONTROLLERS))
         out.append(
             "| "
             + " | ".join(
-                _num(_ratio(get(t, c, "fixed", "rmse_m"), get(t, c, "float", "rmse_m")), ".4f") for c in CONTROLLERS
+                _num(_ratio(get(t, c, "fixed", "rmse_m"), get(t, c, "float", "rmse_m")), ".4f")
+                for c in PAPER_CONTROLLERS
             )
             + " |"
         )
@@ -239,6 +254,8 @@ def render_markdown(
                     statements.append(
                         f"- {LABEL[c]} on the {t} ({b} build): {s} arithmetic saturations, {e} step errors."
                     )
+
+    out.extend(render_baselines(get, trajectories, statements))
 
     if tuning:
         out.append(f"## Tuning ({tuning_source})")
@@ -301,6 +318,63 @@ def render_markdown(
         out.append("- ASSG beats every baseline in every run, and no run saturated or reported a step error.")
     out.append("")
     return "\n".join(out)
+
+
+def render_baselines(get, trajectories: Sequence[str], statements: list[str]) -> list[str]:
+    """The second Table 4: issue 20's baselines, with the same metrics as the paper's four (no
+    paper columns: the paper has none of them), their RMSE ratios and issue 20's goal."""
+    if not any(get(t, c, b, "rmse_m") is not None for t in trajectories for c in NEW_CONTROLLERS for b in BUILDS):
+        return []
+    out = ["## Table 4b: the baselines an engineer would flash today (issue 20)", ""]
+    out.append(
+        "PID with velocity and acceleration feedforward (PID_FF), ASSG with the same feedforward (ASSG_FF), linear "
+        "ADRC and a PID with a filtered Smith predictor (SMITHPID), on the same runs, plant and metrics as above; "
+        "the paper has none of them. Their parameter files are listed at the top; the feedforward gets r′, r″ "
+        "from the trajectory's formula."
+    )
+    out.append("")
+    for t in trajectories:
+        out.append(f"### {t}")
+        out.append("")
+        out.append("| controller | RMSE float [mm] | RMSE fixed [mm] | fixed / float | ARE float [%] | ARE fixed [%] "
+                   "| max abs err float [mm] | energy float [J] | rms du float [rpm] | u hf float [rpm] "
+                   "| sat float / fixed | errors float / fixed |")
+        out.append("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+        for c in NEW_CONTROLLERS:
+            sat = f"{_num(get(t, c, 'float', 'saturations'), 'd')} / {_num(get(t, c, 'fixed', 'saturations'), 'd')}"
+            err = f"{_num(get(t, c, 'float', 'step_errors'), 'd')} / {_num(get(t, c, 'fixed', 'step_errors'), 'd')}"
+            out.append(
+                f"| {LABEL[c]} | {_mm(get(t, c, 'float', 'rmse_m'))} | {_mm(get(t, c, 'fixed', 'rmse_m'))} "
+                f"| {_num(_ratio(get(t, c, 'fixed', 'rmse_m'), get(t, c, 'float', 'rmse_m')), '.4f')} "
+                f"| {_num(get(t, c, 'float', 'are_pct'), '.4f')} | {_num(get(t, c, 'fixed', 'are_pct'), '.4f')} "
+                f"| {_mm(get(t, c, 'float', 'max_abs_err_m'))} | {_num(get(t, c, 'float', 'energy_j'), '.1f')} "
+                f"| {_num(get(t, c, 'float', 'du_rms_rpm'), '.2f')} | {_num(get(t, c, 'float', 'u_hf_rms_rpm'), '.2f')} "
+                f"| {sat} | {err} |"
+            )
+        out.append("")
+        out.append("RMSE ratios:")
+        out.append("")
+        out.append("| ratio | float | fixed | what it says |")
+        out.append("|---|---:|---:|---|")
+        for a, b, why in BASELINE_RATIOS:
+            rf = _ratio(get(t, a, "float", "rmse_m"), get(t, b, "float", "rmse_m"))
+            rx = _ratio(get(t, a, "fixed", "rmse_m"), get(t, b, "fixed", "rmse_m"))
+            out.append(f"| {LABEL[a]} / {LABEL[b]} | {_num(rf, '.3f')} | {_num(rx, '.3f')} | {why} |")
+        out.append("")
+        for b in BUILDS:
+            r = _ratio(get(t, "pid_ff", b, "rmse_m"), get(t, "pid", b, "rmse_m"))
+            if r is not None:
+                statements.append(
+                    f"- Issue 20's goal on the {t} ({b} build): PID_FF / PID = {r:.3f}: "
+                    f"**{'met' if r <= GOAL_PID_FF else 'not met'}** (<= {GOAL_PID_FF:g})."
+                )
+            r = _ratio(get(t, "assg_ff", b, "rmse_m"), get(t, "pid_ff", b, "rmse_m"))
+            if r is not None and not r < 1.0:
+                statements.append(
+                    f"- **ASSG's mechanisms add nothing on top of the feedforward** on the {t} ({b} build): "
+                    f"ASSG_FF / PID_FF = {r:.3f}."
+                )
+    return out
 
 
 # ------------------------------------------------------------------------ running
