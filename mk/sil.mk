@@ -41,6 +41,11 @@ tune: deps sil-bin ## re-tunes every controller (CONTROLLER=NAME: one; TUNE_BUDG
 	$(Q)$(TOOLS_PY) -m assg_tools.tune --bin $(SIL_BIN) --out params $(if $(strip $(CONTROLLER)),--controllers $(CONTROLLER)) \
 	    $(if $(strip $(TUNE_BUDGET)),--budget $(TUNE_BUDGET))
 
+# issue 20's goal, a benchmark: PID_FF <= 0.5 x PID's RMSE on both trajectories (results/goal_pid_ff.*)
+.PHONY: goal-bench
+goal-bench: deps sil-bin ## issue 20's goal: PID_FF against PID on both trajectories, results/goal_pid_ff.{md,json}
+	$(Q)$(TOOLS_PY) scripts/goal_bench.py --bin $(SIL_BIN) --out results
+
 SWEEP_N ?= 200
 sweep: deps sil-bin ## robustness sweep over randomised plants (SWEEP_N=200), results/sweep.*
 	$(Q)$(TOOLS_PY) -m assg_tools.sweep --bin $(SIL_BIN) --n $(SWEEP_N) --out results

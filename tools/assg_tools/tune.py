@@ -327,6 +327,10 @@ NESTS: dict[str, tuple[str, ...]] = {"pid": (), "fpid": ("pid",), "smcpid": ("pi
 TUNE_ORDER = ("pid", "fpid", "smcpid", "assg", "pid_ff", "assg_ff", "adrc", "smithpid")
 #: the feedforward's keys (pid_ff, assg_ff): k_v = k_a = 0 is the controller without it
 FF_KEYS = ("ff.k_v_rpm_per_mm_s", "ff.k_a_rpm_per_mm_s2")
+#: the controllers whose [adapt] kp/ki/kd bounds come from the gain-margin rule at the candidate's
+#: nominal gains (Objective.sets_for): ASSG, and ASSG_FF (the feedforward is outside the loop, so the
+#: loop and its gain margin are ASSG's)
+ADAPTIVE = ("assg", "assg_ff")
 #: the Smith predictor's loop delay, derived per run from the condition's scenario ([sensor] delay_s)
 SMITH_DELAY = "smith.delay_periods"
 
@@ -678,7 +682,7 @@ class Objective:
         # the first scenario on the nominal plant in the fixed-point build
         self.runs.append(RunSpec(self.runs[0].scenario, "nominal-fixed-build", check_of=0, check="fixed", fixed=True))
         self.plant_lin = plant_lin
-        if controller == "assg" and plant_lin is None:
+        if controller in ADAPTIVE and plant_lin is None:
             self.bound_plants = condition_plants_lin(self.plant_file, [r.scenario for r in self.runs
                                                                        if r.check_of < 0])
         self.base = read_ini_flat(params_file)
@@ -707,7 +711,7 @@ class Objective:
     def sets_for(self, cand: Mapping[str, float]) -> dict[str, float]:
         """The --set options of a candidate (with ASSG's gain-margin bounds)."""
         sets = derive_sets(self.controller, cand)
-        if self.controller == "assg" and "adapt.kp_min" not in sets:
+        if self.controller in ADAPTIVE and "adapt.kp_min" not in sets:
             sets.update(self.assg_bounds(sets).as_sets())
         return sets
 
@@ -1559,7 +1563,7 @@ def tune_controller(
         "wall_s": wall,
         "best_j_per_generation_m": res["best_j_per_generation"],
     }
-    if controller == "assg" and "adapt.kp_min" not in best:
+    if controller in ADAPTIVE and "adapt.kp_min" not in best:
         b = obj.assg_bounds(derive_sets(controller, best))
         out["gain_margin_db"] = b.gm0_db
         out["bound_factors"] = list(b.factors)
@@ -1645,7 +1649,7 @@ def write_params(controller: str, result: dict, init_file: Path, out_file: Path,
         "tuned keys: " + " ".join(result["tuned"]),
         "the other keys keep their hand-set values (docs/sil.md, Tuning)",
     ]
-    if controller == "assg" and "gain_margin_db" in result:
+    if controller in ADAPTIVE and "gain_margin_db" in result:
         header.append(
             "[adapt] kp/ki/kd bounds: the 3 dB gain-margin rule (tune.joint_bounds: the three gains scaled "
             "together, the worst of the conditions' linear plants) at the tuned nominal gains, "
