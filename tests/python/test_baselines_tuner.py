@@ -107,3 +107,23 @@ def test_a_small_budget_tuning_of_each_writes_a_file_no_worse_than_its_candidate
     assert math.isfinite(rec["J_written_file_m"])
     r = silrun.run(SIL, "scenarios/sine.ini", c, params=out / f"ctl_{c}.ini", root=ROOT)
     assert r["step_errors"] == 0
+
+
+def test_assg_ff_candidates_get_assgs_gain_margin_bounds(tmp_path):
+    # the feedforward is outside the loop: ASSG_FF's [adapt] bounds come from ASSG's rule at the
+    # candidate's gains; without them a candidate whose gains leave the file's bounds is refused
+    obj = tune.Objective(SIL, "assg_ff", ROOT / "params" / "ctl_assg_ff.ini", ROOT, derived_dir=tmp_path)
+    start = {d.key: d.x0 for d in tune.SPACES["assg_ff"]}
+    sets = obj.sets_for(start)
+    ref = tune.Objective(SIL, "assg", ROOT / "params" / "ctl_assg_ff.ini", ROOT, derived_dir=tmp_path)
+    want = ref.sets_for(start)
+    for g in ("kp", "ki", "kd"):
+        assert sets[f"adapt.{g}_min"] == want[f"adapt.{g}_min"] <= sets[f"pid.{g}"] <= sets[f"adapt.{g}_max"], g
+
+
+@needs_sil
+def test_assg_ff_hand_set_start_runs(tmp_path):
+    obj = tune.Objective(SIL, "assg_ff", ROOT / "params" / "ctl_assg_ff.ini", ROOT, derived_dir=tmp_path)
+    j, info = obj.evaluate({d.key: d.x0 for d in tune.SPACES["assg_ff"]}, workers=2)
+    assert not any(r.get("failed") for r in info), info
+    assert j < 0.01
