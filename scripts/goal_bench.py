@@ -17,10 +17,13 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tools"))
 
-from assg_tools import silrun  # noqa: E402
+from assg_tools import linear, silrun, tune  # noqa: E402
 from assg_tools.sil_report import EVAL_SCENARIOS, GOAL_PID_FF, LABEL  # noqa: E402
 
 CONTROLLERS = ("pid", "pid_ff", "assg", "assg_ff")
+#: PID_FF at the PID's own tuned gains with the plant file's ideal feedforward 1/Kv, tau_m/Kv (the
+#: issue's "one PID at the same gains" measurement): what the feedforward alone does
+SAME_GAINS = "pid_ff@pid"
 BUILDS = ("float", "fixed")
 
 
@@ -28,6 +31,13 @@ def measure(binary: Path, params_dir: Path, workers: int) -> dict:
     jobs = [silrun.SilJob(scenario=ROOT / scen, controller=c, fixed=(b == "fixed"),
                           params=params_dir / f"ctl_{c}.ini", tag=(t, c, b))
             for t, scen in EVAL_SCENARIOS.items() for c in CONTROLLERS for b in BUILDS]
+    pid = tune.read_ini_flat(params_dir / "ctl_pid.ini")
+    ff = tune.plant_starts(linear.read_plant_physics(ROOT / "params" / "eha_default.ini"))
+    same = {k: v for k, v in pid.items() if k.split(".")[0] in ("loop", "pid")}
+    same.update({k: ff[k]["x0"] for k in tune.FF_KEYS})
+    jobs += [silrun.SilJob(scenario=ROOT / scen, controller="pid_ff", fixed=(b == "fixed"),
+                           params=params_dir / "ctl_pid_ff.ini", sets=same, tag=(t, SAME_GAINS, b))
+             for t, scen in EVAL_SCENARIOS.items() for b in BUILDS]
     res = silrun.run_many(binary, jobs, workers=workers, root=ROOT)
     rmse = {}
     for job, r in zip(jobs, res):
@@ -45,6 +55,7 @@ def verdicts(rmse: dict) -> dict:
             ratio = r["pid_ff"] / r["pid"]
             out.setdefault(t, {})[b] = {
                 "pid_ff_over_pid": ratio, "goal_met": ratio <= GOAL_PID_FF,
+                "same_gains_over_pid": r[SAME_GAINS] / r["pid"],
                 "assg_ff_over_pid_ff": r["assg_ff"] / r["pid_ff"], "assg_over_pid": r["assg"] / r["pid"],
                 "assg_ff_over_assg": r["assg_ff"] / r["assg"]}
     return out
@@ -66,10 +77,21 @@ def render(rmse: dict, v: dict, params_dir: Path) -> str:
             lines.append(f"| {t} | {b} | " + " | ".join(f"{r[c] * 1e3:.4f}" for c in CONTROLLERS)
                          + f" | {x['pid_ff_over_pid']:.3f} | {'met' if x['goal_met'] else '**not met**'} "
                            f"| {x['assg_ff_over_pid_ff']:.3f} | {x['assg_over_pid']:.3f} | {x['assg_ff_over_assg']:.3f} |")
+    lines += ["", "The feedforward alone: PID_FF at the PID's tuned gains (`ctl_pid.ini`'s [loop] and [pid]) with the "
+              "plant file's ideal gains k_v = 1/Kv, k_a = tau_m/Kv:", "",
+              "| trajectory | build | RMSE [mm] | / PID | goal |", "|---|---|---:|---:|---|"]
+    for t, by_b in rmse.items():
+        for b, r in by_b.items():
+            q = v[t][b]["same_gains_over_pid"]
+            lines.append(f"| {t} | {b} | {r[SAME_GAINS] * 1e3:.4f} | {q:.3f} | {'met' if q <= GOAL_PID_FF else '**not met**'} |")
     lines.append("")
     met = all(x["goal_met"] for by_b in v.values() for x in by_b.values())
-    lines.append("- The goal is **met** on both trajectories in both builds." if met else
-                 "- The goal is **not met** everywhere (see the table).")
+    worst = max(x["pid_ff_over_pid"] for by_b in v.values() for x in by_b.values())
+    lines.append("- The committed (tuned) PID_FF **meets** the goal on both trajectories in both builds." if met else
+                 f"- The committed (tuned) PID_FF does **not** meet the goal everywhere (worst PID_FF / PID = "
+                 f"{worst:.3f}); see the tables.")
+    same = all(x["same_gains_over_pid"] <= GOAL_PID_FF for by_b in v.values() for x in by_b.values())
+    lines.append(f"- The feedforward alone at the PID's gains {'meets' if same else 'does **not** meet'} it.")
     adds = {t: v[t]["float"]["assg_ff_over_pid_ff"] for t in v}
     for t, q in adds.items():
         if q < 1.0:
