@@ -33,9 +33,18 @@ TOOLS_PY := PYTHONPATH=$(CURDIR)/tools $(PYTHON)
 sil: deps sil-bin ## the paper comparison (Table 4, figures) on the committed parameters, to results/
 	$(Q)$(TOOLS_PY) -m assg_tools.sil_report --bin $(SIL_BIN) --out results
 
-# Re-tunes every controller with the same procedure and budget and rewrites params/ctl_*.ini.
-tune: deps sil-bin ## re-tunes the four controllers, rewrites params/ctl_*.ini
-	$(Q)$(TOOLS_PY) -m assg_tools.tune --bin $(SIL_BIN) --out params
+# Re-tunes every controller with the same procedure and budget and rewrites params/ctl_*.ini;
+# CONTROLLER=NAME (or a quoted list) tunes only those, TUNE_BUDGET=N caps the evaluations of each.
+CONTROLLER ?=
+TUNE_BUDGET ?=
+tune: deps sil-bin ## re-tunes every controller (CONTROLLER=NAME: one; TUNE_BUDGET=N), rewrites params/ctl_*.ini
+	$(Q)$(TOOLS_PY) -m assg_tools.tune --bin $(SIL_BIN) --out params $(if $(strip $(CONTROLLER)),--controllers $(CONTROLLER)) \
+	    $(if $(strip $(TUNE_BUDGET)),--budget $(TUNE_BUDGET))
+
+# issue 20's goal, a benchmark: PID_FF <= 0.5 x PID's RMSE on both trajectories (results/goal_pid_ff.*)
+.PHONY: goal-bench
+goal-bench: deps sil-bin ## issue 20's goal: PID_FF against PID on both trajectories, results/goal_pid_ff.{md,json}
+	$(Q)$(TOOLS_PY) scripts/goal_bench.py --bin $(SIL_BIN) --out results
 
 SWEEP_N ?= 200
 sweep: deps sil-bin ## robustness sweep over randomised plants (SWEEP_N=200), results/sweep.*

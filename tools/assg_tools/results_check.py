@@ -172,14 +172,21 @@ def check_table4(results: Path, params_dir: Path, root: Path | None = None, bina
     except OSError as exc:
         return [str(exc)]
     idx = {(r["trajectory"], r["controller"], r["build"]): float(r["rmse_m"]) for r in rows}
+    # Table 4 (the paper's four, a section per trajectory) and Table 4b (the baselines of issue 20,
+    # a ### subsection per trajectory)
+    t4b = md.split("\n## Table 4b", 1)
+    t4b = t4b[1].split("\n## ", 1)[0] if len(t4b) == 2 else ""
     for t in sil_report.EVAL_SCENARIOS:
         sec = md.split(f"\n## {t}\n", 1)
         if len(sec) != 2:
             out.append(f"table4.md: no section {t}")
             continue
         body = sec[1].split("\n## ", 1)[0]
+        sub = t4b.split(f"\n### {t}\n", 1)
+        body_b = sub[1].split("\n### ", 1)[0] if len(sub) == 2 else ""
         for c in sil_report.CONTROLLERS:
-            m = re.search(rf"^\| {re.escape(sil_report.LABEL[c])} \| ([0-9.]+) \| ([0-9.]+) \|", body, re.M)
+            where = body if c in silrun.PAPER_CONTROLLERS else body_b
+            m = re.search(rf"^\| {re.escape(sil_report.LABEL[c])} \| ([0-9.]+) \| ([0-9.]+) \|", where, re.M)
             for k, b in enumerate(("float", "fixed")):
                 want = idx.get((t, c, b))
                 if m is None or want is None or m.group(k + 1) != f"{want * 1e3:.3f}":
