@@ -14,15 +14,15 @@ A mutant is one small edit of one C source file, made by one of these operators:
 
 Every mutant is applied alone, in a scratch copy of the tree (the working tree is never
 written: an interrupted run, Ctrl-C included, leaves it as it was; the scratch copy is removed).
-The kill criterion is `make check`: a mutant is killed when `make check` fails on it. To save
-time the runner first builds the two host builds (a mutant that does not compile is
-"stillborn": the compiler, not a test, rejects it, and it is left out of the score), then runs
-the part of `make check` that covers the mutated directory (a failure there is a failure of
-`make check`), and only a mutant that survives that part is run through the whole `make check`.
+The kill criterion is `make check`: a mutant is killed when a suite of `make check` fails on it.
+To save time the runner builds each mutant once (what those suites need; a mutant that does not
+compile is "stillborn": the compiler, not a test, rejects it, and it is left out of the score),
+then runs only the suites of `make check` that compile the mutated directory, the C suites first
+and the Python tests last, each only when the ones before it passed (SUITES below).
 A mutant whose run exceeds --timeout is counted as killed (timeout) and listed as such.
 
   scripts/mutate_c.py --list lib/assg/src/pid.c         the mutants of a file, nothing run
-  scripts/mutate_c.py --sample 40 --seed 1 lib          a sample of 40 mutants of lib/, run
+  scripts/mutate_c.py --sample 40 --seed 1 lib          a sample of 40 mutants of each directory, run
   scripts/mutate_c.py --sample 40 --seed 1 -j1 --out results/mutation.md lib/assg/src/pid.c
 
 The score of a directory is killed / (killed + survived), where the survivors that
@@ -48,13 +48,32 @@ ROOT = Path(__file__).resolve().parent.parent
 DEFAULT_DIRS = ("lib/assg/src", "host_sim/src", "firmware/app")
 EQUIVALENT_FILE = ROOT / "tests" / "mutation" / "equivalent.txt"
 
-# The part of `make check` that covers a directory (run first; the whole `make check` follows
-# when it passes). The build targets show whether the mutant compiles.
-QUICK = {
-    "lib": (["build-gcc-float", "build-gcc-fixed"], ["test-gcc-float", "test-gcc-fixed"]),
-    "host_sim": (["build-gcc-float", "build-gcc-fixed"], ["test-gcc-float", "test-gcc-fixed"]),
-    "firmware": (["fw-linux", "check-firmware-build"], ["check-firmware"]),
+# The build of a mutant: what the suites of `make check` that compile the mutated directory need
+# (built once; a mutant that does not compile is stillborn), then those suites, cheapest first,
+# each one only when the ones before it passed. A suite that does not compile the directory is
+# not run: it cannot see the mutant (test-gcc-* do not compile firmware/app). check-python runs the
+# SIL runner, the plant tools, the virtual ECU and can_echo, which compile all three directories.
+CHECK_BUILD = ["build-gcc-float", "build-gcc-fixed", "fw-linux", "eha-tools", "sil-bin", "can-echo",
+               "model-trace", "check-firmware-build"]
+SUITES = {
+    "lib": (CHECK_BUILD, ["test-gcc-float", "test-gcc-fixed", "check-firmware", "check-python"]),
+    "host_sim": (CHECK_BUILD, ["test-gcc-float", "test-gcc-fixed", "check-firmware", "check-python"]),
+    "firmware": (["fw-linux", "can-echo", "check-firmware-build"], ["check-firmware", "check-python"]),
 }
+PYTHON_SUITE = "check-python"
+
+
+def wilson(k: int, n: int, z: float = 1.96) -> tuple[float, float]:
+    """The 95 % Wilson score interval of a proportion k/n (a sample's score as an estimate of the
+    score of the whole population of mutants)."""
+    if n == 0:
+        return 0.0, 1.0
+    p = k / n
+    d = 1 + z * z / n
+    c = (p + z * z / (2 * n)) / d
+    h = z * ((p * (1 - p) / n + z * z / (4 * n * n)) ** 0.5) / d
+    return max(0.0, c - h), min(1.0, c + h)
+
 
 # --------------------------------------------------------------------------- tokenizer
 
@@ -467,8 +486,8 @@ def _kill_running() -> None:
             pass
 
 
-def make(targets: list[str]) -> list[str]:
-    return ["make", "--no-print-directory", "-j1", *targets]
+def make(targets: list[str], jobs: int = 1) -> list[str]:
+    return ["make", "--no-print-directory", f"-j{jobs}", *targets]
 
 
 def touch_newer(path: Path) -> None:
@@ -478,25 +497,28 @@ def touch_newer(path: Path) -> None:
 
 
 def test_mutant(m: Mutant, sc: Scratch, timeout: float, log: Path, full: bool = True) -> str:
-    """'stillborn', 'killed', 'killed-full', 'timeout' or 'survived'."""
+    """'stillborn', 'killed' (a C suite failed), 'killed-full' (the Python tests failed), 'timeout'
+    or 'survived'. Built once (make -j2, niced by the caller), then the suites that compile the
+    file, cheapest first; full=False leaves the Python tests out."""
     f = sc.dir / m.path
     orig = f.read_text()
-    build, quick = QUICK[top_dir(m.path)]
+    build, suites = SUITES[top_dir(m.path)]
     try:
         f.write_text(m.apply(orig))
         touch_newer(f)
-        r = run(make(build), sc.dir, timeout, log)
+        r = run(make(build, jobs=2), sc.dir, timeout, log)
         if r in ("timeout", "interrupted"):
             return r
         if r == "fail":
             return "stillborn"
-        r = run(make(quick), sc.dir, timeout, log)
-        if r != "ok":
-            return {"fail": "killed", "timeout": "timeout", "interrupted": "interrupted"}[r]
-        if not full:
-            return "survived"
-        r = run(make(["check"]), sc.dir, timeout, log)
-        return {"ok": "survived", "fail": "killed-full", "timeout": "timeout", "interrupted": "interrupted"}[r]
+        for suite in suites:
+            if suite == PYTHON_SUITE and not full:
+                continue
+            r = run(make([suite]), sc.dir, timeout, log)
+            if r != "ok":
+                return {"fail": "killed-full" if suite == PYTHON_SUITE else "killed", "timeout": "timeout",
+                        "interrupted": "interrupted"}[r]
+        return "survived"
     finally:
         f.write_text(orig)
         touch_newer(f)
@@ -536,9 +558,11 @@ def write_report(out: Path, argv: list[str], results: list[tuple[Mutant, str]], 
              f"Command: `{' '.join(argv)}` on commit {rev}{' (with uncommitted changes)' if dirty else ''}.", "",
              "Kill criterion: `make check` fails. Score = killed / (killed + survived), equivalent survivors "
              "(tests/mutation/equivalent.txt) left out; stillborn = does not compile (not counted).", "",
-             "| directory | mutants | run | stillborn | killed (quick part) | killed (rest of make check) | "
-             "timeout | survived | equivalent | score |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
+             "Interval: the 95 % Wilson interval of the score of all the directory's mutants, estimated from the "
+             "sample run (n = killed + survived).", "",
+             "| directory | mutants | run | stillborn | killed (C suites) | killed (Python tests) | "
+             "timeout | survived | equivalent | score | 95 % interval |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
     dirs = sorted({report_dir(m.path) for m, _ in results} | set(population))
     for d in dirs:
         rs = [(m, r) for m, r in results if report_dir(m.path) == d]
@@ -547,8 +571,10 @@ def write_report(out: Path, argv: list[str], results: list[tuple[Mutant, str]], 
         surv = n["survived"] - equiv
         killed = n["killed"] + n["killed-full"] + n["timeout"]
         score = f"{100.0 * killed / (killed + surv):.1f} %" if killed + surv else "-"
+        lo, hi = wilson(killed, killed + surv)
+        ival = f"{100 * lo:.1f}–{100 * hi:.1f} % (n = {killed + surv})" if killed + surv else "-"
         lines.append(f"| {d} | {population.get(d, 0)} | {len(rs)} | {n['stillborn']} | {n['killed']} | "
-                     f"{n['killed-full']} | {n['timeout']} | {surv} | {equiv} | {score} |")
+                     f"{n['killed-full']} | {n['timeout']} | {surv} | {equiv} | {score} | {ival} |")
     lines.append("")
     surv = [m for m, r in results if r == "survived"]
     lines.append("### Survivors" if surv else "### Survivors: none")
@@ -627,13 +653,20 @@ def main(argv: list[str]) -> int:
     population: dict[str, int] = {}
     for m in muts:
         population[report_dir(m.path)] = population.get(report_dir(m.path), 0) + 1
-    if a.list:
-        for m in muts:
-            print(m.label())
-        print(f"{len(muts)} mutants", file=sys.stderr)
-        return 0
-    chosen = random.Random(a.seed).sample(muts, min(a.sample, len(muts))) if a.sample else list(muts)
+    if a.sample:  # N per directory (each directory's score gets its own interval)
+        rng = random.Random(a.seed)
+        chosen = []
+        for d in sorted(population):
+            of_d = [m for m in muts if report_dir(m.path) == d]
+            chosen += rng.sample(of_d, min(a.sample, len(of_d)))
+    else:
+        chosen = list(muts)
     chosen.sort(key=lambda m: (m.path, m.start, m.op))
+    if a.list:
+        for m in chosen:
+            print(m.label())
+        print(f"{len(chosen)} of {len(muts)} mutants", file=sys.stderr)
+        return 0
     print(f"mutate_c: {len(chosen)} of {len(muts)} mutants, {a.jobs} at a time", flush=True)
 
     from concurrent.futures import ThreadPoolExecutor
@@ -697,7 +730,24 @@ def main(argv: list[str]) -> int:
     survived = [m for m, r in results if r == "survived"]
     for m in survived:
         print("SURVIVED", m.label())
+    print_scores(results, srcs)
     return 0
+
+
+def print_scores(results: list[tuple[Mutant, str]], srcs: dict[str, str]) -> None:
+    """Each directory's score and its 95 % interval, on stdout."""
+    eq = load_equivalent()
+    for d in sorted({report_dir(m.path) for m, _ in results}):
+        rs = [(m, r) for m, r in results if report_dir(m.path) == d]
+        killed = sum(1 for _, r in rs if r in ("killed", "killed-full", "timeout"))
+        surv = sum(1 for m, r in rs if r == "survived" and m.key(srcs[m.path]) not in eq)
+        n = killed + surv
+        if n:
+            lo, hi = wilson(killed, n)
+            print(f"mutate_c: {d}: score {100.0 * killed / n:.1f} % ({killed} of {n}), 95 % interval "
+                  f"{100 * lo:.1f}–{100 * hi:.1f} %")
+        else:
+            print(f"mutate_c: {d}: no mutant counted")
 
 
 if __name__ == "__main__":

@@ -5,6 +5,7 @@ stillborn; the scratch copy gets its source back after each mutant."""
 from __future__ import annotations
 
 import importlib.util
+import math
 import subprocess
 import sys
 from pathlib import Path
@@ -112,10 +113,11 @@ class _FakeScratch:
         self.dir = d
 
 
-MAKEFILE = """\
-build-gcc-float build-gcc-fixed:
+# the runner's build targets of a lib/ mutant (one build), then its C suites
+MAKEFILE = f"""\
+{' '.join(mc.SUITES['lib'][0])}:
 \tgcc -std=c99 -Wall -Werror -c lib/assg/src/sq.c -o sq.o
-test-gcc-float test-gcc-fixed: build-gcc-float
+{' '.join(s for s in mc.SUITES['lib'][1] if s != mc.PYTHON_SUITE)}: build-gcc-float
 \tgcc -std=c99 -Werror t.c sq.o -o t && ./t
 """
 SQ = "int sq(int x)\n{\n    int y = x * x;\n    if (x < 0) {\n        y = y + 0;\n    }\n    return y;\n}\n"
@@ -167,3 +169,29 @@ def test_a_known_bug_in_the_pid_should_be_killed_by_its_unit_test(tmp_path):
 
     assert build_and_run(src, "orig") == 0
     assert build_and_run(m.apply(src), "mutant") != 0
+
+
+def test_the_interval_of_a_score_should_be_the_wilson_interval():
+    # 9 of 10 and 45 of 50, 95 %: the Wilson score interval, from its formula in double precision,
+    # (p + z^2/2n +- z sqrt(p(1-p)/n + z^2/4n^2)) / (1 + z^2/n), z = 1.959964 (the 97.5 % normal quantile)
+    z = 1.959964
+    for k, n in ((9, 10), (45, 50), (0, 7), (7, 7)):
+        p = k / n
+        c, h = p + z * z / (2 * n), z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
+        lo, hi = mc.wilson(k, n)
+        assert lo == pytest.approx(max(0.0, (c - h) / (1 + z * z / n)), abs=1e-5)
+        assert hi == pytest.approx(min(1.0, (c + h) / (1 + z * z / n)), abs=1e-5)
+    assert mc.wilson(9, 10) == pytest.approx((0.5958, 0.9821), abs=1e-4)  # the textbook figures
+    # what the brief asks for: a +-5 % interval near a 90 % score needs about 150 mutants per directory
+    lo, hi = mc.wilson(135, 150)
+    assert hi - lo < 0.10 < mc.wilson(27, 30)[1] - mc.wilson(27, 30)[0]
+
+
+def test_a_sample_should_draw_that_many_mutants_from_each_directory(capsys):
+    assert mc.main(["mutate_c.py", "--list", "--sample", "5", "--seed", "3", "host_sim/src", "firmware/app"]) == 0
+    labels = capsys.readouterr().out.split("\n")
+    labels = [ln for ln in labels if ln]
+    assert sum(ln.startswith("host_sim/src/") for ln in labels) == 5
+    assert sum(ln.startswith("firmware/app/") for ln in labels) == 5
+    assert mc.main(["mutate_c.py", "--list", "--sample", "5", "--seed", "3", "host_sim/src", "firmware/app"]) == 0
+    assert [ln for ln in capsys.readouterr().out.split("\n") if ln] == labels  # the seed gives the same draw
