@@ -142,6 +142,21 @@ def silent_for(bus: can.BusABC, arb_ids: set[int], seconds: float) -> list[can.M
     return seen
 
 
+def _own_frames(bus: can.BusABC, arb_id: int, timeout: float) -> int:
+    """How many frames with this id the bus has received: all that are queued, the first one waited
+    for up to timeout."""
+    n = 0
+    while True:
+        try:
+            m = bus.recv(timeout)
+        except can.CanError:
+            continue
+        if m is None:
+            return n
+        n += m.arbitration_id == arb_id and not m.is_extended_id
+        timeout = 0.0
+
+
 def raw_send(port: int, data: bytes) -> None:
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
         s.setsockopt(socket.IPPROTO_IP, socket.IP_MULTICAST_TTL, 1)
@@ -367,11 +382,21 @@ def test_master_frames_the_kernel_drops_are_counted_not_silent(port):
             assert wait_for(bus, 0x241, timeout=10.0) is not None, "no Status from the ECU"
             os.kill(ecu.pid, signal.SIGSTOP)
             try:
+                # the kernel hands each multicast datagram to every member socket at once, this bus's
+                # own included (python-can hears its own frames): when this bus has received the last
+                # frame of the flood, the stalled ECU's socket has been given all of them (queued or
+                # dropped). Readiness, not a sleep: this bus is drained after each send (its own queue
+                # must not overflow) and waited on for the last one, up to a timeout.
+                heard = 0
                 for i in range(n_flood):  # keep-alives (Request None), E2E-sealed, counters in sequence
                     raw = cmd.encode({"CRC": 0, "Counter": i % 15, "Request": 0, "Controller": 15})
                     bus.send(can.Message(arbitration_id=0x101, data=e2e.protect(0x101, raw, i % 15),
                                          is_extended_id=False))
-                time.sleep(0.2)
+                    heard += _own_frames(bus, 0x101, 0.0)
+                end = time.monotonic() + 10.0
+                while heard < n_flood and time.monotonic() < end:
+                    heard += _own_frames(bus, 0x101, 0.1)
+                assert heard == n_flood, f"this bus heard {heard} of its {n_flood} flood frames within 10 s"
             finally:
                 os.kill(ecu.pid, signal.SIGCONT)
             with Ecu(bus, node=1, timeout=3.0) as master:
