@@ -171,8 +171,10 @@ check-heap: $(gcc-float_LIB) $(gcc-fixed_LIB) lib-arm ## no object of the librar
 	@echo "  heap check: no object references malloc/calloc/realloc/free"
 
 # Debian packages and the pinned Python venv (scripts/deps.sh only acts on what is missing).
+# make check and make test run it once, first; the suites they start (check-python, test-python,
+# test-vcan) get ASSG_DEPS_CHECKED=1 and do not run it again (about 12 s each on an idle machine).
 deps: ## installs and checks the Debian packages and the Python venv (scripts/deps.sh)
-	@scripts/deps.sh
+	@$(if $(filter 1,$(ASSG_DEPS_CHECKED)),:,scripts/deps.sh)
 venv: deps
 
 test-unit: $(addprefix test-,$(VARIANTS)) ## cmocka unit tests: gcc, clang, ASan+UBSan; float and fixed
@@ -191,14 +193,14 @@ TEST_SUITES ?= test-vcan test-python fuzz-short fuzz-ini-quick test-target test-
 TEST_JOBS   ?= 2
 test: deps ## every test suite of the project, TEST_JOBS at a time, with each one's time
 	$(Q)$(MAKE) --no-print-directory -j2 test-build
-	$(Q)MAKE="$(MAKE)" scripts/run_suites.sh $(TEST_JOBS) $(TEST_SUITES)
+	$(Q)ASSG_DEPS_CHECKED=1 MAKE="$(MAKE)" scripts/run_suites.sh $(TEST_JOBS) $(TEST_SUITES)
 
 # make check: the edit-test loop (under 2 minutes on 2 cores): the unit tests of both
 # builds with gcc, the firmware tests with gcc, and the Python tests not marked slow.
 check: deps ## quick checks for the edit-test loop: unit, firmware and quick Python tests
 	$(Q)$(MAKE) --no-print-directory -j2 build-gcc-float build-gcc-fixed fw-linux eha-tools \
 	  sil-bin can-echo model-trace $(gcc-float_FWT) $(gcc-fixed_FWT)
-	$(Q)MAKE="$(MAKE)" SUITE_LOGS=$(BUILD)/check-logs scripts/run_suites.sh 2 test-gcc-float test-gcc-fixed \
+	$(Q)ASSG_DEPS_CHECKED=1 MAKE="$(MAKE)" SUITE_LOGS=$(BUILD)/check-logs scripts/run_suites.sh 2 test-gcc-float test-gcc-fixed \
 	  check-firmware check-python
 
 lint: check-layers ## cppcheck and clang-tidy on all C, ruff on the Python: zero findings; the layers

@@ -433,7 +433,7 @@ class Scratch:
 
     def stub_deps(self) -> None:
         """scripts/deps.sh checks the machine (packages, the venv), which no mutant changes, and
-        takes minutes on a busy machine (`make check` runs it twice): the runner runs it once
+        takes seconds to minutes on a busy machine: the runner runs it once
         (--check) in the working tree, and in the scratch copy it is a no-op."""
         d = self.dir / "scripts" / "deps.sh"
         d.write_text("#!/bin/sh\n# mutate_c: the machine was checked by the baseline make check\nexit 0\n")
