@@ -315,13 +315,20 @@ FW_TSIM_test_sim_replay   := 1
 FW_TEXTRA_test_scn_passive := $(FW_TEXTRA_test_sim_replay)
 FW_TSIM_test_scn_passive   := 1
 
+# The application and the mock are compiled once per variant (objects in obj/, the same flags as the
+# programs) and linked into every test program of the variant, not compiled again for each program.
+FW_TEST_CFL = $(WARN) -D_POSIX_C_SOURCE=200809L $(INC) -Ihost_sim/sil $(FW_INC) -Ifirmware/port/common -Itests/firmware
 define FW_TEST_VARIANT
 $(1)_FWT := $$(patsubst tests/firmware/%.c,$(FW_TEST)/$(1)/%,$(FW_TEST_SRC))
-$(FW_TEST)/$(1)/%: tests/firmware/%.c $(FW_TEST_SUP) $(FW_TEST_HDR) $(FW_APP_ALL) $(FW_HDR) $$($(1)_LIB) $(gcc-float_SIM) $(FW_GEN)/ecu_scn_builtin.c
+$(1)_FWTO := $$(patsubst %.c,$(FW_TEST)/$(1)/obj/%.o,$(FW_TEST_SUP) $(FW_APP_ALL))
+$$($(1)_FWTO): $(FW_TEST)/$(1)/obj/%.o: %.c $(FW_TEST_HDR) $(FW_HDR)
+	@mkdir -p $$(@D)
+	$$(Q)$$(VCC_$(1)) $$(FW_TEST_CFL) $$(VFL_$(1)) -c $$< -o $$@
+$(FW_TEST)/$(1)/%: tests/firmware/%.c $$($(1)_FWTO) $(FW_TEST_HDR) $(FW_HDR) $$($(1)_LIB) $(gcc-float_SIM) $(FW_GEN)/ecu_scn_builtin.c
 	@mkdir -p $$(@D)
 	@echo "  LD [fw-$(1)] $$@"
-	$$(Q)$$(VCC_$(1)) $(WARN) $$(VFL_$(1)) -D_POSIX_C_SOURCE=200809L $(INC) -Ihost_sim/sil $(FW_INC) -Ifirmware/port/common -Itests/firmware \
-	  $$< $(FW_TEST_SUP) $(FW_APP_ALL) $$(FW_TEXTRA_$$*) $$(if $$(FW_TSIM_$$*),$(gcc-float_SIM)) $$($(1)_LIB) $$(VLD_$(1)) \
+	$$(Q)$$(VCC_$(1)) $$(FW_TEST_CFL) $$(VFL_$(1)) \
+	  $$< $$($(1)_FWTO) $$(FW_TEXTRA_$$*) $$(if $$(FW_TSIM_$$*),$(gcc-float_SIM)) $$($(1)_LIB) $$(VLD_$(1)) \
 	  $$(FW_TLIBS_$$*) -lcmocka -lm -o $$@
 endef
 $(foreach v,$(FW_TVARIANTS),$(eval $(call FW_TEST_VARIANT,$(v))))
