@@ -48,6 +48,9 @@ int mock_wdg_feed(void *ctx)
 static int mock_reset_cause(void *ctx, ecu_reset_cause_t *cause)
 {
     (void)ctx;
+    if (fw_m.cause_status != 0) {
+        return fw_m.cause_status;
+    }
     *cause = fw_m.cause;
     return ECU_HAL_OK;
 }

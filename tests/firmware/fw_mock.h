@@ -52,6 +52,7 @@ typedef struct {
     unsigned feeds;
     int strict_wdg;
     ecu_reset_cause_t cause;
+    int cause_status;         /* != 0: reset_cause fails with it (the HAL cannot tell) */
     uint8_t nv[FW_NV_PAGES][FW_NV_PAGE_SIZE];
     uint8_t written[FW_NV_PAGES];
     int nv_read_status;       /* != 0: every nv_read fails with it */

@@ -331,6 +331,26 @@ static void test_every_reset_but_power_on_should_be_latched_as_its_fault(void **
     assert_int_equal(fw_mode(&app), ECU_MODE_INIT);
 }
 
+/* A HAL that cannot tell the reset cause: the start is not known to be a power-on, so it is latched
+ * as FAULT OTHER_RESET (and the cause reported as unknown) like any other reset, until the master
+ * resets it. */
+static void test_a_reset_cause_the_hal_cannot_tell_should_be_latched_as_other_reset(void **state)
+{
+    (void)state;
+    fw_mock_reset(&hal);
+    fw_m.cause = ECU_RESET_POWER_ON; /* what it would say: not read, since the call fails */
+    fw_m.cause_status = ECU_HAL_ERR;
+    assert_int_equal(ecu_app_init(&app, &hal), ECU_OK);
+    assert_int_equal(fw_mode(&app), ECU_MODE_FAULT);
+    assert_int_equal(fw_fault(&app), ECU_FAULT_OTHER_RESET);
+    assert_int_equal(fw_diag(&app).reset_cause, ECU_DIAG_RESET_UNKNOWN);
+    fw_run(&app, 20);
+    assert_int_equal(fw_mode(&app), ECU_MODE_FAULT); /* latched */
+    assert_int_equal(ecu_app_request(&app, ECU_REQ_RESET), ECU_OK);
+    fw_run(&app, 1);
+    assert_int_equal(fw_mode(&app), ECU_MODE_INIT);
+}
+
 /* Issue 27 item 4: a HAL with CAN on a fallback (internal-oscillator) clock starts in FAULT CLOCK. */
 static void test_a_fallback_clock_with_can_should_latch_a_clock_fault(void **state)
 {
@@ -387,6 +407,7 @@ int main(void)
         cmocka_unit_test(test_tick_should_stop_the_motor_when_the_state_is_corrupt),
         cmocka_unit_test(test_save_after_disable_should_wait_until_the_command_is_zero_and_held),
         cmocka_unit_test(test_every_reset_but_power_on_should_be_latched_as_its_fault),
+        cmocka_unit_test(test_a_reset_cause_the_hal_cannot_tell_should_be_latched_as_other_reset),
         cmocka_unit_test(test_a_fallback_clock_with_can_should_latch_a_clock_fault),
         cmocka_unit_test(test_mode_and_fault_names_should_be_defined),
     };
