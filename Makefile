@@ -240,7 +240,7 @@ test-build: all $(foreach v,$(VARIANTS),build-$(v)) lib-arm fw-linux firmware $(
 check-firmware-build: $(gcc-float_FWT) $(gcc-fixed_FWT)
 check-firmware:
 	@fail=0; for t in $(gcc-float_FWT) $(gcc-fixed_FWT); do echo "=== $$t"; $$t || { echo "*** FAILED: $$t"; fail=1; }; done; exit $$fail
-check-python: venv
+check-python: venv ## the Python tests of make check (those not marked slow)
 	$(Q)PYTHONPATH=$(CURDIR)/tools EHA_OPENLOOP=$(abspath $(EHA_OPENLOOP)) $(PYTHON) -m pytest -q -rs --durations=10 -m "not slow" tests/python
 
 # make help: every target that has a "## what it does" comment on its rule line.
