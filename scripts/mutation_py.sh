@@ -5,11 +5,15 @@
 # the built programs of build/ (run `make check` first) so that the tests that run them pass.
 #
 #   scripts/mutation_py.sh [MUTANT_NAME_PATTERN...]   e.g. 'assg_tools.report*'; default: all
+#   MUTATION_PY_ONLY='tools/assg_tools/schema.py tools/assg_tools/can/*' scripts/mutation_py.sh
+#       mutates only these files (mutmut's only_mutate globs; a pattern of mutant names still
+#       makes mutmut generate the mutants of every file first, which takes long)
 #
 # Left out: test_every_committed_ini_file_follows_the_readers_rules (it lists the committed files
 # with git ls-files, and mutmut's copy mutants/ is no git work tree; it checks the INI files, not
 # tools/assg_tools). mutmut prints its summary; `mutmut results` lists the survivors, written to
 # build/mutation/mutmut-results.txt (make mutation puts the counts in results/mutation.md).
+# In setup.cfg mutmut takes one pytest argument per line.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ROOT=$PWD
@@ -32,12 +36,23 @@ cat > setup.cfg <<EOF
 paths_to_mutate = tools/assg_tools/
 source_paths = tools/
 tests_dir = tests/python/
-pytest_add_cli_args = -m "not slow" -p no:cacheprovider -q
-    --deselect tests/python/test_tools_outputs_true.py::test_every_committed_ini_file_follows_the_readers_rules
+pytest_add_cli_args =
+    -m
+    not slow
+    -p
+    no:cacheprovider
+    -q
+    --deselect
+    tests/python/test_tools_outputs_true.py::test_every_committed_ini_file_follows_the_readers_rules
 also_copy =
 $also
     tools/pyproject.toml
 EOF
+if [ -n "${MUTATION_PY_ONLY:-}" ]; then
+    set -f  # the globs are mutmut's, not the shell's
+    { echo "only_mutate ="; for g in $MUTATION_PY_ONLY; do echo "    $g"; done; } >> setup.cfg
+    set +f
+fi
 export PYTHONPATH=$SCRATCH/mutants/tools
 export EHA_OPENLOOP=$SCRATCH/mutants/build/gcc-float/eha_openloop
 nice -n 10 "$ROOT/.venv/bin/mutmut" run --max-children 1 "$@" 2>&1 | tee "$OUT/mutmut-run.log" | tail -n 40
