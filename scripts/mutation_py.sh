@@ -11,7 +11,8 @@
 #
 # Left out: test_every_committed_ini_file_follows_the_readers_rules (it lists the committed files
 # with git ls-files, and mutmut's copy mutants/ is no git work tree; it checks the INI files, not
-# tools/assg_tools). mutmut prints its summary; `mutmut results` lists the survivors, written to
+# tools/assg_tools), and test_package_dbc_is_the_firmware_dbc (that the package's DBC is a symlink to
+# the firmware's: mutmut copies it as a file). mutmut prints its summary; `mutmut results` lists the survivors, written to
 # build/mutation/mutmut-results.txt (make mutation puts the counts in results/mutation.md).
 # In setup.cfg mutmut takes one pytest argument per line.
 set -euo pipefail
@@ -44,6 +45,8 @@ pytest_add_cli_args =
     -q
     --deselect
     tests/python/test_tools_outputs_true.py::test_every_committed_ini_file_follows_the_readers_rules
+    --deselect
+    tests/python/test_can_doc.py::test_package_dbc_is_the_firmware_dbc
 also_copy =
 $also
     tools/pyproject.toml
@@ -54,6 +57,10 @@ if [ -n "${MUTATION_PY_ONLY:-}" ]; then
     set +f
 fi
 export PYTHONPATH=$SCRATCH/mutants/tools
+# the directory must exist when Python starts: a sys.path entry that does not exist yet is cached as
+# having no finder, and assg_tools then comes from the venv's editable install (the unmutated
+# working tree): every mutant would survive
+mkdir -p "$SCRATCH/mutants/tools"
 export EHA_OPENLOOP=$SCRATCH/mutants/build/gcc-float/eha_openloop
 nice -n 10 "$ROOT/.venv/bin/mutmut" run --max-children 1 "$@" 2>&1 | tee "$OUT/mutmut-run.log" | tail -n 40
 "$ROOT/.venv/bin/mutmut" results --all true > "$OUT/mutmut-results.txt" 2>&1 || \
