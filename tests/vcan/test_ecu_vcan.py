@@ -37,6 +37,44 @@ ROOT = Path(__file__).resolve().parents[2]
 DBC = ROOT / "firmware" / "can" / "assg.dbc"
 ACCEL = float(os.environ.get("ASSG_VCAN_ACCEL", "0.25"))
 LOAD_S = float(os.environ.get("ASSG_VCAN_LOAD_S", "60"))
+RUN_TICKS = 750  # 0.75 s of ECU time in RUN before the tracking check (the 3 s of wall time at ACCEL 0.25 it was)
+STATUS_ID = 0x241  # Status of node 1
+MOTOR_ID = 0x181   # TelemetryFast of node 1 (MotorCmd)
+
+
+def can_receivers(iface: str) -> int:
+    """The CAN_RAW sockets the kernel has registered on iface (/proc/net/can/rcvlist_*: one line per
+    receive filter, with the device first and the protocol ("raw") last)."""
+    n = 0
+    for f in Path("/proc/net/can").glob("rcvlist_*"):
+        for ln in f.read_text().splitlines():
+            w = ln.split()
+            n += len(w) >= 2 and w[0] == iface and w[-1] == "raw"
+    return n
+
+
+def start_candump(bg, iface: str, argv: list, timeout: float = 10.0, **kw):
+    """Start candump (argv: its command line) and wait until the kernel lists its socket's
+    receiver on iface: candump prints no ready line, and a frame sent before it has bound is not in
+    its log. Readiness, not a sleep (the loop polls /proc every 10 ms, up to timeout)."""
+    before = can_receivers(iface)
+    p = bg.start(argv, **kw)
+    end = time.monotonic() + timeout
+    while can_receivers(iface) <= before:
+        assert p.poll() is None, f"candump exited ({p.returncode}) before it bound to {iface}"
+        assert time.monotonic() < end, f"candump's receiver on {iface} is not in /proc/net/can within {timeout} s"
+        time.sleep(0.01)  # the poll interval of a wait with a timeout
+    return p
+
+
+def wait_first_status(iface: str, timeout: float = 60.0) -> None:
+    """Readiness of an ECU just started: its first Status frame on the bus (an emulated CPU on a loaded
+    host starts slowly)."""
+    with can.Bus(interface="socketcan", channel=iface,
+                 can_filters=[{"can_id": STATUS_ID, "can_mask": 0x7FF}]) as bus:
+        end = time.monotonic() + timeout
+        while bus.recv(max(0.0, end - time.monotonic())) is None:
+            assert time.monotonic() < end, f"no Status frame from the ECU within {timeout} s"
 
 
 def start_ecu(bg, bins, iface, *extra):
@@ -53,22 +91,27 @@ def ecu_metrics(bg, p) -> dict:
 
 def test_the_tools_drive_the_ecu_over_socketcan(bg, bins, iface):
     p = start_ecu(bg, bins, iface)
-    with can.Bus(interface="socketcan", channel=iface) as bus, Ecu(bus, node=1, timeout=3.0) as ecu:
-        st = ecu.status(timeout=5)
+    # timeout: the wait for each answer (ParamResponse, Status); an emulated CPU on a loaded host
+    # answered a ParamRequest in more than 3 s (twice) at load 13
+    with can.Bus(interface="socketcan", channel=iface) as bus, Ecu(bus, node=1, timeout=20.0) as ecu:
+        st = ecu.status(timeout=20)
         assert st.mode == "Idle"
         assert ecu.write_param("pid.pid.kp", 11.0) == pytest.approx(11.0)
         assert ecu.read_param("pid.pid.kp") == pytest.approx(11.0)
         ecu.select("ASSG")
         ecu.set_reference("sine")
         with ecu.keepalive(0.1):
-            ecu.enable()
-            time.sleep(3.0)
-            st = ecu.status(fresh=True, timeout=3)
+            t_run = ecu.enable().tick
+            # tracking after the start's transient: a Status RUN_TICKS control ticks after the enable
+            # (the ECU's own clock, whatever the VM's pace), not a sleep
+            st = ecu.wait_status(lambda s: s.tick >= t_run + RUN_TICKS, timeout=RUN_TICKS * 1e-3 / ACCEL + 30.0,
+                                 what=f"a Status {RUN_TICKS} ticks after the enable", fresh=True)
             assert st.mode == "Run" and st.ref_shape == "Sine" and st.master_alive
             fast = ecu.telemetry["TelemetryFast"]
             assert abs(fast["Error"]) < 5.0  # mm: tracking
+            # IDLE in the tick after the Disable, seen in the next Status (can.status_ms of ECU time)
             ecu.disable()
-        assert ecu.wait_mode("Idle", timeout=5).mode == "Idle"
+        assert ecu.wait_mode("Idle", timeout=30.0).mode == "Idle"
     m = ecu_metrics(bg, p)
     assert m["fault"] == "none" and m["can_tx_fail"] == 0
 
@@ -83,16 +126,35 @@ def seal(db, name: str, counter: int, node: int = 1, **sig) -> can.Message:
 def test_cansend_enable_without_keepalive_stops_safely_and_candump_decodes(bg, bins, iface, out_dir):
     db = cantools.database.load_file(str(DBC))
     p = start_ecu(bg, bins, iface)
-    time.sleep(1.0)  # to IDLE
+    wait_first_status(iface)  # the ECU is up (IDLE)
     log = out_dir / "candump_ecu.log"
     with open(log, "w") as f:
-        dump = bg.start(["candump", "-L", iface], stdout=f)
-    time.sleep(0.3)
+        dump = start_candump(bg, iface, ["candump", "-L", iface], stdout=f)
     enable = seal(db, "Command", 0, Request=1, Controller=15)
     subprocess.run(["cansend", iface, f"{enable.arbitration_id:03X}#{bytes(enable.data).hex().upper()}"],
                    check=True, timeout=5)
-    # RUN, then FAULT MasterTimeout after can.master_timeout_ms (500 ms of ECU time)
-    time.sleep(0.5 / ACCEL + 2.0)
+    # RUN, then FAULT MasterTimeout after can.master_timeout_ms (500 ms of ECU time): wait until candump
+    # has logged a Status FAULT and, after it, a TelemetryFast with the command at 0 (candump -L flushes
+    # each frame), with a timeout of 4x the ECU-time figure at the VM's pace
+    timeout = 4 * 0.5 / ACCEL + 30.0
+    end = time.monotonic() + timeout
+    while True:
+        seen_fault = stopped = False
+        for line in log.read_text().splitlines():
+            w = line.split()
+            if len(w) != 3 or "#" not in w[2]:
+                continue  # a line candump is still writing
+            ident, data = w[2].split("#", 1)
+            if len(data) % 2:
+                continue
+            if int(ident, 16) == STATUS_ID and str(db.decode_message(STATUS_ID, bytes.fromhex(data))["Mode"]) == "Fault":
+                seen_fault = True
+            elif seen_fault and int(ident, 16) == MOTOR_ID:
+                stopped = db.decode_message(MOTOR_ID, bytes.fromhex(data))["MotorCmd"] == 0.0
+        if stopped:
+            break
+        assert time.monotonic() < end, f"candump logged no FAULT Status and MotorCmd 0 after it within {timeout} s"
+        time.sleep(0.05)  # the poll interval of a wait with a timeout
     bg.stop(dump)
     m = ecu_metrics(bg, p)
     assert m["mode"] == "FAULT" and m["fault"] == "master timeout", m
@@ -147,9 +209,8 @@ def test_max_rate_telemetry_loses_no_frame_and_latency_is_measured(bg, bins, ifa
     c0 = iface_counters(iface)
     # candump first: it must see the ECU's very first frame.  -d: it reports the frames the kernel dropped
     # on its socket (one DROPCOUNT line with the running total at the next frame after a drop)
-    dump = bg.start(["nice", "-n", "-10", "candump", "-l", "-d", "-r", str(16 << 20), "-T", "15000", iface],
-                    cwd=work)
-    time.sleep(0.5)
+    dump = start_candump(bg, iface, ["nice", "-n", "-10", "candump", "-l", "-d", "-r", str(16 << 20), "-T", "15000",
+                                     iface], cwd=work)
     p = start_ecu(bg, bins, iface, "--set", "can.telem_fast_ms=1", "--set", "can.telem_ctl_ms=1",
                   "--set", "can.status_ms=1", "--set", "can.master_timeout_ms=0")
     # latency: ParamRequest (read) -> ParamResponse, on the bus with the load
@@ -181,10 +242,9 @@ def test_max_rate_telemetry_loses_no_frame_and_latency_is_measured(bg, bins, ifa
                         rtt.append(time.monotonic() - t0)
                         break
                 n += 1
-                time.sleep(0.05)
+                time.sleep(0.05)  # the pace of the latency probes (a rate, not a synchronisation)
             else:
-                time.sleep(0.2)
-        time.sleep(0.5)
+                time.sleep(0.2)  # the rest of the load window: the ECU sends, the test waits for the window's end
         m = ecu_metrics(bg, p)
         # one last frame after the ECU's: candump reports a drop only with the next frame it receives
         bus.send(can.Message(arbitration_id=0x7FF, data=b"END", is_extended_id=False))

@@ -14,6 +14,7 @@ import time
 
 import can
 import pytest
+from test_ecu_vcan import start_candump
 
 
 def candump(bg, iface, n, log):
@@ -21,9 +22,7 @@ def candump(bg, iface, n, log):
     if shutil.which("candump") is None:
         pytest.fail("candump (can-utils) is not installed: make deps")
     with open(log, "w") as f:  # candump has its own copy of the descriptor
-        p = bg.start(["candump", "-L", "-n", str(n), "-T", "5000", iface], stdout=f)
-    time.sleep(0.3)  # candump has no ready line: give it time to bind
-    return p
+        return start_candump(bg, iface, ["candump", "-L", "-n", str(n), "-T", "5000", iface], stdout=f)
 
 
 def frames_of(log):
@@ -98,7 +97,8 @@ def test_the_kernel_filters_pass_only_the_nodes_standard_data_frames(bg, bins, i
               can.Message(arbitration_id=0x105, data=b"\x01", is_extended_id=True),   # extended
               can.Message(arbitration_id=0x105, dlc=1, is_remote_frame=True, is_extended_id=False)):
         socketcan_bus.send(m)
-    time.sleep(0.2)
+    # no sleep: the echo reads its socket in order, so the echo of this frame, sent after the four
+    # above, shows that whatever of them reached its socket has been read (and counted) too
     socketcan_bus.send(can.Message(arbitration_id=0x165, data=b"\x42", is_extended_id=False))
     m = wait_for(socketcan_bus, 0x166)
     assert m is not None and bytes(m.data) == b"\x42"
