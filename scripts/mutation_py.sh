@@ -12,9 +12,13 @@
 # Left out: test_every_committed_ini_file_follows_the_readers_rules (it lists the committed files
 # with git ls-files, and mutmut's copy mutants/ is no git work tree; it checks the INI files, not
 # tools/assg_tools), and test_package_dbc_is_the_firmware_dbc (that the package's DBC is a symlink to
-# the firmware's: mutmut copies it as a file). mutmut prints its summary; `mutmut results` lists the survivors, written to
+# the firmware's: mutmut copies it as a file), and the guide's shell examples (test_docs: they run the
+# console scripts in a directory of their own, where a mutated assg_tools finds no mutmut
+# configuration; setup.cfg goes into mutants/ for those that run in the tree), and test_mutate_c.py (it
+# tests scripts/mutate_c.py with git, and mutants/ is no git work tree). mutmut prints its summary; `mutmut results` lists the survivors, written to
 # build/mutation/mutmut-results.txt (make mutation puts the counts in results/mutation.md).
-# In setup.cfg mutmut takes one pytest argument per line.
+# In setup.cfg mutmut takes one pytest argument per line; no deprecated key (its warnings go to the
+# stderr of the console scripts, which tests check).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ROOT=$PWD
@@ -34,9 +38,9 @@ cd "$SCRATCH"
 also=$(ls -A | grep -v -x -e tools -e build-mutmut | sed 's/.*/    &/')
 cat > setup.cfg <<EOF
 [mutmut]
-paths_to_mutate = tools/assg_tools/
 source_paths = tools/
-tests_dir = tests/python/
+only_mutate = tools/assg_tools/*
+pytest_add_cli_args_test_selection = tests/python/
 pytest_add_cli_args =
     -m
     not slow
@@ -47,12 +51,18 @@ pytest_add_cli_args =
     tests/python/test_tools_outputs_true.py::test_every_committed_ini_file_follows_the_readers_rules
     --deselect
     tests/python/test_can_doc.py::test_package_dbc_is_the_firmware_dbc
+    --deselect
+    tests/python/test_docs.py::test_the_guides_shell_examples_print_what_it_shows
+    --ignore
+    tests/python/test_mutate_c.py
 also_copy =
 $also
     tools/pyproject.toml
+    setup.cfg
 EOF
 if [ -n "${MUTATION_PY_ONLY:-}" ]; then
     set -f  # the globs are mutmut's, not the shell's
+    sed -i '/^only_mutate = /d' setup.cfg
     { echo "only_mutate ="; for g in $MUTATION_PY_ONLY; do echo "    $g"; done; } >> setup.cfg
     set +f
 fi
