@@ -384,6 +384,32 @@ static void test_mode_and_fault_names_should_be_defined(void **state)
     assert_string_equal(ecu_status_str(ECU_ERR_REJECTED), "rejected");
 }
 
+/* The internals a PID or an FPID reports (the ControlSliding and ControlPredictor frames): S 0, delta 0 and
+ * y_hat the measurement, whatever the record held before (the app keeps one record across controller
+ * switches, so a stale S of an SMC-PID would otherwise go out as the PID's). */
+static void test_a_pid_and_an_fpid_should_report_no_sliding_variable_nor_prediction(void **state)
+{
+    static ecu_params_t p;
+    static ecu_ctl_t c;
+    static const uint32_t kinds[] = { ECU_CTL_PID, ECU_CTL_FPID };
+    unsigned i;
+    (void)state;
+    assert_int_equal(ecu_params_defaults(&p), ECU_OK);
+    for (i = 0; i < sizeof kinds / sizeof kinds[0]; i++) {
+        ecu_ctl_info_t info;
+        assg_real_t u = fw_r(0.0);
+        assert_int_equal(ecu_ctl_init(&c, kinds[i], &p), ECU_OK);
+        info.s = fw_r(12.5);
+        info.delta = fw_r(3.0);
+        info.y_hat = fw_r(99.0);
+        assert_int_equal(ecu_ctl_step_info(&c, fw_r(260.0), fw_r(250.0), &u, &info), ECU_OK);
+        assert_true(fw_d(info.s) == 0.0);
+        assert_true(fw_d(info.delta) == 0.0);
+        assert_true(fw_d(info.y_hat) == 250.0);
+        assert_true(fw_d(u) > 0.0); /* it did step: 10 mm below the reference */
+    }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -408,6 +434,7 @@ int main(void)
         cmocka_unit_test(test_save_after_disable_should_wait_until_the_command_is_zero_and_held),
         cmocka_unit_test(test_every_reset_but_power_on_should_be_latched_as_its_fault),
         cmocka_unit_test(test_a_reset_cause_the_hal_cannot_tell_should_be_latched_as_other_reset),
+        cmocka_unit_test(test_a_pid_and_an_fpid_should_report_no_sliding_variable_nor_prediction),
         cmocka_unit_test(test_a_fallback_clock_with_can_should_latch_a_clock_fault),
         cmocka_unit_test(test_mode_and_fault_names_should_be_defined),
     };
