@@ -410,6 +410,22 @@ static void test_a_pid_and_an_fpid_should_report_no_sliding_variable_nor_predict
     }
 }
 
+/* ecu_ctl_saturations: a controller not initialised is refused; an initialised one reports its count, 0
+ * after init (the app's Diagnostics take it from here) */
+static void test_the_saturation_count_should_be_read_from_an_initialised_controller_only(void **state)
+{
+    static ecu_params_t p;
+    static ecu_ctl_t c;
+    assg_sat_t n = 99;
+    (void)state;
+    memset(&c, 0, sizeof c);
+    assert_int_equal(ecu_ctl_saturations(&c, &n), ECU_ERR_STATE);
+    assert_int_equal(ecu_params_defaults(&p), ECU_OK);
+    assert_int_equal(ecu_ctl_init(&c, ECU_CTL_PID, &p), ECU_OK);
+    assert_int_equal(ecu_ctl_saturations(&c, &n), ECU_OK);
+    assert_int_equal(n, 0);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -435,6 +451,7 @@ int main(void)
         cmocka_unit_test(test_every_reset_but_power_on_should_be_latched_as_its_fault),
         cmocka_unit_test(test_a_reset_cause_the_hal_cannot_tell_should_be_latched_as_other_reset),
         cmocka_unit_test(test_a_pid_and_an_fpid_should_report_no_sliding_variable_nor_prediction),
+        cmocka_unit_test(test_the_saturation_count_should_be_read_from_an_initialised_controller_only),
         cmocka_unit_test(test_a_fallback_clock_with_can_should_latch_a_clock_fault),
         cmocka_unit_test(test_mode_and_fault_names_should_be_defined),
     };
