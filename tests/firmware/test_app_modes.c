@@ -424,6 +424,10 @@ static void test_the_saturation_count_should_be_read_from_an_initialised_control
     assert_int_equal(ecu_ctl_init(&c, ECU_CTL_PID, &p), ECU_OK);
     assert_int_equal(ecu_ctl_saturations(&c, &n), ECU_OK);
     assert_int_equal(n, 0);
+    n = 99;
+    assert_int_equal(ecu_ctl_init(&c, ECU_CTL_ASSG, &p), ECU_OK); /* the library's count (assg_ctrl_saturations) */
+    assert_int_equal(ecu_ctl_saturations(&c, &n), ECU_OK);
+    assert_int_equal(n, 0);
 }
 
 int main(void)
