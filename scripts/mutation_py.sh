@@ -33,13 +33,16 @@ git ls-files -z -co --exclude-standard | xargs -0 cp --parents -a -t "$SCRATCH" 
 cp -a build "$SCRATCH/" 2>/dev/null || true
 rm -rf "$SCRATCH/build/mutation"
 cd "$SCRATCH"
+# mutmut names a module by its path, leaving out only a leading src/: the package moves to src/
+# (tools/ a link to it), so that the mutants' names are assg_tools.*, the names the tests import
+mv tools src && ln -s src tools
 # everything but the package under mutation goes next to it in mutants/ (mutmut's also_copy):
 # the tests find the root as tests/python/../.. and run the programs of build/
-also=$(ls -A | grep -v -x -e tools -e build-mutmut | sed 's/.*/    &/')
+also=$(ls -A | grep -v -x -e src -e build-mutmut | sed 's/.*/    &/')
 cat > setup.cfg <<EOF
 [mutmut]
-source_paths = tools/
-only_mutate = tools/assg_tools/*
+source_paths = src/
+only_mutate = src/assg_tools/*
 pytest_add_cli_args_test_selection = tests/python/
 pytest_add_cli_args =
     -m
@@ -57,20 +60,20 @@ pytest_add_cli_args =
     tests/python/test_mutate_c.py
 also_copy =
 $also
-    tools/pyproject.toml
+    src/pyproject.toml
     setup.cfg
 EOF
 if [ -n "${MUTATION_PY_ONLY:-}" ]; then
     set -f  # the globs are mutmut's, not the shell's
     sed -i '/^only_mutate = /d' setup.cfg
-    { echo "only_mutate ="; for g in $MUTATION_PY_ONLY; do echo "    $g"; done; } >> setup.cfg
+    { echo "only_mutate ="; for g in $MUTATION_PY_ONLY; do echo "    src/${g#tools/}"; done; } >> setup.cfg
     set +f
 fi
-export PYTHONPATH=$SCRATCH/mutants/tools
+export PYTHONPATH=$SCRATCH/mutants/src
 # the directory must exist when Python starts: a sys.path entry that does not exist yet is cached as
 # having no finder, and assg_tools then comes from the venv's editable install (the unmutated
 # working tree): every mutant would survive
-mkdir -p "$SCRATCH/mutants/tools"
+mkdir -p "$SCRATCH/mutants/src"
 export EHA_OPENLOOP=$SCRATCH/mutants/build/gcc-float/eha_openloop
 nice -n 10 "$ROOT/.venv/bin/mutmut" run --max-children 1 "$@" 2>&1 | tee "$OUT/mutmut-run.log" | tail -n 40
 "$ROOT/.venv/bin/mutmut" results --all true > "$OUT/mutmut-results.txt" 2>&1 || \
