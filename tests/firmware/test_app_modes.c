@@ -331,6 +331,26 @@ static void test_every_reset_but_power_on_should_be_latched_as_its_fault(void **
     assert_int_equal(fw_mode(&app), ECU_MODE_INIT);
 }
 
+/* A HAL that cannot tell the reset cause: the start is not known to be a power-on, so it is latched
+ * as FAULT OTHER_RESET (and the cause reported as unknown) like any other reset, until the master
+ * resets it. */
+static void test_a_reset_cause_the_hal_cannot_tell_should_be_latched_as_other_reset(void **state)
+{
+    (void)state;
+    fw_mock_reset(&hal);
+    fw_m.cause = ECU_RESET_POWER_ON; /* what it would say: not read, since the call fails */
+    fw_m.cause_status = ECU_HAL_ERR;
+    assert_int_equal(ecu_app_init(&app, &hal), ECU_OK);
+    assert_int_equal(fw_mode(&app), ECU_MODE_FAULT);
+    assert_int_equal(fw_fault(&app), ECU_FAULT_OTHER_RESET);
+    assert_int_equal(fw_diag(&app).reset_cause, ECU_DIAG_RESET_UNKNOWN);
+    fw_run(&app, 20);
+    assert_int_equal(fw_mode(&app), ECU_MODE_FAULT); /* latched */
+    assert_int_equal(ecu_app_request(&app, ECU_REQ_RESET), ECU_OK);
+    fw_run(&app, 1);
+    assert_int_equal(fw_mode(&app), ECU_MODE_INIT);
+}
+
 /* Issue 27 item 4: a HAL with CAN on a fallback (internal-oscillator) clock starts in FAULT CLOCK. */
 static void test_a_fallback_clock_with_can_should_latch_a_clock_fault(void **state)
 {
@@ -364,6 +384,52 @@ static void test_mode_and_fault_names_should_be_defined(void **state)
     assert_string_equal(ecu_status_str(ECU_ERR_REJECTED), "rejected");
 }
 
+/* The internals a PID or an FPID reports (the ControlSliding and ControlPredictor frames): S 0, delta 0 and
+ * y_hat the measurement, whatever the record held before (the app keeps one record across controller
+ * switches, so a stale S of an SMC-PID would otherwise go out as the PID's). */
+static void test_a_pid_and_an_fpid_should_report_no_sliding_variable_nor_prediction(void **state)
+{
+    static ecu_params_t p;
+    static ecu_ctl_t c;
+    static const uint32_t kinds[] = { ECU_CTL_PID, ECU_CTL_FPID };
+    unsigned i;
+    (void)state;
+    assert_int_equal(ecu_params_defaults(&p), ECU_OK);
+    for (i = 0; i < sizeof kinds / sizeof kinds[0]; i++) {
+        ecu_ctl_info_t info;
+        assg_real_t u = fw_r(0.0);
+        assert_int_equal(ecu_ctl_init(&c, kinds[i], &p), ECU_OK);
+        info.s = fw_r(12.5);
+        info.delta = fw_r(3.0);
+        info.y_hat = fw_r(99.0);
+        assert_int_equal(ecu_ctl_step_info(&c, fw_r(260.0), fw_r(250.0), &u, &info), ECU_OK);
+        assert_true(fw_d(info.s) == 0.0);
+        assert_true(fw_d(info.delta) == 0.0);
+        assert_true(fw_d(info.y_hat) == 250.0);
+        assert_true(fw_d(u) > 0.0); /* it did step: 10 mm below the reference */
+    }
+}
+
+/* ecu_ctl_saturations: a controller not initialised is refused; an initialised one reports its count, 0
+ * after init (the app's Diagnostics take it from here) */
+static void test_the_saturation_count_should_be_read_from_an_initialised_controller_only(void **state)
+{
+    static ecu_params_t p;
+    static ecu_ctl_t c;
+    assg_sat_t n = 99;
+    (void)state;
+    memset(&c, 0, sizeof c);
+    assert_int_equal(ecu_ctl_saturations(&c, &n), ECU_ERR_STATE);
+    assert_int_equal(ecu_params_defaults(&p), ECU_OK);
+    assert_int_equal(ecu_ctl_init(&c, ECU_CTL_PID, &p), ECU_OK);
+    assert_int_equal(ecu_ctl_saturations(&c, &n), ECU_OK);
+    assert_int_equal(n, 0);
+    n = 99;
+    assert_int_equal(ecu_ctl_init(&c, ECU_CTL_ASSG, &p), ECU_OK); /* the library's count (assg_ctrl_saturations) */
+    assert_int_equal(ecu_ctl_saturations(&c, &n), ECU_OK);
+    assert_int_equal(n, 0);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -387,6 +453,9 @@ int main(void)
         cmocka_unit_test(test_tick_should_stop_the_motor_when_the_state_is_corrupt),
         cmocka_unit_test(test_save_after_disable_should_wait_until_the_command_is_zero_and_held),
         cmocka_unit_test(test_every_reset_but_power_on_should_be_latched_as_its_fault),
+        cmocka_unit_test(test_a_reset_cause_the_hal_cannot_tell_should_be_latched_as_other_reset),
+        cmocka_unit_test(test_a_pid_and_an_fpid_should_report_no_sliding_variable_nor_prediction),
+        cmocka_unit_test(test_the_saturation_count_should_be_read_from_an_initialised_controller_only),
         cmocka_unit_test(test_a_fallback_clock_with_can_should_latch_a_clock_fault),
         cmocka_unit_test(test_mode_and_fault_names_should_be_defined),
     };
