@@ -3,6 +3,8 @@
  */
 #include "ecu_ctl.h"
 
+#include "ecu_num.h"
+
 int ecu_ctl_check(void *work, uint32_t kind, const ecu_params_t *p)
 {
     return ecu_ctl_init((ecu_ctl_t *)work, kind, p); /* checks work == NULL */
@@ -118,6 +120,37 @@ int ecu_ctl_uses_derivatives(uint32_t kind)
     return (kind == ECU_CTL_PID_FF || kind == ECU_CTL_ASSG_FF || kind == ECU_CTL_ADRC) ? 1 : 0;
 }
 
+/* x saturated to [-m, m] (m >= 0, the bound the library's init accepted); a value that is not a
+ * number is left as it is, for the library to refuse */
+static assg_real_t bound(assg_real_t x, assg_real_t m)
+{
+    return assg_is_finite(x) ? assg_clamp(x, ecu_neg(m), m) : x;
+}
+
+/* r', r'' saturated to the bounds of the running controller's cfg (rd_max, rdd_max): the
+ * generator's derivatives exceed them only where the reference has no finite acceleration (a
+ * raw step, ref.a_max_mm_s2 = 0) or the limits are set above them; the library would refuse
+ * the step there (ASSG_ERR_RANGE) and the ECU fault (ecu_ctl.h) */
+static void bound_derivatives(const ecu_ctl_t *c, assg_real_t *rd, assg_real_t *rdd)
+{
+    switch (c->kind) {
+    case ECU_CTL_PID_FF:
+        *rd = bound(*rd, c->u.pid_ff.ff.rd_max);
+        *rdd = bound(*rdd, c->u.pid_ff.ff.rdd_max);
+        break;
+    case ECU_CTL_ASSG_FF:
+        *rd = bound(*rd, c->u.assg_ff.ff.rd_max);
+        *rdd = bound(*rdd, c->u.assg_ff.ff.rdd_max);
+        break;
+    case ECU_CTL_ADRC:
+        *rd = bound(*rd, c->u.adrc.rd_max);
+        *rdd = bound(*rdd, c->u.adrc.rdd_max);
+        break;
+    default:
+        break; /* the others do not read them */
+    }
+}
+
 int ecu_ctl_step(ecu_ctl_t *c, assg_real_t r, assg_real_t rd, assg_real_t rdd, assg_real_t y, assg_real_t *u)
 {
     return ecu_ctl_step_info(c, r, rd, rdd, y, u, NULL);
@@ -157,6 +190,7 @@ int ecu_ctl_step_info(ecu_ctl_t *c, assg_real_t r, assg_real_t rd, assg_real_t r
         *u = ASSG_R(0.0);
         return ECU_ERR_STATE;
     }
+    bound_derivatives(c, &rd, &rdd);
     if (info == NULL) {
         st = step_plain(c, r, rd, rdd, y, u);
         return (st == ASSG_OK) ? ECU_OK : ECU_CTL_LIB_ERR(st);
@@ -207,6 +241,7 @@ int ecu_ctl_step_info(ecu_ctl_t *c, assg_real_t r, assg_real_t rd, assg_real_t r
         info->kp = c->u.pid_ff.pid.kp;
         info->ki = c->u.pid_ff.pid.ki;
         info->kd = c->u.pid_ff.pid.kd;
+        info->delta = in.u_ff; /* the feedforward term k_v r' + k_a r'' [rpm] */
         break;
     }
     case ECU_CTL_ASSG_FF: {
@@ -223,10 +258,13 @@ int ecu_ctl_step_info(ecu_ctl_t *c, assg_real_t r, assg_real_t rd, assg_real_t r
     case ECU_CTL_ADRC: {
         assg_adrc_info_t in;
         st = assg_adrc_step(&c->u.adrc, r, rd, rdd, y, u, &in);
-        info->kp = ASSG_R(0.0); /* no PID gains; the observer's position estimate as the prediction */
+        /* the law's gains on the observer's errors, omega_c^2 / b0 and 2 omega_c / b0 (no integral:
+         * the disturbance estimate does its work) */
+        info->kp = c->u.adrc.kp_b;
         info->ki = ASSG_R(0.0);
-        info->kd = ASSG_R(0.0);
-        info->y_hat = in.z1;
+        info->kd = c->u.adrc.kd_b;
+        info->delta = in.w;  /* the estimated total disturbance as a command, z3 / b0 [rpm] */
+        info->y_hat = in.z1; /* the observer's position estimate */
         break;
     }
     default: {
@@ -235,6 +273,10 @@ int ecu_ctl_step_info(ecu_ctl_t *c, assg_real_t r, assg_real_t rd, assg_real_t r
         info->kp = c->u.smith.pid.kp;
         info->ki = c->u.smith.pid.ki;
         info->kd = c->u.smith.pid.kd;
+        {
+            assg_sat_t sat = 0; /* d <= ASSG_SMITHPID_DELAY_MAX: exact */
+            info->delta = assg_from_int((int32_t)c->u.smith.d, &sat); /* the prediction horizon: the delay [periods] */
+        }
         info->y_hat = in.y_p; /* the predicted output the PID saw */
         break;
     }

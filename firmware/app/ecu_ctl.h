@@ -1,7 +1,7 @@
 /**
  * \file ecu_ctl.h
- * \brief The selected controller: one of lib/assg's PID, FPID, SMCPID or
- *        ASSG in one caller-owned union, configured from the parameter set.
+ * \brief The selected controller: one of lib/assg's PID, FPID, SMCPID, ASSG, PID_FF,
+ *        ASSG_FF, ADRC or SMITHPID in one caller-owned union, configured from the parameter set.
  *
  * The configurations come from the pages through ecu_ctl_cfg.h, the mapping
  * the SIL uses too (host_sim/sil/ctl_params.c), at the period task.period_us.
@@ -35,12 +35,18 @@ typedef struct ecu_ctl {
     } u;
 } ecu_ctl_t;
 
-/** \brief Controller internals of one step, for telemetry (docs/can.md). */
+/** \brief Controller internals of one step, for telemetry (docs/can.md: ControlGains, ControlSliding,
+ *         ControlPredictor). */
 typedef struct {
-    assg_real_t kp, ki, kd;    /*!< gains used in the step (ASSG: the adapted gains) */
-    assg_real_t s;             /*!< sliding variable S (SMCPID, ASSG; 0 for PID and FPID) */
-    assg_real_t delta;         /*!< grey-predictor step [samples] (ASSG; 0 otherwise) */
-    assg_real_t y_hat;         /*!< predicted position [mm] (ASSG; the measurement otherwise) */
+    assg_real_t kp, ki, kd;    /*!< gains used in the step (ASSG, ASSG_FF: the adapted gains; ADRC: its
+                                    law's omega_c^2 / b0 and 2 omega_c / b0 on the observer's errors, ki 0) */
+    assg_real_t s;             /*!< sliding variable S (SMCPID, ASSG, ASSG_FF; 0 for the others) */
+    assg_real_t delta;         /*!< ASSG, ASSG_FF: grey-predictor step [samples]; PID_FF: the feedforward
+                                    k_v r' + k_a r'' [rpm]; ADRC: the estimated total disturbance as a
+                                    command, z3 / b0 [rpm]; SMITHPID: the loop delay d [periods]; 0 otherwise */
+    assg_real_t y_hat;         /*!< predicted position [mm]: ASSG, ASSG_FF: the grey prediction; ADRC: the
+                                    observer's z1; SMITHPID: the predicted output y_p the PID sees; the
+                                    measurement otherwise */
 } ecu_ctl_info_t;
 
 /**
@@ -57,7 +63,12 @@ int ecu_ctl_reset(ecu_ctl_t *c);
 /**
  * \brief One step of the controller: reference r, its derivatives r' [mm/s] and r'' [mm/s^2] (from
  *        the reference generator, ecu_ref_derivatives; only the feedforward kinds and ADRC read
- *        them), measurement y [mm] -> command u [rpm].
+ *        them), measurement y [mm] -> command u [rpm].  r' and r'' are first saturated to the
+ *        controller's bounds (ff.rd_max_mm_s, ff.rdd_max_mm_s2; adrc.rd_max_mm_s, adrc.rdd_max_mm_s2):
+ *        the generator exceeds them only where the reference has no finite acceleration (a raw
+ *        step, ref.a_max_mm_s2 = 0) or its limits are set above them, and a step the library
+ *        refused there would fault the ECU.  Values that are not numbers still go to the library,
+ *        which refuses them.
  * \return ECU_OK; ECU_ERR_NULL, ECU_ERR_STATE (not ready); or the library's negative status,
  *         offset by -100 (ECU_CTL_LIB_ERR(st)), with *u the library's safe output.
  */

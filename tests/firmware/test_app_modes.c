@@ -216,7 +216,7 @@ static void test_ecu_app_request_should_check_its_arguments(void **state)
     assert_int_equal(ecu_app_set_reference(&app, 99u, NULL), ECU_ERR_ARG);
     assert_int_equal(ecu_app_set_reference(&app, ECU_REF_STEP, &(assg_real_t){ fw_r(2000.0) }), ECU_ERR_RANGE);
     assert_int_equal(ecu_app_stream_setpoint(&app, fw_r(-900.0)), ECU_ERR_RANGE);
-    assert_int_equal(ecu_app_select_controller(&app, 7u), ECU_ERR_ARG);
+    assert_int_equal(ecu_app_select_controller(&app, (uint32_t)ECU_CTL_COUNT), ECU_ERR_ARG);
     assert_int_equal(ecu_app_get_status(&app, NULL), ECU_ERR_NULL);
     assert_int_equal(ecu_app_get_diag(NULL, NULL), ECU_ERR_NULL);
     assert_int_equal(ecu_app_period_us(&app, NULL), ECU_ERR_NULL);

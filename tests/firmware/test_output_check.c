@@ -22,12 +22,17 @@ static ecu_hal_t hal;
 static int inject;            /* 1: the next steps return inject_u with status OK */
 static assg_real_t inject_u;
 
-int __real_ecu_ctl_step_info(ecu_ctl_t *c, assg_real_t r, assg_real_t y, assg_real_t *u, ecu_ctl_info_t *info);
-int __wrap_ecu_ctl_step_info(ecu_ctl_t *c, assg_real_t r, assg_real_t y, assg_real_t *u, ecu_ctl_info_t *info);
+/* the signature of ecu_ctl.h (a wrapper with another one reads the wrong arguments: the fixed build,
+ * whose numbers go in integer registers, crashed when the step gained r' and r'') */
+int __real_ecu_ctl_step_info(ecu_ctl_t *c, assg_real_t r, assg_real_t rd, assg_real_t rdd, assg_real_t y,
+                             assg_real_t *u, ecu_ctl_info_t *info);
+int __wrap_ecu_ctl_step_info(ecu_ctl_t *c, assg_real_t r, assg_real_t rd, assg_real_t rdd, assg_real_t y,
+                             assg_real_t *u, ecu_ctl_info_t *info);
 
-int __wrap_ecu_ctl_step_info(ecu_ctl_t *c, assg_real_t r, assg_real_t y, assg_real_t *u, ecu_ctl_info_t *info)
+int __wrap_ecu_ctl_step_info(ecu_ctl_t *c, assg_real_t r, assg_real_t rd, assg_real_t rdd, assg_real_t y,
+                             assg_real_t *u, ecu_ctl_info_t *info)
 {
-    const int st = __real_ecu_ctl_step_info(c, r, y, u, info);
+    const int st = __real_ecu_ctl_step_info(c, r, rd, rdd, y, u, info);
     if (inject && st == ECU_OK) {
         *u = inject_u;
     }

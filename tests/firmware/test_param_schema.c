@@ -35,6 +35,8 @@ typedef struct {
 #define ROW(id, name, page, ptype, member, type, lo, hi, def) { name, T_##type, lo, hi },
 static const schema_row_t rows[] = {
     CTL_SCHEMA_FW_PID(ROW) CTL_SCHEMA_FW_FPID(ROW) CTL_SCHEMA_FW_SMCPID(ROW) CTL_SCHEMA_FW_ASSG(ROW)
+    CTL_SCHEMA_FW2_ASSG(ROW) CTL_SCHEMA_FW_PID_FF(ROW) CTL_SCHEMA_FW_ASSG_FF(ROW) CTL_SCHEMA_FW2_ASSG_FF(ROW)
+    CTL_SCHEMA_FW_ADRC(ROW) CTL_SCHEMA_FW_SMITHPID(ROW)
 };
 #undef ROW
 
@@ -77,8 +79,9 @@ static void test_each_schema_parameter_should_have_its_descriptor_with_the_schem
 
 static void test_the_output_checks_command_limit_should_be_the_schemas_u_max_range(void **state)
 {
-    static const char *const names[] = { "pid.loop.u_max_rpm", "fpid.loop.u_max_rpm", "smcpid.loop.u_max_rpm",
-                                         "assg.loop.u_max_rpm" };
+    static const char *const names[] = { "pid.loop.u_max_rpm",    "fpid.loop.u_max_rpm",    "smcpid.loop.u_max_rpm",
+                                         "assg.loop.u_max_rpm",   "pid_ff.loop.u_max_rpm",  "assg_ff.loop.u_max_rpm",
+                                         "adrc.loop.u_max_rpm",   "smithpid.loop.u_max_rpm" };
     size_t i;
     (void)state;
     for (i = 0; i < sizeof names / sizeof names[0]; i++) {
@@ -263,9 +266,87 @@ static void test_the_assg_page_should_set_the_schemas_cfg_fields(void **state)
     q = base;
     assert_int_equal(MAP(&PG, &a), ECU_OK);
     CTL_SCHEMA_FW_ASSG(BUMP)
+    CTL_SCHEMA_FW2_ASSG(BUMP) /* adapt.law, adapt.sigma_*: ids after all others' (fw_block 2) */
 #undef PG
 #undef MAP
     assert_int_equal(n + 1u, fs.nf); /* and sgp.pred_weight, which has no firmware id (the SIL's test) */
+}
+
+/* the four controllers beyond the paper (issue 20): the same check, page by page */
+static void test_the_pid_ff_page_should_set_the_schemas_cfg_fields(void **state)
+{
+    CFG_FIELDS(PID_FF);
+    assg_pid_ff_cfg_t a, b;
+    double v;
+    size_t n = 0u;
+    (void)state;
+    assert_int_equal(ecu_params_defaults(&base), ECU_OK);
+#define PG q.pid_ff
+#define MAP(pg, c) ecu_ctl_pid_ff_cfg((pg), 1000u, (c))
+    q = base;
+    assert_int_equal(MAP(&PG, &a), ECU_OK);
+    CTL_SCHEMA_FW_PID_FF(BUMP)
+    CTL_SCHEMA_FW2_PID_FF(BUMP)
+#undef PG
+#undef MAP
+    assert_int_equal(n, fs.nf);
+}
+
+static void test_the_assg_ff_page_should_set_the_schemas_cfg_fields(void **state)
+{
+    CFG_FIELDS(ASSG_FF);
+    assg_ff_cfg_t a, b;
+    double v;
+    size_t n = 0u;
+    (void)state;
+    assert_int_equal(ecu_params_defaults(&base), ECU_OK);
+#define PG q.assg_ff
+#define MAP(pg, c) ecu_ctl_assg_ff_cfg((pg), 1000u, (c))
+    q = base;
+    assert_int_equal(MAP(&PG, &a), ECU_OK);
+    CTL_SCHEMA_FW_ASSG_FF(BUMP)
+    CTL_SCHEMA_FW2_ASSG_FF(BUMP)
+#undef PG
+#undef MAP
+    assert_int_equal(n + 1u, fs.nf); /* and sgp.pred_weight, which has no firmware id */
+}
+
+static void test_the_adrc_page_should_set_the_schemas_cfg_fields(void **state)
+{
+    CFG_FIELDS(ADRC);
+    assg_adrc_cfg_t a, b;
+    double v;
+    size_t n = 0u;
+    (void)state;
+    assert_int_equal(ecu_params_defaults(&base), ECU_OK);
+#define PG q.adrc
+#define MAP(pg, c) ecu_ctl_adrc_cfg((pg), 1000u, (c))
+    q = base;
+    assert_int_equal(MAP(&PG, &a), ECU_OK);
+    CTL_SCHEMA_FW_ADRC(BUMP)
+    CTL_SCHEMA_FW2_ADRC(BUMP)
+#undef PG
+#undef MAP
+    assert_int_equal(n, fs.nf);
+}
+
+static void test_the_smithpid_page_should_set_the_schemas_cfg_fields(void **state)
+{
+    CFG_FIELDS(SMITHPID);
+    assg_smithpid_cfg_t a, b;
+    double v;
+    size_t n = 0u;
+    (void)state;
+    assert_int_equal(ecu_params_defaults(&base), ECU_OK);
+#define PG q.smithpid
+#define MAP(pg, c) ecu_ctl_smithpid_cfg((pg), 1000u, (c))
+    q = base;
+    assert_int_equal(MAP(&PG, &a), ECU_OK);
+    CTL_SCHEMA_FW_SMITHPID(BUMP)
+    CTL_SCHEMA_FW2_SMITHPID(BUMP)
+#undef PG
+#undef MAP
+    assert_int_equal(n, fs.nf);
 }
 
 /* ---- the SIL's reader maps through the same fields ----------------------------------- */
@@ -392,6 +473,10 @@ int main(void)
         cmocka_unit_test(test_the_fpid_page_should_set_the_schemas_cfg_fields),
         cmocka_unit_test(test_the_smcpid_page_should_set_the_schemas_cfg_fields),
         cmocka_unit_test(test_the_assg_page_should_set_the_schemas_cfg_fields),
+        cmocka_unit_test(test_the_pid_ff_page_should_set_the_schemas_cfg_fields),
+        cmocka_unit_test(test_the_assg_ff_page_should_set_the_schemas_cfg_fields),
+        cmocka_unit_test(test_the_adrc_page_should_set_the_schemas_cfg_fields),
+        cmocka_unit_test(test_the_smithpid_page_should_set_the_schemas_cfg_fields),
         cmocka_unit_test(test_the_sils_reader_should_set_the_schemas_cfg_fields),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

@@ -81,7 +81,7 @@ static void test_a_write_out_of_range_should_be_rejected_and_leave_the_old_value
     before = pset;
     v.r = ASSG_R(-1.0);
     assert_int_equal(ecu_params_write(&pset, &shadow, &scratch, id_of("pid.pid.kp"), v), ECU_ERR_RANGE);
-    v.u = 7u;
+    v.u = (uint32_t)ECU_CTL_COUNT; /* one past the last kind (smithpid, 7) */
     assert_int_equal(ecu_params_write(&pset, &shadow, &scratch, id_of("task.controller"), v), ECU_ERR_RANGE);
     v.u = 3u; /* gm1_n below the paper's n >= 4 */
     assert_int_equal(ecu_params_write(&pset, &shadow, &scratch, id_of("assg.sgp.gm1_n"), v), ECU_ERR_RANGE);
