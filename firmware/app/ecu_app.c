@@ -654,6 +654,8 @@ static void run_step(ecu_app_t *a)
                             a->inbox.ref_has_level ? &a->inbox.ref_level : NULL, &a->inbox.stream);
         a->inbox.ref_pending = 0u;
     }
+    /* the stream's differentiator only for a controller that reads r', r'' (it costs its update every tick) */
+    (void)ecu_ref_use_derivatives(&a->ref, ecu_ctl_uses_derivatives(a->ctl.kind));
     (void)ecu_ref_step(&a->ref, &a->inbox.stream, &a->r);
     if (ecu_ctl_uses_derivatives(a->ctl.kind)) {
         (void)ecu_ref_derivatives(&a->ref, &rd, &rdd); /* initialised by ecu_ref_start: cannot fail */

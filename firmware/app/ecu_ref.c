@@ -177,7 +177,26 @@ int ecu_ref_init(ecu_ref_t *g, uint32_t period_us, assg_real_t r0)
         g->td_h = assg_c_from_real(ecu_real_scale(ASSG_R(ECU_REF_TD_OMEGA), period_us, 1000000u), &limit);
     }
     td_start(g);
+    g->td_on = 1u;
     g->ready = ECU_REF_MAGIC_READY;
+    return ECU_OK;
+}
+
+int ecu_ref_use_derivatives(ecu_ref_t *g, int on)
+{
+    if (g == NULL) {
+        return ECU_ERR_NULL;
+    }
+    if (g->ready != ECU_REF_MAGIC_READY) {
+        return ECU_ERR_STATE;
+    }
+    if (on != 0 && on != 1) {
+        return ECU_ERR_ARG;
+    }
+    if (on == 1 && g->td_on == 0u) {
+        td_start(g); /* from the present output and its velocity */
+    }
+    g->td_on = (uint8_t)on;
     return ECU_OK;
 }
 
@@ -602,7 +621,7 @@ int ecu_ref_step(ecu_ref_t *g, const ecu_ref_stream_t *stream, assg_real_t *r)
         if (clamped) {
             note_limited(g, s_shape); /* the window changed the shape */
         }
-        if (g->mode == ECU_REF_STREAM) {
+        if (g->mode == ECU_REF_STREAM && g->td_on) {
             td_step(g);
         }
         *r = s;
@@ -617,7 +636,7 @@ int ecu_ref_step(ecu_ref_t *g, const ecu_ref_stream_t *stream, assg_real_t *r)
     g->limited = 1u;
     envelope_tighten(g);
     note_limited(g, s_shape);
-    if (g->mode == ECU_REF_STREAM) {
+    if (g->mode == ECU_REF_STREAM && g->td_on) {
         td_step(g);
     }
     *r = g->r;
@@ -644,6 +663,9 @@ int ecu_ref_derivatives(const ecu_ref_t *g, assg_real_t *rd, assg_real_t *rdd)
     *rd = ASSG_R(0.0);
     *rdd = ASSG_R(0.0);
     if (g->mode == ECU_REF_STREAM) {
+        if (!g->td_on) {
+            return ECU_ERR_STATE; /* not computed: ecu_ref_use_derivatives */
+        }
         *rd = g->td_rd; /* the tracking differentiator of the set-points' staircase */
         *rdd = g->td_rdd;
     } else if (g->limited || !is_trajectory(g->mode) || g->n == 0u) {

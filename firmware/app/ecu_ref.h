@@ -127,6 +127,7 @@ typedef struct {
     assg_real_t td_r;          /*!< the output it saw last [mm] */
     assg_real_t td_rd, td_rdd; /*!< its estimates of r' [mm/s] and r'' [mm/s^2] */
     assg_coef_t td_h;          /*!< omega dt */
+    uint8_t td_on;             /*!< 1: the stream's differentiator runs (ecu_ref_use_derivatives; 1 after init) */
     int64_t rem;               /*!< remainder of v dt (fixed build: exact integration) */
     assg_real_t a_half;        /*!< a_max dt / 2 */
     int32_t a2;                /*!< 2 a_max in whole mm/s^2, rounded down (0: off) */
@@ -201,9 +202,21 @@ int ecu_ref_step(ecu_ref_t *g, const ecu_ref_stream_t *stream, assg_real_t *r);
  *      z += h ((r - x) - 2 z);  x += h z.
  *    It starts at the output with its velocity (no bump) when the stream starts.
  * Range: r'' saturates at the format's range (32768 mm/s^2 in the fixed build).
- * \return ECU_OK, ECU_ERR_NULL, ECU_ERR_STATE (not initialised)
+ * \return ECU_OK, ECU_ERR_NULL, ECU_ERR_STATE (not initialised; a STREAM while its differentiator
+ *         is off, ecu_ref_use_derivatives: 0 and 0)
  */
 int ecu_ref_derivatives(const ecu_ref_t *g, assg_real_t *rd, assg_real_t *rdd);
+
+/**
+ * \brief Whether the stream's tracking differentiator runs (\p on = 1, the state after
+ *        ecu_ref_init) or not (0): it costs its update in every tick of a STREAM, which a controller
+ *        that does not read r', r'' need not pay (the application turns it on for the kinds of
+ *        ecu_ctl_uses_derivatives).  Turned on, it starts again at the present output with its
+ *        velocity (no bump), as at the start of a stream.  While it is off, ecu_ref_derivatives of a
+ *        STREAM gives 0, 0 and ECU_ERR_STATE; the other shapes' derivatives need no state.
+ * \return ECU_OK, ECU_ERR_NULL, ECU_ERR_STATE (not initialised), ECU_ERR_ARG (\p on not 0 or 1)
+ */
+int ecu_ref_use_derivatives(ecu_ref_t *g, int on);
 
 /** \brief The unlimited shape value at tick n of the running shape (for tests and telemetry). */
 int ecu_ref_shape_at(const ecu_ref_t *g, uint32_t n, assg_real_t *s);

@@ -384,6 +384,78 @@ static void test_stream_derivative_should_start_without_a_bump(void **state)
     assert_true(fabs(fw_d(d1) - v) < 10.0); /* the output brakes at a_max: 2 mm/s a tick */
 }
 
+static double sp_ramp_from_100(unsigned k)
+{
+    return 100.0 + 0.1 * (double)k; /* 100 mm/s */
+}
+
+/* Switched off (a controller that does not read r', r''), the stream's differentiator costs no
+ * update: the output is the same bit for bit, its state does not move and its derivatives are
+ * refused; switched on mid-stream it starts at the output's velocity (no bump) and is then the
+ * documented filter again (no error on the ramp). */
+static void test_stream_differentiator_switched_off_should_not_run_and_restart_without_a_bump(void **state)
+{
+    static double r_on[2000];
+    ecu_ref_stream_t in;
+    assg_real_t x, d1, d2;
+    assg_acc_t z_before;
+    unsigned k;
+    (void)state;
+    start_stream(&in, 100.0);
+    stream(&in, 2000u, 1u, sp_ramp_from_100);
+    memcpy(r_on, r_buf, sizeof r_on);
+    start_stream(&in, 100.0);
+    assert_int_equal(ecu_ref_use_derivatives(&g, 0), ECU_OK);
+    z_before = g.td_z;
+    for (k = 0; k < 1000u; k++) {
+        in.setpoint_mm = fw_r(sp_ramp_from_100(k));
+        in.seq++;
+        assert_int_equal(ecu_ref_step(&g, &in, &x), ECU_OK);
+        assert_true(fw_d(x) == r_on[k]);
+        assert_int_equal(ecu_ref_derivatives(&g, &d1, &d2), ECU_ERR_STATE);
+        assert_true(d1 == ASSG_R(0.0) && d2 == ASSG_R(0.0));
+    }
+    assert_true(g.td_z == z_before); /* not updated once */
+    assert_int_equal(ecu_ref_use_derivatives(&g, 1), ECU_OK);
+    assert_int_equal(ecu_ref_derivatives(&g, &d1, &d2), ECU_OK);
+    assert_near(fw_d(d1), 100.0, 0.01); /* the output's velocity at once */
+    for (k = 1000u; k < 2000u; k++) {
+        in.setpoint_mm = fw_r(sp_ramp_from_100(k));
+        in.seq++;
+        assert_int_equal(ecu_ref_step(&g, &in, &x), ECU_OK);
+        assert_true(fw_d(x) == r_on[k]);
+        assert_int_equal(ecu_ref_derivatives(&g, &d1, &d2), ECU_OK);
+        assert_near(fw_d(d1), 100.0, 0.01);
+        /* float: r near 200 mm is rounded to 1.5e-5 mm, which omega^2 q shows (measured 0.54 mm/s^2);
+         * a restart from rest would give omega 100 mm/s = 12500 mm/s^2 */
+        assert_near(fw_d(d2), 0.0, 1.0);
+    }
+    assert_int_equal(ecu_ref_use_derivatives(NULL, 1), ECU_ERR_NULL);
+    assert_int_equal(ecu_ref_use_derivatives(&g, 2), ECU_ERR_ARG);
+}
+
+/* the application runs the stream's differentiator exactly for the kinds that read it */
+static void test_the_app_should_run_the_stream_differentiator_only_for_controllers_that_read_it(void **state)
+{
+    static ecu_app_t app;
+    static ecu_hal_t hal;
+    uint32_t k;
+    (void)state;
+    for (k = 0; k < ECU_CTL_COUNT; k++) {
+        fw_start(&app, &hal);
+        assert_int_equal(ecu_app_select_controller(&app, k), ECU_OK);
+        fw_run_until(&app, ECU_MODE_IDLE, 10);
+        assert_int_equal(ecu_app_set_reference(&app, ECU_REF_STREAM, NULL), ECU_OK);
+        assert_int_equal(ecu_app_request(&app, ECU_REQ_ENABLE), ECU_OK);
+        fw_run(&app, 5);
+        assert_int_equal(fw_mode(&app), ECU_MODE_RUN);
+        assert_int_equal(app.ref.mode, ECU_REF_STREAM);
+        assert_int_equal(app.ref.td_on, (uint8_t)ecu_ctl_uses_derivatives(k));
+        assert_int_equal(ecu_ctl_uses_derivatives(k),
+                         (k == ECU_CTL_PID_FF || k == ECU_CTL_ASSG_FF || k == ECU_CTL_ADRC) ? 1 : 0);
+    }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -396,6 +468,8 @@ int main(void)
         cmocka_unit_test(test_stream_derivative_should_have_no_error_on_a_ramp),
         cmocka_unit_test(test_stream_derivative_should_attenuate_set_point_noise),
         cmocka_unit_test(test_stream_derivative_should_start_without_a_bump),
+        cmocka_unit_test(test_stream_differentiator_switched_off_should_not_run_and_restart_without_a_bump),
+        cmocka_unit_test(test_the_app_should_run_the_stream_differentiator_only_for_controllers_that_read_it),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
