@@ -85,7 +85,10 @@ def test_ctl_timeout_exit_3_without_ecu(capsys):
 def test_ctl_param_list_needs_no_bus(capsys):
     assert ctl.main(["--dbc", str(DBC), "param", "list"]) == 0
     out = capsys.readouterr().out.splitlines()
-    assert len(out) == 118 and out[73].split() == ["73", "assg.pid.kp"]
+    # the 118 ids of the paper's four controllers keep their numbers (the protocol); issue 20's controllers
+    # and ASSG's adaptive-law keys follow them (207 in all, as `assg_ecu --list`)
+    assert len(out) == 207 and out[73].split() == ["73", "assg.pid.kp"]
+    assert out[117].split() == ["117", "can.diag_ms"] and out[206].split() == ["206", "smithpid.smith.delay_periods"]
 
 
 def test_ctl_modes(fake, capsys):

@@ -705,7 +705,8 @@ static int run_ticks(const lnx_opts_t *o, lnx_board_t *board, ecu_app_t *app, co
     return rc;
 }
 
-/* --metrics: the run as one JSON object on stdout */
+/* --metrics: the run as one JSON object on stdout; "controller" is the one in effect at the end (a
+ * master may have selected another than --controller's) */
 static void print_metrics(const lnx_opts_t *o, lnx_board_t *board, const ecu_app_t *app, const ecu_scn_t *scn)
 {
     ecu_sim_metrics_t m;
@@ -726,7 +727,7 @@ static void print_metrics(const lnx_opts_t *o, lnx_board_t *board, const ecu_app
            "\"mode\": \"%s\", \"fault\": \"%s\", \"ticks\": %u, \"overruns\": %u, \"late_starts\": %u, "
            "\"exec_us_max\": %u, \"ctl_errors\": %u, \"saturations\": %u, \"wdg_withheld\": %u, "
            "\"nv_pages_loaded\": %u, \"accel\": %g%s}\n",
-           scn->name, kind_name((uint32_t)o->kind), ASSG_FIXED ? "fixed" : "float", m.rmse_m, m.are_pct,
+           scn->name, kind_name(s.controller), ASSG_FIXED ? "fixed" : "float", m.rmse_m, m.are_pct,
            m.max_abs_err_m, m.energy_j, m.steps, ecu_mode_str(s.mode), ecu_fault_str(s.fault), (unsigned)d.ticks,
            (unsigned)d.overruns, (unsigned)d.late_starts, (unsigned)d.exec_us_max, (unsigned)d.ctl_errors,
            (unsigned)d.ctl_saturations, (unsigned)d.wdg_withheld, (unsigned)d.nv_load.loaded, o->accel, can_json);

@@ -207,7 +207,7 @@ def render(db: Database, global_comment: str = "") -> str:
     w("")
     w("* **Command** with Request None is the keep-alive. In RUN, if no valid master frame arrives "
       "within `can.master_timeout_ms` (default 500 ms) the ECU goes to FAULT with fault code "
-      "MasterTimeout (9). Controller 15 (Keep) leaves the controller, 0..3 select one.")
+      "MasterTimeout (9). Controller 15 (Keep) leaves the controller, 0..7 select one.")
     w("* Request validity by mode: Enable in IDLE (in RUN a no-op), Disable in RUN and IDLE, Reset "
       "only in FAULT, Save not in RUN; otherwise the frame is counted as RejectedState. An accepted "
       "Save runs once the motor command has been 0 for 100 ms (at rest: at the next tick; after a "

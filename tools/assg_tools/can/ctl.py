@@ -3,7 +3,7 @@
   assg-ctl status                       latest Status (mode, controller, reference, fault)
   assg-ctl enable [--hold S]            IDLE -> RUN (--hold: keep it alive S s, 0 = until Ctrl-C, then disable)
   assg-ctl disable | reset | save
-  assg-ctl select ASSG                  PID, FPID, SMCPID, ASSG
+  assg-ctl select ASSG                  PID, FPID, SMCPID, ASSG, PID_FF, ASSG_FF, ADRC, SMITHPID
   assg-ctl ref sine | ref step --level 300
   assg-ctl setpoint 250                 one streamed set-point (Stream shape)
   assg-ctl param get NAME... | param set NAME VALUE | param list [--values]
@@ -59,7 +59,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub.add_parser("reset", help="FAULT -> INIT")
     sub.add_parser("save", help="save the parameters to the ECU's store (not in RUN)")
     s = sub.add_parser("select", help="select the controller")
-    s.add_argument("controller", help="PID, FPID, SMCPID or ASSG")
+    s.add_argument("controller", help="PID, FPID, SMCPID, ASSG, PID_FF, ASSG_FF, ADRC or SMITHPID")
     r = sub.add_parser("ref", help="start a reference shape")
     r.add_argument("shape", help="hold, step, ramp, sine, trapezoid, stream")
     r.add_argument("--level", type=float, help="target in mm (hold, step, ramp)")

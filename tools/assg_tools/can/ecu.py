@@ -68,7 +68,7 @@ REF_MARGIN_MM = 5.0
 #: the share of ref.v_max_mm_s and ref.a_max_mm_s2 a sinusoid may need (ecu_params.h ECU_REF_SHARE_PCT)
 REF_SHARE = 0.9
 #: task.controller values -> the prefix of that controller's parameters
-CONTROLLER_PREFIX = ("pid", "fpid", "smcpid", "assg")
+CONTROLLER_PREFIX = ("pid", "fpid", "smcpid", "assg", "pid_ff", "assg_ff", "adrc", "smithpid")
 
 
 # ---------------------------------------------------------------- exceptions
@@ -479,12 +479,12 @@ class Ecu:
         self.command("Save")
 
     def select(self, controller: str | int, wait: bool = True, timeout: float | None = None) -> Status | None:
-        """Select the controller (PID, FPID, SMCPID, ASSG or 0..3); waits for
+        """Select the controller (PID, FPID, SMCPID, ASSG, PID_FF, ASSG_FF, ADRC, SMITHPID or 0..7); waits for
         Status.Controller to show it."""
         timeout = self.timeout if timeout is None else timeout
         ctl = _dbc.choice_value(self.db, "Command", "Controller", controller, "controller")
         if ctl == 15:
-            raise ValueError("select needs a controller: PID, FPID, SMCPID or ASSG")
+            raise ValueError("select needs a controller: PID, FPID, SMCPID, ASSG, PID_FF, ASSG_FF, ADRC or SMITHPID")
         name = _dbc.choice_name(self.db, "Command", "Controller", ctl)
         self.command("None", ctl)
         if not wait:

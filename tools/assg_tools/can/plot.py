@@ -279,7 +279,9 @@ def make_plots(run: Run, outdir: Path, prefix: str, skip: float = 0.0,
             ax.text(0.5, 0.5, "no data", transform=ax.transAxes, ha="center", va="center")
         ax.set_ylabel(f"{key} [{unit}]")
         ax.grid(True, alpha=0.3)
-    axs[0].set_title("Controller gains and grey-predictor step")
+    # ControlPredictor.Delta: the grey-predictor step (ASSG, ASSG_FF), the feedforward or the
+    # disturbance estimate in rpm (PID_FF, ADRC), the delay in periods (SMITHPID): the DBC's comment
+    axs[0].set_title("Controller gains and Delta (grey-predictor step; PID_FF, ADRC: rpm; SMITHPID: delay)")
     axs[-1].set_xlabel("time [s]")
     save(fig, "gains")
 
