@@ -310,6 +310,7 @@ $(foreach v,$(FW_TVARIANTS),$(FW_TEST)/$(v)/test_params_sil $(FW_TEST)/$(v)/test
   $(FW_TEXTRA_test_params_sil) host_sim/sil/ctl_params.h
 # the output check's test replaces the controller's command (tests/firmware/test_output_check.c)
 FW_TLIBS_test_output_check := -Wl,--wrap=ecu_ctl_step_info
+FW_TLIBS_test_ctl_kinds := -Wl,--wrap=ecu_ctl_step_info
 FW_TEXTRA_test_sim_replay := firmware/port/common/ecu_scn.c firmware/port/common/ecu_sim.c \
                              firmware/port/common/ecu_replay.c $(FW_GEN)/ecu_scn_builtin.c
 FW_TSIM_test_sim_replay   := 1
