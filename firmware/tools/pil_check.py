@@ -166,6 +166,8 @@ def main():
            "loop around an empty step function: the instructions inside the step function in steady state, as "
            "`make bench` counts them with callgrind on x86-64.  `app tick` is the whole control task "
            "(ecu_app_tick with ASSG: HAL calls, monitors, reference, controller, bumpless output).  "
+           "pid_ff, assg_ff and adrc also get r' and r'' (the record's reference differenced: inside their "
+           "bounds); smithpid runs at a delay of 10 control periods (its step costs O(d); at 0 it is the PID).  "
            "Instructions, not cycles; the figures repeat exactly from run to run.", "",
            "| controller | Cortex-M4F fixed | Cortex-M4F float | Cortex-M0+ fixed |", "|---|---:|---:|---:|"]
     labels = {"app_tick_assg": "app tick (ASSG)", "assg.sgp": "  of ASSG: smart grey predictor",
@@ -174,7 +176,10 @@ def main():
               "assg.fuzzy_eval": "  one fuzzy evaluation (APS) with one input scaling"}
     parts = ["assg.sgp", "assg.aspid", "assg.gm11_fit_predict", "assg.gm11_push_fit", "assg.gm11_push",
              "assg.fuzzy_eval", "app_tick_assg"]
-    for c in ctls + parts:
+    labels.update({"pid_ff": "pid_ff", "assg_ff": "assg_ff", "adrc": "adrc",
+                   "smithpid_d10": "smithpid (delay 10 periods)"})
+    new = ["pid_ff", "assg_ff", "adrc", "smithpid_d10"]  # issue 20's controllers (pil_bench.c)
+    for c in ctls + new + parts:
         vals = [rows.get((core, build, c)) for core, build in
                 (("cortex-m4", "fixed"), ("cortex-m4", "float"), ("cortex-m0plus", "fixed"))]
         if all(v is None for v in vals):

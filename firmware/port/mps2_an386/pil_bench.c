@@ -42,6 +42,7 @@ static ecu_replay_t rp;
 static ecu_app_t app;
 static ecu_hal_t hal;
 static assg_real_t tab_r[2u * BENCH_N], tab_y[2u * BENCH_N];
+static assg_real_t tab_rd[2u * BENCH_N], tab_rdd[2u * BENCH_N]; /* differences of tab_r, for the feedforward kinds */
 
 static void timer_start(void)
 {
@@ -80,6 +81,36 @@ static int step_smcpid(ecu_ctl_t *c, assg_real_t r, assg_real_t y, assg_real_t *
 static int step_assg(ecu_ctl_t *c, assg_real_t r, assg_real_t y, assg_real_t *u)
 {
     return assg_ctrl_step(&c->u.assg, r, y, u, 0);
+}
+/* the kinds that also read r', r'' (issue 20) */
+typedef int (*step3_fn)(ecu_ctl_t *c, assg_real_t r, assg_real_t rd, assg_real_t rdd, assg_real_t y, assg_real_t *u);
+
+static int step_pid_ff(ecu_ctl_t *c, assg_real_t r, assg_real_t rd, assg_real_t rdd, assg_real_t y, assg_real_t *u)
+{
+    return assg_pid_ff_step(&c->u.pid_ff, r, rd, rdd, y, u, 0);
+}
+static int step_assg_ff(ecu_ctl_t *c, assg_real_t r, assg_real_t rd, assg_real_t rdd, assg_real_t y, assg_real_t *u)
+{
+    return assg_ff_step(&c->u.assg_ff, r, rd, rdd, y, u, 0);
+}
+static int step_adrc(ecu_ctl_t *c, assg_real_t r, assg_real_t rd, assg_real_t rdd, assg_real_t y, assg_real_t *u)
+{
+    return assg_adrc_step(&c->u.adrc, r, rd, rdd, y, u, 0);
+}
+static int step_smithpid(ecu_ctl_t *c, assg_real_t r, assg_real_t y, assg_real_t *u)
+{
+    return assg_smithpid_step(&c->u.smith, r, y, u, 0);
+}
+__attribute__((noinline)) static int step3_null(ecu_ctl_t *c, assg_real_t r, assg_real_t rd, assg_real_t rdd,
+                                                assg_real_t y, assg_real_t *u)
+{
+    (void)c;
+    (void)r;
+    (void)rd;
+    (void)rdd;
+    (void)y;
+    *u = ASSG_R(0.0);
+    return 0;
 }
 __attribute__((noinline)) static int step_null(ecu_ctl_t *c, assg_real_t r, assg_real_t y, assg_real_t *u)
 {
@@ -160,6 +191,29 @@ static uint32_t run_steps(uint32_t kind, step_fn fn, uint32_t n)
     return elapsed_instr(a, b);
 }
 
+/* the same with r', r'' */
+static uint32_t run_steps3(uint32_t kind, step3_fn fn, uint32_t n)
+{
+    uint32_t k, a, b;
+    assg_real_t u = ASSG_R(0.0);
+    (void)ecu_ctl_init(&ctl, kind, &params);
+    a = timer_now();
+    for (k = 0; k < n; k++) {
+        (void)fn(&ctl, tab_r[k], tab_rd[k], tab_rdd[k], tab_y[k], &u);
+    }
+    b = timer_now();
+    sink = u;
+    return elapsed_instr(a, b);
+}
+
+static uint32_t per_step3_x10(uint32_t kind, step3_fn fn, uint32_t null_x10)
+{
+    const uint32_t c1 = run_steps3(kind, fn, BENCH_N);
+    const uint32_t c2 = run_steps3(kind, fn, 2u * BENCH_N);
+    const uint32_t raw = ((c2 - c1) * 10u + BENCH_N / 2u) / BENCH_N;
+    return (raw > null_x10) ? raw - null_x10 : 0u;
+}
+
 /* per step, x10, rounded: (count(2N) - count(N) - null) / N */
 static uint32_t per_step_x10(uint32_t kind, step_fn fn, uint32_t null_x10)
 {
@@ -213,6 +267,49 @@ static uint32_t run_app_ticks(uint32_t t0, uint32_t n)
     }
     b = timer_now();
     return elapsed_instr(a, b);
+}
+
+/* one result line: "bench CORE BUILD NAME instructions_per_step V" */
+static void put_bench(const char *name, uint32_t v_x10)
+{
+    sh_puts("bench ");
+    sh_puts(core_name());
+    sh_puts(" ");
+    sh_puts(build_name());
+    sh_puts(" ");
+    sh_puts(name);
+    sh_puts(" instructions_per_step ");
+    put_x10(v_x10);
+    sh_puts("\n");
+}
+
+/* issue 20's controllers: the feedforward kinds and ADRC on the record's r and its differences
+ * (r' = (r(k) - r(k-1)) / dt, r'' likewise, inside the bounds: the reference is smooth); the
+ * Smith predictor at a delay of 10 periods (the study's 10 ms; its step costs O(d), and d = 0 is
+ * the PID) */
+static void bench_issue20(uint32_t null_x10)
+{
+    static const char *const names3[3] = { "pid_ff", "assg_ff", "adrc" };
+    static const step3_fn fns3[3] = { step_pid_ff, step_assg_ff, step_adrc };
+    static const uint32_t kinds3[3] = { ECU_CTL_PID_FF, ECU_CTL_ASSG_FF, ECU_CTL_ADRC };
+    uint32_t i, k, null3_x10;
+    for (k = 0; k < 2u * BENCH_N; k++) {
+        assg_sat_t sat = 0;
+        const assg_real_t d = (k > 0u) ? assg_sub(tab_r[k], tab_r[k - 1u], &sat) : ASSG_R(0.0);
+        tab_rd[k] = assg_scale(d, 1000000u, rp.dt_us, &sat);
+        tab_rdd[k] = (k > 0u) ? assg_scale(assg_sub(tab_rd[k], tab_rd[k - 1u], &sat), 1000000u, rp.dt_us, &sat)
+                              : ASSG_R(0.0);
+    }
+    null3_x10 = per_step3_x10(ECU_CTL_PID_FF, step3_null, 0u);
+    for (i = 0; i < 3u; i++) {
+        put_bench(names3[i], per_step3_x10(kinds3[i], fns3[i], null3_x10));
+    }
+    {
+        const uint32_t d0 = params.smithpid.delay_periods;
+        params.smithpid.delay_periods = 10u;
+        put_bench("smithpid_d10", per_step_x10(ECU_CTL_SMITHPID, step_smithpid, null_x10));
+        params.smithpid.delay_periods = d0;
+    }
 }
 
 int main(void)
@@ -273,6 +370,7 @@ int main(void)
         put_x10(v);
         sh_puts("\n");
     }
+    bench_issue20(null_x10);
     {
         static const char *const parts[6] = { "assg.sgp", "assg.aspid", "assg.gm11_fit_predict", "assg.gm11_push", "assg.gm11_push_fit", "assg.fuzzy_eval" };
         (void)ecu_ctl_assg_cfg(&params.assg, params.task.period_us, &assg_cfg);
