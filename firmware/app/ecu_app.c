@@ -239,6 +239,8 @@ int ecu_app_init(ecu_app_t *app, const ecu_hal_t *hal)
         ecu_proto_init(&app->proto, &app->params.can, app->period_us) != ECU_OK) {
         return ECU_ERR_REJECTED;
     }
+    /* the stream's differentiator only for a controller that reads r', r'' (it costs its update every tick) */
+    (void)ecu_ref_use_derivatives(&app->ref, ecu_ctl_uses_derivatives(app->ctl.kind));
     (void)ecu_bumpless_clear(&app->bump);
     app->mode = ECU_MODE_INIT;
     app->fault = ECU_FAULT_NONE;
@@ -620,6 +622,7 @@ static int reconfigure_controller(ecu_app_t *a)
     if (ecu_ctl_init(&a->ctl, a->params.task.controller, &a->params) != ECU_OK) {
         return -1; /* unreachable: the parameter set was validated with this very config */
     }
+    (void)ecu_ref_use_derivatives(&a->ref, ecu_ctl_uses_derivatives(a->ctl.kind)); /* as at init */
     a->diag.ctl_switches++;
     a->run_first = 1u; /* the next RUN step transfers from the present command */
     return 0;
@@ -654,8 +657,6 @@ static void run_step(ecu_app_t *a)
                             a->inbox.ref_has_level ? &a->inbox.ref_level : NULL, &a->inbox.stream);
         a->inbox.ref_pending = 0u;
     }
-    /* the stream's differentiator only for a controller that reads r', r'' (it costs its update every tick) */
-    (void)ecu_ref_use_derivatives(&a->ref, ecu_ctl_uses_derivatives(a->ctl.kind));
     (void)ecu_ref_step(&a->ref, &a->inbox.stream, &a->r);
     if (ecu_ctl_uses_derivatives(a->ctl.kind)) {
         (void)ecu_ref_derivatives(&a->ref, &rd, &rdd); /* initialised by ecu_ref_start: cannot fail */
