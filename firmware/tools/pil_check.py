@@ -70,7 +70,7 @@ def main():
     if a.sizes:
         md += ["## Image sizes", "",
                "Flash = .text + .ARM.exidx + .data (load image); RAM = .stack + .data + .bss. Budgets of the "
-               "product images with all four controllers: flash <= 64 KiB, RAM <= 8 KiB (the product linker "
+               "product images with all eight controllers: flash <= 64 KiB, RAM <= 8 KiB (the product linker "
                "scripts product.ld and product-m0.ld have exactly these regions, so an image over budget does not "
                "link; the M4F budget was 32 KiB until the reference limiter of issue 25).", "",
                "| image | core, build | flash [B] | RAM [B] (stack + data + bss) | budget |",
