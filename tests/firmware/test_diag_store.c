@@ -71,13 +71,14 @@ static void test_page_9_should_name_the_pages_the_load_could_not_take(void **sta
     fw_m.nv[2][ECU_NV_HDR_BYTES + 3u] ^= 0x10u; /* page 2: its CRC fails */
     make_foreign(5u);                           /* page 5: another build's layout */
     fw_m.written[6] = 0u;                       /* page 6: never written (not an error) */
+    fw_m.nv[11][ECU_NV_HDR_BYTES + 3u] ^= 0x10u; /* page 11 (smithpid), the last: bit 11 of the 12 */
     fw_m.cause = ECU_RESET_STACK;
     assert_int_equal(ecu_app_init(&app, &hal), ECU_OK);
     fw_run(&app, 1000);
     d = last_page9();
     assert_int_equal(d.page, 9u);
-    assert_int_equal(d.store_failed_pages, (1u << 2) | (1u << 5));
-    assert_int_equal(d.store_crc_errors, 1u);
+    assert_int_equal(d.store_failed_pages, (1u << 2) | (1u << 5) | (1u << 11));
+    assert_int_equal(d.store_crc_errors, 2u);
     assert_int_equal(d.store_foreign, 1u);
     assert_int_equal(d.store_io_errors, 0u);
     assert_int_equal(d.store_invalid, 0u);
