@@ -240,6 +240,8 @@ int ecu_app_init(ecu_app_t *app, const ecu_hal_t *hal)
         ecu_xcp_init(&app->xcp, app->params.can.node_id) != ECU_OK) {
         return ECU_ERR_REJECTED;
     }
+    /* the stream's differentiator only for a controller that reads r', r'' (it costs its update every tick) */
+    (void)ecu_ref_use_derivatives(&app->ref, ecu_ctl_uses_derivatives(app->ctl.kind));
     (void)ecu_bumpless_clear(&app->bump);
     app->mode = ECU_MODE_INIT;
     app->fault = ECU_FAULT_NONE;
@@ -661,6 +663,7 @@ static int reconfigure_controller(ecu_app_t *a)
     if (ecu_ctl_init(&a->ctl, a->params.task.controller, &a->params) != ECU_OK) {
         return -1; /* unreachable: the parameter set was validated with this very config */
     }
+    (void)ecu_ref_use_derivatives(&a->ref, ecu_ctl_uses_derivatives(a->ctl.kind)); /* as at init */
     a->diag.ctl_switches++;
     a->run_first = 1u; /* the next RUN step transfers from the present command */
     return 0;

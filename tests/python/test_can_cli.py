@@ -85,8 +85,10 @@ def test_ctl_timeout_exit_3_without_ecu(capsys):
 def test_ctl_param_list_needs_no_bus(capsys):
     assert ctl.main(["--dbc", str(DBC), "param", "list"]) == 0
     out = capsys.readouterr().out.splitlines()
-    # 207 ids after issue 20's core, 212 with issue 21's chirp (ref.ident_*, appended last)
+    # the 118 ids of the paper's four controllers keep their numbers (the protocol); issue 20's controllers
+    # and ASSG's adaptive-law keys follow them (207), then issue 21's chirp (ref.ident_*, 212 in all)
     assert len(out) == 212 and out[73].split() == ["73", "assg.pid.kp"]
+    assert out[117].split() == ["117", "can.diag_ms"] and out[206].split() == ["206", "smithpid.smith.delay_periods"]
     assert out[211].split() == ["211", "ref.ident_duration_s"]
 
 
