@@ -34,12 +34,14 @@ sil: deps sil-bin ## the paper comparison (Table 4, figures) on the committed pa
 	$(Q)$(TOOLS_PY) -m assg_tools.sil_report --bin $(SIL_BIN) --out results
 
 # Re-tunes every controller with the same procedure and budget and rewrites params/ctl_*.ini;
-# CONTROLLER=NAME (or a quoted list) tunes only those, TUNE_BUDGET=N caps the evaluations of each.
+# CONTROLLER=NAME (or a quoted list) tunes only those, TUNE_BUDGET=N caps the evaluations of each,
+# PLANT=FILE tunes for another plant file (your actuator's, e.g. the one assg-ident wrote).
 CONTROLLER ?=
 TUNE_BUDGET ?=
-tune: deps sil-bin ## re-tunes every controller (CONTROLLER=NAME: one; TUNE_BUDGET=N), rewrites params/ctl_*.ini
+PLANT ?=
+tune: deps sil-bin ## re-tunes every controller (CONTROLLER=NAME: one; TUNE_BUDGET=N; PLANT=FILE), rewrites params/ctl_*.ini
 	$(Q)$(TOOLS_PY) -m assg_tools.tune --bin $(SIL_BIN) --out params $(if $(strip $(CONTROLLER)),--controllers $(CONTROLLER)) \
-	    $(if $(strip $(TUNE_BUDGET)),--budget $(TUNE_BUDGET))
+	    $(if $(strip $(TUNE_BUDGET)),--budget $(TUNE_BUDGET)) $(if $(strip $(PLANT)),--plant $(PLANT))
 
 # issue 20's goal, a benchmark: PID_FF <= 0.5 x PID's RMSE on both trajectories (results/goal_pid_ff.*)
 .PHONY: goal-bench

@@ -402,7 +402,7 @@ static void test_a_pid_and_an_fpid_should_report_no_sliding_variable_nor_predict
         info.s = fw_r(12.5);
         info.delta = fw_r(3.0);
         info.y_hat = fw_r(99.0);
-        assert_int_equal(ecu_ctl_step_info(&c, fw_r(260.0), fw_r(250.0), &u, &info), ECU_OK);
+        assert_int_equal(ecu_ctl_step_info(&c, fw_r(260.0), ASSG_R(0.0), ASSG_R(0.0), fw_r(250.0), &u, &info), ECU_OK);
         assert_true(fw_d(info.s) == 0.0);
         assert_true(fw_d(info.delta) == 0.0);
         assert_true(fw_d(info.y_hat) == 250.0);
