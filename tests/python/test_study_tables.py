@@ -21,7 +21,7 @@ def eight(monkeypatch):
 
 
 def test_the_study_tunes_what_the_runner_and_the_schema_have_each_after_what_it_contains(monkeypatch):
-    assert study.study_controllers() == ("pid", "fpid", "smcpid", "assg")
+    assert sorted(study.study_controllers()) == sorted(silrun.CONTROLLERS)  # the eight since issue 20
     assert study.Config().controllers == study.study_controllers()
     eight(monkeypatch)
     order = study.study_controllers()

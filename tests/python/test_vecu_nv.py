@@ -69,7 +69,7 @@ def test_save_survives_sigkill(tmp_path, bus_addr):
             _kill(p)
         assert nv.exists(), "no store file after a Save: the store is written only at an orderly exit"
         inode1 = nv.stat().st_ino
-        assert nv.stat().st_size == 8 * (1 + 256)
+        assert nv.stat().st_size == 12 * (1 + 256)  # a flag byte and 256 bytes per store page, one per parameter page
 
         p = _start(nv, bus_addr)
         try:
